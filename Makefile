@@ -1,0 +1,48 @@
+# Two commands do all set-up on a fresh machine with Python 3.10-3.12 and PyPI:
+#   make demo   -- build, then run the scenarios and write figures to out/
+#   make test   -- build, then run the whole test suite
+# Everything goes into .venv/ (pinned dependencies) and .ws/ (colcon workspace).
+
+SHELL := /bin/bash
+PYTHON ?= $(shell for p in python3.11 python3.12 python3.10 python3; do \
+             command -v $$p >/dev/null 2>&1 && { echo $$p; break; }; done)
+VENV := .venv
+WS := .ws
+STAMP := $(VENV)/.installed
+INSTALL := $(WS)/install
+# where `ros2 run rangeguide_ros <exe>` finds its executables
+BIN := $(INSTALL)/rangeguide_ros/lib/rangeguide_ros
+RUN := source $(VENV)/bin/activate && source $(INSTALL)/setup.bash &&
+OUT ?= out
+
+.PHONY: all venv build demo test lint clean
+
+all: test
+
+$(STAMP): requirements.txt
+	@$(PYTHON) -c 'import sys; v = sys.version_info[:2]; \
+	  sys.exit(0 if (3, 10) <= v <= (3, 12) else "need Python 3.10-3.12 (ROS 2 Jazzy wheels), found %d.%d" % v)'
+	$(PYTHON) -m venv $(VENV)
+	$(VENV)/bin/python -m pip install --quiet --upgrade pip
+	$(VENV)/bin/python -m pip install --quiet -r requirements.txt
+	touch $@
+
+venv: $(STAMP)
+
+build: $(STAMP)
+	source $(VENV)/bin/activate && colcon --log-base $(WS)/log build \
+	  --base-paths . --build-base $(WS)/build --install-base $(INSTALL) \
+	  --event-handlers console_direct- console_start_end-
+
+demo: build
+	$(RUN) $(BIN)/simulate config/paper_steady.yaml config/paper_steady_fast.yaml \
+	  config/paper_maneuver.yaml --figures $(OUT)
+
+test: build
+	$(RUN) pytest -q
+
+lint: build
+	$(RUN) pytest -q -m linter
+
+clean:
+	rm -rf $(WS) $(OUT)

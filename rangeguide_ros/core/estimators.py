@@ -1,0 +1,238 @@
+"""
+Range-rate estimators: from timestamped range samples to (d_hat, d'_hat).
+
+All estimators share one small interface (:class:`RangeRateEstimator`):
+``update(t, d)`` takes a sample at time t [s] (strictly after the previous one;
+intervals may be irregular) and returns the estimate at t; ``predict(t)``
+extrapolates to a later time without a sample; ``reset()`` forgets everything.
+:func:`make_estimator` builds one by name, for parameter files.
+"""
+
+from __future__ import annotations
+
+from abc import ABC, abstractmethod
+from dataclasses import dataclass
+import math
+from typing import Any, Callable, ClassVar
+
+__all__ = [
+    'ESTIMATORS', 'ConstantVelocityKalman', 'FiniteDifference', 'LevantDifferentiator',
+    'RangeEstimate', 'RangeRateEstimator', 'make_estimator',
+]
+
+
+@dataclass(frozen=True)
+class RangeEstimate:
+    """Estimated range d [m] and range rate d_dot [m/s]."""
+
+    d: float
+    d_dot: float
+
+
+def _check_positive(name: str, value: float) -> float:
+    value = float(value)
+    if not (math.isfinite(value) and value > 0.0):
+        raise ValueError(f'{name} must be a finite number > 0, got {value!r}')
+    return value
+
+
+class RangeRateEstimator(ABC):
+    """Estimate range and range rate from a stream of range samples."""
+
+    name: ClassVar[str] = ''
+
+    def __init__(self) -> None:
+        """Start empty: the first sample initialises the estimate."""
+        self._t: float | None = None
+
+    @property
+    def initialized(self) -> bool:
+        """Tell whether a sample has been taken since the last reset."""
+        return self._t is not None
+
+    @property
+    def last_time(self) -> float | None:
+        """Time of the last accepted sample [s], or None."""
+        return self._t
+
+    def reset(self) -> None:
+        """Forget all samples."""
+        self._t = None
+
+    def update(self, t: float, d: float) -> RangeEstimate:
+        """
+        Take the range sample d [m] measured at time t [s]; return the estimate at t.
+
+        :raises ValueError: if d or t is not finite, or t is not after the last sample.
+        """
+        t, d = float(t), float(d)
+        if not (math.isfinite(t) and math.isfinite(d)):
+            raise ValueError(f'sample must be finite, got t={t!r}, d={d!r}')
+        if self._t is None:
+            self._initialise(d)
+        else:
+            dt = t - self._t
+            if not dt > 0.0:
+                raise ValueError(f'sample time {t!r} is not after the last one {self._t!r}')
+            self._correct(dt, d)
+        self._t = t
+        return self.estimate()
+
+    def predict(self, t: float) -> RangeEstimate:
+        """
+        Return the estimate extrapolated to time t [s] (>= last sample) without a sample.
+
+        :raises RuntimeError: before the first sample.
+        """
+        if self._t is None:
+            raise RuntimeError('predict() before the first sample')
+        est = self.estimate()
+        return RangeEstimate(est.d + est.d_dot * max(0.0, t - self._t), est.d_dot)
+
+    @abstractmethod
+    def estimate(self) -> RangeEstimate:
+        """Return the estimate at the last sample time."""
+
+    @abstractmethod
+    def _initialise(self, d: float) -> None:
+        """Start from a first sample d [m]."""
+
+    @abstractmethod
+    def _correct(self, dt: float, d: float) -> None:
+        """Take a sample d [m] arriving dt [s] after the previous one."""
+
+
+class FiniteDifference(RangeRateEstimator):
+    """Two-point backward difference: the baseline. d'_hat = 0 after the first sample."""
+
+    name = 'finite_difference'
+
+    def __init__(self) -> None:
+        """Create an empty estimator (no settings)."""
+        super().__init__()
+        self._d = 0.0
+        self._d_dot = 0.0
+
+    def estimate(self) -> RangeEstimate:
+        """Return the last sample and the last difference quotient."""
+        return RangeEstimate(self._d, self._d_dot)
+
+    def _initialise(self, d: float) -> None:
+        self._d, self._d_dot = d, 0.0
+
+    def _correct(self, dt: float, d: float) -> None:
+        self._d_dot = (d - self._d) / dt
+        self._d = d
+
+
+class ConstantVelocityKalman(RangeRateEstimator):
+    """
+    Kalman filter on the state (d, d') with a white-acceleration model.
+
+    :param process_noise: spectral density q of the range acceleration [m^2/s^3].
+    :param measurement_std: range noise standard deviation [m].
+    :param initial_rate_std: prior standard deviation of d' [m/s].
+    """
+
+    name = 'kalman_cv'
+
+    def __init__(self, *, process_noise: float = 1.0, measurement_std: float = 0.01,
+                 initial_rate_std: float = 1.0) -> None:
+        """Create the filter; see the class docstring for the settings."""
+        super().__init__()
+        self.q = _check_positive('process_noise', process_noise)
+        self.r = _check_positive('measurement_std', measurement_std) ** 2
+        self.p_rate0 = _check_positive('initial_rate_std', initial_rate_std) ** 2
+        self._x = (0.0, 0.0)
+        self._p = (0.0, 0.0, 0.0)  # P11, P12, P22
+
+    def estimate(self) -> RangeEstimate:
+        """Return the filtered state."""
+        return RangeEstimate(*self._x)
+
+    @property
+    def covariance(self) -> tuple[float, float, float]:
+        """Return (P_dd [m^2], P_d_ddot [m^2/s], P_ddot_ddot [m^2/s^2])."""
+        return self._p
+
+    def _initialise(self, d: float) -> None:
+        self._x = (d, 0.0)
+        self._p = (self.r, 0.0, self.p_rate0)
+
+    def _correct(self, dt: float, d: float) -> None:
+        x0, x1 = self._x
+        p11, p12, p22 = self._p
+        q = self.q
+        # Predict: F = [[1, dt], [0, 1]], Q = q [[dt^3/3, dt^2/2], [dt^2/2, dt]].
+        x0 += dt * x1
+        p11 = p11 + 2.0 * dt * p12 + dt * dt * p22 + q * dt ** 3 / 3.0
+        p12 = p12 + dt * p22 + q * dt * dt / 2.0
+        p22 = p22 + q * dt
+        # Update with H = [1, 0].
+        s = p11 + self.r
+        k0, k1 = p11 / s, p12 / s
+        innovation = d - x0
+        self._x = (x0 + k0 * innovation, x1 + k1 * innovation)
+        self._p = ((1.0 - k0) * p11, (1.0 - k0) * p12, p22 - k1 * p12)
+
+
+class LevantDifferentiator(RangeRateEstimator):
+    """
+    Levant's robust exact differentiator (first order), one Euler step per sample.
+
+        z0' = -1.5 L^(1/2) |z0 - d|^(1/2) sgn(z0 - d) + z1
+        z1' = -1.1 L sgn(z0 - d)
+
+    :param lipschitz: bound L on |d''| [m/s^2]; accuracy of d'_hat scales with L * dt.
+        Under the sign law |d''| reaches about v2 umax_2 + (v1 + v2)^2 / d; the default
+        2.0 covers Table I (0.5 + 0.2) with margin for the switching.
+    """
+
+    name = 'levant'
+    LAMBDA1: ClassVar[float] = 1.5
+    LAMBDA0: ClassVar[float] = 1.1
+
+    def __init__(self, *, lipschitz: float = 2.0) -> None:
+        """Create the differentiator with the acceleration bound L [m/s^2]."""
+        super().__init__()
+        self.lipschitz = _check_positive('lipschitz', lipschitz)
+        self._z0 = 0.0
+        self._z1 = 0.0
+
+    def estimate(self) -> RangeEstimate:
+        """Return (z0, z1)."""
+        return RangeEstimate(self._z0, self._z1)
+
+    def _initialise(self, d: float) -> None:
+        self._z0, self._z1 = d, 0.0
+
+    def _correct(self, dt: float, d: float) -> None:
+        e = self._z0 - d
+        sgn = (e > 0.0) - (e < 0.0)
+        ell = self.lipschitz
+        dz0 = -self.LAMBDA1 * math.sqrt(ell * abs(e)) * sgn + self._z1
+        self._z0 += dt * dz0
+        self._z1 += dt * (-self.LAMBDA0 * ell * sgn)
+
+
+ESTIMATORS: dict[str, Callable[..., RangeRateEstimator]] = {
+    cls.name: cls for cls in (FiniteDifference, ConstantVelocityKalman, LevantDifferentiator)
+}
+
+
+def make_estimator(name: str, **settings: Any) -> RangeRateEstimator:
+    """
+    Build an estimator by name with keyword settings.
+
+    :raises ValueError: for an unknown name or a setting the estimator does not take.
+    """
+    try:
+        factory = ESTIMATORS[name]
+    except KeyError:
+        raise ValueError(
+            f'unknown estimator {name!r}; choose one of {", ".join(sorted(ESTIMATORS))}'
+        ) from None
+    try:
+        return factory(**settings)
+    except TypeError as err:
+        raise ValueError(f'bad settings for estimator {name!r}: {err}') from err

@@ -1,0 +1,121 @@
+"""
+Planar unicycle kinematics (equation (1) of the paper) with every bound enforced.
+
+    x' = v cos(theta),  y' = v sin(theta),  theta' = u
+    v in [0, vmax],  |v'| <= amax,  |u| <= umax
+
+Commands are held constant over a step (zero-order hold). Within a step the
+turn rate is constant and the speed ramps at the largest allowed acceleration
+towards the saturated speed command, then stays; each piece is integrated in
+closed form along its arc (no Euler error).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+import math
+
+__all__ = ['UnicycleLimits', 'UnicycleState', 'step', 'wrap_angle']
+
+
+def wrap_angle(a: float) -> float:
+    """Wrap an angle to [-pi, pi) [rad]."""
+    return (a + math.pi) % (2.0 * math.pi) - math.pi
+
+
+@dataclass(frozen=True)
+class UnicycleLimits:
+    """
+    Bounds of one robot.
+
+    :param max_speed: vmax [m/s], >= 0.
+    :param max_turn_rate: umax [rad/s], >= 0.
+    :param max_accel: amax [m/s^2], >= 0; 0 holds the speed constant, ``math.inf``
+        lets it jump to the command.
+    """
+
+    max_speed: float
+    max_turn_rate: float
+    max_accel: float = math.inf
+
+    def __post_init__(self) -> None:
+        """Refuse negative or NaN bounds."""
+        for name in ('max_speed', 'max_turn_rate'):
+            value = getattr(self, name)
+            if not (math.isfinite(value) and value >= 0.0):
+                raise ValueError(f'{name} must be a finite number >= 0, got {value!r}')
+        if math.isnan(self.max_accel) or self.max_accel < 0.0:
+            raise ValueError(f'max_accel must be >= 0 (inf for unlimited), got {self.max_accel!r}')
+
+
+@dataclass(frozen=True)
+class UnicycleState:
+    """Pose and speed of a unicycle: x, y [m], theta [rad], v [m/s]."""
+
+    x: float
+    y: float
+    theta: float
+    v: float = 0.0
+
+
+def _arc(x: float, y: float, theta: float, v: float, a: float, u: float,
+         t: float) -> tuple[float, float, float]:
+    """
+    Integrate x' = (v + a s) cos(theta + u s), y' likewise, for s in [0, t].
+
+    The displacement is e^(i theta) (v I0 + a I1) with I0 = int_0^t e^(ius) ds and
+    I1 = int_0^t s e^(ius) ds, evaluated in forms that stay exact as u -> 0.
+    """
+    phi = u * t
+    half = 0.5 * phi
+    # I0 = t e^(i phi/2) sinc(phi/2): the chord, never longer than the arc.
+    sinc = 1.0 - half * half / 6.0 if abs(half) < 1e-4 else math.sin(half) / half
+    i0 = t * sinc * complex(math.cos(half), math.sin(half))
+    disp = v * i0
+    if a != 0.0:
+        if abs(phi) < 0.5:
+            # I1 = t^2 sum_k (i phi)^k / (k! (k + 2)), converged to rounding by k = 15.
+            term, total = complex(1.0, 0.0), complex(0.0, 0.0)
+            for k in range(16):
+                total += term / (k + 2)
+                term *= complex(0.0, phi) / (k + 1)
+            i1 = t * t * total
+        else:
+            e = complex(math.cos(phi), math.sin(phi))
+            iu = complex(0.0, u)
+            i1 = t * e / iu - (e - 1.0) / (iu * iu)
+        disp += a * i1
+    disp *= complex(math.cos(theta), math.sin(theta))
+    return x + disp.real, y + disp.imag, theta + phi
+
+
+def step(state: UnicycleState, speed_cmd: float, turn_cmd: float, dt: float,
+         limits: UnicycleLimits) -> UnicycleState:
+    """
+    Advance a unicycle by dt [s] under held commands, saturated to its limits.
+
+    :param state: current state.
+    :param speed_cmd: commanded speed [m/s]; saturated to [0, max_speed].
+    :param turn_cmd: commanded turn rate [rad/s]; saturated to +-max_turn_rate.
+    :param dt: step length [s], >= 0.
+    :param limits: the robot's bounds.
+    :return: the state after dt (heading wrapped to [-pi, pi)).
+    """
+    if not dt >= 0.0:
+        raise ValueError(f'dt must be >= 0, got {dt!r}')
+    v_target = min(max(speed_cmd, 0.0), limits.max_speed)
+    u = min(max(turn_cmd, -limits.max_turn_rate), limits.max_turn_rate)
+    x, y, th, v = state.x, state.y, state.theta, min(max(state.v, 0.0), limits.max_speed)
+    remaining = dt
+    if v != v_target and limits.max_accel > 0.0:
+        if math.isinf(limits.max_accel):
+            v = v_target
+        else:
+            a = math.copysign(limits.max_accel, v_target - v)
+            t_ramp = min(remaining, (v_target - v) / a)
+            x, y, th = _arc(x, y, th, v, a, u, t_ramp)
+            v = v_target if t_ramp < remaining else v + a * t_ramp
+            remaining -= t_ramp
+    if remaining > 0.0:
+        x, y, th = _arc(x, y, th, v, 0.0, u, remaining)
+    return UnicycleState(x, y, wrap_angle(th), v)

@@ -1,0 +1,116 @@
+"""
+The range-only sliding-mode guidance law of Matveev, Teimoori and Savkin.
+
+Equations (2)-(3) of the CDC 2009 paper::
+
+    v_2(t) = vmax_2
+    u_2(t) = umax_2 * sgn(d'(t) + chi(d(t) - d0))
+
+    chi(r) = gamma * r            if |r| <= delta
+           = +-v_star             otherwise,   v_star = gamma * delta
+
+``sigma = d' + chi(d - d0)`` is the sliding variable. An optional boundary
+layer replaces ``sgn(sigma)`` by ``sat(sigma / phi)``; it is off by default.
+All quantities are SI: metres, metres per second, radians per second.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+import math
+
+__all__ = ['GuidanceLaw', 'chi', 'sliding_variable', 'turn_rate_command']
+
+
+def _require_positive(name: str, value: float) -> None:
+    if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0.0):
+        raise ValueError(f'{name} must be a finite number > 0, got {value!r}')
+
+
+def chi(r: float, gamma: float, delta: float) -> float:
+    """
+    Evaluate the saturated linear function of equation (3) at r.
+
+    :param r: range error d - d0 [m].
+    :param gamma: slope inside the band [1/s], > 0.
+    :param delta: half-width of the linear band [m], > 0.
+    :return: chi(r) [m/s], bounded by v_star = gamma * delta.
+    """
+    if r > delta:
+        return gamma * delta
+    if r < -delta:
+        return -gamma * delta
+    return gamma * r
+
+
+def sliding_variable(d: float, d_dot: float, d0: float,
+                     gamma: float, delta: float) -> float:
+    """Return sigma = d' + chi(d - d0) [m/s]."""
+    return d_dot + chi(d - d0, gamma, delta)
+
+
+def turn_rate_command(sigma: float, max_turn_rate: float,
+                      boundary_layer: float = 0.0) -> float:
+    """
+    Return u = umax * sgn(sigma), or umax * sat(sigma / phi) with a boundary layer.
+
+    :param sigma: sliding variable [m/s].
+    :param max_turn_rate: umax_2 [rad/s].
+    :param boundary_layer: phi [m/s]; 0 selects the pure sign law. sgn(0) = 0.
+    :return: turn-rate command [rad/s] in [-umax, umax].
+    """
+    if boundary_layer > 0.0:
+        return max_turn_rate * max(-1.0, min(1.0, sigma / boundary_layer))
+    if sigma > 0.0:
+        return max_turn_rate
+    if sigma < 0.0:
+        return -max_turn_rate
+    return 0.0
+
+
+@dataclass(frozen=True)
+class GuidanceLaw:
+    """
+    Parameters of law (2)-(3) and its evaluation.
+
+    :param d0: desired range [m].
+    :param speed: constant pursuer speed vmax_2 [m/s].
+    :param max_turn_rate: umax_2 [rad/s].
+    :param gamma: slope of chi inside the band [1/s].
+    :param delta: half-width of the band [m].
+    :param boundary_layer: phi [m/s]; 0 (default) keeps the pure sign law.
+    """
+
+    d0: float
+    speed: float
+    max_turn_rate: float
+    gamma: float
+    delta: float
+    boundary_layer: float = 0.0
+
+    def __post_init__(self) -> None:
+        """Refuse values without physical meaning."""
+        for name in ('d0', 'speed', 'max_turn_rate', 'gamma', 'delta'):
+            _require_positive(name, getattr(self, name))
+        phi = self.boundary_layer
+        if not (isinstance(phi, (int, float)) and math.isfinite(phi) and phi >= 0.0):
+            raise ValueError(f'boundary_layer must be a finite number >= 0, got {phi!r}')
+
+    @property
+    def v_star(self) -> float:
+        """Approach speed far from d0, v_star = gamma * delta [m/s]."""
+        return self.gamma * self.delta
+
+    @property
+    def turning_radius(self) -> float:
+        """Minimal turning radius R2 = speed / max_turn_rate [m]."""
+        return self.speed / self.max_turn_rate
+
+    def sigma(self, d: float, d_dot: float) -> float:
+        """Return the sliding variable for range d [m] and range rate d_dot [m/s]."""
+        return sliding_variable(d, d_dot, self.d0, self.gamma, self.delta)
+
+    def command(self, d: float, d_dot: float) -> tuple[float, float]:
+        """Return (sigma [m/s], turn-rate command u [rad/s])."""
+        s = self.sigma(d, d_dot)
+        return s, turn_rate_command(s, self.max_turn_rate, self.boundary_layer)

@@ -1,0 +1,92 @@
+"""
+Range sensor model with REP 117 semantics.
+
+A reading is the true range plus Gaussian noise, occasionally an outlier
+(+-outlier_size), dropped (no message: ``None``) or invalid (NaN). Readings
+below ``min_range`` are reported as -Inf and above ``max_range`` as +Inf, as
+REP 117 asks of ``sensor_msgs/Range``. Each sample draws the same amount of
+randomness whatever happens, so changing one probability does not reshuffle
+the noise of the others.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+import math
+
+import numpy as np
+
+__all__ = ['RangeSensor', 'RangeSensorConfig']
+
+
+@dataclass(frozen=True)
+class RangeSensorConfig:
+    """
+    Settings of the range sensor.
+
+    :param rate_hz: sample rate [Hz], > 0.
+    :param noise_std: standard deviation of the additive Gaussian noise [m].
+    :param dropout_probability: chance that a sample produces no message.
+    :param outlier_probability: chance that a sample is off by +-outlier_size.
+    :param outlier_size: size of an outlier [m].
+    :param invalid_probability: chance that a sample is NaN (invalid).
+    :param min_range: smallest reportable range [m]; below it the reading is -Inf.
+    :param max_range: largest reportable range [m]; beyond it the reading is +Inf.
+    """
+
+    rate_hz: float = 50.0
+    noise_std: float = 0.0
+    dropout_probability: float = 0.0
+    outlier_probability: float = 0.0
+    outlier_size: float = 0.0
+    invalid_probability: float = 0.0
+    min_range: float = 0.05
+    max_range: float = 100.0
+
+    def __post_init__(self) -> None:
+        """Refuse settings without meaning."""
+        if not (math.isfinite(self.rate_hz) and self.rate_hz > 0.0):
+            raise ValueError(f'rate_hz must be > 0, got {self.rate_hz!r}')
+        for name in ('noise_std', 'outlier_size'):
+            value = getattr(self, name)
+            if not (math.isfinite(value) and value >= 0.0):
+                raise ValueError(f'{name} must be a finite number >= 0, got {value!r}')
+        for name in ('dropout_probability', 'outlier_probability', 'invalid_probability'):
+            value = getattr(self, name)
+            if not (math.isfinite(value) and 0.0 <= value <= 1.0):
+                raise ValueError(f'{name} must lie in [0, 1], got {value!r}')
+        if not (0.0 <= self.min_range < self.max_range):
+            raise ValueError(
+                f'need 0 <= min_range < max_range, got {self.min_range!r}, {self.max_range!r}')
+
+    @property
+    def variance(self) -> float:
+        """Noise variance sigma^2 [m^2], for ``Range.variance``."""
+        return self.noise_std ** 2
+
+
+class RangeSensor:
+    """Seeded generator of range readings from true ranges."""
+
+    def __init__(self, config: RangeSensorConfig, seed: int = 0) -> None:
+        """Create the sensor with its own random generator."""
+        self.config = config
+        self._rng = np.random.default_rng(seed)
+
+    def measure(self, true_range: float) -> float | None:
+        """Return one reading for the true range [m]: a float (maybe +-Inf or NaN) or None."""
+        c = self.config
+        u_drop, u_invalid, u_outlier, u_sign = self._rng.random(4)
+        noise = self._rng.standard_normal() * c.noise_std
+        if u_drop < c.dropout_probability:
+            return None
+        if u_invalid < c.invalid_probability:
+            return math.nan
+        value = true_range + noise
+        if u_outlier < c.outlier_probability:
+            value += c.outlier_size if u_sign < 0.5 else -c.outlier_size
+        if value < c.min_range:
+            return -math.inf
+        if value > c.max_range:
+            return math.inf
+        return float(value)

@@ -1,0 +1,170 @@
+"""
+Closed-loop simulation of the range-only pursuer against a target model.
+
+The loop runs on a merged timeline of sensor samples (``sensor.rate_hz``) and,
+optionally, control ticks (``control_rate_hz``; ``None`` issues one command per
+accepted sample, like the pursuer node). Between events both robots move
+exactly along their arcs with held commands. The controller sees only the
+range readings: never a position. Everything random is seeded from
+the scenario's seeds, so a scenario gives the same arrays bit for bit.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+import math
+from typing import Any, Mapping
+
+import numpy as np
+
+from .estimators import make_estimator
+from .kinematics import step, UnicycleLimits, UnicycleState
+from .law import GuidanceLaw
+from .sensor import RangeSensor, RangeSensorConfig
+from .targets import make_target_model
+
+__all__ = ['Scenario', 'SimResult', 'simulate']
+
+_TIME_TOL = 1e-9  # events closer than this [s] are simultaneous
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """
+    Everything one closed-loop run needs.
+
+    :param law: the guidance law (d0, speed, umax_2, gamma, delta, boundary layer).
+    :param pursuer_start: pursuer's initial pose; its speed is set to ``law.speed``.
+    :param target_start: target's initial pose and speed.
+    :param target_limits: target's bounds vmax_1, umax_1, amax_1.
+    :param target_model: name of a model in :data:`~rangeguide_ros.core.targets.TARGET_MODELS`.
+    :param target_settings: keyword settings of that model.
+    :param estimator: name of an estimator in
+        :data:`~rangeguide_ros.core.estimators.ESTIMATORS`.
+    :param estimator_settings: keyword settings of that estimator.
+    :param sensor: range sensor settings.
+    :param control_rate_hz: fixed control rate [Hz], or None for one command per sample.
+    :param duration: simulated time [s].
+    :param pursuer_bounds: the pursuer's own bounds (the plant's); default: those of the law.
+    :param sensor_seed: seed of the sensor's noise, dropouts and outliers.
+    :param target_seed: seed of random target models.
+    """
+
+    law: GuidanceLaw
+    pursuer_start: UnicycleState
+    target_start: UnicycleState
+    target_limits: UnicycleLimits
+    target_model: str = 'stationary'
+    target_settings: Mapping[str, Any] = field(default_factory=dict)
+    estimator: str = 'kalman_cv'
+    estimator_settings: Mapping[str, Any] = field(default_factory=dict)
+    sensor: RangeSensorConfig = field(default_factory=RangeSensorConfig)
+    control_rate_hz: float | None = None
+    duration: float = 150.0
+    sensor_seed: int = 0
+    target_seed: int = 0
+    pursuer_bounds: UnicycleLimits | None = None
+
+    def __post_init__(self) -> None:
+        """Refuse a duration or control rate without meaning."""
+        if not (math.isfinite(self.duration) and self.duration > 0.0):
+            raise ValueError(f'duration must be > 0, got {self.duration!r}')
+        rate = self.control_rate_hz
+        if rate is not None and not (math.isfinite(rate) and rate > 0.0):
+            raise ValueError(f'control_rate_hz must be > 0 or None, got {rate!r}')
+
+    @property
+    def pursuer_limits(self) -> UnicycleLimits:
+        """Pursuer bounds: ``pursuer_bounds`` if set, else vmax_2 and umax_2 of the law."""
+        if self.pursuer_bounds is not None:
+            return self.pursuer_bounds
+        return UnicycleLimits(self.law.speed, self.law.max_turn_rate)
+
+
+@dataclass(frozen=True)
+class SimResult:
+    """
+    Time series of one run, one row per event (sample or control tick).
+
+    Arrays: ``t`` [s]; ``pursuer`` and ``target`` as (N, 4) of x, y, theta, v;
+    ``d`` true range [m]; ``z`` the reading [m] (NaN when none or invalid);
+    ``d_hat`` [m], ``d_dot_hat`` [m/s] the estimate used (NaN before the first);
+    ``sigma`` [m/s]; ``u`` the turn-rate command held from t [rad/s].
+    """
+
+    scenario: Scenario
+    t: np.ndarray
+    pursuer: np.ndarray
+    target: np.ndarray
+    d: np.ndarray
+    z: np.ndarray
+    d_hat: np.ndarray
+    d_dot_hat: np.ndarray
+    sigma: np.ndarray
+    u: np.ndarray
+
+    def arrays(self) -> dict[str, np.ndarray]:
+        """Return the series by name."""
+        return {name: getattr(self, name) for name in
+                ('t', 'pursuer', 'target', 'd', 'z', 'd_hat', 'd_dot_hat', 'sigma', 'u')}
+
+
+def _range(a: UnicycleState, b: UnicycleState) -> float:
+    return math.hypot(a.x - b.x, a.y - b.y)
+
+
+def simulate(scenario: Scenario) -> SimResult:
+    """Run the closed loop for ``scenario.duration`` seconds and return its series."""
+    law = scenario.law
+    p_limits = scenario.pursuer_limits
+    t_limits = scenario.target_limits
+    estimator = make_estimator(scenario.estimator, **dict(scenario.estimator_settings))
+    model = make_target_model(scenario.target_model, t_limits, seed=scenario.target_seed,
+                              **dict(scenario.target_settings))
+    sensor = RangeSensor(scenario.sensor, seed=scenario.sensor_seed)
+    s = scenario.pursuer_start
+    pursuer = UnicycleState(s.x, s.y, s.theta, law.speed)
+    target = scenario.target_start
+
+    sensor_period = 1.0 / scenario.sensor.rate_hz
+    control_period = None if scenario.control_rate_hz is None else 1.0 / scenario.control_rate_hz
+    k_sensor = k_control = 0
+    rows: list[tuple] = []
+    u = 0.0
+    sigma = d_hat = d_dot_hat = math.nan
+    t = 0.0
+    while t <= scenario.duration + _TIME_TOL:
+        t_sensor = k_sensor * sensor_period
+        t_control = math.inf if control_period is None else k_control * control_period
+        d = _range(pursuer, target)
+        z = math.nan
+        accepted = False
+        if t_sensor <= t + _TIME_TOL:
+            k_sensor += 1
+            reading = sensor.measure(d)
+            if reading is not None and math.isfinite(reading):
+                z = reading
+                estimator.update(t, reading)
+                accepted = True
+        control_due = accepted if control_period is None else t_control <= t + _TIME_TOL
+        if control_period is not None and control_due:
+            k_control += 1
+        if control_due and estimator.initialized:
+            est = estimator.predict(t)
+            d_hat, d_dot_hat = est.d, est.d_dot
+            sigma, u = law.command(d_hat, d_dot_hat)
+        speed_cmd, turn_cmd = model.command(t, target, pursuer)
+        rows.append((t, pursuer.x, pursuer.y, pursuer.theta, pursuer.v,
+                     target.x, target.y, target.theta, target.v,
+                     d, z, d_hat, d_dot_hat, sigma, u))
+        t_next = min(k_sensor * sensor_period,
+                     math.inf if control_period is None else k_control * control_period)
+        dt = t_next - t
+        pursuer = step(pursuer, law.speed, u, dt, p_limits)
+        target = step(target, speed_cmd, turn_cmd, dt, t_limits)
+        t = t_next
+
+    data = np.array(rows, dtype=float)
+    return SimResult(scenario=scenario, t=data[:, 0], pursuer=data[:, 1:5],
+                     target=data[:, 5:9], d=data[:, 9], z=data[:, 10], d_hat=data[:, 11],
+                     d_dot_hat=data[:, 12], sigma=data[:, 13], u=data[:, 14])

@@ -1,0 +1,153 @@
+"""
+The parameters of every node, declared once: name, default, unit, range, meaning.
+
+The nodes declare their ROS parameters from these tables (with descriptors and
+ranges), and the offline tools read the same params YAML files through
+:func:`resolve`, so a setting means the same thing live and offline.
+Dotted names are nested keys in YAML (``kalman.process_noise``).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+import math
+from typing import Any, Iterable, Mapping
+
+__all__ = ['PLANT_PARAMS', 'PURSUER_PARAMS', 'ParamSpec', 'TARGET_SIM_PARAMS', 'flatten',
+           'resolve']
+
+Value = bool | int | float | str
+
+
+@dataclass(frozen=True)
+class ParamSpec:
+    """One parameter: its default fixes its type; numbers may carry a closed range."""
+
+    name: str
+    default: Value
+    description: str
+    unit: str = ''
+    low: float | None = None
+    high: float | None = None
+    choices: tuple[str, ...] = ()
+
+    def check(self, value: Any) -> Value:
+        """
+        Return ``value`` converted to this parameter's type.
+
+        :raises ValueError: with a one-line reason if it is of the wrong type,
+            not finite, out of range or not one of the choices.
+        """
+        kind = type(self.default)
+        if kind is float and isinstance(value, int) and not isinstance(value, bool):
+            value = float(value)
+        if type(value) is not kind:
+            raise ValueError(f'{self.name} must be {kind.__name__}, got {value!r}')
+        if kind is float and not math.isfinite(value):
+            raise ValueError(f'{self.name} must be finite, got {value!r}')
+        if self.low is not None and value < self.low:
+            raise ValueError(f'{self.name} must be >= {self.low} {self.unit}, got {value!r}')
+        if self.high is not None and value > self.high:
+            raise ValueError(f'{self.name} must be <= {self.high} {self.unit}, got {value!r}')
+        if self.choices and value not in self.choices:
+            raise ValueError(
+                f'{self.name} must be one of {", ".join(self.choices)}, got {value!r}')
+        return value
+
+
+_P = ParamSpec
+_POS = 1e-6  # smallest accepted value of quantities that must be > 0
+
+PURSUER_PARAMS: tuple[ParamSpec, ...] = (
+    _P('d0', 2.0, 'desired range to the target', 'm', _POS, 1e4),
+    _P('speed', 0.5, 'constant forward speed vmax_2', 'm/s', _POS, 100.0),
+    _P('max_turn_rate', 1.0, 'turn-rate magnitude umax_2 of the sign law', 'rad/s', _POS, 100.0),
+    _P('gamma', 0.3, 'slope of chi inside the band', '1/s', _POS, 100.0),
+    _P('delta', 0.83, 'half-width of the linear band of chi', 'm', _POS, 1e4),
+    _P('boundary_layer', 0.0, 'phi of sat(sigma/phi); 0 keeps the pure sign law', 'm/s',
+       0.0, 100.0),
+    _P('estimator', 'kalman_cv', 'range-rate estimator',
+       choices=('finite_difference', 'kalman_cv', 'levant')),
+    _P('kalman.process_noise', 1.0, 'kalman_cv: range-acceleration spectral density', 'm^2/s^3',
+       _POS, 1e4),
+    _P('kalman.measurement_std', 0.01, 'kalman_cv: range noise standard deviation', 'm',
+       _POS, 100.0),
+    _P('levant.lipschitz', 2.0, "levant: bound on |d''|", 'm/s^2', _POS, 1e4),
+    _P('control_rate', 0.0, 'fixed control rate; 0 sends one command per accepted range', 'Hz',
+       0.0, 1e4),
+    _P('target.max_speed', 0.15, 'known bound vmax_1 of the target speed', 'm/s', 0.0, 100.0),
+    _P('target.max_turn_rate', 0.5, 'known bound umax_1 of the target turn rate', 'rad/s',
+       0.0, 100.0),
+    _P('target.max_accel', 0.0, 'known bound amax_1 of the target acceleration', 'm/s^2',
+       0.0, 1e4),
+)
+
+TARGET_SIM_PARAMS: tuple[ParamSpec, ...] = (
+    _P('model', 'stationary', 'target motion model',
+       choices=('stationary', 'straight', 'constant_turn', 'sinusoidal', 'random', 'evasive')),
+    _P('max_speed', 0.15, 'target speed bound vmax_1', 'm/s', 0.0, 100.0),
+    _P('max_turn_rate', 0.5, 'target turn-rate bound umax_1', 'rad/s', 0.0, 100.0),
+    _P('max_accel', 0.0, 'target acceleration bound amax_1; 0 keeps the initial speed', 'm/s^2',
+       0.0, 1e4),
+    _P('initial_x', -12.0, 'initial x', 'm', -1e6, 1e6),
+    _P('initial_y', 0.0, 'initial y', 'm', -1e6, 1e6),
+    _P('initial_theta', math.pi, 'initial heading', 'rad', -2 * math.pi, 2 * math.pi),
+    _P('initial_speed', 0.0, 'initial speed (clipped to max_speed)', 'm/s', 0.0, 100.0),
+    _P('seed', 1, 'seed of the random model', '', 0, 2 ** 31 - 1),
+    _P('straight.speed_fraction', 1.0, 'straight: speed as a fraction of vmax_1', '', 0.0, 1.0),
+    _P('constant_turn.turn_fraction', 1.0, 'constant_turn: turn rate / umax_1', '', -1.0, 1.0),
+    _P('sinusoidal.period', 30.0, 'sinusoidal: period of the turn rate', 's', _POS, 1e6),
+    _P('sinusoidal.amplitude_fraction', 1.0, 'sinusoidal: amplitude / umax_1', '', 0.0, 1.0),
+    _P('sinusoidal.phase', 0.0, 'sinusoidal: phase', 'rad', -2 * math.pi, 2 * math.pi),
+    _P('random.min_hold', 2.0, 'random: shortest hold of a command', 's', _POS, 1e6),
+    _P('random.max_hold', 10.0, 'random: longest hold of a command', 's', _POS, 1e6),
+    _P('random.min_speed_fraction', 0.0, 'random: lowest speed / vmax_1', '', 0.0, 1.0),
+    _P('evasive.gain', 5.0, 'evasive: heading-error gain', '1/s', _POS, 1e4),
+)
+
+PLANT_PARAMS: tuple[ParamSpec, ...] = (
+    _P('initial_x', 0.0, 'pursuer initial x', 'm', -1e6, 1e6),
+    _P('initial_y', 0.0, 'pursuer initial y', 'm', -1e6, 1e6),
+    _P('initial_theta', 0.0, 'pursuer initial heading', 'rad', -2 * math.pi, 2 * math.pi),
+    _P('max_speed', 0.5, 'pursuer speed bound; commands are saturated to it', 'm/s', 0.0, 100.0),
+    _P('max_turn_rate', 1.0, 'pursuer turn-rate bound; commands are saturated', 'rad/s',
+       0.0, 100.0),
+    _P('duration', 150.0, 'simulated run length; 0 runs until stopped', 's', 0.0, 1e7),
+    _P('seed', 0, 'seed of the sensor model', '', 0, 2 ** 31 - 1),
+    _P('sensor.rate', 50.0, 'range sample rate', 'Hz', _POS, 1e4),
+    _P('sensor.noise_std', 0.0, 'Gaussian range noise sigma', 'm', 0.0, 100.0),
+    _P('sensor.dropout_probability', 0.0, 'chance a sample is not sent', '', 0.0, 1.0),
+    _P('sensor.outlier_probability', 0.0, 'chance a sample is an outlier', '', 0.0, 1.0),
+    _P('sensor.outlier_size', 0.0, 'size of an outlier', 'm', 0.0, 1e4),
+    _P('sensor.invalid_probability', 0.0, 'chance a sample is NaN', '', 0.0, 1.0),
+    _P('sensor.min_range', 0.05, 'smallest reportable range (below: -Inf)', 'm', 0.0, 1e4),
+    _P('sensor.max_range', 100.0, 'largest reportable range (beyond: +Inf)', 'm', _POS, 1e6),
+)
+
+
+def flatten(tree: Mapping[str, Any], prefix: str = '') -> dict[str, Any]:
+    """Flatten nested YAML mappings to dotted parameter names."""
+    flat: dict[str, Any] = {}
+    for key, value in tree.items():
+        name = f'{prefix}{key}'
+        if isinstance(value, Mapping):
+            flat.update(flatten(value, name + '.'))
+        else:
+            flat[name] = value
+    return flat
+
+
+def resolve(specs: Iterable[ParamSpec], overrides: Mapping[str, Any]) -> dict[str, Value]:
+    """
+    Return every parameter's value: its default, replaced by a checked override.
+
+    :raises ValueError: on an unknown name or a value :meth:`ParamSpec.check` refuses.
+    """
+    table = {spec.name: spec for spec in specs}
+    unknown = sorted(set(overrides) - set(table))
+    if unknown:
+        raise ValueError(f'unknown parameter(s): {", ".join(unknown)}')
+    values = {name: spec.default for name, spec in table.items()}
+    for name, value in overrides.items():
+        values[name] = table[name].check(value)
+    return values

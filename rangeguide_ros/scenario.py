@@ -1,0 +1,167 @@
+"""
+Build core objects from node parameters, and a whole :class:`Scenario` from a params file.
+
+The nodes call the same builders with their live parameter values, so an
+offline run of a params file and a live run of it configure the law, the
+estimator, the target and the sensor identically.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any, Mapping
+
+import yaml
+
+from .core.estimators import make_estimator, RangeRateEstimator
+from .core.kinematics import UnicycleLimits, UnicycleState
+from .core.law import GuidanceLaw
+from .core.sensor import RangeSensorConfig
+from .core.simulator import Scenario
+from .core.targets import make_target_model, TargetModel
+from .param_spec import flatten, PLANT_PARAMS, PURSUER_PARAMS, resolve, TARGET_SIM_PARAMS
+
+__all__ = [
+    'NODE_SPECS', 'ParamsFileError', 'estimator_from_params', 'estimator_settings',
+    'law_from_params', 'load_params_file', 'scenario_from_file', 'scenario_from_params',
+    'sensor_from_params', 'target_limits_from_params', 'target_model_from_params',
+    'target_settings', 'target_start_from_params',
+]
+
+NODE_SPECS = {'pursuer': PURSUER_PARAMS, 'target_sim': TARGET_SIM_PARAMS, 'plant': PLANT_PARAMS}
+
+
+class ParamsFileError(ValueError):
+    """A params file that cannot be used; the message is one line for the user."""
+
+
+def law_from_params(p: Mapping[str, Any]) -> GuidanceLaw:
+    """Return the guidance law of resolved pursuer parameters."""
+    return GuidanceLaw(d0=p['d0'], speed=p['speed'], max_turn_rate=p['max_turn_rate'],
+                       gamma=p['gamma'], delta=p['delta'], boundary_layer=p['boundary_layer'])
+
+
+def estimator_settings(p: Mapping[str, Any]) -> dict[str, float]:
+    """Return the keyword settings of the chosen estimator from pursuer parameters."""
+    name = p['estimator']
+    if name == 'kalman_cv':
+        return {'process_noise': p['kalman.process_noise'],
+                'measurement_std': p['kalman.measurement_std']}
+    if name == 'levant':
+        return {'lipschitz': p['levant.lipschitz']}
+    return {}
+
+
+def estimator_from_params(p: Mapping[str, Any]) -> RangeRateEstimator:
+    """Return a fresh estimator configured by pursuer parameters."""
+    return make_estimator(p['estimator'], **estimator_settings(p))
+
+
+def target_limits_from_params(p: Mapping[str, Any]) -> UnicycleLimits:
+    """Return the target's bounds from target_sim parameters."""
+    return UnicycleLimits(p['max_speed'], p['max_turn_rate'], p['max_accel'])
+
+
+def target_start_from_params(p: Mapping[str, Any]) -> UnicycleState:
+    """Return the target's initial state from target_sim parameters."""
+    return UnicycleState(p['initial_x'], p['initial_y'], p['initial_theta'],
+                         min(p['initial_speed'], p['max_speed']))
+
+
+def target_settings(p: Mapping[str, Any]) -> dict[str, Any]:
+    """Return the keyword settings of the chosen target model from target_sim parameters."""
+    prefix = p['model'] + '.'
+    return {name[len(prefix):]: value for name, value in p.items() if name.startswith(prefix)}
+
+
+def target_model_from_params(p: Mapping[str, Any]) -> TargetModel:
+    """Return a fresh target model configured by target_sim parameters."""
+    return make_target_model(p['model'], target_limits_from_params(p), seed=p['seed'],
+                             **target_settings(p))
+
+
+def sensor_from_params(p: Mapping[str, Any]) -> RangeSensorConfig:
+    """Return the range sensor settings from plant parameters."""
+    return RangeSensorConfig(
+        rate_hz=p['sensor.rate'], noise_std=p['sensor.noise_std'],
+        dropout_probability=p['sensor.dropout_probability'],
+        outlier_probability=p['sensor.outlier_probability'],
+        outlier_size=p['sensor.outlier_size'],
+        invalid_probability=p['sensor.invalid_probability'],
+        min_range=p['sensor.min_range'], max_range=p['sensor.max_range'])
+
+
+def load_params_file(path: str | Path) -> dict[str, dict[str, Any]]:
+    """
+    Read a ROS 2 params file and return each node's resolved parameters.
+
+    Sections are matched by node name (``pursuer``, ``/pursuer``, ``/**/pursuer``);
+    a ``/**`` section applies to every node. Missing sections take the defaults.
+
+    :raises ParamsFileError: one line naming the file and the problem.
+    """
+    path = Path(path)
+    try:
+        tree = yaml.safe_load(path.read_text(encoding='utf-8'))
+    except OSError as err:
+        raise ParamsFileError(f'{path}: cannot read: {err.strerror or err}') from err
+    except yaml.YAMLError as err:
+        mark = getattr(err, 'problem_mark', None)
+        where = f' at line {mark.line + 1}' if mark is not None else ''
+        raise ParamsFileError(f'{path}: not valid YAML{where}') from err
+    if not isinstance(tree, Mapping):
+        raise ParamsFileError(f'{path}: expected a mapping of node names to ros__parameters')
+    sections: dict[str, dict[str, Any]] = {}
+    for key, body in tree.items():
+        node = str(key).rsplit('/', 1)[-1]
+        if not isinstance(body, Mapping) or not isinstance(body.get('ros__parameters'), Mapping):
+            raise ParamsFileError(f'{path}: section {key!r} has no ros__parameters mapping')
+        sections.setdefault(node, {}).update(flatten(body['ros__parameters']))
+    common = sections.pop('**', {})
+    result: dict[str, dict[str, Any]] = {}
+    for node, specs in NODE_SPECS.items():
+        names = {spec.name for spec in specs}
+        merged = {k: v for k, v in common.items() if k in names}
+        merged.update(sections.get(node, {}))
+        try:
+            result[node] = resolve(specs, merged)
+        except ValueError as err:
+            raise ParamsFileError(f'{path}: {node}: {err}') from err
+    return result
+
+
+def scenario_from_params(params: Mapping[str, Mapping[str, Any]]) -> Scenario:
+    """Return the offline :class:`Scenario` that the node trio runs for these parameters."""
+    pursuer, target, plant = params['pursuer'], params['target_sim'], params['plant']
+    rate = pursuer['control_rate']
+    duration = plant['duration'] if plant['duration'] > 0.0 else 150.0
+    return Scenario(
+        law=law_from_params(pursuer),
+        pursuer_start=UnicycleState(plant['initial_x'], plant['initial_y'],
+                                    plant['initial_theta']),
+        target_start=target_start_from_params(target),
+        target_limits=target_limits_from_params(target),
+        target_model=target['model'],
+        target_settings=target_settings(target),
+        estimator=pursuer['estimator'],
+        estimator_settings=estimator_settings(pursuer),
+        sensor=sensor_from_params(plant),
+        control_rate_hz=rate if rate > 0.0 else None,
+        duration=duration,
+        sensor_seed=plant['seed'],
+        target_seed=target['seed'],
+        pursuer_bounds=UnicycleLimits(plant['max_speed'], plant['max_turn_rate']),
+    )
+
+
+def scenario_from_file(path: str | Path) -> Scenario:
+    """
+    Read a params file and return its offline scenario.
+
+    :raises ParamsFileError: for an unusable file or settings the core refuses.
+    """
+    params = load_params_file(path)
+    try:
+        return scenario_from_params(params)
+    except ValueError as err:
+        raise ParamsFileError(f'{path}: {err}') from err

@@ -1,0 +1,1 @@
+"""Command-line tools: pure functions with thin ``main`` wrappers."""

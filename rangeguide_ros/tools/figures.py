@@ -1,0 +1,76 @@
+"""
+Figures like the paper's Fig. 1-3, from plain arrays (simulations or bags).
+
+Headless (matplotlib's Agg backend); nothing here needs a display or ROS.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use('Agg')
+import matplotlib.pyplot as plt  # noqa: E402  (backend must be chosen first)
+import numpy as np  # noqa: E402
+
+__all__ = ['plot_run']
+
+
+def plot_run(path: str | Path, *, title: str, t: np.ndarray, pursuer_xy: np.ndarray,
+             target_xy: np.ndarray, d: np.ndarray, d0: float, band: float,
+             u: np.ndarray | None = None, d_hat: np.ndarray | None = None,
+             t_estimate: np.ndarray | None = None) -> Path:
+    """
+    Write one PNG with the trajectories, the range, and (if given) u and the estimate.
+
+    :param path: output file (.png); parent directories are created.
+    :param title: figure title.
+    :param t: times [s] of ``d``, ``pursuer_xy``, ``target_xy``.
+    :param pursuer_xy: (N, 2) pursuer positions [m].
+    :param target_xy: (N, 2) target positions [m].
+    :param d: true range [m].
+    :param d0: desired range [m].
+    :param band: half-width of the band drawn around d0 [m].
+    :param u: turn-rate commands [rad/s] at ``t_estimate`` (or ``t``).
+    :param d_hat: estimated range [m] at ``t_estimate`` (or ``t``).
+    :param t_estimate: times of ``u`` and ``d_hat``, if they differ from ``t``.
+    :return: the path written.
+    """
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    t_est = t if t_estimate is None else t_estimate
+    panels = 2 + (u is not None) + (d_hat is not None)
+    fig, axes = plt.subplots(1, panels, figsize=(5.0 * panels, 4.6))
+    ax = axes[0]
+    ax.plot(target_xy[:, 0], target_xy[:, 1], 'r-', lw=1.2, label='target')
+    ax.plot(pursuer_xy[:, 0], pursuer_xy[:, 1], 'b-', lw=0.8, label='pursuer')
+    ax.plot(*pursuer_xy[0], 'bo', ms=5)
+    ax.plot(*target_xy[0], 'rs', ms=5)
+    ax.set(xlabel='x [m]', ylabel='y [m]', title='trajectories')
+    ax.set_aspect('equal', adjustable='datalim')
+    ax.legend(loc='best', fontsize=8)
+    ax = axes[1]
+    ax.plot(t, d, 'k-', lw=1.0, label='d')
+    ax.axhline(d0, color='g', ls='--', lw=1.0, label=f'd0 = {d0:g} m')
+    ax.axhspan(d0 - band, d0 + band, color='g', alpha=0.15, label=f'+-{band:g} m')
+    ax.set(xlabel='t [s]', ylabel='range [m]', title='range to target')
+    ax.legend(loc='best', fontsize=8)
+    k = 2
+    if u is not None:
+        ax = axes[k]
+        ax.step(t_est, u, where='post', lw=0.5)
+        ax.set(xlabel='t [s]', ylabel='u [rad/s]', title='turn-rate command')
+        k += 1
+    if d_hat is not None:
+        ax = axes[k]
+        ax.plot(t, d - d0, 'k-', lw=1.0, label='true d - d0')
+        ax.plot(t_est, d_hat - d0, 'm-', lw=0.6, label='estimated')
+        ax.set_ylim(-5 * band, 5 * band)
+        ax.set(xlabel='t [s]', ylabel='d - d0 [m]', title='estimate vs truth (zoomed)')
+        ax.legend(loc='best', fontsize=8)
+    fig.suptitle(title)
+    fig.tight_layout()
+    fig.savefig(path, dpi=90)
+    plt.close(fig)
+    return path

@@ -1,0 +1,89 @@
+"""Unicycle kinematics (1): exact arcs, saturation, acceleration limit."""
+
+import math
+
+import pytest
+
+from rangeguide_ros.core.kinematics import step, UnicycleLimits, UnicycleState, wrap_angle
+
+
+def _euler(state, v_cmd, u_cmd, dt, limits, n=200000):
+    """Independent reference: fine Euler integration of the saturated dynamics."""
+    x, y, th, v = state.x, state.y, state.theta, state.v
+    v_t = min(max(v_cmd, 0.0), limits.max_speed)
+    u = min(max(u_cmd, -limits.max_turn_rate), limits.max_turn_rate)
+    h = dt / n
+    for _ in range(n):
+        dv = v_t - v
+        if math.isinf(limits.max_accel):
+            v = v_t
+        else:
+            v += max(-limits.max_accel * h, min(limits.max_accel * h, dv))
+        x += h * v * math.cos(th)
+        y += h * v * math.sin(th)
+        th += h * u
+    return x, y, th, v
+
+
+def test_full_circle_returns_to_start_exactly():
+    limits = UnicycleLimits(0.5, 1.0)
+    s = UnicycleState(1.0, 2.0, 0.3, 0.5)
+    end = step(s, 0.5, 1.0, 2 * math.pi, limits)
+    assert (end.x, end.y) == (pytest.approx(1.0, abs=1e-12), pytest.approx(2.0, abs=1e-12))
+    assert end.theta == pytest.approx(0.3, abs=1e-12)
+
+
+def test_quarter_circle_geometry():
+    # radius v/u = 0.5 m, turning left from the origin heading +x: centre at (0, 0.5)
+    end = step(UnicycleState(0, 0, 0, 0.5), 0.5, 1.0, math.pi / 2, UnicycleLimits(0.5, 1.0))
+    assert (end.x, end.y, end.theta) == (pytest.approx(0.5), pytest.approx(0.5),
+                                         pytest.approx(math.pi / 2))
+
+
+def test_many_small_steps_equal_one_big_step():
+    limits = UnicycleLimits(0.5, 1.0)
+    s = UnicycleState(0, 0, 0, 0.5)
+    big = step(s, 0.5, -0.7, 3.0, limits)
+    small = s
+    for _ in range(300):
+        small = step(small, 0.5, -0.7, 0.01, limits)
+    assert small.x == pytest.approx(big.x, abs=1e-10)
+    assert small.y == pytest.approx(big.y, abs=1e-10)
+
+
+@pytest.mark.parametrize('v0,v_cmd,u', [(0.0, 1.0, 0.8), (1.0, 0.2, -0.5), (0.3, 0.9, 0.0)])
+def test_acceleration_ramp_matches_fine_euler(v0, v_cmd, u):
+    limits = UnicycleLimits(1.0, 1.0, 0.4)
+    s = UnicycleState(0.0, 0.0, 0.2, v0)
+    exact = step(s, v_cmd, u, 2.5, limits)
+    ref = _euler(s, v_cmd, u, 2.5, limits)
+    assert exact.x == pytest.approx(ref[0], abs=2e-5)
+    assert exact.y == pytest.approx(ref[1], abs=2e-5)
+    assert exact.v == pytest.approx(ref[3], abs=1e-9)
+
+
+def test_commands_are_saturated_to_bounds():
+    limits = UnicycleLimits(0.15, 0.5, 0.1)
+    s = UnicycleState(0, 0, 0, 0.0)
+    end = step(s, 5.0, 10.0, 1.0, limits)
+    assert end.v == pytest.approx(0.1)           # accel-limited
+    assert end.theta == pytest.approx(0.5)       # turn-limited
+    end = step(UnicycleState(0, 0, 0, 0.15), -3.0, -10.0, 10.0, limits)
+    assert end.v == 0.0                          # never negative
+    assert end.theta == pytest.approx(wrap_angle(-5.0))
+
+
+def test_zero_accel_holds_speed_and_rejects_negative_dt():
+    limits = UnicycleLimits(0.15, 0.5, 0.0)
+    end = step(UnicycleState(0, 0, 0, 0.15), 0.0, 0.0, 2.0, limits)
+    assert end.v == 0.15 and end.x == pytest.approx(0.3)
+    with pytest.raises(ValueError):
+        step(UnicycleState(0, 0, 0), 0.1, 0.0, -1.0, limits)
+
+
+@pytest.mark.parametrize('kwargs', [{'max_speed': -1, 'max_turn_rate': 1},
+                                    {'max_speed': 1, 'max_turn_rate': math.nan},
+                                    {'max_speed': 1, 'max_turn_rate': 1, 'max_accel': -0.1}])
+def test_limits_refuse_bad_bounds(kwargs):
+    with pytest.raises(ValueError):
+        UnicycleLimits(**kwargs)

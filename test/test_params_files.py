@@ -1,0 +1,64 @@
+"""Params files: the shipped ones load; broken ones give a one-line reason."""
+
+import pytest
+
+from rangeguide_ros.param_spec import flatten, PURSUER_PARAMS, resolve
+from rangeguide_ros.scenario import load_params_file, ParamsFileError, scenario_from_file
+
+
+@pytest.mark.parametrize('name', ['paper_steady', 'paper_steady_fast', 'paper_maneuver',
+                                  'noisy_uwb'])
+def test_shipped_files_load(config_dir, name):
+    params = load_params_file(config_dir / f'{name}.yaml')
+    assert set(params) == {'pursuer', 'target_sim', 'plant'}
+    sc = scenario_from_file(config_dir / f'{name}.yaml')
+    assert sc.law.d0 == 2.0 and sc.law.speed == 0.5 and sc.law.max_turn_rate == 1.0
+    assert sc.target_start.x == -12.0 and sc.pursuer_start.theta == 0.0
+
+
+def test_noisy_uwb_is_what_it_says(config_dir):
+    sc = scenario_from_file(config_dir / 'noisy_uwb.yaml')
+    assert sc.sensor.noise_std == 0.05 and sc.sensor.rate_hz == 20.0
+    assert sc.estimator_settings['measurement_std'] == 0.05
+
+
+@pytest.mark.parametrize('text,match', [
+    ('', 'expected a mapping'),
+    ('pursuer: [1, 2', 'not valid YAML at line'),
+    ('pursuer: {gamma: 1.0}', 'no ros__parameters'),
+    ('pursuer: {ros__parameters: {gamma: -0.3}}', 'gamma must be >='),
+    ('pursuer: {ros__parameters: {gamma: .nan}}', 'gamma must be finite'),
+    ('pursuer: {ros__parameters: {gamma: fast}}', 'gamma must be float'),
+    ('pursuer: {ros__parameters: {gama: 0.3}}', 'unknown parameter.*gama'),
+    ('pursuer: {ros__parameters: {estimator: magic}}', 'estimator must be one of'),
+    ('plant: {ros__parameters: {seed: 1.5}}', 'seed must be int'),
+])
+def test_bad_files_are_refused_with_reason(tmp_path, text, match):
+    path = tmp_path / 'bad.yaml'
+    path.write_text(text)
+    with pytest.raises(ParamsFileError, match=match) as info:
+        load_params_file(path)
+    assert '\n' not in str(info.value) and str(path) in str(info.value)
+
+
+def test_missing_file(tmp_path):
+    with pytest.raises(ParamsFileError, match='cannot read'):
+        load_params_file(tmp_path / 'nope.yaml')
+
+
+def test_wildcard_section_and_namespaced_keys(tmp_path):
+    path = tmp_path / 'p.yaml'
+    path.write_text('/**:\n  ros__parameters:\n    seed: 4\n'
+                    '/robot1/pursuer:\n  ros__parameters:\n    d0: 3.0\n    kalman:\n'
+                    '      process_noise: 0.2\n')
+    params = load_params_file(path)
+    assert params['plant']['seed'] == 4 and params['target_sim']['seed'] == 4
+    assert params['pursuer']['d0'] == 3.0 and params['pursuer']['kalman.process_noise'] == 0.2
+
+
+def test_resolve_and_flatten():
+    assert flatten({'a': {'b': 1, 'c': {'d': 2}}}) == {'a.b': 1, 'a.c.d': 2}
+    values = resolve(PURSUER_PARAMS, {'gamma': 1})
+    assert values['gamma'] == 1.0 and isinstance(values['gamma'], float)
+    with pytest.raises(ValueError, match='must be bool|must be float'):
+        resolve(PURSUER_PARAMS, {'gamma': True})

@@ -1,0 +1,51 @@
+"""Range sensor model: noise, dropouts, outliers, REP 117 out-of-range values."""
+
+import math
+
+import numpy as np
+import pytest
+
+from rangeguide_ros.core.sensor import RangeSensor, RangeSensorConfig
+
+
+def test_ideal_sensor_returns_truth():
+    s = RangeSensor(RangeSensorConfig())
+    assert s.measure(3.25) == 3.25
+
+
+def test_rep117_out_of_range_values():
+    s = RangeSensor(RangeSensorConfig(min_range=0.5, max_range=10.0))
+    assert s.measure(0.2) == -math.inf
+    assert s.measure(12.0) == math.inf
+    bad = RangeSensor(RangeSensorConfig(invalid_probability=1.0))
+    assert math.isnan(bad.measure(3.0))
+
+
+def test_noise_dropout_and_outlier_statistics():
+    cfg = RangeSensorConfig(noise_std=0.05, dropout_probability=0.3,
+                            outlier_probability=0.05, outlier_size=5.0)
+    s = RangeSensor(cfg, seed=7)
+    readings = [s.measure(20.0) for _ in range(20000)]
+    kept = np.array([r for r in readings if r is not None])
+    assert abs(1 - kept.size / 20000 - 0.3) < 0.015
+    outliers = np.abs(kept - 20.0) > 1.0
+    assert abs(outliers.mean() - 0.05) < 0.01
+    assert np.all(np.abs(np.abs(kept[outliers] - 20.0) - 5.0) < 0.5)
+    assert np.std(kept[~outliers]) == pytest.approx(0.05, rel=0.05)
+    assert cfg.variance == pytest.approx(0.0025)
+
+
+def test_same_seed_same_readings():
+    cfg = RangeSensorConfig(noise_std=0.1, dropout_probability=0.2)
+    a, b, c = RangeSensor(cfg, seed=3), RangeSensor(cfg, seed=3), RangeSensor(cfg, seed=4)
+    ra = [a.measure(5.0) for _ in range(200)]
+    assert ra == [b.measure(5.0) for _ in range(200)]
+    assert ra != [c.measure(5.0) for _ in range(200)]
+
+
+@pytest.mark.parametrize('kwargs', [{'rate_hz': 0.0}, {'noise_std': -0.1},
+                                    {'dropout_probability': 1.5},
+                                    {'min_range': 5.0, 'max_range': 1.0}])
+def test_config_refuses_bad_settings(kwargs):
+    with pytest.raises(ValueError):
+        RangeSensorConfig(**kwargs)

@@ -1,0 +1,115 @@
+"""Closed-loop simulator: bounds over many seeds and models, determinism, control rate."""
+
+import dataclasses
+import math
+
+import numpy as np
+import pytest
+
+from rangeguide_ros.core.estimators import make_estimator
+from rangeguide_ros.core.kinematics import UnicycleLimits, UnicycleState
+from rangeguide_ros.core.law import GuidanceLaw
+from rangeguide_ros.core.metrics import compute_metrics, settle_time
+from rangeguide_ros.core.sensor import RangeSensorConfig
+from rangeguide_ros.core.simulator import Scenario, simulate
+from rangeguide_ros.core.targets import TARGET_MODELS
+
+LAW = GuidanceLaw(d0=2.0, speed=0.5, max_turn_rate=1.0, gamma=0.3, delta=0.83)
+TARGET = UnicycleLimits(0.15, 0.5, 0.05)
+
+
+def scenario(**kw):
+    base = {'law': LAW, 'pursuer_start': UnicycleState(0, 0, 0),
+            'target_start': UnicycleState(-6, 0, math.pi, 0.1), 'target_limits': TARGET,
+            'target_model': 'random', 'duration': 30.0,
+            'sensor': RangeSensorConfig(rate_hz=20.0, noise_std=0.05, dropout_probability=0.1,
+                                        outlier_probability=0.02, outlier_size=3.0)}
+    base.update(kw)
+    return Scenario(**base)
+
+
+def _check_bounds(xytv, dt, limits):
+    step = np.hypot(np.diff(xytv[:, 0]), np.diff(xytv[:, 1]))
+    turn = np.abs((np.diff(xytv[:, 2]) + math.pi) % (2 * math.pi) - math.pi)
+    assert np.all(step <= limits.max_speed * dt + 1e-12)
+    assert np.all(turn <= limits.max_turn_rate * dt + 1e-12)
+    assert np.all((xytv[:, 3] >= 0) & (xytv[:, 3] <= limits.max_speed))
+    assert np.all(np.abs(np.diff(xytv[:, 3])) <= limits.max_accel * dt + 1e-12)
+
+
+@pytest.mark.parametrize('model', sorted(TARGET_MODELS))
+@pytest.mark.parametrize('seed', range(4))
+def test_neither_robot_exceeds_its_bounds(model, seed):
+    r = simulate(scenario(target_model=model, sensor_seed=seed, target_seed=seed + 100,
+                          estimator=['kalman_cv', 'levant', 'finite_difference'][seed % 3]))
+    dt = np.diff(r.t)
+    assert np.all(dt > 0)
+    _check_bounds(r.target, dt, TARGET)
+    _check_bounds(r.pursuer, dt, UnicycleLimits(0.5, 1.0, 0.0))
+    assert np.all(np.abs(r.u) <= 1.0) and np.all(np.isfinite(r.u))
+
+
+def test_same_seed_same_arrays_bit_for_bit():
+    a, b = simulate(scenario(sensor_seed=9)), simulate(scenario(sensor_seed=9))
+    for name, arr in a.arrays().items():
+        assert np.array_equal(arr, b.arrays()[name], equal_nan=True), name
+    c = simulate(scenario(sensor_seed=10))
+    assert not np.array_equal(a.u, c.u)
+
+
+def test_commands_are_a_function_of_the_readings_alone():
+    # Feeding only the recorded readings through a fresh estimator and law gives back
+    # every command: the controller used nothing else (no position, no truth).
+    r = simulate(scenario())
+    est = make_estimator(r.scenario.estimator)
+    u = 0.0
+    replayed = []
+    for t, z in zip(r.t, r.z):
+        if np.isfinite(z):
+            e = est.update(t, z)
+            u = LAW.command(e.d, e.d_dot)[1]
+        replayed.append(u)
+    assert np.array_equal(np.array(replayed), r.u)
+    assert np.isfinite(r.z).mean() > 0.8
+
+
+def test_fixed_control_rate_above_sensor_rate():
+    r = simulate(scenario(control_rate_hz=100.0, sensor=RangeSensorConfig(rate_hz=20.0)))
+    assert np.allclose(np.diff(r.t), 0.01)
+    samples = np.isfinite(r.z)
+    assert samples.sum() == pytest.approx(r.t.size / 5, abs=2)
+    # between samples the estimator predicts: d_hat moves although no reading arrived
+    gaps = ~samples[1:]
+    assert np.any(np.diff(r.d_hat)[gaps] != 0)
+
+
+def test_rates_that_are_not_multiples_merge_cleanly():
+    r = simulate(scenario(control_rate_hz=50.0, sensor=RangeSensorConfig(rate_hz=20.0),
+                          duration=1.0))
+    assert r.t.size == 51 + 21 - 11   # 0.1 s grid shared by both
+    assert np.all(np.diff(r.t) > 1e-6)
+
+
+def test_metrics():
+    t = np.linspace(0, 10, 101)
+    err = np.where(t < 4.0, 1.0, 0.01)
+    assert settle_time(t, err, 0.05) == pytest.approx(4.0)
+    assert settle_time(t, err + 1, 0.05) == math.inf
+    d = 2.0 + err
+    xy = np.c_[2 * np.cos(0.25 * t), 2 * np.sin(0.25 * t)]
+    u = np.array([1.0, -1.0] * 50 + [1.0])
+    m = compute_metrics(t, d, 2.0, xy, np.zeros_like(xy), u, window=5.0)
+    assert m.settle_time == pytest.approx(4.0)
+    assert m.psi_dot_final == pytest.approx(0.25)
+    assert m.switches == 100 and m.total_variation == pytest.approx(200.0)
+    assert m.steady_rms == pytest.approx(0.01) and m.steady_max == pytest.approx(0.01)
+    assert set(m.as_dict()) >= {'settle_time', 'steady_rms', 'switches'}
+
+
+def test_scenario_refuses_bad_values():
+    with pytest.raises(ValueError):
+        scenario(duration=0.0)
+    with pytest.raises(ValueError):
+        scenario(control_rate_hz=-5.0)
+    with pytest.raises(ValueError, match='unknown estimator'):
+        simulate(dataclasses.replace(scenario(), estimator='nope'))
