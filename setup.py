@@ -7,6 +7,10 @@ from setuptools import find_packages, setup
 PACKAGE = 'rangeguide_ros'
 
 EXECUTABLES = {
+    'pursuer': 'rangeguide_ros.nodes.pursuer:main',
+    'target_sim': 'rangeguide_ros.nodes.target_sim:main',
+    'plant': 'rangeguide_ros.nodes.plant:main',
+    'trio': 'rangeguide_ros.nodes.trio:main',
     'simulate': 'rangeguide_ros.tools.simulate:main',
 }
 

@@ -75,6 +75,10 @@ PURSUER_PARAMS: tuple[ParamSpec, ...] = (
     _P('levant.lipschitz', 2.0, "levant: bound on |d''|", 'm/s^2', _POS, 1e4),
     _P('control_rate', 0.0, 'fixed control rate; 0 sends one command per accepted range', 'Hz',
        0.0, 1e4),
+    _P('cmd_vel_stamped', False, 'publish cmd_vel as TwistStamped (diff_drive_controller)'),
+    _P('range_qos', 'sensor_data', 'QoS of the range subscription',
+       choices=('sensor_data', 'reliable')),
+    _P('frame_id', 'base_link', 'frame of the published command and estimate'),
     _P('target.max_speed', 0.15, 'known bound vmax_1 of the target speed', 'm/s', 0.0, 100.0),
     _P('target.max_turn_rate', 0.5, 'known bound umax_1 of the target turn rate', 'rad/s',
        0.0, 100.0),
@@ -103,6 +107,9 @@ TARGET_SIM_PARAMS: tuple[ParamSpec, ...] = (
     _P('random.max_hold', 10.0, 'random: longest hold of a command', 's', _POS, 1e6),
     _P('random.min_speed_fraction', 0.0, 'random: lowest speed / vmax_1', '', 0.0, 1.0),
     _P('evasive.gain', 5.0, 'evasive: heading-error gain', '1/s', _POS, 1e4),
+    _P('publish_rate', 50.0, 'odometry rate in real-time mode', 'Hz', _POS, 1e4),
+    _P('lockstep', True, 'with use_sim_time: step when the plant publishes pursuer/odom'),
+    _P('frame_id', 'odom', 'world frame of the odometry'),
 )
 
 PLANT_PARAMS: tuple[ParamSpec, ...] = (
@@ -122,6 +129,13 @@ PLANT_PARAMS: tuple[ParamSpec, ...] = (
     _P('sensor.invalid_probability', 0.0, 'chance a sample is NaN', '', 0.0, 1.0),
     _P('sensor.min_range', 0.05, 'smallest reportable range (below: -Inf)', 'm', 0.0, 1e4),
     _P('sensor.max_range', 100.0, 'largest reportable range (beyond: +Inf)', 'm', _POS, 1e6),
+    _P('sensor.field_of_view', 6.283185307179586, 'Range.field_of_view', 'rad', 0.0, 6.3),
+    _P('lockstep', True, 'with use_sim_time: be the clock master and step in lockstep'),
+    _P('cmd_vel_stamped', False, 'expect cmd_vel as TwistStamped'),
+    _P('range_qos', 'sensor_data', 'QoS of the range publisher',
+       choices=('sensor_data', 'reliable')),
+    _P('frame_id', 'odom', 'world frame of the odometry'),
+    _P('sensor_frame_id', 'range_sensor', 'frame_id of the range messages'),
 )
 
 

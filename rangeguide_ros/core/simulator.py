@@ -17,6 +17,7 @@ from typing import Any, Mapping
 
 import numpy as np
 
+from .controller import GuidanceController
 from .estimators import make_estimator
 from .kinematics import step, UnicycleLimits, UnicycleState
 from .law import GuidanceLaw
@@ -126,33 +127,28 @@ def simulate(scenario: Scenario) -> SimResult:
     pursuer = UnicycleState(s.x, s.y, s.theta, law.speed)
     target = scenario.target_start
 
+    controller = GuidanceController(law, estimator)
     sensor_period = 1.0 / scenario.sensor.rate_hz
     control_period = None if scenario.control_rate_hz is None else 1.0 / scenario.control_rate_hz
     k_sensor = k_control = 0
     rows: list[tuple] = []
-    u = 0.0
-    sigma = d_hat = d_dot_hat = math.nan
     t = 0.0
     while t <= scenario.duration + _TIME_TOL:
-        t_sensor = k_sensor * sensor_period
         t_control = math.inf if control_period is None else k_control * control_period
         d = _range(pursuer, target)
         z = math.nan
-        accepted = False
-        if t_sensor <= t + _TIME_TOL:
+        if k_sensor * sensor_period <= t + _TIME_TOL:
             k_sensor += 1
             reading = sensor.measure(d)
-            if reading is not None and math.isfinite(reading):
-                z = reading
-                estimator.update(t, reading)
-                accepted = True
-        control_due = accepted if control_period is None else t_control <= t + _TIME_TOL
-        if control_period is not None and control_due:
+            if reading is not None:
+                if controller.on_range(t, reading).accepted:
+                    z = reading
+        if control_period is not None and t_control <= t + _TIME_TOL:
             k_control += 1
-        if control_due and estimator.initialized:
-            est = estimator.predict(t)
-            d_hat, d_dot_hat = est.d, est.d_dot
-            sigma, u = law.command(d_hat, d_dot_hat)
+            controller.on_tick(t)
+        out = controller.last
+        u = out.turn_rate
+        d_hat, d_dot_hat, sigma = out.d_hat, out.d_dot_hat, out.sigma
         speed_cmd, turn_cmd = model.command(t, target, pursuer)
         rows.append((t, pursuer.x, pursuer.y, pursuer.theta, pursuer.v,
                      target.x, target.y, target.theta, target.v,

@@ -1,0 +1,1 @@
+"""Thin ROS 2 adapters: messages and parameters in, core calls, messages out."""

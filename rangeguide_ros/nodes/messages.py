@@ -1,0 +1,59 @@
+"""Conversions between ROS messages and core values (SI units, seconds as floats)."""
+
+from __future__ import annotations
+
+import math
+
+from builtin_interfaces.msg import Time
+from nav_msgs.msg import Odometry
+from rclpy.qos import QoSProfile, qos_profile_sensor_data, ReliabilityPolicy
+
+from ..core.kinematics import UnicycleState
+
+__all__ = ['odometry', 'qos_by_name', 'state_from_odometry', 'stamp_to_seconds',
+           'seconds_to_stamp']
+
+
+def seconds_to_stamp(t: float) -> Time:
+    """Return a ``builtin_interfaces/Time`` for t [s] (t >= 0)."""
+    sec = math.floor(t)
+    nanosec = int(round((t - sec) * 1e9))
+    if nanosec >= 1_000_000_000:
+        sec, nanosec = sec + 1, nanosec - 1_000_000_000
+    return Time(sec=int(sec), nanosec=nanosec)
+
+
+def stamp_to_seconds(stamp: Time) -> float:
+    """Return a stamp as seconds [s]."""
+    return stamp.sec + stamp.nanosec * 1e-9
+
+
+def odometry(state: UnicycleState, turn_rate: float, stamp: Time, frame_id: str,
+             child_frame_id: str) -> Odometry:
+    """Return ground-truth odometry of a unicycle state (planar: yaw only)."""
+    msg = Odometry()
+    msg.header.stamp = stamp
+    msg.header.frame_id = frame_id
+    msg.child_frame_id = child_frame_id
+    msg.pose.pose.position.x = state.x
+    msg.pose.pose.position.y = state.y
+    msg.pose.pose.orientation.z = math.sin(state.theta / 2.0)
+    msg.pose.pose.orientation.w = math.cos(state.theta / 2.0)
+    msg.twist.twist.linear.x = state.v
+    msg.twist.twist.angular.z = turn_rate
+    return msg
+
+
+def state_from_odometry(msg: Odometry) -> UnicycleState:
+    """Return the planar state carried by an odometry message."""
+    q = msg.pose.pose.orientation
+    theta = math.atan2(2.0 * (q.w * q.z + q.x * q.y), 1.0 - 2.0 * (q.y * q.y + q.z * q.z))
+    return UnicycleState(msg.pose.pose.position.x, msg.pose.pose.position.y, theta,
+                         msg.twist.twist.linear.x)
+
+
+def qos_by_name(name: str) -> QoSProfile:
+    """Return the range QoS: ``sensor_data`` (best effort, depth 5) or ``reliable`` (depth 10)."""
+    if name == 'sensor_data':
+        return qos_profile_sensor_data
+    return QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)

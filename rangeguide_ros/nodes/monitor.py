@@ -1,0 +1,64 @@
+"""
+``monitor``: collects ground truth and commands of a run and reports its metrics.
+
+Subscribes ``pursuer/odom``, ``target/odom`` (pairs them by stamp) and
+``guidance/command``. Used by ``trio`` to print the closed-loop metrics.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+from geometry_msgs.msg import TwistStamped
+from nav_msgs.msg import Odometry
+import numpy as np
+from rclpy.node import Node
+
+from ..core.metrics import compute_metrics, Metrics
+
+__all__ = ['MonitorNode']
+
+
+def _key(msg: Any) -> tuple[int, int]:
+    return msg.header.stamp.sec, msg.header.stamp.nanosec
+
+
+class MonitorNode(Node):
+    """Ground-truth recorder in memory; :meth:`metrics` summarises the run."""
+
+    def __init__(self, **kwargs: Any) -> None:
+        """Subscribe to the odometry and command topics."""
+        super().__init__('monitor', **kwargs)
+        self._pursuer: dict[tuple[int, int], tuple[float, float]] = {}
+        self._target: dict[tuple[int, int], tuple[float, float]] = {}
+        self._u: dict[tuple[int, int], float] = {}
+        self.create_subscription(Odometry, 'pursuer/odom', self._on_pursuer, 100)
+        self.create_subscription(Odometry, 'target/odom', self._on_target, 100)
+        self.create_subscription(TwistStamped, 'guidance/command', self._on_command, 100)
+
+    def _on_pursuer(self, msg: Odometry) -> None:
+        self._pursuer[_key(msg)] = (msg.pose.pose.position.x, msg.pose.pose.position.y)
+
+    def _on_target(self, msg: Odometry) -> None:
+        self._target[_key(msg)] = (msg.pose.pose.position.x, msg.pose.pose.position.y)
+
+    def _on_command(self, msg: TwistStamped) -> None:
+        self._u[_key(msg)] = msg.twist.angular.z
+
+    def series(self) -> dict[str, np.ndarray]:
+        """Return t [s], pursuer_xy, target_xy [m], d [m] and u [rad/s] (NaN if none)."""
+        keys = sorted(set(self._pursuer) & set(self._target))
+        t = np.array([s + ns * 1e-9 for s, ns in keys])
+        p = np.array([self._pursuer[k] for k in keys]).reshape(-1, 2)
+        q = np.array([self._target[k] for k in keys]).reshape(-1, 2)
+        u = np.array([self._u.get(k, np.nan) for k in keys])
+        return {'t': t, 'pursuer_xy': p, 'target_xy': q, 'd': np.hypot(*(p - q).T), 'u': u}
+
+    def metrics(self, d0: float, band: float) -> Metrics | None:
+        """Return the run's metrics, or None with fewer than two samples."""
+        s = self.series()
+        if s['t'].size < 2:
+            return None
+        window = min(50.0, float(s['t'][-1] - s['t'][0]) / 3.0)
+        return compute_metrics(s['t'], s['d'], d0, s['pursuer_xy'], s['target_xy'], s['u'],
+                               band=band, window=window)

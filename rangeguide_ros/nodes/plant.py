@@ -1,0 +1,196 @@
+"""
+``plant``: the pursuer's kinematics and range sensor, standing in for hardware.
+
+Integrates the unicycle from ``cmd_vel`` (saturated to ``max_speed`` and
+``max_turn_rate``, last command held), computes the true range to the latest
+``target/odom`` and publishes ``range`` through the core sensor model, plus
+ground truth on ``pursuer/odom``.
+
+Real time (``use_sim_time`` false): a timer at ``sensor.rate`` on the node clock.
+
+Simulated time (``use_sim_time`` true and ``lockstep`` true): the plant is the
+clock master. Step k at t_k = k / sensor.rate: publish ``/clock`` = t_k and
+``pursuer/odom`` (t_k); wait for ``target/odom`` stamped t_k; publish the range
+reading (t_k) and, unless the sensor dropped it, wait for the pursuer's
+command; integrate to t_(k+1). Nothing is timed by the wall clock, so a run is
+the same however loaded the machine is. A missing peer stops the clock: the
+plant warns every 2 s what it is waiting for.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+from geometry_msgs.msg import Twist, TwistStamped
+from nav_msgs.msg import Odometry
+from rclpy.clock import Clock, ClockType
+from rclpy.node import Node
+from rclpy.time import Time
+from rosgraph_msgs.msg import Clock as ClockMsg
+from sensor_msgs.msg import Range
+
+from .messages import odometry, qos_by_name, seconds_to_stamp, state_from_odometry
+from .ros_params import declare_specs
+from .runtime import run_nodes
+from ..core.kinematics import step, UnicycleLimits, UnicycleState
+from ..core.sensor import RangeSensor
+from ..param_spec import PLANT_PARAMS
+from ..scenario import sensor_from_params
+
+__all__ = ['PlantNode', 'main']
+
+_STEADY = ClockType.STEADY_TIME
+
+
+class PlantNode(Node):
+    """Kinematic plant and range sensor; clock master in simulated time."""
+
+    def __init__(self, **kwargs: Any) -> None:
+        """Declare parameters, create topics, start stepping."""
+        super().__init__('plant', **kwargs)
+        p = declare_specs(self, PLANT_PARAMS)
+        self._p = p
+        self._limits = UnicycleLimits(p['max_speed'], p['max_turn_rate'])
+        self._sensor_cfg = sensor_from_params(p)
+        self._sensor = RangeSensor(self._sensor_cfg, seed=p['seed'])
+        self._state = UnicycleState(p['initial_x'], p['initial_y'], p['initial_theta'], 0.0)
+        self._cmd = (0.0, 0.0)
+        self._target: UnicycleState | None = None
+        self._target_stamp: tuple[int, int] | None = None
+        self.finished = False
+        self.steps = 0
+        self._range_pub = self.create_publisher(Range, 'range', qos_by_name(p['range_qos']))
+        self._odom_pub = self.create_publisher(Odometry, 'pursuer/odom', 10)
+        stamped = p['cmd_vel_stamped']
+        self.create_subscription(TwistStamped if stamped else Twist, 'cmd_vel', self._on_cmd, 10)
+        self.create_subscription(Odometry, 'target/odom', self._on_target, 10)
+        self._dt = 1.0 / p['sensor.rate']
+        self.lockstep = bool(self.get_parameter('use_sim_time').value) and p['lockstep']
+        if self.lockstep:
+            self._clock_pub = self.create_publisher(ClockMsg, '/clock', 10)
+            self._phase = 'starting'
+            self._k = 0
+            steady = Clock(clock_type=_STEADY)
+            self._start_timer = self.create_timer(0.05, self._try_start, clock=steady)
+            self._watch = (self._phase, -1)
+            self.create_timer(2.0, self._warn_if_stalled, clock=steady)
+        else:
+            self._last_time: Time | None = None
+            self.create_timer(self._dt, self._on_real_time_tick)
+        self.get_logger().info(
+            f'{"lockstep simulated" if self.lockstep else "real"} time, sensor '
+            f'{p["sensor.rate"]} Hz, noise {p["sensor.noise_std"]} m')
+
+    # -- inputs -------------------------------------------------------------------------
+    def _on_cmd(self, msg: Twist | TwistStamped) -> None:
+        twist = msg.twist if isinstance(msg, TwistStamped) else msg
+        speed, turn = twist.linear.x, twist.angular.z
+        if math.isfinite(speed) and math.isfinite(turn):
+            self._cmd = (speed, turn)
+        if self.lockstep and self._phase == 'command':
+            self._advance()
+
+    def _on_target(self, msg: Odometry) -> None:
+        self._target = state_from_odometry(msg)
+        self._target_stamp = (msg.header.stamp.sec, msg.header.stamp.nanosec)
+        if self.lockstep and self._phase == 'target' and self._target_stamp == self._stamp_key():
+            self._measure_and_wait()
+
+    # -- outputs ------------------------------------------------------------------------
+    def _publish_odom(self, stamp: Any) -> None:
+        self._odom_pub.publish(odometry(self._state, self._applied_turn(), stamp,
+                                        self._p['frame_id'], 'pursuer/base_link'))
+
+    def _applied_turn(self) -> float:
+        return min(max(self._cmd[1], -self._limits.max_turn_rate), self._limits.max_turn_rate)
+
+    def _publish_range(self, stamp: Any) -> bool:
+        """Publish one reading of the true range; return False if the sensor dropped it."""
+        if self._target is None:
+            return False
+        true_range = math.hypot(self._state.x - self._target.x, self._state.y - self._target.y)
+        reading = self._sensor.measure(true_range)
+        if reading is None:
+            return False
+        c = self._sensor_cfg
+        # Range knows only ULTRASOUND and INFRARED; radio ranging is reported as INFRARED.
+        msg = Range(radiation_type=Range.INFRARED, field_of_view=self._p['sensor.field_of_view'],
+                    min_range=c.min_range, max_range=c.max_range, range=reading,
+                    variance=c.variance)
+        msg.header.stamp = stamp
+        msg.header.frame_id = self._p['sensor_frame_id']
+        self._range_pub.publish(msg)
+        return True
+
+    # -- real time ----------------------------------------------------------------------
+    def _on_real_time_tick(self) -> None:
+        now = self.get_clock().now()
+        if self._last_time is not None:
+            dt = (now - self._last_time).nanoseconds * 1e-9
+            if dt > 0.0:
+                self._state = step(self._state, self._cmd[0], self._cmd[1], dt, self._limits)
+        self._last_time = now
+        stamp = now.to_msg()
+        self._publish_odom(stamp)
+        self._publish_range(stamp)
+
+    # -- lockstep simulated time ---------------------------------------------------------
+    def _stamp_key(self) -> tuple[int, int]:
+        stamp = seconds_to_stamp(self._k * self._dt)
+        return stamp.sec, stamp.nanosec
+
+    def _peers_ready(self) -> bool:
+        return (self.count_subscribers('range') > 0 and self.count_publishers('cmd_vel') > 0
+                and self.count_publishers('target/odom') > 0
+                and self.count_subscribers('pursuer/odom') > 0)
+
+    def _try_start(self) -> None:
+        if self._phase == 'starting' and self._peers_ready():
+            self.destroy_timer(self._start_timer)
+            self.get_logger().info('peers matched: starting the simulated clock')
+            self._begin_step()
+
+    def _begin_step(self) -> None:
+        t = self._k * self._dt
+        if self._p['duration'] > 0.0 and t > self._p['duration'] + 1e-9:
+            self._phase = 'finished'
+            self.finished = True
+            self.get_logger().info(f'simulated {self._p["duration"]} s in {self._k} steps')
+            return
+        stamp = seconds_to_stamp(t)
+        self._clock_pub.publish(ClockMsg(clock=stamp))
+        self._phase = 'target'
+        self._publish_odom(stamp)
+
+    def _measure_and_wait(self) -> None:
+        if self._publish_range(seconds_to_stamp(self._k * self._dt)):
+            self._phase = 'command'
+        else:
+            self._advance()
+
+    def _advance(self) -> None:
+        self._state = step(self._state, self._cmd[0], self._cmd[1], self._dt, self._limits)
+        self._k += 1
+        self.steps = self._k
+        self._begin_step()
+
+    def _warn_if_stalled(self) -> None:
+        now = (self._phase, self._k)
+        if now == self._watch and self._phase not in ('finished',):
+            waiting = {'starting': 'peers (pursuer on range, target_sim on pursuer/odom)',
+                       'target': 'target/odom', 'command': 'cmd_vel'}[self._phase]
+            self.get_logger().warning(
+                f'simulated clock held at t={self._k * self._dt:.3f} s: waiting for {waiting}')
+        self._watch = now
+
+
+def main(args: list[str] | None = None) -> int:
+    """Run the plant; in lockstep it exits when ``duration`` is simulated."""
+    holder: list[PlantNode] = []
+
+    def make() -> PlantNode:
+        holder.append(PlantNode())
+        return holder[0]
+
+    return run_nodes([make], args, until=lambda: bool(holder) and holder[0].finished)

@@ -1,0 +1,141 @@
+"""
+``pursuer``: range-only guidance node.
+
+Subscribes ``range`` (``sensor_msgs/Range``) and nothing else that reveals a
+position. For every range message it publishes one command on ``cmd_vel``
+(``Twist``, or ``TwistStamped`` with ``cmd_vel_stamped``): an accepted reading
+updates the estimate and the law; a rejected one (NaN, +-Inf, out of range,
+stale stamp) holds the last command. With ``control_rate`` > 0 it instead
+commands at that rate from the estimator's prediction. It also publishes what
+it believed: ``guidance/state`` (``Vector3Stamped``: x = d_hat [m],
+y = d'_hat [m/s], z = sigma [m/s]), ``guidance/command`` (``TwistStamped``),
+and ``/diagnostics``. On exit it publishes a zero command.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from geometry_msgs.msg import Twist, TwistStamped, Vector3Stamped
+from rclpy.node import Node
+from sensor_msgs.msg import Range
+
+from .messages import qos_by_name, stamp_to_seconds
+from .ros_params import declare_specs, watch_parameters
+from .runtime import run_nodes
+from ..core.controller import ControlOutput, GuidanceController
+from ..param_spec import PURSUER_PARAMS
+from ..scenario import estimator_from_params, estimator_settings, law_from_params
+
+__all__ = ['PursuerNode', 'main']
+
+
+class PursuerNode(Node):
+    """Range in, turn-rate command out: :class:`GuidanceController` on ROS topics."""
+
+    def __init__(self, **kwargs: Any) -> None:
+        """Declare parameters, build the controller, create the topics."""
+        super().__init__('pursuer', **kwargs)
+        self._params = declare_specs(self, PURSUER_PARAMS)
+        self._controller = GuidanceController(law_from_params(self._params),
+                                              estimator_from_params(self._params))
+        self.received = 0
+        stamped = self._params['cmd_vel_stamped']
+        self._cmd_pub = self.create_publisher(TwistStamped if stamped else Twist, 'cmd_vel', 10)
+        self._state_pub = self.create_publisher(Vector3Stamped, 'guidance/state', 10)
+        self._command_pub = self.create_publisher(TwistStamped, 'guidance/command', 10)
+        self._diag_pub = self.create_publisher(DiagnosticArray, '/diagnostics', 10)
+        self.create_subscription(Range, 'range', self._on_range,
+                                 qos_by_name(self._params['range_qos']))
+        self._control_timer = None
+        self._set_control_rate(self._params['control_rate'])
+        self.create_timer(1.0, self._publish_diagnostics)
+        watch_parameters(self, PURSUER_PARAMS, self._params, self._validate, self._apply)
+        law = self._controller.law
+        self.get_logger().info(
+            f'd0={law.d0} m, speed={law.speed} m/s, umax={law.max_turn_rate} rad/s, '
+            f'gamma={law.gamma} 1/s, delta={law.delta} m (v*={law.v_star:.3f} m/s), '
+            f'estimator={self._params["estimator"]}')
+
+    # -- parameters -------------------------------------------------------------------
+    def _validate(self, proposed: dict[str, Any]) -> None:
+        law_from_params(proposed)
+        estimator_from_params(proposed)
+        if proposed['cmd_vel_stamped'] != self._params['cmd_vel_stamped']:
+            raise ValueError('cmd_vel_stamped can only be set at start-up')
+        if proposed['range_qos'] != self._params['range_qos']:
+            raise ValueError('range_qos can only be set at start-up')
+
+    def _apply(self, values: dict[str, Any]) -> None:
+        old = self._params
+        self._params = values
+        self._controller.set_law(law_from_params(values))
+        if (values['estimator'] != old['estimator']
+                or estimator_settings(values) != estimator_settings(old)):
+            self._controller.set_estimator(estimator_from_params(values))
+        if values['control_rate'] != old['control_rate']:
+            self._set_control_rate(values['control_rate'])
+        self.get_logger().info('parameters updated')
+
+    def _set_control_rate(self, rate: float) -> None:
+        if self._control_timer is not None:
+            self.destroy_timer(self._control_timer)
+            self._control_timer = None
+        if rate > 0.0:
+            self._control_timer = self.create_timer(1.0 / rate, self._on_control_tick)
+
+    # -- data path ----------------------------------------------------------------------
+    def _on_range(self, msg: Range) -> None:
+        self.received += 1
+        out = self._controller.on_range(stamp_to_seconds(msg.header.stamp), msg.range,
+                                        min_range=msg.min_range, max_range=msg.max_range)
+        if self._control_timer is None:
+            self._publish(out, msg.header.stamp)
+
+    def _on_control_tick(self) -> None:
+        now = self.get_clock().now()
+        out = self._controller.on_tick(now.nanoseconds * 1e-9)
+        self._publish(out, now.to_msg())
+
+    def _publish(self, out: ControlOutput, stamp: Any) -> None:
+        frame = self._params['frame_id']
+        cmd = TwistStamped()
+        cmd.header.stamp = stamp
+        cmd.header.frame_id = frame
+        cmd.twist.linear.x = out.speed
+        cmd.twist.angular.z = out.turn_rate
+        self._cmd_pub.publish(cmd if self._params['cmd_vel_stamped'] else cmd.twist)
+        state = Vector3Stamped()
+        state.header = cmd.header
+        state.vector.x, state.vector.y, state.vector.z = out.d_hat, out.d_dot_hat, out.sigma
+        self._state_pub.publish(state)
+        self._command_pub.publish(cmd)
+
+    def _publish_diagnostics(self) -> None:
+        c = self._controller
+        status = DiagnosticStatus(name=f'{self.get_fully_qualified_name()}: guidance',
+                                  hardware_id=self.get_fully_qualified_name())
+        status.level = DiagnosticStatus.OK if c.accepted else DiagnosticStatus.WARN
+        status.message = 'tracking' if c.accepted else 'no accepted range yet'
+        values = {'received': self.received, 'accepted': c.accepted,
+                  **{f'rejected_{k}': v for k, v in sorted(c.rejected.items())},
+                  'turn_rate': c.last.turn_rate, 'd_hat': c.last.d_hat}
+        status.values = [KeyValue(key=k, value=str(v)) for k, v in values.items()]
+        arr = DiagnosticArray(status=[status])
+        arr.header.stamp = self.get_clock().now().to_msg()
+        self._diag_pub.publish(arr)
+
+    def on_exit(self) -> None:
+        """Publish a zero command so the robot stops when the node ends."""
+        stop = TwistStamped()
+        stop.header.stamp = self.get_clock().now().to_msg()
+        stop.header.frame_id = self._params['frame_id']
+        self._cmd_pub.publish(stop if self._params['cmd_vel_stamped'] else stop.twist)
+
+
+def main(args: list[str] | None = None) -> int:
+    """Run the pursuer node."""
+    return run_nodes([PursuerNode], args)
+
+

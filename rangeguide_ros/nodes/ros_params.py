@@ -1,0 +1,77 @@
+"""Declare a node's parameters from :mod:`rangeguide_ros.param_spec` tables, with descriptors."""
+
+from __future__ import annotations
+
+from typing import Any, Callable, Iterable, Mapping
+
+from rcl_interfaces.msg import (FloatingPointRange, IntegerRange, ParameterDescriptor,
+                                SetParametersResult)
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+
+from ..param_spec import ParamSpec
+
+__all__ = ['declare_specs', 'descriptor', 'watch_parameters']
+
+
+def descriptor(spec: ParamSpec) -> ParameterDescriptor:
+    """Return the ROS descriptor of a spec: description with unit, range, choices."""
+    text = spec.description + (f' [{spec.unit}]' if spec.unit else '')
+    desc = ParameterDescriptor(name=spec.name, description=text)
+    if isinstance(spec.default, float) and spec.low is not None and spec.high is not None:
+        desc.floating_point_range = [FloatingPointRange(from_value=float(spec.low),
+                                                        to_value=float(spec.high), step=0.0)]
+    elif (isinstance(spec.default, int) and not isinstance(spec.default, bool)
+          and spec.low is not None and spec.high is not None):
+        desc.integer_range = [IntegerRange(from_value=int(spec.low), to_value=int(spec.high),
+                                           step=1)]
+    if spec.choices:
+        desc.additional_constraints = 'one of: ' + ', '.join(spec.choices)
+    return desc
+
+
+def declare_specs(node: Node, specs: Iterable[ParamSpec]) -> dict[str, Any]:
+    """
+    Declare every spec on ``node`` and return the checked values.
+
+    :raises ValueError: one line, if a value given at start-up is refused.
+    """
+    values = {}
+    for spec in specs:
+        value = node.declare_parameter(spec.name, spec.default, descriptor(spec)).value
+        values[spec.name] = spec.check(value)
+    return values
+
+
+def watch_parameters(node: Node, specs: Iterable[ParamSpec], current: Mapping[str, Any],
+                     validate: Callable[[dict[str, Any]], None],
+                     apply: Callable[[dict[str, Any]], None]) -> None:
+    """
+    Validate and apply run-time parameter changes (``ros2 param set``).
+
+    ``validate`` gets the full proposed configuration and raises ValueError to
+    refuse it (the reason is returned to the caller; nothing changes);
+    ``apply`` gets it after the change is accepted.
+    """
+    table = {spec.name: spec for spec in specs}
+    state = {'values': dict(current)}
+
+    def on_set(params: list[Parameter]) -> SetParametersResult:
+        proposed = dict(state['values'])
+        try:
+            for p in params:
+                if p.name in table:
+                    proposed[p.name] = table[p.name].check(p.value)
+            validate(proposed)
+        except ValueError as err:
+            return SetParametersResult(successful=False, reason=str(err))
+        return SetParametersResult(successful=True)
+
+    def post_set(params: list[Parameter]) -> None:
+        changed = {p.name: table[p.name].check(p.value) for p in params if p.name in table}
+        if changed:
+            state['values'].update(changed)
+            apply(dict(state['values']))
+
+    node.add_on_set_parameters_callback(on_set)
+    node.add_post_set_parameters_callback(post_set)

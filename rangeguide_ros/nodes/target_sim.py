@@ -1,0 +1,76 @@
+"""
+``target_sim``: publishes the target's ground truth on ``target/odom``.
+
+The motion comes from a core target model chosen by ``model`` and its
+settings; bounds, seed and initial pose are parameters. It listens to
+``pursuer/odom`` only because the ``evasive`` model steers away from the
+pursuer (the pursuer itself never sees either odometry).
+
+Real time: a timer at ``publish_rate`` on the node clock. Simulated time
+(``use_sim_time`` and ``lockstep``): each ``pursuer/odom`` stamped t from the
+plant advances the target to t and answers with ``target/odom`` stamped t.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+from nav_msgs.msg import Odometry
+from rclpy.node import Node
+
+from .messages import odometry, stamp_to_seconds, state_from_odometry
+from .ros_params import declare_specs
+from .runtime import run_nodes
+from ..core.kinematics import step, UnicycleState
+from ..param_spec import TARGET_SIM_PARAMS
+from ..scenario import target_limits_from_params, target_model_from_params
+from ..scenario import target_start_from_params
+
+__all__ = ['TargetSimNode', 'main']
+
+
+class TargetSimNode(Node):
+    """A simulated target driven by a core motion model."""
+
+    def __init__(self, **kwargs: Any) -> None:
+        """Declare parameters, build the model, create the topics."""
+        super().__init__('target_sim', **kwargs)
+        p = declare_specs(self, TARGET_SIM_PARAMS)
+        self._p = p
+        self._limits = target_limits_from_params(p)
+        self._model = target_model_from_params(p)
+        self._state = target_start_from_params(p)
+        self._cmd = (0.0, 0.0)
+        self._time: float | None = None
+        self._pursuer = UnicycleState(0.0, 0.0, 0.0)
+        self._pub = self.create_publisher(Odometry, 'target/odom', 10)
+        self.create_subscription(Odometry, 'pursuer/odom', self._on_pursuer, 10)
+        self.lockstep = bool(self.get_parameter('use_sim_time').value) and p['lockstep']
+        if not self.lockstep:
+            self.create_timer(1.0 / p['publish_rate'], self._on_timer)
+        self.get_logger().info(f'model {p["model"]}, vmax {p["max_speed"]} m/s, '
+                               f'umax {p["max_turn_rate"]} rad/s')
+
+    def _advance_to(self, t: float, stamp: Any) -> None:
+        if self._time is not None and t > self._time:
+            self._state = step(self._state, *self._cmd, t - self._time, self._limits)
+        if self._time is None or t >= self._time:
+            self._time = t
+            self._cmd = self._model.command(t, self._state, self._pursuer)
+        applied = max(-self._limits.max_turn_rate, min(self._limits.max_turn_rate, self._cmd[1]))
+        self._pub.publish(odometry(self._state, applied, stamp, self._p['frame_id'],
+                                   'target/base_link'))
+
+    def _on_pursuer(self, msg: Odometry) -> None:
+        self._pursuer = state_from_odometry(msg)
+        if self.lockstep:
+            self._advance_to(stamp_to_seconds(msg.header.stamp), msg.header.stamp)
+
+    def _on_timer(self) -> None:
+        now = self.get_clock().now()
+        self._advance_to(now.nanoseconds * 1e-9, now.to_msg())
+
+
+def main(args: list[str] | None = None) -> int:
+    """Run the target simulator."""
+    return run_nodes([TargetSimNode], args)
