@@ -34,7 +34,12 @@ build: $(STAMP)
 	  --base-paths . --build-base $(WS)/build --install-base $(INSTALL) \
 	  --event-handlers console_direct- console_start_end-
 
+# The live trio (real rclpy + Fast DDS) in lockstep simulated time on the paper's
+# manoeuvring scenario, on its own DDS domain; then the offline figures.
+DEMO_DOMAIN ?= 42
 demo: build
+	$(RUN) ROS_DOMAIN_ID=$(DEMO_DOMAIN) ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST \
+	  $(BIN)/trio --ros-args --params-file config/paper_maneuver.yaml -p use_sim_time:=true
 	$(RUN) $(BIN)/simulate config/paper_steady.yaml config/paper_steady_fast.yaml \
 	  config/paper_maneuver.yaml --figures $(OUT)
 

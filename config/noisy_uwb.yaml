@@ -11,6 +11,7 @@
     gamma: 0.3
     delta: 0.83
     estimator: kalman_cv
+    range_qos: reliable   # lockstep simulated time needs every range delivered
     kalman:
       measurement_std: 0.05
     target:
@@ -39,6 +40,7 @@
     max_speed: 0.5
     max_turn_rate: 1.0
     duration: 150.0
+    range_qos: reliable
     sensor:
       rate: 20.0
       noise_std: 0.05

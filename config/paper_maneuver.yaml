@@ -10,6 +10,7 @@
     gamma: 0.3
     delta: 0.83
     estimator: kalman_cv
+    range_qos: reliable   # lockstep simulated time needs every range delivered
     target:
       max_speed: 0.15
       max_turn_rate: 0.5
@@ -36,6 +37,7 @@
     max_speed: 0.5
     max_turn_rate: 1.0
     duration: 150.0
+    range_qos: reliable
     sensor:
       rate: 50.0
       noise_std: 0.0

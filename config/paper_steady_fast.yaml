@@ -11,6 +11,7 @@
     gamma: 0.5421686746987951  # 0.45 / 0.83 [1/s]
     delta: 0.83           # [m]
     estimator: kalman_cv
+    range_qos: reliable   # lockstep simulated time needs every range delivered
     target:               # bounds the pursuer assumes of the target (for the checks)
       max_speed: 0.0
       max_turn_rate: 0.0
@@ -32,6 +33,7 @@
     max_speed: 0.5
     max_turn_rate: 1.0
     duration: 150.0
+    range_qos: reliable
     sensor:
       rate: 50.0
       noise_std: 0.0

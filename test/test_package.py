@@ -58,7 +58,7 @@ def install_space(tmp_path_factory) -> Path:
 def test_colcon_install_layout(install_space):
     lib = install_space / 'rangeguide_ros' / 'lib' / 'rangeguide_ros'
     share = install_space / 'rangeguide_ros' / 'share' / 'rangeguide_ros'
-    for exe in ('simulate',):
+    for exe in ('pursuer', 'target_sim', 'plant', 'trio', 'simulate'):
         assert os.access(lib / exe, os.X_OK), exe
     assert (share / 'package.xml').is_file()
     assert {p.name for p in (share / 'config').glob('*.yaml')} >= {

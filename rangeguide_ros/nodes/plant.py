@@ -31,7 +31,7 @@ from rosgraph_msgs.msg import Clock as ClockMsg
 from sensor_msgs.msg import Range
 
 from .messages import odometry, qos_by_name, seconds_to_stamp, state_from_odometry
-from .ros_params import declare_specs
+from .ros_params import declare_specs, freeze_parameters
 from .runtime import run_nodes
 from ..core.kinematics import step, UnicycleLimits, UnicycleState
 from ..core.sensor import RangeSensor
@@ -50,6 +50,7 @@ class PlantNode(Node):
         """Declare parameters, create topics, start stepping."""
         super().__init__('plant', **kwargs)
         p = declare_specs(self, PLANT_PARAMS)
+        freeze_parameters(self, PLANT_PARAMS)
         self._p = p
         self._limits = UnicycleLimits(p['max_speed'], p['max_turn_rate'])
         self._sensor_cfg = sensor_from_params(p)
@@ -70,6 +71,7 @@ class PlantNode(Node):
         if self.lockstep:
             self._clock_pub = self.create_publisher(ClockMsg, '/clock', 10)
             self._phase = 'starting'
+            self._ready_polls = 0
             self._k = 0
             steady = Clock(clock_type=_STEADY)
             self._start_timer = self.create_timer(0.05, self._try_start, clock=steady)
@@ -146,7 +148,10 @@ class PlantNode(Node):
                 and self.count_subscribers('pursuer/odom') > 0)
 
     def _try_start(self) -> None:
-        if self._phase == 'starting' and self._peers_ready():
+        # Discovery reports endpoints one by one: start once the graph has looked
+        # complete for 10 polls in a row (0.5 s), so no first message goes unheard.
+        self._ready_polls = self._ready_polls + 1 if self._peers_ready() else 0
+        if self._phase == 'starting' and self._ready_polls >= 10:
             self.destroy_timer(self._start_timer)
             self.get_logger().info('peers matched: starting the simulated clock')
             self._begin_step()

@@ -137,5 +137,3 @@ class PursuerNode(Node):
 def main(args: list[str] | None = None) -> int:
     """Run the pursuer node."""
     return run_nodes([PursuerNode], args)
-
-

@@ -11,7 +11,7 @@ from rclpy.parameter import Parameter
 
 from ..param_spec import ParamSpec
 
-__all__ = ['declare_specs', 'descriptor', 'watch_parameters']
+__all__ = ['declare_specs', 'descriptor', 'freeze_parameters', 'watch_parameters']
 
 
 def descriptor(spec: ParamSpec) -> ParameterDescriptor:
@@ -75,3 +75,18 @@ def watch_parameters(node: Node, specs: Iterable[ParamSpec], current: Mapping[st
 
     node.add_on_set_parameters_callback(on_set)
     node.add_post_set_parameters_callback(post_set)
+
+
+def freeze_parameters(node: Node, specs: Iterable[ParamSpec]) -> None:
+    """Refuse run-time changes of these parameters, with a reason (they are read at start-up)."""
+    names = {spec.name for spec in specs}
+
+    def on_set(params: list[Parameter]) -> SetParametersResult:
+        frozen = sorted(p.name for p in params if p.name in names)
+        if frozen:
+            return SetParametersResult(
+                successful=False,
+                reason=f'{", ".join(frozen)}: read at start-up only; restart the node to change')
+        return SetParametersResult(successful=True)
+
+    node.add_on_set_parameters_callback(on_set)

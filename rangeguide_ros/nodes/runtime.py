@@ -53,7 +53,8 @@ def run_nodes(factories: Sequence[Callable[[], Node]], args: list[str] | None = 
         for factory in factories:
             nodes.append(factory())
         for node in nodes:
-            node.create_timer(WAKE_PERIOD, lambda: None, clock=Clock(clock_type=ClockType.STEADY_TIME))
+            steady = Clock(clock_type=ClockType.STEADY_TIME)
+            node.create_timer(WAKE_PERIOD, lambda: None, clock=steady)
             executor.add_node(node)
         if until is None:
             executor.spin()

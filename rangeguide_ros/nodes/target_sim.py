@@ -19,7 +19,7 @@ from nav_msgs.msg import Odometry
 from rclpy.node import Node
 
 from .messages import odometry, stamp_to_seconds, state_from_odometry
-from .ros_params import declare_specs
+from .ros_params import declare_specs, freeze_parameters
 from .runtime import run_nodes
 from ..core.kinematics import step, UnicycleState
 from ..param_spec import TARGET_SIM_PARAMS
@@ -36,6 +36,7 @@ class TargetSimNode(Node):
         """Declare parameters, build the model, create the topics."""
         super().__init__('target_sim', **kwargs)
         p = declare_specs(self, TARGET_SIM_PARAMS)
+        freeze_parameters(self, TARGET_SIM_PARAMS)
         self._p = p
         self._limits = target_limits_from_params(p)
         self._model = target_model_from_params(p)

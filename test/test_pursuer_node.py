@@ -1,0 +1,166 @@
+"""The pursuer node on real rclpy, in process: topics, parameters, run-time changes."""
+
+import math
+
+from conftest import isolate_dds
+from geometry_msgs.msg import Twist, TwistStamped, Vector3Stamped
+import pytest
+from rangeguide_ros.nodes.pursuer import PursuerNode
+import rclpy
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.parameter import Parameter
+from sensor_msgs.msg import Range
+
+isolate_dds(1)
+
+
+@pytest.fixture
+def graph():
+    """Yield (make_pursuer, probe node, spin_until) on a private context."""
+    context = rclpy.Context()
+    rclpy.init(context=context)
+    executor = SingleThreadedExecutor(context=context)
+    probe = rclpy.create_node('probe', context=context)
+    executor.add_node(probe)
+    made = []
+
+    def make(overrides=()):
+        node = PursuerNode(context=context, parameter_overrides=list(overrides))
+        executor.add_node(node)
+        made.append(node)
+        return node
+
+    def spin_until(predicate, limit=200):
+        for _ in range(limit):
+            if predicate():
+                return True
+            executor.spin_once(timeout_sec=0.02)
+        return predicate()
+
+    try:
+        yield make, probe, spin_until
+    finally:
+        for node in made + [probe]:
+            node.destroy_node()
+        rclpy.try_shutdown(context=context)
+
+
+def _range(t, value, min_range=0.05, max_range=100.0):
+    msg = Range(range=float(value), min_range=min_range, max_range=max_range)
+    msg.header.stamp.sec = int(t)
+    msg.header.stamp.nanosec = int(round((t - int(t)) * 1e9))
+    return msg
+
+
+def _connect(make, probe, spin_until, overrides=(), cmd_type=Twist):
+    node = make(overrides)
+    got = []
+    probe.create_subscription(cmd_type, 'cmd_vel', got.append, 10)
+    pub = probe.create_publisher(Range, 'range', 10)
+    assert spin_until(lambda: pub.get_subscription_count() > 0 and
+                      node.count_subscribers('cmd_vel') > 0)
+    return node, pub, got
+
+
+def test_subscribes_to_range_only(graph):
+    make, probe, spin_until = graph
+    node = make()
+    spin_until(lambda: False, limit=5)
+    subs = {name for name, _ in node.get_subscriber_names_and_types_by_node('pursuer', '/')}
+    assert subs == {'/range'}
+    pubs = dict(node.get_publisher_names_and_types_by_node('pursuer', '/'))
+    assert pubs['/cmd_vel'] == ['geometry_msgs/msg/Twist']
+    assert pubs['/guidance/state'] == ['geometry_msgs/msg/Vector3Stamped']
+    assert '/diagnostics' in pubs
+
+
+def test_one_command_per_range_message_following_the_law(graph):
+    make, probe, spin_until = graph
+    node, pub, got = _connect(make, probe, spin_until)
+    states = []
+    probe.create_subscription(Vector3Stamped, 'guidance/state', states.append, 10)
+    # d = 12 m far outside the band, d' = 0: sigma = +v* > 0 -> u = +umax
+    pub.publish(_range(1.0, 12.0))
+    assert spin_until(lambda: len(got) == 1)
+    assert got[0].linear.x == 0.5 and got[0].angular.z == 1.0
+    # closing faster than v*: d' = -0.5 m/s -> sigma < 0 -> u = -umax
+    pub.publish(_range(1.02, 11.99))
+    assert spin_until(lambda: len(got) == 2 and len(states) == 2)
+    assert got[1].angular.z == -1.0
+    assert states[1].vector.x == pytest.approx(11.99, abs=0.01)
+    assert states[1].vector.z < 0
+
+
+def test_rejected_readings_hold_the_command(graph):
+    make, probe, spin_until = graph
+    node, pub, got = _connect(make, probe, spin_until)
+    readings = [(1.0, 12.0)] + [(2.0 + k, v) for k, v in
+                                enumerate([math.nan, math.inf, -math.inf, 200.0, 0.01])]
+    readings.append((0.5, 3.0))      # older than the last accepted stamp
+    for n, (t, value) in enumerate(readings, start=1):
+        pub.publish(_range(t, value))
+        assert spin_until(lambda: len(got) == n)
+    assert all(m.angular.z == 1.0 and math.isfinite(m.linear.x) for m in got)
+    c = node._controller
+    assert c.accepted == 1 and sum(c.rejected.values()) == 6
+
+
+def test_stamped_output(graph):
+    make, probe, spin_until = graph
+    node, pub, got = _connect(make, probe, spin_until,
+                              [Parameter('cmd_vel_stamped', value=True)], TwistStamped)
+    pub.publish(_range(3.5, 12.0))
+    assert spin_until(lambda: len(got) == 1)
+    assert got[0].header.stamp.sec == 3 and got[0].header.stamp.nanosec == 500000000
+    assert got[0].twist.angular.z == 1.0
+
+
+def test_parameters_have_descriptors_and_ranges(graph):
+    make, _, _ = graph
+    node = make()
+    desc = node.describe_parameter('gamma')
+    assert '1/s' in desc.description
+    assert desc.floating_point_range[0].from_value > 0.0
+    assert 'kalman_cv' in node.describe_parameter('estimator').additional_constraints
+
+
+@pytest.mark.parametrize('name,value,reason', [
+    ('gamma', -0.3, ''),            # refused by the declared range
+    ('gamma', math.nan, ''),
+    ('estimator', 'magic', 'must be one of'),
+    ('d0', 0.0, ''),
+    ('cmd_vel_stamped', True, 'start-up'),
+])
+def test_invalid_values_are_refused_and_config_kept(graph, name, value, reason):
+    make, _, _ = graph
+    node = make()
+    before = node.get_parameter(name).value
+    result = node.set_parameters([Parameter(name, value=value)])[0]
+    assert not result.successful
+    assert reason in result.reason
+    assert node.get_parameter(name).value == before
+    assert node._controller.law.gamma == 0.3
+
+
+def test_run_time_change_takes_effect_on_next_message(graph):
+    make, probe, spin_until = graph
+    node, pub, got = _connect(make, probe, spin_until)
+    pub.publish(_range(1.0, 2.0))
+    assert spin_until(lambda: len(got) == 1)
+    assert got[0].angular.z == 0.0                   # on d0, d' = 0: sigma = 0
+    assert node.set_parameters([Parameter('d0', value=3.0)])[0].successful
+    pub.publish(_range(1.02, 2.0))                   # now 1 m too close: u = -umax
+    assert spin_until(lambda: len(got) == 2)
+    assert got[1].angular.z == -1.0
+    assert node.set_parameters([Parameter('estimator', value='levant')])[0].successful
+    assert node._controller.estimator.name == 'levant'
+    assert node.set_parameters([Parameter('speed', value=0.3)])[0].successful
+    pub.publish(_range(1.04, 2.0))
+    assert spin_until(lambda: len(got) == 3)
+    assert got[2].linear.x == 0.3
+
+
+def test_bad_start_up_parameter_is_refused(graph):
+    make, _, _ = graph
+    with pytest.raises(ValueError, match='estimator must be one of'):
+        make([Parameter('estimator', value='magic')])

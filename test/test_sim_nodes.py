@@ -1,0 +1,113 @@
+"""target_sim and plant on real rclpy, in process: topics, parameters, real-time stepping."""
+
+import math
+
+from conftest import isolate_dds
+from geometry_msgs.msg import Twist
+from nav_msgs.msg import Odometry
+import pytest
+from rangeguide_ros.core.kinematics import UnicycleState
+from rangeguide_ros.nodes.messages import odometry, seconds_to_stamp, state_from_odometry
+from rangeguide_ros.nodes.plant import PlantNode
+from rangeguide_ros.nodes.target_sim import TargetSimNode
+import rclpy
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.parameter import Parameter
+from rclpy.qos import qos_profile_sensor_data
+from sensor_msgs.msg import Range
+
+isolate_dds(2)
+
+
+@pytest.fixture
+def graph():
+    context = rclpy.Context()
+    rclpy.init(context=context)
+    executor = SingleThreadedExecutor(context=context)
+    probe = rclpy.create_node('probe', context=context)
+    executor.add_node(probe)
+    made = []
+
+    def make(cls, overrides=()):
+        node = cls(context=context, parameter_overrides=list(overrides))
+        executor.add_node(node)
+        made.append(node)
+        return node
+
+    def spin_until(predicate, limit=300):
+        for _ in range(limit):
+            if predicate():
+                return True
+            executor.spin_once(timeout_sec=0.02)
+        return predicate()
+
+    try:
+        yield make, probe, spin_until
+    finally:
+        for node in made + [probe]:
+            node.destroy_node()
+        rclpy.try_shutdown(context=context)
+
+
+def test_odometry_round_trip():
+    s = UnicycleState(1.5, -2.0, 2.9, 0.3)
+    back = state_from_odometry(odometry(s, 0.1, seconds_to_stamp(12.34), 'odom', 'b'))
+    assert (back.x, back.y, back.v) == (1.5, -2.0, 0.3)
+    assert back.theta == pytest.approx(2.9)
+    stamp = seconds_to_stamp(0.9999999999)
+    assert (stamp.sec, stamp.nanosec) == (1, 0)
+
+
+def test_target_sim_publishes_its_model_in_real_time(graph):
+    make, probe, spin_until = graph
+    got = []
+    probe.create_subscription(Odometry, 'target/odom', got.append, 10)
+    make(TargetSimNode, [Parameter('model', value='straight'),
+                         Parameter('initial_speed', value=0.15),
+                         Parameter('publish_rate', value=100.0)])
+    assert spin_until(lambda: len(got) >= 20)
+    xs = [m.pose.pose.position.x for m in got]
+    assert xs[-1] < xs[0] < -11.9               # heading pi from x = -12: moving to -x
+    assert all(m.twist.twist.linear.x <= 0.15 for m in got)
+
+
+def test_plant_integrates_commands_and_publishes_range(graph):
+    make, probe, spin_until = graph
+    ranges, odoms = [], []
+    probe.create_subscription(Range, 'range', ranges.append, qos_profile_sensor_data)
+    probe.create_subscription(Odometry, 'pursuer/odom', odoms.append, 10)
+    cmd = probe.create_publisher(Twist, 'cmd_vel', 10)
+    target = probe.create_publisher(Odometry, 'target/odom', 10)
+    plant = make(PlantNode, [Parameter('sensor.noise_std', value=0.05)])
+    assert spin_until(lambda: cmd.get_subscription_count() and target.get_subscription_count())
+    target.publish(odometry(UnicycleState(-3.0, 4.0, 0.0), 0.0, seconds_to_stamp(0), 'odom',
+                            't'))
+    twist = Twist()
+    twist.linear.x, twist.angular.z = 9.0, 0.0      # saturated to 0.5 m/s
+    cmd.publish(twist)
+    assert spin_until(lambda: len(ranges) >= 25)
+    r = ranges[-1]
+    assert r.variance == pytest.approx(0.0025, rel=1e-6)
+    assert r.min_range == pytest.approx(0.05, rel=1e-6)
+    assert math.isfinite(r.range) and 4.0 < r.range < 7.0
+    assert max(m.twist.twist.linear.x for m in odoms) == 0.5
+    assert not plant.lockstep
+
+
+@pytest.mark.parametrize('cls', [PlantNode, TargetSimNode])
+def test_parameters_are_refused_at_run_time_with_reason(graph, cls):
+    make, _, _ = graph
+    node = make(cls)
+    result = node.set_parameters([Parameter('initial_x', value=3.0)])[0]
+    assert not result.successful and 'start-up' in result.reason
+    assert node.get_parameter('initial_x').value != 3.0
+
+
+@pytest.mark.parametrize('cls,name,value', [
+    (PlantNode, 'sensor.rate', -5.0), (PlantNode, 'sensor.dropout_probability', 1.5),
+    (TargetSimNode, 'model', 'teleport'), (TargetSimNode, 'max_speed', math.nan),
+])
+def test_bad_start_up_values_are_refused(graph, cls, name, value):
+    make, _, _ = graph
+    with pytest.raises(Exception, match=name.split('.')[-1]):
+        make(cls, [Parameter(name, value=value)])

@@ -1,0 +1,129 @@
+"""
+The three executables from the colcon install space, as separate processes, over DDS.
+
+Simulated time in lockstep, each run on its own DDS domain; an independent
+observer in this process computes d from the two odometry topics.
+"""
+
+import os
+from pathlib import Path
+import signal
+import subprocess
+import time
+
+from conftest import CONFIG, install_space, isolate_dds
+from geometry_msgs.msg import Twist
+from nav_msgs.msg import Odometry
+import numpy as np
+import pytest
+import rclpy
+from rclpy.executors import SingleThreadedExecutor
+from sensor_msgs.msg import Range
+
+EXE = install_space() / 'rangeguide_ros' / 'lib' / 'rangeguide_ros'
+
+
+def _env(domain):
+    site = next((install_space() / 'rangeguide_ros' / 'lib').glob('python3*/site-packages'))
+    return dict(os.environ, ROS_DOMAIN_ID=domain, ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST',
+                PYTHONPATH=f'{site}:{os.environ.get("PYTHONPATH", "")}',
+                PYTHONUNBUFFERED='1')
+
+
+class Observer:
+    """Records both odometries (paired by stamp), ranges and commands."""
+
+    def __init__(self, context):
+        self.node = rclpy.create_node('observer', context=context)
+        self.pursuer, self.target, self.ranges, self.cmds = {}, {}, [], []
+        key = lambda m: m.header.stamp.sec + m.header.stamp.nanosec * 1e-9  # noqa: E731
+        self.node.create_subscription(Odometry, 'pursuer/odom', lambda m: self.pursuer.__setitem__(
+            key(m), (m.pose.pose.position.x, m.pose.pose.position.y)), 100)
+        self.node.create_subscription(Odometry, 'target/odom', lambda m: self.target.__setitem__(
+            key(m), (m.pose.pose.position.x, m.pose.pose.position.y)), 100)
+        self.node.create_subscription(Range, 'range', lambda m: self.ranges.append(
+            (key(m), m.range)), 100)
+        self.node.create_subscription(Twist, 'cmd_vel', lambda m: self.cmds.append(
+            (m.linear.x, m.angular.z)), 100)
+
+    def distance(self):
+        t = np.array(sorted(set(self.pursuer) & set(self.target)))
+        p = np.array([self.pursuer[k] for k in t])
+        q = np.array([self.target[k] for k in t])
+        return t, np.hypot(*(p - q).T)
+
+
+def run_trio(params: Path, offset: int):
+    """Run pursuer, target_sim, plant; return (observer data, exit info of the nodes)."""
+    domain = isolate_dds(offset)
+    env = _env(domain)
+    context = rclpy.Context()
+    rclpy.init(context=context, domain_id=int(domain))
+    executor = SingleThreadedExecutor(context=context)
+    obs = Observer(context)
+    executor.add_node(obs.node)
+    args = ['--ros-args', '--params-file', str(params), '-p', 'use_sim_time:=true']
+    procs = {name: subprocess.Popen([str(EXE / name)] + args, env=env, stdout=subprocess.PIPE,
+                                    stderr=subprocess.PIPE, text=True)
+             for name in ('pursuer', 'target_sim', 'plant')}
+    try:
+        deadline = time.monotonic() + 240
+        while procs['plant'].poll() is None and time.monotonic() < deadline:
+            executor.spin_once(timeout_sec=0.05)
+        for _ in range(20):                      # drain what is still in flight
+            executor.spin_once(timeout_sec=0.02)
+        assert procs['plant'].returncode == 0, procs['plant'].communicate()[1][-2000:]
+        n_cmds = len(obs.cmds)
+        stopped = {}
+        for name, sig in (('pursuer', signal.SIGINT), ('target_sim', signal.SIGTERM)):
+            procs[name].send_signal(sig)
+            start = time.monotonic()
+            while procs[name].poll() is None and time.monotonic() - start < 5:
+                executor.spin_once(timeout_sec=0.02)
+            stopped[name] = (procs[name].poll(), time.monotonic() - start)
+        for _ in range(20):
+            executor.spin_once(timeout_sec=0.02)
+        logs = {name: p.communicate(timeout=5) for name, p in procs.items()}
+        return obs, stopped, logs, n_cmds
+    finally:
+        for p in procs.values():
+            if p.poll() is None:
+                p.kill()
+        obs.node.destroy_node()
+        rclpy.try_shutdown(context=context)
+
+
+@pytest.fixture(scope='module')
+def maneuver_runs():
+    return [run_trio(CONFIG / 'paper_maneuver.yaml', offset) for offset in (11, 12)]
+
+
+def test_steady_target_over_dds():
+    obs, stopped, logs, _ = run_trio(CONFIG / 'paper_steady.yaml', 10)
+    t, d = obs.distance()
+    assert t[-1] == pytest.approx(150.0) and t.size == 7501
+    assert np.abs(d[t >= 60.0] - 2.0).max() <= 0.05
+
+
+def test_maneuvering_target_over_dds(maneuver_runs):
+    obs = maneuver_runs[0][0]
+    t, d = obs.distance()
+    assert t[-1] == pytest.approx(150.0)
+    assert np.abs(d[t >= 90.0] - 2.0).max() <= 0.10
+
+
+def test_two_runs_are_identical(maneuver_runs):
+    (a, *_, na), (b, *_, nb) = maneuver_runs
+    assert len(a.ranges) == 7501 and a.ranges == b.ranges
+    assert na == nb == 7501
+    assert a.cmds[:na] == b.cmds[:nb]
+
+
+def test_signals_end_nodes_cleanly_and_pursuer_stops_the_robot(maneuver_runs):
+    obs, stopped, logs, n_cmds = maneuver_runs[0]
+    for name, (code, seconds) in stopped.items():
+        assert code == 0, (name, logs[name][1][-2000:])
+        assert seconds < 2.0, name
+    for name, (out, err) in logs.items():
+        assert 'Traceback' not in err, (name, err[-2000:])
+    assert len(obs.cmds) == n_cmds + 1 and obs.cmds[-1] == (0.0, 0.0)
