@@ -15,7 +15,7 @@ BIN := $(INSTALL)/rangeguide_ros/lib/rangeguide_ros
 RUN := source $(VENV)/bin/activate && source $(INSTALL)/setup.bash &&
 OUT ?= out
 
-.PHONY: all venv build demo test lint clean
+.PHONY: all venv build demo test lint clean bags bench
 
 all: test
 
@@ -38,8 +38,11 @@ build: $(STAMP)
 # manoeuvring scenario, on its own DDS domain; then the offline figures.
 DEMO_DOMAIN ?= 42
 demo: build
+	rm -rf $(OUT)/paper_maneuver_live && mkdir -p $(OUT)
 	$(RUN) ROS_DOMAIN_ID=$(DEMO_DOMAIN) ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST \
-	  $(BIN)/trio --ros-args --params-file config/paper_maneuver.yaml -p use_sim_time:=true
+	  $(BIN)/trio --record $(OUT)/paper_maneuver_live --ros-args \
+	  --params-file config/paper_maneuver.yaml -p use_sim_time:=true
+	$(RUN) $(BIN)/plot $(OUT)/paper_maneuver_live --params config/paper_maneuver.yaml --out $(OUT)
 	$(RUN) $(BIN)/simulate config/paper_steady.yaml config/paper_steady_fast.yaml \
 	  config/paper_maneuver.yaml --figures $(OUT)
 
@@ -51,3 +54,18 @@ lint: build
 
 clean:
 	rm -rf $(WS) $(OUT)
+
+# Re-record the reference bags in bags/ from the live trio (lockstep simulated time).
+# cmd_vel is left out: guidance/command carries the same command with its stamp.
+REF_BAGS := paper_steady paper_maneuver noisy_uwb
+REF_TOPICS := range,pursuer/odom,target/odom,guidance/state,guidance/command,/diagnostics,/clock
+bags: build
+	for n in $(REF_BAGS); do \
+	  rm -rf bags/$$n && \
+	  $(RUN) ROS_DOMAIN_ID=$(DEMO_DOMAIN) ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST \
+	    $(BIN)/trio --record bags/$$n --topics $(REF_TOPICS) --ros-args \
+	    --params-file config/$$n.yaml -p use_sim_time:=true && \
+	  $(RUN) python -m rangeguide_ros.tools.refbags bags/$$n config/$$n.yaml \
+	    "make bags (trio --record bags/$$n --topics $(REF_TOPICS) --ros-args --params-file config/$$n.yaml -p use_sim_time:=true)" \
+	    || exit 1; \
+	done

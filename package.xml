@@ -23,10 +23,14 @@
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
   <exec_depend>python3-matplotlib</exec_depend>
+  <!-- PyPI packages; rosdep keys not verified against rosdistro here (see README) -->
+  <exec_depend>python3-mcap</exec_depend>
+  <exec_depend>python3-rosbags</exec_depend>
 
   <test_depend>ament_flake8</test_depend>
   <test_depend>ament_pep257</test_depend>
   <test_depend>python3-pytest</test_depend>
+  <test_depend>python3-mcap-ros2-support</test_depend>
 
   <export>
     <build_type>ament_python</build_type>

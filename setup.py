@@ -1,6 +1,7 @@
 """Install rangeguide_ros as an ament_python package (``colcon build``)."""
 
 from glob import glob
+from pathlib import Path
 
 from setuptools import find_packages, setup
 
@@ -11,7 +12,12 @@ EXECUTABLES = {
     'target_sim': 'rangeguide_ros.nodes.target_sim:main',
     'plant': 'rangeguide_ros.nodes.plant:main',
     'trio': 'rangeguide_ros.nodes.trio:main',
+    'recorder': 'rangeguide_ros.nodes.recorder:main',
+    'replay': 'rangeguide_ros.nodes.replay:main',
     'simulate': 'rangeguide_ros.tools.simulate:main',
+    'plot': 'rangeguide_ros.tools.bagtools:main_plot',
+    'metrics': 'rangeguide_ros.tools.bagtools:main_metrics',
+    'repair': 'rangeguide_ros.tools.bagtools:main_repair',
 }
 
 setup(
@@ -22,6 +28,9 @@ setup(
         ('share/ament_index/resource_index/packages', [f'resource/{PACKAGE}']),
         (f'share/{PACKAGE}', ['package.xml']),
         (f'share/{PACKAGE}/config', sorted(glob('config/*.yaml'))),
+        *[(f'share/{PACKAGE}/{d}', sorted(glob(f'{d}/*')))
+          for d in sorted(glob('bags/*')) if Path(d).is_dir()],
+        (f'share/{PACKAGE}/bags', sorted(p for p in glob('bags/*') if Path(p).is_file())),
     ],
     install_requires=['setuptools'],
     zip_safe=True,

@@ -13,10 +13,10 @@ from dataclasses import dataclass
 import math
 from typing import Any, Iterable, Mapping
 
-__all__ = ['PLANT_PARAMS', 'PURSUER_PARAMS', 'ParamSpec', 'TARGET_SIM_PARAMS', 'flatten',
-           'resolve']
+__all__ = ['PLANT_PARAMS', 'PURSUER_PARAMS', 'ParamSpec', 'RECORDER_PARAMS', 'TARGET_SIM_PARAMS',
+           'flatten', 'resolve']
 
-Value = bool | int | float | str
+Value = bool | int | float | str | list
 
 
 @dataclass(frozen=True)
@@ -43,6 +43,8 @@ class ParamSpec:
             value = float(value)
         if type(value) is not kind:
             raise ValueError(f'{self.name} must be {kind.__name__}, got {value!r}')
+        if kind is list and not all(isinstance(v, str) and v for v in value):
+            raise ValueError(f'{self.name} must be a list of non-empty strings, got {value!r}')
         if kind is float and not math.isfinite(value):
             raise ValueError(f'{self.name} must be finite, got {value!r}')
         if self.low is not None and value < self.low:
@@ -131,11 +133,23 @@ PLANT_PARAMS: tuple[ParamSpec, ...] = (
     _P('sensor.max_range', 100.0, 'largest reportable range (beyond: +Inf)', 'm', _POS, 1e6),
     _P('sensor.field_of_view', 6.283185307179586, 'Range.field_of_view', 'rad', 0.0, 6.3),
     _P('lockstep', True, 'with use_sim_time: be the clock master and step in lockstep'),
+    _P('min_range_subscribers', 1, 'lockstep starts once range has this many subscribers '
+       '(2 with a recorder)', '', 1, 100),
     _P('cmd_vel_stamped', False, 'expect cmd_vel as TwistStamped'),
     _P('range_qos', 'sensor_data', 'QoS of the range publisher',
        choices=('sensor_data', 'reliable')),
     _P('frame_id', 'odom', 'world frame of the odometry'),
     _P('sensor_frame_id', 'range_sensor', 'frame_id of the range messages'),
+)
+
+
+RECORDER_PARAMS: tuple[ParamSpec, ...] = (
+    _P('path', 'bag', 'bag directory to create (must not exist)'),
+    _P('topics', ['range', 'cmd_vel', 'pursuer/odom', 'target/odom', 'guidance/state',
+                  'guidance/command', '/diagnostics', '/clock'],
+       'topics to record (relative names resolve in the node namespace)'),
+    _P('flush_period', 1.0, 'steady (wall) time between chunk flushes + fsync', 's',
+       0.05, 60.0),
 )
 
 

@@ -63,8 +63,10 @@ def run_trio(params: Path, offset: int):
     obs = Observer(context)
     executor.add_node(obs.node)
     args = ['--ros-args', '--params-file', str(params), '-p', 'use_sim_time:=true']
-    procs = {name: subprocess.Popen([str(EXE / name)] + args, env=env, stdout=subprocess.PIPE,
-                                    stderr=subprocess.PIPE, text=True)
+    # the observer subscribes to range too: the plant starts once both readers are there
+    extra = {'plant': ['-p', 'min_range_subscribers:=2']}
+    procs = {name: subprocess.Popen([str(EXE / name)] + args + extra.get(name, []), env=env,
+                                    stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
              for name in ('pursuer', 'target_sim', 'plant')}
     try:
         deadline = time.monotonic() + 240

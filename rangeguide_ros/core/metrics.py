@@ -64,6 +64,11 @@ class Metrics:
         """Return the metrics as a plain dict."""
         return asdict(self)
 
+    def as_json_dict(self) -> dict[str, float | None]:
+        """Return the metrics for JSON: a non-finite value (never settled) becomes None."""
+        return {k: (v if not isinstance(v, float) or math.isfinite(v) else None)
+                for k, v in asdict(self).items()}
+
 
 def compute_metrics(t: np.ndarray, d: np.ndarray, d0: float, pursuer_xy: np.ndarray,
                     target_xy: np.ndarray, u: np.ndarray, *, band: float = 0.05,

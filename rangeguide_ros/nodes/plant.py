@@ -143,7 +143,8 @@ class PlantNode(Node):
         return stamp.sec, stamp.nanosec
 
     def _peers_ready(self) -> bool:
-        return (self.count_subscribers('range') > 0 and self.count_publishers('cmd_vel') > 0
+        return (self.count_subscribers('range') >= self._p['min_range_subscribers']
+                and self.count_publishers('cmd_vel') > 0
                 and self.count_publishers('target/odom') > 0
                 and self.count_subscribers('pursuer/odom') > 0)
 

@@ -61,6 +61,8 @@ def run_nodes(factories: Sequence[Callable[[], Node]], args: list[str] | None = 
         else:
             while not until():
                 executor.spin_once(timeout_sec=WAKE_PERIOD)
+            for _ in range(20):  # deliver what is still in flight (last commands, logs)
+                executor.spin_once(timeout_sec=0.01)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except (ValueError, ParameterException) as err:

@@ -1,57 +1,84 @@
 """
 ``trio``: pursuer, target_sim and plant in one process on one executor.
 
-For users without ``ros2 launch``: the same params file configures all three
-(``--ros-args --params-file config/paper_maneuver.yaml -p use_sim_time:=true``).
+For users without ``ros2 launch``: the same params file configures all three::
+
+    trio [--record BAG] [--metrics-json FILE] --ros-args --params-file P -p use_sim_time:=true
+
 In lockstep simulated time the process exits when the plant has simulated
-its ``duration``.
+its ``duration``, printing the closed-loop metrics (ground truth, by stamp)
+and the real-time factor. ``--record`` adds a recorder node writing BAG.
 """
 
 from __future__ import annotations
 
+import json
+from pathlib import Path
+import sys
 import time
+from typing import Callable
+
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+from rclpy.utilities import remove_ros_args
 
 from .monitor import MonitorNode
 from .plant import PlantNode
 from .pursuer import PursuerNode
+from .recorder import RecorderNode
 from .runtime import run_nodes
 from .target_sim import TargetSimNode
+from ..tools.cli import Parser
 
 __all__ = ['main']
 
 
-def _report(nodes: dict, wall: float) -> None:
+def _report(nodes: dict[str, Node], wall: float, metrics_json: Path | None) -> None:
     plant, pursuer, monitor = nodes['plant'], nodes['pursuer'], nodes['monitor']
-    d0 = pursuer.get_parameter('d0').value
-    m = monitor.metrics(d0, band=0.05)
+    m = monitor.metrics(pursuer.get_parameter('d0').value, band=0.05)
     log = plant.get_logger()
     if m is None:
         log.warning('no samples: nothing to report')
         return
-    simulated = m.duration
     log.info(f'closed loop: settle(+-{m.band} m) = {m.settle_time:.2f} s, steady RMS = '
              f'{m.steady_rms:.4f} m, max = {m.steady_max:.4f} m (last {m.window:.0f} s), '
              f'mean |psi_dot| = {m.mean_abs_psi_dot:.4f} rad/s, '
              f'{m.switches_per_second:.1f} switches/s')
     if plant.lockstep:
-        log.info(f'simulated {simulated:.1f} s in {wall:.1f} s of wall time: '
-                 f'real-time factor {simulated / wall:.1f}')
+        log.info(f'simulated {m.duration:.1f} s in {wall:.1f} s of wall time: '
+                 f'real-time factor {m.duration / wall:.1f}')
+    if metrics_json is not None:
+        metrics_json.write_text(json.dumps(m.as_json_dict(), indent=2) + '\n')
 
 
 def main(args: list[str] | None = None) -> int:
-    """Run the three nodes (and a monitor) together; report the metrics at the end."""
-    nodes: dict = {}
+    """Run the three nodes (a monitor, optionally a recorder) together."""
+    argv = sys.argv if args is None else args
+    parser = Parser(prog='trio', description='pursuer + target_sim + plant in one process')
+    parser.add_argument('--record', type=Path, help='also record to this bag directory')
+    parser.add_argument('--topics', help='comma-separated topics to record (default: all)')
+    parser.add_argument('--metrics-json', type=Path, help='write the final metrics here')
+    options = parser.parse_args(remove_ros_args(argv)[1:])
+    nodes: dict[str, Node] = {}
 
-    def make(cls: type, name: str):
-        def factory():
-            nodes[name] = cls()
+    def make(name: str, cls: type, overrides: list[Parameter] | None = None) -> Callable:
+        def factory() -> Node:
+            nodes[name] = cls(parameter_overrides=overrides or [])
             return nodes[name]
         return factory
 
-    start = time.monotonic()  # wall time of the whole run, for the real-time factor only
-    factories = [make(PursuerNode, 'pursuer'), make(TargetSimNode, 'target_sim'),
-                 make(MonitorNode, 'monitor'), make(PlantNode, 'plant')]
-    code = run_nodes(factories, args, until=lambda: 'plant' in nodes and nodes['plant'].finished,
-                     before_exit=lambda: _report(nodes, time.monotonic() - start)
-                     if len(nodes) == 4 else None)
-    return code
+    factories = [make('pursuer', PursuerNode), make('target_sim', TargetSimNode),
+                 make('monitor', MonitorNode)]
+    plant_overrides = []
+    if options.record is not None:
+        overrides = [Parameter('path', value=str(options.record))]
+        if options.topics:
+            overrides.append(Parameter('topics', value=options.topics.split(',')))
+        factories.append(make('recorder', RecorderNode, overrides))
+        plant_overrides.append(Parameter('min_range_subscribers', value=2))
+    factories.append(make('plant', PlantNode, plant_overrides))
+    start = time.monotonic()  # wall time of the run, only for the real-time factor
+    return run_nodes(
+        factories, argv, until=lambda: 'plant' in nodes and nodes['plant'].finished,
+        before_exit=lambda: _report(nodes, time.monotonic() - start, options.metrics_json)
+        if 'plant' in nodes else None)

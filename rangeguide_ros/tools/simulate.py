@@ -78,7 +78,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         print(f'simulate: error: {err}', file=sys.stderr)
         return 2
     if args.json:
-        print(json.dumps({name: m.as_dict() for name, m in rows}, indent=2))
+        print(json.dumps({name: m.as_json_dict() for name, m in rows}, indent=2))
     else:
         print(_table(rows))
         if args.figures is not None:

@@ -1,0 +1,134 @@
+"""
+``recorder``: writes topics to a rosbag2 directory (MCAP storage, CDR, version 9).
+
+Each topic in ``topics`` is subscribed as soon as a publisher reveals its type,
+with the publishers' reliability, and its messages are written raw (CDR bytes
+as received) with the node clock as log time, together with the publishers'
+offered QoS and the type hash. Chunks are flushed (and fsynced) every
+``flush_period`` of steady (wall) time, so a SIGKILL or power loss takes at most
+the messages of that last period; ``repair`` restores such a bag. On SIGINT or
+SIGTERM the bag is finished.
+Received and written counts per topic go to ``/diagnostics`` and the log at exit.
+"""
+
+from __future__ import annotations
+
+from collections import Counter
+import importlib
+from typing import Any
+
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from rclpy.clock import Clock, ClockType
+from rclpy.duration import Duration
+from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+
+from .ros_params import declare_specs, freeze_parameters
+from .runtime import run_nodes
+from ..bag.storage import BagWriter
+from ..param_spec import RECORDER_PARAMS
+
+__all__ = ['RecorderNode', 'main', 'message_class', 'qos_to_dict']
+
+
+def message_class(msgtype: str) -> type:
+    """Return the Python class of ``pkg/msg/Type``."""
+    pkg, _, name = msgtype.split('/')
+    return getattr(importlib.import_module(f'{pkg}.msg'), name)
+
+
+def _duration(d: Duration) -> dict[str, int]:
+    sec, nsec = divmod(d.nanoseconds, 1_000_000_000)
+    return {'sec': int(sec), 'nsec': int(nsec)}
+
+
+def qos_to_dict(q: QoSProfile) -> dict[str, Any]:
+    """Return a QoS profile in rosbag2 version-9 metadata form."""
+    return {
+        'history': q.history.name.lower(), 'depth': q.depth,
+        'reliability': q.reliability.name.lower(), 'durability': q.durability.name.lower(),
+        'deadline': _duration(q.deadline), 'lifespan': _duration(q.lifespan),
+        'liveliness': q.liveliness.name.lower(),
+        'liveliness_lease_duration': _duration(q.liveliness_lease_duration),
+        'avoid_ros_namespace_conventions': q.avoid_ros_namespace_conventions,
+    }
+
+
+class RecorderNode(Node):
+    """Record topics to MCAP, never dropping a received message silently."""
+
+    def __init__(self, **kwargs: Any) -> None:
+        """Declare parameters, open the bag, start discovering topics."""
+        super().__init__('recorder', **kwargs)
+        p = declare_specs(self, RECORDER_PARAMS)
+        freeze_parameters(self, RECORDER_PARAMS)
+        self._period = p['flush_period']
+        self._bag = BagWriter(p['path'])
+        self._pending = {self.resolve_topic_name(t) for t in p['topics']}
+        self.received: Counter[str] = Counter()
+        self.written: Counter[str] = Counter()
+        self._subs: list[Any] = []
+        self._diag_pub = self.create_publisher(DiagnosticArray, '/diagnostics', 10)
+        steady = Clock(clock_type=ClockType.STEADY_TIME)
+        self.create_timer(0.05, self._discover, clock=steady)
+        self.create_timer(self._period, self._bag.flush, clock=steady)
+        self.create_timer(1.0, self._publish_diagnostics, clock=steady)
+        self.get_logger().info(f'recording {len(self._pending)} topics to {p["path"]}')
+        self._discover()
+
+    def _discover(self) -> None:
+        if not self._pending:
+            return
+        types = dict(self.get_topic_names_and_types())
+        for topic in sorted(self._pending):
+            infos = self.get_publishers_info_by_topic(topic)
+            if topic not in types or not infos:
+                continue
+            msgtype = types[topic][0]
+            offered = [i.qos_profile for i in infos]
+            best_effort = any(q.reliability == ReliabilityPolicy.BEST_EFFORT for q in offered)
+            qos = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000,
+                             reliability=(ReliabilityPolicy.BEST_EFFORT if best_effort
+                                          else ReliabilityPolicy.RELIABLE),
+                             durability=DurabilityPolicy.VOLATILE)
+            self._bag.add_topic(topic, msgtype, [qos_to_dict(q) for q in offered])
+            self._subs.append(self.create_subscription(
+                message_class(msgtype), topic, lambda data, t=topic: self._on_message(t, data),
+                qos, raw=True))
+            self._pending.discard(topic)
+
+    def _on_message(self, topic: str, data: bytes) -> None:
+        self.received[topic] += 1
+        self._bag.write(topic, self.get_clock().now().nanoseconds, data)
+        self.written[topic] += 1
+
+    def counts(self) -> dict[str, tuple[int, int]]:
+        """Return ``{topic: (received, written)}``."""
+        return {t: (self.received[t], self.written[t]) for t in sorted(self._bag.topics)}
+
+    def _publish_diagnostics(self) -> None:
+        lost = sum(self.received.values()) - sum(self.written.values())
+        status = DiagnosticStatus(name=f'{self.get_fully_qualified_name()}: recorder',
+                                  hardware_id=self.get_fully_qualified_name(),
+                                  level=DiagnosticStatus.OK if lost == 0 else
+                                  DiagnosticStatus.ERROR,
+                                  message='recording' if lost == 0 else f'{lost} not written')
+        status.values = [KeyValue(key=f'{t} received/written', value=f'{r}/{w}')
+                         for t, (r, w) in self.counts().items()]
+        status.values += [KeyValue(key='waiting for', value=', '.join(sorted(self._pending)))]
+        arr = DiagnosticArray(status=[status])
+        arr.header.stamp = self.get_clock().now().to_msg()
+        self._diag_pub.publish(arr)
+
+    def on_exit(self) -> None:
+        """Finish the bag and log what was received and written per topic."""
+        self._bag.close()
+        for topic, (r, w) in self.counts().items():
+            self.get_logger().info(f'{topic}: received {r}, written {w}')
+        if self._pending:
+            self.get_logger().warning(f'never seen: {", ".join(sorted(self._pending))}')
+
+
+def main(args: list[str] | None = None) -> int:
+    """Run the recorder until SIGINT/SIGTERM."""
+    return run_nodes([RecorderNode], args)

@@ -1,0 +1,112 @@
+"""
+``replay``: publish a bag's topics over DDS in recorded order and timing.
+
+The project's minimal stand-in for ``ros2 bag play``: messages go out as
+recorded (raw CDR) with each topic's recorded QoS reliability and durability,
+paced by their log times divided by ``--rate``; ``--clock`` publishes
+``/clock`` from the log times (a recorded ``/clock`` topic is replayed as is).
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+import sys
+import time
+from typing import Sequence
+
+import rclpy
+from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.utilities import remove_ros_args
+from rosgraph_msgs.msg import Clock as ClockMsg
+
+from .messages import seconds_to_stamp
+from .recorder import message_class
+from ..bag.storage import BagError, read_bag, read_qos, read_topics
+from ..tools.cli import Parser
+
+__all__ = ['main', 'replay_bag']
+
+
+def _qos(profiles: list[dict]) -> QoSProfile:
+    reliable = all(p.get('reliability', 'reliable') == 'reliable' for p in profiles)
+    latched = any(p.get('durability') == 'transient_local' for p in profiles)
+    return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=100,
+                      reliability=ReliabilityPolicy.RELIABLE if reliable
+                      else ReliabilityPolicy.BEST_EFFORT,
+                      durability=DurabilityPolicy.TRANSIENT_LOCAL if latched
+                      else DurabilityPolicy.VOLATILE)
+
+
+def replay_bag(node: Node, bag: Path, *, rate: float = 1.0, topics: Sequence[str] | None = None,
+               clock: bool = False, wait_for_subscribers: int = 0,
+               qos_by_topic: dict[str, list[dict]] | None = None) -> int:
+    """
+    Publish the bag's messages from ``node``; return how many were published.
+
+    :param rate: speed-up over recorded timing; 0 publishes as fast as possible.
+    :param topics: only these topics (default: all).
+    :param clock: also publish ``/clock`` from the log times.
+    :param wait_for_subscribers: before starting, wait (up to 10 s) for this many
+        subscribers on every replayed topic.
+    """
+    available = read_topics(bag)
+    chosen = list(available) if topics is None else [t for t in topics if t in available]
+    missing = sorted(set(topics or ()) - set(available))
+    if missing:
+        raise BagError(f'{bag}: no topic(s) {", ".join(missing)} in the bag')
+    qos_by_topic = qos_by_topic or {}
+    pubs = {t: node.create_publisher(message_class(available[t]), t,
+                                     _qos(qos_by_topic.get(t, [])))
+            for t in chosen}
+    clock_pub = node.create_publisher(ClockMsg, '/clock', 10) if clock else None
+    deadline = time.monotonic() + 10.0
+    while wait_for_subscribers and time.monotonic() < deadline and any(
+            p.get_subscription_count() < wait_for_subscribers for p in pubs.values()):
+        time.sleep(0.05)
+    start_wall: float | None = None
+    first: int | None = None
+    count = 0
+    for topic, _, log_time, data in read_bag(bag, chosen):
+        if first is None:
+            first, start_wall = log_time, time.monotonic()
+        if rate > 0:
+            delay = start_wall + (log_time - first) * 1e-9 / rate - time.monotonic()
+            if delay > 0:
+                time.sleep(delay)
+        if clock_pub is not None:
+            clock_pub.publish(ClockMsg(clock=seconds_to_stamp(log_time * 1e-9)))
+        pubs[topic].publish(data)
+        count += 1
+    return count
+
+
+def main(args: list[str] | None = None) -> int:
+    """Entry point of ``replay``."""
+    argv = sys.argv if args is None else args
+    parser = Parser(prog='replay', description=__doc__.strip().splitlines()[0])
+    parser.add_argument('bag', type=Path)
+    parser.add_argument('--rate', type=float, default=1.0, help='speed-up; 0: as fast as possible')
+    parser.add_argument('--topics', nargs='+', help='replay only these topics')
+    parser.add_argument('--clock', action='store_true', help='publish /clock from log times')
+    parser.add_argument('--wait-for-subscribers', type=int, default=0, metavar='N')
+    options = parser.parse_args(remove_ros_args(argv)[1:])
+    if not options.rate >= 0:
+        parser.error('--rate must be >= 0')
+    rclpy.init(args=argv)
+    node = rclpy.create_node('replay')
+    try:
+        n = replay_bag(node, options.bag, rate=options.rate, topics=options.topics,
+                       clock=options.clock, wait_for_subscribers=options.wait_for_subscribers,
+                       qos_by_topic=read_qos(options.bag))
+        node.get_logger().info(f'published {n} messages from {options.bag}')
+        time.sleep(0.5)  # let reliable writers deliver the tail before the node goes
+        return 0
+    except BagError as err:
+        print(f'replay: error: {err}', file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        return 0
+    finally:
+        node.destroy_node()
+        rclpy.try_shutdown()

@@ -1,0 +1,106 @@
+"""
+Bag tools: ``plot``, ``metrics`` and ``repair`` (no ROS needed).
+
+``plot BAG --out DIR``   figures like the paper's Fig. 1-3, and the metrics table
+``metrics BAG``          the metrics as JSON
+``repair BAG``           rebuild summary and metadata.yaml of a killed recording
+All take ``--d0`` (or ``--params FILE`` to read it) and ``--band``.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+import sys
+from typing import Sequence
+
+from .cli import Parser, run_cli
+from .figures import plot_run
+from ..bag.repair import repair_bag
+from ..bag.series import load_run
+from ..core.metrics import Metrics
+from ..scenario import load_params_file
+
+__all__ = ['main_metrics', 'main_plot', 'main_repair', 'metrics_of_bag']
+
+
+def _parser(prog: str, doc: str) -> Parser:
+    parser = Parser(prog=prog, description=doc)
+    parser.add_argument('bag', type=Path, help='rosbag2 directory (MCAP)')
+    parser.add_argument('--d0', type=float, help='desired range [m] (default: from --params, '
+                        'else 2.0)')
+    parser.add_argument('--params', type=Path, help='params file the run used')
+    parser.add_argument('--band', type=float, default=0.05, help='settling band [m]')
+    return parser
+
+
+def _d0(args) -> float:
+    if args.d0 is not None:
+        d0 = args.d0
+    elif args.params is not None:
+        d0 = load_params_file(args.params)['pursuer']['d0']
+    else:
+        d0 = 2.0
+    if not (math.isfinite(d0) and d0 > 0 and math.isfinite(args.band) and args.band > 0):
+        raise ValueError('--d0 and --band must be finite and > 0')
+    return d0
+
+
+def metrics_of_bag(bag: Path, d0: float, band: float) -> Metrics:
+    """Return the closed-loop metrics of a recorded run."""
+    return load_run(bag).metrics(d0, band)
+
+
+def main_metrics(argv: Sequence[str] | None = None) -> int:
+    """Entry point of ``metrics``."""
+    args = _parser('metrics', 'Closed-loop metrics of a recorded run, as JSON.').parse_args(argv)
+
+    def body() -> int:
+        m = metrics_of_bag(args.bag, _d0(args), args.band)
+        print(json.dumps(m.as_json_dict(), indent=2))
+        return 0
+    return run_cli('metrics', body)
+
+
+def main_plot(argv: Sequence[str] | None = None) -> int:
+    """Entry point of ``plot``."""
+    parser = _parser('plot', "Figures like the paper's Fig. 1-3 from a recorded run.")
+    parser.add_argument('--out', type=Path, default=Path('.'), help='output directory')
+    args = parser.parse_args(argv)
+
+    def body() -> int:
+        d0 = _d0(args)
+        run = load_run(args.bag)
+        m = run.metrics(d0, args.band)
+        path = plot_run(args.out / f'{args.bag.name}.png', title=f'{args.bag.name} (recorded)',
+                        t=run.t, pursuer_xy=run.pursuer_xy, target_xy=run.target_xy, d=run.d,
+                        d0=d0, band=args.band, u=run.cmd_u, d_hat=run.d_hat,
+                        t_estimate=run.cmd_t)
+        settle = 'never' if math.isinf(m.settle_time) else f'{m.settle_time:.2f} s'
+        print(f'{args.bag.name}: settle(+-{m.band} m) {settle}, steady RMS {m.steady_rms:.4f} m, '
+              f'max {m.steady_max:.4f} m, mean |psi_dot| {m.mean_abs_psi_dot:.4f} rad/s, '
+              f'{m.switches_per_second:.1f} switches/s -> {path}')
+        return 0
+    return run_cli('plot', body)
+
+
+def main_repair(argv: Sequence[str] | None = None) -> int:
+    """Entry point of ``repair``."""
+    parser = Parser(prog='repair', description='Rebuild the MCAP summary and metadata.yaml '
+                    'of a bag whose recorder was killed.')
+    parser.add_argument('bag', type=Path, help='rosbag2 directory (MCAP)')
+    args = parser.parse_args(argv)
+
+    def body() -> int:
+        report = repair_bag(args.bag)
+        per_topic = ', '.join(f'{t} {n}' for t, n in sorted(report.messages.items()))
+        print(f'repair: kept {report.total} messages ({per_topic}); read '
+              f'{report.bytes_read} of {report.bytes_total} bytes, stopped by '
+              f'{report.stopped_by}; original kept as *.mcap.damaged')
+        return 0
+    return run_cli('repair', body)
+
+
+if __name__ == '__main__':
+    sys.exit(main_metrics())

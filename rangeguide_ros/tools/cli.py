@@ -1,0 +1,28 @@
+"""Shared command-line plumbing: one-line errors, exit code 2 for unusable input."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from typing import Callable, NoReturn
+
+__all__ = ['Parser', 'run_cli']
+
+
+class Parser(argparse.ArgumentParser):
+    """An argument parser whose errors are one line and exit code 2."""
+
+    def error(self, message: str) -> NoReturn:
+        """Print one line and exit 2."""
+        self.exit(2, f'{self.prog}: error: {message}\n')
+
+
+def run_cli(prog: str, body: Callable[[], int]) -> int:
+    """Run ``body``; turn a ValueError (bad file, bad value) into one line and exit code 2."""
+    try:
+        return body()
+    except ValueError as err:
+        print(f'{prog}: error: {err}', file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        return 130

@@ -1,0 +1,49 @@
+"""
+Write the note and expected metrics beside a reference bag (used by ``make bags``).
+
+``python -m rangeguide_ros.tools.refbags BAG PARAMS COMMAND`` writes
+``BAG.json`` (params file, command, metrics) and ``BAG.md`` (the same for people).
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+import sys
+from typing import Sequence
+
+from .bagtools import metrics_of_bag
+from ..scenario import load_params_file
+
+__all__ = ['main', 'write_note']
+
+
+def write_note(bag: Path, params: Path, command: str) -> dict:
+    """Compute the bag's metrics and write ``BAG.json`` and ``BAG.md``; return the record."""
+    p = load_params_file(params)
+    d0 = p['pursuer']['d0']
+    band = 0.05 if p['plant']['sensor.noise_std'] == 0.0 else 0.10  # as in the benchmarks
+    m = metrics_of_bag(bag, d0, band)
+    size = sum(p.stat().st_size for p in bag.iterdir())
+    record = {'bag': bag.name, 'params': str(params), 'command': command, 'd0': d0,
+              'band': band, 'size_bytes': size, 'metrics': m.as_json_dict()}
+    bag.with_suffix('.json').write_text(json.dumps(record, indent=2) + '\n')
+    rows = '\n'.join(f'| {k} | {v:.6g} |' if isinstance(v, float) else f'| {k} | {v} |'
+                     for k, v in m.as_json_dict().items())
+    bag.with_suffix('.md').write_text(
+        f'# {bag.name}\n\nRecorded from the live trio in lockstep simulated time with '
+        f'`{params}`:\n\n    {command}\n\nSize: {size} bytes. Closed-loop metrics '
+        f'(ground truth from the two odometry topics, d0 = {d0} m):\n\n'
+        f'| metric | value |\n|---|---|\n{rows}\n')
+    return record
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Entry point: BAG PARAMS COMMAND."""
+    bag, params, command = (argv if argv is not None else sys.argv[1:])
+    write_note(Path(bag), Path(params), command)
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())

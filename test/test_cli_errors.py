@@ -1,0 +1,56 @@
+"""Every CLI given a missing, empty or corrupt input prints one line and exits 2."""
+
+import os
+import subprocess
+
+from conftest import install_space, ROOT
+import pytest
+
+EXE = install_space() / 'rangeguide_ros' / 'lib' / 'rangeguide_ros'
+
+
+def _run(*args):
+    site = next((install_space() / 'rangeguide_ros' / 'lib').glob('python3*/site-packages'))
+    env = dict(os.environ, PYTHONPATH=f'{site}:{os.environ.get("PYTHONPATH", "")}',
+               ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST', ROS_DOMAIN_ID='97')
+    return subprocess.run([str(EXE / args[0]), *map(str, args[1:])], env=env,
+                          capture_output=True, text=True, timeout=60)
+
+
+def _bad_bags(tmp_path):
+    empty = tmp_path / 'empty'
+    empty.mkdir()
+    (empty / 'empty_0.mcap').write_bytes(b'')
+    junk = tmp_path / 'junk'
+    junk.mkdir()
+    (junk / 'junk_0.mcap').write_bytes(os.urandom(4096))
+    trunc = tmp_path / 'trunc'
+    trunc.mkdir()
+    src = next((ROOT / 'bags' / 'noisy_uwb').glob('*.mcap')).read_bytes()
+    (trunc / 'trunc_0.mcap').write_bytes(src[:len(src) // 3])
+    return [tmp_path / 'missing', empty, junk, trunc]
+
+
+@pytest.mark.parametrize('tool', ['plot', 'metrics', 'replay', 'repair'])
+def test_bag_tools_refuse_bad_bags_in_one_line(tmp_path, tool):
+    for bag in _bad_bags(tmp_path):
+        if tool == 'repair' and bag.name == 'trunc':
+            continue                          # a truncated bag is what repair is for
+        out = _run(tool, bag, '--out', tmp_path) if tool == 'plot' else _run(tool, bag)
+        assert out.returncode == 2, (tool, bag.name, out.stderr)
+        assert 'Traceback' not in out.stderr and out.stderr.count('\n') == 1, out.stderr
+
+
+@pytest.mark.parametrize('tool', ['plot', 'metrics', 'replay', 'repair', 'simulate', 'trio'])
+def test_unknown_option_is_one_line_exit_2(tool):
+    out = _run(tool, '--no-such-option')
+    assert out.returncode == 2 and 'Traceback' not in out.stderr
+    assert out.stderr.strip().count('\n') == 0
+
+
+def test_repair_mends_a_truncated_copy(tmp_path):
+    trunc = _bad_bags(tmp_path)[3]
+    out = _run('repair', trunc)
+    assert out.returncode == 0, out.stderr
+    assert 'kept' in out.stdout
+    assert _run('metrics', trunc, '--band', '0.1').returncode == 0

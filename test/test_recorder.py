@@ -1,0 +1,116 @@
+"""The recorder executable: complete bag on SIGINT, repairable after kill -9, cross-read."""
+
+import os
+from pathlib import Path
+import signal
+import subprocess
+import time
+
+from conftest import install_space, isolate_dds
+from geometry_msgs.msg import Vector3Stamped
+from mcap.reader import make_reader
+from mcap_ros2.decoder import DecoderFactory
+import pytest
+from rangeguide_ros.bag.repair import repair_bag
+from rangeguide_ros.bag.storage import read_bag
+import rclpy
+from rclpy.qos import qos_profile_sensor_data
+from sensor_msgs.msg import Range
+import yaml
+
+EXE = install_space() / 'rangeguide_ros' / 'lib' / 'rangeguide_ros'
+RATE = 50.0
+
+
+def _env(domain):
+    site = next((install_space() / 'rangeguide_ros' / 'lib').glob('python3*/site-packages'))
+    return dict(os.environ, ROS_DOMAIN_ID=domain, ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST',
+                PYTHONPATH=f'{site}:{os.environ.get("PYTHONPATH", "")}')
+
+
+def _record(tmp_path: Path, offset: int, seconds: float, stop):
+    """Publish /range (best effort) and /guidance/state at RATE into a recorder process."""
+    domain = isolate_dds(offset)
+    bag = tmp_path / 'bag'
+    context = rclpy.Context()
+    rclpy.init(context=context, domain_id=int(domain))
+    node = rclpy.create_node('source', context=context)
+    pub_r = node.create_publisher(Range, 'range', qos_profile_sensor_data)
+    pub_s = node.create_publisher(Vector3Stamped, 'guidance/state', 10)
+    proc = subprocess.Popen([str(EXE / 'recorder'), '--ros-args', '-p', f'path:={bag}', '-p',
+                             'topics:=[range, guidance/state]'], env=_env(domain),
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        deadline = time.monotonic() + 20
+        while (pub_r.get_subscription_count() < 1 or pub_s.get_subscription_count() < 1) \
+                and time.monotonic() < deadline:
+            time.sleep(0.05)
+        assert pub_r.get_subscription_count() == 1, 'recorder never subscribed'
+        time.sleep(0.3)
+        sent = 0
+        start = time.monotonic()
+        while time.monotonic() - start < seconds:
+            msg = Range(range=float(sent), min_range=0.0, max_range=1e3)
+            msg.header.stamp.sec = sent
+            pub_r.publish(msg)
+            pub_s.publish(Vector3Stamped())
+            sent += 1
+            time.sleep(1.0 / RATE)
+        time.sleep(0.05)
+        stop(proc)
+        out, err = proc.communicate(timeout=10)
+        return bag, sent, proc.returncode, err
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+        node.destroy_node()
+        rclpy.try_shutdown(context=context)
+
+
+def test_sigint_finishes_a_complete_bag_that_independent_readers_agree_on(tmp_path):
+    bag, sent, code, err = _record(tmp_path, 20, 2.0, lambda p: p.send_signal(signal.SIGINT))
+    assert code == 0 and 'Traceback' not in err
+    assert f'/range: received {sent}, written {sent}' in err
+    info = yaml.safe_load((bag / 'metadata.yaml').read_text())['rosbag2_bagfile_information']
+    counts = {e['topic_metadata']['name']: e['message_count']
+              for e in info['topics_with_message_count']}
+    assert counts == {'/range': sent, '/guidance/state': sent}
+    qos = {e['topic_metadata']['name']: e['topic_metadata']['offered_qos_profiles'][0]
+           for e in info['topics_with_message_count']}
+    assert qos['/range']['reliability'] == 'best_effort'
+    assert qos['/guidance/state']['reliability'] == 'reliable'
+    # independent reader: mcap's own reader with the ROS 2 decoder
+    with open(bag / info['relative_file_paths'][0], 'rb') as f:
+        values = [m.range for _, _, _, m in make_reader(
+            f, decoder_factories=[DecoderFactory()]).iter_decoded_messages(topics=['/range'])]
+    assert values == [float(k) for k in range(sent)]
+    # and our reader, in log-time order
+    ours = [t for t, *_ in read_bag(bag)]
+    assert len(ours) == 2 * sent
+
+
+def test_kill_9_loses_at_most_the_last_second_and_repair_restores_the_bag(tmp_path, capsys):
+    bag, sent, code, err = _record(tmp_path, 21, 4.0, lambda p: p.send_signal(signal.SIGKILL))
+    assert code == -signal.SIGKILL
+    assert not (bag / 'metadata.yaml').exists()
+    report = repair_bag(bag)
+    kept = report.messages['/range']
+    lost = sent - kept
+    with capsys.disabled():
+        print(f'\nkill -9: published {sent} ranges, repair kept {kept}, lost {lost} '
+              f'(stopped by {report.stopped_by})')
+    assert 0 <= lost <= RATE * 1.0 + 5       # one flush period (1 s) plus in-flight
+    info = yaml.safe_load((bag / 'metadata.yaml').read_text())['rosbag2_bagfile_information']
+    assert info['message_count'] == report.total
+    with open(next(bag.glob('*.mcap')), 'rb') as f:
+        values = [m.range for _, _, _, m in make_reader(
+            f, decoder_factories=[DecoderFactory()]).iter_decoded_messages(topics=['/range'])]
+    assert values == [float(k) for k in range(kept)]       # a prefix: nothing reordered
+
+
+def test_repair_refuses_a_file_without_records(tmp_path):
+    bag = tmp_path / 'empty'
+    bag.mkdir()
+    (bag / 'empty_0.mcap').write_bytes(b'\x89MCAP0\r\n')
+    with pytest.raises(ValueError, match='nothing to repair'):
+        repair_bag(bag)

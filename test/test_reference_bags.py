@@ -1,0 +1,108 @@
+"""
+Regression tests against the committed reference bags in bags/.
+
+Offline: the recorded range stream through the core controller reproduces the
+recorded commands. Closed loop: each bag's metrics equal the numbers stored
+beside it. Format: both readers open the bags; metadata.yaml is complete.
+"""
+
+import json
+import math
+
+from conftest import ROOT
+from mcap.reader import make_reader
+from mcap_ros2.decoder import DecoderFactory
+import numpy as np
+import pytest
+from rangeguide_ros.bag.series import load_run
+from rangeguide_ros.bag.storage import deserialize, read_bag
+from rangeguide_ros.core.controller import GuidanceController
+from rangeguide_ros.scenario import estimator_from_params, law_from_params, load_params_file
+from rosbags.rosbag2 import Reader
+import yaml
+
+BAGS = ['paper_steady', 'paper_maneuver', 'noisy_uwb']
+# Stated tolerances of the closed-loop comparison (the runs are deterministic, so
+# these only absorb floating-point differences between machines).
+TOLERANCES = {'settle_time': 0.05, 'steady_rms': 1e-4, 'steady_max': 1e-4,
+              'mean_abs_psi_dot': 1e-4, 'switches': 2, 'duration': 1e-9}
+
+
+def _note(name):
+    return json.loads((ROOT / 'bags' / f'{name}.json').read_text())
+
+
+@pytest.mark.parametrize('name', BAGS)
+def test_offline_replay_reproduces_recorded_commands(name):
+    note = _note(name)
+    params = load_params_file(ROOT / note['params'])['pursuer']
+    controller = GuidanceController(law_from_params(params), estimator_from_params(params))
+    recorded, replayed = {}, {}
+    for topic, msgtype, _, data in read_bag(ROOT / 'bags' / name, ['/range', '/guidance/command']):
+        msg = deserialize(data, msgtype)
+        stamp = (msg.header.stamp.sec, msg.header.stamp.nanosec)
+        if topic == '/range':
+            out = controller.on_range(stamp[0] + stamp[1] * 1e-9, float(msg.range),
+                                      min_range=float(msg.min_range),
+                                      max_range=float(msg.max_range))
+            replayed[stamp] = (out.speed, out.turn_rate)
+        else:
+            recorded[stamp] = (msg.twist.linear.x, msg.twist.angular.z)
+    assert len(replayed) > 2900
+    same = sum(replayed[k] == recorded.get(k) for k in replayed)
+    # The only tolerated difference: a last range whose command the recorder did not see.
+    assert same / len(replayed) >= 0.999, f'{same} of {len(replayed)} commands reproduced'
+    assert all(replayed[k] == v for k, v in recorded.items())
+
+
+@pytest.mark.parametrize('name', BAGS)
+def test_closed_loop_metrics_match_the_stored_ones(name):
+    note = _note(name)
+    got = load_run(ROOT / 'bags' / name).metrics(note['d0'], note['band']).as_json_dict()
+
+    def same(a, b, tol):
+        return a == b or (a is not None and b is not None and abs(a - b) <= tol)
+    diffs = [f'{k}: expected {note["metrics"][k]}, got {got[k]}' for k, tol in TOLERANCES.items()
+             if not same(note['metrics'][k], got[k], tol)]
+    assert not diffs, f'{name} behaviour changed:\n' + '\n'.join(diffs)
+
+
+@pytest.mark.parametrize('name', BAGS)
+def test_bags_open_with_both_readers_and_metadata_is_complete(name):
+    path = ROOT / 'bags' / name
+    assert sum(p.stat().st_size for p in path.iterdir()) < 2_000_000
+    info = yaml.safe_load((path / 'metadata.yaml').read_text())['rosbag2_bagfile_information']
+    assert info['version'] == 9 and info['storage_identifier'] == 'mcap'
+    for key in ('duration', 'starting_time', 'message_count', 'topics_with_message_count',
+                'compression_format', 'compression_mode', 'relative_file_paths', 'files',
+                'custom_data', 'ros_distro'):
+        assert key in info, key
+    for entry in info['topics_with_message_count']:
+        meta = entry['topic_metadata']
+        assert meta['serialization_format'] == 'cdr'
+        assert meta['type_description_hash'].startswith('RIHS01_')
+        assert isinstance(meta['offered_qos_profiles'], list) and meta['offered_qos_profiles']
+    counts = {e['topic_metadata']['name']: e['message_count']
+              for e in info['topics_with_message_count']}
+    with Reader(path) as reader:
+        seen = {}
+        for connection, _, _ in reader.messages():
+            seen[connection.topic] = seen.get(connection.topic, 0) + 1
+        assert seen == counts
+    with open(path / info['relative_file_paths'][0], 'rb') as f:
+        ranges = [m.range for _, _, _, m in
+                  make_reader(f, decoder_factories=[DecoderFactory()]).iter_decoded_messages(
+                      topics=['/range'])]
+    assert len(ranges) == counts['/range'] and all(math.isfinite(r) for r in ranges)
+    # Jazzy's Range has `variance`: the recorded definition must carry it
+    with open(path / info['relative_file_paths'][0], 'rb') as f:
+        schemas = make_reader(f).get_summary().schemas.values()
+    assert any(s.name == 'sensor_msgs/msg/Range' and b'float32 variance' in s.data
+               for s in schemas)
+
+
+def test_noisy_bag_is_noisy():
+    run = load_run(ROOT / 'bags' / 'noisy_uwb')
+    t_idx = np.searchsorted(run.t, run.range_t)
+    noise = run.range_m - run.d[np.clip(t_idx, 0, run.t.size - 1)]
+    assert np.std(noise) == pytest.approx(0.05, rel=0.1)
