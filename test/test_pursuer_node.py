@@ -3,6 +3,7 @@
 import math
 
 from conftest import isolate_dds
+from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import Twist, TwistStamped, Vector3Stamped
 import pytest
 from rangeguide_ros.nodes.pursuer import PursuerNode
@@ -164,3 +165,18 @@ def test_bad_start_up_parameter_is_refused(graph):
     make, _, _ = graph
     with pytest.raises(ValueError, match='estimator must be one of'):
         make([Parameter('estimator', value='magic')])
+
+
+def test_checker_runs_on_start_and_on_change_and_reports_in_diagnostics(graph):
+    make, probe, spin_until = graph
+    diags = []
+    probe.create_subscription(DiagnosticArray, '/diagnostics', diags.append, 10)
+    node = make()          # defaults: Table I manoeuvring bounds, d0 = 2 m: (5) fails
+    assert not node._theory.holds
+    assert spin_until(lambda: len(diags) >= 1, limit=150)
+    status = diags[-1].status[0]
+    values = {kv.key: kv.value for kv in status.values}
+    assert 'convergence not guaranteed' in status.message
+    assert float(values['margin (5)']) < 0
+    assert node.set_parameters([Parameter('d0', value=7.0)])[0].successful
+    assert node._theory.holds and node._theory.theorem == 'Theorem 3.1'

@@ -53,7 +53,12 @@ def state_from_odometry(msg: Odometry) -> UnicycleState:
 
 
 def qos_by_name(name: str) -> QoSProfile:
-    """Return the range QoS: ``sensor_data`` (best effort, depth 5) or ``reliable`` (depth 10)."""
+    """
+    Return the range QoS: ``sensor_data`` (best effort, depth 5) or ``reliable``.
+
+    ``reliable`` keeps the last 100 samples, so a burst (a replay, a busy
+    executor) is queued rather than overwritten.
+    """
     if name == 'sensor_data':
         return qos_profile_sensor_data
-    return QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
+    return QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)

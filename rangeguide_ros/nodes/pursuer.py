@@ -25,6 +25,7 @@ from .messages import qos_by_name, stamp_to_seconds
 from .ros_params import declare_specs, watch_parameters
 from .runtime import run_nodes
 from ..core.controller import ControlOutput, GuidanceController
+from ..core.theory import Bounds, check, Report
 from ..param_spec import PURSUER_PARAMS
 from ..scenario import estimator_from_params, estimator_settings, law_from_params
 
@@ -51,12 +52,34 @@ class PursuerNode(Node):
         self._control_timer = None
         self._set_control_rate(self._params['control_rate'])
         self.create_timer(1.0, self._publish_diagnostics)
+        self._d_init: float | None = None
+        self._theory: Report | None = None
+        self._warned: tuple = ()
+        self._run_checker()
         watch_parameters(self, PURSUER_PARAMS, self._params, self._validate, self._apply)
         law = self._controller.law
         self.get_logger().info(
             f'd0={law.d0} m, speed={law.speed} m/s, umax={law.max_turn_rate} rad/s, '
             f'gamma={law.gamma} 1/s, delta={law.delta} m (v*={law.v_star:.3f} m/s), '
             f'estimator={self._params["estimator"]}')
+
+    # -- the paper's conditions ---------------------------------------------------------
+    def _run_checker(self) -> None:
+        """Check Theorem 3.1 / Corollary 3.1; warn once per distinct set of failures."""
+        p = self._params
+        self._theory = check(Bounds(
+            vmax2=p['speed'], umax2=p['max_turn_rate'], vmax1=p['target.max_speed'],
+            umax1=p['target.max_turn_rate'], amax1=p['target.max_accel'], gamma=p['gamma'],
+            delta=p['delta'], d0=p['d0'], d_init=self._d_init))
+        failed = tuple((c.name, round(c.margin, 6)) for c in self._theory.conditions
+                       if not c.holds)
+        if failed and failed != self._warned:
+            self.get_logger().warning(
+                'convergence not guaranteed (the node keeps running; the conditions are '
+                'sufficient, not necessary): ' + ', '.join(
+                    f'{c.name} margin {c.margin:.3g}' for c in self._theory.conditions
+                    if not c.holds) + '. ' + self._theory.summary)
+        self._warned = failed
 
     # -- parameters -------------------------------------------------------------------
     def _validate(self, proposed: dict[str, Any]) -> None:
@@ -76,6 +99,7 @@ class PursuerNode(Node):
             self._controller.set_estimator(estimator_from_params(values))
         if values['control_rate'] != old['control_rate']:
             self._set_control_rate(values['control_rate'])
+        self._run_checker()
         self.get_logger().info('parameters updated')
 
     def _set_control_rate(self, rate: float) -> None:
@@ -88,8 +112,12 @@ class PursuerNode(Node):
     # -- data path ----------------------------------------------------------------------
     def _on_range(self, msg: Range) -> None:
         self.received += 1
+        first = self._controller.accepted == 0
         out = self._controller.on_range(stamp_to_seconds(msg.header.stamp), msg.range,
                                         min_range=msg.min_range, max_range=msg.max_range)
+        if first and out.accepted:
+            self._d_init = float(msg.range)     # d(0) for condition (6)
+            self._run_checker()
         if self._control_timer is None:
             self._publish(out, msg.header.stamp)
 
@@ -116,11 +144,18 @@ class PursuerNode(Node):
         c = self._controller
         status = DiagnosticStatus(name=f'{self.get_fully_qualified_name()}: guidance',
                                   hardware_id=self.get_fully_qualified_name())
-        status.level = DiagnosticStatus.OK if c.accepted else DiagnosticStatus.WARN
-        status.message = 'tracking' if c.accepted else 'no accepted range yet'
+        theory = self._theory
+        ok = c.accepted and theory is not None and theory.holds
+        status.level = DiagnosticStatus.OK if ok else DiagnosticStatus.WARN
+        status.message = ('tracking' if c.accepted else 'no accepted range yet') + (
+            '' if theory is None or theory.holds else '; convergence not guaranteed')
         values = {'received': self.received, 'accepted': c.accepted,
                   **{f'rejected_{k}': v for k, v in sorted(c.rejected.items())},
                   'turn_rate': c.last.turn_rate, 'd_hat': c.last.d_hat}
+        if theory is not None:
+            values['conditions'] = theory.theorem + (' hold' if theory.holds else ' fail')
+            values.update({f'margin {cond.name}': f'{cond.margin:.4g}'
+                           for cond in theory.conditions})
         status.values = [KeyValue(key=k, value=str(v)) for k, v in values.items()]
         arr = DiagnosticArray(status=[status])
         arr.header.stamp = self.get_clock().now().to_msg()

@@ -1,0 +1,118 @@
+"""The paper's conditions: special cases, the worked example, check, tune, Monte Carlo."""
+
+import dataclasses
+import math
+
+from conftest import CONFIG
+import numpy as np
+import pytest
+from rangeguide_ros.core.theory import Bounds, check, condition7_lhs, lambda_interval, omega
+from rangeguide_ros.scenario import load_params_file
+from rangeguide_ros.tools import check as check_cli
+from rangeguide_ros.tools.montecarlo import evidence, EVIDENCE_SETS, region
+from rangeguide_ros.tools.tune import propose
+
+TABLE_I = Bounds(vmax2=0.5, umax2=1.0, vmax1=0.15, umax1=0.5, amax1=0.0, gamma=0.3,
+                 delta=0.25 / 0.3, d0=2.0, d_init=12.0)
+STEADY = dataclasses.replace(TABLE_I, vmax1=0.0, umax1=0.0)
+
+
+def test_omega_special_cases():
+    assert omega(0.25, 0.0, 0.5) == 0.0
+    assert omega(0.1, 0.15, 0.5) < omega(0.2, 0.15, 0.5) < omega(0.3, 0.15, 0.5)
+    assert math.isnan(omega(0.4, 0.15, 0.5))          # needs v* + vmax1 < vmax2
+
+
+@pytest.mark.parametrize('lam', [1.2, 2.0, 5.0, 50.0])
+def test_condition_7_reduces_to_11_for_a_steady_target(lam):
+    lhs11 = (STEADY.r2 / (1 - 1 / lam)) ** 2 * STEADY.gamma ** 2 + STEADY.v_star ** 2
+    assert condition7_lhs(STEADY, lam) == pytest.approx(lhs11)
+    r = check(STEADY)
+    assert r.theorem.startswith('Corollary 3.1') and r.omega == 0.0
+    assert r.psi_dot_bound == pytest.approx(0.25)
+
+
+def test_worked_example_of_the_reference():
+    r = check(TABLE_I)
+    assert r.omega == pytest.approx(0.355, abs=0.001)
+    lo, hi = lambda_interval(TABLE_I)
+    assert lo == pytest.approx(2.45, abs=0.01) and hi < lo
+    c5 = next(c for c in r.conditions if c.name == '(5)')
+    assert c5.bound == pytest.approx(4.5, abs=0.01) and not c5.holds
+    assert all(c.holds for c in r.conditions if c.name != '(5)')
+    assert not r.holds
+    assert 'needs lambda > 2.45' in r.summary and 'd0 > 4.5 m (have 2 m)' in r.summary
+    assert r.psi_dot_bound == pytest.approx(0.175)
+
+
+def test_ellipse_grows_with_lambda_and_assumption_21():
+    assert condition7_lhs(TABLE_I, 2.0) > condition7_lhs(TABLE_I, 4.0) > condition7_lhs(
+        TABLE_I, 100.0)
+    slow = dataclasses.replace(TABLE_I, vmax2=0.14)
+    assert 'Assumption 2.1 fails' in check(slow).summary
+    far = dataclasses.replace(TABLE_I, d0=7.0, d_init=15.0)
+    assert check(far).holds
+
+
+@pytest.mark.parametrize('field', ['gamma', 'delta', 'd0', 'vmax2'])
+def test_meaningless_values_are_refused(field):
+    with pytest.raises(ValueError, match=field):
+        dataclasses.replace(TABLE_I, **{field: 0.0})
+
+
+def test_check_cli_on_the_paper_files(capsys):
+    assert check_cli.main([str(CONFIG / 'paper_maneuver.yaml')]) == 1
+    out = capsys.readouterr().out
+    assert 'Theorem 3.1 does not hold for any lambda' in out
+    assert 'omega = 0.354' in out and '(5)' in out and 'NO' in out
+    assert check_cli.main([str(CONFIG / 'paper_steady.yaml')]) == 0
+    assert 'Corollary 3.1 (steady target) holds' in capsys.readouterr().out
+    assert check_cli.main([str(CONFIG / 'paper_steady.yaml'), '--json']) == 0
+    assert '"holds": true' in capsys.readouterr().out
+
+
+def test_check_cli_bad_input_exits_2(tmp_path, capsys):
+    assert check_cli.main([str(tmp_path / 'none.yaml')]) == 2
+    bad = tmp_path / 'bad.yaml'
+    bad.write_text('pursuer: {ros__parameters: {speed: -1.0}}')
+    assert check_cli.main([str(bad)]) == 2
+    err = capsys.readouterr().err
+    assert err.count('\n') == 2 and 'speed must be >=' in err
+
+
+def test_tune_beats_the_paper_on_the_steady_scenario():
+    params = load_params_file(CONFIG / 'paper_steady.yaml')
+    prop = propose(params)
+    assert prop is not None and prop.report.holds
+    assert prop.report.theorem.startswith('Corollary 3.1')
+    assert prop.v_star > 0.25 and prop.settle_time < 52.0   # the paper's gains: 52.62 s
+
+
+def test_tune_on_a_manoeuvring_target_meets_theorem_31():
+    params = load_params_file(CONFIG / 'paper_maneuver.yaml')
+    params['pursuer'] = dict(params['pursuer'], d0=7.0)
+    params['target_sim'] = dict(params['target_sim'], initial_x=-15.0)
+    prop = propose(params, band=0.1, grid=8, simulate_best=2)
+    assert prop is not None and prop.report.holds and prop.report.theorem == 'Theorem 3.1'
+    assert len(prop.per_maneuver) == 6 and math.isfinite(prop.settle_time)
+
+
+@pytest.mark.parametrize('name', sorted(EVIDENCE_SETS))
+def test_monte_carlo_every_approved_run_converges(name):
+    e = evidence(name, EVIDENCE_SETS[name], 60, seed=3)
+    assert e.approved == e.runs                   # starts are drawn to satisfy (6)
+    assert e.converged_approved == e.approved, e
+
+
+def test_empirical_region_contains_the_approved_region():
+    b = EVIDENCE_SETS['maneuver_d0_7']
+    reg = region(b, cells=5, runs=4)
+    # The theorem is asymptotic: with a tiny v* or gamma the approach from d(0) = 14 m
+    # (at v*, then exponentially at rate gamma into the 0.1 m band) outlasts the 150 s
+    # horizon. Cells whose sliding-surface time exceeds 100 s are left out.
+    v, g = reg['v_star'], reg['gamma']
+    delta = v / g
+    ideal = np.maximum(14.0 - b.d0 - delta, 0) / v + np.log(np.maximum(delta / 0.1, 1)) / g
+    fits = ideal <= 100.0
+    assert (reg['approved'] & fits).sum() >= 3
+    assert np.all(reg['fraction'][reg['approved'] & fits] == 1.0)
