@@ -69,3 +69,7 @@ bags: build
 	    "make bags (trio --record bags/$$n --topics $(REF_TOPICS) --ros-args --params-file config/$$n.yaml -p use_sim_time:=true)" \
 	    || exit 1; \
 	done
+
+# Benchmarks (not tests): writes bench/results.json and bench/RESULTS.md.
+bench: build
+	$(RUN) python bench/run.py

@@ -49,6 +49,11 @@ def estimator_settings(p: Mapping[str, Any]) -> dict[str, float]:
                 'measurement_std': p['kalman.measurement_std']}
     if name == 'levant':
         return {'lipschitz': p['levant.lipschitz']}
+    if name == 'ekf':    # uses the target bounds the pursuer is told
+        return {'measurement_std': p['ekf.measurement_std'], 'turn_noise': p['ekf.turn_noise'],
+                'speed_noise': p['ekf.speed_noise'],
+                'target_max_speed': p['target.max_speed'],
+                'target_max_turn_rate': p['target.max_turn_rate']}
     return {}
 
 

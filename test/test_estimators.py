@@ -60,7 +60,9 @@ def test_interface_contract(name):
         est.update(1.2, math.nan)
     now = est.estimate()
     ahead = est.predict(1.6)
-    assert ahead.d == pytest.approx(now.d + 0.5 * now.d_dot)
+    if not est.uses_ego_motion:
+        assert ahead.d == pytest.approx(now.d + 0.5 * now.d_dot)
+    assert math.isfinite(ahead.d) and math.isfinite(ahead.d_dot)
     est.reset()
     assert not est.initialized
 
@@ -72,3 +74,45 @@ def test_make_estimator_errors_are_clear():
         make_estimator('levant', gain=3)
     with pytest.raises(ValueError, match='lipschitz'):
         make_estimator('levant', lipschitz=-1.0)
+
+
+def _noisy_steady(estimator, control_rate=None, seed=0):
+    """Return the steady-state RMS on Table I's steady scenario with the noisy_uwb sensor."""
+    import dataclasses
+    from rangeguide_ros.core.simulator import simulate
+    from rangeguide_ros.scenario import load_params_file, scenario_from_params
+    from conftest import CONFIG
+    p = load_params_file(CONFIG / 'noisy_uwb.yaml')
+    p['pursuer'] = dict(p['pursuer'], estimator=estimator,
+                        **{'target.max_speed': 0.0, 'target.max_turn_rate': 0.0})
+    p['target_sim'] = dict(p['target_sim'], model='stationary', max_speed=0.0,
+                           max_turn_rate=0.0, initial_speed=0.0)
+    p['plant'] = dict(p['plant'], seed=seed)
+    sc = scenario_from_params(p)
+    if control_rate:
+        sc = dataclasses.replace(sc, control_rate_hz=control_rate)
+    r = simulate(sc)
+    late = r.t > 100.0
+    return float(np.sqrt(np.mean((r.d[late] - 2.0) ** 2)))
+
+
+def test_ekf_uses_own_motion_to_hold_range_under_noise():
+    kalman = _noisy_steady('kalman_cv')
+    ekf = _noisy_steady('ekf')
+    assert ekf <= 0.05 and ekf * 3 <= kalman
+    assert _noisy_steady('ekf', control_rate=100.0) < ekf     # predicting between samples
+
+
+def test_ekf_dead_reckons_commands_that_change_between_samples():
+    from rangeguide_ros.core.ekf import RangeOnlyEKF
+    a, b = RangeOnlyEKF(), RangeOnlyEKF()
+    for est in (a, b):
+        est.set_ego(0.0, 0.5, 0.0)
+        est.update(0.0, 5.0)
+    a.set_ego(0.05, 0.5, 1.0)        # the command changed halfway to the next sample
+    b.set_ego(0.0, 0.5, 1.0)
+    a.update(0.1, 5.0)
+    b.update(0.1, 5.0)
+    assert a._ego.theta == pytest.approx(0.05) and b._ego.theta == pytest.approx(0.1)
+    with pytest.raises(ValueError, match='hypotheses|bearings'):
+        make_estimator('ekf', bearings=0)

@@ -63,12 +63,20 @@ def run_trio(params: Path, offset: int):
     obs = Observer(context)
     executor.add_node(obs.node)
     args = ['--ros-args', '--params-file', str(params), '-p', 'use_sim_time:=true']
-    # the observer subscribes to range too: the plant starts once both readers are there
-    extra = {'plant': ['-p', 'min_range_subscribers:=2']}
-    procs = {name: subprocess.Popen([str(EXE / name)] + args + extra.get(name, []), env=env,
-                                    stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-             for name in ('pursuer', 'target_sim', 'plant')}
+    # The observer reads range and pursuer/odom too: the plant waits for both readers, and
+    # starts only after the observer has seen the other two nodes' publishers.
+    extra = {'plant': ['-p', 'min_range_subscribers:=2', '-p', 'min_odom_subscribers:=2']}
+
+    def start(name):
+        return subprocess.Popen([str(EXE / name)] + args + extra.get(name, []), env=env,
+                                stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    procs = {name: start(name) for name in ('pursuer', 'target_sim')}
     try:
+        deadline = time.monotonic() + 30
+        while (obs.node.count_publishers('target/odom') < 1
+               or obs.node.count_publishers('cmd_vel') < 1) and time.monotonic() < deadline:
+            executor.spin_once(timeout_sec=0.05)
+        procs['plant'] = start('plant')
         deadline = time.monotonic() + 240
         while procs['plant'].poll() is None and time.monotonic() < deadline:
             executor.spin_once(timeout_sec=0.05)

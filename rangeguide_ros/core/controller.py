@@ -67,6 +67,7 @@ class GuidanceController:
     def _decide(self, t: float) -> ControlOutput:
         est = self.estimator.predict(t)
         sigma, u = self.law.command(est.d, est.d_dot)
+        self.estimator.set_ego(t, self.law.speed, u)
         return ControlOutput(True, '', est.d, est.d_dot, sigma, self.law.speed, u)
 
     def _reject(self, reason: str) -> ControlOutput:

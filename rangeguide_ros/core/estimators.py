@@ -40,10 +40,14 @@ class RangeRateEstimator(ABC):
     """Estimate range and range rate from a stream of range samples."""
 
     name: ClassVar[str] = ''
+    uses_ego_motion: ClassVar[bool] = False
 
     def __init__(self) -> None:
         """Start empty: the first sample initialises the estimate."""
         self._t: float | None = None
+
+    def set_ego(self, t: float, speed: float, turn_rate: float) -> None:
+        """Tell the estimator the pursuer's own command from time t [s] on (ignored here)."""
 
     @property
     def initialized(self) -> bool:
@@ -215,8 +219,15 @@ class LevantDifferentiator(RangeRateEstimator):
         self._z1 += dt * (-self.LAMBDA0 * ell * sgn)
 
 
+def _ekf(**settings: Any) -> RangeRateEstimator:
+    from .ekf import RangeOnlyEKF  # imported late: ekf builds on this module
+    return RangeOnlyEKF(**settings)
+
+
 ESTIMATORS: dict[str, Callable[..., RangeRateEstimator]] = {
-    cls.name: cls for cls in (FiniteDifference, ConstantVelocityKalman, LevantDifferentiator)
+    **{cls.name: cls for cls in (FiniteDifference, ConstantVelocityKalman,
+                                 LevantDifferentiator)},
+    'ekf': _ekf,
 }
 
 

@@ -146,7 +146,7 @@ class PlantNode(Node):
         return (self.count_subscribers('range') >= self._p['min_range_subscribers']
                 and self.count_publishers('cmd_vel') > 0
                 and self.count_publishers('target/odom') > 0
-                and self.count_subscribers('pursuer/odom') > 0)
+                and self.count_subscribers('pursuer/odom') >= self._p['min_odom_subscribers'])
 
     def _try_start(self) -> None:
         # Discovery reports endpoints one by one: start once the graph has looked

@@ -127,13 +127,14 @@ class PursuerNode(Node):
         self._publish(out, now.to_msg())
 
     def _publish(self, out: ControlOutput, stamp: Any) -> None:
-        frame = self._params['frame_id']
-        cmd = TwistStamped()
+        # The command goes out first and as cheaply as possible; the beliefs follow.
+        twist = Twist()
+        twist.linear.x = out.speed
+        twist.angular.z = out.turn_rate
+        cmd = TwistStamped(twist=twist)
         cmd.header.stamp = stamp
-        cmd.header.frame_id = frame
-        cmd.twist.linear.x = out.speed
-        cmd.twist.angular.z = out.turn_rate
-        self._cmd_pub.publish(cmd if self._params['cmd_vel_stamped'] else cmd.twist)
+        cmd.header.frame_id = self._params['frame_id']
+        self._cmd_pub.publish(cmd if self._params['cmd_vel_stamped'] else twist)
         state = Vector3Stamped()
         state.header = cmd.header
         state.vector.x, state.vector.y, state.vector.z = out.d_hat, out.d_dot_hat, out.sigma

@@ -1,0 +1,43 @@
+"""Bench baseline: a bare relay node, Range in -> Twist out, same QoS as the pursuer."""
+
+import sys
+
+from geometry_msgs.msg import Twist
+import rclpy
+from rclpy.executors import ExternalShutdownException
+from rclpy.node import Node
+from rangeguide_ros.nodes.messages import qos_by_name
+from sensor_msgs.msg import Range
+
+
+class Relay(Node):
+    """Answer every range with a Twist carrying it, nothing else."""
+
+    def __init__(self) -> None:
+        """Create the topics."""
+        super().__init__('relay')
+        self._pub = self.create_publisher(Twist, 'cmd_vel', 10)
+        self.create_subscription(Range, 'range', self._on_range, qos_by_name('reliable'))
+
+    def _on_range(self, msg: Range) -> None:
+        out = Twist()
+        out.linear.x = 0.5
+        out.angular.z = float(msg.range)
+        self._pub.publish(out)
+
+
+def main() -> None:
+    """Spin the relay."""
+    rclpy.init(args=sys.argv)
+    node = Relay()
+    try:
+        rclpy.spin(node)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        node.destroy_node()
+        rclpy.try_shutdown()
+
+
+if __name__ == '__main__':
+    main()

@@ -1,0 +1,304 @@
+"""
+``make bench``: every benchmark, each figure beside a baseline measured in the same run.
+
+Writes bench/results.json and bench/RESULTS.md. Benchmarks, not tests: nothing
+here asserts a timing.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+from pathlib import Path
+import signal
+import subprocess
+import sys
+import time
+import timeit
+
+import numpy as np
+
+from rangeguide_ros.core.batch import simulate_batch
+from rangeguide_ros.core.controller import GuidanceController
+from rangeguide_ros.core.estimators import make_estimator
+from rangeguide_ros.core.law import GuidanceLaw
+from rangeguide_ros.core.metrics import compute_metrics
+from rangeguide_ros.core.optimal import shortest_time_to_circle
+from rangeguide_ros.core.simulator import simulate
+from rangeguide_ros.scenario import load_params_file, scenario_from_params
+
+ROOT = Path(__file__).resolve().parents[1]
+CONFIG = ROOT / 'config'
+INSTALL = ROOT / '.ws' / 'install'
+EXE = INSTALL / 'rangeguide_ros' / 'lib' / 'rangeguide_ros'
+SEEDS = (0, 1, 2)
+VARIANTS = {   # name: (estimator, control rate [Hz] or 0 for per sample, boundary layer [m/s])
+    'finite_difference': ('finite_difference', 0.0, 0.0),
+    'kalman_cv (baseline)': ('kalman_cv', 0.0, 0.0),
+    'levant': ('levant', 0.0, 0.0),
+    'ekf': ('ekf', 0.0, 0.0),
+    'ekf + 100 Hz control': ('ekf', 100.0, 0.0),
+    'ekf + boundary layer 0.05': ('ekf', 0.0, 0.05),
+}
+
+
+def _params(name: str, *, steady: bool, noise: float | None = None, rate: float | None = None,
+            variant: tuple = ('kalman_cv', 0.0, 0.0), seed: int = 0) -> dict:
+    p = load_params_file(CONFIG / f'{name}.yaml')
+    est, control, phi = variant
+    p['pursuer'] = dict(p['pursuer'], estimator=est, control_rate=control, boundary_layer=phi)
+    if noise is not None:
+        p['plant'] = dict(p['plant'], **{'sensor.noise_std': noise})
+        p['pursuer']['kalman.measurement_std'] = max(noise, 1e-3)
+        p['pursuer']['ekf.measurement_std'] = max(noise, 1e-3)
+    if rate is not None:
+        p['plant']['sensor.rate'] = rate
+    if steady:
+        p['target_sim'] = dict(p['target_sim'], model='stationary', max_speed=0.0,
+                               max_turn_rate=0.0, initial_speed=0.0)
+        p['pursuer'].update({'target.max_speed': 0.0, 'target.max_turn_rate': 0.0})
+    p['plant'] = dict(p['plant'], seed=seed)
+    return p
+
+
+def _run(p: dict, band: float) -> dict:
+    sc = scenario_from_params(p)
+    r = simulate(sc)
+    m = compute_metrics(r.t, r.d, sc.law.d0, r.pursuer[:, :2], r.target[:, :2], r.u,
+                        band=band, window=50.0)
+    t_opt = shortest_time_to_circle(sc.pursuer_start.x, sc.pursuer_start.y,
+                                    sc.pursuer_start.theta, sc.target_start.x,
+                                    sc.target_start.y, sc.law.d0, sc.law.speed,
+                                    sc.law.max_turn_rate)
+    return {'settle_time': m.settle_time, 't_opt': t_opt, 'rms': m.steady_rms,
+            'max': m.steady_max, 'switch_rate': m.switches_per_second,
+            'tv_rate': m.total_variation / m.duration}
+
+
+def _mean(rows: list[dict]) -> dict:
+    out = {}
+    for k in rows[0]:
+        vals = [r[k] for r in rows]
+        out[k] = math.inf if any(math.isinf(v) for v in vals) else float(np.mean(vals))
+    return out
+
+
+def quality() -> list[dict]:
+    """Closed-loop quality: paper scenarios, then noisy sensors, per estimator variant."""
+    rows = []
+    for name, steady in (('paper_steady', True), ('paper_steady_fast', True),
+                         ('paper_maneuver', False)):
+        r = _run(_params(name, steady=steady), 0.05)
+        rows.append({'case': f'{name} (ideal, 50 Hz)', 'variant': 'kalman_cv', **r,
+                     'ratio_to_optimal': r['settle_time'] / r['t_opt'] if steady else None})
+    for steady in (True, False):
+        for noise in (0.01, 0.05, 0.10):
+            for rate in (20.0, 50.0):
+                for vname, variant in VARIANTS.items():
+                    res = _mean([_run(_params('noisy_uwb', steady=steady, noise=noise, rate=rate,
+                                              variant=variant, seed=s), 0.10) for s in SEEDS])
+                    rows.append({'case': f'{"steady" if steady else "manoeuvring"} sigma={noise} '
+                                         f'{rate:.0f} Hz', 'variant': vname, **res,
+                                 'ratio_to_optimal': res['settle_time'] / res['t_opt']
+                                 if steady else None})
+    return rows
+
+
+def cpu_per_update() -> dict:
+    """Microseconds per estimator + law update, each against finite_difference."""
+    law = GuidanceLaw(2.0, 0.5, 1.0, 0.3, 0.83)
+    out = {}
+    for name in ('finite_difference', 'kalman_cv', 'levant', 'ekf'):
+        c = GuidanceController(law, make_estimator(name))
+        state = {'t': 0.0}
+
+        def one() -> None:
+            state['t'] += 0.05
+            c.on_range(state['t'], 5.0 + 0.1 * math.sin(state['t']))
+        n = 3000
+        out[name] = min(timeit.repeat(one, number=n, repeat=3)) / n * 1e6
+    base = out['finite_difference']
+    return {k: {'us': v, 'ratio_to_finite_difference': v / base} for k, v in out.items()}
+
+
+def simulator_speed() -> dict:
+    """Offline simulator speed (simulated s per wall s) and batch Monte Carlo throughput."""
+    sc = scenario_from_params(_params('paper_maneuver', steady=False))
+    t0 = time.perf_counter()
+    simulate(sc)
+    scalar_wall = time.perf_counter() - t0
+    n = 200
+    rng = np.random.default_rng(0)
+    p0 = np.c_[np.zeros(n), np.zeros(n), rng.uniform(-np.pi, np.pi, n)]
+    t_0 = np.c_[np.full(n, -12.0), np.zeros(n), rng.uniform(-np.pi, np.pi, n), np.full(n, 0.15)]
+    t0 = time.perf_counter()
+    simulate_batch(gamma=0.3, delta=0.83, d0=2.0, vmax2=0.5, umax2=1.0, vmax1=0.15, umax1=0.5,
+                   amax1=0.0, pursuer0=p0, target0=t_0)
+    batch_wall = time.perf_counter() - t0
+    return {'scalar_sim_s_per_wall_s': 150.0 / scalar_wall,
+            'scalar_runs_per_s': 1.0 / scalar_wall,
+            'batch_runs_per_s': n / batch_wall,
+            'batch_over_scalar': (n / batch_wall) / (1.0 / scalar_wall)}
+
+
+def _env(domain: int) -> dict:
+    site = next((INSTALL / 'rangeguide_ros' / 'lib').glob('python3*/site-packages'))
+    return dict(os.environ, ROS_DOMAIN_ID=str(domain), ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST',
+                PYTHONPATH=f'{site}:{ROOT}:{os.environ.get("PYTHONPATH", "")}')
+
+
+def _proc_cpu(pid: int) -> float:
+    fields = Path(f'/proc/{pid}/stat').read_text().rsplit(')', 1)[1].split()
+    return (int(fields[11]) + int(fields[12])) / os.sysconf('SC_CLK_TCK')
+
+
+def round_trip(count: int = 1000) -> dict:
+    """Range published -> command received, pursuer vs bare relay (same QoS, same run)."""
+    import rclpy
+    from geometry_msgs.msg import Twist
+    from rclpy.executors import SingleThreadedExecutor
+    from rangeguide_ros.nodes.messages import qos_by_name
+    from sensor_msgs.msg import Range
+    results = {}
+    for k, (name, cmd) in enumerate((
+            ('relay', [sys.executable, str(ROOT / 'bench' / 'relay.py')]),
+            ('pursuer', [str(EXE / 'pursuer'), '--ros-args', '-p', 'range_qos:=reliable']))):
+        domain = 90 + k
+        proc = subprocess.Popen(cmd, env=_env(domain), stdout=subprocess.DEVNULL,
+                                stderr=subprocess.DEVNULL)
+        context = rclpy.Context()
+        rclpy.init(context=context, domain_id=domain)
+        node = rclpy.create_node('driver', context=context)
+        ex = SingleThreadedExecutor(context=context)
+        ex.add_node(node)
+        got = []
+        node.create_subscription(Twist, 'cmd_vel', got.append, 10)
+        pub = node.create_publisher(Range, 'range', qos_by_name('reliable'))
+        while pub.get_subscription_count() < 1 or node.count_publishers('cmd_vel') < 1:
+            ex.spin_once(timeout_sec=0.05)
+        time.sleep(0.5)
+        rtts = []
+        for i in range(count + 50):
+            msg = Range(range=5.0 + 0.01 * i, min_range=0.05, max_range=100.0)
+            msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(i * 20_000_000,
+                                                                     1_000_000_000)
+            n0 = len(got)
+            t0 = time.perf_counter()
+            pub.publish(msg)
+            while len(got) == n0:
+                ex.spin_once(timeout_sec=1.0)
+            rtts.append(time.perf_counter() - t0)
+        # CPU share at 50 Hz input
+        cpu0, w0 = _proc_cpu(proc.pid), time.perf_counter()
+        i = count + 50
+        while time.perf_counter() - w0 < 5.0:
+            i += 1
+            msg = Range(range=5.0, min_range=0.05, max_range=100.0)
+            msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(i * 20_000_000,
+                                                                     1_000_000_000)
+            pub.publish(msg)
+            ex.spin_once(timeout_sec=0.0)
+            time.sleep(0.02)
+        share = (_proc_cpu(proc.pid) - cpu0) / (time.perf_counter() - w0)
+        rtt = np.array(rtts[50:]) * 1e6
+        results[name] = {'p50_us': float(np.percentile(rtt, 50)),
+                         'p99_us': float(np.percentile(rtt, 99)), 'cpu_share_50hz': share}
+        node.destroy_node()
+        rclpy.try_shutdown(context=context)
+        proc.send_signal(signal.SIGINT)
+        proc.wait(timeout=10)
+    results['ratio_p50'] = results['pursuer']['p50_us'] / results['relay']['p50_us']
+    results['ratio_p99'] = results['pursuer']['p99_us'] / results['relay']['p99_us']
+    results['ratio_cpu'] = (results['pursuer']['cpu_share_50hz']
+                            / results['relay']['cpu_share_50hz'])
+    return results
+
+
+def trio_rtf() -> dict:
+    """Real-time factor of the one-process trio in lockstep simulated time."""
+    t0 = time.perf_counter()
+    out = subprocess.run([str(EXE / 'trio'), '--ros-args', '--params-file',
+                          str(CONFIG / 'paper_maneuver.yaml'), '-p', 'use_sim_time:=true'],
+                         env=_env(89), capture_output=True, text=True, timeout=600)
+    wall = time.perf_counter() - t0
+    return {'simulated_s': 150.0, 'wall_s': wall, 'real_time_factor': 150.0 / wall,
+            'ok': out.returncode == 0}
+
+
+def _fmt(v) -> str:
+    if v is None:
+        return '-'
+    if isinstance(v, float):
+        return 'never' if math.isinf(v) else f'{v:.4g}'
+    return str(v)
+
+
+def write(results: dict) -> None:
+    """Write bench/results.json and bench/RESULTS.md."""
+    (ROOT / 'bench' / 'results.json').write_text(json.dumps(results, indent=2, default=str))
+    q = results['quality']
+    lines = ['# Benchmark results', '', f'Produced by `make bench` on {results["machine"]}.',
+             'Every figure is beside its baseline from the same run.', '',
+             '## Closed-loop quality', '',
+             'Settle: time after which |d - d0| stays within 0.05 m (ideal) / 0.10 m (noisy); '
+             'ratio: settle time / time-optimal bound (shortest arc + straight path to the d0 '
+             'circle at vmax_2, steady target only). RMS / max of d - d0 over the last 50 s of '
+             '150 s; noisy rows: mean of seeds ' + ', '.join(map(str, SEEDS)) + '.', '',
+             '| case | variant | settle [s] | t_opt [s] | ratio | RMS [m] | max [m] | '
+             'switches/s | TV(u)/s [rad/s^2] |', '|---|---|---|---|---|---|---|---|---|']
+    for r in q:
+        lines.append(f'| {r["case"]} | {r["variant"]} | {_fmt(r["settle_time"])} | '
+                     f'{_fmt(r["t_opt"])} | {_fmt(r["ratio_to_optimal"])} | {_fmt(r["rms"])} | '
+                     f'{_fmt(r["max"])} | {_fmt(r["switch_rate"])} | {_fmt(r["tv_rate"])} |')
+    base = {r['case']: r['rms'] for r in q if r['variant'] == 'kalman_cv (baseline)'}
+    lines += ['', '### Estimator goal (noisy_uwb: sigma = 0.05 m, 20 Hz)', '',
+              '| target | variant | RMS [m] | kalman_cv RMS [m] | improvement |',
+              '|---|---|---|---|---|']
+    for r in q:
+        if 'sigma=0.05 20 Hz' in r['case'] and r['variant'] != 'kalman_cv (baseline)':
+            b = base[r['case']]
+            lines.append(f'| {r["case"].split()[0]} | {r["variant"]} | {r["rms"]:.4f} | '
+                         f'{b:.4f} | {b / r["rms"]:.2f}x |')
+    c = results['cpu_per_update']
+    lines += ['', '## Cost', '', '| estimator + law | us per update | ratio to finite_difference |',
+              '|---|---|---|']
+    lines += [f'| {k} | {v["us"]:.1f} | {v["ratio_to_finite_difference"]:.2f} |'
+              for k, v in c.items()]
+    rt = results['round_trip']
+    lines += ['', '| node (separate process, reliable QoS) | RTT p50 [us] | RTT p99 [us] | '
+              'CPU share at 50 Hz |', '|---|---|---|---|']
+    for k in ('relay', 'pursuer'):
+        lines.append(f'| {k} | {rt[k]["p50_us"]:.0f} | {rt[k]["p99_us"]:.0f} | '
+                     f'{rt[k]["cpu_share_50hz"]:.3f} |')
+    lines.append(f'| ratio pursuer / relay | {rt["ratio_p50"]:.2f} | {rt["ratio_p99"]:.2f} | '
+                 f'{rt["ratio_cpu"]:.2f} |')
+    s = results['simulator']
+    t = results['trio']
+    lines += ['', '| speed | value | baseline | ratio |', '|---|---|---|---|',
+              f'| offline simulator (sim s / wall s) | {s["scalar_sim_s_per_wall_s"]:.0f} | '
+              f'real time 1 | {s["scalar_sim_s_per_wall_s"]:.0f} |',
+              f'| batch Monte Carlo (runs / s, 150 s runs) | {s["batch_runs_per_s"]:.1f} | '
+              f'scalar simulator {s["scalar_runs_per_s"]:.2f} | {s["batch_over_scalar"]:.0f} |',
+              f'| trio, lockstep simulated time (150 s) | {t["wall_s"]:.1f} s wall | real time '
+              f'150 s | {t["real_time_factor"]:.1f} |', '']
+    (ROOT / 'bench' / 'RESULTS.md').write_text('\n'.join(lines))
+
+
+def main() -> None:
+    """Run everything and write the files."""
+    t0 = time.perf_counter()
+    results = {'machine': f'{os.cpu_count()} cores, Python {sys.version.split()[0]}'}
+    results['cpu_per_update'] = cpu_per_update()
+    results['simulator'] = simulator_speed()
+    results['round_trip'] = round_trip()
+    results['trio'] = trio_rtf()
+    results['quality'] = quality()
+    results['bench_wall_s'] = time.perf_counter() - t0
+    write(results)
+    print((ROOT / 'bench' / 'RESULTS.md').read_text())
+    print(f'bench took {results["bench_wall_s"]:.0f} s')
+
+
+if __name__ == '__main__':
+    main()
