@@ -26,6 +26,7 @@
   <!-- PyPI packages; rosdep keys not verified against rosdistro here (see README) -->
   <exec_depend>python3-mcap</exec_depend>
   <exec_depend>python3-rosbags</exec_depend>
+  <exec_depend>python3-zstandard</exec_depend>
 
   <test_depend>ament_flake8</test_depend>
   <test_depend>ament_pep257</test_depend>

@@ -163,7 +163,8 @@ def round_trip(count: int = 1000) -> dict:
     results = {}
     for k, (name, cmd) in enumerate((
             ('relay', [sys.executable, str(ROOT / 'bench' / 'relay.py')]),
-            ('pursuer', [str(EXE / 'pursuer'), '--ros-args', '-p', 'range_qos:=reliable']))):
+            ('pursuer', [str(EXE / 'pursuer'), '--ros-args', '-p', 'range_qos:=reliable',
+                         '-p', 'range_timeout:=60.0']))):
         domain = 90 + k
         proc = subprocess.Popen(cmd, env=_env(domain), stdout=subprocess.DEVNULL,
                                 stderr=subprocess.DEVNULL)

@@ -13,16 +13,18 @@ from typing import Any, Mapping
 
 import yaml
 
+from .core.controller import OutlierGate
 from .core.estimators import make_estimator, RangeRateEstimator
 from .core.kinematics import UnicycleLimits, UnicycleState
 from .core.law import GuidanceLaw
-from .core.sensor import RangeSensorConfig
+from .core.sensor import FaultConfig, RangeSensorConfig
 from .core.simulator import Scenario
 from .core.targets import make_target_model, TargetModel
 from .param_spec import flatten, PLANT_PARAMS, PURSUER_PARAMS, resolve, TARGET_SIM_PARAMS
 
 __all__ = [
     'NODE_SPECS', 'ParamsFileError', 'estimator_from_params', 'estimator_settings',
+    'faults_from_params', 'gate_from_params',
     'law_from_params', 'load_params_file', 'scenario_from_file', 'scenario_from_params',
     'sensor_from_params', 'target_limits_from_params', 'target_model_from_params',
     'target_settings', 'target_start_from_params',
@@ -96,6 +98,23 @@ def sensor_from_params(p: Mapping[str, Any]) -> RangeSensorConfig:
         min_range=p['sensor.min_range'], max_range=p['sensor.max_range'])
 
 
+def gate_from_params(p: Mapping[str, Any]) -> OutlierGate | None:
+    """Return the pursuer's outlier gate (max |d'| = its speed + the target's), or None."""
+    if not p['gate.enabled']:
+        return None
+    return OutlierGate(max_range_rate=p['speed'] + p['target.max_speed'],
+                       noise_std=p['gate.noise_std'], recover_after=p['gate.recover_after'])
+
+
+def faults_from_params(p: Mapping[str, Any]) -> FaultConfig:
+    """Return the transport faults from plant parameters."""
+    return FaultConfig(latency=p['faults.latency'],
+                       burst_probability=p['faults.burst_probability'],
+                       burst_duration=p['faults.burst_duration'],
+                       duplicate_probability=p['faults.duplicate_probability'],
+                       reorder_probability=p['faults.reorder_probability'])
+
+
 def load_params_file(path: str | Path) -> dict[str, dict[str, Any]]:
     """
     Read a ROS 2 params file and return each node's resolved parameters.
@@ -156,6 +175,8 @@ def scenario_from_params(params: Mapping[str, Mapping[str, Any]]) -> Scenario:
         sensor_seed=plant['seed'],
         target_seed=target['seed'],
         pursuer_bounds=UnicycleLimits(plant['max_speed'], plant['max_turn_rate']),
+        faults=faults_from_params(plant),
+        gate=gate_from_params(pursuer),
     )
 
 

@@ -17,7 +17,7 @@ PROVIDERS = {
     'diagnostic_msgs': 'diagnostic_msgs', 'rosgraph_msgs': 'rosgraph_msgs',
     'rcl_interfaces': 'rcl_interfaces', 'numpy': 'python3-numpy', 'yaml': 'python3-yaml',
     'matplotlib': 'python3-matplotlib', 'mcap': 'python3-mcap', 'rosbags': 'python3-rosbags',
-    'mcap_ros2': 'python3-mcap',
+    'mcap_ros2': 'python3-mcap', 'zstandard': 'python3-zstandard',
 }
 
 

@@ -25,8 +25,10 @@ def graph():
     executor.add_node(probe)
     made = []
 
-    def make(overrides=()):
-        node = PursuerNode(context=context, parameter_overrides=list(overrides))
+    def make(overrides=(), timeout=60.0):
+        # a long range_timeout keeps the watchdog's stop commands out of these counts
+        node = PursuerNode(context=context, parameter_overrides=[
+            Parameter('range_timeout', value=timeout), *overrides])
         executor.add_node(node)
         made.append(node)
         return node
@@ -180,3 +182,59 @@ def test_checker_runs_on_start_and_on_change_and_reports_in_diagnostics(graph):
     assert float(values['margin (5)']) < 0
     assert node.set_parameters([Parameter('d0', value=7.0)])[0].successful
     assert node._theory.holds and node._theory.theorem == 'Theorem 3.1'
+
+
+def test_watchdog_stops_the_robot_on_silence_and_resumes_cleanly(graph):
+    make, probe, spin_until = graph
+    node, pub, got = _connect(make, probe, spin_until,
+                              [Parameter('range_timeout', value=0.3)], Twist)
+    states = []
+    probe.create_subscription(Vector3Stamped, 'guidance/state', states.append, 10)
+    for k in range(3):
+        pub.publish(_range(1.0 + 0.05 * k, 12.0 - 0.01 * k))
+        assert spin_until(lambda: len(got) == k + 1)
+    assert got[-1].linear.x == 0.5
+    assert spin_until(lambda: node._timed_out, limit=100)        # silence > 0.3 s
+    n = len(got)
+    assert spin_until(lambda: len(got) >= n + 2)
+    assert (got[-1].linear.x, got[-1].angular.z) == (0.0, 0.0)   # stop
+    assert node.timeouts == 1
+    pub.publish(_range(5.0, 11.0))                               # range returns
+    assert spin_until(lambda: any(s.header.stamp.sec == 5 for s in states))
+    assert not node._timed_out
+    fresh = next(s for s in states if s.header.stamp.sec == 5)
+    assert fresh.vector.x == pytest.approx(11.0) and fresh.vector.y == 0.0   # re-initialised
+    assert spin_until(lambda: got[-1].linear.x == 0.5)
+    assert all(math.isfinite(m.angular.z) and math.isfinite(m.linear.x) for m in got)
+
+
+def test_circle_as_the_safe_behaviour(graph):
+    make, probe, spin_until = graph
+    node, pub, got = _connect(make, probe, spin_until,
+                              [Parameter('range_timeout', value=0.2),
+                               Parameter('timeout_action', value='circle')], Twist)
+    pub.publish(_range(1.0, 12.0))
+    assert spin_until(lambda: node._timed_out, limit=100)
+    assert spin_until(lambda: got and (got[-1].linear.x, got[-1].angular.z) == (0.5, 1.0))
+
+
+def test_future_stamps_and_foreign_frames(graph):
+    make, probe, spin_until = graph
+    node, pub, got = _connect(make, probe, spin_until,
+                              [Parameter('expected_frame_id', value='uwb')])
+    now = node.get_clock().now().nanoseconds * 1e-9
+    ok = _range(now, 12.0)
+    ok.header.frame_id = 'uwb'
+    pub.publish(ok)
+    assert spin_until(lambda: len(got) == 1)
+    future = _range(now + 3600.0, 2.0)
+    future.header.frame_id = 'uwb'
+    pub.publish(future)
+    assert spin_until(lambda: len(got) == 2)
+    assert got[1].angular.z == got[0].angular.z and node.future_stamps == 1
+    for k in range(2):
+        other = _range(now + 0.05 * (k + 1), 12.0)
+        other.header.frame_id = 'sonar'
+        pub.publish(other)
+    assert spin_until(lambda: len(got) == 4)
+    assert node.frame_mismatches == 2 and node._controller.accepted == 3

@@ -13,14 +13,13 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from pathlib import Path
-import struct
+import shutil
 
-from mcap.exceptions import McapError
 from mcap.records import Channel, Message, Schema
 from mcap.stream_reader import StreamReader
 import yaml
 
-from .storage import _mcap_file, BagError, BagWriter, write_metadata
+from .storage import _mcap_file, BagError, BagWriter, READ_ERRORS, write_metadata
 
 __all__ = ['RepairReport', 'repair_bag']
 
@@ -55,8 +54,7 @@ def _salvage(path: Path) -> tuple[dict[int, Schema], dict[int, Channel], list[Me
                     channels[record.id] = record
                 elif isinstance(record, Message):
                     messages.append(record)
-        except (McapError, EOFError, ValueError, OSError, KeyError, MemoryError,
-                struct.error) as err:
+        except READ_ERRORS as err:
             stopped = f'{type(err).__name__} (damaged or truncated tail)'
         offset = f.tell()
     return schemas, channels, messages, stopped, offset
@@ -74,22 +72,32 @@ def repair_bag(bag: str | Path) -> RepairReport:
     schemas, channels, messages, stopped, offset = _salvage(path)
     if not channels:
         raise BagError(f'{path}: no readable channel record; nothing to repair')
-    damaged = path.with_name(path.name + '.damaged')
-    path.replace(damaged)
     tmp_dir = bag / '.repair'
+    if tmp_dir.exists():
+        shutil.rmtree(tmp_dir)
     writer = BagWriter(tmp_dir)
-    for channel in channels.values():
-        schema = schemas[channel.schema_id]
-        qos = yaml.safe_load(channel.metadata.get('offered_qos_profiles', '') or '[]') or []
-        writer.add_topic(channel.topic, schema.name, qos)
-    topic_of = {cid: c.topic for cid, c in channels.items()}
-    for msg in sorted(messages, key=lambda m: m.log_time):
-        if msg.channel_id in topic_of:
-            writer.write(topic_of[msg.channel_id], msg.log_time, msg.data)
-    writer.close()
+    try:
+        for channel in channels.values():
+            schema = schemas.get(channel.schema_id)
+            if schema is None:
+                continue                  # its schema record was lost: cannot be typed
+            try:
+                qos = yaml.safe_load(channel.metadata.get('offered_qos_profiles', '') or '[]')
+            except yaml.YAMLError:
+                qos = []
+            writer.add_topic(channel.topic, schema.name, qos if isinstance(qos, list) else [])
+        topic_of = {cid: c.topic for cid, c in channels.items() if c.topic in writer.topics}
+        for msg in sorted(messages, key=lambda m: m.log_time):
+            if msg.channel_id in topic_of:
+                writer.write(topic_of[msg.channel_id], msg.log_time, msg.data)
+        writer.close()
+    except BaseException:
+        shutil.rmtree(tmp_dir, ignore_errors=True)   # the damaged original stays untouched
+        raise
+    # only now touch the bag: keep the original beside the repaired file
+    path.replace(path.with_name(path.name + '.damaged'))
     writer.mcap_path.replace(path)
-    (tmp_dir / 'metadata.yaml').unlink()
-    tmp_dir.rmdir()
+    shutil.rmtree(tmp_dir)
     infos = list(writer.topics.values())
     write_metadata(bag, path.name, infos, writer.start or 0, writer.end or 0)
     return RepairReport({t.name: t.count for t in infos}, stopped, offset, total)

@@ -22,12 +22,18 @@ from mcap.reader import make_reader
 from mcap.writer import CompressionType, Writer
 from rosbags.typesys import get_typestore, Stores
 import yaml
+import zstandard
 
-__all__ = ['BagError', 'BagWriter', 'TopicInfo', 'TYPESTORE', 'deserialize', 'read_bag',
+__all__ = ['BagError', 'BagWriter', 'READ_ERRORS', 'TopicInfo', 'TYPESTORE', 'deserialize',
+           'read_bag',
            'read_qos', 'read_topics', 'write_metadata']
 
 TYPESTORE = get_typestore(Stores.ROS2_JAZZY)
 PROFILE = 'ros2'
+# What a damaged file can raise while being read: MCAP framing, decompression
+# (zstd, lz4), record parsing. Readers turn all of them into BagError.
+READ_ERRORS = (McapError, ValueError, EOFError, OSError, KeyError, IndexError, struct.error,
+               zstandard.ZstdError, RuntimeError, MemoryError)
 LIBRARY = 'rangeguide_ros recorder (mcap python)'
 
 
@@ -202,8 +208,7 @@ def read_bag(bag: str | Path,
             for schema, channel, message in reader.iter_messages(topics=topics,
                                                                  log_time_order=True):
                 yield channel.topic, schema.name, message.log_time, message.data
-    except (McapError, ValueError, EOFError, OSError, KeyError, IndexError,
-            struct.error) as err:
+    except READ_ERRORS as err:
         raise BagError(f'{path}: unreadable MCAP ({type(err).__name__}: {err}); '
                        f'try the repair command') from err
 
@@ -214,8 +219,7 @@ def read_topics(bag: str | Path) -> dict[str, str]:
     try:
         with open(path, 'rb') as f:
             summary = make_reader(f).get_summary()
-    except (McapError, ValueError, EOFError, OSError, KeyError, IndexError,
-            struct.error) as err:
+    except READ_ERRORS as err:
         raise BagError(f'{path}: unreadable MCAP ({type(err).__name__}: {err})') from err
     if summary is None:
         raise BagError(f'{path}: no summary (unfinished bag?); try the repair command')
@@ -228,8 +232,7 @@ def read_qos(bag: str | Path) -> dict[str, list[dict[str, Any]]]:
     try:
         with open(path, 'rb') as f:
             summary = make_reader(f).get_summary()
-    except (McapError, ValueError, EOFError, OSError, KeyError, IndexError,
-            struct.error) as err:
+    except READ_ERRORS as err:
         raise BagError(f'{path}: unreadable MCAP ({type(err).__name__}: {err})') from err
     if summary is None:
         return {}

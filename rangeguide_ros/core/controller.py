@@ -16,9 +16,38 @@ import math
 from .estimators import RangeRateEstimator
 from .law import GuidanceLaw
 
-__all__ = ['ControlOutput', 'GuidanceController', 'REJECT_REASONS']
+__all__ = ['ControlOutput', 'GuidanceController', 'OutlierGate', 'REJECT_REASONS']
 
-REJECT_REASONS = ('invalid', 'below_min_range', 'above_max_range', 'stale_stamp')
+REJECT_REASONS = ('invalid', 'non_positive', 'below_min_range', 'above_max_range',
+                  'stale_stamp', 'outlier')
+
+
+@dataclass(frozen=True)
+class OutlierGate:
+    """
+    Innovation gate: refuse a reading farther from the prediction than the speeds allow.
+
+    A reading is an outlier when |z - d_pred| > max_range_rate * dt + k * noise_std + margin,
+    dt being the time since the last accepted reading. After ``recover_after``
+    consecutive outliers that agree with each other, the jump is taken as real: the
+    estimator restarts from the new reading.
+
+    :param max_range_rate: bound on |d'| [m/s], vmax_1 + vmax_2.
+    :param noise_std: range noise standard deviation [m].
+    :param k: gate width in noise standard deviations.
+    :param margin: extra slack [m].
+    :param recover_after: consistent outliers that re-initialise the estimator.
+    """
+
+    max_range_rate: float
+    noise_std: float = 0.05
+    k: float = 4.0
+    margin: float = 0.1
+    recover_after: int = 3
+
+    def width(self, dt: float) -> float:
+        """Return the allowed |innovation| after dt [s] [m]."""
+        return self.max_range_rate * max(dt, 0.0) + self.k * self.noise_std + self.margin
 
 
 @dataclass(frozen=True)
@@ -43,10 +72,15 @@ class ControlOutput:
 class GuidanceController:
     """Range-only guidance: estimator + law, holding the command on a rejected reading."""
 
-    def __init__(self, law: GuidanceLaw, estimator: RangeRateEstimator) -> None:
+    def __init__(self, law: GuidanceLaw, estimator: RangeRateEstimator,
+                 gate: OutlierGate | None = None) -> None:
         """Start with no reading: the command is straight ahead at ``law.speed``."""
         self.law = law
         self.estimator = estimator
+        self.gate = gate
+        self.max_extrapolation = 0.5    # [s] older readings are not extrapolated
+        self.recoveries = 0
+        self._suspects: list[tuple[float, float]] = []
         self.rejected: Counter[str] = Counter()
         self.accepted = 0
         self._last = ControlOutput(True, '', math.nan, math.nan, math.nan, law.speed, 0.0)
@@ -63,12 +97,50 @@ class GuidanceController:
     def set_estimator(self, estimator: RangeRateEstimator) -> None:
         """Replace the estimator; it starts afresh at the next accepted reading."""
         self.estimator = estimator
+        self._suspects.clear()
+
+    def restart(self) -> None:
+        """Forget the estimate (after a silence): the next accepted reading starts afresh."""
+        self.estimator.reset()
+        self._suspects.clear()
+
+    def _is_outlier(self, t: float, value: float) -> bool:
+        """Gate the reading; True if it is refused (it may instead restart the estimator)."""
+        gate, est = self.gate, self.estimator
+        if gate is None or not est.initialized:
+            return False
+        if abs(value - est.predict(t).d) <= gate.width(t - est.last_time):
+            self._suspects.clear()
+            return False
+        if self._suspects:
+            t_prev, z_prev = self._suspects[-1]
+            if abs(value - z_prev) > gate.width(t - t_prev):
+                self._suspects.clear()
+        self._suspects.append((t, value))
+        if len(self._suspects) >= gate.recover_after:
+            # the jump was real (the target truly moved, or the sensor re-locked)
+            self.restart()
+            self.recoveries += 1
+            for ts, z in self._suspects[:-1]:
+                self.estimator.update(ts, z)
+            self._suspects.clear()
+            return False
+        return True
+
+    def _finite(self, out: ControlOutput) -> ControlOutput:
+        """Never let a non-finite command out: stop instead and restart the estimator."""
+        if math.isfinite(out.turn_rate) and math.isfinite(out.speed):
+            return out
+        self.rejected['non_finite_estimate'] += 1
+        self.restart()
+        return ControlOutput(False, 'non_finite_estimate', math.nan, math.nan, math.nan, 0.0, 0.0)
 
     def _decide(self, t: float) -> ControlOutput:
         est = self.estimator.predict(t)
         sigma, u = self.law.command(est.d, est.d_dot)
-        self.estimator.set_ego(t, self.law.speed, u)
-        return ControlOutput(True, '', est.d, est.d_dot, sigma, self.law.speed, u)
+        out = self._finite(ControlOutput(True, '', est.d, est.d_dot, sigma, self.law.speed, u))
+        self.estimator.set_ego(t, out.speed, out.turn_rate)
+        return out
 
     def _reject(self, reason: str) -> ControlOutput:
         self.rejected[reason] += 1
@@ -78,15 +150,20 @@ class GuidanceController:
         return self._last
 
     def on_range(self, t: float, value: float, *, min_range: float = 0.0,
-                 max_range: float = math.inf) -> ControlOutput:
+                 max_range: float = math.inf, now: float | None = None) -> ControlOutput:
         """
         Take a range reading ``value`` [m] stamped ``t`` [s] and decide.
 
-        NaN, -Inf / below ``min_range``, +Inf / above ``max_range``, and a stamp
-        not after the last accepted one are rejected (the command is held).
+        NaN, zero or negative, -Inf / below ``min_range``, +Inf / above
+        ``max_range``, a stamp not after the last accepted one, and (with a gate)
+        an implausible jump are rejected: the command is held. ``now`` [s], the
+        arrival time, lets the decision predict across the reading's latency (only
+        for ages up to ``max_extrapolation``: beyond, the clocks are taken to disagree).
         """
         if math.isnan(value) or not math.isfinite(t):
             return self._reject('invalid')
+        if value <= 0.0 and value != -math.inf:
+            return self._reject('non_positive')
         if value < min_range or value == -math.inf:
             return self._reject('below_min_range')
         if value > max_range or value == math.inf:
@@ -94,9 +171,13 @@ class GuidanceController:
         last_t = self.estimator.last_time
         if last_t is not None and not t > last_t:
             return self._reject('stale_stamp')
+        if self._is_outlier(t, value):
+            return self._reject('outlier')
         self.estimator.update(t, value)
         self.accepted += 1
-        self._last = self._decide(t)
+        age = 0.0 if now is None else now - t
+        ahead = age if 0.0 < age <= self.max_extrapolation else 0.0  # else: clocks disagree
+        self._last = self._decide(t + ahead)
         return self._last
 
     def on_tick(self, t: float) -> ControlOutput:

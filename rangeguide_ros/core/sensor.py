@@ -16,7 +16,7 @@ import math
 
 import numpy as np
 
-__all__ = ['RangeSensor', 'RangeSensorConfig']
+__all__ = ['FaultConfig', 'RangeChannel', 'RangeSensor', 'RangeSensorConfig']
 
 
 @dataclass(frozen=True)
@@ -90,3 +90,81 @@ class RangeSensor:
         if value > c.max_range:
             return math.inf
         return float(value)
+
+
+@dataclass(frozen=True)
+class FaultConfig:
+    """
+    Transport faults between the sensor and the pursuer.
+
+    :param latency: every reading arrives this long after it was measured [s]
+        (its stamp stays the measurement time).
+    :param burst_probability: chance per sample that a burst of silence starts.
+    :param burst_duration: length of a burst of silence [s].
+    :param duplicate_probability: chance a reading is delivered twice.
+    :param reorder_probability: chance a reading is held back and delivered after the next.
+    """
+
+    latency: float = 0.0
+    burst_probability: float = 0.0
+    burst_duration: float = 0.0
+    duplicate_probability: float = 0.0
+    reorder_probability: float = 0.0
+
+    def __post_init__(self) -> None:
+        """Refuse settings without meaning."""
+        for name in ('latency', 'burst_duration'):
+            value = getattr(self, name)
+            if not (math.isfinite(value) and value >= 0.0):
+                raise ValueError(f'{name} must be a finite number >= 0, got {value!r}')
+        for name in ('burst_probability', 'duplicate_probability', 'reorder_probability'):
+            value = getattr(self, name)
+            if not (math.isfinite(value) and 0.0 <= value <= 1.0):
+                raise ValueError(f'{name} must lie in [0, 1], got {value!r}')
+
+
+class RangeChannel:
+    """
+    The path from the sensor to the pursuer: sample, then faults, then delivery.
+
+    :meth:`step` is called at each sensor sample time with the true range and
+    returns the ``(stamp, value)`` messages delivered at that time (maybe none,
+    maybe several). The plant node and the offline simulator both use it.
+    """
+
+    def __init__(self, sensor: RangeSensorConfig, faults: FaultConfig | None = None,
+                 seed: int = 0) -> None:
+        """Create the channel; the fault draws use their own generator (seed + 7919)."""
+        self.sensor = RangeSensor(sensor, seed)
+        self.faults = faults or FaultConfig()
+        self._rng = np.random.default_rng(seed + 7919)
+        self._queue: list[tuple[float, float]] = []
+        self._held: tuple[float, float] | None = None
+        self._silent_until = -math.inf
+
+    def step(self, t: float, true_range: float) -> list[tuple[float, float]]:
+        """Sample at time t [s]; return the messages delivered at t."""
+        f = self.faults
+        u_burst, u_dup, u_reorder = self._rng.random(3)
+        reading = self.sensor.measure(true_range)
+        if t < self._silent_until:
+            reading = None
+        elif u_burst < f.burst_probability and f.burst_duration > 0.0:
+            self._silent_until = t + f.burst_duration
+            reading = None
+        if reading is not None:
+            self._queue.append((t, reading))
+        due = [m for m in self._queue if m[0] + f.latency <= t + 1e-9]
+        self._queue = [m for m in self._queue if m[0] + f.latency > t + 1e-9]
+        out: list[tuple[float, float]] = []
+        for msg in due:
+            if self._held is None and u_reorder < f.reorder_probability:
+                self._held = msg
+                continue
+            out.append(msg)
+            if u_dup < f.duplicate_probability:
+                out.append(msg)
+            if self._held is not None:
+                out.append(self._held)
+                self._held = None
+        return out

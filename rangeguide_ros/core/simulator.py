@@ -17,11 +17,11 @@ from typing import Any, Mapping
 
 import numpy as np
 
-from .controller import GuidanceController
+from .controller import GuidanceController, OutlierGate
 from .estimators import make_estimator
 from .kinematics import step, UnicycleLimits, UnicycleState
 from .law import GuidanceLaw
-from .sensor import RangeSensor, RangeSensorConfig
+from .sensor import FaultConfig, RangeChannel, RangeSensorConfig
 from .targets import make_target_model
 
 __all__ = ['Scenario', 'SimResult', 'simulate']
@@ -47,6 +47,8 @@ class Scenario:
     :param control_rate_hz: fixed control rate [Hz], or None for one command per sample.
     :param duration: simulated time [s].
     :param pursuer_bounds: the pursuer's own bounds (the plant's); default: those of the law.
+    :param faults: transport faults (latency, silence bursts, duplicates, reordering).
+    :param gate: the controller's outlier gate, or None.
     :param sensor_seed: seed of the sensor's noise, dropouts and outliers.
     :param target_seed: seed of random target models.
     """
@@ -65,6 +67,8 @@ class Scenario:
     sensor_seed: int = 0
     target_seed: int = 0
     pursuer_bounds: UnicycleLimits | None = None
+    faults: FaultConfig = field(default_factory=FaultConfig)
+    gate: OutlierGate | None = None
 
     def __post_init__(self) -> None:
         """Refuse a duration or control rate without meaning."""
@@ -122,12 +126,12 @@ def simulate(scenario: Scenario) -> SimResult:
     estimator = make_estimator(scenario.estimator, **dict(scenario.estimator_settings))
     model = make_target_model(scenario.target_model, t_limits, seed=scenario.target_seed,
                               **dict(scenario.target_settings))
-    sensor = RangeSensor(scenario.sensor, seed=scenario.sensor_seed)
+    channel = RangeChannel(scenario.sensor, scenario.faults, seed=scenario.sensor_seed)
     s = scenario.pursuer_start
     pursuer = UnicycleState(s.x, s.y, s.theta, law.speed)
     target = scenario.target_start
 
-    controller = GuidanceController(law, estimator)
+    controller = GuidanceController(law, estimator, scenario.gate)
     sensor_period = 1.0 / scenario.sensor.rate_hz
     control_period = None if scenario.control_rate_hz is None else 1.0 / scenario.control_rate_hz
     k_sensor = k_control = 0
@@ -139,9 +143,8 @@ def simulate(scenario: Scenario) -> SimResult:
         z = math.nan
         if k_sensor * sensor_period <= t + _TIME_TOL:
             k_sensor += 1
-            reading = sensor.measure(d)
-            if reading is not None:
-                if controller.on_range(t, reading).accepted:
+            for stamp, reading in channel.step(t, d):
+                if controller.on_range(stamp, reading, now=t).accepted:
                     z = reading
         if control_period is not None and t_control <= t + _TIME_TOL:
             k_control += 1

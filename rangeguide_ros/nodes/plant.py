@@ -34,9 +34,9 @@ from .messages import odometry, qos_by_name, seconds_to_stamp, state_from_odomet
 from .ros_params import declare_specs, freeze_parameters
 from .runtime import run_nodes
 from ..core.kinematics import step, UnicycleLimits, UnicycleState
-from ..core.sensor import RangeSensor
+from ..core.sensor import RangeChannel
 from ..param_spec import PLANT_PARAMS
-from ..scenario import sensor_from_params
+from ..scenario import faults_from_params, sensor_from_params
 
 __all__ = ['PlantNode', 'main']
 
@@ -54,7 +54,8 @@ class PlantNode(Node):
         self._p = p
         self._limits = UnicycleLimits(p['max_speed'], p['max_turn_rate'])
         self._sensor_cfg = sensor_from_params(p)
-        self._sensor = RangeSensor(self._sensor_cfg, seed=p['seed'])
+        self._channel = RangeChannel(self._sensor_cfg, faults_from_params(p), seed=p['seed'])
+        self._pending = 0
         self._state = UnicycleState(p['initial_x'], p['initial_y'], p['initial_theta'], 0.0)
         self._cmd = (0.0, 0.0)
         self._target: UnicycleState | None = None
@@ -91,7 +92,9 @@ class PlantNode(Node):
         if math.isfinite(speed) and math.isfinite(turn):
             self._cmd = (speed, turn)
         if self.lockstep and self._phase == 'command':
-            self._advance()
+            self._pending -= 1
+            if self._pending <= 0:
+                self._advance()
 
     def _on_target(self, msg: Odometry) -> None:
         self._target = state_from_odometry(msg)
@@ -107,23 +110,23 @@ class PlantNode(Node):
     def _applied_turn(self) -> float:
         return min(max(self._cmd[1], -self._limits.max_turn_rate), self._limits.max_turn_rate)
 
-    def _publish_range(self, stamp: Any) -> bool:
-        """Publish one reading of the true range; return False if the sensor dropped it."""
+    def _publish_range(self, t: float) -> int:
+        """Sample the true range at t [s] through the channel; return messages published."""
         if self._target is None:
-            return False
+            return 0
         true_range = math.hypot(self._state.x - self._target.x, self._state.y - self._target.y)
-        reading = self._sensor.measure(true_range)
-        if reading is None:
-            return False
         c = self._sensor_cfg
-        # Range knows only ULTRASOUND and INFRARED; radio ranging is reported as INFRARED.
-        msg = Range(radiation_type=Range.INFRARED, field_of_view=self._p['sensor.field_of_view'],
-                    min_range=c.min_range, max_range=c.max_range, range=reading,
-                    variance=c.variance)
-        msg.header.stamp = stamp
-        msg.header.frame_id = self._p['sensor_frame_id']
-        self._range_pub.publish(msg)
-        return True
+        sent = 0
+        for measured_at, reading in self._channel.step(t, true_range):
+            # Range knows only ULTRASOUND and INFRARED; radio ranging is reported as INFRARED.
+            msg = Range(radiation_type=Range.INFRARED,
+                        field_of_view=self._p['sensor.field_of_view'], min_range=c.min_range,
+                        max_range=c.max_range, range=reading, variance=c.variance)
+            msg.header.stamp = seconds_to_stamp(measured_at)
+            msg.header.frame_id = self._p['sensor_frame_id']
+            self._range_pub.publish(msg)
+            sent += 1
+        return sent
 
     # -- real time ----------------------------------------------------------------------
     def _on_real_time_tick(self) -> None:
@@ -133,9 +136,8 @@ class PlantNode(Node):
             if dt > 0.0:
                 self._state = step(self._state, self._cmd[0], self._cmd[1], dt, self._limits)
         self._last_time = now
-        stamp = now.to_msg()
-        self._publish_odom(stamp)
-        self._publish_range(stamp)
+        self._publish_odom(now.to_msg())
+        self._publish_range(now.nanoseconds * 1e-9)
 
     # -- lockstep simulated time ---------------------------------------------------------
     def _stamp_key(self) -> tuple[int, int]:
@@ -170,7 +172,9 @@ class PlantNode(Node):
         self._publish_odom(stamp)
 
     def _measure_and_wait(self) -> None:
-        if self._publish_range(seconds_to_stamp(self._k * self._dt)):
+        # the pursuer answers every range message with one command: wait for all of them
+        self._pending = self._publish_range(self._k * self._dt)
+        if self._pending > 0:
             self._phase = 'command'
         else:
             self._advance()

@@ -27,7 +27,8 @@ from .runtime import run_nodes
 from ..core.controller import ControlOutput, GuidanceController
 from ..core.theory import Bounds, check, Report
 from ..param_spec import PURSUER_PARAMS
-from ..scenario import estimator_from_params, estimator_settings, law_from_params
+from ..scenario import (estimator_from_params, estimator_settings, gate_from_params,
+                        law_from_params)
 
 __all__ = ['PursuerNode', 'main']
 
@@ -40,8 +41,14 @@ class PursuerNode(Node):
         super().__init__('pursuer', **kwargs)
         self._params = declare_specs(self, PURSUER_PARAMS)
         self._controller = GuidanceController(law_from_params(self._params),
-                                              estimator_from_params(self._params))
+                                              estimator_from_params(self._params),
+                                              gate_from_params(self._params))
         self.received = 0
+        self.timeouts = 0
+        self.frame_mismatches = 0
+        self.future_stamps = 0
+        self._timed_out = False
+        self._last_accepted = self.get_clock().now()
         stamped = self._params['cmd_vel_stamped']
         self._cmd_pub = self.create_publisher(TwistStamped if stamped else Twist, 'cmd_vel', 10)
         self._state_pub = self.create_publisher(Vector3Stamped, 'guidance/state', 10)
@@ -52,6 +59,7 @@ class PursuerNode(Node):
         self._control_timer = None
         self._set_control_rate(self._params['control_rate'])
         self.create_timer(1.0, self._publish_diagnostics)
+        self.create_timer(0.05, self._watchdog)
         self._d_init: float | None = None
         self._theory: Report | None = None
         self._warned: tuple = ()
@@ -94,6 +102,7 @@ class PursuerNode(Node):
         old = self._params
         self._params = values
         self._controller.set_law(law_from_params(values))
+        self._controller.gate = gate_from_params(values)
         if (values['estimator'] != old['estimator']
                 or estimator_settings(values) != estimator_settings(old)):
             self._controller.set_estimator(estimator_from_params(values))
@@ -112,16 +121,64 @@ class PursuerNode(Node):
     # -- data path ----------------------------------------------------------------------
     def _on_range(self, msg: Range) -> None:
         self.received += 1
-        first = self._controller.accepted == 0
-        out = self._controller.on_range(stamp_to_seconds(msg.header.stamp), msg.range,
-                                        min_range=msg.min_range, max_range=msg.max_range)
+        now = self.get_clock().now()
+        now_s = now.nanoseconds * 1e-9
+        stamp = stamp_to_seconds(msg.header.stamp)
+        expected = self._params['expected_frame_id']
+        if expected and msg.header.frame_id != expected:
+            self.frame_mismatches += 1
+            if self.frame_mismatches == 1:
+                self.get_logger().warning(
+                    f'range frame_id {msg.header.frame_id!r} is not the expected {expected!r}; '
+                    'using it anyway (warned once, counted in diagnostics)')
+        c = self._controller
+        first = c.accepted == 0
+        if stamp > now_s + self._params['max_future']:
+            self.future_stamps += 1      # refused: the command is held
+            out = c.last
+        else:
+            if self._timed_out:
+                c.restart()            # stale estimates must not survive a silence
+            accepted_before = c.accepted
+            out = c.on_range(stamp, msg.range, min_range=msg.min_range,
+                             max_range=msg.max_range, now=now_s)
+            if c.accepted > accepted_before:
+                self._last_accepted = now
+                if self._timed_out:
+                    self._timed_out = False
+                    self.get_logger().info('range is back: tracking resumed')
+        if self._timed_out:
+            out = self._safe_output()
         if first and out.accepted:
             self._d_init = float(msg.range)     # d(0) for condition (6)
             self._run_checker()
         if self._control_timer is None:
             self._publish(out, msg.header.stamp)
 
+    def _safe_output(self) -> ControlOutput:
+        law = self._controller.law
+        if self._params['timeout_action'] == 'circle':
+            return ControlOutput(False, 'timeout', float('nan'), float('nan'), float('nan'),
+                                 law.speed, law.max_turn_rate)
+        return ControlOutput(False, 'timeout', float('nan'), float('nan'), float('nan'), 0.0, 0.0)
+
+    def _watchdog(self) -> None:
+        """With no accepted range for range_timeout (node clock): the safe behaviour."""
+        now = self.get_clock().now()
+        silent = (now - self._last_accepted).nanoseconds * 1e-9
+        if silent <= self._params['range_timeout']:
+            return
+        if not self._timed_out:
+            self._timed_out = True
+            self.timeouts += 1
+            self.get_logger().warning(
+                f'no accepted range for {silent:.2f} s: {self._params["timeout_action"]} until '
+                'it returns')
+        self._publish(self._safe_output(), now.to_msg())
+
     def _on_control_tick(self) -> None:
+        if self._timed_out:
+            return          # the watchdog commands while the range is silent
         now = self.get_clock().now()
         out = self._controller.on_tick(now.nanoseconds * 1e-9)
         self._publish(out, now.to_msg())
@@ -146,11 +203,15 @@ class PursuerNode(Node):
         status = DiagnosticStatus(name=f'{self.get_fully_qualified_name()}: guidance',
                                   hardware_id=self.get_fully_qualified_name())
         theory = self._theory
-        ok = c.accepted and theory is not None and theory.holds
+        ok = c.accepted and theory is not None and theory.holds and not self._timed_out
         status.level = DiagnosticStatus.OK if ok else DiagnosticStatus.WARN
-        status.message = ('tracking' if c.accepted else 'no accepted range yet') + (
+        state = ('range timeout: ' + self._params['timeout_action'] if self._timed_out else
+                 'tracking' if c.accepted else 'no accepted range yet')
+        status.message = state + (
             '' if theory is None or theory.holds else '; convergence not guaranteed')
         values = {'received': self.received, 'accepted': c.accepted,
+                  'timeouts': self.timeouts, 'frame_id_mismatches': self.frame_mismatches,
+                  'future_stamps': self.future_stamps, 'outlier_recoveries': c.recoveries,
                   **{f'rejected_{k}': v for k, v in sorted(c.rejected.items())},
                   'turn_rate': c.last.turn_rate, 'd_hat': c.last.d_hat}
         if theory is not None:

@@ -1,0 +1,127 @@
+"""
+Robustness of the core: bad readings, outlier gating, and closed loops under faults.
+
+The fault runs use the paper's manoeuvring scenario (config/paper_maneuver.yaml,
+kalman_cv, gate on) with the faults of the issue; each states its band.
+"""
+
+import dataclasses
+import math
+
+import numpy as np
+import pytest
+from rangeguide_ros.core.controller import GuidanceController, OutlierGate
+from rangeguide_ros.core.estimators import make_estimator
+from rangeguide_ros.core.law import GuidanceLaw
+from rangeguide_ros.core.sensor import FaultConfig, RangeChannel, RangeSensorConfig
+from rangeguide_ros.core.simulator import simulate
+from rangeguide_ros.scenario import scenario_from_file
+
+LAW = GuidanceLaw(2.0, 0.5, 1.0, 0.3, 0.83)
+
+
+def _controller(gate=True):
+    return GuidanceController(LAW, make_estimator('kalman_cv'),
+                              OutlierGate(max_range_rate=0.65) if gate else None)
+
+
+@pytest.mark.parametrize('value,reason', [
+    (math.nan, 'invalid'), (math.inf, 'above_max_range'), (-math.inf, 'below_min_range'),
+    (0.0, 'non_positive'), (-3.0, 'non_positive'), (150.0, 'above_max_range'),
+    (0.01, 'below_min_range'),
+])
+def test_bad_readings_are_refused_counted_and_the_command_held(value, reason):
+    c = _controller()
+    good = c.on_range(1.0, 5.0, min_range=0.05, max_range=100.0)
+    out = c.on_range(1.1, value, min_range=0.05, max_range=100.0)
+    assert not out.accepted and out.reason == reason and c.rejected[reason] == 1
+    assert (out.speed, out.turn_rate) == (good.speed, good.turn_rate)
+    assert math.isfinite(out.turn_rate) and math.isfinite(out.speed)
+
+
+def test_stale_and_duplicate_stamps_are_refused():
+    c = _controller()
+    c.on_range(2.0, 5.0)
+    assert c.on_range(2.0, 5.0).reason == 'stale_stamp'
+    assert c.on_range(1.5, 5.0).reason == 'stale_stamp'
+    assert c.on_range(2.05, 5.0).accepted
+
+
+def test_gate_refuses_a_jump_and_recovers_when_the_jump_was_real():
+    c = _controller()
+    t = 0.0
+    for _ in range(20):
+        t += 0.05
+        c.on_range(t, 5.0)
+    t += 0.05
+    assert c.on_range(t, 10.0).reason == 'outlier'           # a +5 m spike
+    t += 0.05
+    assert c.on_range(t, 5.0).accepted                       # back to normal
+    for k in range(2):                                       # the target really is at 9 m
+        t += 0.05
+        assert c.on_range(t, 9.0 + 0.001 * k).reason == 'outlier'
+    t += 0.05
+    out = c.on_range(t, 9.002)
+    assert out.accepted and c.recoveries == 1
+    assert out.d_hat == pytest.approx(9.0, abs=0.05)
+
+
+def test_gate_off_lets_outliers_through():
+    c = _controller(gate=False)
+    c.on_range(0.0, 5.0)
+    assert c.on_range(0.05, 10.0).accepted
+
+
+def test_channel_faults_do_what_they_say():
+    cfg = RangeSensorConfig(rate_hz=20.0)
+    lat = RangeChannel(cfg, FaultConfig(latency=0.1))
+    out = [lat.step(k * 0.05, 3.0 + k) for k in range(5)]
+    assert out[0] == [] and out[1] == [] and out[2] == [(0.0, 3.0)]
+    dup = RangeChannel(cfg, FaultConfig(duplicate_probability=1.0))
+    assert dup.step(0.0, 3.0) == [(0.0, 3.0), (0.0, 3.0)]
+    reo = RangeChannel(cfg, FaultConfig(reorder_probability=1.0))
+    assert reo.step(0.0, 3.0) == [] and reo.step(0.05, 4.0) == [(0.05, 4.0), (0.0, 3.0)]
+    burst = RangeChannel(cfg, FaultConfig(burst_probability=1.0, burst_duration=0.2))
+    assert all(burst.step(k * 0.05, 3.0) == [] for k in range(4))
+    with pytest.raises(ValueError):
+        FaultConfig(latency=-1.0)
+
+
+SCENARIO = None
+
+
+def _maneuver(**kw):
+    global SCENARIO
+    if SCENARIO is None:
+        from conftest import CONFIG
+        SCENARIO = scenario_from_file(CONFIG / 'paper_maneuver.yaml')
+    sc = SCENARIO
+    if 'sensor' in kw:
+        kw['sensor'] = dataclasses.replace(sc.sensor, **kw['sensor'])
+    return simulate(dataclasses.replace(sc, **kw))
+
+
+@pytest.mark.parametrize('name,kw,band', [
+    ('30 % dropouts', {'sensor': {'dropout_probability': 0.3}}, 0.10),
+    ('5 % outliers of +-5 m', {'sensor': {'outlier_probability': 0.05, 'outlier_size': 5.0}},
+     0.10),
+    ('100 ms latency', {'faults': FaultConfig(latency=0.1)}, 0.15),
+    ('10 % duplicated, 10 % reordered',
+     {'faults': FaultConfig(duplicate_probability=0.1, reorder_probability=0.1)}, 0.10),
+    ('0.3 s silence bursts', {'faults': FaultConfig(burst_probability=0.005,
+                                                    burst_duration=0.3)}, 0.15),
+    ('all of it', {'sensor': {'dropout_probability': 0.3, 'outlier_probability': 0.05,
+                              'outlier_size': 5.0},
+                   'faults': FaultConfig(latency=0.1, duplicate_probability=0.05,
+                                         reorder_probability=0.05)}, 0.15),
+])
+def test_closed_loop_converges_under_faults(name, kw, band):
+    r = _maneuver(**kw)
+    assert np.all(np.isfinite(r.u)) and np.all(np.abs(r.u) <= 1.0)
+    late = r.t >= 90.0
+    assert np.abs(r.d[late] - 2.0).max() <= band, name
+
+
+def test_without_the_gate_outliers_break_the_loop():
+    r = _maneuver(sensor={'outlier_probability': 0.05, 'outlier_size': 5.0}, gate=None)
+    assert np.abs(r.d[r.t >= 90.0] - 2.0).max() > 0.3
