@@ -1,24 +1,21 @@
 """Bad files and arguments: one clear line and exit code 2, never a traceback; a fuzz loop."""
 
-import os
 import random
 import subprocess
 import time
 
-from conftest import install_space, ROOT
+from conftest import executable, node_env, ROOT
 import pytest
 from rangeguide_ros.bag.repair import repair_bag
 from rangeguide_ros.bag.series import load_run
 from rangeguide_ros.bag.storage import BagError, deserialize, read_bag
 
-EXE = install_space() / 'rangeguide_ros' / 'lib' / 'rangeguide_ros'
+DOMAIN = '96'
 
 
 def _run(*args, timeout=60):
-    site = next((install_space() / 'rangeguide_ros' / 'lib').glob('python3*/site-packages'))
-    env = dict(os.environ, PYTHONPATH=f'{site}:{os.environ.get("PYTHONPATH", "")}',
-               ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST', ROS_DOMAIN_ID='96')
-    return subprocess.run([str(EXE / args[0]), *map(str, args[1:])], env=env,
+    return subprocess.run([str(executable(args[0])), *map(str, args[1:])],
+                          env=node_env(DOMAIN),
                           capture_output=True, text=True, timeout=timeout)
 
 

@@ -3,17 +3,15 @@
 import os
 import subprocess
 
-from conftest import install_space, ROOT
+from conftest import executable, node_env, ROOT
 import pytest
 
-EXE = install_space() / 'rangeguide_ros' / 'lib' / 'rangeguide_ros'
+DOMAIN = '97'
 
 
 def _run(*args):
-    site = next((install_space() / 'rangeguide_ros' / 'lib').glob('python3*/site-packages'))
-    env = dict(os.environ, PYTHONPATH=f'{site}:{os.environ.get("PYTHONPATH", "")}',
-               ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST', ROS_DOMAIN_ID='97')
-    return subprocess.run([str(EXE / args[0]), *map(str, args[1:])], env=env,
+    return subprocess.run([str(executable(args[0])), *map(str, args[1:])],
+                          env=node_env(DOMAIN),
                           capture_output=True, text=True, timeout=60)
 
 

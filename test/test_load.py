@@ -1,12 +1,11 @@
 """Load: a 1 kHz range stream for 60 s into a pursuer process and a recorder process."""
 
-import os
 import re
 import signal
 import subprocess
 import time
 
-from conftest import install_space, isolate_dds
+from conftest import executable, isolate_dds, node_env
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import Twist
 from rangeguide_ros.nodes.messages import qos_by_name
@@ -14,15 +13,13 @@ import rclpy
 from rclpy.executors import SingleThreadedExecutor
 from sensor_msgs.msg import Range
 
-EXE = install_space() / 'rangeguide_ros' / 'lib' / 'rangeguide_ros'
+EXE = executable('')
 RATE, SECONDS = 1000, 60
 
 
 def test_1khz_for_60_s_without_backlog_growth_and_every_message_recorded(tmp_path, capsys):
     domain = isolate_dds(40)
-    site = next((install_space() / 'rangeguide_ros' / 'lib').glob('python3*/site-packages'))
-    env = dict(os.environ, ROS_DOMAIN_ID=domain, ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST',
-               PYTHONPATH=f'{site}:{os.environ.get("PYTHONPATH", "")}')
+    env = node_env(domain)
     bag = tmp_path / 'load'
     pursuer = subprocess.Popen([str(EXE / 'pursuer'), '--ros-args', '-p', 'range_qos:=reliable',
                                 '-p', 'range_timeout:=60.0'], env=env,

@@ -7,8 +7,6 @@ from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import Twist, TwistStamped, Vector3Stamped
 import pytest
 from rangeguide_ros.nodes.pursuer import PursuerNode
-import rclpy
-from rclpy.executors import SingleThreadedExecutor
 from rclpy.parameter import Parameter
 from sensor_msgs.msg import Range
 
@@ -16,36 +14,13 @@ isolate_dds(1)
 
 
 @pytest.fixture
-def graph():
-    """Yield (make_pursuer, probe node, spin_until) on a private context."""
-    context = rclpy.Context()
-    rclpy.init(context=context)
-    executor = SingleThreadedExecutor(context=context)
-    probe = rclpy.create_node('probe', context=context)
-    executor.add_node(probe)
-    made = []
+def graph(ros_graph):
+    """ros_graph whose make() builds pursuers (a long range_timeout keeps watchdog stops out)."""
+    make_node, probe, spin_until = ros_graph
 
     def make(overrides=(), timeout=60.0):
-        # a long range_timeout keeps the watchdog's stop commands out of these counts
-        node = PursuerNode(context=context, parameter_overrides=[
-            Parameter('range_timeout', value=timeout), *overrides])
-        executor.add_node(node)
-        made.append(node)
-        return node
-
-    def spin_until(predicate, limit=200):
-        for _ in range(limit):
-            if predicate():
-                return True
-            executor.spin_once(timeout_sec=0.02)
-        return predicate()
-
-    try:
-        yield make, probe, spin_until
-    finally:
-        for node in made + [probe]:
-            node.destroy_node()
-        rclpy.try_shutdown(context=context)
+        return make_node(PursuerNode, [Parameter('range_timeout', value=timeout), *overrides])
+    return make, probe, spin_until
 
 
 def _range(t, value, min_range=0.05, max_range=100.0):
@@ -238,3 +213,17 @@ def test_future_stamps_and_foreign_frames(graph):
         pub.publish(other)
     assert spin_until(lambda: len(got) == 4)
     assert node.frame_mismatches == 2 and node._controller.accepted == 3
+
+
+def test_topics_follow_the_namespace(graph):
+    make, probe, spin_until = graph
+    node = PursuerNode(context=probe.context, namespace='/robot1',
+                       parameter_overrides=[Parameter('range_timeout', value=60.0)])
+    try:
+        spin_until(lambda: False, limit=5)
+        subs = {n for n, _ in node.get_subscriber_names_and_types_by_node('pursuer', '/robot1')}
+        pubs = {n for n, _ in node.get_publisher_names_and_types_by_node('pursuer', '/robot1')}
+        assert subs == {'/robot1/range'}
+        assert {'/robot1/cmd_vel', '/robot1/guidance/state', '/diagnostics'} <= pubs
+    finally:
+        node.destroy_node()

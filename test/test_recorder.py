@@ -1,12 +1,11 @@
 """The recorder executable: complete bag on SIGINT, repairable after kill -9, cross-read."""
 
-import os
 from pathlib import Path
 import signal
 import subprocess
 import time
 
-from conftest import install_space, isolate_dds
+from conftest import executable, isolate_dds, node_env
 from geometry_msgs.msg import Vector3Stamped
 from mcap.reader import make_reader
 from mcap_ros2.decoder import DecoderFactory
@@ -18,14 +17,8 @@ from rclpy.qos import qos_profile_sensor_data
 from sensor_msgs.msg import Range
 import yaml
 
-EXE = install_space() / 'rangeguide_ros' / 'lib' / 'rangeguide_ros'
+EXE = executable('')
 RATE = 50.0
-
-
-def _env(domain):
-    site = next((install_space() / 'rangeguide_ros' / 'lib').glob('python3*/site-packages'))
-    return dict(os.environ, ROS_DOMAIN_ID=domain, ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST',
-                PYTHONPATH=f'{site}:{os.environ.get("PYTHONPATH", "")}')
 
 
 def _record(tmp_path: Path, offset: int, seconds: float, stop):
@@ -38,7 +31,7 @@ def _record(tmp_path: Path, offset: int, seconds: float, stop):
     pub_r = node.create_publisher(Range, 'range', qos_profile_sensor_data)
     pub_s = node.create_publisher(Vector3Stamped, 'guidance/state', 10)
     proc = subprocess.Popen([str(EXE / 'recorder'), '--ros-args', '-p', f'path:={bag}', '-p',
-                             'topics:=[range, guidance/state]'], env=_env(domain),
+                             'topics:=[range, guidance/state]'], env=node_env(domain),
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     try:
         deadline = time.monotonic() + 20

@@ -17,7 +17,8 @@ import pytest
 from rangeguide_ros.bag.series import load_run
 from rangeguide_ros.bag.storage import deserialize, read_bag
 from rangeguide_ros.core.controller import GuidanceController
-from rangeguide_ros.scenario import estimator_from_params, law_from_params, load_params_file
+from rangeguide_ros.scenario import (estimator_from_params, gate_from_params, law_from_params,
+                                     load_params_file)
 from rosbags.rosbag2 import Reader
 import yaml
 
@@ -36,7 +37,8 @@ def _note(name):
 def test_offline_replay_reproduces_recorded_commands(name):
     note = _note(name)
     params = load_params_file(ROOT / note['params'])['pursuer']
-    controller = GuidanceController(law_from_params(params), estimator_from_params(params))
+    controller = GuidanceController(law_from_params(params), estimator_from_params(params),
+                                    gate_from_params(params))
     recorded, replayed = {}, {}
     for topic, msgtype, _, data in read_bag(ROOT / 'bags' / name, ['/range', '/guidance/command']):
         msg = deserialize(data, msgtype)

@@ -1,24 +1,21 @@
 """Live regression: ``replay`` drives a running ``pursuer`` over DDS from a reference bag."""
 
-import os
 import signal
 import subprocess
 import time
 
-from conftest import CONFIG, install_space, isolate_dds, ROOT
+from conftest import CONFIG, executable, isolate_dds, node_env, ROOT
 from geometry_msgs.msg import TwistStamped
 from rangeguide_ros.bag.storage import deserialize, read_bag
 import rclpy
 from rclpy.executors import SingleThreadedExecutor
 
-EXE = install_space() / 'rangeguide_ros' / 'lib' / 'rangeguide_ros'
+EXE = executable('')
 
 
 def test_replayed_ranges_make_the_live_pursuer_repeat_the_recorded_commands():
     domain = isolate_dds(30)
-    site = next((install_space() / 'rangeguide_ros' / 'lib').glob('python3*/site-packages'))
-    env = dict(os.environ, ROS_DOMAIN_ID=domain, ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST',
-               PYTHONPATH=f'{site}:{os.environ.get("PYTHONPATH", "")}')
+    env = node_env(domain)
     bag = ROOT / 'bags' / 'paper_maneuver'
     recorded = {}
     for _, msgtype, _, data in read_bag(bag, ['/guidance/command']):

@@ -10,8 +10,6 @@ from rangeguide_ros.core.kinematics import UnicycleState
 from rangeguide_ros.nodes.messages import odometry, seconds_to_stamp, state_from_odometry
 from rangeguide_ros.nodes.plant import PlantNode
 from rangeguide_ros.nodes.target_sim import TargetSimNode
-import rclpy
-from rclpy.executors import SingleThreadedExecutor
 from rclpy.parameter import Parameter
 from rclpy.qos import qos_profile_sensor_data
 from sensor_msgs.msg import Range
@@ -20,33 +18,9 @@ isolate_dds(2)
 
 
 @pytest.fixture
-def graph():
-    context = rclpy.Context()
-    rclpy.init(context=context)
-    executor = SingleThreadedExecutor(context=context)
-    probe = rclpy.create_node('probe', context=context)
-    executor.add_node(probe)
-    made = []
-
-    def make(cls, overrides=()):
-        node = cls(context=context, parameter_overrides=list(overrides))
-        executor.add_node(node)
-        made.append(node)
-        return node
-
-    def spin_until(predicate, limit=300):
-        for _ in range(limit):
-            if predicate():
-                return True
-            executor.spin_once(timeout_sec=0.02)
-        return predicate()
-
-    try:
-        yield make, probe, spin_until
-    finally:
-        for node in made + [probe]:
-            node.destroy_node()
-        rclpy.try_shutdown(context=context)
+def graph(ros_graph):
+    """Return the shared in-process graph."""
+    return ros_graph
 
 
 def test_odometry_round_trip():

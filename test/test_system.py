@@ -5,13 +5,12 @@ Simulated time in lockstep, each run on its own DDS domain; an independent
 observer in this process computes d from the two odometry topics.
 """
 
-import os
 from pathlib import Path
 import signal
 import subprocess
 import time
 
-from conftest import CONFIG, install_space, isolate_dds
+from conftest import CONFIG, executable, isolate_dds, node_env
 from geometry_msgs.msg import Twist
 from nav_msgs.msg import Odometry
 import numpy as np
@@ -20,14 +19,7 @@ import rclpy
 from rclpy.executors import SingleThreadedExecutor
 from sensor_msgs.msg import Range
 
-EXE = install_space() / 'rangeguide_ros' / 'lib' / 'rangeguide_ros'
-
-
-def _env(domain):
-    site = next((install_space() / 'rangeguide_ros' / 'lib').glob('python3*/site-packages'))
-    return dict(os.environ, ROS_DOMAIN_ID=domain, ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST',
-                PYTHONPATH=f'{site}:{os.environ.get("PYTHONPATH", "")}',
-                PYTHONUNBUFFERED='1')
+EXE = executable('')
 
 
 class Observer:
@@ -56,7 +48,7 @@ class Observer:
 def run_trio(params: Path, offset: int):
     """Run pursuer, target_sim, plant; return (observer data, exit info of the nodes)."""
     domain = isolate_dds(offset)
-    env = _env(domain)
+    env = node_env(domain)
     context = rclpy.Context()
     rclpy.init(context=context, domain_id=int(domain))
     executor = SingleThreadedExecutor(context=context)

@@ -213,27 +213,26 @@ def read_bag(bag: str | Path,
                        f'try the repair command') from err
 
 
-def read_topics(bag: str | Path) -> dict[str, str]:
-    """Return ``{topic: msgtype}`` of a bag's MCAP summary."""
+def _summary(bag: str | Path) -> Any:
     path = _mcap_file(Path(bag))
     try:
         with open(path, 'rb') as f:
-            summary = make_reader(f).get_summary()
+            return make_reader(f).get_summary()
     except READ_ERRORS as err:
         raise BagError(f'{path}: unreadable MCAP ({type(err).__name__}: {err})') from err
+
+
+def read_topics(bag: str | Path) -> dict[str, str]:
+    """Return ``{topic: msgtype}`` of a bag's MCAP summary."""
+    summary = _summary(bag)
     if summary is None:
-        raise BagError(f'{path}: no summary (unfinished bag?); try the repair command')
+        raise BagError(f'{bag}: no summary (unfinished bag?); try the repair command')
     return {c.topic: summary.schemas[c.schema_id].name for c in summary.channels.values()}
 
 
 def read_qos(bag: str | Path) -> dict[str, list[dict[str, Any]]]:
     """Return each topic's recorded offered QoS profiles (rosbag2 v9 dicts)."""
-    path = _mcap_file(Path(bag))
-    try:
-        with open(path, 'rb') as f:
-            summary = make_reader(f).get_summary()
-    except READ_ERRORS as err:
-        raise BagError(f'{path}: unreadable MCAP ({type(err).__name__}: {err})') from err
+    summary = _summary(bag)
     if summary is None:
         return {}
     return {c.topic: yaml.safe_load(c.metadata.get('offered_qos_profiles') or '[]') or []

@@ -15,6 +15,8 @@ from dataclasses import dataclass
 import math
 from typing import Any, Callable, ClassVar
 
+from .registry import build
+
 __all__ = [
     'ESTIMATORS', 'ConstantVelocityKalman', 'FiniteDifference', 'LevantDifferentiator',
     'RangeEstimate', 'RangeRateEstimator', 'make_estimator',
@@ -237,13 +239,4 @@ def make_estimator(name: str, **settings: Any) -> RangeRateEstimator:
 
     :raises ValueError: for an unknown name or a setting the estimator does not take.
     """
-    try:
-        factory = ESTIMATORS[name]
-    except KeyError:
-        raise ValueError(
-            f'unknown estimator {name!r}; choose one of {", ".join(sorted(ESTIMATORS))}'
-        ) from None
-    try:
-        return factory(**settings)
-    except TypeError as err:
-        raise ValueError(f'bad settings for estimator {name!r}: {err}') from err
+    return build(ESTIMATORS, 'estimator', name, **settings)

@@ -15,6 +15,7 @@ from typing import Any, Callable
 import numpy as np
 
 from .kinematics import UnicycleLimits, UnicycleState, wrap_angle
+from .registry import build
 
 __all__ = [
     'TARGET_MODELS', 'ConstantTurn', 'Evasive', 'RandomManeuver', 'Sinusoidal', 'Stationary',
@@ -199,15 +200,6 @@ def make_target_model(name: str, limits: UnicycleLimits, *, seed: int = 0,
 
     :raises ValueError: for an unknown name or a setting the model does not take.
     """
-    try:
-        factory = TARGET_MODELS[name]
-    except KeyError:
-        raise ValueError(
-            f'unknown target model {name!r}; choose one of {", ".join(sorted(TARGET_MODELS))}'
-        ) from None
-    if factory is RandomManeuver:
+    if TARGET_MODELS.get(name) is RandomManeuver:
         settings = {'seed': seed, **settings}
-    try:
-        return factory(limits, **settings)
-    except TypeError as err:
-        raise ValueError(f'bad settings for target model {name!r}: {err}') from err
+    return build(TARGET_MODELS, 'target model', name, limits, **settings)
