@@ -153,18 +153,26 @@ def _proc_cpu(pid: int) -> float:
     return (int(fields[11]) + int(fields[12])) / os.sysconf('SC_CLK_TCK')
 
 
-def round_trip(count: int = 1000) -> dict:
-    """Range published -> command received, pursuer vs bare relay (same QoS, same run)."""
+def round_trip(count: int = 1000, block: int = 50) -> dict:
+    """
+    Range published -> command received: pursuer vs a bare relay (same QoS, same run).
+
+    Both run at once as separate processes on their own domains; the pings
+    alternate between them in blocks of ``block``, so machine-load drift hits
+    both alike. CPU share: 5 s of 50 Hz input to each, one after the other.
+    """
     import rclpy
     from geometry_msgs.msg import Twist
     from rclpy.executors import SingleThreadedExecutor
     from rangeguide_ros.nodes.messages import qos_by_name
     from sensor_msgs.msg import Range
-    results = {}
-    for k, (name, cmd) in enumerate((
-            ('relay', [sys.executable, str(ROOT / 'bench' / 'relay.py')]),
-            ('pursuer', [str(EXE / 'pursuer'), '--ros-args', '-p', 'range_qos:=reliable',
-                         '-p', 'range_timeout:=60.0']))):
+    commands = {
+        'relay': [sys.executable, str(ROOT / 'bench' / 'relay.py')],
+        'pursuer': [str(EXE / 'pursuer'), '--ros-args', '-p', 'range_qos:=reliable',
+                    '-p', 'range_timeout:=60.0'],
+    }
+    rigs = {}
+    for k, (name, cmd) in enumerate(commands.items()):
         domain = 90 + k
         proc = subprocess.Popen(cmd, env=_env(domain), stdout=subprocess.DEVNULL,
                                 stderr=subprocess.DEVNULL)
@@ -176,39 +184,56 @@ def round_trip(count: int = 1000) -> dict:
         got = []
         node.create_subscription(Twist, 'cmd_vel', got.append, 10)
         pub = node.create_publisher(Range, 'range', qos_by_name('reliable'))
-        while pub.get_subscription_count() < 1 or node.count_publishers('cmd_vel') < 1:
-            ex.spin_once(timeout_sec=0.05)
-        time.sleep(0.5)
-        rtts = []
-        for i in range(count + 50):
-            msg = Range(range=5.0 + 0.01 * i, min_range=0.05, max_range=100.0)
-            msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(i * 20_000_000,
-                                                                     1_000_000_000)
-            n0 = len(got)
-            t0 = time.perf_counter()
-            pub.publish(msg)
-            while len(got) == n0:
-                ex.spin_once(timeout_sec=1.0)
-            rtts.append(time.perf_counter() - t0)
-        # CPU share at 50 Hz input
-        cpu0, w0 = _proc_cpu(proc.pid), time.perf_counter()
-        i = count + 50
+        rigs[name] = {'proc': proc, 'context': context, 'node': node, 'ex': ex, 'got': got,
+                      'pub': pub, 'rtt': [], 'i': 0}
+    for rig in rigs.values():
+        while rig['pub'].get_subscription_count() < 1 or rig['node'].count_publishers(
+                'cmd_vel') < 1:
+            rig['ex'].spin_once(timeout_sec=0.05)
+    time.sleep(0.5)
+
+    def ping(rig: dict) -> None:
+        i = rig['i']
+        rig['i'] += 1
+        msg = Range(range=5.0 + 0.01 * (i % 100), min_range=0.05, max_range=100.0)
+        msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(i * 20_000_000, 1_000_000_000)
+        n0 = len(rig['got'])
+        t0 = time.perf_counter()
+        rig['pub'].publish(msg)
+        while len(rig['got']) == n0:
+            rig['ex'].spin_once(timeout_sec=1.0)
+        rig['rtt'].append(time.perf_counter() - t0)
+
+    for rig in rigs.values():            # warm-up
+        for _ in range(50):
+            ping(rig)
+        rig['rtt'].clear()
+    for _ in range(count // block):
+        for rig in rigs.values():
+            for _ in range(block):
+                ping(rig)
+    results = {}
+    for name, rig in rigs.items():
+        cpu0, w0 = _proc_cpu(rig['proc'].pid), time.perf_counter()
         while time.perf_counter() - w0 < 5.0:
-            i += 1
+            i = rig['i']
+            rig['i'] += 1
             msg = Range(range=5.0, min_range=0.05, max_range=100.0)
             msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(i * 20_000_000,
                                                                      1_000_000_000)
-            pub.publish(msg)
-            ex.spin_once(timeout_sec=0.0)
+            rig['pub'].publish(msg)
+            rig['ex'].spin_once(timeout_sec=0.0)
             time.sleep(0.02)
-        share = (_proc_cpu(proc.pid) - cpu0) / (time.perf_counter() - w0)
-        rtt = np.array(rtts[50:]) * 1e6
+        share = (_proc_cpu(rig['proc'].pid) - cpu0) / (time.perf_counter() - w0)
+        rtt = np.array(rig['rtt']) * 1e6
         results[name] = {'p50_us': float(np.percentile(rtt, 50)),
-                         'p99_us': float(np.percentile(rtt, 99)), 'cpu_share_50hz': share}
-        node.destroy_node()
-        rclpy.try_shutdown(context=context)
-        proc.send_signal(signal.SIGINT)
-        proc.wait(timeout=10)
+                         'p99_us': float(np.percentile(rtt, 99)), 'cpu_share_50hz': share,
+                         'pings': int(rtt.size)}
+    for rig in rigs.values():
+        rig['node'].destroy_node()
+        rclpy.try_shutdown(context=rig['context'])
+        rig['proc'].send_signal(signal.SIGINT)
+        rig['proc'].wait(timeout=10)
     results['ratio_p50'] = results['pursuer']['p50_us'] / results['relay']['p50_us']
     results['ratio_p99'] = results['pursuer']['p99_us'] / results['relay']['p99_us']
     results['ratio_cpu'] = (results['pursuer']['cpu_share_50hz']
@@ -267,7 +292,9 @@ def write(results: dict) -> None:
     lines += [f'| {k} | {v["us"]:.1f} | {v["ratio_to_finite_difference"]:.2f} |'
               for k, v in c.items()]
     rt = results['round_trip']
-    lines += ['', '| node (separate process, reliable QoS) | RTT p50 [us] | RTT p99 [us] | '
+    lines += ['', 'Round trip: range published -> cmd_vel received, 1000 pings alternating in '
+              'blocks of 50 between the two processes (both running, own domains).', '',
+              '| node (separate process, reliable QoS) | RTT p50 [us] | RTT p99 [us] | '
               'CPU share at 50 Hz |', '|---|---|---|---|']
     for k in ('relay', 'pursuer'):
         lines.append(f'| {k} | {rt[k]["p50_us"]:.0f} | {rt[k]["p99_us"]:.0f} | '

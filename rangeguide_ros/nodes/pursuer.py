@@ -59,7 +59,7 @@ class PursuerNode(Node):
         self._control_timer = None
         self._set_control_rate(self._params['control_rate'])
         self.create_timer(1.0, self._publish_diagnostics)
-        self.create_timer(0.05, self._watchdog)
+        self.create_timer(0.1, self._watchdog)
         self._d_init: float | None = None
         self._theory: Report | None = None
         self._warned: tuple = ()
@@ -188,10 +188,14 @@ class PursuerNode(Node):
         twist = Twist()
         twist.linear.x = out.speed
         twist.angular.z = out.turn_rate
+        stamped = self._params['cmd_vel_stamped']
+        if not stamped:
+            self._cmd_pub.publish(twist)
         cmd = TwistStamped(twist=twist)
         cmd.header.stamp = stamp
         cmd.header.frame_id = self._params['frame_id']
-        self._cmd_pub.publish(cmd if self._params['cmd_vel_stamped'] else twist)
+        if stamped:
+            self._cmd_pub.publish(cmd)
         state = Vector3Stamped()
         state.header = cmd.header
         state.vector.x, state.vector.y, state.vector.z = out.d_hat, out.d_dot_hat, out.sigma

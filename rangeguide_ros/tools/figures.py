@@ -59,8 +59,9 @@ def plot_run(path: str | Path, *, title: str, t: np.ndarray, pursuer_xy: np.ndar
     k = 2
     if u is not None:
         ax = axes[k]
-        ax.step(t_est, u, where='post', lw=0.5)
-        ax.set(xlabel='t [s]', ylabel='u [rad/s]', title='turn-rate command')
+        last = t_est >= t_est[-1] - 10.0     # the sign law chatters: show the last 10 s
+        ax.step(t_est[last], u[last], where='post', lw=0.7)
+        ax.set(xlabel='t [s]', ylabel='u [rad/s]', title='turn-rate command (last 10 s)')
         k += 1
     if d_hat is not None:
         ax = axes[k]

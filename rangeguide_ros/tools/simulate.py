@@ -17,7 +17,8 @@ from typing import Sequence
 from .figures import plot_run
 from ..core.metrics import compute_metrics, Metrics
 from ..core.simulator import SimResult, simulate
-from ..scenario import ParamsFileError, scenario_from_file
+from ..param_spec import PURSUER_PARAMS
+from ..scenario import load_params_file, ParamsFileError, scenario_from_file, scenario_from_params
 
 __all__ = ['main', 'metrics_of', 'run_file']
 
@@ -36,9 +37,16 @@ def metrics_of(result: SimResult, band: float) -> Metrics:
                            result.target[:, :2], result.u, band=band, window=window)
 
 
-def run_file(path: Path, band: float, figures: Path | None) -> tuple[SimResult, Metrics]:
-    """Simulate one params file; write its figure if ``figures`` is set."""
-    result = simulate(scenario_from_file(path))
+def run_file(path: Path, band: float, figures: Path | None,
+             estimator: str | None = None) -> tuple[SimResult, Metrics]:
+    """Simulate one params file (optionally with another estimator); write its figure."""
+    if estimator is None:
+        scenario = scenario_from_file(path)
+    else:
+        params = load_params_file(path)
+        params['pursuer'] = dict(params['pursuer'], estimator=estimator)
+        scenario = scenario_from_params(params)
+    result = simulate(scenario)
     metrics = metrics_of(result, band)
     if figures is not None:
         plot_run(figures / f'{path.stem}.png', title=f'{path.stem} (offline simulation)',
@@ -67,13 +75,16 @@ def main(argv: Sequence[str] | None = None) -> int:
                         help='settling band on |d - d0| [m] (default 0.05)')
     parser.add_argument('--figures', type=Path, help='write <params stem>.png here')
     parser.add_argument('--json', action='store_true', help='print metrics as JSON')
+    choices = next(s.choices for s in PURSUER_PARAMS if s.name == 'estimator')
+    parser.add_argument('--estimator', choices=choices, help='override the pursuer estimator')
     args = parser.parse_args(argv)
     if not (math.isfinite(args.band) and args.band > 0):
         parser.error(f'--band must be > 0, got {args.band}')
     rows = []
     try:
         for path in args.params:
-            rows.append((path.stem, run_file(path, args.band, args.figures)[1]))
+            rows.append((path.stem, run_file(path, args.band, args.figures,
+                                             args.estimator)[1]))
     except ParamsFileError as err:
         print(f'simulate: error: {err}', file=sys.stderr)
         return 2
