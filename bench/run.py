@@ -158,8 +158,9 @@ def round_trip(count: int = 1000, block: int = 50) -> dict:
     Range published -> command received: pursuer vs a bare relay (same QoS, same run).
 
     Both run at once as separate processes on their own domains; the pings
-    alternate between them in blocks of ``block``, so machine-load drift hits
-    both alike. CPU share: 5 s of 50 Hz input to each, one after the other.
+    (100 Hz) alternate between them in blocks of ``block``, so machine-load
+    drift hits both alike. CPU share: 5 s of 50 Hz input to each, one after
+    the other.
     """
     import rclpy
     from geometry_msgs.msg import Twist
@@ -172,10 +173,19 @@ def round_trip(count: int = 1000, block: int = 50) -> dict:
                     '-p', 'range_timeout:=60.0'],
     }
     rigs = {}
+    # The drivers run here on core 0, both nodes under test on core 1: neither gets a
+    # better seat than the other (unpinned, the p50 ratio swung 0.98-1.33 between runs).
+    pinned = len(os.sched_getaffinity(0)) >= 2
+    previous = os.sched_getaffinity(0)
+    if pinned:
+        os.sched_setaffinity(0, {min(previous)})
+    node_cpu = {max(previous)}
     for k, (name, cmd) in enumerate(commands.items()):
         domain = 90 + k
         proc = subprocess.Popen(cmd, env=_env(domain), stdout=subprocess.DEVNULL,
-                                stderr=subprocess.DEVNULL)
+                                stderr=subprocess.DEVNULL,
+                                preexec_fn=(lambda: os.sched_setaffinity(0, node_cpu))
+                                if pinned else None)
         context = rclpy.Context()
         rclpy.init(context=context, domain_id=domain)
         node = rclpy.create_node('driver', context=context)
@@ -203,6 +213,10 @@ def round_trip(count: int = 1000, block: int = 50) -> dict:
         while len(rig['got']) == n0:
             rig['ex'].spin_once(timeout_sec=1.0)
         rig['rtt'].append(time.perf_counter() - t0)
+        # pace at 100 Hz, about the sensor rate: each ping finds the node idle, as a range
+        # from a real sensor would (back to back, a ping would also time the previous
+        # message's belief topics, which go out after the command)
+        time.sleep(0.01)
 
     for rig in rigs.values():            # warm-up
         for _ in range(50):
@@ -234,6 +248,9 @@ def round_trip(count: int = 1000, block: int = 50) -> dict:
         rclpy.try_shutdown(context=rig['context'])
         rig['proc'].send_signal(signal.SIGINT)
         rig['proc'].wait(timeout=10)
+    if pinned:
+        os.sched_setaffinity(0, previous)
+    results['pinned_cpus'] = pinned
     results['ratio_p50'] = results['pursuer']['p50_us'] / results['relay']['p50_us']
     results['ratio_p99'] = results['pursuer']['p99_us'] / results['relay']['p99_us']
     results['ratio_cpu'] = (results['pursuer']['cpu_share_50hz']
@@ -292,8 +309,9 @@ def write(results: dict) -> None:
     lines += [f'| {k} | {v["us"]:.1f} | {v["ratio_to_finite_difference"]:.2f} |'
               for k, v in c.items()]
     rt = results['round_trip']
-    lines += ['', 'Round trip: range published -> cmd_vel received, 1000 pings alternating in '
-              'blocks of 50 between the two processes (both running, own domains).', '',
+    lines += ['', 'Round trip: range published -> cmd_vel received, 1000 pings at 100 Hz '
+              'alternating in blocks of 50 between the two processes (both running, own '
+              'domains; drivers pinned to one core, the nodes to the other).', '',
               '| node (separate process, reliable QoS) | RTT p50 [us] | RTT p99 [us] | '
               'CPU share at 50 Hz |', '|---|---|---|---|']
     for k in ('relay', 'pursuer'):

@@ -12,6 +12,7 @@ from __future__ import annotations
 from collections import Counter
 from dataclasses import dataclass
 import math
+from typing import NamedTuple
 
 from .estimators import RangeRateEstimator
 from .law import GuidanceLaw
@@ -50,10 +51,9 @@ class OutlierGate:
         return self.max_range_rate * max(dt, 0.0) + self.k * self.noise_std + self.margin
 
 
-@dataclass(frozen=True)
-class ControlOutput:
+class ControlOutput(NamedTuple):
     """
-    What the controller decided at one reading or tick.
+    What the controller decided at one reading or tick (a tuple: cheap on the hot path).
 
     ``accepted`` is False for a rejected reading (``reason`` says why);
     ``d_hat`` [m], ``d_dot_hat`` [m/s], ``sigma`` [m/s] are NaN before the first

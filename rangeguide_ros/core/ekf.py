@@ -21,19 +21,13 @@ from typing import ClassVar
 
 import numpy as np
 
-from .estimators import _check_positive, RangeEstimate, RangeRateEstimator
+from .checks import nonnegative, positive
+from .estimators import RangeEstimate, RangeRateEstimator
 from .kinematics import step, UnicycleLimits, UnicycleState
 
 __all__ = ['RangeOnlyEKF']
 
 _FREE = UnicycleLimits(max_speed=1e9, max_turn_rate=1e9)
-
-
-def _nonneg(name: str, value: float) -> float:
-    value = float(value)
-    if not (math.isfinite(value) and value >= 0.0):
-        raise ValueError(f'{name} must be a finite number >= 0, got {value!r}')
-    return value
 
 
 class RangeOnlyEKF(RangeRateEstimator):
@@ -58,12 +52,12 @@ class RangeOnlyEKF(RangeRateEstimator):
                  headings: int = 4) -> None:
         """Create the filter bank; see the class docstring for the settings."""
         super().__init__()
-        self.r = _check_positive('measurement_std', measurement_std) ** 2
-        self.v_max = _nonneg('target_max_speed', target_max_speed)
-        self.w_max = _nonneg('target_max_turn_rate', target_max_turn_rate)
-        self.q_w = _nonneg('turn_noise', turn_noise)
-        self.q_v = _nonneg('speed_noise', speed_noise)
-        self.q_p = _nonneg('position_noise', position_noise)
+        self.r = positive('measurement_std', measurement_std) ** 2
+        self.v_max = nonnegative('target_max_speed', target_max_speed)
+        self.w_max = nonnegative('target_max_turn_rate', target_max_turn_rate)
+        self.q_w = nonnegative('turn_noise', turn_noise)
+        self.q_v = nonnegative('speed_noise', speed_noise)
+        self.q_p = nonnegative('position_noise', position_noise)
         for name, n in (('bearings', bearings), ('headings', headings)):
             if not (isinstance(n, int) and 1 <= n <= 64):
                 raise ValueError(f'{name} must be an integer in [1, 64], got {n!r}')

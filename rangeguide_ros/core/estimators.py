@@ -11,10 +11,10 @@ extrapolates to a later time without a sample; ``reset()`` forgets everything.
 from __future__ import annotations
 
 from abc import ABC, abstractmethod
-from dataclasses import dataclass
 import math
-from typing import Any, Callable, ClassVar
+from typing import Any, Callable, ClassVar, NamedTuple
 
+from .checks import positive
 from .registry import build
 
 __all__ = [
@@ -23,19 +23,11 @@ __all__ = [
 ]
 
 
-@dataclass(frozen=True)
-class RangeEstimate:
-    """Estimated range d [m] and range rate d_dot [m/s]."""
+class RangeEstimate(NamedTuple):
+    """Estimated range d [m] and range rate d_dot [m/s] (a tuple: cheap on the hot path)."""
 
     d: float
     d_dot: float
-
-
-def _check_positive(name: str, value: float) -> float:
-    value = float(value)
-    if not (math.isfinite(value) and value > 0.0):
-        raise ValueError(f'{name} must be a finite number > 0, got {value!r}')
-    return value
 
 
 class RangeRateEstimator(ABC):
@@ -146,9 +138,9 @@ class ConstantVelocityKalman(RangeRateEstimator):
                  initial_rate_std: float = 1.0) -> None:
         """Create the filter; see the class docstring for the settings."""
         super().__init__()
-        self.q = _check_positive('process_noise', process_noise)
-        self.r = _check_positive('measurement_std', measurement_std) ** 2
-        self.p_rate0 = _check_positive('initial_rate_std', initial_rate_std) ** 2
+        self.q = positive('process_noise', process_noise)
+        self.r = positive('measurement_std', measurement_std) ** 2
+        self.p_rate0 = positive('initial_rate_std', initial_rate_std) ** 2
         self._x = (0.0, 0.0)
         self._p = (0.0, 0.0, 0.0)  # P11, P12, P22
 
@@ -201,7 +193,7 @@ class LevantDifferentiator(RangeRateEstimator):
     def __init__(self, *, lipschitz: float = 2.0) -> None:
         """Create the differentiator with the acceleration bound L [m/s^2]."""
         super().__init__()
-        self.lipschitz = _check_positive('lipschitz', lipschitz)
+        self.lipschitz = positive('lipschitz', lipschitz)
         self._z0 = 0.0
         self._z1 = 0.0
 

@@ -15,6 +15,8 @@ from __future__ import annotations
 from dataclasses import dataclass
 import math
 
+from .checks import nonnegative
+
 __all__ = ['UnicycleLimits', 'UnicycleState', 'step', 'wrap_angle']
 
 
@@ -41,9 +43,7 @@ class UnicycleLimits:
     def __post_init__(self) -> None:
         """Refuse negative or NaN bounds."""
         for name in ('max_speed', 'max_turn_rate'):
-            value = getattr(self, name)
-            if not (math.isfinite(value) and value >= 0.0):
-                raise ValueError(f'{name} must be a finite number >= 0, got {value!r}')
+            nonnegative(name, getattr(self, name))
         if math.isnan(self.max_accel) or self.max_accel < 0.0:
             raise ValueError(f'max_accel must be >= 0 (inf for unlimited), got {self.max_accel!r}')
 

@@ -17,14 +17,10 @@ All quantities are SI: metres, metres per second, radians per second.
 from __future__ import annotations
 
 from dataclasses import dataclass
-import math
+
+from .checks import nonnegative, positive
 
 __all__ = ['GuidanceLaw', 'chi', 'sliding_variable', 'turn_rate_command']
-
-
-def _require_positive(name: str, value: float) -> None:
-    if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0.0):
-        raise ValueError(f'{name} must be a finite number > 0, got {value!r}')
 
 
 def chi(r: float, gamma: float, delta: float) -> float:
@@ -91,10 +87,8 @@ class GuidanceLaw:
     def __post_init__(self) -> None:
         """Refuse values without physical meaning."""
         for name in ('d0', 'speed', 'max_turn_rate', 'gamma', 'delta'):
-            _require_positive(name, getattr(self, name))
-        phi = self.boundary_layer
-        if not (isinstance(phi, (int, float)) and math.isfinite(phi) and phi >= 0.0):
-            raise ValueError(f'boundary_layer must be a finite number >= 0, got {phi!r}')
+            positive(name, getattr(self, name))
+        nonnegative('boundary_layer', self.boundary_layer)
 
     @property
     def v_star(self) -> float:

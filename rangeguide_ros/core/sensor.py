@@ -16,6 +16,8 @@ import math
 
 import numpy as np
 
+from .checks import fraction, nonnegative, positive
+
 __all__ = ['FaultConfig', 'RangeChannel', 'RangeSensor', 'RangeSensorConfig']
 
 
@@ -45,16 +47,11 @@ class RangeSensorConfig:
 
     def __post_init__(self) -> None:
         """Refuse settings without meaning."""
-        if not (math.isfinite(self.rate_hz) and self.rate_hz > 0.0):
-            raise ValueError(f'rate_hz must be > 0, got {self.rate_hz!r}')
+        positive('rate_hz', self.rate_hz)
         for name in ('noise_std', 'outlier_size'):
-            value = getattr(self, name)
-            if not (math.isfinite(value) and value >= 0.0):
-                raise ValueError(f'{name} must be a finite number >= 0, got {value!r}')
+            nonnegative(name, getattr(self, name))
         for name in ('dropout_probability', 'outlier_probability', 'invalid_probability'):
-            value = getattr(self, name)
-            if not (math.isfinite(value) and 0.0 <= value <= 1.0):
-                raise ValueError(f'{name} must lie in [0, 1], got {value!r}')
+            fraction(name, getattr(self, name))
         if not (0.0 <= self.min_range < self.max_range):
             raise ValueError(
                 f'need 0 <= min_range < max_range, got {self.min_range!r}, {self.max_range!r}')
@@ -114,13 +111,9 @@ class FaultConfig:
     def __post_init__(self) -> None:
         """Refuse settings without meaning."""
         for name in ('latency', 'burst_duration'):
-            value = getattr(self, name)
-            if not (math.isfinite(value) and value >= 0.0):
-                raise ValueError(f'{name} must be a finite number >= 0, got {value!r}')
+            nonnegative(name, getattr(self, name))
         for name in ('burst_probability', 'duplicate_probability', 'reorder_probability'):
-            value = getattr(self, name)
-            if not (math.isfinite(value) and 0.0 <= value <= 1.0):
-                raise ValueError(f'{name} must lie in [0, 1], got {value!r}')
+            fraction(name, getattr(self, name))
 
 
 class RangeChannel:

@@ -14,6 +14,7 @@ from typing import Any, Callable
 
 import numpy as np
 
+from .checks import fraction
 from .kinematics import UnicycleLimits, UnicycleState, wrap_angle
 from .registry import build
 
@@ -61,7 +62,7 @@ class StraightLine(TargetModel):
     def __init__(self, limits: UnicycleLimits, *, speed_fraction: float = 1.0) -> None:
         """Create the model; see the class docstring."""
         super().__init__(limits)
-        self.speed = _fraction('speed_fraction', speed_fraction) * limits.max_speed
+        self.speed = fraction('speed_fraction', speed_fraction) * limits.max_speed
 
     def command(self, t: float, target: UnicycleState,
                 pursuer: UnicycleState) -> tuple[float, float]:
@@ -109,7 +110,7 @@ class Sinusoidal(TargetModel):
         if not (math.isfinite(period) and period > 0.0):
             raise ValueError(f'period must be > 0, got {period!r}')
         self.period = period
-        self.amplitude = _fraction('amplitude_fraction', amplitude_fraction) * limits.max_turn_rate
+        self.amplitude = fraction('amplitude_fraction', amplitude_fraction) * limits.max_turn_rate
         self.phase = float(phase)
 
     def command(self, t: float, target: UnicycleState,
@@ -141,7 +142,7 @@ class RandomManeuver(TargetModel):
         if not (0.0 < min_hold <= max_hold < math.inf):
             raise ValueError(f'need 0 < min_hold <= max_hold, got {min_hold!r}, {max_hold!r}')
         self.min_hold, self.max_hold = min_hold, max_hold
-        self.min_speed = _fraction('min_speed_fraction', min_speed_fraction)
+        self.min_speed = fraction('min_speed_fraction', min_speed_fraction)
         self._rng = np.random.default_rng(seed)
         self._until = -math.inf
         self._cmd = (0.0, 0.0)
@@ -179,12 +180,6 @@ class Evasive(TargetModel):
         """Steer to the bearing that points from the pursuer through the target."""
         away = math.atan2(target.y - pursuer.y, target.x - pursuer.x)
         return self.limits.max_speed, self.gain * wrap_angle(away - target.theta)
-
-
-def _fraction(name: str, value: float) -> float:
-    if not (math.isfinite(value) and 0.0 <= value <= 1.0):
-        raise ValueError(f'{name} must lie in [0, 1], got {value!r}')
-    return float(value)
 
 
 TARGET_MODELS: dict[str, Callable[..., TargetModel]] = {

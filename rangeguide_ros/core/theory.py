@@ -15,6 +15,8 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 import math
 
+from .checks import nonnegative, positive
+
 __all__ = ['Bounds', 'Condition', 'Report', 'check', 'lambda_interval', 'omega',
            'condition7_lhs']
 
@@ -43,15 +45,11 @@ class Bounds:
     def __post_init__(self) -> None:
         """Refuse values without physical meaning."""
         for name in ('vmax2', 'umax2', 'gamma', 'delta', 'd0'):
-            v = getattr(self, name)
-            if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
-                raise ValueError(f'{name} must be a finite number > 0, got {v!r}')
+            positive(name, getattr(self, name))
         for name in ('vmax1', 'umax1', 'amax1'):
-            v = getattr(self, name)
-            if not (isinstance(v, (int, float)) and math.isfinite(v) and v >= 0):
-                raise ValueError(f'{name} must be a finite number >= 0, got {v!r}')
-        if self.d_init is not None and not (math.isfinite(self.d_init) and self.d_init > 0):
-            raise ValueError(f'd_init must be a finite number > 0, got {self.d_init!r}')
+            nonnegative(name, getattr(self, name))
+        if self.d_init is not None:
+            positive('d_init', self.d_init)
 
     @property
     def v_star(self) -> float:
