@@ -7,27 +7,20 @@ file like the paper's Fig. 1-3. Exit code 0 on success, 2 for unusable input.
 
 from __future__ import annotations
 
-import argparse
 import json
 import math
 from pathlib import Path
 import sys
 from typing import Sequence
 
+from .cli import Parser, run_cli
 from .figures import plot_run
 from ..core.metrics import compute_metrics, Metrics
 from ..core.simulator import SimResult, simulate
 from ..param_spec import PURSUER_PARAMS
-from ..scenario import load_params_file, ParamsFileError, scenario_from_file, scenario_from_params
+from ..scenario import load_params_file, scenario_from_file, scenario_from_params
 
 __all__ = ['main', 'metrics_of', 'run_file']
-
-
-class _Parser(argparse.ArgumentParser):
-    """An argument parser whose errors are one line and exit code 2."""
-
-    def error(self, message: str) -> None:  # noqa: D102 - argparse hook
-        self.exit(2, f'{self.prog}: error: {message}\n')
 
 
 def metrics_of(result: SimResult, band: float) -> Metrics:
@@ -69,7 +62,7 @@ def _table(rows: list[tuple[str, Metrics]]) -> str:
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the ``simulate`` executable."""
-    parser = _Parser(prog='simulate', description=__doc__.splitlines()[0])
+    parser = Parser(prog='simulate', description=__doc__.splitlines()[0])
     parser.add_argument('params', nargs='+', type=Path, help='ROS 2 params file(s)')
     parser.add_argument('--band', type=float, default=0.05,
                         help='settling band on |d - d0| [m] (default 0.05)')
@@ -80,21 +73,18 @@ def main(argv: Sequence[str] | None = None) -> int:
     args = parser.parse_args(argv)
     if not (math.isfinite(args.band) and args.band > 0):
         parser.error(f'--band must be > 0, got {args.band}')
-    rows = []
-    try:
-        for path in args.params:
-            rows.append((path.stem, run_file(path, args.band, args.figures,
-                                             args.estimator)[1]))
-    except ParamsFileError as err:
-        print(f'simulate: error: {err}', file=sys.stderr)
-        return 2
-    if args.json:
-        print(json.dumps({name: m.as_json_dict() for name, m in rows}, indent=2))
-    else:
-        print(_table(rows))
-        if args.figures is not None:
-            print(f'figures written to {args.figures}/')
-    return 0
+
+    def body() -> int:
+        rows = [(path.stem, run_file(path, args.band, args.figures, args.estimator)[1])
+                for path in args.params]
+        if args.json:
+            print(json.dumps({name: m.as_json_dict() for name, m in rows}, indent=2))
+        else:
+            print(_table(rows))
+            if args.figures is not None:
+                print(f'figures written to {args.figures}/')
+        return 0
+    return run_cli('simulate', body)
 
 
 if __name__ == '__main__':
