@@ -3,10 +3,10 @@
 import sys
 
 from geometry_msgs.msg import Twist
+from rangeguide_ros.nodes.messages import qos_by_name
 import rclpy
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
-from rangeguide_ros.nodes.messages import qos_by_name
 from sensor_msgs.msg import Range
 
 

@@ -188,7 +188,7 @@ def round_trip(count: int = 1000, block: int = 50) -> dict:
                                 if pinned else None)
         context = rclpy.Context()
         rclpy.init(context=context, domain_id=domain)
-        node = rclpy.create_node('driver', context=context)
+        node = rclpy.create_node(f'driver_{name}', context=context)
         ex = SingleThreadedExecutor(context=context)
         ex.add_node(node)
         got = []
@@ -233,8 +233,8 @@ def round_trip(count: int = 1000, block: int = 50) -> dict:
             i = rig['i']
             rig['i'] += 1
             msg = Range(range=5.0, min_range=0.05, max_range=100.0)
-            msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(i * 20_000_000,
-                                                                     1_000_000_000)
+            msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(
+                i * 20_000_000, 1_000_000_000)
             rig['pub'].publish(msg)
             rig['ex'].spin_once(timeout_sec=0.0)
             time.sleep(0.02)
@@ -304,7 +304,8 @@ def write(results: dict) -> None:
             lines.append(f'| {r["case"].split()[0]} | {r["variant"]} | {r["rms"]:.4f} | '
                          f'{b:.4f} | {b / r["rms"]:.2f}x |')
     c = results['cpu_per_update']
-    lines += ['', '## Cost', '', '| estimator + law | us per update | ratio to finite_difference |',
+    lines += ['', '## Cost', '',
+              '| estimator + law | us per update | ratio to finite_difference |',
               '|---|---|---|']
     lines += [f'| {k} | {v["us"]:.1f} | {v["ratio_to_finite_difference"]:.2f} |'
               for k, v in c.items()]

@@ -3,7 +3,7 @@
 from conftest import ROOT
 import pytest
 
-PATHS = [str(ROOT / 'rangeguide_ros'), str(ROOT / 'test'), str(ROOT / 'setup.py')]
+PATHS = [str(ROOT / d) for d in ('rangeguide_ros', 'test', 'bench', 'setup.py')]
 
 
 @pytest.mark.flake8
