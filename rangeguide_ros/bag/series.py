@@ -45,12 +45,11 @@ class RunSeries:
         """Return the closed-loop metrics; u sampled at the odometry stamps."""
         if self.t.size < 2:
             raise BagError('bag has fewer than two paired odometry samples')
-        window = min(50.0, float(self.t[-1] - self.t[0]) / 3.0)
         idx = np.searchsorted(self.cmd_t, self.t, side='right') - 1
         u = np.where(idx >= 0, self.cmd_u[np.clip(idx, 0, None)], np.nan) \
             if self.cmd_t.size else np.full(self.t.size, np.nan)
         return compute_metrics(self.t, self.d, d0, self.pursuer_xy, self.target_xy, u,
-                               band=band, window=window)
+                               band=band)
 
 
 def load_run(bag: str | Path, *, pursuer_odom: str = '/pursuer/odom',

@@ -72,7 +72,7 @@ class Metrics:
 
 def compute_metrics(t: np.ndarray, d: np.ndarray, d0: float, pursuer_xy: np.ndarray,
                     target_xy: np.ndarray, u: np.ndarray, *, band: float = 0.05,
-                    steady_start: float | None = None, window: float = 50.0) -> Metrics:
+                    steady_start: float | None = None, window: float | None = None) -> Metrics:
     """
     Compute :class:`Metrics` from sampled series.
 
@@ -84,11 +84,14 @@ def compute_metrics(t: np.ndarray, d: np.ndarray, d0: float, pursuer_xy: np.ndar
     :param u: turn-rate commands [rad/s].
     :param band: settling band on |d - d0| [m].
     :param steady_start: start of the steady-state window [s]; default t_end - window.
-    :param window: length of the final window for psi' [s].
+    :param window: length of the final window for psi' [s]; default the last 50 s, or the
+        last third of a shorter run.
     """
     t = np.asarray(t, dtype=float)
     err = np.asarray(d, dtype=float) - d0
     t_end = float(t[-1])
+    if window is None:
+        window = min(50.0, (t_end - float(t[0])) / 3.0)
     start = t_end - window if steady_start is None else steady_start
     steady = t >= start
     final = t >= t_end - window

@@ -59,6 +59,5 @@ class MonitorNode(Node):
         s = self.series()
         if s['t'].size < 2:
             return None
-        window = min(50.0, float(s['t'][-1] - s['t'][0]) / 3.0)
         return compute_metrics(s['t'], s['d'], d0, s['pursuer_xy'], s['target_xy'], s['u'],
-                               band=band, window=window)
+                               band=band)

@@ -157,10 +157,10 @@ class PursuerNode(Node):
 
     def _safe_output(self) -> ControlOutput:
         law = self._controller.law
-        if self._params['timeout_action'] == 'circle':
-            return ControlOutput(False, 'timeout', float('nan'), float('nan'), float('nan'),
-                                 law.speed, law.max_turn_rate)
-        return ControlOutput(False, 'timeout', float('nan'), float('nan'), float('nan'), 0.0, 0.0)
+        circle = self._params['timeout_action'] == 'circle'
+        nan = float('nan')
+        return ControlOutput(False, 'timeout', nan, nan, nan, law.speed if circle else 0.0,
+                             law.max_turn_rate if circle else 0.0)
 
     def _watchdog(self) -> None:
         """With no accepted range for range_timeout (node clock): the safe behaviour."""

@@ -25,9 +25,8 @@ __all__ = ['main', 'metrics_of', 'run_file']
 
 def metrics_of(result: SimResult, band: float) -> Metrics:
     """Return the metrics of a run, steady state over its last 50 s (or last third)."""
-    window = min(50.0, result.t[-1] / 3.0)
     return compute_metrics(result.t, result.d, result.scenario.law.d0, result.pursuer[:, :2],
-                           result.target[:, :2], result.u, band=band, window=window)
+                           result.target[:, :2], result.u, band=band)
 
 
 def run_file(path: Path, band: float, figures: Path | None,
