@@ -54,7 +54,7 @@ def test_1khz_for_60_s_without_backlog_growth_and_every_message_recorded(tmp_pat
             msg = Range(range=5.0 + 0.001 * (i % 1000), min_range=0.05, max_range=100.0)
             msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(i * 1_000_000, 10 ** 9)
             pub.publish(msg)
-            if i % 50 == 0:
+            if i % 5 == 0:                   # paced in 5 ms steps: a 1 kHz stream, not bursts
                 ex.spin_once(timeout_sec=0.0)
                 while time.monotonic() < start + (i + 1) / RATE:
                     ex.spin_once(timeout_sec=0.001)
