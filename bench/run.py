@@ -21,7 +21,7 @@ import numpy as np
 
 from rangeguide_ros.core.batch import simulate_batch
 from rangeguide_ros.core.controller import GuidanceController
-from rangeguide_ros.core.estimators import make_estimator
+from rangeguide_ros.core.estimation import make_estimator
 from rangeguide_ros.core.law import GuidanceLaw
 from rangeguide_ros.core.metrics import compute_metrics
 from rangeguide_ros.core.optimal import shortest_time_to_circle

@@ -12,8 +12,7 @@
     delta: 0.83
     estimator: kalman_cv
     range_qos: reliable   # lockstep simulated time needs every range delivered
-    kalman:
-      measurement_std: 0.05
+    range_noise_std: 0.05   # the sensor's sigma
     target:
       max_speed: 0.15
       max_turn_rate: 0.5

@@ -10,6 +10,7 @@
     gamma: 0.3
     delta: 0.83
     estimator: kalman_cv
+    range_noise_std: 0.01   # ideal sensor: the Kalman tuning behind the Table I figures
     range_qos: reliable   # lockstep simulated time needs every range delivered
     target:
       max_speed: 0.15

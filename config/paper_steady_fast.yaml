@@ -11,6 +11,7 @@
     gamma: 0.5421686746987951  # 0.45 / 0.83 [1/s]
     delta: 0.83           # [m]
     estimator: kalman_cv
+    range_noise_std: 0.01   # ideal sensor: the Kalman tuning behind the Table I figures
     range_qos: reliable   # lockstep simulated time needs every range delivered
     target:               # bounds the pursuer assumes of the target (for the checks)
       max_speed: 0.0

@@ -13,6 +13,10 @@ from dataclasses import dataclass
 import math
 from typing import Any, Iterable, Mapping
 
+from .core.errors import ConfigError
+from .core.estimation import ESTIMATORS
+from .core.targets import TARGET_MODELS
+
 __all__ = ['PLANT_PARAMS', 'PURSUER_PARAMS', 'ParamSpec', 'RECORDER_PARAMS', 'TARGET_SIM_PARAMS',
            'flatten', 'resolve']
 
@@ -35,24 +39,24 @@ class ParamSpec:
         """
         Return ``value`` converted to this parameter's type.
 
-        :raises ValueError: with a one-line reason if it is of the wrong type,
+        :raises ConfigError: with a one-line reason if it is of the wrong type,
             not finite, out of range or not one of the choices.
         """
         kind = type(self.default)
         if kind is float and isinstance(value, int) and not isinstance(value, bool):
             value = float(value)
         if type(value) is not kind:
-            raise ValueError(f'{self.name} must be {kind.__name__}, got {value!r}')
+            raise ConfigError(f'{self.name} must be {kind.__name__}, got {value!r}')
         if kind is list and not all(isinstance(v, str) and v for v in value):
-            raise ValueError(f'{self.name} must be a list of non-empty strings, got {value!r}')
+            raise ConfigError(f'{self.name} must be a list of non-empty strings, got {value!r}')
         if kind is float and not math.isfinite(value):
-            raise ValueError(f'{self.name} must be finite, got {value!r}')
+            raise ConfigError(f'{self.name} must be finite, got {value!r}')
         if self.low is not None and value < self.low:
-            raise ValueError(f'{self.name} must be >= {self.low} {self.unit}, got {value!r}')
+            raise ConfigError(f'{self.name} must be >= {self.low} {self.unit}, got {value!r}')
         if self.high is not None and value > self.high:
-            raise ValueError(f'{self.name} must be <= {self.high} {self.unit}, got {value!r}')
+            raise ConfigError(f'{self.name} must be <= {self.high} {self.unit}, got {value!r}')
         if self.choices and value not in self.choices:
-            raise ValueError(
+            raise ConfigError(
                 f'{self.name} must be one of {", ".join(self.choices)}, got {value!r}')
         return value
 
@@ -68,14 +72,14 @@ PURSUER_PARAMS: tuple[ParamSpec, ...] = (
     _P('delta', 0.83, 'half-width of the linear band of chi', 'm', _POS, 1e4),
     _P('boundary_layer', 0.0, 'phi of sat(sigma/phi); 0 keeps the pure sign law', 'm/s',
        0.0, 100.0),
-    _P('estimator', 'kalman_cv', 'range-rate estimator',
-       choices=('finite_difference', 'kalman_cv', 'levant', 'ekf')),
+    _P('estimator', 'kalman_cv', 'range-rate estimator', choices=tuple(ESTIMATORS)),
+    _P('range_noise_std', 0.05, 'range noise standard deviation assumed by the estimator and '
+       'the outlier gate', 'm', _POS, 100.0),
+    _P('range_noise_from_variance', False, 'use sqrt(Range.variance) instead of '
+       'range_noise_std when the driver fills it (> 0)'),
     _P('kalman.process_noise', 1.0, 'kalman_cv: range-acceleration spectral density', 'm^2/s^3',
        _POS, 1e4),
-    _P('kalman.measurement_std', 0.01, 'kalman_cv: range noise standard deviation', 'm',
-       _POS, 100.0),
     _P('levant.lipschitz', 2.0, "levant: bound on |d''|", 'm/s^2', _POS, 1e4),
-    _P('ekf.measurement_std', 0.05, 'ekf: range noise standard deviation', 'm', _POS, 100.0),
     _P('ekf.turn_noise', 0.03, 'ekf: target turn-rate random walk density', 'rad^2/s^3',
        0.0, 100.0),
     _P('ekf.speed_noise', 0.001, 'ekf: target speed random walk density', 'm^2/s^3', 0.0, 100.0),
@@ -94,7 +98,6 @@ PURSUER_PARAMS: tuple[ParamSpec, ...] = (
     _P('max_future', 1.0, 'stamps further ahead of the node clock are refused', 's',
        0.0, 1e6),
     _P('gate.enabled', True, 'refuse range jumps the speed bounds cannot explain'),
-    _P('gate.noise_std', 0.05, 'range noise used by the gate', 'm', 0.0, 100.0),
     _P('gate.recover_after', 3, 'consistent jumps after which the estimator restarts', '',
        1, 1000),
     _P('target.max_speed', 0.15, 'known bound vmax_1 of the target speed', 'm/s', 0.0, 100.0),
@@ -105,8 +108,7 @@ PURSUER_PARAMS: tuple[ParamSpec, ...] = (
 )
 
 TARGET_SIM_PARAMS: tuple[ParamSpec, ...] = (
-    _P('model', 'stationary', 'target motion model',
-       choices=('stationary', 'straight', 'constant_turn', 'sinusoidal', 'random', 'evasive')),
+    _P('model', 'stationary', 'target motion model', choices=tuple(TARGET_MODELS)),
     _P('max_speed', 0.15, 'target speed bound vmax_1', 'm/s', 0.0, 100.0),
     _P('max_turn_rate', 0.5, 'target turn-rate bound umax_1', 'rad/s', 0.0, 100.0),
     _P('max_accel', 0.0, 'target acceleration bound amax_1; 0 keeps the initial speed', 'm/s^2',
@@ -195,12 +197,12 @@ def resolve(specs: Iterable[ParamSpec], overrides: Mapping[str, Any]) -> dict[st
     """
     Return every parameter's value: its default, replaced by a checked override.
 
-    :raises ValueError: on an unknown name or a value :meth:`ParamSpec.check` refuses.
+    :raises ConfigError: on an unknown name or a value :meth:`ParamSpec.check` refuses.
     """
     table = {spec.name: spec for spec in specs}
     unknown = sorted(set(overrides) - set(table))
     if unknown:
-        raise ValueError(f'unknown parameter(s): {", ".join(unknown)}')
+        raise ConfigError(f'unknown parameter(s): {", ".join(unknown)}')
     values = {name: spec.default for name, spec in table.items()}
     for name, value in overrides.items():
         values[name] = table[name].check(value)

@@ -13,55 +13,26 @@ from typing import Any, Mapping
 
 import yaml
 
-from .core.controller import OutlierGate
-from .core.estimators import make_estimator, RangeRateEstimator
+from .core.errors import UserError
 from .core.kinematics import UnicycleLimits, UnicycleState
-from .core.law import GuidanceLaw
 from .core.sensor import FaultConfig, RangeSensorConfig
 from .core.simulator import Scenario
 from .core.targets import make_target_model, TargetModel
 from .param_spec import flatten, PLANT_PARAMS, PURSUER_PARAMS, resolve, TARGET_SIM_PARAMS
+from .pursuer_config import PursuerConfig
 
 __all__ = [
-    'NODE_SPECS', 'ParamsFileError', 'estimator_from_params', 'estimator_settings',
-    'faults_from_params', 'gate_from_params',
-    'law_from_params', 'load_params_file', 'scenario_from_file', 'scenario_from_params',
-    'sensor_from_params', 'target_limits_from_params', 'target_model_from_params',
-    'target_settings', 'target_start_from_params',
+    'NODE_SPECS', 'ParamsFileError', 'faults_from_params', 'load_params_file',
+    'pursuer_config_of', 'scenario_from_file', 'scenario_from_params', 'sensor_from_params',
+    'target_limits_from_params', 'target_model_from_params', 'target_settings',
+    'target_start_from_params',
 ]
 
 NODE_SPECS = {'pursuer': PURSUER_PARAMS, 'target_sim': TARGET_SIM_PARAMS, 'plant': PLANT_PARAMS}
 
 
-class ParamsFileError(ValueError):
+class ParamsFileError(UserError):
     """A params file that cannot be used; the message is one line for the user."""
-
-
-def law_from_params(p: Mapping[str, Any]) -> GuidanceLaw:
-    """Return the guidance law of resolved pursuer parameters."""
-    return GuidanceLaw(d0=p['d0'], speed=p['speed'], max_turn_rate=p['max_turn_rate'],
-                       gamma=p['gamma'], delta=p['delta'], boundary_layer=p['boundary_layer'])
-
-
-def estimator_settings(p: Mapping[str, Any]) -> dict[str, float]:
-    """Return the keyword settings of the chosen estimator from pursuer parameters."""
-    name = p['estimator']
-    if name == 'kalman_cv':
-        return {'process_noise': p['kalman.process_noise'],
-                'measurement_std': p['kalman.measurement_std']}
-    if name == 'levant':
-        return {'lipschitz': p['levant.lipschitz']}
-    if name == 'ekf':    # uses the target bounds the pursuer is told
-        return {'measurement_std': p['ekf.measurement_std'], 'turn_noise': p['ekf.turn_noise'],
-                'speed_noise': p['ekf.speed_noise'],
-                'target_max_speed': p['target.max_speed'],
-                'target_max_turn_rate': p['target.max_turn_rate']}
-    return {}
-
-
-def estimator_from_params(p: Mapping[str, Any]) -> RangeRateEstimator:
-    """Return a fresh estimator configured by pursuer parameters."""
-    return make_estimator(p['estimator'], **estimator_settings(p))
 
 
 def target_limits_from_params(p: Mapping[str, Any]) -> UnicycleLimits:
@@ -98,14 +69,6 @@ def sensor_from_params(p: Mapping[str, Any]) -> RangeSensorConfig:
         min_range=p['sensor.min_range'], max_range=p['sensor.max_range'])
 
 
-def gate_from_params(p: Mapping[str, Any]) -> OutlierGate | None:
-    """Return the pursuer's outlier gate (max |d'| = its speed + the target's), or None."""
-    if not p['gate.enabled']:
-        return None
-    return OutlierGate(max_range_rate=p['speed'] + p['target.max_speed'],
-                       noise_std=p['gate.noise_std'], recover_after=p['gate.recover_after'])
-
-
 def faults_from_params(p: Mapping[str, Any]) -> FaultConfig:
     """Return the transport faults from plant parameters."""
     return FaultConfig(latency=p['faults.latency'],
@@ -115,12 +78,15 @@ def faults_from_params(p: Mapping[str, Any]) -> FaultConfig:
                        reorder_probability=p['faults.reorder_probability'])
 
 
-def load_params_file(path: str | Path) -> dict[str, dict[str, Any]]:
+def load_params_file(path: str | Path, overrides: Mapping[str, Mapping[str, Any]] | None = None
+                     ) -> dict[str, dict[str, Any]]:
     """
     Read a ROS 2 params file and return each node's resolved parameters.
 
     Sections are matched by node name (``pursuer``, ``/pursuer``, ``/**/pursuer``);
     a ``/**`` section applies to every node. Missing sections take the defaults.
+    ``overrides`` (``{node: {name: value}}``) replace values of the file, as
+    ``-p name:=value`` after ``--params-file`` would.
 
     :raises ParamsFileError: one line naming the file and the problem.
     """
@@ -147,28 +113,49 @@ def load_params_file(path: str | Path) -> dict[str, dict[str, Any]]:
         names = {spec.name for spec in specs}
         merged = {k: v for k, v in common.items() if k in names}
         merged.update(sections.get(node, {}))
+        merged.update((overrides or {}).get(node, {}))
         try:
             result[node] = resolve(specs, merged)
-        except ValueError as err:
+        except UserError as err:
             raise ParamsFileError(f'{path}: {node}: {err}') from err
     return result
 
 
+def pursuer_config_of(params: Mapping[str, Mapping[str, Any]]) -> PursuerConfig:
+    """
+    Return the pursuer's configuration as the live trio would build it.
+
+    With ``range_noise_from_variance`` the pursuer takes the noise from the plant's
+    ``Range.variance`` (sensor.noise_std squared) when it is > 0.
+    """
+    pursuer, plant = params['pursuer'], params.get('plant')
+    noise = None
+    if pursuer['range_noise_from_variance'] and plant is not None \
+            and plant['sensor.noise_std'] > 0.0:
+        noise = plant['sensor.noise_std']
+    return PursuerConfig.from_params(pursuer, noise_std=noise)
+
+
 def scenario_from_params(params: Mapping[str, Mapping[str, Any]]) -> Scenario:
-    """Return the offline :class:`Scenario` that the node trio runs for these parameters."""
+    """
+    Return the offline :class:`Scenario` that the node trio runs for these parameters.
+
+    :raises ConfigError: for settings the core refuses.
+    """
     pursuer, target, plant = params['pursuer'], params['target_sim'], params['plant']
+    config = pursuer_config_of(params)
     rate = pursuer['control_rate']
     duration = plant['duration'] if plant['duration'] > 0.0 else 150.0
     return Scenario(
-        law=law_from_params(pursuer),
+        law=config.law,
         pursuer_start=UnicycleState(plant['initial_x'], plant['initial_y'],
                                     plant['initial_theta']),
         target_start=target_start_from_params(target),
         target_limits=target_limits_from_params(target),
         target_model=target['model'],
         target_settings=target_settings(target),
-        estimator=pursuer['estimator'],
-        estimator_settings=estimator_settings(pursuer),
+        estimator=config.estimator,
+        estimator_settings=config.estimator_settings,
         sensor=sensor_from_params(plant),
         control_rate_hz=rate if rate > 0.0 else None,
         duration=duration,
@@ -176,18 +163,19 @@ def scenario_from_params(params: Mapping[str, Mapping[str, Any]]) -> Scenario:
         target_seed=target['seed'],
         pursuer_bounds=UnicycleLimits(plant['max_speed'], plant['max_turn_rate']),
         faults=faults_from_params(plant),
-        gate=gate_from_params(pursuer),
+        gate=config.gate,
     )
 
 
-def scenario_from_file(path: str | Path) -> Scenario:
+def scenario_from_file(path: str | Path,
+                       overrides: Mapping[str, Mapping[str, Any]] | None = None) -> Scenario:
     """
-    Read a params file and return its offline scenario.
+    Read a params file (with ``overrides``, see :func:`load_params_file`); return its scenario.
 
     :raises ParamsFileError: for an unusable file or settings the core refuses.
     """
-    params = load_params_file(path)
+    params = load_params_file(path, overrides)
     try:
         return scenario_from_params(params)
-    except ValueError as err:
+    except UserError as err:
         raise ParamsFileError(f'{path}: {err}') from err

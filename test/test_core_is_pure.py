@@ -1,4 +1,4 @@
-"""The core never imports rclpy: it imports and runs with rclpy made unimportable."""
+"""The core (everything outside nodes/) never imports rclpy: it runs with rclpy unimportable."""
 
 import subprocess
 import sys
@@ -15,9 +15,16 @@ class Block(importlib.abc.MetaPathFinder):
         return None
 
 sys.meta_path.insert(0, Block())
-import rangeguide_ros.core.estimators, rangeguide_ros.core.kinematics, rangeguide_ros.core.law
-import rangeguide_ros.core.metrics, rangeguide_ros.core.sensor, rangeguide_ros.core.simulator
-import rangeguide_ros.core.targets, rangeguide_ros.param_spec, rangeguide_ros.scenario
+import importlib, pkgutil
+import rangeguide_ros
+# every module but the ROS shell (nodes/): core, estimation, bag, tools, configuration
+names = [m.name for m in pkgutil.walk_packages(rangeguide_ros.__path__, 'rangeguide_ros.')
+         if not m.name.startswith('rangeguide_ros.nodes')]
+for name in names:
+    importlib.import_module(name)
+assert {'rangeguide_ros.core.estimation.ekf', 'rangeguide_ros.core.theory',
+        'rangeguide_ros.tools.montecarlo', 'rangeguide_ros.bag.storage'} <= set(names), names
+print(len(names), 'modules')
 from rangeguide_ros.scenario import scenario_from_file
 from rangeguide_ros.core.simulator import simulate
 import dataclasses

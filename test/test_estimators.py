@@ -4,8 +4,9 @@ import math
 
 import numpy as np
 import pytest
+from rangeguide_ros.core.errors import UserError
 
-from rangeguide_ros.core.estimators import ESTIMATORS, make_estimator
+from rangeguide_ros.core.estimation import ESTIMATORS, make_estimator
 
 
 def _signal(t):
@@ -68,11 +69,11 @@ def test_interface_contract(name):
 
 
 def test_make_estimator_errors_are_clear():
-    with pytest.raises(ValueError, match='unknown estimator'):
+    with pytest.raises(UserError, match='unknown estimator'):
         make_estimator('magic')
-    with pytest.raises(ValueError, match='bad settings'):
+    with pytest.raises(UserError, match='bad settings'):
         make_estimator('levant', gain=3)
-    with pytest.raises(ValueError, match='lipschitz'):
+    with pytest.raises(UserError, match='lipschitz'):
         make_estimator('levant', lipschitz=-1.0)
 
 
@@ -104,7 +105,7 @@ def test_ekf_uses_own_motion_to_hold_range_under_noise():
 
 
 def test_ekf_dead_reckons_commands_that_change_between_samples():
-    from rangeguide_ros.core.ekf import RangeOnlyEKF
+    from rangeguide_ros.core.estimation import RangeOnlyEKF
     a, b = RangeOnlyEKF(), RangeOnlyEKF()
     for est in (a, b):
         est.set_ego(0.0, 0.5, 0.0)
@@ -114,5 +115,5 @@ def test_ekf_dead_reckons_commands_that_change_between_samples():
     a.update(0.1, 5.0)
     b.update(0.1, 5.0)
     assert a._ego.theta == pytest.approx(0.05) and b._ego.theta == pytest.approx(0.1)
-    with pytest.raises(ValueError, match='hypotheses|bearings'):
+    with pytest.raises(UserError, match='hypotheses|bearings'):
         make_estimator('ekf', bearings=0)

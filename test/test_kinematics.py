@@ -3,6 +3,7 @@
 import math
 
 import pytest
+from rangeguide_ros.core.errors import UserError
 
 from rangeguide_ros.core.kinematics import step, UnicycleLimits, UnicycleState, wrap_angle
 
@@ -85,5 +86,5 @@ def test_zero_accel_holds_speed_and_rejects_negative_dt():
                                     {'max_speed': 1, 'max_turn_rate': math.nan},
                                     {'max_speed': 1, 'max_turn_rate': 1, 'max_accel': -0.1}])
 def test_limits_refuse_bad_bounds(kwargs):
-    with pytest.raises(ValueError):
+    with pytest.raises(UserError):
         UnicycleLimits(**kwargs)

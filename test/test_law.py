@@ -3,6 +3,7 @@
 import math
 
 import pytest
+from rangeguide_ros.core.errors import UserError
 
 from rangeguide_ros.core.law import chi, GuidanceLaw, sliding_variable, turn_rate_command
 
@@ -42,10 +43,10 @@ def test_boundary_layer_saturates_sigma_over_phi():
 def test_law_refuses_meaningless_values(field, bad):
     kwargs = {'d0': 2.0, 'speed': 0.5, 'max_turn_rate': 1.0, 'gamma': 0.3, 'delta': 0.83}
     kwargs[field] = bad
-    with pytest.raises(ValueError, match=field):
+    with pytest.raises(UserError, match=field):
         GuidanceLaw(**kwargs)
 
 
 def test_law_refuses_negative_boundary_layer():
-    with pytest.raises(ValueError, match='boundary_layer'):
+    with pytest.raises(UserError, match='boundary_layer'):
         GuidanceLaw(2.0, 0.5, 1.0, 0.3, 0.83, boundary_layer=-0.1)

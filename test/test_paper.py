@@ -1,12 +1,10 @@
 """
-Reproduce Section V / Table I of the paper with the ideal sensor (50 Hz), every estimator.
+Reproduce Section V / Table I of the paper with the ideal sensor (50 Hz), per estimator.
 
 The scenarios are the params files in config/, the same ones the nodes run.
 The manoeuvring target is ``sinusoidal``: v_1 = 0.15 m/s constant, u_1(t) =
 0.5 sin(2 pi t / 30 s) rad/s, starting at (-12, 0, pi).
 """
-
-import dataclasses
 
 import numpy as np
 import pytest
@@ -15,6 +13,7 @@ from rangeguide_ros.core.metrics import circulation_rate, compute_metrics
 from rangeguide_ros.core.simulator import simulate
 from rangeguide_ros.scenario import scenario_from_file
 
+# ekf is not here: on the manoeuvring case it does not hold Table I (see docs/estimation.md)
 ESTIMATORS = ['finite_difference', 'kalman_cv', 'levant']
 _CACHE = {}
 
@@ -22,9 +21,8 @@ _CACHE = {}
 def run(config_dir, name, estimator):
     key = (name, estimator)
     if key not in _CACHE:
-        sc = scenario_from_file(config_dir / f'{name}.yaml')
-        if estimator != sc.estimator:
-            sc = dataclasses.replace(sc, estimator=estimator, estimator_settings={})
+        sc = scenario_from_file(config_dir / f'{name}.yaml', {'pursuer': {'estimator': estimator}})
+        assert sc.estimator == estimator
         _CACHE[key] = simulate(sc)
     return _CACHE[key]
 

@@ -1,6 +1,7 @@
 """Params files: the shipped ones load; broken ones give a one-line reason."""
 
 import pytest
+from rangeguide_ros.core.errors import UserError
 
 from rangeguide_ros.param_spec import flatten, PURSUER_PARAMS, resolve
 from rangeguide_ros.scenario import load_params_file, ParamsFileError, scenario_from_file
@@ -60,5 +61,5 @@ def test_resolve_and_flatten():
     assert flatten({'a': {'b': 1, 'c': {'d': 2}}}) == {'a.b': 1, 'a.c.d': 2}
     values = resolve(PURSUER_PARAMS, {'gamma': 1})
     assert values['gamma'] == 1.0 and isinstance(values['gamma'], float)
-    with pytest.raises(ValueError, match='must be bool|must be float'):
+    with pytest.raises(UserError, match='must be bool|must be float'):
         resolve(PURSUER_PARAMS, {'gamma': True})

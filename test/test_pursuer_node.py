@@ -6,6 +6,7 @@ from conftest import isolate_dds
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import Twist, TwistStamped, Vector3Stamped
 import pytest
+from rangeguide_ros.core.errors import UserError
 from rangeguide_ros.nodes.pursuer import PursuerNode
 from rclpy.parameter import Parameter
 from sensor_msgs.msg import Range
@@ -54,7 +55,9 @@ def test_subscribes_to_range_only(graph):
 
 def test_one_command_per_range_message_following_the_law(graph):
     make, probe, spin_until = graph
-    node, pub, got = _connect(make, probe, spin_until)
+    # a precise sensor: two readings 20 ms apart give a sharp d' estimate
+    node, pub, got = _connect(make, probe, spin_until,
+                              [Parameter('range_noise_std', value=0.01)])
     states = []
     probe.create_subscription(Vector3Stamped, 'guidance/state', states.append, 10)
     # d = 12 m far outside the band, d' = 0: sigma = +v* > 0 -> u = +umax
@@ -140,7 +143,7 @@ def test_run_time_change_takes_effect_on_next_message(graph):
 
 def test_bad_start_up_parameter_is_refused(graph):
     make, _, _ = graph
-    with pytest.raises(ValueError, match='estimator must be one of'):
+    with pytest.raises(UserError, match='estimator must be one of'):
         make([Parameter('estimator', value='magic')])
 
 

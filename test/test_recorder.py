@@ -12,6 +12,7 @@ from mcap_ros2.decoder import DecoderFactory
 import pytest
 from rangeguide_ros.bag.repair import repair_bag
 from rangeguide_ros.bag.storage import read_bag
+from rangeguide_ros.core.errors import UserError
 import rclpy
 from rclpy.qos import qos_profile_sensor_data
 from sensor_msgs.msg import Range
@@ -105,5 +106,5 @@ def test_repair_refuses_a_file_without_records(tmp_path):
     bag = tmp_path / 'empty'
     bag.mkdir()
     (bag / 'empty_0.mcap').write_bytes(b'\x89MCAP0\r\n')
-    with pytest.raises(ValueError, match='nothing to repair'):
+    with pytest.raises(UserError, match='nothing to repair'):
         repair_bag(bag)

@@ -17,8 +17,7 @@ import pytest
 from rangeguide_ros.bag.series import load_run
 from rangeguide_ros.bag.storage import deserialize, read_bag
 from rangeguide_ros.core.controller import GuidanceController
-from rangeguide_ros.scenario import (estimator_from_params, gate_from_params, law_from_params,
-                                     load_params_file)
+from rangeguide_ros.scenario import load_params_file, pursuer_config_of
 from rosbags.rosbag2 import Reader
 import yaml
 
@@ -36,9 +35,8 @@ def _note(name):
 @pytest.mark.parametrize('name', BAGS)
 def test_offline_replay_reproduces_recorded_commands(name):
     note = _note(name)
-    params = load_params_file(ROOT / note['params'])['pursuer']
-    controller = GuidanceController(law_from_params(params), estimator_from_params(params),
-                                    gate_from_params(params))
+    config = pursuer_config_of(load_params_file(ROOT / note['params']))
+    controller = GuidanceController(config.law, config.make_estimator(), config.gate)
     recorded, replayed = {}, {}
     for topic, msgtype, _, data in read_bag(ROOT / 'bags' / name, ['/range', '/guidance/command']):
         msg = deserialize(data, msgtype)

@@ -11,7 +11,8 @@ import math
 import numpy as np
 import pytest
 from rangeguide_ros.core.controller import GuidanceController, OutlierGate
-from rangeguide_ros.core.estimators import make_estimator
+from rangeguide_ros.core.errors import UserError
+from rangeguide_ros.core.estimation import make_estimator
 from rangeguide_ros.core.law import GuidanceLaw
 from rangeguide_ros.core.sensor import FaultConfig, RangeChannel, RangeSensorConfig
 from rangeguide_ros.core.simulator import simulate
@@ -83,7 +84,7 @@ def test_channel_faults_do_what_they_say():
     assert reo.step(0.0, 3.0) == [] and reo.step(0.05, 4.0) == [(0.05, 4.0), (0.0, 3.0)]
     burst = RangeChannel(cfg, FaultConfig(burst_probability=1.0, burst_duration=0.2))
     assert all(burst.step(k * 0.05, 3.0) == [] for k in range(4))
-    with pytest.raises(ValueError):
+    with pytest.raises(UserError):
         FaultConfig(latency=-1.0)
 
 

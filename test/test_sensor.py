@@ -4,6 +4,7 @@ import math
 
 import numpy as np
 import pytest
+from rangeguide_ros.core.errors import UserError
 
 from rangeguide_ros.core.sensor import RangeSensor, RangeSensorConfig
 
@@ -47,5 +48,5 @@ def test_same_seed_same_readings():
                                     {'dropout_probability': 1.5},
                                     {'min_range': 5.0, 'max_range': 1.0}])
 def test_config_refuses_bad_settings(kwargs):
-    with pytest.raises(ValueError):
+    with pytest.raises(UserError):
         RangeSensorConfig(**kwargs)

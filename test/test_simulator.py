@@ -5,8 +5,9 @@ import math
 
 import numpy as np
 import pytest
+from rangeguide_ros.core.errors import UserError
 
-from rangeguide_ros.core.estimators import make_estimator
+from rangeguide_ros.core.estimation import make_estimator
 from rangeguide_ros.core.kinematics import UnicycleLimits, UnicycleState
 from rangeguide_ros.core.law import GuidanceLaw
 from rangeguide_ros.core.metrics import compute_metrics, settle_time
@@ -107,9 +108,9 @@ def test_metrics():
 
 
 def test_scenario_refuses_bad_values():
-    with pytest.raises(ValueError):
+    with pytest.raises(UserError):
         scenario(duration=0.0)
-    with pytest.raises(ValueError):
+    with pytest.raises(UserError):
         scenario(control_rate_hz=-5.0)
-    with pytest.raises(ValueError, match='unknown estimator'):
+    with pytest.raises(UserError, match='unknown estimator'):
         simulate(dataclasses.replace(scenario(), estimator='nope'))

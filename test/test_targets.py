@@ -3,6 +3,7 @@
 import math
 
 import pytest
+from rangeguide_ros.core.errors import UserError
 
 from rangeguide_ros.core.kinematics import step, UnicycleLimits, UnicycleState
 from rangeguide_ros.core.targets import make_target_model, TARGET_MODELS
@@ -52,9 +53,9 @@ def test_stationary_and_straight():
 
 
 def test_unknown_model_or_setting_is_refused():
-    with pytest.raises(ValueError, match='unknown target model'):
+    with pytest.raises(UserError, match='unknown target model'):
         make_target_model('teleport', LIMITS)
-    with pytest.raises(ValueError, match='bad settings'):
+    with pytest.raises(UserError, match='bad settings'):
         make_target_model('sinusoidal', LIMITS, speed=3)
-    with pytest.raises(ValueError, match='amplitude_fraction'):
+    with pytest.raises(UserError, match='amplitude_fraction'):
         make_target_model('sinusoidal', LIMITS, amplitude_fraction=2.0)

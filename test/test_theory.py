@@ -6,6 +6,7 @@ import math
 from conftest import CONFIG
 import numpy as np
 import pytest
+from rangeguide_ros.core.errors import UserError
 from rangeguide_ros.core.theory import Bounds, check, condition7_lhs, lambda_interval, omega
 from rangeguide_ros.scenario import load_params_file
 from rangeguide_ros.tools import check as check_cli
@@ -56,7 +57,7 @@ def test_ellipse_grows_with_lambda_and_assumption_21():
 
 @pytest.mark.parametrize('field', ['gamma', 'delta', 'd0', 'vmax2'])
 def test_meaningless_values_are_refused(field):
-    with pytest.raises(ValueError, match=field):
+    with pytest.raises(UserError, match=field):
         dataclasses.replace(TABLE_I, **{field: 0.0})
 
 

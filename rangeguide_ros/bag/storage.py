@@ -2,8 +2,7 @@
 Write and read rosbag2 directories with MCAP storage.
 
 The writer uses the ``mcap`` library (zstd-compressed chunks) and ends a chunk
-on :meth:`BagWriter.flush` (the recorder calls it every second of steady time)
-and, if ``flush_interval`` is set, after that much log time,
+on :meth:`BagWriter.flush` (the recorder calls it every second of steady time),
 so a killed writer leaves a file whose flushed chunks stay readable
 (:func:`repair` then rebuilds the summary and ``metadata.yaml``).
 Message definitions and type hashes come from rosbags' Jazzy typestore.
@@ -19,10 +18,13 @@ from typing import Any, BinaryIO, Iterator, Mapping, Sequence
 
 from mcap.exceptions import McapError
 from mcap.reader import make_reader
+from mcap.stream_reader import CRCValidationError
 from mcap.writer import CompressionType, Writer
 from rosbags.typesys import get_typestore, Stores
 import yaml
 import zstandard
+
+from ..core.errors import UserError
 
 __all__ = ['BagError', 'BagWriter', 'READ_ERRORS', 'TopicInfo', 'TYPESTORE', 'deserialize',
            'read_bag',
@@ -30,14 +32,17 @@ __all__ = ['BagError', 'BagWriter', 'READ_ERRORS', 'TopicInfo', 'TYPESTORE', 'de
 
 TYPESTORE = get_typestore(Stores.ROS2_JAZZY)
 PROFILE = 'ros2'
-# What a damaged file can raise while being read: MCAP framing, decompression
-# (zstd, lz4), record parsing. Readers turn all of them into BagError.
-READ_ERRORS = (McapError, ValueError, EOFError, OSError, KeyError, IndexError, struct.error,
-               zstandard.ZstdError, RuntimeError, MemoryError)
+# What the readers raise on a damaged file, and nothing else: MCAP framing
+# (McapError, and CRCValidationError, a ValueError), record parsing (struct.error,
+# UnicodeDecodeError for a corrupt string, KeyError for a record naming a schema or
+# channel that does not exist), zstd decompression, and I/O. Readers turn them into
+# BagError; anything else is a bug and keeps its traceback.
+READ_ERRORS = (McapError, CRCValidationError, struct.error, UnicodeDecodeError, KeyError,
+               zstandard.ZstdError, OSError)
 LIBRARY = 'rangeguide_ros recorder (mcap python)'
 
 
-class BagError(ValueError):
+class BagError(UserError):
     """A bag that cannot be used; the message is one line for the user."""
 
 
@@ -68,10 +73,9 @@ class BagWriter:
     Use as a context manager; :meth:`close` writes the summary and metadata.yaml.
 
     :param path: bag directory to create.
-    :param flush_interval: if set, longest stretch of log time [ns] kept in memory.
     """
 
-    def __init__(self, path: str | Path, *, flush_interval: int | None = None) -> None:
+    def __init__(self, path: str | Path) -> None:
         """Create the directory and start the MCAP file."""
         self.path = Path(path)
         if self.path.exists():
@@ -85,8 +89,6 @@ class BagWriter:
         self.topics: dict[str, TopicInfo] = {}
         self._channels: dict[str, int] = {}
         self._schemas: dict[str, int] = {}
-        self._flush_interval = flush_interval
-        self._last_flush: int | None = None
         self.start: int | None = None
         self.end: int | None = None
         self._closed = False
@@ -118,13 +120,6 @@ class BagWriter:
         self.topics[topic].count += 1
         self.start = log_time if self.start is None else min(self.start, log_time)
         self.end = log_time if self.end is None else max(self.end, log_time)
-        if self._flush_interval is None:
-            return
-        if self._last_flush is None:
-            self._last_flush = log_time
-        elif log_time - self._last_flush >= self._flush_interval:
-            self.flush()
-            self._last_flush = log_time
 
     def flush(self) -> None:
         """Write the chunk in progress to disk (and fsync), so a crash cannot take it."""

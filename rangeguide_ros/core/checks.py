@@ -1,38 +1,40 @@
-"""Argument checks shared by the core: one-line ValueErrors naming the argument."""
+"""Argument checks shared by the core: one-line ConfigErrors naming the argument."""
 
 from __future__ import annotations
 
 import math
 from typing import Any
 
+from .errors import ConfigError
+
 __all__ = ['fraction', 'nonnegative', 'positive']
 
 
 def _number(name: str, value: Any) -> float:
     if isinstance(value, bool) or not isinstance(value, (int, float)):
-        raise ValueError(f'{name} must be a number, got {value!r}')
+        raise ConfigError(f'{name} must be a number, got {value!r}')
     return float(value)
 
 
 def positive(name: str, value: Any) -> float:
-    """Return ``value`` as a float if it is finite and > 0, else raise ValueError."""
+    """Return ``value`` as a float if it is finite and > 0, else raise ConfigError."""
     v = _number(name, value)
     if not (math.isfinite(v) and v > 0.0):
-        raise ValueError(f'{name} must be a finite number > 0, got {value!r}')
+        raise ConfigError(f'{name} must be a finite number > 0, got {value!r}')
     return v
 
 
 def nonnegative(name: str, value: Any) -> float:
-    """Return ``value`` as a float if it is finite and >= 0, else raise ValueError."""
+    """Return ``value`` as a float if it is finite and >= 0, else raise ConfigError."""
     v = _number(name, value)
     if not (math.isfinite(v) and v >= 0.0):
-        raise ValueError(f'{name} must be a finite number >= 0, got {value!r}')
+        raise ConfigError(f'{name} must be a finite number >= 0, got {value!r}')
     return v
 
 
 def fraction(name: str, value: Any) -> float:
-    """Return ``value`` as a float if it lies in [0, 1], else raise ValueError."""
+    """Return ``value`` as a float if it lies in [0, 1], else raise ConfigError."""
     v = _number(name, value)
     if not (math.isfinite(v) and 0.0 <= v <= 1.0):
-        raise ValueError(f'{name} must lie in [0, 1], got {value!r}')
+        raise ConfigError(f'{name} must lie in [0, 1], got {value!r}')
     return v

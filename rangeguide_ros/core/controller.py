@@ -14,13 +14,10 @@ from dataclasses import dataclass
 import math
 from typing import NamedTuple
 
-from .estimators import RangeRateEstimator
+from .estimation import RangeRateEstimator
 from .law import GuidanceLaw
 
-__all__ = ['ControlOutput', 'GuidanceController', 'OutlierGate', 'REJECT_REASONS']
-
-REJECT_REASONS = ('invalid', 'non_positive', 'below_min_range', 'above_max_range',
-                  'stale_stamp', 'outlier')
+__all__ = ['ControlOutput', 'GuidanceController', 'OutlierGate']
 
 
 @dataclass(frozen=True)

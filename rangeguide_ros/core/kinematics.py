@@ -16,6 +16,7 @@ from dataclasses import dataclass
 import math
 
 from .checks import nonnegative
+from .errors import ConfigError
 
 __all__ = ['UnicycleLimits', 'UnicycleState', 'step', 'wrap_angle']
 
@@ -45,7 +46,8 @@ class UnicycleLimits:
         for name in ('max_speed', 'max_turn_rate'):
             nonnegative(name, getattr(self, name))
         if math.isnan(self.max_accel) or self.max_accel < 0.0:
-            raise ValueError(f'max_accel must be >= 0 (inf for unlimited), got {self.max_accel!r}')
+            raise ConfigError(
+                f'max_accel must be >= 0 (inf for unlimited), got {self.max_accel!r}')
 
 
 @dataclass(frozen=True)

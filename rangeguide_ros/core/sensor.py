@@ -17,6 +17,7 @@ import math
 import numpy as np
 
 from .checks import fraction, nonnegative, positive
+from .errors import ConfigError
 
 __all__ = ['FaultConfig', 'RangeChannel', 'RangeSensor', 'RangeSensorConfig']
 
@@ -53,7 +54,7 @@ class RangeSensorConfig:
         for name in ('dropout_probability', 'outlier_probability', 'invalid_probability'):
             fraction(name, getattr(self, name))
         if not (0.0 <= self.min_range < self.max_range):
-            raise ValueError(
+            raise ConfigError(
                 f'need 0 <= min_range < max_range, got {self.min_range!r}, {self.max_range!r}')
 
     @property

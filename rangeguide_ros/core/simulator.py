@@ -18,7 +18,8 @@ from typing import Any, Mapping
 import numpy as np
 
 from .controller import GuidanceController, OutlierGate
-from .estimators import make_estimator
+from .errors import ConfigError
+from .estimation import make_estimator
 from .kinematics import step, UnicycleLimits, UnicycleState
 from .law import GuidanceLaw
 from .sensor import FaultConfig, RangeChannel, RangeSensorConfig
@@ -41,7 +42,7 @@ class Scenario:
     :param target_model: name of a model in :data:`~rangeguide_ros.core.targets.TARGET_MODELS`.
     :param target_settings: keyword settings of that model.
     :param estimator: name of an estimator in
-        :data:`~rangeguide_ros.core.estimators.ESTIMATORS`.
+        :data:`~rangeguide_ros.core.estimation.ESTIMATORS`.
     :param estimator_settings: keyword settings of that estimator.
     :param sensor: range sensor settings.
     :param control_rate_hz: fixed control rate [Hz], or None for one command per sample.
@@ -73,10 +74,10 @@ class Scenario:
     def __post_init__(self) -> None:
         """Refuse a duration or control rate without meaning."""
         if not (math.isfinite(self.duration) and self.duration > 0.0):
-            raise ValueError(f'duration must be > 0, got {self.duration!r}')
+            raise ConfigError(f'duration must be > 0, got {self.duration!r}')
         rate = self.control_rate_hz
         if rate is not None and not (math.isfinite(rate) and rate > 0.0):
-            raise ValueError(f'control_rate_hz must be > 0 or None, got {rate!r}')
+            raise ConfigError(f'control_rate_hz must be > 0 or None, got {rate!r}')
 
     @property
     def pursuer_limits(self) -> UnicycleLimits:

@@ -15,8 +15,9 @@ from typing import Any, Callable
 import numpy as np
 
 from .checks import fraction
+from .errors import ConfigError
+from .factory import build
 from .kinematics import UnicycleLimits, UnicycleState, wrap_angle
-from .registry import build
 
 __all__ = [
     'TARGET_MODELS', 'ConstantTurn', 'Evasive', 'RandomManeuver', 'Sinusoidal', 'Stationary',
@@ -83,7 +84,7 @@ class ConstantTurn(TargetModel):
         """Create the model; see the class docstring."""
         super().__init__(limits)
         if not (math.isfinite(turn_fraction) and abs(turn_fraction) <= 1.0):
-            raise ValueError(f'turn_fraction must lie in [-1, 1], got {turn_fraction!r}')
+            raise ConfigError(f'turn_fraction must lie in [-1, 1], got {turn_fraction!r}')
         self.turn = turn_fraction * limits.max_turn_rate
 
     def command(self, t: float, target: UnicycleState,
@@ -108,7 +109,7 @@ class Sinusoidal(TargetModel):
         """Create the model; see the class docstring."""
         super().__init__(limits)
         if not (math.isfinite(period) and period > 0.0):
-            raise ValueError(f'period must be > 0, got {period!r}')
+            raise ConfigError(f'period must be > 0, got {period!r}')
         self.period = period
         self.amplitude = fraction('amplitude_fraction', amplitude_fraction) * limits.max_turn_rate
         self.phase = float(phase)
@@ -140,7 +141,7 @@ class RandomManeuver(TargetModel):
         """Create the model; see the class docstring."""
         super().__init__(limits)
         if not (0.0 < min_hold <= max_hold < math.inf):
-            raise ValueError(f'need 0 < min_hold <= max_hold, got {min_hold!r}, {max_hold!r}')
+            raise ConfigError(f'need 0 < min_hold <= max_hold, got {min_hold!r}, {max_hold!r}')
         self.min_hold, self.max_hold = min_hold, max_hold
         self.min_speed = fraction('min_speed_fraction', min_speed_fraction)
         self._rng = np.random.default_rng(seed)
@@ -172,7 +173,7 @@ class Evasive(TargetModel):
         """Create the model; see the class docstring."""
         super().__init__(limits)
         if not (math.isfinite(gain) and gain > 0.0):
-            raise ValueError(f'gain must be > 0, got {gain!r}')
+            raise ConfigError(f'gain must be > 0, got {gain!r}')
         self.gain = gain
 
     def command(self, t: float, target: UnicycleState,
@@ -193,7 +194,7 @@ def make_target_model(name: str, limits: UnicycleLimits, *, seed: int = 0,
     """
     Build a target model by name; ``seed`` goes to the models that draw random numbers.
 
-    :raises ValueError: for an unknown name or a setting the model does not take.
+    :raises ConfigError: for an unknown name or a setting the model does not take.
     """
     if TARGET_MODELS.get(name) is RandomManeuver:
         settings = {'seed': seed, **settings}

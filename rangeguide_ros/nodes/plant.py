@@ -19,6 +19,7 @@ plant warns every 2 s what it is waiting for.
 
 from __future__ import annotations
 
+from enum import Enum
 import math
 from typing import Any
 
@@ -38,9 +39,18 @@ from ..core.sensor import RangeChannel
 from ..param_spec import PLANT_PARAMS
 from ..scenario import faults_from_params, sensor_from_params
 
-__all__ = ['PlantNode', 'main']
+__all__ = ['Phase', 'PlantNode', 'main']
 
 _STEADY = ClockType.STEADY_TIME
+
+
+class Phase(Enum):
+    """Where a lockstep step is: what the plant waits for before it goes on."""
+
+    STARTING = 'peers (pursuer on range, target_sim on pursuer/odom)'
+    TARGET = 'target/odom'
+    COMMAND = 'cmd_vel'
+    FINISHED = 'nothing (finished)'
 
 
 class PlantNode(Node):
@@ -61,7 +71,6 @@ class PlantNode(Node):
         self._target: UnicycleState | None = None
         self._target_stamp: tuple[int, int] | None = None
         self.finished = False
-        self.steps = 0
         self._range_pub = self.create_publisher(Range, 'range', qos_by_name(p['range_qos']))
         self._odom_pub = self.create_publisher(Odometry, 'pursuer/odom', 10)
         stamped = p['cmd_vel_stamped']
@@ -71,7 +80,7 @@ class PlantNode(Node):
         self.lockstep = bool(self.get_parameter('use_sim_time').value) and p['lockstep']
         if self.lockstep:
             self._clock_pub = self.create_publisher(ClockMsg, '/clock', 10)
-            self._phase = 'starting'
+            self._phase = Phase.STARTING
             self._ready_polls = 0
             self._k = 0
             steady = Clock(clock_type=_STEADY)
@@ -91,7 +100,7 @@ class PlantNode(Node):
         speed, turn = twist.linear.x, twist.angular.z
         if math.isfinite(speed) and math.isfinite(turn):
             self._cmd = (speed, turn)
-        if self.lockstep and self._phase == 'command':
+        if self.lockstep and self._phase is Phase.COMMAND:
             self._pending -= 1
             if self._pending <= 0:
                 self._advance()
@@ -99,7 +108,8 @@ class PlantNode(Node):
     def _on_target(self, msg: Odometry) -> None:
         self._target = state_from_odometry(msg)
         self._target_stamp = (msg.header.stamp.sec, msg.header.stamp.nanosec)
-        if self.lockstep and self._phase == 'target' and self._target_stamp == self._stamp_key():
+        if (self.lockstep and self._phase is Phase.TARGET
+                and self._target_stamp == self._stamp_key()):
             self._measure_and_wait()
 
     # -- outputs ------------------------------------------------------------------------
@@ -154,7 +164,7 @@ class PlantNode(Node):
         # Discovery reports endpoints one by one: start once the graph has looked
         # complete for 10 polls in a row (0.5 s), so no first message goes unheard.
         self._ready_polls = self._ready_polls + 1 if self._peers_ready() else 0
-        if self._phase == 'starting' and self._ready_polls >= 10:
+        if self._phase is Phase.STARTING and self._ready_polls >= 10:
             self.destroy_timer(self._start_timer)
             self.get_logger().info('peers matched: starting the simulated clock')
             self._begin_step()
@@ -162,36 +172,33 @@ class PlantNode(Node):
     def _begin_step(self) -> None:
         t = self._k * self._dt
         if self._p['duration'] > 0.0 and t > self._p['duration'] + 1e-9:
-            self._phase = 'finished'
+            self._phase = Phase.FINISHED
             self.finished = True
             self.get_logger().info(f'simulated {self._p["duration"]} s in {self._k} steps')
             return
         stamp = seconds_to_stamp(t)
         self._clock_pub.publish(ClockMsg(clock=stamp))
-        self._phase = 'target'
+        self._phase = Phase.TARGET
         self._publish_odom(stamp)
 
     def _measure_and_wait(self) -> None:
         # the pursuer answers every range message with one command: wait for all of them
         self._pending = self._publish_range(self._k * self._dt)
         if self._pending > 0:
-            self._phase = 'command'
+            self._phase = Phase.COMMAND
         else:
             self._advance()
 
     def _advance(self) -> None:
         self._state = step(self._state, self._cmd[0], self._cmd[1], self._dt, self._limits)
         self._k += 1
-        self.steps = self._k
         self._begin_step()
 
     def _warn_if_stalled(self) -> None:
         now = (self._phase, self._k)
-        if now == self._watch and self._phase not in ('finished',):
-            waiting = {'starting': 'peers (pursuer on range, target_sim on pursuer/odom)',
-                       'target': 'target/odom', 'command': 'cmd_vel'}[self._phase]
-            self.get_logger().warning(
-                f'simulated clock held at t={self._k * self._dt:.3f} s: waiting for {waiting}')
+        if now == self._watch and self._phase is not Phase.FINISHED:
+            self.get_logger().warning(f'simulated clock held at t={self._k * self._dt:.3f} s: '
+                                      f'waiting for {self._phase.value}')
         self._watch = now
 
 

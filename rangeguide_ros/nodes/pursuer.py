@@ -14,6 +14,7 @@ and ``/diagnostics``. On exit it publishes a zero command.
 
 from __future__ import annotations
 
+import math
 from typing import Any
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
@@ -25,10 +26,10 @@ from .messages import qos_by_name, stamp_to_seconds
 from .ros_params import declare_specs, watch_parameters
 from .runtime import run_nodes
 from ..core.controller import ControlOutput, GuidanceController
-from ..core.theory import Bounds, check, Report
+from ..core.errors import ConfigError
+from ..core.theory import check, Report
 from ..param_spec import PURSUER_PARAMS
-from ..scenario import (estimator_from_params, estimator_settings, gate_from_params,
-                        law_from_params)
+from ..pursuer_config import PursuerConfig
 
 __all__ = ['PursuerNode', 'main']
 
@@ -40,9 +41,12 @@ class PursuerNode(Node):
         """Declare parameters, build the controller, create the topics."""
         super().__init__('pursuer', **kwargs)
         self._params = declare_specs(self, PURSUER_PARAMS)
-        self._controller = GuidanceController(law_from_params(self._params),
-                                              estimator_from_params(self._params),
-                                              gate_from_params(self._params))
+        self.config = PursuerConfig.from_params(self._params)
+        self._pending: PursuerConfig | None = None
+        self._estimator_settings = dict(self.config.estimator_settings)
+        self._variance_std: float | None = None   # noise taken from Range.variance
+        self._controller = GuidanceController(self.config.law, self.config.make_estimator(),
+                                              self.config.gate)
         self.received = 0
         self.timeouts = 0
         self.frame_mismatches = 0
@@ -74,11 +78,7 @@ class PursuerNode(Node):
     # -- the paper's conditions ---------------------------------------------------------
     def _run_checker(self) -> None:
         """Check Theorem 3.1 / Corollary 3.1; warn once per distinct set of failures."""
-        p = self._params
-        self._theory = check(Bounds(
-            vmax2=p['speed'], umax2=p['max_turn_rate'], vmax1=p['target.max_speed'],
-            umax1=p['target.max_turn_rate'], amax1=p['target.max_accel'], gamma=p['gamma'],
-            delta=p['delta'], d0=p['d0'], d_init=self._d_init))
+        self._theory = check(self.config.bounds(self._d_init))
         failed = tuple((c.name, round(c.margin, 6)) for c in self._theory.conditions
                        if not c.holds)
         if failed and failed != self._warned:
@@ -91,25 +91,48 @@ class PursuerNode(Node):
 
     # -- parameters -------------------------------------------------------------------
     def _validate(self, proposed: dict[str, Any]) -> None:
-        law_from_params(proposed)
-        estimator_from_params(proposed)
+        """Build the configuration the proposal means (once); refuse it if it has none."""
         if proposed['cmd_vel_stamped'] != self._params['cmd_vel_stamped']:
-            raise ValueError('cmd_vel_stamped can only be set at start-up')
+            raise ConfigError('cmd_vel_stamped can only be set at start-up')
         if proposed['range_qos'] != self._params['range_qos']:
-            raise ValueError('range_qos can only be set at start-up')
+            raise ConfigError('range_qos can only be set at start-up')
+        noise = self._variance_std if proposed['range_noise_from_variance'] else None
+        self._pending = PursuerConfig.from_params(proposed, noise_std=noise)
 
     def _apply(self, values: dict[str, Any]) -> None:
-        old = self._params
-        self._params = values
-        self._controller.set_law(law_from_params(values))
-        self._controller.gate = gate_from_params(values)
-        if (values['estimator'] != old['estimator']
-                or estimator_settings(values) != estimator_settings(old)):
-            self._controller.set_estimator(estimator_from_params(values))
+        old, new = self._params, self._pending
+        if new is None:   # pragma: no cover - rclpy validates before it applies
+            return
+        self._params, self.config, self._pending = values, new, None
+        self._use_config(new, restart=values['estimator'] != old['estimator'])
         if values['control_rate'] != old['control_rate']:
             self._set_control_rate(values['control_rate'])
         self._run_checker()
         self.get_logger().info('parameters updated')
+
+    def _use_config(self, config: PursuerConfig, *, restart: bool = False) -> None:
+        """Hand a new configuration to the controller; a changed estimator starts afresh."""
+        c = self._controller
+        c.set_law(config.law)
+        c.gate = config.gate
+        old = {k: v for k, v in self._estimator_settings.items() if k != 'measurement_std'}
+        new = {k: v for k, v in config.estimator_settings.items() if k != 'measurement_std'}
+        if restart or old != new:
+            c.set_estimator(config.make_estimator())
+        else:            # at most the noise changed: keep the estimate
+            c.estimator.set_noise_std(config.noise_std)
+        self._estimator_settings = dict(config.estimator_settings)
+
+    def _noise_from(self, msg: Range) -> None:
+        """With range_noise_from_variance, follow the driver's Range.variance when it is set."""
+        var = msg.variance
+        if not (self._params['range_noise_from_variance'] and math.isfinite(var) and var > 0.0):
+            return
+        std = math.sqrt(var)
+        if std != self.config.noise_std and std >= 1e-6:
+            self._variance_std = std
+            self.config = self.config.with_noise_std(std)
+            self._use_config(self.config)
 
     def _set_control_rate(self, rate: float) -> None:
         if self._control_timer is not None:
@@ -131,6 +154,7 @@ class PursuerNode(Node):
                 self.get_logger().warning(
                     f'range frame_id {msg.header.frame_id!r} is not the expected {expected!r}; '
                     'using it anyway (warned once, counted in diagnostics)')
+        self._noise_from(msg)
         c = self._controller
         first = c.accepted == 0
         if stamp > now_s + self._params['max_future']:

@@ -23,7 +23,7 @@ from rosgraph_msgs.msg import Clock as ClockMsg
 from .messages import seconds_to_stamp
 from .recorder import message_class
 from ..bag.storage import BagError, read_bag, read_qos, read_topics
-from ..tools.cli import Parser
+from ..cli import Parser
 
 __all__ = ['main', 'replay_bag']
 

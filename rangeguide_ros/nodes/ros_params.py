@@ -9,6 +9,7 @@ from rcl_interfaces.msg import (FloatingPointRange, IntegerRange, ParameterDescr
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 
+from ..core.errors import UserError
 from ..param_spec import ParamSpec
 
 __all__ = ['declare_specs', 'descriptor', 'freeze_parameters', 'watch_parameters']
@@ -34,7 +35,7 @@ def declare_specs(node: Node, specs: Iterable[ParamSpec]) -> dict[str, Any]:
     """
     Declare every spec on ``node`` and return the checked values.
 
-    :raises ValueError: one line, if a value given at start-up is refused.
+    :raises UserError: one line, if a value given at start-up is refused.
     """
     values = {}
     for spec in specs:
@@ -49,12 +50,13 @@ def watch_parameters(node: Node, specs: Iterable[ParamSpec], current: Mapping[st
     """
     Validate and apply run-time parameter changes (``ros2 param set``).
 
-    ``validate`` gets the full proposed configuration and raises ValueError to
+    ``validate`` gets the full proposed configuration and raises UserError to
     refuse it (the reason is returned to the caller; nothing changes);
-    ``apply`` gets it after the change is accepted.
+    ``apply`` gets the same proposal after the change is accepted: each value is
+    checked once, when it is proposed.
     """
     table = {spec.name: spec for spec in specs}
-    state = {'values': dict(current)}
+    state: dict[str, Any] = {'values': dict(current), 'proposed': None}
 
     def on_set(params: list[Parameter]) -> SetParametersResult:
         proposed = dict(state['values'])
@@ -63,15 +65,17 @@ def watch_parameters(node: Node, specs: Iterable[ParamSpec], current: Mapping[st
                 if p.name in table:
                     proposed[p.name] = table[p.name].check(p.value)
             validate(proposed)
-        except ValueError as err:
+        except UserError as err:
+            state['proposed'] = None
             return SetParametersResult(successful=False, reason=str(err))
+        state['proposed'] = proposed
         return SetParametersResult(successful=True)
 
     def post_set(params: list[Parameter]) -> None:
-        changed = {p.name: table[p.name].check(p.value) for p in params if p.name in table}
-        if changed:
-            state['values'].update(changed)
-            apply(dict(state['values']))
+        proposed, state['proposed'] = state['proposed'], None
+        if proposed is not None and any(p.name in table for p in params):
+            state['values'] = proposed
+            apply(dict(proposed))
 
     node.add_on_set_parameters_callback(on_set)
     node.add_post_set_parameters_callback(post_set)

@@ -22,6 +22,8 @@ from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.signals import SignalHandlerOptions
 
+from ..core.errors import UserError
+
 __all__ = ['run_nodes', 'WAKE_PERIOD']
 
 WAKE_PERIOD = 0.1  # [s] of steady time between guaranteed returns to Python
@@ -65,7 +67,7 @@ def run_nodes(factories: Sequence[Callable[[], Node]], args: list[str] | None = 
                 executor.spin_once(timeout_sec=0.01)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
-    except (ValueError, ParameterException) as err:
+    except (UserError, ParameterException) as err:
         print(f'{sys.argv[0].rsplit("/", 1)[-1]}: error: {err}', file=sys.stderr)
         code = 2
     finally:

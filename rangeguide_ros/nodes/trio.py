@@ -28,7 +28,7 @@ from .pursuer import PursuerNode
 from .recorder import RecorderNode
 from .runtime import run_nodes
 from .target_sim import TargetSimNode
-from ..tools.cli import Parser
+from ..cli import Parser
 
 __all__ = ['main']
 

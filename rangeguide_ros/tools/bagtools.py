@@ -15,10 +15,11 @@ from pathlib import Path
 import sys
 from typing import Sequence
 
-from .cli import Parser, run_cli
 from .figures import plot_run
 from ..bag.repair import repair_bag
 from ..bag.series import load_run
+from ..cli import Parser, run_cli
+from ..core.errors import UserError
 from ..core.metrics import Metrics
 from ..scenario import load_params_file
 
@@ -43,7 +44,7 @@ def _d0(args) -> float:
     else:
         d0 = 2.0
     if not (math.isfinite(d0) and d0 > 0 and math.isfinite(args.band) and args.band > 0):
-        raise ValueError('--d0 and --band must be finite and > 0')
+        raise UserError('--d0 and --band must be finite and > 0')
     return d0
 
 

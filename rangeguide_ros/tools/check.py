@@ -16,9 +16,9 @@ from pathlib import Path
 import sys
 from typing import Any, Mapping, Sequence
 
-from .cli import Parser, run_cli
+from ..cli import Parser, run_cli
 from ..core.theory import Bounds, check, Report
-from ..scenario import load_params_file
+from ..scenario import load_params_file, pursuer_config_of
 
 __all__ = ['bounds_from_params', 'format_report', 'main', 'report_dict']
 
@@ -26,13 +26,10 @@ __all__ = ['bounds_from_params', 'format_report', 'main', 'report_dict']
 def bounds_from_params(params: Mapping[str, Mapping[str, Any]],
                        d_init: float | None = None) -> Bounds:
     """Return the theory inputs of resolved node parameters (see :func:`load_params_file`)."""
-    p = params['pursuer']
     if d_init is None and 'plant' in params and 'target_sim' in params:
         pl, tg = params['plant'], params['target_sim']
         d_init = math.hypot(pl['initial_x'] - tg['initial_x'], pl['initial_y'] - tg['initial_y'])
-    return Bounds(vmax2=p['speed'], umax2=p['max_turn_rate'], vmax1=p['target.max_speed'],
-                  umax1=p['target.max_turn_rate'], amax1=p['target.max_accel'],
-                  gamma=p['gamma'], delta=p['delta'], d0=p['d0'], d_init=d_init)
+    return pursuer_config_of(params).bounds(d_init)
 
 
 def report_dict(r: Report) -> dict[str, Any]:

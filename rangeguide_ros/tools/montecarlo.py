@@ -19,7 +19,7 @@ from typing import Sequence
 
 import numpy as np
 
-from .cli import Parser, run_cli
+from ..cli import Parser, run_cli
 from ..core.batch import simulate_batch
 from ..core.theory import _c6, _k, Bounds, check
 

@@ -13,12 +13,12 @@ from pathlib import Path
 import sys
 from typing import Sequence
 
-from .cli import Parser, run_cli
 from .figures import plot_run
+from ..cli import Parser, run_cli
+from ..core.estimation import ESTIMATORS
 from ..core.metrics import compute_metrics, Metrics
 from ..core.simulator import SimResult, simulate
-from ..param_spec import PURSUER_PARAMS
-from ..scenario import load_params_file, scenario_from_file, scenario_from_params
+from ..scenario import scenario_from_file
 
 __all__ = ['main', 'metrics_of', 'run_file']
 
@@ -32,12 +32,8 @@ def metrics_of(result: SimResult, band: float) -> Metrics:
 def run_file(path: Path, band: float, figures: Path | None,
              estimator: str | None = None) -> tuple[SimResult, Metrics]:
     """Simulate one params file (optionally with another estimator); write its figure."""
-    if estimator is None:
-        scenario = scenario_from_file(path)
-    else:
-        params = load_params_file(path)
-        params['pursuer'] = dict(params['pursuer'], estimator=estimator)
-        scenario = scenario_from_params(params)
+    scenario = scenario_from_file(path, None if estimator is None
+                                  else {'pursuer': {'estimator': estimator}})
     result = simulate(scenario)
     metrics = metrics_of(result, band)
     if figures is not None:
@@ -67,8 +63,8 @@ def main(argv: Sequence[str] | None = None) -> int:
                         help='settling band on |d - d0| [m] (default 0.05)')
     parser.add_argument('--figures', type=Path, help='write <params stem>.png here')
     parser.add_argument('--json', action='store_true', help='print metrics as JSON')
-    choices = next(s.choices for s in PURSUER_PARAMS if s.name == 'estimator')
-    parser.add_argument('--estimator', choices=choices, help='override the pursuer estimator')
+    parser.add_argument('--estimator', choices=tuple(ESTIMATORS),
+                        help='override the pursuer estimator')
     args = parser.parse_args(argv)
     if not (math.isfinite(args.band) and args.band > 0):
         parser.error(f'--band must be > 0, got {args.band}')

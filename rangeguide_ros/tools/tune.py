@@ -22,8 +22,7 @@ import numpy as np
 import yaml
 
 from .check import bounds_from_params, format_report
-from .cli import Parser, run_cli
-from ..core.law import GuidanceLaw
+from ..cli import Parser, run_cli
 from ..core.metrics import settle_time
 from ..core.simulator import Scenario, simulate
 from ..core.theory import Bounds, check, Report
@@ -64,7 +63,7 @@ def _estimate(b: Bounds, band: float) -> float:
 
 
 def _worst_settle(base: Scenario, b: Bounds, band: float) -> tuple[float, dict[str, float]]:
-    law = GuidanceLaw(b.d0, b.vmax2, b.umax2, b.gamma, b.delta)
+    law = dataclasses.replace(base.law, gamma=b.gamma, delta=b.delta)
     cases = [('stationary', {})] if b.steady else list(MANEUVERS)
     times = {}
     for model, settings in cases:

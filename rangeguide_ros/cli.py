@@ -7,6 +7,8 @@ import os
 import sys
 from typing import Callable, NoReturn
 
+from .core.errors import UserError
+
 __all__ = ['Parser', 'run_cli']
 
 
@@ -19,10 +21,15 @@ class Parser(argparse.ArgumentParser):
 
 
 def run_cli(prog: str, body: Callable[[], int]) -> int:
-    """Run ``body``; turn a ValueError (bad file, bad value) into one line and exit code 2."""
+    """
+    Run ``body``; turn a :class:`~rangeguide_ros.core.errors.UserError` into one line, exit 2.
+
+    Only user mistakes (a bad file, value or path) take this path: any other
+    exception is a bug and keeps its traceback.
+    """
     try:
         return body()
-    except ValueError as err:
+    except UserError as err:
         print(f'{prog}: error: {err}', file=sys.stderr)
         return 2
     except KeyboardInterrupt:

@@ -2,7 +2,10 @@
 
 from __future__ import annotations
 
+import inspect
 from typing import Any, Callable, Mapping, TypeVar
+
+from .errors import ConfigError
 
 __all__ = ['build']
 
@@ -14,15 +17,17 @@ def build(registry: Mapping[str, Callable[..., T]], kind: str, name: str, *args:
     """
     Call ``registry[name](*args, **settings)``.
 
-    :raises ValueError: for an unknown name (listing the choices) or a setting the
-        factory does not take.
+    :raises ConfigError: for an unknown name (listing the choices) or a setting the
+        factory does not take (checked against its signature before the call, so a
+        TypeError raised inside the factory is a bug and propagates).
     """
     try:
         factory = registry[name]
     except KeyError:
-        raise ValueError(
+        raise ConfigError(
             f'unknown {kind} {name!r}; choose one of {", ".join(sorted(registry))}') from None
     try:
-        return factory(*args, **settings)
+        inspect.signature(factory).bind(*args, **settings)
     except TypeError as err:
-        raise ValueError(f'bad settings for {kind} {name!r}: {err}') from err
+        raise ConfigError(f'bad settings for {kind} {name!r}: {err}') from None
+    return factory(*args, **settings)

@@ -21,9 +21,10 @@ from typing import ClassVar
 
 import numpy as np
 
-from .checks import nonnegative, positive
-from .estimators import RangeEstimate, RangeRateEstimator
-from .kinematics import step, UnicycleLimits, UnicycleState
+from .base import RangeEstimate, RangeRateEstimator
+from ..checks import nonnegative, positive
+from ..errors import ConfigError
+from ..kinematics import step, UnicycleLimits, UnicycleState
 
 __all__ = ['RangeOnlyEKF']
 
@@ -60,7 +61,7 @@ class RangeOnlyEKF(RangeRateEstimator):
         self.q_p = nonnegative('position_noise', position_noise)
         for name, n in (('bearings', bearings), ('headings', headings)):
             if not (isinstance(n, int) and 1 <= n <= 64):
-                raise ValueError(f'{name} must be an integer in [1, 64], got {n!r}')
+                raise ConfigError(f'{name} must be an integer in [1, 64], got {n!r}')
         self.n_b, self.n_h = bearings, (headings if self.v_max > 0 else 1)
         self.n = self.n_b * self.n_h
         self._ego = UnicycleState(0.0, 0.0, 0.0)
@@ -70,6 +71,10 @@ class RangeOnlyEKF(RangeRateEstimator):
         self._p = np.zeros((self.n, 5, 5))
         self._logw = np.zeros(self.n)
         self._est = RangeEstimate(math.nan, 0.0)
+
+    def set_noise_std(self, std: float) -> None:
+        """Assume range noise of standard deviation ``std`` [m] from the next sample on."""
+        self.r = positive('measurement_std', std) ** 2
 
     def set_ego(self, t: float, speed: float, turn_rate: float) -> None:
         """Hold the pursuer's own command (speed [m/s], turn rate [rad/s]) from time t [s]."""

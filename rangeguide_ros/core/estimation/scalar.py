@@ -1,103 +1,19 @@
 """
-Range-rate estimators: from timestamped range samples to (d_hat, d'_hat).
+Scalar range-rate filters on the range alone: finite difference, Kalman, Levant.
 
-All estimators share one small interface (:class:`RangeRateEstimator`):
-``update(t, d)`` takes a sample at time t [s] (strictly after the previous one;
-intervals may be irregular) and returns the estimate at t; ``predict(t)``
-extrapolates to a later time without a sample; ``reset()`` forgets everything.
-:func:`make_estimator` builds one by name, for parameter files.
+None of them uses the pursuer's own motion; each is a few float operations per
+sample.
 """
 
 from __future__ import annotations
 
-from abc import ABC, abstractmethod
 import math
-from typing import Any, Callable, ClassVar, NamedTuple
+from typing import ClassVar
 
-from .checks import positive
-from .registry import build
+from .base import RangeEstimate, RangeRateEstimator
+from ..checks import positive
 
-__all__ = [
-    'ESTIMATORS', 'ConstantVelocityKalman', 'FiniteDifference', 'LevantDifferentiator',
-    'RangeEstimate', 'RangeRateEstimator', 'make_estimator',
-]
-
-
-class RangeEstimate(NamedTuple):
-    """Estimated range d [m] and range rate d_dot [m/s] (a tuple: cheap on the hot path)."""
-
-    d: float
-    d_dot: float
-
-
-class RangeRateEstimator(ABC):
-    """Estimate range and range rate from a stream of range samples."""
-
-    name: ClassVar[str] = ''
-    uses_ego_motion: ClassVar[bool] = False
-
-    def __init__(self) -> None:
-        """Start empty: the first sample initialises the estimate."""
-        self._t: float | None = None
-
-    def set_ego(self, t: float, speed: float, turn_rate: float) -> None:
-        """Tell the estimator the pursuer's own command from time t [s] on (ignored here)."""
-
-    @property
-    def initialized(self) -> bool:
-        """Tell whether a sample has been taken since the last reset."""
-        return self._t is not None
-
-    @property
-    def last_time(self) -> float | None:
-        """Time of the last accepted sample [s], or None."""
-        return self._t
-
-    def reset(self) -> None:
-        """Forget all samples."""
-        self._t = None
-
-    def update(self, t: float, d: float) -> RangeEstimate:
-        """
-        Take the range sample d [m] measured at time t [s]; return the estimate at t.
-
-        :raises ValueError: if d or t is not finite, or t is not after the last sample.
-        """
-        t, d = float(t), float(d)
-        if not (math.isfinite(t) and math.isfinite(d)):
-            raise ValueError(f'sample must be finite, got t={t!r}, d={d!r}')
-        if self._t is None:
-            self._initialise(d)
-        else:
-            dt = t - self._t
-            if not dt > 0.0:
-                raise ValueError(f'sample time {t!r} is not after the last one {self._t!r}')
-            self._correct(dt, d)
-        self._t = t
-        return self.estimate()
-
-    def predict(self, t: float) -> RangeEstimate:
-        """
-        Return the estimate extrapolated to time t [s] (>= last sample) without a sample.
-
-        :raises RuntimeError: before the first sample.
-        """
-        if self._t is None:
-            raise RuntimeError('predict() before the first sample')
-        est = self.estimate()
-        return RangeEstimate(est.d + est.d_dot * max(0.0, t - self._t), est.d_dot)
-
-    @abstractmethod
-    def estimate(self) -> RangeEstimate:
-        """Return the estimate at the last sample time."""
-
-    @abstractmethod
-    def _initialise(self, d: float) -> None:
-        """Start from a first sample d [m]."""
-
-    @abstractmethod
-    def _correct(self, dt: float, d: float) -> None:
-        """Take a sample d [m] arriving dt [s] after the previous one."""
+__all__ = ['ConstantVelocityKalman', 'FiniteDifference', 'LevantDifferentiator']
 
 
 class FiniteDifference(RangeRateEstimator):
@@ -143,6 +59,10 @@ class ConstantVelocityKalman(RangeRateEstimator):
         self.p_rate0 = positive('initial_rate_std', initial_rate_std) ** 2
         self._x = (0.0, 0.0)
         self._p = (0.0, 0.0, 0.0)  # P11, P12, P22
+
+    def set_noise_std(self, std: float) -> None:
+        """Assume range noise of standard deviation ``std`` [m] from the next sample on."""
+        self.r = positive('measurement_std', std) ** 2
 
     def estimate(self) -> RangeEstimate:
         """Return the filtered state."""
@@ -211,24 +131,3 @@ class LevantDifferentiator(RangeRateEstimator):
         dz0 = -self.LAMBDA1 * math.sqrt(ell * abs(e)) * sgn + self._z1
         self._z0 += dt * dz0
         self._z1 += dt * (-self.LAMBDA0 * ell * sgn)
-
-
-def _ekf(**settings: Any) -> RangeRateEstimator:
-    from .ekf import RangeOnlyEKF  # imported late: ekf builds on this module
-    return RangeOnlyEKF(**settings)
-
-
-ESTIMATORS: dict[str, Callable[..., RangeRateEstimator]] = {
-    **{cls.name: cls for cls in (FiniteDifference, ConstantVelocityKalman,
-                                 LevantDifferentiator)},
-    'ekf': _ekf,
-}
-
-
-def make_estimator(name: str, **settings: Any) -> RangeRateEstimator:
-    """
-    Build an estimator by name with keyword settings.
-
-    :raises ValueError: for an unknown name or a setting the estimator does not take.
-    """
-    return build(ESTIMATORS, 'estimator', name, **settings)

@@ -1,0 +1,31 @@
+"""
+The estimators by name, for parameter files: :data:`ESTIMATORS` and :func:`make_estimator`.
+
+The pursuer's ``estimator`` parameter takes its choices from this registry, so a
+new estimator is registered here and nowhere else.
+"""
+
+from __future__ import annotations
+
+from typing import Any, Callable
+
+from .base import RangeRateEstimator
+from .ekf import RangeOnlyEKF
+from .scalar import ConstantVelocityKalman, FiniteDifference, LevantDifferentiator
+from ..factory import build
+
+__all__ = ['ESTIMATORS', 'make_estimator']
+
+ESTIMATORS: dict[str, Callable[..., RangeRateEstimator]] = {
+    cls.name: cls for cls in (FiniteDifference, ConstantVelocityKalman, LevantDifferentiator,
+                              RangeOnlyEKF)
+}
+
+
+def make_estimator(name: str, **settings: Any) -> RangeRateEstimator:
+    """
+    Build an estimator by name with keyword settings.
+
+    :raises ConfigError: for an unknown name or a setting the estimator does not take.
+    """
+    return build(ESTIMATORS, 'estimator', name, **settings)

@@ -1,0 +1,105 @@
+"""
+The pursuer's configuration, built once from its parameters and handed on.
+
+:class:`PursuerConfig` is the single mapping from the pursuer's parameter
+values (see :data:`~rangeguide_ros.param_spec.PURSUER_PARAMS`) to core objects:
+the guidance law, the estimator (name, settings and a factory), the outlier
+gate, the range noise, and the theory's :class:`~rangeguide_ros.core.theory.Bounds`.
+The pursuer node, the offline simulator (:mod:`rangeguide_ros.scenario`),
+``check`` and ``tune`` all build it with :meth:`PursuerConfig.from_params`, so a
+setting is checked in one place and means the same thing everywhere.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field, replace
+from typing import Any, Mapping
+
+from .core.controller import OutlierGate
+from .core.estimation import make_estimator, RangeRateEstimator
+from .core.kinematics import UnicycleLimits
+from .core.law import GuidanceLaw
+from .core.theory import Bounds
+
+__all__ = ['PursuerConfig']
+
+
+def _estimator_settings(p: Mapping[str, Any], noise_std: float) -> dict[str, Any]:
+    """Return the keyword settings of the chosen estimator."""
+    name = p['estimator']
+    if name == 'kalman_cv':
+        return {'process_noise': p['kalman.process_noise'], 'measurement_std': noise_std}
+    if name == 'levant':
+        return {'lipschitz': p['levant.lipschitz']}
+    if name == 'ekf':    # uses the target bounds the pursuer is told
+        return {'measurement_std': noise_std, 'turn_noise': p['ekf.turn_noise'],
+                'speed_noise': p['ekf.speed_noise'],
+                'target_max_speed': p['target.max_speed'],
+                'target_max_turn_rate': p['target.max_turn_rate']}
+    return {}
+
+
+@dataclass(frozen=True)
+class PursuerConfig:
+    """
+    Everything the pursuer's decisions depend on, checked once.
+
+    :param law: the guidance law (2)-(3).
+    :param estimator: name in :data:`~rangeguide_ros.core.estimation.ESTIMATORS`.
+    :param estimator_settings: its keyword settings (the range noise included).
+    :param gate: the outlier gate, or None when disabled.
+    :param target: the target bounds the pursuer is told (vmax_1, umax_1, amax_1).
+    :param noise_std: range noise standard deviation [m] assumed by estimator and gate.
+    :param params: the parameter values it was built from (for rebuilding with changes).
+    """
+
+    law: GuidanceLaw
+    estimator: str
+    estimator_settings: Mapping[str, Any]
+    gate: OutlierGate | None
+    target: UnicycleLimits
+    noise_std: float
+    params: Mapping[str, Any] = field(repr=False, compare=False, default_factory=dict)
+
+    @classmethod
+    def from_params(cls, p: Mapping[str, Any], *,
+                    noise_std: float | None = None) -> PursuerConfig:
+        """
+        Build the configuration from resolved pursuer parameter values.
+
+        :param noise_std: range noise [m] to use instead of ``range_noise_std`` (the
+            driver's ``Range.variance`` when ``range_noise_from_variance`` is set).
+        :raises ConfigError: for values the law, the estimator or the gate refuse.
+        """
+        std = p['range_noise_std'] if noise_std is None else noise_std
+        law = GuidanceLaw(d0=p['d0'], speed=p['speed'], max_turn_rate=p['max_turn_rate'],
+                          gamma=p['gamma'], delta=p['delta'],
+                          boundary_layer=p['boundary_layer'])
+        settings = _estimator_settings(p, std)
+        make_estimator(p['estimator'], **settings)       # refuse bad settings now
+        gate = (OutlierGate(max_range_rate=p['speed'] + p['target.max_speed'], noise_std=std,
+                            recover_after=p['gate.recover_after'])
+                if p['gate.enabled'] else None)
+        target = UnicycleLimits(p['target.max_speed'], p['target.max_turn_rate'],
+                                p['target.max_accel'])
+        return cls(law, p['estimator'], settings, gate, target, std, dict(p))
+
+    def make_estimator(self) -> RangeRateEstimator:
+        """Return a fresh estimator of this configuration."""
+        return make_estimator(self.estimator, **dict(self.estimator_settings))
+
+    def bounds(self, d_init: float | None = None) -> Bounds:
+        """Return the theory inputs, with the initial distance d(0) [m] if known."""
+        law, t = self.law, self.target
+        return Bounds(vmax2=law.speed, umax2=law.max_turn_rate, vmax1=t.max_speed,
+                      umax1=t.max_turn_rate, amax1=t.max_accel, gamma=law.gamma,
+                      delta=law.delta, d0=law.d0, d_init=d_init)
+
+    def with_gains(self, gamma: float, delta: float) -> PursuerConfig:
+        """Return this configuration with other gains gamma [1/s] and delta [m]."""
+        return replace(self, law=replace(self.law, gamma=gamma, delta=delta),
+                       params={**self.params, 'gamma': gamma, 'delta': delta})
+
+    def with_noise_std(self, std: float) -> PursuerConfig:
+        """Return this configuration assuming range noise ``std`` [m]."""
+        return PursuerConfig.from_params(self.params, noise_std=std)
