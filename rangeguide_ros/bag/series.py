@@ -9,12 +9,13 @@ import numpy as np
 
 from .storage import BagError, deserialize, read_bag
 from ..core.metrics import compute_metrics, Metrics
+from ..core.stamps import pair_by_stamp, to_seconds
 
 __all__ = ['RunSeries', 'load_run']
 
 
 def _t(header) -> float:
-    return header.stamp.sec + header.stamp.nanosec * 1e-9
+    return to_seconds(header.stamp.sec, header.stamp.nanosec)
 
 
 @dataclass(frozen=True)
@@ -78,9 +79,7 @@ def load_run(bag: str | Path, *, pursuer_odom: str = '/pursuer/odom',
             states.append((_t(msg.header), msg.vector.x, msg.vector.y, msg.vector.z))
     if not pursuer or not target:
         raise BagError(f'{bag}: no {pursuer_odom} / {target_odom} messages to pair')
-    keys = sorted(set(pursuer) & set(target))
-    p = np.array([pursuer[k] for k in keys]).reshape(-1, 2)
-    q = np.array([target[k] for k in keys]).reshape(-1, 2)
+    keys, p, q = pair_by_stamp(pursuer, target)
     r = np.array(ranges, dtype=float).reshape(-1, 2)
     c = np.array(cmds, dtype=float).reshape(-1, 3)
     s = np.array(states, dtype=float).reshape(-1, 4)

@@ -4,10 +4,10 @@ Vectorised Monte Carlo: many closed-loop runs at once with numpy.
 Each run has its own gains, initial poses and random target manoeuvre
 (piecewise-constant speed and turn commands within vmax_1, umax_1, amax_1,
 re-drawn after random holds). The sensor is ideal and sampled every step;
-d' is estimated by the two-point difference (the exact law needs d', and with
-an ideal sensor this is the best estimate). The pursuer moves exactly along
-its arcs; the target's speed ramp is integrated with its mid-step speed along
-the arc (second-order accurate, bounds still enforced exactly).
+d' is estimated by the two-point difference (the ``finite_difference``
+estimator: with an ideal sensor the best estimate). The law is
+:mod:`~rangeguide_ros.core.law` and the motion :func:`~rangeguide_ros.core.kinematics.step_arrays`,
+the same exact arcs (and speed ramps) as the scalar simulator.
 """
 
 from __future__ import annotations
@@ -15,6 +15,9 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+
+from .kinematics import step_arrays, UnicycleLimits
+from .law import sliding_variable, turn_rate_command
 
 __all__ = ['BatchResult', 'simulate_batch']
 
@@ -27,14 +30,6 @@ class BatchResult:
     converged: np.ndarray
     settle_time: np.ndarray
     d_final: np.ndarray
-
-
-def _advance(x, y, th, v, u, dt):
-    half = 0.5 * u * dt
-    small = np.abs(half) < 1e-6
-    sinc = np.where(small, 1.0 - half * half / 6.0, np.sin(half) / np.where(small, 1.0, half))
-    step = v * dt * sinc
-    return x + step * np.cos(th + half), y + step * np.sin(th + half), th + 2.0 * half
 
 
 def simulate_batch(*, gamma: np.ndarray, delta: np.ndarray, d0: np.ndarray, vmax2: float,
@@ -57,6 +52,9 @@ def simulate_batch(*, gamma: np.ndarray, delta: np.ndarray, d0: np.ndarray, vmax
     px, py, pth = (pursuer0[:, k].astype(float).copy() for k in range(3))
     tx, ty, tth, tv = (target0[:, k].astype(float).copy() for k in range(4))
     tv = np.clip(tv, 0.0, vmax1)
+    pv = np.full(n, float(vmax2))
+    p_limits = UnicycleLimits(vmax2, umax2)
+    t_limits = UnicycleLimits(vmax1, umax1, amax1)
     dt = 1.0 / rate
     steps = int(round(duration * rate))
     switch = np.zeros(n)
@@ -71,8 +69,7 @@ def simulate_batch(*, gamma: np.ndarray, delta: np.ndarray, d0: np.ndarray, vmax
         d_dot = (d - d_prev) / dt if k else np.zeros(n)
         d_prev = d
         err = d - d0
-        sigma = d_dot + gamma * np.clip(err, -delta, delta)
-        u = umax2 * np.sign(sigma)
+        u = turn_rate_command(sliding_variable(d, d_dot, d0, gamma, delta), umax2)
         outside = np.abs(err) > band
         last_out = np.where(outside, t, last_out)
         if t >= duration - window:
@@ -83,11 +80,8 @@ def simulate_batch(*, gamma: np.ndarray, delta: np.ndarray, d0: np.ndarray, vmax
             v_cmd[redraw] = rng.uniform(0.0, vmax1, m)
             u_cmd[redraw] = rng.uniform(-umax1, umax1, m)
             switch[redraw] = t + rng.uniform(hold[0], hold[1], m)
-        dv = np.clip(v_cmd - tv, -amax1 * dt, amax1 * dt) if amax1 < np.inf else v_cmd - tv
-        v_new = np.clip(tv + dv, 0.0, vmax1)
-        px, py, pth = _advance(px, py, pth, vmax2, u, dt)
-        tx, ty, tth = _advance(tx, ty, tth, 0.5 * (tv + v_new), u_cmd, dt)
-        tv = v_new
+        px, py, pth, pv = step_arrays(px, py, pth, pv, pv, u, dt, p_limits)
+        tx, ty, tth, tv = step_arrays(tx, ty, tth, tv, v_cmd, u_cmd, dt, t_limits)
     converged = final_err <= band
     settle = np.where(last_out >= duration, np.inf, last_out + dt)
     return BatchResult(final_err, converged, settle, np.hypot(px - tx, py - ty))

@@ -8,6 +8,9 @@ Commands are held constant over a step (zero-order hold). Within a step the
 turn rate is constant and the speed ramps at the largest allowed acceleration
 towards the saturated speed command, then stays; each piece is integrated in
 closed form along its arc (no Euler error).
+
+:func:`step` advances one robot (floats); :func:`step_arrays` advances many at
+once (numpy arrays, for the batch simulator) along the same arcs, to rounding.
 """
 
 from __future__ import annotations
@@ -15,10 +18,12 @@ from __future__ import annotations
 from dataclasses import dataclass
 import math
 
+import numpy as np
+
 from .checks import nonnegative
 from .errors import ConfigError
 
-__all__ = ['UnicycleLimits', 'UnicycleState', 'step', 'wrap_angle']
+__all__ = ['UnicycleLimits', 'UnicycleState', 'step', 'step_arrays', 'wrap_angle']
 
 
 def wrap_angle(a: float) -> float:
@@ -121,3 +126,59 @@ def step(state: UnicycleState, speed_cmd: float, turn_cmd: float, dt: float,
     if remaining > 0.0:
         x, y, th = _arc(x, y, th, v, 0.0, u, remaining)
     return UnicycleState(x, y, wrap_angle(th), v)
+
+
+def _arc_arrays(x: np.ndarray, y: np.ndarray, theta: np.ndarray, v: np.ndarray,
+                a: np.ndarray, u: np.ndarray,
+                t: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """:func:`_arc` element by element on arrays (the same integrals, the same branches)."""
+    phi = u * t
+    half = 0.5 * phi
+    small = np.abs(half) < 1e-4
+    sinc = np.where(small, 1.0 - half * half / 6.0,
+                    np.sin(half) / np.where(small, 1.0, half))
+    disp = v * (t * sinc * np.exp(1j * half))
+    if np.any(a != 0.0):
+        term = np.ones_like(phi, dtype=complex)
+        total = np.zeros_like(phi, dtype=complex)
+        for k in range(16):
+            total += term / (k + 2)
+            term *= 1j * phi / (k + 1)
+        series = np.abs(phi) < 0.5
+        iu = 1j * np.where(series, 1.0, u)
+        e = np.exp(1j * phi)
+        closed = t * e / iu - (e - 1.0) / (iu * iu)
+        disp = disp + a * np.where(series, t * t * total, closed)
+    disp = disp * np.exp(1j * theta)
+    return x + disp.real, y + disp.imag, theta + phi
+
+
+def step_arrays(x: np.ndarray, y: np.ndarray, theta: np.ndarray, v: np.ndarray,
+                speed_cmd: np.ndarray, turn_cmd: np.ndarray, dt: float,
+                limits: UnicycleLimits) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """
+    :func:`step` for n robots at once, all with the same ``limits`` and step dt [s].
+
+    :param x, y, theta, v: arrays (n,) of the states [m, m, rad, m/s].
+    :param speed_cmd, turn_cmd: arrays (n,) of held commands [m/s, rad/s], saturated.
+    :return: the arrays x, y, theta (wrapped to [-pi, pi)), v after dt.
+    """
+    if not dt >= 0.0:
+        raise ValueError(f'dt must be >= 0, got {dt!r}')
+    v_target = np.clip(speed_cmd, 0.0, limits.max_speed)
+    u = np.clip(turn_cmd, -limits.max_turn_rate, limits.max_turn_rate)
+    v = np.clip(v, 0.0, limits.max_speed)
+    remaining = np.full_like(v, dt)
+    if math.isinf(limits.max_accel):
+        v = v_target
+    elif limits.max_accel > 0.0:
+        ramping = v != v_target
+        a = np.where(ramping, np.copysign(limits.max_accel, v_target - v), 0.0)
+        t_ramp = np.where(ramping, np.minimum(dt, (v_target - v) / np.where(ramping, a, 1.0)),
+                          0.0)
+        if np.any(ramping):
+            x, y, theta = _arc_arrays(x, y, theta, v, a, u, t_ramp)
+        v = np.where(ramping, np.where(t_ramp < dt, v_target, v + a * t_ramp), v)
+        remaining = dt - t_ramp
+    x, y, theta = _arc_arrays(x, y, theta, v, np.zeros_like(v), u, remaining)
+    return x, y, (theta + math.pi) % (2.0 * math.pi) - math.pi, v

@@ -12,49 +12,59 @@ Equations (2)-(3) of the CDC 2009 paper::
 ``sigma = d' + chi(d - d0)`` is the sliding variable. An optional boundary
 layer replaces ``sgn(sigma)`` by ``sat(sigma / phi)``; it is off by default.
 All quantities are SI: metres, metres per second, radians per second.
+
+:func:`chi`, :func:`sliding_variable` and :func:`turn_rate_command` take floats
+(the pursuer's hot path) or numpy arrays (the batch simulator, many loops at
+once) and give the same numbers either way: there is one law.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import TypeVar
+
+import numpy as np
 
 from .checks import nonnegative, positive
 
 __all__ = ['GuidanceLaw', 'chi', 'sliding_variable', 'turn_rate_command']
 
+X = TypeVar('X', float, np.ndarray)
 
-def chi(r: float, gamma: float, delta: float) -> float:
+
+def chi(r: X, gamma: float | np.ndarray, delta: float | np.ndarray) -> X:
     """
     Evaluate the saturated linear function of equation (3) at r.
 
-    :param r: range error d - d0 [m].
+    :param r: range error d - d0 [m] (float or array).
     :param gamma: slope inside the band [1/s], > 0.
     :param delta: half-width of the linear band [m], > 0.
-    :return: chi(r) [m/s], bounded by v_star = gamma * delta.
+    :return: chi(r) = gamma * sat_delta(r) [m/s], bounded by v_star = gamma * delta.
     """
-    if r > delta:
-        return gamma * delta
-    if r < -delta:
-        return -gamma * delta
-    return gamma * r
+    if isinstance(r, np.ndarray):
+        return gamma * np.clip(r, -delta, delta)
+    return gamma * min(max(r, -delta), delta)
 
 
-def sliding_variable(d: float, d_dot: float, d0: float,
-                     gamma: float, delta: float) -> float:
-    """Return sigma = d' + chi(d - d0) [m/s]."""
+def sliding_variable(d: X, d_dot: X, d0: float | np.ndarray,
+                     gamma: float | np.ndarray, delta: float | np.ndarray) -> X:
+    """Return sigma = d' + chi(d - d0) [m/s] (floats or arrays)."""
     return d_dot + chi(d - d0, gamma, delta)
 
 
-def turn_rate_command(sigma: float, max_turn_rate: float,
-                      boundary_layer: float = 0.0) -> float:
+def turn_rate_command(sigma: X, max_turn_rate: float, boundary_layer: float = 0.0) -> X:
     """
     Return u = umax * sgn(sigma), or umax * sat(sigma / phi) with a boundary layer.
 
-    :param sigma: sliding variable [m/s].
+    :param sigma: sliding variable [m/s] (float or array).
     :param max_turn_rate: umax_2 [rad/s].
     :param boundary_layer: phi [m/s]; 0 selects the pure sign law. sgn(0) = 0.
     :return: turn-rate command [rad/s] in [-umax, umax].
     """
+    if isinstance(sigma, np.ndarray):
+        if boundary_layer > 0.0:
+            return max_turn_rate * np.clip(sigma / boundary_layer, -1.0, 1.0)
+        return max_turn_rate * np.sign(sigma)
     if boundary_layer > 0.0:
         return max_turn_rate * max(-1.0, min(1.0, sigma / boundary_layer))
     if sigma > 0.0:

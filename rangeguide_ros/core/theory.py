@@ -14,11 +14,14 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 import math
+from typing import Any
+
+import numpy as np
 
 from .checks import nonnegative, positive
 
-__all__ = ['Bounds', 'Condition', 'Report', 'check', 'lambda_interval', 'omega',
-           'condition7_lhs']
+__all__ = ['Bounds', 'Condition', 'Report', 'check', 'condition7_lhs', 'condition7_lhs_of',
+           'd_init_bound', 'lambda_interval', 'omega']
 
 
 @dataclass(frozen=True)
@@ -84,10 +87,24 @@ def omega(v_star: float, vmax1: float, vmax2: float) -> float:
 
 def condition7_lhs(b: Bounds, lam: float) -> float:
     """Left side of (7) at lambda [m^2/s^2]."""
-    denom = b.umax2 - (b.umax2 - b.umax1) / lam
+    return float(condition7_lhs_of(b.gamma, b.v_star, lam, vmax1=b.vmax1, vmax2=b.vmax2,
+                                   umax1=b.umax1, umax2=b.umax2, amax1=b.amax1))
+
+
+def condition7_lhs_of(gamma: Any, v_star: Any, lam: float, *, vmax1: float, vmax2: float,
+                      umax1: float, umax2: float, amax1: float) -> Any:
+    """
+    Left side of (7) for gains ``gamma`` [1/s] and ``v_star`` [m/s], floats or arrays.
+
+    ((amax1 + gamma (vmax1 + vmax2)) / (umax2 - (umax2 - umax1) / lambda))^2 + v*^2,
+    and +inf where the denominator is not positive. (7) holds where it is below
+    (vmax2 - vmax1)^2.
+    """
+    denom = umax2 - (umax2 - umax1) / lam
     if denom <= 0:
-        return math.inf
-    return ((b.amax1 + b.gamma * (b.vmax1 + b.vmax2)) / denom) ** 2 + b.v_star ** 2
+        return np.full(np.shape(gamma), math.inf) if np.ndim(gamma) else math.inf
+    return ((amax1 + np.asarray(gamma) * (vmax1 + vmax2)) / denom) ** 2 \
+        + np.asarray(v_star) ** 2
 
 
 def _lambda7(b: Bounds) -> float:
@@ -111,6 +128,17 @@ def _k(b: Bounds, w: float) -> float:
 
 def _c6(b: Bounds) -> float:
     return 3.0 * (1.0 + math.pi * b.vmax1 / (b.vmax2 - b.vmax1))
+
+
+def d_init_bound(b: Bounds, lam: float) -> float:
+    """
+    Right side of (6) at lambda: the initial distance d(0) must exceed it [m].
+
+    R2 [3 (1 + pi vmax1 / (vmax2 - vmax1)) + umax2 (omega + 1)^2 lambda / (umax2 - umax1)];
+    needs umax2 > umax1.
+    """
+    w = omega(b.v_star, b.vmax1, b.vmax2)
+    return b.r2 * (_c6(b) + _k(b, 0.0 if math.isnan(w) else w) * lam)
 
 
 def lambda_interval(b: Bounds) -> tuple[float, float]:
@@ -207,7 +235,7 @@ def check(b: Bounds) -> Report:
             b.d0, '>', need_d0))
         if b.d_init is not None:
             conds.append(Condition('(6)', f'd(0) > R2 [3(1 + pi vmax1/(vmax2-vmax1)) + ...], '
-                                   f'lambda={lam:.3g}', b.d_init, '>', b.r2 * (_c6(b) + k * lam)))
+                                   f'lambda={lam:.3g}', b.d_init, '>', d_init_bound(b, lam)))
     else:
         d_star = math.nan
     if b.steady:

@@ -9,6 +9,7 @@ from nav_msgs.msg import Odometry
 from rclpy.qos import qos_profile_sensor_data, QoSProfile, ReliabilityPolicy
 
 from ..core.kinematics import UnicycleState
+from ..core.stamps import from_seconds, to_seconds
 
 __all__ = ['odometry', 'qos_by_name', 'state_from_odometry', 'stamp_to_seconds',
            'seconds_to_stamp']
@@ -16,16 +17,13 @@ __all__ = ['odometry', 'qos_by_name', 'state_from_odometry', 'stamp_to_seconds',
 
 def seconds_to_stamp(t: float) -> Time:
     """Return a ``builtin_interfaces/Time`` for t [s] (t >= 0)."""
-    sec = math.floor(t)
-    nanosec = int(round((t - sec) * 1e9))
-    if nanosec >= 1_000_000_000:
-        sec, nanosec = sec + 1, nanosec - 1_000_000_000
-    return Time(sec=int(sec), nanosec=nanosec)
+    sec, nanosec = from_seconds(t)
+    return Time(sec=sec, nanosec=nanosec)
 
 
 def stamp_to_seconds(stamp: Time) -> float:
     """Return a stamp as seconds [s]."""
-    return stamp.sec + stamp.nanosec * 1e-9
+    return to_seconds(stamp.sec, stamp.nanosec)
 
 
 def odometry(state: UnicycleState, turn_rate: float, stamp: Time, frame_id: str,

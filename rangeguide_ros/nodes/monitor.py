@@ -15,6 +15,7 @@ import numpy as np
 from rclpy.node import Node
 
 from ..core.metrics import compute_metrics, Metrics
+from ..core.stamps import pair_by_stamp, to_seconds
 
 __all__ = ['MonitorNode']
 
@@ -47,10 +48,8 @@ class MonitorNode(Node):
 
     def series(self) -> dict[str, np.ndarray]:
         """Return t [s], pursuer_xy, target_xy [m], d [m] and u [rad/s] (NaN if none)."""
-        keys = sorted(set(self._pursuer) & set(self._target))
-        t = np.array([s + ns * 1e-9 for s, ns in keys])
-        p = np.array([self._pursuer[k] for k in keys]).reshape(-1, 2)
-        q = np.array([self._target[k] for k in keys]).reshape(-1, 2)
+        keys, p, q = pair_by_stamp(self._pursuer, self._target)
+        t = np.array([to_seconds(*k) for k in keys])
         u = np.array([self._u.get(k, np.nan) for k in keys])
         return {'t': t, 'pursuer_xy': p, 'target_xy': q, 'd': np.hypot(*(p - q).T), 'u': u}
 

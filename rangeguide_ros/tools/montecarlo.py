@@ -21,7 +21,7 @@ import numpy as np
 
 from ..cli import Parser, run_cli
 from ..core.batch import simulate_batch
-from ..core.theory import _c6, _k, Bounds, check
+from ..core.theory import Bounds, check, condition7_lhs_of, d_init_bound, lambda_interval
 
 __all__ = ['EVIDENCE_SETS', 'Evidence', 'evidence', 'main', 'random_starts', 'region']
 
@@ -48,10 +48,8 @@ class Evidence:
 def random_starts(b: Bounds, n: int, rng: np.random.Generator,
                   spread: float = 8.0) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Return pursuer (n, 3) and target (n, 4) initial states, and d(0) meeting (6)."""
-    r = check(b)
-    lo = max(r.lambda_range[0], 1.0)
-    w = 0.0 if math.isnan(r.omega) else r.omega
-    need = b.r2 * (_c6(b) + _k(b, w) * lo * 1.01) if b.umax2 > b.umax1 else b.d0
+    lo = max(lambda_interval(b)[0], 1.0)
+    need = d_init_bound(b, lo * 1.01) if b.umax2 > b.umax1 else b.d0
     d_init = rng.uniform(1.05 * need, 1.05 * need + spread, n)
     bearing = rng.uniform(-math.pi, math.pi, n)
     pursuer = np.c_[np.zeros(n), np.zeros(n), rng.uniform(-math.pi, math.pi, n)]
@@ -112,9 +110,8 @@ def _figure(b: Bounds, reg: dict[str, np.ndarray], path: Path) -> Path:
     gg = np.linspace(0.001, reg['gamma'].max(), 200)
     V, G = np.meshgrid(vv, gg)
     for lam, style in ((2.0, ':'), (4.0, '--'), (1e6, '-.')):
-        # (7) on the grid: the same expression as condition7_lhs, vectorised
-        denom = b.umax2 - (b.umax2 - b.umax1) / lam
-        lhs = ((b.amax1 + G * (b.vmax1 + b.vmax2)) / denom) ** 2 + V ** 2
+        lhs = condition7_lhs_of(G, V, lam, vmax1=b.vmax1, vmax2=b.vmax2, umax1=b.umax1,
+                                umax2=b.umax2, amax1=b.amax1)
         ax.contour(V, G, lhs - (b.vmax2 - b.vmax1) ** 2, levels=[0], colors='b',
                    linestyles=style, linewidths=1)
     ax.set(xlabel='v* [m/s]', ylabel='gamma [1/s]',
