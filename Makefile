@@ -1,6 +1,7 @@
 # Two commands do all set-up on a fresh machine with Python 3.10-3.12 and PyPI:
 #   make demo   -- build, then run the scenarios and write figures to out/
 #   make test   -- build, then run the whole test suite
+#   make check  -- build, then only the fast layer (no processes, under a minute)
 # Everything goes into .venv/ (pinned dependencies) and .ws/ (colcon workspace).
 
 SHELL := /bin/bash
@@ -15,7 +16,7 @@ BIN := $(INSTALL)/rangeguide_ros/lib/rangeguide_ros
 RUN := source $(VENV)/bin/activate && source $(INSTALL)/setup.bash &&
 OUT ?= out
 
-.PHONY: all venv build demo test lint clean bags bench
+.PHONY: all venv build demo test check lint clean bags bench docs
 
 all: test
 
@@ -46,11 +47,19 @@ demo: build
 	$(RUN) $(BIN)/simulate config/paper_steady.yaml config/paper_steady_fast.yaml \
 	  config/paper_maneuver.yaml --figures $(OUT)
 
+# Tests take their DDS domains from RANGEGUIDE_TEST_DOMAIN (base, 0-182) when it is set.
 test: build
 	$(RUN) pytest -q
 
+check: build
+	$(RUN) pytest -q -m "not slow"
+
 lint: build
 	$(RUN) pytest -q -m linter
+
+# docs/parameters.md is generated from rangeguide_ros/param_spec.py (test_docs.py checks it)
+docs: build
+	$(RUN) python -m rangeguide_ros.tools.paramdoc docs/parameters.md
 
 clean:
 	rm -rf $(WS) $(OUT)

@@ -50,8 +50,7 @@ def _params(name: str, *, steady: bool, noise: float | None = None, rate: float 
     p['pursuer'] = dict(p['pursuer'], estimator=est, control_rate=control, boundary_layer=phi)
     if noise is not None:
         p['plant'] = dict(p['plant'], **{'sensor.noise_std': noise})
-        p['pursuer']['kalman.measurement_std'] = max(noise, 1e-3)
-        p['pursuer']['ekf.measurement_std'] = max(noise, 1e-3)
+        p['pursuer']['range_noise_std'] = max(noise, 1e-3)
     if rate is not None:
         p['plant']['sensor.rate'] = rate
     if steady:
@@ -258,6 +257,90 @@ def round_trip(count: int = 1000, block: int = 50) -> dict:
     return results
 
 
+def load_stream(rate: int = 1000, seconds: int = 30) -> dict:
+    """
+    Stream ranges (reliable QoS) into the pursuer and, as baseline, the relay.
+
+    Each node runs as its own process beside a recorder of range and cmd_vel; the
+    driver publishes ``rate`` Hz for ``seconds`` s, paced in 5 ms steps, and counts
+    the commands that come back. Lag: readings sent minus commands received, once a
+    second. Recorder: received and written counts it reports at exit.
+    """
+    import re
+    import tempfile
+
+    import rclpy
+    from geometry_msgs.msg import Twist
+    from rclpy.executors import SingleThreadedExecutor
+    from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
+    from rangeguide_ros.nodes.messages import qos_by_name
+    from sensor_msgs.msg import Range
+    commands = {
+        'relay': [sys.executable, str(ROOT / 'bench' / 'relay.py')],
+        'pursuer': [str(EXE / 'pursuer'), '--ros-args', '-p', 'range_qos:=reliable',
+                    '-p', 'range_timeout:=60.0'],
+    }
+    results = {}
+    for k, (name, cmd) in enumerate(commands.items()):
+        domain = 93 + k
+        env = _env(domain)
+        tmp = Path(tempfile.mkdtemp(prefix='rangeguide_load_'))
+        node_proc = subprocess.Popen(cmd, env=env, stdout=subprocess.DEVNULL,
+                                     stderr=subprocess.DEVNULL)
+        recorder = subprocess.Popen([str(EXE / 'recorder'), '--ros-args', '-p',
+                                     f'path:={tmp / "bag"}', '-p', 'topics:=[range, cmd_vel]'],
+                                    env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
+                                    text=True)
+        context = rclpy.Context()
+        rclpy.init(context=context, domain_id=domain)
+        node = rclpy.create_node(f'load_{name}', context=context)
+        ex = SingleThreadedExecutor(context=context)
+        ex.add_node(node)
+        got = [0]
+
+        def on_cmd(_: bytes, got: list = got) -> None:
+            got[0] += 1
+        node.create_subscription(Twist, 'cmd_vel', on_cmd,
+                                 QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=rate * seconds,
+                                            reliability=ReliabilityPolicy.RELIABLE), raw=True)
+        pub = node.create_publisher(Range, 'range', qos_by_name('reliable'))
+        while (pub.get_subscription_count() < 2 or node.count_publishers('cmd_vel') < 1
+               or node.count_subscribers('cmd_vel') < 2):
+            ex.spin_once(timeout_sec=0.05)
+        time.sleep(1.0)
+        lag = []
+        start = time.monotonic()
+        for i in range(rate * seconds):
+            msg = Range(range=5.0 + 0.001 * (i % 1000), min_range=0.05, max_range=100.0)
+            msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(i * 10 ** 9 // rate, 10 ** 9)
+            pub.publish(msg)
+            if i % 5 == 0:
+                ex.spin_once(timeout_sec=0.0)
+                while time.monotonic() < start + (i + 1) / rate:
+                    ex.spin_once(timeout_sec=0.001)
+            if i % rate == rate - 1:
+                lag.append(i + 1 - got[0])
+        deadline = time.monotonic() + 20
+        while got[0] < rate * seconds and time.monotonic() < deadline:
+            ex.spin_once(timeout_sec=0.01)
+        time.sleep(1.0)
+        recorder.send_signal(signal.SIGINT)
+        _, err = recorder.communicate(timeout=60)
+        counts = {t: [int(a), int(b)] for t, a, b in re.findall(
+            r'(/\w+): received (\d+), written (\d+)', err)}
+        node_proc.send_signal(signal.SIGINT)
+        node_proc.wait(timeout=10)
+        node.destroy_node()
+        rclpy.try_shutdown(context=context)
+        results[name] = {'sent': rate * seconds, 'answered': got[0],
+                         'lost': rate * seconds - got[0], 'lag_max': max(lag),
+                         'lag_first_10s_max': max(lag[:10]), 'lag_last_10s_max': max(lag[-10:]),
+                         'recorder_received_written': counts}
+    results['rate_hz'] = rate
+    results['seconds'] = seconds
+    return results
+
+
 def trio_rtf() -> dict:
     """Real-time factor of the one-process trio in lockstep simulated time."""
     t0 = time.perf_counter()
@@ -320,6 +403,20 @@ def write(results: dict) -> None:
                      f'{rt[k]["cpu_share_50hz"]:.3f} |')
     lines.append(f'| ratio pursuer / relay | {rt["ratio_p50"]:.2f} | {rt["ratio_p99"]:.2f} | '
                  f'{rt["ratio_cpu"]:.2f} |')
+    ld = results['load']
+    lines += ['', f'Load: {ld["rate_hz"]} Hz of ranges (reliable QoS) for {ld["seconds"]} s into '
+              'the node, a recorder of range and cmd_vel beside it; lag = readings sent - '
+              'commands received, sampled once a second.', '',
+              '| node | sent | answered | lost | lag max | lag max, first 10 s | '
+              'lag max, last 10 s | recorder /range received/written | '
+              'recorder /cmd_vel received/written |', '|---|---|---|---|---|---|---|---|---|']
+    for k in ('relay', 'pursuer'):
+        r = ld[k]
+        rec = r['recorder_received_written']
+        lines.append(f'| {k} | {r["sent"]} | {r["answered"]} | {r["lost"]} | {r["lag_max"]} | '
+                     f'{r["lag_first_10s_max"]} | {r["lag_last_10s_max"]} | '
+                     + ' | '.join('/'.join(map(str, rec.get(t, ['-', '-'])))
+                                  for t in ('/range', '/cmd_vel')) + ' |')
     s = results['simulator']
     t = results['trio']
     lines += ['', '| speed | value | baseline | ratio |', '|---|---|---|---|',
@@ -339,6 +436,7 @@ def main() -> None:
     results['cpu_per_update'] = cpu_per_update()
     results['simulator'] = simulator_speed()
     results['round_trip'] = round_trip()
+    results['load'] = load_stream()
     results['trio'] = trio_rtf()
     results['quality'] = quality()
     results['bench_wall_s'] = time.perf_counter() - t0

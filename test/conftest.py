@@ -15,9 +15,29 @@ def config_dir() -> Path:
     return CONFIG
 
 
+# Each test that talks DDS uses domain BASE + offset, offset in [0, DOMAIN_SPAN). Two suites
+# on one host stay apart when their bases are DOMAIN_SPAN apart: set RANGEGUIDE_TEST_DOMAIN
+# (0-182; README "Tests"). Unset, the base is drawn from the process id.
+DOMAIN_SPAN = 50
+
+
+def domain_base() -> int:
+    """Return the first DDS domain of this test run (RANGEGUIDE_TEST_DOMAIN, or from the pid)."""
+    text = os.environ.get('RANGEGUIDE_TEST_DOMAIN')
+    if text is None:
+        return (os.getpid() % 4) * DOMAIN_SPAN
+    base = int(text)
+    if not 0 <= base <= 232 - DOMAIN_SPAN:
+        raise pytest.UsageError(f'RANGEGUIDE_TEST_DOMAIN must lie in 0-{232 - DOMAIN_SPAN}, '
+                                f'got {text}')
+    return base
+
+
 def isolate_dds(offset: int = 0) -> str:
-    """Give this test process its own DDS domain on localhost; return the domain id."""
-    domain = str(1 + (os.getpid() * 7 + offset) % 100)
+    """Give this test its own DDS domain on localhost (base + offset); return the domain id."""
+    if not 0 <= offset < DOMAIN_SPAN:
+        raise ValueError(f'domain offset {offset} outside 0-{DOMAIN_SPAN - 1}')
+    domain = str(domain_base() + offset)
     os.environ['ROS_DOMAIN_ID'] = domain
     os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
     return domain

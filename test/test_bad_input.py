@@ -10,6 +10,8 @@ from rangeguide_ros.bag.repair import repair_bag
 from rangeguide_ros.bag.series import load_run
 from rangeguide_ros.bag.storage import BagError, deserialize, read_bag
 
+pytestmark = pytest.mark.slow  # runs the installed executables
+
 DOMAIN = '96'
 
 

@@ -6,6 +6,8 @@ import subprocess
 from conftest import executable, node_env, ROOT
 import pytest
 
+pytestmark = pytest.mark.slow  # runs the installed executables
+
 DOMAIN = '97'
 
 

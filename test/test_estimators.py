@@ -5,7 +5,6 @@ import math
 import numpy as np
 import pytest
 from rangeguide_ros.core.errors import UserError
-
 from rangeguide_ros.core.estimation import ESTIMATORS, make_estimator
 
 
@@ -114,6 +113,6 @@ def test_ekf_dead_reckons_commands_that_change_between_samples():
     b.set_ego(0.0, 0.5, 1.0)
     a.update(0.1, 5.0)
     b.update(0.1, 5.0)
-    assert a._ego.theta == pytest.approx(0.05) and b._ego.theta == pytest.approx(0.1)
+    assert a.ego.theta == pytest.approx(0.05) and b.ego.theta == pytest.approx(0.1)
     with pytest.raises(UserError, match='hypotheses|bearings'):
         make_estimator('ekf', bearings=0)

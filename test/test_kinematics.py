@@ -2,10 +2,11 @@
 
 import math
 
+import numpy as np
 import pytest
 from rangeguide_ros.core.errors import UserError
-
-from rangeguide_ros.core.kinematics import step, UnicycleLimits, UnicycleState, wrap_angle
+from rangeguide_ros.core.kinematics import (step, step_arrays, UnicycleLimits, UnicycleState,
+                                            wrap_angle)
 
 
 def _euler(state, v_cmd, u_cmd, dt, limits, n=200000):
@@ -88,3 +89,20 @@ def test_zero_accel_holds_speed_and_rejects_negative_dt():
 def test_limits_refuse_bad_bounds(kwargs):
     with pytest.raises(UserError):
         UnicycleLimits(**kwargs)
+
+
+@pytest.mark.parametrize('limits', [UnicycleLimits(0.5, 1.0), UnicycleLimits(0.5, 1.0, 0.0),
+                                    UnicycleLimits(0.15, 0.5, 0.01)])
+def test_step_arrays_follows_the_same_arcs_as_step(limits):
+    rng = np.random.default_rng(3)
+    n = 300
+    x, y = rng.normal(size=n), rng.normal(size=n)
+    th, v = rng.uniform(-3.0, 3.0, n), rng.uniform(0.0, 0.6, n)
+    speed, turn = rng.uniform(-0.1, 0.7, n), rng.uniform(-2.0, 2.0, n)
+    turn[:20] = 0.0                                  # straight lines and tiny turns too
+    turn[20:40] = 1e-7
+    xs, ys, ths, vs = step_arrays(x, y, th, v, speed, turn, 0.37, limits)
+    for i in range(n):
+        one = step(UnicycleState(x[i], y[i], th[i], v[i]), speed[i], turn[i], 0.37, limits)
+        assert (one.x, one.y, one.v) == pytest.approx((xs[i], ys[i], vs[i]), abs=1e-12)
+        assert math.remainder(one.theta - ths[i], 2 * math.pi) == pytest.approx(0.0, abs=1e-12)

@@ -4,7 +4,6 @@ import math
 
 import pytest
 from rangeguide_ros.core.errors import UserError
-
 from rangeguide_ros.core.law import chi, GuidanceLaw, sliding_variable, turn_rate_command
 
 

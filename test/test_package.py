@@ -21,6 +21,9 @@ PROVIDERS = {
 }
 
 
+pytestmark = pytest.mark.slow  # runs colcon and the installed executables
+
+
 def _third_party_imports():
     names = set()
     for path in (ROOT / 'rangeguide_ros').rglob('*.py'):

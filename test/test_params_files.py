@@ -2,7 +2,6 @@
 
 import pytest
 from rangeguide_ros.core.errors import UserError
-
 from rangeguide_ros.param_spec import flatten, PURSUER_PARAMS, resolve
 from rangeguide_ros.scenario import load_params_file, ParamsFileError, scenario_from_file
 

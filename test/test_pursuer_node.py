@@ -82,7 +82,7 @@ def test_rejected_readings_hold_the_command(graph):
         pub.publish(_range(t, value))
         assert spin_until(lambda: len(got) == n)
     assert all(m.angular.z == 1.0 and math.isfinite(m.linear.x) for m in got)
-    c = node._controller
+    c = node.controller
     assert c.accepted == 1 and sum(c.rejected.values()) == 6
 
 
@@ -120,7 +120,7 @@ def test_invalid_values_are_refused_and_config_kept(graph, name, value, reason):
     assert not result.successful
     assert reason in result.reason
     assert node.get_parameter(name).value == before
-    assert node._controller.law.gamma == 0.3
+    assert node.controller.law.gamma == 0.3
 
 
 def test_run_time_change_takes_effect_on_next_message(graph):
@@ -134,7 +134,7 @@ def test_run_time_change_takes_effect_on_next_message(graph):
     assert spin_until(lambda: len(got) == 2)
     assert got[1].angular.z == -1.0
     assert node.set_parameters([Parameter('estimator', value='levant')])[0].successful
-    assert node._controller.estimator.name == 'levant'
+    assert node.controller.estimator.name == 'levant'
     assert node.set_parameters([Parameter('speed', value=0.3)])[0].successful
     pub.publish(_range(1.04, 2.0))
     assert spin_until(lambda: len(got) == 3)
@@ -152,14 +152,14 @@ def test_checker_runs_on_start_and_on_change_and_reports_in_diagnostics(graph):
     diags = []
     probe.create_subscription(DiagnosticArray, '/diagnostics', diags.append, 10)
     node = make()          # defaults: Table I manoeuvring bounds, d0 = 2 m: (5) fails
-    assert not node._theory.holds
+    assert not node.theory.holds
     assert spin_until(lambda: len(diags) >= 1, limit=150)
     status = diags[-1].status[0]
     values = {kv.key: kv.value for kv in status.values}
     assert 'convergence not guaranteed' in status.message
     assert float(values['margin (5)']) < 0
     assert node.set_parameters([Parameter('d0', value=7.0)])[0].successful
-    assert node._theory.holds and node._theory.theorem == 'Theorem 3.1'
+    assert node.theory.holds and node.theory.theorem == 'Theorem 3.1'
 
 
 def test_watchdog_stops_the_robot_on_silence_and_resumes_cleanly(graph):
@@ -172,14 +172,14 @@ def test_watchdog_stops_the_robot_on_silence_and_resumes_cleanly(graph):
         pub.publish(_range(1.0 + 0.05 * k, 12.0 - 0.01 * k))
         assert spin_until(lambda: len(got) == k + 1)
     assert got[-1].linear.x == 0.5
-    assert spin_until(lambda: node._timed_out, limit=100)        # silence > 0.3 s
+    assert spin_until(lambda: node.timed_out, limit=100)        # silence > 0.3 s
     n = len(got)
     assert spin_until(lambda: len(got) >= n + 2)
     assert (got[-1].linear.x, got[-1].angular.z) == (0.0, 0.0)   # stop
     assert node.timeouts == 1
     pub.publish(_range(5.0, 11.0))                               # range returns
     assert spin_until(lambda: any(s.header.stamp.sec == 5 for s in states))
-    assert not node._timed_out
+    assert not node.timed_out
     fresh = next(s for s in states if s.header.stamp.sec == 5)
     assert fresh.vector.x == pytest.approx(11.0) and fresh.vector.y == 0.0   # re-initialised
     assert spin_until(lambda: got[-1].linear.x == 0.5)
@@ -192,7 +192,7 @@ def test_circle_as_the_safe_behaviour(graph):
                               [Parameter('range_timeout', value=0.2),
                                Parameter('timeout_action', value='circle')], Twist)
     pub.publish(_range(1.0, 12.0))
-    assert spin_until(lambda: node._timed_out, limit=100)
+    assert spin_until(lambda: node.timed_out, limit=100)
     assert spin_until(lambda: got and (got[-1].linear.x, got[-1].angular.z) == (0.5, 1.0))
 
 
@@ -215,7 +215,7 @@ def test_future_stamps_and_foreign_frames(graph):
         other.header.frame_id = 'sonar'
         pub.publish(other)
     assert spin_until(lambda: len(got) == 4)
-    assert node.frame_mismatches == 2 and node._controller.accepted == 3
+    assert node.frame_mismatches == 2 and node.controller.accepted == 3
 
 
 def test_topics_follow_the_namespace(graph):

@@ -18,6 +18,8 @@ from rclpy.qos import qos_profile_sensor_data
 from sensor_msgs.msg import Range
 import yaml
 
+pytestmark = pytest.mark.slow  # recorder processes
+
 EXE = executable('')
 RATE = 50.0
 

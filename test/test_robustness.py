@@ -111,10 +111,19 @@ def _maneuver(**kw):
      {'faults': FaultConfig(duplicate_probability=0.1, reorder_probability=0.1)}, 0.10),
     ('0.3 s silence bursts', {'faults': FaultConfig(burst_probability=0.005,
                                                     burst_duration=0.3)}, 0.15),
-    ('all of it', {'sensor': {'dropout_probability': 0.3, 'outlier_probability': 0.05,
-                              'outlier_size': 5.0},
-                   'faults': FaultConfig(latency=0.1, duplicate_probability=0.05,
-                                         reorder_probability=0.05)}, 0.15),
+    ('dropouts, outliers, latency, 5 % duplicates and reorders',
+     {'sensor': {'dropout_probability': 0.3, 'outlier_probability': 0.05, 'outlier_size': 5.0},
+      'faults': FaultConfig(latency=0.1, duplicate_probability=0.05,
+                            reorder_probability=0.05)}, 0.15),
+] + [
+    # every fault of the table at once, over three sensor seeds (worst seen: 0.32 m)
+    (f'every fault at once, seed {seed}',
+     {'sensor_seed': seed,
+      'sensor': {'dropout_probability': 0.3, 'outlier_probability': 0.05, 'outlier_size': 5.0,
+                 'invalid_probability': 0.05},
+      'faults': FaultConfig(latency=0.1, duplicate_probability=0.1, reorder_probability=0.1,
+                            burst_probability=0.005, burst_duration=0.3)}, 0.35)
+    for seed in range(3)
 ])
 def test_closed_loop_converges_under_faults(name, kw, band):
     r = _maneuver(**kw)

@@ -5,7 +5,6 @@ import math
 import numpy as np
 import pytest
 from rangeguide_ros.core.errors import UserError
-
 from rangeguide_ros.core.sensor import RangeSensor, RangeSensorConfig
 
 

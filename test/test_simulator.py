@@ -5,8 +5,8 @@ import math
 
 import numpy as np
 import pytest
+from rangeguide_ros.core.batch import simulate_batch
 from rangeguide_ros.core.errors import UserError
-
 from rangeguide_ros.core.estimation import make_estimator
 from rangeguide_ros.core.kinematics import UnicycleLimits, UnicycleState
 from rangeguide_ros.core.law import GuidanceLaw
@@ -114,3 +114,20 @@ def test_scenario_refuses_bad_values():
         scenario(control_rate_hz=-5.0)
     with pytest.raises(UserError, match='unknown estimator'):
         simulate(dataclasses.replace(scenario(), estimator='nope'))
+
+
+def test_batch_simulator_runs_the_same_loop_as_the_scalar_one():
+    # a steady target, an ideal 50 Hz sensor, the two-point difference: both simulators
+    # then integrate the same law along the same arcs and must agree to rounding
+    sc = scenario(target_model='stationary', target_limits=UnicycleLimits(0.0, 0.0, 0.0),
+                  target_start=UnicycleState(-9.0, 3.0, 0.0, 0.0), estimator='finite_difference',
+                  sensor=RangeSensorConfig(rate_hz=50.0), duration=60.0)
+    r = simulate(sc)
+    b = simulate_batch(gamma=0.3, delta=0.83, d0=2.0, vmax2=0.5, umax2=1.0, vmax1=0.0,
+                       umax1=0.0, amax1=0.0, pursuer0=np.array([[0.0, 0.0, 0.0]]),
+                       target0=np.array([[-9.0, 3.0, 0.0, 0.0]]), duration=60.0, rate=50.0,
+                       band=0.05, window=20.0)
+    late = r.t >= 40.0
+    assert b.final_error[0] == pytest.approx(np.abs(r.d[late] - 2.0).max(), abs=1e-9)
+    assert b.d_final[0] == pytest.approx(np.hypot(*(r.pursuer[-1, :2] - r.target[-1, :2])),
+                                         abs=1e-9)

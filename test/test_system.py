@@ -15,11 +15,22 @@ from geometry_msgs.msg import Twist
 from nav_msgs.msg import Odometry
 import numpy as np
 import pytest
+from rangeguide_ros.core.stamps import pair_by_stamp, to_seconds
 import rclpy
 from rclpy.executors import SingleThreadedExecutor
+from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import Range
 
+pytestmark = pytest.mark.slow  # three node processes over DDS, 150 s simulated twice
+
 EXE = executable('')
+
+
+# The observer keeps every message it counts: a run has 7501 of each topic, and its
+# history holds more than that, so a slow or descheduled observer process queues them in
+# DDS instead of losing any (the lockstep run itself never waits for the observer).
+HISTORY = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10_000,
+                     reliability=ReliabilityPolicy.RELIABLE)
 
 
 class Observer:
@@ -28,21 +39,19 @@ class Observer:
     def __init__(self, context):
         self.node = rclpy.create_node('observer', context=context)
         self.pursuer, self.target, self.ranges, self.cmds = {}, {}, [], []
-        key = lambda m: m.header.stamp.sec + m.header.stamp.nanosec * 1e-9  # noqa: E731
+        key = lambda m: to_seconds(m.header.stamp.sec, m.header.stamp.nanosec)  # noqa: E731
         self.node.create_subscription(Odometry, 'pursuer/odom', lambda m: self.pursuer.__setitem__(
-            key(m), (m.pose.pose.position.x, m.pose.pose.position.y)), 100)
+            key(m), (m.pose.pose.position.x, m.pose.pose.position.y)), HISTORY)
         self.node.create_subscription(Odometry, 'target/odom', lambda m: self.target.__setitem__(
-            key(m), (m.pose.pose.position.x, m.pose.pose.position.y)), 100)
+            key(m), (m.pose.pose.position.x, m.pose.pose.position.y)), HISTORY)
         self.node.create_subscription(Range, 'range', lambda m: self.ranges.append(
-            (key(m), m.range)), 100)
+            (key(m), m.range)), HISTORY)
         self.node.create_subscription(Twist, 'cmd_vel', lambda m: self.cmds.append(
-            (m.linear.x, m.angular.z)), 100)
+            (m.linear.x, m.angular.z)), HISTORY)
 
     def distance(self):
-        t = np.array(sorted(set(self.pursuer) & set(self.target)))
-        p = np.array([self.pursuer[k] for k in t])
-        q = np.array([self.target[k] for k in t])
-        return t, np.hypot(*(p - q).T)
+        t, p, q = pair_by_stamp(self.pursuer, self.target)
+        return np.array(t), np.hypot(*(p - q).T)
 
 
 def run_trio(params: Path, offset: int):

@@ -4,7 +4,6 @@ import math
 
 import pytest
 from rangeguide_ros.core.errors import UserError
-
 from rangeguide_ros.core.kinematics import step, UnicycleLimits, UnicycleState
 from rangeguide_ros.core.targets import make_target_model, TARGET_MODELS
 

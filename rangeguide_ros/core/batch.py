@@ -80,6 +80,8 @@ def simulate_batch(*, gamma: np.ndarray, delta: np.ndarray, d0: np.ndarray, vmax
             v_cmd[redraw] = rng.uniform(0.0, vmax1, m)
             u_cmd[redraw] = rng.uniform(-umax1, umax1, m)
             switch[redraw] = t + rng.uniform(hold[0], hold[1], m)
+        if k == steps:
+            break                       # the state at t = duration is the last one
         px, py, pth, pv = step_arrays(px, py, pth, pv, pv, u, dt, p_limits)
         tx, ty, tth, tv = step_arrays(tx, ty, tth, tv, v_cmd, u_cmd, dt, t_limits)
     converged = final_err <= band

@@ -75,6 +75,22 @@ class PursuerNode(Node):
             f'gamma={law.gamma} 1/s, delta={law.delta} m (v*={law.v_star:.3f} m/s), '
             f'estimator={self._params["estimator"]}')
 
+    # -- public state ----------------------------------------------------------------
+    @property
+    def controller(self) -> GuidanceController:
+        """Return the decision logic (estimator, law, gate) and its counters."""
+        return self._controller
+
+    @property
+    def theory(self) -> Report | None:
+        """Return the paper's conditions for the current parameters (and d(0) once known)."""
+        return self._theory
+
+    @property
+    def timed_out(self) -> bool:
+        """Tell whether the safe behaviour is on (no accepted range for range_timeout)."""
+        return self._timed_out
+
     # -- the paper's conditions ---------------------------------------------------------
     def _run_checker(self) -> None:
         """Check Theorem 3.1 / Corollary 3.1; warn once per distinct set of failures."""

@@ -5,6 +5,11 @@ The project's minimal stand-in for ``ros2 bag play``: messages go out as
 recorded (raw CDR) with each topic's recorded QoS reliability and durability,
 paced by their log times divided by ``--rate``; ``--clock`` publishes
 ``/clock`` from the log times (a recorded ``/clock`` topic is replayed as is).
+
+``--await-reply TOPIC`` makes the replay lossless whatever the machine's load:
+after each message it waits (up to ``--reply-timeout`` seconds) for one message
+on TOPIC (the pursuer answers every range with one command), so at most one
+message is in flight and no queue can overflow. Timing then follows the replies.
 """
 
 from __future__ import annotations
@@ -38,9 +43,32 @@ def _qos(profiles: list[dict]) -> QoSProfile:
                       else DurabilityPolicy.VOLATILE)
 
 
+def _reply_counter(node: Node, topic: str, timeout: float) -> list[int]:
+    """Subscribe to ``topic`` (its type from the graph); return a one-element reply count."""
+    name = node.resolve_topic_name(topic)
+    deadline = time.monotonic() + timeout
+    types: list[str] = []
+    while not types and time.monotonic() < deadline:
+        types = dict(node.get_topic_names_and_types()).get(name, [])
+        if not types:
+            rclpy.spin_once(node, timeout_sec=0.05)
+    if not types:
+        raise BagError(f'no publisher of {name} appeared within {timeout:g} s '
+                       '(--await-reply needs the node under test running)')
+    count = [0]
+
+    def on_reply(_: bytes) -> None:
+        count[0] += 1
+    node.create_subscription(message_class(types[0]), name, on_reply,
+                             QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE),
+                             raw=True)
+    return count
+
+
 def replay_bag(node: Node, bag: Path, *, rate: float = 1.0, topics: Sequence[str] | None = None,
                clock: bool = False, wait_for_subscribers: int = 0,
-               qos_by_topic: dict[str, list[dict]] | None = None) -> int:
+               qos_by_topic: dict[str, list[dict]] | None = None,
+               await_reply: str | None = None, reply_timeout: float = 5.0) -> int:
     """
     Publish the bag's messages from ``node``; return how many were published.
 
@@ -49,6 +77,8 @@ def replay_bag(node: Node, bag: Path, *, rate: float = 1.0, topics: Sequence[str
     :param clock: also publish ``/clock`` from the log times.
     :param wait_for_subscribers: before starting, wait (up to 10 s) for this many
         subscribers on every replayed topic.
+    :param await_reply: after each message wait for one message on this topic.
+    :param reply_timeout: longest wait for a reply [s]; a missing one is logged.
     """
     available = read_topics(bag)
     chosen = list(available) if topics is None else [t for t in topics if t in available]
@@ -64,9 +94,12 @@ def replay_bag(node: Node, bag: Path, *, rate: float = 1.0, topics: Sequence[str
     while wait_for_subscribers and time.monotonic() < deadline and any(
             p.get_subscription_count() < wait_for_subscribers for p in pubs.values()):
         time.sleep(0.05)
+    replies = _reply_counter(node, await_reply, 10.0) if await_reply else None
+    if replies is not None:
+        time.sleep(0.5)      # let the reply subscription match before the first message
     start_wall: float | None = None
     first: int | None = None
-    count = 0
+    count = missing = 0
     for topic, _, log_time, data in read_bag(bag, chosen):
         if first is None:
             first, start_wall = log_time, time.monotonic()
@@ -78,6 +111,14 @@ def replay_bag(node: Node, bag: Path, *, rate: float = 1.0, topics: Sequence[str
             clock_pub.publish(ClockMsg(clock=seconds_to_stamp(log_time * 1e-9)))
         pubs[topic].publish(data)
         count += 1
+        if replies is not None:
+            deadline = time.monotonic() + reply_timeout
+            while replies[0] < count - missing and time.monotonic() < deadline:
+                rclpy.spin_once(node, timeout_sec=0.01)
+            if replies[0] < count - missing:
+                missing += 1
+                node.get_logger().warning(f'no reply on {await_reply} to message {count} '
+                                          f'within {reply_timeout:g} s')
     return count
 
 
@@ -90,15 +131,21 @@ def main(args: list[str] | None = None) -> int:
     parser.add_argument('--topics', nargs='+', help='replay only these topics')
     parser.add_argument('--clock', action='store_true', help='publish /clock from log times')
     parser.add_argument('--wait-for-subscribers', type=int, default=0, metavar='N')
+    parser.add_argument('--await-reply', metavar='TOPIC',
+                        help='after each message, wait for one message on TOPIC (lossless)')
+    parser.add_argument('--reply-timeout', type=float, default=5.0, metavar='S')
     options = parser.parse_args(remove_ros_args(argv)[1:])
     if not options.rate >= 0:
         parser.error('--rate must be >= 0')
+    if not options.reply_timeout > 0:
+        parser.error('--reply-timeout must be > 0')
     rclpy.init(args=argv)
     node = rclpy.create_node('replay')
     try:
         n = replay_bag(node, options.bag, rate=options.rate, topics=options.topics,
                        clock=options.clock, wait_for_subscribers=options.wait_for_subscribers,
-                       qos_by_topic=read_qos(options.bag))
+                       qos_by_topic=read_qos(options.bag), await_reply=options.await_reply,
+                       reply_timeout=options.reply_timeout)
         node.get_logger().info(f'published {n} messages from {options.bag}')
         time.sleep(0.5)  # let reliable writers deliver the tail before the node goes
         return 0

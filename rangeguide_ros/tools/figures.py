@@ -7,24 +7,40 @@ Headless (matplotlib's Agg backend); nothing here needs a display or ROS.
 from __future__ import annotations
 
 from pathlib import Path
+from typing import Any
 
 import matplotlib
 
 matplotlib.use('Agg')
-import matplotlib.pyplot as plt  # noqa: E402  (backend must be chosen first)
+from matplotlib.figure import Figure  # noqa: E402  (backend must be chosen first)
+import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-__all__ = ['plot_run']
+__all__ = ['plot_run', 'run_figure']
 
 
-def plot_run(path: str | Path, *, title: str, t: np.ndarray, pursuer_xy: np.ndarray,
-             target_xy: np.ndarray, d: np.ndarray, d0: float, band: float,
-             u: np.ndarray | None = None, d_hat: np.ndarray | None = None,
-             t_estimate: np.ndarray | None = None) -> Path:
+def plot_run(path: str | Path, **series: Any) -> Path:
     """
-    Write one PNG with the trajectories, the range, and (if given) u and the estimate.
+    Write the figure of :func:`run_figure` (same keyword arguments) as one PNG.
 
     :param path: output file (.png); parent directories are created.
+    :return: the path written.
+    """
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig = run_figure(**series)
+    fig.savefig(path, dpi=90)
+    plt.close(fig)
+    return path
+
+
+def run_figure(*, title: str, t: np.ndarray, pursuer_xy: np.ndarray, target_xy: np.ndarray,
+               d: np.ndarray, d0: float, band: float, u: np.ndarray | None = None,
+               d_hat: np.ndarray | None = None,
+               t_estimate: np.ndarray | None = None) -> Figure:
+    """
+    Return a figure with the trajectories, the range, and (if given) u and the estimate.
+
     :param title: figure title.
     :param t: times [s] of ``d``, ``pursuer_xy``, ``target_xy``.
     :param pursuer_xy: (N, 2) pursuer positions [m].
@@ -35,10 +51,8 @@ def plot_run(path: str | Path, *, title: str, t: np.ndarray, pursuer_xy: np.ndar
     :param u: turn-rate commands [rad/s] at ``t_estimate`` (or ``t``).
     :param d_hat: estimated range [m] at ``t_estimate`` (or ``t``).
     :param t_estimate: times of ``u`` and ``d_hat``, if they differ from ``t``.
-    :return: the path written.
+    :return: the figure (close it with ``matplotlib.pyplot.close``).
     """
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
     t_est = t if t_estimate is None else t_estimate
     panels = 2 + (u is not None) + (d_hat is not None)
     fig, axes = plt.subplots(1, panels, figsize=(5.0 * panels, 4.6))
@@ -72,6 +86,4 @@ def plot_run(path: str | Path, *, title: str, t: np.ndarray, pursuer_xy: np.ndar
         ax.legend(loc='best', fontsize=8)
     fig.suptitle(title)
     fig.tight_layout()
-    fig.savefig(path, dpi=90)
-    plt.close(fig)
-    return path
+    return fig

@@ -72,6 +72,11 @@ class RangeOnlyEKF(RangeRateEstimator):
         self._logw = np.zeros(self.n)
         self._est = RangeEstimate(math.nan, 0.0)
 
+    @property
+    def ego(self) -> UnicycleState:
+        """Return the pursuer's own pose, dead-reckoned from its commands to the last sample."""
+        return self._ego
+
     def set_noise_std(self, std: float) -> None:
         """Assume range noise of standard deviation ``std`` [m] from the next sample on."""
         self.r = positive('measurement_std', std) ** 2

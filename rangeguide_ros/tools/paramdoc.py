@@ -1,0 +1,63 @@
+"""
+Write ``docs/parameters.md`` from :mod:`rangeguide_ros.param_spec` (``make docs``).
+
+The page is generated, never edited by hand: ``test/test_docs.py`` fails when
+it differs from what :func:`render` gives for the current parameter tables.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+import sys
+from typing import Iterable, Sequence
+
+from ..param_spec import (ParamSpec, PLANT_PARAMS, PURSUER_PARAMS, RECORDER_PARAMS,
+                          TARGET_SIM_PARAMS)
+
+__all__ = ['main', 'render']
+
+NODES = (('pursuer', PURSUER_PARAMS), ('target_sim', TARGET_SIM_PARAMS),
+         ('plant', PLANT_PARAMS), ('recorder', RECORDER_PARAMS))
+
+
+def _range(spec: ParamSpec) -> str:
+    if spec.choices:
+        return ', '.join(f'`{c}`' for c in spec.choices)
+    if spec.low is None and spec.high is None:
+        return ''
+    return f'[{spec.low:g}, {spec.high:g}]'
+
+
+def _table(specs: Iterable[ParamSpec]) -> list[str]:
+    rows = ['| name | default | unit | range / choices | meaning |', '|---|---|---|---|---|']
+    for s in specs:
+        default = s.default if not isinstance(s.default, list) else ', '.join(s.default)
+        rows.append(f'| `{s.name}` | `{default}` | {s.unit} | {_range(s)} | '
+                    f'{s.description} |')
+    return rows
+
+
+def render() -> str:
+    """Return the Markdown page of every node's parameters."""
+    lines = ['# Parameters', '',
+             'Generated from `rangeguide_ros/param_spec.py` by `make docs`; do not edit.',
+             'Dotted names are nested keys in a params file (`kalman.process_noise` is',
+             '`kalman: {process_noise: ...}`). Ranges are declared in the ROS parameter',
+             'descriptors, so rclpy refuses a value outside them; the offline tools refuse',
+             'the same values with one line.', '']
+    for name, specs in NODES:
+        lines += [f'## {name}', '', *_table(specs), '']
+    return '\n'.join(lines)
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Write the page to the path given (default ``docs/parameters.md``)."""
+    args = list(sys.argv[1:] if argv is None else argv)
+    path = Path(args[0] if args else 'docs/parameters.md')
+    path.write_text(render(), encoding='utf-8')
+    print(f'written: {path}')
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())

@@ -1,0 +1,52 @@
+"""The documentation is current: the generated parameter page, README links and layout."""
+
+import re
+
+from conftest import ROOT
+from rangeguide_ros.tools.paramdoc import render
+
+README = (ROOT / 'README.md').read_text()
+
+
+def test_parameter_page_is_generated_from_the_current_specs():
+    assert (ROOT / 'docs' / 'parameters.md').read_text() == render(), \
+        'docs/parameters.md is stale: run `make docs`'
+
+
+def test_readme_is_a_front_door():
+    assert len(README.encode()) < 8000
+    for command in ('make demo', 'make test'):
+        assert command in README
+
+
+def test_every_link_of_the_readme_and_docs_leads_somewhere():
+    pages = [ROOT / 'README.md', *sorted((ROOT / 'docs').glob('*.md'))]
+    for page in pages:
+        for target in re.findall(r'\]\(([^)#]+)\)', page.read_text()):
+            if not target.startswith('http'):
+                assert (page.parent / target).exists(), (page.name, target)
+
+
+def _layout_rows():
+    table = README.split('## Layout', 1)[1].split('\n## ', 1)[0]
+    return re.findall(r'^\| `([^`]+)` \| (.*) \|$', table, re.M)
+
+
+def test_layout_table_matches_the_tree():
+    rows = _layout_rows()
+    listed = {path.rstrip('/') for path, _ in rows}
+    for path in listed:
+        assert (ROOT / path).exists(), f'README layout names {path}, which does not exist'
+    package = ROOT / 'rangeguide_ros'
+    wanted = {str(p.relative_to(ROOT)) for p in package.rglob('*')
+              if '__pycache__' not in p.parts and p.name != '__init__.py'
+              and (p.is_dir() or p.parent == package)}
+    wanted |= {d for d in ('config', 'bags', 'bench', 'docs', 'test') if (ROOT / d).is_dir()}
+    assert wanted <= listed, f'missing from the README layout: {sorted(wanted - listed)}'
+    # the modules named in a package's row are that package's modules, all of them
+    for path, what in rows:
+        if path.endswith('/') and (ROOT / path / '__init__.py').exists():
+            named = set(re.findall(r'`(\w+)`', what))
+            modules = {p.stem for p in (ROOT / path).glob('*.py') if p.stem != '__init__'}
+            if named & modules:
+                assert named >= modules, (path, sorted(modules - named))
