@@ -91,8 +91,10 @@ PURSUER_PARAMS: tuple[ParamSpec, ...] = (
     _P('frame_id', 'base_link', 'frame of the published command and estimate'),
     _P('expected_frame_id', '', 'frame_id the range must carry; others are used but warned '
        'about once (empty: any)'),
-    _P('range_timeout', 0.5, 'no accepted range for this long (node clock): safe behaviour',
-       's', 0.01, 60.0),
+    _P('range_timeout', 0.5, 'no accepted range for this long (steady clock; in simulated '
+       'time also the simulated clock): safe behaviour', 's', 0.01, 60.0),
+    _P('range_publishers', 1, 'publishers expected on range; more: safe behaviour (spoofing)',
+       '', 1, 100),
     _P('timeout_action', 'stop', 'safe behaviour on timeout: stop, or circle (speed, +umax)',
        choices=('stop', 'circle')),
     _P('max_future', 1.0, 'stamps further ahead of the node clock are refused', 's',

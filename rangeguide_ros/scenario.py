@@ -11,14 +11,15 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Any, Mapping
 
-import yaml
-
 from .core.errors import UserError
 from .core.kinematics import UnicycleLimits, UnicycleState
 from .core.sensor import FaultConfig, RangeSensorConfig
 from .core.simulator import Scenario
 from .core.targets import make_target_model, TargetModel
-from .param_spec import flatten, PLANT_PARAMS, PURSUER_PARAMS, resolve, TARGET_SIM_PARAMS
+from .param_spec import (PLANT_PARAMS, PURSUER_PARAMS, RECORDER_PARAMS, resolve,
+                         TARGET_SIM_PARAMS)
+from .params_file import (check_ros_parameter, closest, is_ros_parameter, ParamsFileError,
+                          read_sections, section_node)
 from .pursuer_config import PursuerConfig
 
 __all__ = [
@@ -28,11 +29,9 @@ __all__ = [
     'target_start_from_params',
 ]
 
-NODE_SPECS = {'pursuer': PURSUER_PARAMS, 'target_sim': TARGET_SIM_PARAMS, 'plant': PLANT_PARAMS}
-
-
-class ParamsFileError(UserError):
-    """A params file that cannot be used; the message is one line for the user."""
+# every node of the package that takes parameters (monitor and replay take none)
+NODE_SPECS = {'pursuer': PURSUER_PARAMS, 'target_sim': TARGET_SIM_PARAMS, 'plant': PLANT_PARAMS,
+              'recorder': RECORDER_PARAMS, 'monitor': (), 'replay': ()}
 
 
 def target_limits_from_params(p: Mapping[str, Any]) -> UnicycleLimits:
@@ -86,34 +85,44 @@ def load_params_file(path: str | Path, overrides: Mapping[str, Mapping[str, Any]
     Sections are matched by node name (``pursuer``, ``/pursuer``, ``/**/pursuer``);
     a ``/**`` section applies to every node. Missing sections take the defaults.
     ``overrides`` (``{node: {name: value}}``) replace values of the file, as
-    ``-p name:=value`` after ``--params-file`` would.
+    ``-p name:=value`` after ``--params-file`` would. rclpy's own parameters
+    (``use_sim_time``, ``qos_overrides.*``) are checked and left out.
 
-    :raises ParamsFileError: one line naming the file and the problem.
+    :raises ParamsFileError: one line naming the file and the problem: unreadable,
+        malformed or hostile YAML, a section for a node this package does not
+        have, an unknown parameter name or a value its table refuses.
     """
     path = Path(path)
-    try:
-        tree = yaml.safe_load(path.read_text(encoding='utf-8'))
-    except OSError as err:
-        raise ParamsFileError(f'{path}: cannot read: {err.strerror or err}') from err
-    except yaml.YAMLError as err:
-        mark = getattr(err, 'problem_mark', None)
-        where = f' at line {mark.line + 1}' if mark is not None else ''
-        raise ParamsFileError(f'{path}: not valid YAML{where}') from err
-    if not isinstance(tree, Mapping):
-        raise ParamsFileError(f'{path}: expected a mapping of node names to ros__parameters')
     sections: dict[str, dict[str, Any]] = {}
-    for key, body in tree.items():
-        node = str(key).rsplit('/', 1)[-1]
-        if not isinstance(body, Mapping) or not isinstance(body.get('ros__parameters'), Mapping):
-            raise ParamsFileError(f'{path}: section {key!r} has no ros__parameters mapping')
-        sections.setdefault(node, {}).update(flatten(body['ros__parameters']))
+    for key, params in read_sections(path).items():
+        node = section_node(key)
+        if node != '**' and node not in NODE_SPECS:
+            raise ParamsFileError(f'{path}: unknown section {key!r}: the nodes of this package '
+                                  f'are {", ".join(NODE_SPECS)}{closest(node, NODE_SPECS)}')
+        for name, value in params.items():
+            if is_ros_parameter(name):
+                try:
+                    check_ros_parameter(name, value)
+                except ParamsFileError as err:
+                    raise ParamsFileError(f'{path}: {key}: {err}') from None
+        sections.setdefault(node, {}).update(
+            {k: v for k, v in params.items() if not is_ros_parameter(k)})
     common = sections.pop('**', {})
+    known = {spec.name for specs in NODE_SPECS.values() for spec in specs}
+    stray = sorted(set(common) - known)
+    if stray:
+        raise ParamsFileError(f'{path}: /**: unknown parameter(s) {", ".join(stray)}'
+                              f'{closest(stray[0], known)}')
     result: dict[str, dict[str, Any]] = {}
     for node, specs in NODE_SPECS.items():
         names = {spec.name for spec in specs}
         merged = {k: v for k, v in common.items() if k in names}
         merged.update(sections.get(node, {}))
         merged.update((overrides or {}).get(node, {}))
+        unknown = sorted(set(merged) - names)
+        if unknown:
+            raise ParamsFileError(f'{path}: {node}: unknown parameter(s) {", ".join(unknown)}'
+                                  f'{closest(unknown[0], names)}')
         try:
             result[node] = resolve(specs, merged)
         except UserError as err:

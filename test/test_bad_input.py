@@ -1,10 +1,11 @@
 """Bad files and arguments: one clear line and exit code 2, never a traceback; a fuzz loop."""
 
 import random
+import signal
 import subprocess
 import time
 
-from conftest import executable, node_env, ROOT
+from conftest import executable, isolate_dds, node_env, ROOT
 import pytest
 from rangeguide_ros.bag.repair import repair_bag
 from rangeguide_ros.bag.series import load_run
@@ -12,7 +13,7 @@ from rangeguide_ros.bag.storage import BagError, deserialize, read_bag
 
 pytestmark = pytest.mark.slow  # runs the installed executables
 
-DOMAIN = '96'
+DOMAIN = isolate_dds(39)
 
 
 def _run(*args, timeout=60):
@@ -59,6 +60,87 @@ def test_nodes_refuse_bad_start_up_parameters_in_one_line(exe, args):
     out = _run(exe, '--ros-args', *args, timeout=30)
     assert out.returncode == 2, out.stderr
     assert 'Traceback' not in out.stderr and out.stderr.strip().count('\n') == 0, out.stderr
+
+
+# A params file with a typo and integers where floats are declared, for every node.
+MISTAKES = """
+/**/pursuer:
+  ros__parameters:
+    gama: 0.4
+    d0: 3
+/**/target_sim:
+  ros__parameters:
+    max_sped: 0.1
+    initial_x: -12
+/**/plant:
+  ros__parameters:
+    duraton: 10.0
+    duration: 300
+/**/recorder:
+  ros__parameters:
+    flush_perod: 1.0
+    flush_period: 2
+"""
+TYPOS = {'pursuer': ('gama', 'gamma'), 'target_sim': ('max_sped', 'max_speed'),
+         'plant': ('duraton', 'duration'), 'recorder': ('flush_perod', 'flush_period')}
+
+
+def _start_and_stop(exe, args, seconds=4.0):
+    proc = subprocess.Popen([str(executable(exe)), *args], env=node_env(DOMAIN),
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    time.sleep(seconds)
+    alive = proc.poll() is None
+    proc.send_signal(signal.SIGINT)
+    _, err = proc.communicate(timeout=20)
+    return alive, err
+
+
+@pytest.mark.parametrize('exe', sorted(TYPOS))
+def test_nodes_name_the_closest_parameter_and_take_integers_for_floats(tmp_path, exe):
+    path = tmp_path / 'mistakes.yaml'
+    path.write_text(MISTAKES)
+    alive, err = _start_and_stop(exe, ['--ros-args', '--params-file', str(path),
+                                       '-p', f'path:={tmp_path / "bag"}'] if exe == 'recorder'
+                                 else ['--ros-args', '--params-file', str(path)])
+    assert alive, err[-2000:]                     # the integers were taken as floats
+    typo, known = TYPOS[exe]
+    lines = [line for line in err.splitlines() if typo in line]
+    assert len(lines) == 1 and f"did you mean '{known}'" in lines[0], err[-2000:]
+    assert 'Traceback' not in err
+
+
+def test_arguments_without_ros_args_are_reported():
+    alive, err = _start_and_stop('pursuer', ['gama:=0.4'], seconds=3.0)
+    assert alive
+    lines = [line for line in err.splitlines() if 'ignoring argument' in line]
+    assert len(lines) == 1 and 'gama:=0.4' in lines[0] and '--ros-args' in lines[0]
+
+
+@pytest.mark.parametrize('exe', ['pursuer', 'target_sim', 'plant', 'recorder', 'trio'])
+@pytest.mark.parametrize('case', ['missing', 'malformed', 'alias bomb'])
+def test_every_node_refuses_an_unusable_params_file_in_one_line(tmp_path, exe, case):
+    path = tmp_path / 'p.yaml'
+    if case == 'malformed':
+        path.write_text('pursuer: {ros__parameters: [1, 2\n')
+    elif case == 'alias bomb':
+        lines = ['a0: &a0 [x, x, x, x, x, x, x, x, x, x]']
+        lines += [f'a{i}: &a{i} [' + ', '.join([f'*a{i - 1}'] * 10) + ']' for i in range(1, 9)]
+        path.write_text('\n'.join(lines) + '\n')
+    started = time.monotonic()
+    out = _run(exe, '--ros-args', '--params-file', path, timeout=30)
+    assert out.returncode == 2, out.stderr[-2000:]
+    assert out.stderr.strip().count('\n') == 0 and 'params file' in out.stderr, out.stderr
+    assert len(out.stderr) < 300 and 'Traceback' not in out.stderr
+    assert time.monotonic() - started < 20       # no hang (a loose bound: start-up included)
+
+
+@pytest.mark.parametrize('tool', ['check', 'tune', 'simulate'])
+def test_tools_refuse_an_unknown_section(tmp_path, tool):
+    path = tmp_path / 'p.yaml'
+    path.write_text('/**/pursuit:\n  ros__parameters:\n    d0: 3.0\n')
+    out = _run(tool, path)
+    assert out.returncode == 2 and "unknown section '/**/pursuit'" in out.stderr
+    assert "did you mean 'pursuer'" in out.stderr and out.stderr.count('\n') == 1
 
 
 def test_recorder_refuses_an_existing_bag_in_one_line(tmp_path):

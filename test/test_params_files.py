@@ -10,7 +10,7 @@ from rangeguide_ros.scenario import load_params_file, ParamsFileError, scenario_
                                   'noisy_uwb'])
 def test_shipped_files_load(config_dir, name):
     params = load_params_file(config_dir / f'{name}.yaml')
-    assert set(params) == {'pursuer', 'target_sim', 'plant'}
+    assert set(params) == {'pursuer', 'target_sim', 'plant', 'recorder', 'monitor', 'replay'}
     sc = scenario_from_file(config_dir / f'{name}.yaml')
     assert sc.law.d0 == 2.0 and sc.law.speed == 0.5 and sc.law.max_turn_rate == 1.0
     assert sc.target_start.x == -12.0 and sc.pursuer_start.theta == 0.0
@@ -62,3 +62,28 @@ def test_resolve_and_flatten():
     assert values['gamma'] == 1.0 and isinstance(values['gamma'], float)
     with pytest.raises(UserError, match='must be bool|must be float'):
         resolve(PURSUER_PARAMS, {'gamma': True})
+
+
+def test_ros_parameters_in_a_params_file_are_checked_not_refused(tmp_path):
+    path = tmp_path / 'p.yaml'
+    path.write_text('/**/pursuer:\n  ros__parameters:\n    use_sim_time: true\n'
+                    '    qos_overrides:\n      /range:\n        subscription:\n'
+                    '          reliability: best_effort\n          depth: 20\n')
+    assert load_params_file(path)['pursuer']['d0'] == 2.0
+    path.write_text('/**/pursuer:\n  ros__parameters:\n    qos_overrides:\n      /range:\n'
+                    '        subscription:\n          reliability: sometimes\n')
+    with pytest.raises(ParamsFileError, match='reliability must be one of'):
+        load_params_file(path)
+
+
+@pytest.mark.parametrize('text,match', [
+    ('/**/pursuit:\n  ros__parameters:\n    d0: 3.0\n', "unknown section.*did you mean 'pursuer'"),
+    ('/**:\n  ros__parameters:\n    gama: 0.4\n', "unknown parameter.*did you mean 'gamma'"),
+    ('pursuer:\n  ros__parameters:\n    gama: 0.4\n', "unknown parameter.*did you mean 'gamma'"),
+    ('pursuer:\n  ros__parameters: {}\n  extra: 1\n', 'unexpected key'),
+])
+def test_params_file_mistakes_name_the_closest_name(tmp_path, text, match):
+    path = tmp_path / 'p.yaml'
+    path.write_text(text)
+    with pytest.raises(ParamsFileError, match=match):
+        load_params_file(path)

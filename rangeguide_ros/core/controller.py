@@ -146,19 +146,30 @@ class GuidanceController:
                                    last.speed, last.turn_rate)
         return self._last
 
-    def on_range(self, t: float, value: float, *, min_range: float = 0.0,
-                 max_range: float = math.inf, now: float | None = None) -> ControlOutput:
+    def on_range(self, t: float, value: float, *, min_range: float | None = None,
+                 max_range: float | None = None, now: float | None = None) -> ControlOutput:
         """
         Take a range reading ``value`` [m] stamped ``t`` [s] and decide.
 
         NaN, zero or negative, -Inf / below ``min_range``, +Inf / above
         ``max_range``, a stamp not after the last accepted one, and (with a gate)
-        an implausible jump are rejected: the command is held. ``now`` [s], the
-        arrival time, lets the decision predict across the reading's latency (only
-        for ages up to ``max_extrapolation``: beyond, the clocks are taken to disagree).
+        an implausible jump are rejected: the command is held. Limits given with
+        the reading (REP 117, ``sensor_msgs/Range``) must be finite with
+        0 <= min_range < max_range, else the reading is ``invalid_limits``.
+        ``now`` [s], the arrival time, lets the decision predict across the
+        reading's latency (only for ages up to ``max_extrapolation``: beyond, the
+        clocks are taken to disagree).
         """
         if math.isnan(value) or not math.isfinite(t):
             return self._reject('invalid')
+        if min_range is None:
+            min_range = 0.0
+        elif not (math.isfinite(min_range) and min_range >= 0.0):
+            return self._reject('invalid_limits')
+        if max_range is None:
+            max_range = math.inf
+        elif not (math.isfinite(max_range) and max_range > min_range):
+            return self._reject('invalid_limits')
         if value <= 0.0 and value != -math.inf:
             return self._reject('non_positive')
         if value < min_range or value == -math.inf:

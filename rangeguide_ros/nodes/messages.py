@@ -11,7 +11,7 @@ from rclpy.qos import qos_profile_sensor_data, QoSProfile, ReliabilityPolicy
 from ..core.kinematics import UnicycleState
 from ..core.stamps import from_seconds, to_seconds
 
-__all__ = ['odometry', 'qos_by_name', 'state_from_odometry', 'stamp_to_seconds',
+__all__ = ['odometry', 'qos_by_name', 'qos_summary', 'state_from_odometry', 'stamp_to_seconds',
            'seconds_to_stamp']
 
 
@@ -60,3 +60,9 @@ def qos_by_name(name: str) -> QoSProfile:
     if name == 'sensor_data':
         return qos_profile_sensor_data
     return QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
+
+
+def qos_summary(q: QoSProfile) -> str:
+    """Return a QoS profile in one line: reliability, durability, history and depth."""
+    return (f'{q.reliability.name.lower()}, {q.durability.name.lower()}, '
+            f'{q.history.name.lower()} {q.depth}')

@@ -4,12 +4,20 @@
 Subscribes ``range`` (``sensor_msgs/Range``) and nothing else that reveals a
 position. For every range message it publishes one command on ``cmd_vel``
 (``Twist``, or ``TwistStamped`` with ``cmd_vel_stamped``): an accepted reading
-updates the estimate and the law; a rejected one (NaN, +-Inf, out of range,
-stale stamp) holds the last command. With ``control_rate`` > 0 it instead
-commands at that rate from the estimator's prediction. It also publishes what
-it believed: ``guidance/state`` (``Vector3Stamped``: x = d_hat [m],
-y = d'_hat [m/s], z = sigma [m/s]), ``guidance/command`` (``TwistStamped``),
-and ``/diagnostics``. On exit it publishes a zero command.
+updates the estimate and the law; a rejected one (NaN, +-Inf, out of range or
+with invalid limits, stale or future stamp, outlier) holds the last command.
+With ``control_rate`` > 0 it instead commands at that rate from the
+estimator's prediction. It also publishes what it believed: ``guidance/state``
+(``Vector3Stamped``: x = d_hat [m], y = d'_hat [m/s], z = sigma [m/s]),
+``guidance/command`` (``TwistStamped``), and ``/diagnostics``.
+
+Safety (:mod:`rangeguide_ros.core.safety`): a watchdog on the **steady** clock
+publishes ``timeout_action`` whenever the estimate may not drive the robot —
+no reading accepted for ``range_timeout`` (silence, every reading refused, no
+``/clock``), more publishers on ``range`` than ``range_publishers``, or a
+stream inconsistent with one target — and ``/diagnostics`` (also on the steady
+clock) reports ERROR with the reason. ROS clock jumps restart the estimator and
+re-anchor the stamp rules. On exit it publishes a zero command.
 """
 
 from __future__ import annotations
@@ -19,19 +27,28 @@ from typing import Any
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import Twist, TwistStamped, Vector3Stamped
+from rclpy.clock import Clock, ClockType, JumpThreshold, TimeJump
+from rclpy.duration import Duration
+from rclpy.event_handler import QoSRequestedIncompatibleQoSInfo, SubscriptionEventCallbacks
 from rclpy.node import Node
+from rclpy.qos_overriding_options import QoSOverridingOptions
 from sensor_msgs.msg import Range
 
-from .messages import qos_by_name, stamp_to_seconds
+from .messages import qos_by_name, qos_summary, stamp_to_seconds
 from .ros_params import declare_specs, watch_parameters
 from .runtime import run_nodes
 from ..core.controller import ControlOutput, GuidanceController
 from ..core.errors import ConfigError
+from ..core.safety import SafetyConfig, SafetyMonitor
 from ..core.theory import check, Report
 from ..param_spec import PURSUER_PARAMS
 from ..pursuer_config import PursuerConfig
 
 __all__ = ['PursuerNode', 'main']
+
+WATCHDOG_PERIOD = 0.05   # [s] of steady time between safety checks
+SAFE_REPEAT = 2          # the safe command goes out every SAFE_REPEAT checks (10 Hz)
+SUSPECT = ('stale_stamp', 'outlier')   # refusals that a second source or a spoofer causes
 
 
 class PursuerNode(Node):
@@ -51,19 +68,31 @@ class PursuerNode(Node):
         self.timeouts = 0
         self.frame_mismatches = 0
         self.future_stamps = 0
+        self.incompatible_qos = 0
         self._timed_out = False
-        self._last_accepted = self.get_clock().now()
+        self._unsafe = ''
+        self._stale = False
+        self._ticks = 0
+        self._steady = Clock(clock_type=ClockType.STEADY_TIME)
+        self._safety = SafetyMonitor(self._safety_config(self._params), self._steady_now())
         stamped = self._params['cmd_vel_stamped']
         self._cmd_pub = self.create_publisher(TwistStamped if stamped else Twist, 'cmd_vel', 10)
         self._state_pub = self.create_publisher(Vector3Stamped, 'guidance/state', 10)
         self._command_pub = self.create_publisher(TwistStamped, 'guidance/command', 10)
         self._diag_pub = self.create_publisher(DiagnosticArray, '/diagnostics', 10)
-        self.create_subscription(Range, 'range', self._on_range,
-                                 qos_by_name(self._params['range_qos']))
+        self._range_sub = self.create_subscription(
+            Range, 'range', self._on_range, qos_by_name(self._params['range_qos']),
+            qos_overriding_options=QoSOverridingOptions.with_default_policies(),
+            event_callbacks=SubscriptionEventCallbacks(
+                incompatible_qos=self._on_incompatible_qos))
         self._control_timer = None
         self._set_control_rate(self._params['control_rate'])
-        self.create_timer(1.0, self._publish_diagnostics)
-        self.create_timer(0.1, self._watchdog)
+        self.create_timer(1.0, self._publish_diagnostics, clock=self._steady)
+        self.create_timer(WATCHDOG_PERIOD, self._watchdog, clock=self._steady)
+        self._jump_handle = self.get_clock().create_jump_callback(
+            JumpThreshold(min_forward=Duration(seconds=self._params['range_timeout']),
+                          min_backward=Duration(nanoseconds=-1), on_clock_change=True),
+            post_callback=self._on_clock_jump)
         self._d_init: float | None = None
         self._theory: Report | None = None
         self._warned: tuple = ()
@@ -88,8 +117,18 @@ class PursuerNode(Node):
 
     @property
     def timed_out(self) -> bool:
-        """Tell whether the safe behaviour is on (no accepted range for range_timeout)."""
+        """Tell whether the safe behaviour is on (the estimate may not drive the robot)."""
         return self._timed_out
+
+    @property
+    def safety(self) -> SafetyMonitor:
+        """Return the safety rules' state (clock jumps, publishers seen)."""
+        return self._safety
+
+    @property
+    def unsafe_reason(self) -> str:
+        """Return why the safe behaviour is on ('' while tracking)."""
+        return self._unsafe
 
     # -- the paper's conditions ---------------------------------------------------------
     def _run_checker(self) -> None:
@@ -106,14 +145,18 @@ class PursuerNode(Node):
         self._warned = failed
 
     # -- parameters -------------------------------------------------------------------
+    @staticmethod
+    def _safety_config(p: dict[str, Any]) -> SafetyConfig:
+        return SafetyConfig(timeout=p['range_timeout'], max_publishers=p['range_publishers'])
+
     def _validate(self, proposed: dict[str, Any]) -> None:
         """Build the configuration the proposal means (once); refuse it if it has none."""
-        if proposed['cmd_vel_stamped'] != self._params['cmd_vel_stamped']:
-            raise ConfigError('cmd_vel_stamped can only be set at start-up')
-        if proposed['range_qos'] != self._params['range_qos']:
-            raise ConfigError('range_qos can only be set at start-up')
+        for name in ('cmd_vel_stamped', 'range_qos'):
+            if proposed[name] != self._params[name]:
+                raise ConfigError(f'{name} can only be set at start-up')
         noise = self._variance_std if proposed['range_noise_from_variance'] else None
         self._pending = PursuerConfig.from_params(proposed, noise_std=noise)
+        self._safety_config(proposed)
 
     def _apply(self, values: dict[str, Any]) -> None:
         old, new = self._params, self._pending
@@ -121,6 +164,7 @@ class PursuerNode(Node):
             return
         self._params, self.config, self._pending = values, new, None
         self._use_config(new, restart=values['estimator'] != old['estimator'])
+        self._safety.config = self._safety_config(values)
         if values['control_rate'] != old['control_rate']:
             self._set_control_rate(values['control_rate'])
         self._run_checker()
@@ -157,11 +201,43 @@ class PursuerNode(Node):
         if rate > 0.0:
             self._control_timer = self.create_timer(1.0 / rate, self._on_control_tick)
 
+    # -- clocks -------------------------------------------------------------------------
+    def _steady_now(self) -> float:
+        return self._steady.now().nanoseconds * 1e-9
+
+    def _sim_time(self) -> bool:
+        return bool(self.get_parameter('use_sim_time').value)
+
+    def _on_clock_jump(self, jump: TimeJump) -> None:
+        """Forget the estimate and re-anchor the rules: the ROS clock jumped or changed source."""
+        now = self.get_clock().now().nanoseconds * 1e-9
+        self._controller.restart()
+        self._safety.jump(ros_now=now, steady_now=self._steady_now())
+        self.get_logger().warning(
+            f'ROS clock jumped by {jump.delta.nanoseconds * 1e-9:+.3f} s '
+            f'({jump.clock_change.name}): estimator restarted, stamps re-anchored '
+            f'({self._safety.clock_jumps} jumps so far)')
+
+    def _on_incompatible_qos(self, event: QoSRequestedIncompatibleQoSInfo) -> None:
+        self.incompatible_qos += 1
+        if self.incompatible_qos > 1:
+            return
+        offered = '; '.join(qos_summary(info.qos_profile)
+                            for info in self.get_publishers_info_by_topic(
+                                self._range_sub.topic_name)) or 'unknown'
+        self.get_logger().error(
+            f'a publisher on {self._range_sub.topic_name} offers QoS incompatible with this '
+            f'subscription (policy {event.last_policy_kind.name}): it offers [{offered}], the '
+            f'pursuer requests [{qos_summary(self._range_sub.qos_profile)}]; nothing from it '
+            'arrives. Fix: range_qos:=sensor_data (best effort accepts every publisher) or '
+            'qos_overrides./range.subscription.reliability:=best_effort')
+
     # -- data path ----------------------------------------------------------------------
     def _on_range(self, msg: Range) -> None:
         self.received += 1
         now = self.get_clock().now()
         now_s = now.nanoseconds * 1e-9
+        steady = self._steady_now()
         stamp = stamp_to_seconds(msg.header.stamp)
         expected = self._params['expected_frame_id']
         if expected and msg.header.frame_id != expected:
@@ -173,27 +249,52 @@ class PursuerNode(Node):
         self._noise_from(msg)
         c = self._controller
         first = c.accepted == 0
-        if stamp > now_s + self._params['max_future']:
+        accepted_before = c.accepted
+        future = stamp > now_s + self._params['max_future']
+        if future:
             self.future_stamps += 1      # refused: the command is held
             out = c.last
         else:
-            if self._timed_out:
-                c.restart()            # stale estimates must not survive a silence
-            accepted_before = c.accepted
             out = c.on_range(stamp, msg.range, min_range=msg.min_range,
                              max_range=msg.max_range, now=now_s)
-            if c.accepted > accepted_before:
-                self._last_accepted = now
-                if self._timed_out:
-                    self._timed_out = False
-                    self.get_logger().info('range is back: tracking resumed')
+        accepted = c.accepted > accepted_before
+        suspect = not accepted and (future or out.reason in SUSPECT)
+        self._safety.set_clock(sim_time=self._sim_time(), ros_now=now_s, steady_now=steady)
+        self._safety.reading(accepted=accepted, steady_now=steady, ros_now=now_s,
+                             suspect=suspect)
+        self._judge(steady, now_s)
         if self._timed_out:
             out = self._safe_output()
-        if first and out.accepted:
+        if first and accepted:
             self._d_init = float(msg.range)     # d(0) for condition (6)
             self._run_checker()
         if self._control_timer is None:
             self._publish(out, msg.header.stamp)
+
+    def _refusals(self) -> str:
+        c = self._controller
+        counts = dict(c.rejected)
+        if self.future_stamps:
+            counts['future_stamp'] = self.future_stamps
+        return ', '.join(f'{k} {v}' for k, v in sorted(counts.items(), key=lambda kv: -kv[1]))
+
+    def _judge(self, steady: float, ros_now: float) -> None:
+        """Apply the safety verdict: enter or leave the safe behaviour."""
+        reason, stale = self._safety.verdict(steady_now=steady, ros_now=ros_now,
+                                             refused=self._refusals())
+        if reason and stale and (not self._timed_out or not self._stale):
+            # a silence: the estimate is out of date; the readings that clear the verdict
+            # build a fresh one (no stale derivative survives)
+            self._controller.restart()
+        self._stale = bool(reason) and stale
+        if reason and not self._timed_out:
+            self._timed_out = True
+            self.timeouts += 1
+            self.get_logger().error(f'{reason}: {self._params["timeout_action"]} until it clears')
+        elif not reason and self._timed_out:
+            self._timed_out = False
+            self.get_logger().info('range is back: tracking resumed')
+        self._unsafe = reason
 
     def _safe_output(self) -> ControlOutput:
         law = self._controller.law
@@ -203,22 +304,22 @@ class PursuerNode(Node):
                              law.max_turn_rate if circle else 0.0)
 
     def _watchdog(self) -> None:
-        """With no accepted range for range_timeout (node clock): the safe behaviour."""
+        """Steady-clock safety check; while unsafe, publish the safe behaviour at 10 Hz."""
+        steady = self._steady_now()
         now = self.get_clock().now()
-        silent = (now - self._last_accepted).nanoseconds * 1e-9
-        if silent <= self._params['range_timeout']:
-            return
-        if not self._timed_out:
-            self._timed_out = True
-            self.timeouts += 1
-            self.get_logger().warning(
-                f'no accepted range for {silent:.2f} s: {self._params["timeout_action"]} until '
-                'it returns')
-        self._publish(self._safe_output(), now.to_msg())
+        self._ticks += 1
+        if self._ticks % 5 == 0:          # the graph, 4 times a second
+            self._safety.publishers = self.count_publishers(self._range_sub.topic_name)
+        self._safety.set_clock(sim_time=self._sim_time(), ros_now=now.nanoseconds * 1e-9,
+                               steady_now=steady)
+        was = self._timed_out
+        self._judge(steady, now.nanoseconds * 1e-9)
+        if self._timed_out and (not was or self._ticks % SAFE_REPEAT == 0):
+            self._publish(self._safe_output(), now.to_msg())
 
     def _on_control_tick(self) -> None:
         if self._timed_out:
-            return          # the watchdog commands while the range is silent
+            return          # the watchdog commands while the estimate may not drive
         now = self.get_clock().now()
         out = self._controller.on_tick(now.nanoseconds * 1e-9)
         self._publish(out, now.to_msg())
@@ -248,14 +349,22 @@ class PursuerNode(Node):
                                   hardware_id=self.get_fully_qualified_name())
         theory = self._theory
         ok = c.accepted and theory is not None and theory.holds and not self._timed_out
-        status.level = DiagnosticStatus.OK if ok else DiagnosticStatus.WARN
-        state = ('range timeout: ' + self._params['timeout_action'] if self._timed_out else
-                 'tracking' if c.accepted else 'no accepted range yet')
-        status.message = state + (
-            '' if theory is None or theory.holds else '; convergence not guaranteed')
+        if self._timed_out:
+            status.level = DiagnosticStatus.ERROR
+            status.message = f'{self._unsafe}: {self._params["timeout_action"]}'
+        else:
+            status.level = DiagnosticStatus.OK if ok else DiagnosticStatus.WARN
+            status.message = ('tracking' if c.accepted else 'no accepted range yet') + (
+                '' if theory is None or theory.holds else '; convergence not guaranteed')
+        if self.incompatible_qos:
+            status.level = DiagnosticStatus.ERROR
+            status.message += '; a range publisher offers incompatible QoS'
         values = {'received': self.received, 'accepted': c.accepted,
                   'timeouts': self.timeouts, 'frame_id_mismatches': self.frame_mismatches,
                   'future_stamps': self.future_stamps, 'outlier_recoveries': c.recoveries,
+                  'clock_jumps': self._safety.clock_jumps,
+                  'range_publishers': self._safety.publishers,
+                  'incompatible_qos_events': self.incompatible_qos,
                   **{f'rejected_{k}': v for k, v in sorted(c.rejected.items())},
                   'turn_rate': c.last.turn_rate, 'd_hat': c.last.d_hat}
         if theory is not None:

@@ -27,6 +27,7 @@ from rosgraph_msgs.msg import Clock as ClockMsg
 
 from .messages import seconds_to_stamp
 from .recorder import message_class
+from .runtime import preflight
 from ..bag.storage import BagError, read_bag, read_qos, read_topics
 from ..cli import Parser
 
@@ -125,6 +126,7 @@ def replay_bag(node: Node, bag: Path, *, rate: float = 1.0, topics: Sequence[str
 def main(args: list[str] | None = None) -> int:
     """Entry point of ``replay``."""
     argv = sys.argv if args is None else args
+    preflight(argv, 'replay')
     parser = Parser(prog='replay', description=__doc__.strip().splitlines()[0])
     parser.add_argument('bag', type=Path)
     parser.add_argument('--rate', type=float, default=1.0, help='speed-up; 0: as fast as possible')

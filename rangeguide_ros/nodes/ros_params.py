@@ -6,6 +6,7 @@ from typing import Any, Callable, Iterable, Mapping
 
 from rcl_interfaces.msg import (FloatingPointRange, IntegerRange, ParameterDescriptor,
                                 SetParametersResult)
+from rclpy.exceptions import InvalidParameterTypeException
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 
@@ -39,7 +40,21 @@ def declare_specs(node: Node, specs: Iterable[ParamSpec]) -> dict[str, Any]:
     """
     values = {}
     for spec in specs:
-        value = node.declare_parameter(spec.name, spec.default, descriptor(spec)).value
+        try:
+            value = node.declare_parameter(spec.name, spec.default, descriptor(spec)).value
+        except InvalidParameterTypeException:
+            if not isinstance(spec.default, float):
+                raise
+            # An integer where a float is declared (`d0: 2` in a params file): accept it
+            # as the float it means. rclpy refuses it for a statically typed parameter,
+            # so this one is declared with dynamic typing and set to the float at once;
+            # the run-time checks (ParamSpec.check) still refuse anything but a number.
+            desc = descriptor(spec)
+            desc.dynamic_typing = True
+            value = node.declare_parameter(spec.name, spec.default, desc).value
+            checked = spec.check(value)
+            node.set_parameters([Parameter(spec.name, Parameter.Type.DOUBLE, checked)])
+            value = checked
         values[spec.name] = spec.check(value)
     return values
 

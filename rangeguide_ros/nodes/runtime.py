@@ -11,20 +11,24 @@ before it is destroyed.
 
 from __future__ import annotations
 
+from pathlib import Path
 import signal
 import sys
 from typing import Any, Callable, Sequence
 
 import rclpy
+from rclpy._rclpy_pybind11 import RCLError
 from rclpy.clock import Clock, ClockType
 from rclpy.exceptions import ParameterException
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.signals import SignalHandlerOptions
+from rclpy.utilities import remove_ros_args
 
 from ..core.errors import UserError
+from ..params_file import closest, params_files_in, read_sections, section_node
 
-__all__ = ['run_nodes', 'WAKE_PERIOD']
+__all__ = ['preflight', 'run_nodes', 'WAKE_PERIOD', 'warn_unknown_parameters']
 
 WAKE_PERIOD = 0.1  # [s] of steady time between guaranteed returns to Python
 
@@ -33,27 +37,90 @@ def _raise_interrupt(signum: int, frame: Any) -> None:
     raise KeyboardInterrupt
 
 
+Sections = list[tuple[str, dict[str, dict]]]
+
+
+def preflight(argv: Sequence[str], prog: str) -> Sections:
+    """
+    Read the ``--params-file`` files of ``argv`` with limits, before rclpy does.
+
+    :raises SystemExit: code 2 after one line on stderr, for a file rcl could not
+        open or parse (or a hostile one), or ROS arguments rcl refuses.
+    """
+    try:
+        sections = [(path, read_sections(path)) for path in params_files_in(argv)]
+        remove_ros_args(list(argv))
+    except UserError as err:
+        print(f'{prog}: error: params file {err}', file=sys.stderr)
+        raise SystemExit(2) from None
+    except RCLError as err:
+        print(f'{prog}: error: {str(err).splitlines()[0]}', file=sys.stderr)
+        raise SystemExit(2) from None
+    return sections
+
+
+def warn_unknown_parameters(node: Node, sections: Sections) -> None:
+    """
+    Warn once per name a params file sets for ``node`` that ``node`` does not declare.
+
+    rclpy ignores such names silently (a typo like ``gama: 0.4`` would leave the
+    default running); this names the closest declared parameter instead.
+    """
+    known = set(node.list_parameters([], 0).names)
+    for path, by_key in sections:
+        for key, params in by_key.items():
+            if section_node(key) != node.get_name():
+                continue
+            for name in sorted(set(params) - known):
+                node.get_logger().warning(
+                    f'params file {path}: section {key!r}: {node.get_name()} has no parameter '
+                    f'{name!r}{closest(name, known)} (ignored)')
+
+
 def run_nodes(factories: Sequence[Callable[[], Node]], args: list[str] | None = None,
               until: Callable[[], bool] | None = None,
-              before_exit: Callable[[], None] | None = None) -> int:
+              before_exit: Callable[[], None] | None = None, *, own_args: bool = False) -> int:
     """
     Create nodes, spin them on one executor until a signal (or ``until()``), shut down.
 
+    Params files given with ``--params-file`` are read first (with limits): an
+    unreadable or malformed one ends the process with one line and exit code 2
+    before rclpy sees it; names a node does not declare are warned about.
+
     :param factories: callables that build the nodes (after ``rclpy.init``).
-    :param args: command-line arguments for rclpy (``--ros-args ...``).
+    :param args: command-line arguments (default ``sys.argv``), ROS ones after ``--ros-args``.
     :param until: optional predicate; spinning stops once it returns True.
     :param before_exit: optional callable run after spinning, before the nodes go.
-    :return: process exit code: 0, or 2 when a node refused its start-up parameters.
+    :param own_args: the caller parses the non-ROS arguments itself (else they are
+        reported as ignored).
+    :return: process exit code: 0, or 2 for unusable start-up input.
     """
+    prog = Path(sys.argv[0]).name
+    argv = list(sys.argv if args is None else args)
+    try:
+        sections = preflight(argv, prog)
+    except SystemExit as done:
+        return int(done.code)
     signal.signal(signal.SIGINT, _raise_interrupt)
     signal.signal(signal.SIGTERM, _raise_interrupt)
-    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
+    try:
+        rclpy.init(args=argv, signal_handler_options=SignalHandlerOptions.NO)
+    except RCLError as err:
+        print(f'{prog}: error: {str(err).splitlines()[0]}', file=sys.stderr)
+        return 2
     nodes: list[Node] = []
     executor = SingleThreadedExecutor()
     code = 0
     try:
         for factory in factories:
             nodes.append(factory())
+        for node in nodes:
+            warn_unknown_parameters(node, sections)
+        ignored = remove_ros_args(argv)[1:]
+        if ignored and not own_args and nodes:
+            nodes[0].get_logger().warning(
+                f'ignoring argument(s) {" ".join(ignored)}: node settings go after --ros-args '
+                f'(for example: {prog} --ros-args -p name:=value)')
         for node in nodes:
             steady = Clock(clock_type=ClockType.STEADY_TIME)
             node.create_timer(WAKE_PERIOD, lambda: None, clock=steady)
@@ -68,7 +135,7 @@ def run_nodes(factories: Sequence[Callable[[], Node]], args: list[str] | None = 
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except (UserError, ParameterException) as err:
-        print(f'{sys.argv[0].rsplit("/", 1)[-1]}: error: {err}', file=sys.stderr)
+        print(f'{prog}: error: {err}', file=sys.stderr)
         code = 2
     finally:
         signal.signal(signal.SIGINT, signal.SIG_IGN)

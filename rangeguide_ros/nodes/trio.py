@@ -26,7 +26,7 @@ from .monitor import MonitorNode
 from .plant import PlantNode
 from .pursuer import PursuerNode
 from .recorder import RecorderNode
-from .runtime import run_nodes
+from .runtime import preflight, run_nodes
 from .target_sim import TargetSimNode
 from ..cli import Parser
 
@@ -54,6 +54,7 @@ def _report(nodes: dict[str, Node], wall: float, metrics_json: Path | None) -> N
 def main(args: list[str] | None = None) -> int:
     """Run the three nodes (a monitor, optionally a recorder) together."""
     argv = sys.argv if args is None else args
+    preflight(argv, 'trio')
     parser = Parser(prog='trio', description='pursuer + target_sim + plant in one process')
     parser.add_argument('--record', type=Path, help='also record to this bag directory')
     parser.add_argument('--topics', help='comma-separated topics to record (default: all)')
@@ -81,4 +82,4 @@ def main(args: list[str] | None = None) -> int:
     return run_nodes(
         factories, argv, until=lambda: 'plant' in nodes and nodes['plant'].finished,
         before_exit=lambda: _report(nodes, time.monotonic() - start, options.metrics_json)
-        if 'plant' in nodes else None)
+        if 'plant' in nodes else None, own_args=True)
