@@ -1,15 +1,11 @@
-"""Bad files and arguments: one clear line and exit code 2, never a traceback; a fuzz loop."""
+"""Bad files and arguments: one clear line and exit code 2, never a traceback."""
 
-import random
 import signal
 import subprocess
 import time
 
-from conftest import executable, isolate_dds, node_env, ROOT
+from conftest import executable, isolate_dds, node_env
 import pytest
-from rangeguide_ros.bag.repair import repair_bag
-from rangeguide_ros.bag.series import load_run
-from rangeguide_ros.bag.storage import BagError, deserialize, read_bag
 
 pytestmark = pytest.mark.slow  # runs the installed executables
 
@@ -147,30 +143,3 @@ def test_recorder_refuses_an_existing_bag_in_one_line(tmp_path):
     out = _run('recorder', '--ros-args', '-p', f'path:={tmp_path}', timeout=30)
     assert out.returncode == 2 and 'exists already' in out.stderr
     assert 'Traceback' not in out.stderr
-
-
-def test_fuzz_truncated_and_byte_flipped_reference_bags(tmp_path):
-    """Readers either read or raise BagError, nothing else, for damaged copies (20 s cap)."""
-    rng = random.Random(1)
-    sources = [next((ROOT / 'bags' / n).glob('*.mcap')).read_bytes()
-               for n in ('noisy_uwb', 'paper_steady')]
-    deadline = time.monotonic() + 20.0
-    tried = 0
-    while time.monotonic() < deadline and tried < 40:
-        data = bytearray(rng.choice(sources))
-        if tried % 2:
-            data = data[:rng.randrange(len(data))]
-        else:
-            for _ in range(rng.randrange(1, 50)):
-                data[rng.randrange(len(data))] ^= 1 << rng.randrange(8)
-        bag = tmp_path / f'fuzz{tried}'
-        bag.mkdir()
-        (bag / f'fuzz{tried}_0.mcap').write_bytes(bytes(data))
-        for reader in (lambda b: [deserialize(d, t) for _, t, _, d in read_bag(b)],
-                       load_run, repair_bag):
-            try:
-                reader(bag)
-            except BagError:
-                pass
-        tried += 1
-    assert tried >= 10

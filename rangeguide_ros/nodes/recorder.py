@@ -9,6 +9,12 @@ offered QoS and the type hash. Chunks are flushed (and fsynced) every
 the messages of that last period; ``repair`` restores such a bag. On SIGINT or
 SIGTERM the bag is finished.
 Received and written counts per topic go to ``/diagnostics`` and the log at exit.
+
+A write that fails (disk full, file-size limit, I/O error) ends the writing, not
+the node: the bag is kept as of its last flush and finished there (readable
+without ``repair``), ``metadata.yaml`` holds the true counts, one ERROR says what
+was lost, ``/diagnostics`` reports ERROR from then on, and the process exits
+with code 1.
 """
 
 from __future__ import annotations
@@ -25,7 +31,7 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 
 from .ros_params import declare_specs, freeze_parameters
 from .runtime import run_nodes
-from ..bag.storage import BagWriter
+from ..bag.storage import BagWriteError, BagWriter
 from ..param_spec import RECORDER_PARAMS
 
 __all__ = ['RecorderNode', 'main', 'message_class', 'qos_to_dict']
@@ -68,10 +74,12 @@ class RecorderNode(Node):
         self.received: Counter[str] = Counter()
         self.written: Counter[str] = Counter()
         self._subs: list[Any] = []
+        self.failure: str | None = None
+        self.exit_code = 0
         self._diag_pub = self.create_publisher(DiagnosticArray, '/diagnostics', 10)
         steady = Clock(clock_type=ClockType.STEADY_TIME)
         self.create_timer(0.05, self._discover, clock=steady)
-        self.create_timer(self._period, self._bag.flush, clock=steady)
+        self.create_timer(self._period, self._flush, clock=steady)
         self.create_timer(1.0, self._publish_diagnostics, clock=steady)
         self.get_logger().info(f'recording {len(self._pending)} topics to {p["path"]}')
         self._discover()
@@ -99,20 +107,48 @@ class RecorderNode(Node):
 
     def _on_message(self, topic: str, data: bytes) -> None:
         self.received[topic] += 1
-        self._bag.write(topic, self.get_clock().now().nanoseconds, data)
+        if self.failure is not None:
+            return
+        try:
+            self._bag.write(topic, self.get_clock().now().nanoseconds, data)
+        except BagWriteError as err:
+            self._failed(err)
+            return
         self.written[topic] += 1
 
+    def _flush(self) -> None:
+        if self.failure is None:
+            try:
+                self._bag.flush()
+            except BagWriteError as err:
+                self._failed(err)
+
+    def _failed(self, err: BagWriteError) -> None:
+        """Stop writing: the bag holds what was flushed; say once what is lost."""
+        self.failure = str(err)
+        self.exit_code = 1
+        kept = self._bag.flushed_counts
+        for topic in self.written:
+            self.written[topic] = kept.get(topic, 0)
+        lost = sum(self.received.values()) - sum(kept.values())
+        self.get_logger().error(
+            f'{self.failure}: recording stopped; {sum(kept.values())} messages kept, '
+            f'{lost} of {sum(self.received.values())} received so far lost, and every later '
+            'one will be (counts in /diagnostics)')
+
     def counts(self) -> dict[str, tuple[int, int]]:
-        """Return ``{topic: (received, written)}``."""
+        """Return ``{topic: (received, written)}``: written = in the bag on disk."""
         return {t: (self.received[t], self.written[t]) for t in sorted(self._bag.topics)}
 
     def _publish_diagnostics(self) -> None:
         lost = sum(self.received.values()) - sum(self.written.values())
+        ok = lost == 0 and self.failure is None
         status = DiagnosticStatus(name=f'{self.get_fully_qualified_name()}: recorder',
                                   hardware_id=self.get_fully_qualified_name(),
-                                  level=DiagnosticStatus.OK if lost == 0 else
-                                  DiagnosticStatus.ERROR,
-                                  message='recording' if lost == 0 else f'{lost} not written')
+                                  level=DiagnosticStatus.OK if ok else DiagnosticStatus.ERROR,
+                                  message='recording' if ok else
+                                  f'{lost} not written' + (f'; {self.failure}'
+                                                           if self.failure else ''))
         status.values = [KeyValue(key=f'{t} received/written', value=f'{r}/{w}')
                          for t, (r, w) in self.counts().items()]
         status.values += [KeyValue(key='waiting for', value=', '.join(sorted(self._pending)))]
@@ -122,7 +158,11 @@ class RecorderNode(Node):
 
     def on_exit(self) -> None:
         """Finish the bag and log what was received and written per topic."""
-        self._bag.close()
+        if self.failure is None:
+            try:
+                self._bag.close()
+            except BagWriteError as err:
+                self._failed(err)
         for topic, (r, w) in self.counts().items():
             self.get_logger().info(f'{topic}: received {r}, written {w}')
         if self._pending:

@@ -146,6 +146,7 @@ def run_nodes(factories: Sequence[Callable[[], Node]], args: list[str] | None = 
             on_exit = getattr(node, 'on_exit', None)
             if on_exit is not None:
                 on_exit()
+            code = max(code, getattr(node, 'exit_code', 0))   # a node that failed its job
             executor.remove_node(node)
             node.destroy_node()
         rclpy.try_shutdown()

@@ -60,6 +60,8 @@ def main(args: list[str] | None = None) -> int:
     parser.add_argument('--topics', help='comma-separated topics to record (default: all)')
     parser.add_argument('--metrics-json', type=Path, help='write the final metrics here')
     options = parser.parse_args(remove_ros_args(argv)[1:])
+    if options.record is not None and (options.record.exists() or options.record.is_symlink()):
+        parser.error(f'--record {options.record}: exists already; choose a new bag directory')
     nodes: dict[str, Node] = {}
 
     def make(name: str, cls: type, overrides: list[Parameter] | None = None) -> Callable:

@@ -74,10 +74,13 @@ def main_plot(argv: Sequence[str] | None = None) -> int:
         d0 = _d0(args)
         run = load_run(args.bag)
         m = run.metrics(d0, args.band)
+        # a bag recorded without the pursuer's topics still plots (no u / estimate panels)
+        has_cmd = run.cmd_t.size > 0 and run.cmd_t.size == run.est_t.size
         path = plot_run(args.out / f'{args.bag.name}.png', title=f'{args.bag.name} (recorded)',
                         t=run.t, pursuer_xy=run.pursuer_xy, target_xy=run.target_xy, d=run.d,
-                        d0=d0, band=args.band, u=run.cmd_u, d_hat=run.d_hat,
-                        t_estimate=run.cmd_t)
+                        d0=d0, band=args.band, u=run.cmd_u if run.cmd_t.size else None,
+                        d_hat=run.d_hat if has_cmd else None,
+                        t_estimate=run.cmd_t if run.cmd_t.size else None)
         settle = 'never' if math.isinf(m.settle_time) else f'{m.settle_time:.2f} s'
         print(f'{args.bag.name}: settle(+-{m.band} m) {settle}, steady RMS {m.steady_rms:.4f} m, '
               f'max {m.steady_max:.4f} m, mean |psi_dot| {m.mean_abs_psi_dot:.4f} rad/s, '
@@ -96,9 +99,14 @@ def main_repair(argv: Sequence[str] | None = None) -> int:
     def body() -> int:
         report = repair_bag(args.bag)
         per_topic = ', '.join(f'{t} {n}' for t, n in sorted(report.messages.items()))
-        print(f'repair: kept {report.total} messages ({per_topic}); read '
-              f'{report.bytes_read} of {report.bytes_total} bytes, stopped by '
-              f'{report.stopped_by}; original kept as *.mcap.damaged')
+        if not report.repaired:
+            print(f'repair: nothing to repair: {args.bag} is intact ({report.total} messages: '
+                  f'{per_topic})')
+            return 0
+        skipped = sum(n for _, n in report.skipped)
+        print(f'repair: kept {report.total} messages ({per_topic}); skipped {skipped} damaged '
+              f'of {report.bytes_total} bytes ({report.stopped_by}); original kept as '
+              f'{report.damaged.name}')
         return 0
     return run_cli('repair', body)
 
