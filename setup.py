@@ -21,6 +21,7 @@ EXECUTABLES = {
     'plot': 'rangeguide_ros.tools.bagtools:main_plot',
     'metrics': 'rangeguide_ros.tools.bagtools:main_metrics',
     'repair': 'rangeguide_ros.tools.bagtools:main_repair',
+    'regress': 'rangeguide_ros.tools.regress:main',
 }
 
 setup(

@@ -3,12 +3,12 @@
 import os
 import subprocess
 
-from conftest import executable, node_env, ROOT
+from conftest import executable, isolate_dds, node_env, ROOT
 import pytest
 
 pytestmark = pytest.mark.slow  # runs the installed executables
 
-DOMAIN = '97'
+DOMAIN = isolate_dds(36)
 
 
 def _run(*args):
@@ -31,17 +31,20 @@ def _bad_bags(tmp_path):
     return [tmp_path / 'missing', empty, junk, trunc]
 
 
-@pytest.mark.parametrize('tool', ['plot', 'metrics', 'replay', 'repair'])
+@pytest.mark.parametrize('tool', ['plot', 'metrics', 'replay', 'repair', 'regress'])
 def test_bag_tools_refuse_bad_bags_in_one_line(tmp_path, tool):
     for bag in _bad_bags(tmp_path):
         if tool == 'repair' and bag.name == 'trunc':
             continue                          # a truncated bag is what repair is for
-        out = _run(tool, bag, '--out', tmp_path) if tool == 'plot' else _run(tool, bag)
+        out = (_run(tool, bag, '--out', tmp_path) if tool == 'plot'
+               else _run(tool, bag, '--params', ROOT / 'config' / 'noisy_uwb.yaml')
+               if tool == 'regress' else _run(tool, bag))
         assert out.returncode == 2, (tool, bag.name, out.stderr)
         assert 'Traceback' not in out.stderr and out.stderr.count('\n') == 1, out.stderr
 
 
-@pytest.mark.parametrize('tool', ['plot', 'metrics', 'replay', 'repair', 'simulate', 'trio'])
+@pytest.mark.parametrize('tool', ['plot', 'metrics', 'replay', 'repair', 'simulate', 'trio',
+                                  'regress', 'check', 'tune', 'montecarlo'])
 def test_unknown_option_is_one_line_exit_2(tool):
     out = _run(tool, '--no-such-option')
     assert out.returncode == 2 and 'Traceback' not in out.stderr

@@ -1,9 +1,10 @@
 """
 Regression tests against the committed reference bags in bags/.
 
-Offline: the recorded range stream through the core controller reproduces the
-recorded commands. Closed loop: each bag's metrics equal the numbers stored
-beside it. Format: both readers open the bags; metadata.yaml is complete.
+The recorded range stream reproducing the recorded commands is
+``test_regress.py`` (with the pytest helper users get). Closed loop: each bag's
+metrics equal the numbers stored beside it. Format: both readers open the bags;
+metadata.yaml is complete.
 """
 
 import json
@@ -15,9 +16,6 @@ from mcap_ros2.decoder import DecoderFactory
 import numpy as np
 import pytest
 from rangeguide_ros.bag.series import load_run
-from rangeguide_ros.bag.storage import deserialize, read_bag
-from rangeguide_ros.core.controller import GuidanceController
-from rangeguide_ros.scenario import load_params_file, pursuer_config_of
 from rosbags.rosbag2 import Reader
 import yaml
 
@@ -30,29 +28,6 @@ TOLERANCES = {'settle_time': 0.05, 'steady_rms': 1e-4, 'steady_max': 1e-4,
 
 def _note(name):
     return json.loads((ROOT / 'bags' / f'{name}.json').read_text())
-
-
-@pytest.mark.parametrize('name', BAGS)
-def test_offline_replay_reproduces_recorded_commands(name):
-    note = _note(name)
-    config = pursuer_config_of(load_params_file(ROOT / note['params']))
-    controller = GuidanceController(config.law, config.make_estimator(), config.gate)
-    recorded, replayed = {}, {}
-    for topic, msgtype, _, data in read_bag(ROOT / 'bags' / name, ['/range', '/guidance/command']):
-        msg = deserialize(data, msgtype)
-        stamp = (msg.header.stamp.sec, msg.header.stamp.nanosec)
-        if topic == '/range':
-            out = controller.on_range(stamp[0] + stamp[1] * 1e-9, float(msg.range),
-                                      min_range=float(msg.min_range),
-                                      max_range=float(msg.max_range))
-            replayed[stamp] = (out.speed, out.turn_rate)
-        else:
-            recorded[stamp] = (msg.twist.linear.x, msg.twist.angular.z)
-    assert len(replayed) > 2900
-    same = sum(replayed[k] == recorded.get(k) for k in replayed)
-    # The only tolerated difference: a last range whose command the recorder did not see.
-    assert same / len(replayed) >= 0.999, f'{same} of {len(replayed)} commands reproduced'
-    assert all(replayed[k] == v for k, v in recorded.items())
 
 
 @pytest.mark.parametrize('name', BAGS)

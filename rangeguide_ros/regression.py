@@ -1,0 +1,275 @@
+"""
+Bag-replay regression for anyone's recordings: what the pursuer would command now.
+
+:func:`read_run` reads a rosbag2 bag (MCAP or sqlite3, any writer: through
+rosbags' ``AnyReader``, after :func:`~rangeguide_ros.bag.storage.read_metadata`
+has checked ``metadata.yaml`` with limits): the range stream, the recorded
+commands (``cmd_vel`` as ``Twist`` or ``TwistStamped``, or ``guidance/command``)
+and, where the bag has both odometries, the ground-truth range.
+:func:`replay` feeds the ranges through the controller of a
+:class:`~rangeguide_ros.pursuer_config.PursuerConfig` in the recorded order
+(log time) with their stamps; :func:`compare` pairs recorded and new commands
+(by stamp when the commands carry the range's stamp, else each range with the
+first command logged after it) and finds the first divergence. No ROS needed.
+"""
+
+from __future__ import annotations
+
+from bisect import bisect_left
+from dataclasses import dataclass, field
+import math
+from pathlib import Path
+from typing import Any, Sequence
+
+import numpy as np
+
+from .bag.storage import BagError, read_metadata
+from .core.controller import ControlOutput, GuidanceController
+from .core.stamps import pair_by_stamp, to_seconds
+from .pursuer_config import PursuerConfig
+
+__all__ = ['Comparison', 'Divergence', 'RecordedRun', 'compare', 'read_run', 'replay',
+           'what_if']
+
+RANGE = 'sensor_msgs/msg/Range'
+TWIST = 'geometry_msgs/msg/Twist'
+TWIST_STAMPED = 'geometry_msgs/msg/TwistStamped'
+ODOMETRY = 'nav_msgs/msg/Odometry'
+
+
+@dataclass
+class RecordedRun:
+    """
+    What a bag holds for regression, in log-time order.
+
+    ``ranges``: (log time [ns], stamp [s], range, min_range, max_range);
+    ``raw_ranges``: their CDR bytes as recorded (for a live replay);
+    ``commands``: (log time [ns], stamp [s] or None for ``Twist``, speed, turn rate);
+    ``truth``: (t [s], d [m]) from the two odometries, or None.
+    """
+
+    bag: Path
+    range_topic: str
+    command_topic: str | None
+    ranges: list[tuple[int, float, float, float, float]]
+    raw_ranges: list[bytes] = field(default_factory=list)
+    commands: list[tuple[int, float | None, float, float]] = field(default_factory=list)
+    truth: tuple[np.ndarray, np.ndarray] | None = None
+    reordered: int = 0
+
+
+def _pick(kind: str, chosen: str | None, topics: dict[str, str], types: Sequence[str],
+          prefer: Sequence[str] = ()) -> str | None:
+    if chosen is not None:
+        name = chosen if chosen.startswith('/') else '/' + chosen
+        if name not in topics:
+            raise BagError(f'no topic {name} in the bag (it has {", ".join(sorted(topics))})')
+        if topics[name] not in types:
+            raise BagError(f'{name} is {topics[name]}, not a {kind} ({" or ".join(types)})')
+        return name
+    found = sorted(t for t, ty in topics.items() if ty in types)
+    for name in prefer:
+        if name in found:
+            return name
+    if len(found) == 1:
+        return found[0]
+    if not found:
+        return None
+    raise BagError(f'several {kind} topics ({", ".join(found)}): choose one with '
+                   f'--{kind.replace(" ", "-")}-topic')
+
+
+def read_run(bag: str | Path, *, range_topic: str | None = None,
+             command_topic: str | None = None) -> RecordedRun:
+    """
+    Read a bag's range stream, recorded commands and ground truth.
+
+    :raises BagError: one line for an unusable bag, an absent or ambiguous topic.
+    """
+    from rosbags.highlevel import AnyReader
+    from rosbags.highlevel.anyreader import AnyReaderError
+    from rosbags.typesys import get_typestore, Stores
+
+    bag = Path(bag)
+    if not bag.is_dir():
+        raise BagError(f'{bag}: not a bag directory')
+    if read_metadata(bag) is None:
+        raise BagError(f'{bag}: no metadata.yaml (a killed recording? try the repair command)')
+    try:
+        with AnyReader([bag], default_typestore=get_typestore(Stores.ROS2_JAZZY)) as reader:
+            topics = {c.topic: c.msgtype for c in reader.connections}
+            r_topic = _pick('range', range_topic, topics, (RANGE,))
+            if r_topic is None:
+                raise BagError(f'{bag}: no sensor_msgs/msg/Range topic')
+            c_topic = _pick('command', command_topic, topics, (TWIST, TWIST_STAMPED),
+                            prefer=('/guidance/command',))
+            odom = [t for t in ('/pursuer/odom', '/target/odom') if topics.get(t) == ODOMETRY]
+            wanted = {r_topic, *([c_topic] if c_topic else []), *odom}
+            run = RecordedRun(bag, r_topic, c_topic, [])
+            pose: dict[str, dict[float, tuple[float, float]]] = {t: {} for t in odom}
+            last = -1
+            for conn, log_time, raw in reader.messages(
+                    connections=[c for c in reader.connections if c.topic in wanted]):
+                msg = reader.deserialize(raw, conn.msgtype)
+                if conn.topic == r_topic:
+                    run.ranges.append((log_time, to_seconds(msg.header.stamp.sec,
+                                                            msg.header.stamp.nanosec),
+                                       float(msg.range), float(msg.min_range),
+                                       float(msg.max_range)))
+                    run.raw_ranges.append((log_time, bytes(raw)))
+                    run.reordered += log_time < last
+                    last = max(last, log_time)
+                elif conn.topic == c_topic:
+                    twist = msg.twist if conn.msgtype == TWIST_STAMPED else msg
+                    stamp = (to_seconds(msg.header.stamp.sec, msg.header.stamp.nanosec)
+                             if conn.msgtype == TWIST_STAMPED else None)
+                    run.commands.append((log_time, stamp, float(twist.linear.x),
+                                         float(twist.angular.z)))
+                else:
+                    p = msg.pose.pose.position
+                    pose[conn.topic][to_seconds(msg.header.stamp.sec,
+                                                msg.header.stamp.nanosec)] = (p.x, p.y)
+    except AnyReaderError as err:
+        raise BagError(f'{bag}: unreadable ({str(err).splitlines()[0][:200]})') from None
+    except (KeyError, ValueError, AttributeError) as err:   # rosbags' decoding of odd data
+        raise BagError(f'{bag}: cannot decode ({type(err).__name__}: '
+                       f'{str(err).splitlines()[0][:160] if str(err) else ""})') from None
+    if not run.ranges:
+        raise BagError(f'{bag}: no messages on {r_topic}')
+    order = sorted(range(len(run.ranges)), key=lambda k: run.ranges[k][0])
+    run.ranges = [run.ranges[k] for k in order]
+    run.raw_ranges = [run.raw_ranges[k][1] for k in order]
+    run.commands.sort(key=lambda c: c[0])
+    if len(odom) == 2 and pose[odom[0]] and pose[odom[1]]:
+        keys, p, q = pair_by_stamp(pose[odom[0]], pose[odom[1]])
+        if keys:
+            run.truth = (np.array(keys), np.hypot(*(p - q).T))
+    return run
+
+
+def replay(run: RecordedRun, config: PursuerConfig) -> list[tuple[int, float, ControlOutput]]:
+    """Return (log time, stamp, decision) for every range, through ``config``'s controller."""
+    c = GuidanceController(config.law, config.make_estimator(), config.gate)
+    return [(log, stamp, c.on_range(stamp, value, min_range=lo, max_range=hi))
+            for log, stamp, value, lo, hi in run.ranges]
+
+
+@dataclass(frozen=True)
+class Divergence:
+    """The first command that differs: when, what was recorded, what comes now."""
+
+    stamp: float
+    log_time: float
+    recorded: tuple[float, float]
+    new: tuple[float, float]
+    ranges_around: tuple[tuple[float, float], ...]
+
+    def describe(self) -> str:
+        """Return the divergence in one line."""
+        around = ', '.join(f'{t:.3f} s: {r:.4f} m' for t, r in self.ranges_around)
+        return (f'first divergence at stamp {self.stamp:.3f} s (log {self.log_time:.3f} s): '
+                f'recorded (v {self.recorded[0]:.4g}, u {self.recorded[1]:.4g}), now '
+                f'(v {self.new[0]:.4g}, u {self.new[1]:.4g}); ranges around it: {around}')
+
+
+@dataclass(frozen=True)
+class Comparison:
+    """Recorded against new commands: how many compared, matched, first divergence."""
+
+    bag: Path
+    pairing: str
+    compared: int
+    matched: int
+    largest: float
+    tolerance: float
+    first: Divergence | None
+
+    @property
+    def ok(self) -> bool:
+        """Tell whether every compared command is within tolerance (and some were)."""
+        return self.compared > 0 and self.matched == self.compared
+
+    def as_dict(self) -> dict[str, Any]:
+        """Return plain data for JSON."""
+        first = None if self.first is None else {
+            'stamp': self.first.stamp, 'log_time': self.first.log_time,
+            'recorded': list(self.first.recorded), 'new': list(self.first.new),
+            'ranges_around': [list(x) for x in self.first.ranges_around]}
+        return {'bag': str(self.bag), 'pairing': self.pairing, 'compared': self.compared,
+                'matched': self.matched, 'largest_difference': self.largest,
+                'tolerance': self.tolerance, 'ok': self.ok, 'first_divergence': first}
+
+
+def _pairs(run: RecordedRun, decisions: list[tuple[int, float, ControlOutput]]
+           ) -> tuple[str, list[tuple[int, tuple[float, float], tuple[float, float]]]]:
+    """Return the pairing used and (range index, recorded, new) for each paired range."""
+    stamped = [c for c in run.commands if c[1] is not None]
+    if stamped:
+        by_stamp = {}
+        for log, stamp, v, u in stamped:
+            by_stamp.setdefault(stamp, (v, u))     # the answer to the range: the first one
+        pairs = [(k, by_stamp[stamp], (out.speed, out.turn_rate))
+                 for k, (_, stamp, out) in enumerate(decisions) if stamp in by_stamp]
+        if len(pairs) >= 0.5 * len(decisions):
+            return 'by stamp', pairs
+    logs = [c[0] for c in run.commands]
+    pairs = []
+    for k, (log, _, out) in enumerate(decisions):
+        j = bisect_left(logs, log)
+        nxt = decisions[k + 1][0] if k + 1 < len(decisions) else math.inf
+        if j < len(logs) and logs[j] < nxt:
+            pairs.append((k, run.commands[j][2:], (out.speed, out.turn_rate)))
+    return 'by order (each range with the first command logged after it)', pairs
+
+
+def compare(run: RecordedRun, decisions: list[tuple[int, float, ControlOutput]], *,
+            tolerance: float = 0.0) -> Comparison:
+    """
+    Compare the recorded commands with the replayed decisions.
+
+    :raises BagError: if the bag has no recorded commands.
+    """
+    if run.command_topic is None or not run.commands:
+        raise BagError(f'{run.bag}: no recorded commands to compare with (use --against to '
+                       'compare two configurations instead)')
+    pairing, pairs = _pairs(run, decisions)
+    matched, largest, first = 0, 0.0, None
+    for k, rec, new in pairs:
+        diff = max(abs(rec[0] - new[0]), abs(rec[1] - new[1]))
+        largest = max(largest, diff)
+        if diff <= tolerance:
+            matched += 1
+        elif first is None:
+            lo, hi = max(0, k - 2), min(len(run.ranges), k + 3)
+            first = Divergence(decisions[k][1], decisions[k][0] * 1e-9, rec, new,
+                               tuple((r[1], r[2]) for r in run.ranges[lo:hi]))
+    return Comparison(run.bag, pairing, len(pairs), matched, largest, tolerance, first)
+
+
+def what_if(run: RecordedRun, configs: dict[str, PursuerConfig]) -> dict[str, dict[str, Any]]:
+    """
+    Replay the same ranges through several configurations; summarise each.
+
+    Per configuration: the decisions, switches per second of the turn rate, the
+    RMS of d_hat - d0 (the range error the pursuer believes), and where the bag has
+    ground truth, the RMS of d_hat - d (how well its estimator tracks the truth).
+    """
+    out = {}
+    span = max((run.ranges[-1][1] - run.ranges[0][1]), 1e-9)
+    for name, config in configs.items():
+        decisions = replay(run, config)
+        u = np.array([d.turn_rate for _, _, d in decisions])
+        signs = np.sign(u[np.isfinite(u)])
+        signs = signs[signs != 0]
+        t = np.array([s for _, s, _ in decisions])
+        d_hat = np.array([d.d_hat for _, _, d in decisions])
+        ok = np.isfinite(d_hat)
+        summary = {'decisions': decisions, 't': t, 'u': u, 'd_hat': d_hat,
+                   'switches_per_second': float(np.count_nonzero(np.diff(signs))) / span,
+                   'believed_rms': float(np.sqrt(np.mean((d_hat[ok] - config.law.d0) ** 2)))
+                   if ok.any() else math.nan, 'estimate_rms': None}
+        if run.truth is not None and ok.any():
+            truth = np.interp(t[ok], *run.truth)
+            summary['estimate_rms'] = float(np.sqrt(np.mean((d_hat[ok] - truth) ** 2)))
+        out[name] = summary
+    return out

@@ -1,0 +1,173 @@
+"""
+``regress`` on the reference bags and on bags written the way other tools write them.
+
+Other tools' bags are made here with rosbags' own writer (sqlite3 and MCAP):
+other topic names, best-effort QoS, TwistStamped or plain Twist commands, no
+ground truth, messages written out of order.
+"""
+
+import random
+import signal
+import subprocess
+import time
+import xml.etree.ElementTree as ET
+
+from conftest import CONFIG, executable, isolate_dds, node_env, ROOT
+import pytest
+from rangeguide_ros.bag.storage import BagError, read_bag, TYPESTORE
+from rangeguide_ros.regression import read_run
+from rangeguide_ros.testing import assert_bag_reproduces
+from rangeguide_ros.tools.regress import main
+from rosbags.interfaces import (Qos, QosDurability, QosHistory, QosLiveliness, QosReliability,
+                                QosTime)
+from rosbags.rosbag2 import StoragePlugin, Writer
+
+BAGS = ROOT / 'bags'
+NAMES = ['paper_steady', 'paper_maneuver', 'noisy_uwb']
+NEVER = QosTime(sec=9223372036, nsec=854775807)
+BEST_EFFORT = Qos(QosHistory.KEEP_LAST, 5, QosReliability.BEST_EFFORT, QosDurability.VOLATILE,
+                  NEVER, NEVER, QosLiveliness.AUTOMATIC, NEVER, False)
+
+
+@pytest.mark.parametrize('name', NAMES)
+def test_the_reference_bags_reproduce_with_the_pytest_helper(name):
+    result = assert_bag_reproduces(BAGS / name, CONFIG / f'{name}.yaml')
+    assert result.pairing == 'by stamp' and result.compared >= 3000
+
+
+def test_regress_bags_star_passes_and_reads_the_notes(capsys):
+    assert main([str(p) for p in sorted(BAGS.glob('*'))]) == 0      # notes and README skipped
+    out = capsys.readouterr().out
+    assert out.count(': ok: ') == 3
+
+
+def test_ten_percent_more_gamma_fails_with_the_first_divergence(tmp_path, capsys):
+    params = tmp_path / 'gamma.yaml'
+    params.write_text((CONFIG / 'paper_maneuver.yaml').read_text().replace(
+        '    gamma: 0.3\n', '    gamma: 0.33\n'))
+    junit = tmp_path / 'report.xml'
+    assert main([str(BAGS / 'paper_maneuver'), '--params', str(params),
+                 '--junit', str(junit)]) == 1
+    out = capsys.readouterr().out
+    assert 'DIFFERS' in out and 'first divergence at stamp' in out and 'ranges around it' in out
+    suite = ET.parse(junit).getroot()
+    assert suite.get('tests') == '1' and suite.get('failures') == '1'
+    assert 'first divergence' in suite.find('testcase/failure').get('message')
+
+
+def test_what_if_compares_two_configurations_and_writes_the_figure(tmp_path, capsys):
+    other = tmp_path / 'fast.yaml'
+    other.write_text((CONFIG / 'paper_maneuver.yaml').read_text().replace(
+        '    gamma: 0.3\n', '    gamma: 0.33\n'))
+    assert main([str(BAGS / 'paper_maneuver'), '--params', str(CONFIG / 'paper_maneuver.yaml'),
+                 '--against', str(other), '--out', str(tmp_path), '--json']) == 0
+    import json
+    report = json.loads(capsys.readouterr().out)
+    assert report['commands_that_differ'] > 0
+    assert all(row['estimate_rms'] is not None for row in report['configurations'].values())
+    assert (tmp_path / 'paper_maneuver_whatif.png').read_bytes()[:4] == b'\x89PNG'
+
+
+def _foreign_bag(tmp_path, *, storage, name='foreign', range_topic='/uwb/range',
+                 command='stamped', shuffle=False, truth=False, second_range=False):
+    """Rewrite paper_maneuver with rosbags' writer, as another tool would have recorded it."""
+    path = tmp_path / name
+    odom = ['/pursuer/odom', '/target/odom'] if truth else []
+    wanted = ['/range', '/guidance/command'] + odom
+    messages = list(read_bag(BAGS / 'paper_maneuver', wanted))
+    if shuffle:
+        random.Random(3).shuffle(messages)
+    with Writer(path, version=9, storage_plugin=storage) as w:
+        conns = {
+            '/range': w.add_connection(range_topic, 'sensor_msgs/msg/Range',
+                                       typestore=TYPESTORE, offered_qos_profiles=[BEST_EFFORT]),
+            '/guidance/command': w.add_connection(
+                '/cmd_vel', 'geometry_msgs/msg/TwistStamped' if command == 'stamped'
+                else 'geometry_msgs/msg/Twist', typestore=TYPESTORE),
+        }
+        if second_range:
+            conns['/other'] = w.add_connection('/sonar', 'sensor_msgs/msg/Range',
+                                               typestore=TYPESTORE)
+        for topic in ('/pursuer/odom', '/target/odom') if truth else ():
+            conns[topic] = w.add_connection(topic, 'nav_msgs/msg/Odometry', typestore=TYPESTORE)
+        for topic, msgtype, log_time, data in messages:
+            if topic == '/guidance/command' and command == 'plain':
+                msg = TYPESTORE.deserialize_cdr(data, msgtype)
+                data = TYPESTORE.serialize_cdr(msg.twist, 'geometry_msgs/msg/Twist')
+            w.write(conns[topic], log_time + (500 if topic != '/range' else 0), data)
+    return path
+
+
+@pytest.mark.parametrize('storage', [StoragePlugin.SQLITE3, StoragePlugin.MCAP])
+def test_a_bag_from_rosbags_with_other_names_and_best_effort_qos_is_accepted(
+        tmp_path, storage, capsys):
+    bag = _foreign_bag(tmp_path, storage=storage)
+    assert main([str(bag), '--params', str(CONFIG / 'paper_maneuver.yaml')]) == 0
+    out = capsys.readouterr().out
+    assert '/uwb/range' not in out or 'ok' in out
+    run = read_run(bag)
+    assert run.range_topic == '/uwb/range' and run.command_topic == '/cmd_vel'
+    assert run.truth is None
+
+
+def test_plain_twist_commands_are_paired_by_order(tmp_path):
+    bag = _foreign_bag(tmp_path, storage=StoragePlugin.SQLITE3, command='plain')
+    result = assert_bag_reproduces(bag, CONFIG / 'paper_maneuver.yaml')
+    assert result.pairing.startswith('by order') and result.compared >= 7400
+
+
+def test_messages_written_out_of_order_are_replayed_in_log_time_order(tmp_path):
+    bag = _foreign_bag(tmp_path, storage=StoragePlugin.MCAP, shuffle=True, truth=True)
+    result = assert_bag_reproduces(bag, CONFIG / 'paper_maneuver.yaml')
+    assert result.compared >= 7400
+    assert read_run(bag).truth is not None
+
+
+def test_ambiguous_or_missing_topics_are_refused_in_one_line(tmp_path, capsys):
+    bag = _foreign_bag(tmp_path, storage=StoragePlugin.SQLITE3, second_range=True)
+    assert main([str(bag), '--params', str(CONFIG / 'paper_maneuver.yaml')]) == 2
+    err = capsys.readouterr().err
+    assert 'several range topics' in err and '--range-topic' in err and err.count('\n') == 1
+    assert main([str(bag), '--params', str(CONFIG / 'paper_maneuver.yaml'),
+                 '--range-topic', '/uwb/range']) == 0
+    assert main([str(bag), '--params', str(CONFIG / 'paper_maneuver.yaml'),
+                 '--range-topic', '/nope']) == 2
+    with pytest.raises(BagError, match='no topic /nope'):
+        read_run(bag, range_topic='/nope')
+
+
+def test_a_bag_without_commands_needs_against(tmp_path, capsys):
+    path = tmp_path / 'ranges_only'
+    with Writer(path, version=9, storage_plugin=StoragePlugin.SQLITE3) as w:
+        conn = w.add_connection('/range', 'sensor_msgs/msg/Range', typestore=TYPESTORE)
+        for _, _, log_time, data in read_bag(BAGS / 'noisy_uwb', ['/range']):
+            w.write(conn, log_time, data)
+    assert main([str(path), '--params', str(CONFIG / 'noisy_uwb.yaml')]) == 2
+    assert 'no recorded commands' in capsys.readouterr().err
+    assert main([str(path), '--params', str(CONFIG / 'noisy_uwb.yaml'), '--against',
+                 str(CONFIG / 'paper_maneuver.yaml'), '--out', str(tmp_path)]) == 0
+    assert 'no ground truth' in capsys.readouterr().out
+
+
+@pytest.mark.slow
+def test_live_regression_into_a_running_pursuer(capsys):
+    domain = isolate_dds(37)
+    env = node_env(domain)
+    pursuer = subprocess.Popen([str(executable('pursuer')), '--ros-args', '--params-file',
+                                str(CONFIG / 'paper_maneuver.yaml'), '-p', 'range_timeout:=60.0'],
+                               env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                               text=True)
+    try:
+        time.sleep(1.0)
+        out = subprocess.run([str(executable('regress')), str(BAGS / 'paper_maneuver'),
+                              '--live', '--json'], env=env, capture_output=True, text=True,
+                             timeout=300)
+    finally:
+        pursuer.send_signal(signal.SIGINT)
+        pursuer.wait(timeout=10)
+    assert out.returncode == 0, out.stdout[-1500:] + out.stderr[-1500:]
+    import json
+    report = json.loads(out.stdout)[0]
+    assert report['matched'] == report['compared'] >= 7490
+    with capsys.disabled():
+        print(f'\nregress --live: {report["matched"]} of {report["compared"]} commands')
