@@ -65,9 +65,11 @@ clean:
 	rm -rf $(WS) $(OUT)
 
 # Re-record the reference bags in bags/ from the live trio (lockstep simulated time).
-# cmd_vel is left out: guidance/command carries the same command with its stamp.
+# cmd_vel is left out: guidance/command carries the same command with its stamp; /clock
+# too (log times are simulated time). truth and markers are what the Foxglove layout shows.
+# /diagnostics too, and markers once a second (config): each bag stays under 2 MB.
 REF_BAGS := paper_steady paper_maneuver noisy_uwb
-REF_TOPICS := range,pursuer/odom,target/odom,guidance/state,guidance/command,/diagnostics,/clock
+REF_TOPICS := range,pursuer/odom,target/odom,truth,markers,guidance/state,guidance/command
 bags: build
 	for n in $(REF_BAGS); do \
 	  rm -rf bags/$$n && \

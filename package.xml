@@ -20,18 +20,21 @@
   <exec_depend>diagnostic_msgs</exec_depend>
   <exec_depend>rosgraph_msgs</exec_depend>
   <exec_depend>rcl_interfaces</exec_depend>
+  <exec_depend>visualization_msgs</exec_depend>
+  <exec_depend>launch</exec_depend>
+  <exec_depend>launch_ros</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
   <exec_depend>python3-matplotlib</exec_depend>
-  <!-- PyPI packages; rosdep keys not verified against rosdistro here (see README) -->
-  <exec_depend>python3-mcap</exec_depend>
-  <exec_depend>python3-rosbags</exec_depend>
-  <exec_depend>python3-zstandard</exec_depend>
+  <!-- keys checked against ros/rosdistro rosdep/python.yaml: rosbags is python3-rosbags-pip.
+       The mcap and zstandard Python packages have no rosdep key: pip install them (README). -->
+  <exec_depend>python3-rosbags-pip</exec_depend>
 
   <test_depend>ament_flake8</test_depend>
   <test_depend>ament_pep257</test_depend>
   <test_depend>python3-pytest</test_depend>
-  <test_depend>python3-mcap-ros2-support</test_depend>
+  <test_depend>python3-catkin-pkg-modules</test_depend>
+  <test_depend>mcap-ros2-support</test_depend>
 
   <export>
     <build_type>ament_python</build_type>

@@ -32,6 +32,8 @@ setup(
         ('share/ament_index/resource_index/packages', [f'resource/{PACKAGE}']),
         (f'share/{PACKAGE}', ['package.xml']),
         (f'share/{PACKAGE}/config', sorted(glob('config/*.yaml'))),
+        (f'share/{PACKAGE}/launch', sorted(glob('launch/*.launch.py'))),
+        (f'share/{PACKAGE}/foxglove', ['foxglove/layout.json']),
         *[(f'share/{PACKAGE}/{d}', sorted(glob(f'{d}/*')))
           for d in sorted(glob('bags/*')) if Path(d).is_dir()],
         (f'share/{PACKAGE}/bags', sorted(p for p in glob('bags/*') if Path(p).is_file())),

@@ -12,6 +12,7 @@
     delta: 0.83
     estimator: kalman_cv
     range_qos: reliable   # lockstep simulated time needs every range delivered
+    frame_id: pursuer/base_link   # the simulated pursuer's body frame (the plant's)
     range_noise_std: 0.05   # the sensor's sigma
     target:
       max_speed: 0.15
@@ -40,6 +41,9 @@
     max_turn_rate: 1.0
     duration: 150.0
     range_qos: reliable
+    markers:
+      d0: 2.0             # the d0 circle drawn around the true target
+      period: 1.0         # [s] of simulated time between marker messages
     sensor:
       rate: 20.0
       noise_std: 0.05

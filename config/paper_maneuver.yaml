@@ -12,6 +12,7 @@
     estimator: kalman_cv
     range_noise_std: 0.01   # ideal sensor: the Kalman tuning behind the Table I figures
     range_qos: reliable   # lockstep simulated time needs every range delivered
+    frame_id: pursuer/base_link   # the simulated pursuer's body frame (the plant's)
     target:
       max_speed: 0.15
       max_turn_rate: 0.5
@@ -39,6 +40,9 @@
     max_turn_rate: 1.0
     duration: 150.0
     range_qos: reliable
+    markers:
+      d0: 2.0             # the d0 circle drawn around the true target
+      period: 1.0         # [s] of simulated time between marker messages
     sensor:
       rate: 50.0
       noise_std: 0.0

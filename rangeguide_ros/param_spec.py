@@ -4,7 +4,10 @@ The parameters of every node, declared once: name, default, unit, range, meaning
 The nodes declare their ROS parameters from these tables (with descriptors and
 ranges), and the offline tools read the same params YAML files through
 :func:`resolve`, so a setting means the same thing live and offline.
-Dotted names are nested keys in YAML (``kalman.process_noise``).
+Dotted names are nested keys in YAML (``kalman.process_noise``). Frame ids
+follow REP 105 and are namespace-aware: a relative name (``pursuer/base_link``)
+gets the node's namespace as prefix (``robot1/pursuer/base_link``), a name
+with a leading slash (``/world``) is taken as is.
 """
 
 from __future__ import annotations
@@ -88,7 +91,8 @@ PURSUER_PARAMS: tuple[ParamSpec, ...] = (
     _P('cmd_vel_stamped', False, 'publish cmd_vel as TwistStamped (diff_drive_controller)'),
     _P('range_qos', 'sensor_data', 'QoS of the range subscription',
        choices=('sensor_data', 'reliable')),
-    _P('frame_id', 'base_link', 'frame of the published command and estimate'),
+    _P('frame_id', 'base_link', 'frame of the published command and estimate (a relative '
+       'name gets the namespace, /name is taken as is)'),
     _P('expected_frame_id', '', 'frame_id the range must carry; others are used but warned '
        'about once (empty: any)'),
     _P('range_timeout', 0.5, 'no accepted range for this long (steady clock; in simulated '
@@ -131,7 +135,9 @@ TARGET_SIM_PARAMS: tuple[ParamSpec, ...] = (
     _P('evasive.gain', 5.0, 'evasive: heading-error gain', '1/s', _POS, 1e4),
     _P('publish_rate', 50.0, 'odometry rate in real-time mode', 'Hz', _POS, 1e4),
     _P('lockstep', True, 'with use_sim_time: step when the plant publishes pursuer/odom'),
-    _P('frame_id', 'odom', 'world frame of the odometry'),
+    _P('world_frame', '/world', 'frame of the ground truth (shared by both robots)'),
+    _P('odom_frame', 'target/odom', "the target's own odometry frame (origin: its start)"),
+    _P('base_frame', 'target/base_link', "the target's body frame"),
 )
 
 PLANT_PARAMS: tuple[ParamSpec, ...] = (
@@ -168,8 +174,13 @@ PLANT_PARAMS: tuple[ParamSpec, ...] = (
     _P('cmd_vel_stamped', False, 'expect cmd_vel as TwistStamped'),
     _P('range_qos', 'sensor_data', 'QoS of the range publisher',
        choices=('sensor_data', 'reliable')),
-    _P('frame_id', 'odom', 'world frame of the odometry'),
-    _P('sensor_frame_id', 'range_sensor', 'frame_id of the range messages'),
+    _P('world_frame', '/world', 'frame of the ground truth, the truth and the markers'),
+    _P('odom_frame', 'pursuer/odom', "the pursuer's own odometry frame (origin: its start)"),
+    _P('base_frame', 'pursuer/base_link', "the pursuer's body frame"),
+    _P('sensor_frame_id', 'pursuer/range_sensor', 'frame_id of the range messages'),
+    _P('markers.d0', 2.0, 'radius of the d0 circle drawn around the true target (0: none)', 'm',
+       0.0, 1e4),
+    _P('markers.period', 0.2, 'time between marker messages (node clock)', 's', 0.0, 60.0),
 )
 
 
@@ -180,6 +191,8 @@ RECORDER_PARAMS: tuple[ParamSpec, ...] = (
        'topics to record (relative names resolve in the node namespace)'),
     _P('flush_period', 1.0, 'steady (wall) time between chunk flushes + fsync', 's',
        0.05, 60.0),
+    _P('message_indexes', True, 'write MCAP message indexes (16 bytes a message); off halves '
+       'a bag, readers then scan its chunks'),
 )
 
 

@@ -74,7 +74,7 @@ def test_repair_leaves_an_intact_bag_untouched(tmp_path):
     shutil.copytree(BAG, bag)
     before = _tree(bag)
     report = repair_bag(bag)
-    assert not report.repaired and report.total == 45182
+    assert not report.repaired and report.total == sum(1 for _ in read_bag(BAG))
     assert _tree(bag) == before
 
 
@@ -93,8 +93,9 @@ def test_repair_twice_keeps_the_original_and_changes_nothing_the_second_time(tmp
 def test_repair_salvages_the_data_after_a_corrupt_chunk_in_the_middle(tmp_path):
     bag, mcap = _damaged_copy(tmp_path)
     report = repair_bag(bag)
-    # one 4 MB-limited chunk holds about a second of every topic: it alone is lost
-    assert 45182 - 3000 <= report.total < 45182
+    total = sum(1 for _ in read_bag(BAG))
+    # one chunk (a second of wall time: ~10 s of every topic) alone is lost
+    assert total - 3000 <= report.total < total
     assert len(report.skipped) == 1
     assert 'salvaged' in report.stopped_by
     last = max(t for *_, t, _ in read_bag(bag))

@@ -3,7 +3,7 @@
 from conftest import ROOT
 import pytest
 
-PATHS = [str(ROOT / d) for d in ('rangeguide_ros', 'test', 'bench', 'setup.py')]
+PATHS = [str(ROOT / d) for d in ('rangeguide_ros', 'test', 'bench', 'launch', 'setup.py')]
 
 
 @pytest.mark.flake8

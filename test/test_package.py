@@ -10,23 +10,25 @@ from catkin_pkg.package import parse_package
 from conftest import ROOT
 import pytest
 
-# Python top-level imports of the package -> the package.xml key that provides them.
+# Python top-level imports -> the rosdep key (checked against ros/rosdistro's
+# rosdep/python.yaml and base.yaml) that provides them.
 PROVIDERS = {
-    'rclpy': 'rclpy', 'builtin_interfaces': 'builtin_interfaces', 'std_msgs': 'std_msgs',
-    'sensor_msgs': 'sensor_msgs', 'geometry_msgs': 'geometry_msgs', 'nav_msgs': 'nav_msgs',
-    'diagnostic_msgs': 'diagnostic_msgs', 'rosgraph_msgs': 'rosgraph_msgs',
-    'rcl_interfaces': 'rcl_interfaces', 'numpy': 'python3-numpy', 'yaml': 'python3-yaml',
-    'matplotlib': 'python3-matplotlib', 'mcap': 'python3-mcap', 'rosbags': 'python3-rosbags',
-    'mcap_ros2': 'python3-mcap', 'zstandard': 'python3-zstandard',
+    'numpy': 'python3-numpy', 'yaml': 'python3-yaml', 'matplotlib': 'python3-matplotlib',
+    'rosbags': 'python3-rosbags-pip', 'mcap_ros2': 'mcap-ros2-support',
+    'catkin_pkg': 'python3-catkin-pkg-modules', 'pytest': 'python3-pytest',
+    'ament_flake8': 'ament_flake8', 'ament_pep257': 'ament_pep257',
+    'launch': 'launch', 'launch_ros': 'launch_ros',
 }
+# Imported, with no rosdep key in rosdistro: the README's native route pip-installs them.
+UNKEYED = {'mcap', 'zstandard'}
 
 
 pytestmark = pytest.mark.slow  # runs colcon and the installed executables
 
 
-def _third_party_imports():
+def _third_party_imports(*dirs):
     names = set()
-    for path in (ROOT / 'rangeguide_ros').rglob('*.py'):
+    for path in (p for d in dirs or ('rangeguide_ros',) for p in (ROOT / d).rglob('*.py')):
         for node in ast.walk(ast.parse(path.read_text())):
             if isinstance(node, ast.Import):
                 names.update(a.name.split('.')[0] for a in node.names)
@@ -40,10 +42,15 @@ def test_package_xml_declares_every_import():
     assert pkg.package_format == 3 and pkg.name == 'rangeguide_ros'
     assert any(e.tagname == 'build_type' and e.content == 'ament_python' for e in pkg.exports)
     declared = {d.name for d in pkg.exec_depends}
-    missing = {n for n in _third_party_imports() if PROVIDERS.get(n, n) not in declared}
+    imports = _third_party_imports('rangeguide_ros', 'launch')
+    missing = {n for n in imports - UNKEYED if PROVIDERS.get(n, n) not in declared}
     assert not missing, f'imported but not in package.xml: {sorted(missing)}'
-    assert {'ament_flake8', 'ament_pep257', 'python3-pytest'} <= {d.name
-                                                                  for d in pkg.test_depends}
+    tests = {d.name for d in pkg.test_depends} | declared
+    test_imports = _third_party_imports('test') - {'conftest'} - UNKEYED
+    missing = {n for n in test_imports if PROVIDERS.get(n, n) not in tests}
+    assert not missing, f'tests import, package.xml lacks: {sorted(missing)}'
+    native = (ROOT / 'README.md').read_text().split('## Native route', 1)[1]
+    assert all('pip install' in native and name in native for name in UNKEYED)
 
 
 @pytest.fixture(scope='module')

@@ -110,7 +110,7 @@ def test_parameters_have_descriptors_and_ranges(graph):
     ('gamma', math.nan, ''),
     ('estimator', 'magic', 'must be one of'),
     ('d0', 0.0, ''),
-    ('cmd_vel_stamped', True, 'start-up'),
+    ('cmd_vel_stamped', True, 'read-only'),
 ])
 def test_invalid_values_are_refused_and_config_kept(graph, name, value, reason):
     make, _, _ = graph

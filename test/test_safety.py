@@ -59,7 +59,9 @@ class Rig:
         while (self.node.count_subscribers('range') < 1
                or self.node.count_publishers('cmd_vel') < 1) and time.monotonic() < deadline:
             self.ex.spin_once(timeout_sec=0.05)
-        assert self.node.count_subscribers('range') == 1, 'the pursuer never subscribed'
+        if self.node.count_subscribers('range') != 1:
+            self.close()                   # no orphan process when the start fails
+            raise AssertionError('the pursuer never subscribed')
         self.spin(0.5)
 
     def spin(self, seconds):

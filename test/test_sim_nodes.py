@@ -73,7 +73,8 @@ def test_parameters_are_refused_at_run_time_with_reason(graph, cls):
     make, _, _ = graph
     node = make(cls)
     result = node.set_parameters([Parameter('initial_x', value=3.0)])[0]
-    assert not result.successful and 'start-up' in result.reason
+    assert not result.successful and 'read-only' in result.reason
+    assert node.describe_parameter('initial_x').read_only
     assert node.get_parameter('initial_x').value != 3.0
 
 

@@ -5,45 +5,8 @@ rosbag2_bagfile_information:
     nanoseconds: 150000000000
   starting_time:
     nanoseconds_since_epoch: 0
-  message_count: 45180
+  message_count: 45157
   topics_with_message_count:
-  - topic_metadata:
-      name: /diagnostics
-      type: diagnostic_msgs/msg/DiagnosticArray
-      serialization_format: cdr
-      offered_qos_profiles:
-      - history: unknown
-        depth: 0
-        reliability: reliable
-        durability: volatile
-        deadline:
-          sec: 9223372036
-          nsec: 854775807
-        lifespan:
-          sec: 9223372036
-          nsec: 854775807
-        liveliness: automatic
-        liveliness_lease_duration:
-          sec: 9223372036
-          nsec: 854775807
-        avoid_ros_namespace_conventions: false
-      - history: unknown
-        depth: 0
-        reliability: reliable
-        durability: volatile
-        deadline:
-          sec: 9223372036
-          nsec: 854775807
-        lifespan:
-          sec: 9223372036
-          nsec: 854775807
-        liveliness: automatic
-        liveliness_lease_duration:
-          sec: 9223372036
-          nsec: 854775807
-        avoid_ros_namespace_conventions: false
-      type_description_hash: RIHS01_5a8a36efb05fb25070fa0fb3810290c0e6cd4862b54a8fb975a1ee8dc55a333e
-    message_count: 176
   - topic_metadata:
       name: /guidance/command
       type: geometry_msgs/msg/TwistStamped
@@ -65,7 +28,7 @@ rosbag2_bagfile_information:
           nsec: 854775807
         avoid_ros_namespace_conventions: false
       type_description_hash: RIHS01_5f0fcd4f81d5d06ad9b4c4c63e3ea51b82d6ae4d0558f1d475229b1121db6f64
-    message_count: 7500
+    message_count: 7501
   - topic_metadata:
       name: /guidance/state
       type: geometry_msgs/msg/Vector3Stamped
@@ -87,7 +50,7 @@ rosbag2_bagfile_information:
           nsec: 854775807
         avoid_ros_namespace_conventions: false
       type_description_hash: RIHS01_d4829622288cbb443886e7ea94ea5671a3b1be6bab4ad04224432a65f7d7887a
-    message_count: 7500
+    message_count: 7501
   - topic_metadata:
       name: /target/odom
       type: nav_msgs/msg/Odometry
@@ -111,8 +74,8 @@ rosbag2_bagfile_information:
       type_description_hash: RIHS01_3cc97dc7fb7502f8714462c526d369e35b603cfc34d946e3f2eda2766dfec6e0
     message_count: 7501
   - topic_metadata:
-      name: /clock
-      type: rosgraph_msgs/msg/Clock
+      name: /markers
+      type: visualization_msgs/msg/MarkerArray
       serialization_format: cdr
       offered_qos_profiles:
       - history: unknown
@@ -130,8 +93,8 @@ rosbag2_bagfile_information:
           sec: 9223372036
           nsec: 854775807
         avoid_ros_namespace_conventions: false
-      type_description_hash: RIHS01_692f7a66e93a3c83e71765d033b60349ba68023a8c689a79e48078bcb5c58564
-    message_count: 7501
+      type_description_hash: RIHS01_86cb8800b6fb05b5eff1abd7a56f62a5641d3ae9a1c29e78e67e704f1d067dcf
+    message_count: 151
   - topic_metadata:
       name: /pursuer/odom
       type: nav_msgs/msg/Odometry
@@ -176,6 +139,28 @@ rosbag2_bagfile_information:
         avoid_ros_namespace_conventions: false
       type_description_hash: RIHS01_b42b62562e93cbfe9d42b82fe5994dfa3d63d7d5c90a317981703f7388adff3a
     message_count: 7501
+  - topic_metadata:
+      name: /truth
+      type: geometry_msgs/msg/Vector3Stamped
+      serialization_format: cdr
+      offered_qos_profiles:
+      - history: unknown
+        depth: 0
+        reliability: reliable
+        durability: volatile
+        deadline:
+          sec: 9223372036
+          nsec: 854775807
+        lifespan:
+          sec: 9223372036
+          nsec: 854775807
+        liveliness: automatic
+        liveliness_lease_duration:
+          sec: 9223372036
+          nsec: 854775807
+        avoid_ros_namespace_conventions: false
+      type_description_hash: RIHS01_d4829622288cbb443886e7ea94ea5671a3b1be6bab4ad04224432a65f7d7887a
+    message_count: 7501
   compression_format: ''
   compression_mode: ''
   relative_file_paths:
@@ -186,6 +171,6 @@ rosbag2_bagfile_information:
       nanoseconds_since_epoch: 0
     duration:
       nanoseconds: 150000000000
-    message_count: 45180
+    message_count: 45157
   custom_data: {}
   ros_distro: jazzy

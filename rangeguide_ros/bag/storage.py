@@ -21,7 +21,7 @@ from mcap.exceptions import McapError
 from mcap.reader import make_reader
 from mcap.records import Channel, Schema
 from mcap.stream_reader import CRCValidationError, StreamReader
-from mcap.writer import CompressionType, Writer
+from mcap.writer import CompressionType, IndexType, Writer
 from rosbags.typesys import get_typestore, Stores
 import yaml
 import zstandard
@@ -127,9 +127,11 @@ class BagWriter:
     it holds, and later writes are refused (``failed`` says why).
 
     :param path: bag directory to create.
+    :param message_indexes: write MCAP message indexes (16 bytes a message); without
+        them a bag is about half as large and readers scan its chunks instead.
     """
 
-    def __init__(self, path: str | Path) -> None:
+    def __init__(self, path: str | Path, *, message_indexes: bool = True) -> None:
         """Create the directory and start the MCAP file."""
         self.path = Path(path)
         if self.path.exists() or self.path.is_symlink():
@@ -149,8 +151,9 @@ class BagWriter:
         self._closed = False
         try:
             self._sink = _FileSink(self.mcap_path)
+            index = IndexType.ALL if message_indexes else IndexType.ALL & ~IndexType.MESSAGE
             self._writer = Writer(self._sink, compression=CompressionType.ZSTD,
-                                  chunk_size=4 * 1024 * 1024)
+                                  chunk_size=4 * 1024 * 1024, index_types=index)
             self._writer.start(profile=PROFILE, library=LIBRARY)
         except OSError as err:
             raise BagError(f'{self.mcap_path}: cannot write: {err.strerror or err}') from None

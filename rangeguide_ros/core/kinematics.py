@@ -23,7 +23,8 @@ import numpy as np
 from .checks import nonnegative
 from .errors import ConfigError
 
-__all__ = ['UnicycleLimits', 'UnicycleState', 'step', 'step_arrays', 'wrap_angle']
+__all__ = ['UnicycleLimits', 'UnicycleState', 'range_and_rate', 'relative_to', 'step',
+           'step_arrays', 'wrap_angle']
 
 
 def wrap_angle(a: float) -> float:
@@ -63,6 +64,23 @@ class UnicycleState:
     y: float
     theta: float
     v: float = 0.0
+
+
+def relative_to(state: UnicycleState, origin: UnicycleState) -> UnicycleState:
+    """Return ``state`` in the frame of ``origin`` (an odometry frame starting there)."""
+    c, s = math.cos(origin.theta), math.sin(origin.theta)
+    dx, dy = state.x - origin.x, state.y - origin.y
+    return UnicycleState(c * dx + s * dy, -s * dx + c * dy,
+                         wrap_angle(state.theta - origin.theta), state.v)
+
+
+def range_and_rate(a: UnicycleState, b: UnicycleState) -> tuple[float, float]:
+    """Return the distance d [m] between two unicycles and its rate d' [m/s]."""
+    rx, ry = a.x - b.x, a.y - b.y
+    d = math.hypot(rx, ry)
+    vx = a.v * math.cos(a.theta) - b.v * math.cos(b.theta)
+    vy = a.v * math.sin(a.theta) - b.v * math.sin(b.theta)
+    return d, (rx * vx + ry * vy) / d if d > 0.0 else 0.0
 
 
 def _arc(x: float, y: float, theta: float, v: float, a: float, u: float,

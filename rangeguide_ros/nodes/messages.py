@@ -11,8 +11,8 @@ from rclpy.qos import qos_profile_sensor_data, QoSProfile, ReliabilityPolicy
 from ..core.kinematics import UnicycleState
 from ..core.stamps import from_seconds, to_seconds
 
-__all__ = ['odometry', 'qos_by_name', 'qos_summary', 'state_from_odometry', 'stamp_to_seconds',
-           'seconds_to_stamp']
+__all__ = ['frame', 'odometry', 'qos_by_name', 'qos_summary', 'state_from_odometry',
+           'stamp_to_seconds', 'seconds_to_stamp']
 
 
 def seconds_to_stamp(t: float) -> Time:
@@ -66,3 +66,16 @@ def qos_summary(q: QoSProfile) -> str:
     """Return a QoS profile in one line: reliability, durability, history and depth."""
     return (f'{q.reliability.name.lower()}, {q.durability.name.lower()}, '
             f'{q.history.name.lower()} {q.depth}')
+
+
+def frame(namespace: str, name: str) -> str:
+    """
+    Resolve a frame id parameter like a topic name (REP 105, namespace-aware).
+
+    ``/world`` -> ``world``; ``pursuer/base_link`` in namespace ``/r1`` ->
+    ``r1/pursuer/base_link``; an empty name stays empty.
+    """
+    if not name or name.startswith('/'):
+        return name.lstrip('/')
+    ns = namespace.strip('/')
+    return f'{ns}/{name}' if ns else name

@@ -4,7 +4,13 @@
 Integrates the unicycle from ``cmd_vel`` (saturated to ``max_speed`` and
 ``max_turn_rate``, last command held), computes the true range to the latest
 ``target/odom`` and publishes ``range`` through the core sensor model, plus
-ground truth on ``pursuer/odom``.
+ground truth on ``pursuer/odom`` (in ``world_frame``), the pursuer's own
+odometry on ``pursuer/wheel_odom`` (in ``odom_frame``, REP 105: its start pose
+is the origin), the true range and range rate on ``truth`` (``Vector3Stamped``:
+x = d [m], y = d' [m/s], z = d - ``markers.d0`` [m]) and, every ``markers.period``,
+``markers`` (``visualization_msgs/MarkerArray`` in ``world_frame``: the d0
+circle around the true target and both robots). Frame ids are namespace-aware
+(:func:`~rangeguide_ros.nodes.messages.frame`).
 
 Real time (``use_sim_time`` false): a timer at ``sensor.rate`` on the node clock.
 
@@ -23,18 +29,20 @@ from enum import Enum
 import math
 from typing import Any
 
-from geometry_msgs.msg import Twist, TwistStamped
+from geometry_msgs.msg import Twist, TwistStamped, Vector3Stamped
 from nav_msgs.msg import Odometry
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from rclpy.time import Time
 from rosgraph_msgs.msg import Clock as ClockMsg
 from sensor_msgs.msg import Range
+from visualization_msgs.msg import Marker, MarkerArray
 
-from .messages import odometry, qos_by_name, seconds_to_stamp, state_from_odometry
-from .ros_params import declare_specs, freeze_parameters
+from .messages import frame, odometry, qos_by_name, seconds_to_stamp, state_from_odometry
+from .ros_params import declare_specs
 from .runtime import run_nodes
-from ..core.kinematics import step, UnicycleLimits, UnicycleState
+from ..core.kinematics import (range_and_rate, relative_to, step, UnicycleLimits,
+                               UnicycleState)
 from ..core.sensor import RangeChannel
 from ..param_spec import PLANT_PARAMS
 from ..scenario import faults_from_params, sensor_from_params
@@ -59,20 +67,27 @@ class PlantNode(Node):
     def __init__(self, **kwargs: Any) -> None:
         """Declare parameters, create topics, start stepping."""
         super().__init__('plant', **kwargs)
-        p = declare_specs(self, PLANT_PARAMS)
-        freeze_parameters(self, PLANT_PARAMS)
+        p = declare_specs(self, PLANT_PARAMS, read_only=True)  # start-up only
         self._p = p
         self._limits = UnicycleLimits(p['max_speed'], p['max_turn_rate'])
         self._sensor_cfg = sensor_from_params(p)
         self._channel = RangeChannel(self._sensor_cfg, faults_from_params(p), seed=p['seed'])
         self._pending = 0
         self._state = UnicycleState(p['initial_x'], p['initial_y'], p['initial_theta'], 0.0)
+        self._origin = self._state          # of the pursuer's own odometry frame
+        ns = self.get_namespace()
+        self.frames = {k: frame(ns, p[k])
+                       for k in ('world_frame', 'odom_frame', 'base_frame', 'sensor_frame_id')}
+        self._last_markers = -math.inf
         self._cmd = (0.0, 0.0)
         self._target: UnicycleState | None = None
         self._target_stamp: tuple[int, int] | None = None
         self.finished = False
         self._range_pub = self.create_publisher(Range, 'range', qos_by_name(p['range_qos']))
         self._odom_pub = self.create_publisher(Odometry, 'pursuer/odom', 10)
+        self._wheel_pub = self.create_publisher(Odometry, 'pursuer/wheel_odom', 10)
+        self._truth_pub = self.create_publisher(Vector3Stamped, 'truth', 10)
+        self._marker_pub = self.create_publisher(MarkerArray, 'markers', 10)
         stamped = p['cmd_vel_stamped']
         self.create_subscription(TwistStamped if stamped else Twist, 'cmd_vel', self._on_cmd, 10)
         self.create_subscription(Odometry, 'target/odom', self._on_target, 10)
@@ -114,8 +129,50 @@ class PlantNode(Node):
 
     # -- outputs ------------------------------------------------------------------------
     def _publish_odom(self, stamp: Any) -> None:
-        self._odom_pub.publish(odometry(self._state, self._applied_turn(), stamp,
-                                        self._p['frame_id'], 'pursuer/base_link'))
+        f, turn = self.frames, self._applied_turn()
+        self._odom_pub.publish(odometry(self._state, turn, stamp, f['world_frame'],
+                                        f['base_frame']))
+        self._wheel_pub.publish(odometry(relative_to(self._state, self._origin), turn, stamp,
+                                         f['odom_frame'], f['base_frame']))
+
+    def _publish_truth(self, t: float, stamp: Any) -> None:
+        """Publish the true d and d', and (every markers.period) the markers."""
+        if self._target is None:
+            return
+        d, d_dot = range_and_rate(self._state, self._target)
+        truth = Vector3Stamped()
+        truth.header.stamp = stamp
+        truth.header.frame_id = self.frames['world_frame']
+        truth.vector.x, truth.vector.y = d, d_dot
+        truth.vector.z = d - self._p['markers.d0']
+        self._truth_pub.publish(truth)
+        period = self._p['markers.period']
+        if period > 0.0 and t >= self._last_markers + period - 1e-9:
+            self._last_markers = t
+            self._marker_pub.publish(self._markers(stamp))
+
+    def _markers(self, stamp: Any) -> MarkerArray:
+        world, d0, tgt = self.frames['world_frame'], self._p['markers.d0'], self._target
+        out = MarkerArray()
+        spheres = ((0, self._state, (0.1, 0.3, 1.0)), (1, tgt, (1.0, 0.2, 0.1)))
+        for ident, state, (r, g, b) in spheres:
+            m = Marker(ns='robots', id=ident, type=Marker.SPHERE, action=Marker.ADD)
+            m.header.stamp, m.header.frame_id = stamp, world
+            m.pose.position.x, m.pose.position.y = state.x, state.y
+            m.pose.orientation.w = 1.0
+            m.scale.x = m.scale.y = m.scale.z = 0.3
+            m.color.r, m.color.g, m.color.b, m.color.a = r, g, b, 1.0
+            out.markers.append(m)
+        if d0 > 0.0:        # the d0 circle: a flat translucent disc of radius d0 (one marker)
+            ring = Marker(ns='d0', id=2, type=Marker.CYLINDER, action=Marker.ADD)
+            ring.header.stamp, ring.header.frame_id = stamp, world
+            ring.pose.position.x, ring.pose.position.y = tgt.x, tgt.y
+            ring.pose.orientation.w = 1.0
+            ring.scale.x = ring.scale.y = 2.0 * d0
+            ring.scale.z = 0.01
+            ring.color.g, ring.color.a = 0.8, 0.3
+            out.markers.append(ring)
+        return out
 
     def _applied_turn(self) -> float:
         return min(max(self._cmd[1], -self._limits.max_turn_rate), self._limits.max_turn_rate)
@@ -133,7 +190,7 @@ class PlantNode(Node):
                         field_of_view=self._p['sensor.field_of_view'], min_range=c.min_range,
                         max_range=c.max_range, range=reading, variance=c.variance)
             msg.header.stamp = seconds_to_stamp(measured_at)
-            msg.header.frame_id = self._p['sensor_frame_id']
+            msg.header.frame_id = self.frames['sensor_frame_id']
             self._range_pub.publish(msg)
             sent += 1
         return sent
@@ -148,6 +205,7 @@ class PlantNode(Node):
         self._last_time = now
         self._publish_odom(now.to_msg())
         self._publish_range(now.nanoseconds * 1e-9)
+        self._publish_truth(now.nanoseconds * 1e-9, now.to_msg())
 
     # -- lockstep simulated time ---------------------------------------------------------
     def _stamp_key(self) -> tuple[int, int]:
@@ -183,7 +241,9 @@ class PlantNode(Node):
 
     def _measure_and_wait(self) -> None:
         # the pursuer answers every range message with one command: wait for all of them
-        self._pending = self._publish_range(self._k * self._dt)
+        t = self._k * self._dt
+        self._pending = self._publish_range(t)
+        self._publish_truth(t, seconds_to_stamp(t))
         if self._pending > 0:
             self._phase = Phase.COMMAND
         else:

@@ -9,7 +9,9 @@ with invalid limits, stale or future stamp, outlier) holds the last command.
 With ``control_rate`` > 0 it instead commands at that rate from the
 estimator's prediction. It also publishes what it believed: ``guidance/state``
 (``Vector3Stamped``: x = d_hat [m], y = d'_hat [m/s], z = sigma [m/s]),
-``guidance/command`` (``TwistStamped``), and ``/diagnostics``.
+``guidance/command`` (``TwistStamped``), ``/diagnostics``, and where the
+estimator tracks the target's relative position (``ekf``), up to 10 times a
+second ``guidance/target_estimate`` (``PointStamped`` in ``frame_id``).
 
 Safety (:mod:`rangeguide_ros.core.safety`): a watchdog on the **steady** clock
 publishes ``timeout_action`` whenever the estimate may not drive the robot —
@@ -26,7 +28,7 @@ import math
 from typing import Any
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
-from geometry_msgs.msg import Twist, TwistStamped, Vector3Stamped
+from geometry_msgs.msg import PointStamped, Twist, TwistStamped, Vector3Stamped
 from rclpy.clock import Clock, ClockType, JumpThreshold, TimeJump
 from rclpy.duration import Duration
 from rclpy.event_handler import QoSRequestedIncompatibleQoSInfo, SubscriptionEventCallbacks
@@ -34,11 +36,10 @@ from rclpy.node import Node
 from rclpy.qos_overriding_options import QoSOverridingOptions
 from sensor_msgs.msg import Range
 
-from .messages import qos_by_name, qos_summary, stamp_to_seconds
+from .messages import frame, qos_by_name, qos_summary, stamp_to_seconds
 from .ros_params import declare_specs, watch_parameters
 from .runtime import run_nodes
 from ..core.controller import ControlOutput, GuidanceController
-from ..core.errors import ConfigError
 from ..core.safety import SafetyConfig, SafetyMonitor
 from ..core.theory import check, Report
 from ..param_spec import PURSUER_PARAMS
@@ -49,6 +50,7 @@ __all__ = ['PursuerNode', 'main']
 WATCHDOG_PERIOD = 0.05   # [s] of steady time between safety checks
 SAFE_REPEAT = 2          # the safe command goes out every SAFE_REPEAT checks (10 Hz)
 SUSPECT = ('stale_stamp', 'outlier')   # refusals that a second source or a spoofer causes
+START_UP_ONLY = ('cmd_vel_stamped', 'range_qos')   # they shape the topics
 
 
 class PursuerNode(Node):
@@ -57,7 +59,8 @@ class PursuerNode(Node):
     def __init__(self, **kwargs: Any) -> None:
         """Declare parameters, build the controller, create the topics."""
         super().__init__('pursuer', **kwargs)
-        self._params = declare_specs(self, PURSUER_PARAMS)
+        self._params = declare_specs(self, PURSUER_PARAMS, read_only=START_UP_ONLY)
+        self._frames = self._resolve_frames(self._params)
         self.config = PursuerConfig.from_params(self._params)
         self._pending: PursuerConfig | None = None
         self._estimator_settings = dict(self.config.estimator_settings)
@@ -79,7 +82,9 @@ class PursuerNode(Node):
         self._cmd_pub = self.create_publisher(TwistStamped if stamped else Twist, 'cmd_vel', 10)
         self._state_pub = self.create_publisher(Vector3Stamped, 'guidance/state', 10)
         self._command_pub = self.create_publisher(TwistStamped, 'guidance/command', 10)
-        self._diag_pub = self.create_publisher(DiagnosticArray, '/diagnostics', 10)
+        self._belief_pub = self.create_publisher(PointStamped, 'guidance/target_estimate', 10)
+        self._last_belief = -math.inf
+        self._diag_pub = self.create_publisher(DiagnosticArray, '/diagnostics', 1)
         self._range_sub = self.create_subscription(
             Range, 'range', self._on_range, qos_by_name(self._params['range_qos']),
             qos_overriding_options=QoSOverridingOptions.with_default_policies(),
@@ -151,9 +156,6 @@ class PursuerNode(Node):
 
     def _validate(self, proposed: dict[str, Any]) -> None:
         """Build the configuration the proposal means (once); refuse it if it has none."""
-        for name in ('cmd_vel_stamped', 'range_qos'):
-            if proposed[name] != self._params[name]:
-                raise ConfigError(f'{name} can only be set at start-up')
         noise = self._variance_std if proposed['range_noise_from_variance'] else None
         self._pending = PursuerConfig.from_params(proposed, noise_std=noise)
         self._safety_config(proposed)
@@ -163,12 +165,16 @@ class PursuerNode(Node):
         if new is None:   # pragma: no cover - rclpy validates before it applies
             return
         self._params, self.config, self._pending = values, new, None
+        self._frames = self._resolve_frames(values)
         self._use_config(new, restart=values['estimator'] != old['estimator'])
         self._safety.config = self._safety_config(values)
         if values['control_rate'] != old['control_rate']:
             self._set_control_rate(values['control_rate'])
         self._run_checker()
         self.get_logger().info('parameters updated')
+
+    def _resolve_frames(self, p: dict[str, Any]) -> dict[str, str]:
+        return {k: frame(self.get_namespace(), p[k]) for k in ('frame_id', 'expected_frame_id')}
 
     def _use_config(self, config: PursuerConfig, *, restart: bool = False) -> None:
         """Hand a new configuration to the controller; a changed estimator starts afresh."""
@@ -239,7 +245,7 @@ class PursuerNode(Node):
         now_s = now.nanoseconds * 1e-9
         steady = self._steady_now()
         stamp = stamp_to_seconds(msg.header.stamp)
-        expected = self._params['expected_frame_id']
+        expected = self._frames['expected_frame_id']
         if expected and msg.header.frame_id != expected:
             self.frame_mismatches += 1
             if self.frame_mismatches == 1:
@@ -334,7 +340,7 @@ class PursuerNode(Node):
             self._cmd_pub.publish(twist)
         cmd = TwistStamped(twist=twist)
         cmd.header.stamp = stamp
-        cmd.header.frame_id = self._params['frame_id']
+        cmd.header.frame_id = self._frames['frame_id']
         if stamped:
             self._cmd_pub.publish(cmd)
         state = Vector3Stamped()
@@ -342,11 +348,25 @@ class PursuerNode(Node):
         state.vector.x, state.vector.y, state.vector.z = out.d_hat, out.d_dot_hat, out.sigma
         self._state_pub.publish(state)
         self._command_pub.publish(cmd)
+        self._publish_belief(cmd.header)
+
+    def _publish_belief(self, header: Any) -> None:
+        """Where the estimator believes the target is (ekf only), at most 10 Hz of stamps."""
+        t = stamp_to_seconds(header.stamp)
+        if not t >= self._last_belief + 0.1 and t >= self._last_belief:
+            return
+        rel = self._controller.estimator.relative_position()
+        if rel is None:
+            return
+        self._last_belief = t
+        point = PointStamped(header=header)
+        point.point.x, point.point.y = rel
+        self._belief_pub.publish(point)
 
     def _publish_diagnostics(self) -> None:
         c = self._controller
-        status = DiagnosticStatus(name=f'{self.get_fully_qualified_name()}: guidance',
-                                  hardware_id=self.get_fully_qualified_name())
+        # named as diagnostic_updater names its tasks: "<node name>: <task>"
+        status = DiagnosticStatus(name=f'{self.get_name()}: guidance', hardware_id='none')
         theory = self._theory
         ok = c.accepted and theory is not None and theory.holds and not self._timed_out
         if self._timed_out:
@@ -380,7 +400,7 @@ class PursuerNode(Node):
         """Publish a zero command so the robot stops when the node ends."""
         stop = TwistStamped()
         stop.header.stamp = self.get_clock().now().to_msg()
-        stop.header.frame_id = self._params['frame_id']
+        stop.header.frame_id = self._frames['frame_id']
         self._cmd_pub.publish(stop if self._params['cmd_vel_stamped'] else stop.twist)
 
 

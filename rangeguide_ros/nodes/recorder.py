@@ -29,7 +29,7 @@ from rclpy.duration import Duration
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
-from .ros_params import declare_specs, freeze_parameters
+from .ros_params import declare_specs
 from .runtime import run_nodes
 from ..bag.storage import BagWriteError, BagWriter
 from ..param_spec import RECORDER_PARAMS
@@ -66,17 +66,16 @@ class RecorderNode(Node):
     def __init__(self, **kwargs: Any) -> None:
         """Declare parameters, open the bag, start discovering topics."""
         super().__init__('recorder', **kwargs)
-        p = declare_specs(self, RECORDER_PARAMS)
-        freeze_parameters(self, RECORDER_PARAMS)
+        p = declare_specs(self, RECORDER_PARAMS, read_only=True)  # start-up only
         self._period = p['flush_period']
-        self._bag = BagWriter(p['path'])
+        self._bag = BagWriter(p['path'], message_indexes=p['message_indexes'])
         self._pending = {self.resolve_topic_name(t) for t in p['topics']}
         self.received: Counter[str] = Counter()
         self.written: Counter[str] = Counter()
         self._subs: list[Any] = []
         self.failure: str | None = None
         self.exit_code = 0
-        self._diag_pub = self.create_publisher(DiagnosticArray, '/diagnostics', 10)
+        self._diag_pub = self.create_publisher(DiagnosticArray, '/diagnostics', 1)
         steady = Clock(clock_type=ClockType.STEADY_TIME)
         self.create_timer(0.05, self._discover, clock=steady)
         self.create_timer(self._period, self._flush, clock=steady)
@@ -143,8 +142,7 @@ class RecorderNode(Node):
     def _publish_diagnostics(self) -> None:
         lost = sum(self.received.values()) - sum(self.written.values())
         ok = lost == 0 and self.failure is None
-        status = DiagnosticStatus(name=f'{self.get_fully_qualified_name()}: recorder',
-                                  hardware_id=self.get_fully_qualified_name(),
+        status = DiagnosticStatus(name=f'{self.get_name()}: recorder', hardware_id='none',
                                   level=DiagnosticStatus.OK if ok else DiagnosticStatus.ERROR,
                                   message='recording' if ok else
                                   f'{lost} not written' + (f'; {self.failure}'

@@ -13,13 +13,13 @@ from rclpy.parameter import Parameter
 from ..core.errors import UserError
 from ..param_spec import ParamSpec
 
-__all__ = ['declare_specs', 'descriptor', 'freeze_parameters', 'watch_parameters']
+__all__ = ['declare_specs', 'descriptor', 'watch_parameters']
 
 
-def descriptor(spec: ParamSpec) -> ParameterDescriptor:
-    """Return the ROS descriptor of a spec: description with unit, range, choices."""
+def descriptor(spec: ParamSpec, read_only: bool = False) -> ParameterDescriptor:
+    """Return the ROS descriptor of a spec: description with unit, range, choices, read-only."""
     text = spec.description + (f' [{spec.unit}]' if spec.unit else '')
-    desc = ParameterDescriptor(name=spec.name, description=text)
+    desc = ParameterDescriptor(name=spec.name, description=text, read_only=read_only)
     if isinstance(spec.default, float) and spec.low is not None and spec.high is not None:
         desc.floating_point_range = [FloatingPointRange(from_value=float(spec.low),
                                                         to_value=float(spec.high), step=0.0)]
@@ -32,16 +32,22 @@ def descriptor(spec: ParamSpec) -> ParameterDescriptor:
     return desc
 
 
-def declare_specs(node: Node, specs: Iterable[ParamSpec]) -> dict[str, Any]:
+def declare_specs(node: Node, specs: Iterable[ParamSpec],
+                  read_only: bool | Iterable[str] = ()) -> dict[str, Any]:
     """
     Declare every spec on ``node`` and return the checked values.
+
+    :param read_only: True, or the names that are read at start-up only: their
+        descriptors say so, and rclpy refuses a run-time change with its reason.
 
     :raises UserError: one line, if a value given at start-up is refused.
     """
     values = {}
     for spec in specs:
+        frozen = read_only is True or (read_only is not False and spec.name in read_only)
         try:
-            value = node.declare_parameter(spec.name, spec.default, descriptor(spec)).value
+            value = node.declare_parameter(spec.name, spec.default,
+                                           descriptor(spec, frozen)).value
         except InvalidParameterTypeException:
             if not isinstance(spec.default, float):
                 raise
@@ -49,7 +55,7 @@ def declare_specs(node: Node, specs: Iterable[ParamSpec]) -> dict[str, Any]:
             # as the float it means. rclpy refuses it for a statically typed parameter,
             # so this one is declared with dynamic typing and set to the float at once;
             # the run-time checks (ParamSpec.check) still refuse anything but a number.
-            desc = descriptor(spec)
+            desc = descriptor(spec, frozen)
             desc.dynamic_typing = True
             value = node.declare_parameter(spec.name, spec.default, desc).value
             checked = spec.check(value)
@@ -94,18 +100,3 @@ def watch_parameters(node: Node, specs: Iterable[ParamSpec], current: Mapping[st
 
     node.add_on_set_parameters_callback(on_set)
     node.add_post_set_parameters_callback(post_set)
-
-
-def freeze_parameters(node: Node, specs: Iterable[ParamSpec]) -> None:
-    """Refuse run-time changes of these parameters, with a reason (they are read at start-up)."""
-    names = {spec.name for spec in specs}
-
-    def on_set(params: list[Parameter]) -> SetParametersResult:
-        frozen = sorted(p.name for p in params if p.name in names)
-        if frozen:
-            return SetParametersResult(
-                successful=False,
-                reason=f'{", ".join(frozen)}: read at start-up only; restart the node to change')
-        return SetParametersResult(successful=True)
-
-    node.add_on_set_parameters_callback(on_set)

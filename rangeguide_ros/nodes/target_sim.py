@@ -1,5 +1,9 @@
 """
-``target_sim``: publishes the target's ground truth on ``target/odom``.
+``target_sim``: publishes the target's ground truth and its own odometry.
+
+Ground truth goes on ``target/odom`` (in ``world_frame``), the target's own
+odometry on ``target/wheel_odom`` (in ``odom_frame``: its start pose is the
+origin).
 
 The motion comes from a core target model chosen by ``model`` and its
 settings; bounds, seed and initial pose are parameters. It listens to
@@ -18,10 +22,10 @@ from typing import Any
 from nav_msgs.msg import Odometry
 from rclpy.node import Node
 
-from .messages import odometry, stamp_to_seconds, state_from_odometry
-from .ros_params import declare_specs, freeze_parameters
+from .messages import frame, odometry, stamp_to_seconds, state_from_odometry
+from .ros_params import declare_specs
 from .runtime import run_nodes
-from ..core.kinematics import step, UnicycleState
+from ..core.kinematics import relative_to, step, UnicycleState
 from ..param_spec import TARGET_SIM_PARAMS
 from ..scenario import target_limits_from_params, target_model_from_params
 from ..scenario import target_start_from_params
@@ -35,16 +39,19 @@ class TargetSimNode(Node):
     def __init__(self, **kwargs: Any) -> None:
         """Declare parameters, build the model, create the topics."""
         super().__init__('target_sim', **kwargs)
-        p = declare_specs(self, TARGET_SIM_PARAMS)
-        freeze_parameters(self, TARGET_SIM_PARAMS)
+        p = declare_specs(self, TARGET_SIM_PARAMS, read_only=True)  # start-up only
         self._p = p
         self._limits = target_limits_from_params(p)
         self._model = target_model_from_params(p)
         self._state = target_start_from_params(p)
+        self._origin = self._state
+        ns = self.get_namespace()
+        self.frames = {k: frame(ns, p[k]) for k in ('world_frame', 'odom_frame', 'base_frame')}
         self._cmd = (0.0, 0.0)
         self._time: float | None = None
         self._pursuer = UnicycleState(0.0, 0.0, 0.0)
         self._pub = self.create_publisher(Odometry, 'target/odom', 10)
+        self._wheel_pub = self.create_publisher(Odometry, 'target/wheel_odom', 10)
         self.create_subscription(Odometry, 'pursuer/odom', self._on_pursuer, 10)
         self.lockstep = bool(self.get_parameter('use_sim_time').value) and p['lockstep']
         if not self.lockstep:
@@ -59,8 +66,11 @@ class TargetSimNode(Node):
             self._time = t
             self._cmd = self._model.command(t, self._state, self._pursuer)
         applied = max(-self._limits.max_turn_rate, min(self._limits.max_turn_rate, self._cmd[1]))
-        self._pub.publish(odometry(self._state, applied, stamp, self._p['frame_id'],
-                                   'target/base_link'))
+        f = self.frames
+        self._pub.publish(odometry(self._state, applied, stamp, f['world_frame'],
+                                   f['base_frame']))
+        self._wheel_pub.publish(odometry(relative_to(self._state, self._origin), applied, stamp,
+                                         f['odom_frame'], f['base_frame']))
 
     def _on_pursuer(self, msg: Odometry) -> None:
         self._pursuer = state_from_odometry(msg)

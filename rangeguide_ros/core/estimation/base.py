@@ -40,6 +40,14 @@ class RangeRateEstimator(ABC):
     def set_noise_std(self, std: float) -> None:
         """Assume range noise of standard deviation ``std`` [m] from now on (ignored here)."""
 
+    def relative_position(self) -> tuple[float, float] | None:
+        """
+        Return where the estimator believes the target is, in the pursuer's body frame [m].
+
+        x ahead, y to the left; None for estimators that track the range alone.
+        """
+        return None
+
     @property
     def initialized(self) -> bool:
         """Tell whether a sample has been taken since the last reset."""

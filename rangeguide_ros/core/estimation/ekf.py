@@ -77,6 +77,16 @@ class RangeOnlyEKF(RangeRateEstimator):
         """Return the pursuer's own pose, dead-reckoned from its commands to the last sample."""
         return self._ego
 
+    def relative_position(self) -> tuple[float, float] | None:
+        """Return the most likely target position in the pursuer's body frame [m], or None."""
+        if self._t is None:
+            return None
+        best = self._x[int(np.argmax(self._logw))]
+        e = self._ego
+        dx, dy = best[0] - e.x, best[1] - e.y
+        c, s = math.cos(e.theta), math.sin(e.theta)
+        return (c * dx + s * dy, -s * dx + c * dy)
+
     def set_noise_std(self, std: float) -> None:
         """Assume range noise of standard deviation ``std`` [m] from the next sample on."""
         self.r = positive('measurement_std', std) ** 2

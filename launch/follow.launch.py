@@ -1,0 +1,44 @@
+"""
+Follow a target on a robot: the pursuer alone, with its params file, namespace and remaps.
+
+    ros2 launch rangeguide_ros follow.launch.py namespace:=robot1 \
+        range_topic:=/uwb/range cmd_vel_topic:=/diff_drive_controller/cmd_vel
+
+Runs on a native Jazzy install (launch and launch_ros are not on PyPI).
+"""
+
+from launch import LaunchDescription
+from launch.actions import DeclareLaunchArgument
+from launch.substitutions import LaunchConfiguration, PathJoinSubstitution
+from launch_ros.actions import Node
+from launch_ros.parameter_descriptions import ParameterValue
+from launch_ros.substitutions import FindPackageShare
+
+
+def generate_launch_description() -> LaunchDescription:
+    """Declare the arguments and the pursuer node."""
+    return LaunchDescription([
+        DeclareLaunchArgument(
+            'params_file', description='pursuer params file',
+            default_value=PathJoinSubstitution([FindPackageShare('rangeguide_ros'), 'config',
+                                                'robot.yaml'])),
+        DeclareLaunchArgument('namespace', default_value='', description='robot namespace'),
+        DeclareLaunchArgument('range_topic', default_value='range',
+                              description='the ranging driver topic (sensor_msgs/Range)'),
+        DeclareLaunchArgument('cmd_vel_topic', default_value='cmd_vel',
+                              description='the base command topic'),
+        DeclareLaunchArgument('cmd_vel_stamped', default_value='true',
+                              description='TwistStamped (diff_drive_controller) or Twist'),
+        DeclareLaunchArgument('use_sim_time', default_value='false'),
+        Node(
+            package='rangeguide_ros', executable='pursuer', name='pursuer',
+            namespace=LaunchConfiguration('namespace'), output='screen',
+            parameters=[LaunchConfiguration('params_file'), {
+                'cmd_vel_stamped': ParameterValue(LaunchConfiguration('cmd_vel_stamped'),
+                                                  value_type=bool),
+                'use_sim_time': ParameterValue(LaunchConfiguration('use_sim_time'),
+                                               value_type=bool),
+            }],
+            remappings=[('range', LaunchConfiguration('range_topic')),
+                        ('cmd_vel', LaunchConfiguration('cmd_vel_topic'))]),
+    ])

@@ -1,0 +1,179 @@
+"""
+On a robot: the robot config over DDS, frames by REP 105 under a namespace, the layout.
+
+The robot-config and frames cases start node processes (``slow``); the layout
+test reads the committed reference bags.
+"""
+
+import json
+import signal
+import subprocess
+import time
+
+from conftest import CONFIG, executable, isolate_dds, node_env, ROOT
+from geometry_msgs.msg import PointStamped, TwistStamped, Vector3Stamped
+from nav_msgs.msg import Odometry
+import pytest
+from rangeguide_ros.bag.storage import deserialize, read_bag, read_topics
+from rangeguide_ros.nodes.messages import frame, seconds_to_stamp
+import rclpy
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.qos import qos_profile_sensor_data, QoSProfile, ReliabilityPolicy
+from sensor_msgs.msg import Range
+from visualization_msgs.msg import MarkerArray
+
+DEEP = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE)
+LAYOUT = ROOT / 'foxglove' / 'layout.json'
+BAGS = ['paper_steady', 'paper_maneuver', 'noisy_uwb']
+
+
+def _graph(domain):
+    context = rclpy.Context()
+    rclpy.init(context=context, domain_id=int(domain))
+    node = rclpy.create_node('probe', context=context)
+    ex = SingleThreadedExecutor(context=context)
+    ex.add_node(node)
+    return context, node, ex
+
+
+def _stop(proc):
+    proc.send_signal(signal.SIGINT)
+    try:
+        return proc.communicate(timeout=15)[1]
+    except subprocess.TimeoutExpired:
+        proc.kill()
+        return proc.communicate()[1]
+
+
+def test_frame_names_resolve_like_topic_names():
+    assert frame('/r1', 'pursuer/base_link') == 'r1/pursuer/base_link'
+    assert frame('/', 'base_link') == 'base_link'
+    assert frame('/a/b', '/world') == 'world'
+    assert frame('/r1', '') == ''
+
+
+@pytest.mark.slow
+def test_the_robot_config_follows_a_best_effort_driver_with_twist_stamped():
+    domain = isolate_dds(35)
+    proc = subprocess.Popen([str(executable('pursuer')), '--ros-args', '--params-file',
+                             str(CONFIG / 'robot.yaml'), '-r', '__ns:=/robot1'],
+                            env=node_env(domain), stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True)
+    context, node, ex = _graph(domain)
+    got = []
+    node.create_subscription(TwistStamped, '/robot1/cmd_vel', got.append, DEEP)
+    pub = node.create_publisher(Range, '/robot1/range', qos_profile_sensor_data)
+    try:
+        deadline = time.monotonic() + 60
+        while (pub.get_subscription_count() < 1
+               or node.count_publishers('/robot1/cmd_vel') < 1) and time.monotonic() < deadline:
+            ex.spin_once(timeout_sec=0.05)
+        wall = time.time()
+        for k in range(40):
+            msg = Range(range=5.0, min_range=0.1, max_range=50.0, variance=0.01)
+            msg.header.stamp = seconds_to_stamp(wall + 0.05 * k)
+            pub.publish(msg)
+            end = time.monotonic() + 0.05
+            while time.monotonic() < end:
+                ex.spin_once(timeout_sec=0.01)
+        end = time.monotonic() + 0.5
+        while time.monotonic() < end:
+            ex.spin_once(timeout_sec=0.01)
+    finally:
+        err = _stop(proc)
+        node.destroy_node()
+        rclpy.try_shutdown(context=context)
+    moving = [m for m in got if m.twist.linear.x == 0.3]
+    assert len(moving) >= 10, err[-2000:]
+    assert all(m.header.frame_id == 'robot1/base_link' for m in got)
+    assert 'Traceback' not in err and 'has no parameter' not in err
+
+
+@pytest.mark.slow
+def test_every_frame_of_a_namespaced_simulation_carries_the_namespace():
+    domain = isolate_dds(34)
+    proc = subprocess.Popen([str(executable('trio')), '--ros-args', '--params-file',
+                             str(CONFIG / 'paper_maneuver.yaml'), '-r', '__ns:=/r1',
+                             '-p', 'estimator:=ekf'], env=node_env(domain),
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    context, node, ex = _graph(domain)
+    frames = {}
+
+    def keep(topic, fields):
+        def on_msg(msg):
+            for field in fields:
+                value = msg
+                for part in field.split('.'):
+                    value = getattr(value, part)
+                frames.setdefault((topic, field), set()).add(value)
+        return on_msg
+    for topic, cls, fields in (
+            ('range', Range, ['header.frame_id']),
+            ('pursuer/odom', Odometry, ['header.frame_id', 'child_frame_id']),
+            ('pursuer/wheel_odom', Odometry, ['header.frame_id', 'child_frame_id']),
+            ('target/odom', Odometry, ['header.frame_id', 'child_frame_id']),
+            ('target/wheel_odom', Odometry, ['header.frame_id', 'child_frame_id']),
+            ('truth', Vector3Stamped, ['header.frame_id']),
+            ('guidance/command', TwistStamped, ['header.frame_id']),
+            ('guidance/target_estimate', PointStamped, ['header.frame_id'])):
+        node.create_subscription(cls, f'/r1/{topic}', keep(topic, fields), DEEP)
+    markers = []
+    node.create_subscription(MarkerArray, '/r1/markers', markers.append, DEEP)
+    try:
+        end = time.monotonic() + 6.0          # real time: the trio runs until stopped
+        while time.monotonic() < end:
+            ex.spin_once(timeout_sec=0.02)
+    finally:
+        err = _stop(proc)
+        node.destroy_node()
+        rclpy.try_shutdown(context=context)
+    seen = sorted({t for t, _ in frames})
+    assert len(frames) == 12, ' '.join(seen) + err[-500:]
+    for (topic, field), names in frames.items():
+        for name in names:
+            if name == 'world':                # the one frame both robots share (REP 105)
+                assert field == 'header.frame_id'
+                assert topic in ('pursuer/odom', 'target/odom', 'truth')
+            else:
+                assert name.startswith('r1/'), (topic, field, name)
+    assert frames[('pursuer/wheel_odom', 'header.frame_id')] == {'r1/pursuer/odom'}
+    assert frames[('guidance/target_estimate', 'header.frame_id')] == {'r1/pursuer/base_link'}
+    assert markers and {m.header.frame_id for m in markers[-1].markers} == {'world'}
+    assert {m.ns for m in markers[-1].markers} == {'robots', 'd0'}
+
+
+def _paths(layout):
+    """Every (topic, field path) the layout names: plots and the 3D panel's topics."""
+    out = set()
+    for key, config in layout['configById'].items():
+        for path in config.get('paths', []):
+            topic, _, field = path['value'].partition('.')
+            out.add((topic, field))
+        for topic in config.get('topics', {}):
+            out.add((topic, ''))
+    return out
+
+
+def test_the_layout_is_installed_and_names_only_what_the_bags_hold():
+    from conftest import install_space
+    installed = install_space() / 'rangeguide_ros' / 'share' / 'rangeguide_ros' / 'foxglove'
+    assert (installed / 'layout.json').read_text() == LAYOUT.read_text()
+    layout = json.loads(LAYOUT.read_text())
+    panels = {key.split('!')[0] for key in layout['configById']}
+    assert panels == {'3D', 'Plot'}
+    paths = _paths(layout)
+    for name in BAGS:
+        bag = ROOT / 'bags' / name
+        topics = read_topics(bag)
+        assert {'/markers', '/pursuer/odom', '/target/odom'} <= set(topics)   # robots + d0
+        first = {}
+        for topic, msgtype, _, data in read_bag(bag, sorted({t for t, _ in paths})):
+            first.setdefault(topic, deserialize(data, msgtype))
+        for topic, field in paths:
+            assert topic in first, (name, topic)
+            value = first[topic]
+            for part in filter(None, field.split('.')):
+                value = getattr(value, part)
+            if field:
+                assert isinstance(value, float), (name, topic, field)
+        assert sum(p.stat().st_size for p in bag.iterdir()) < 2_000_000
