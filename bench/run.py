@@ -26,6 +26,7 @@ from rangeguide_ros.core.law import GuidanceLaw
 from rangeguide_ros.core.metrics import compute_metrics
 from rangeguide_ros.core.optimal import shortest_time_to_circle
 from rangeguide_ros.core.simulator import simulate
+from rangeguide_ros.progress import Progress
 from rangeguide_ros.scenario import load_params_file, scenario_from_params
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -433,12 +434,14 @@ def main() -> None:
     """Run everything and write the files."""
     t0 = time.perf_counter()
     results = {'machine': f'{os.cpu_count()} cores, Python {sys.version.split()[0]}'}
-    results['cpu_per_update'] = cpu_per_update()
-    results['simulator'] = simulator_speed()
-    results['round_trip'] = round_trip()
-    results['load'] = load_stream()
-    results['trio'] = trio_rtf()
-    results['quality'] = quality()
+    sections = (('cpu_per_update', cpu_per_update), ('simulator', simulator_speed),
+                ('round_trip', round_trip), ('load', load_stream), ('trio', trio_rtf),
+                ('quality', quality))
+    progress = Progress(len(sections), 'bench: sections', every=0.0)
+    for name, run in sections:
+        print(f'bench: {name} ...', file=sys.stderr, flush=True)
+        results[name] = run()
+        progress.step()
     results['bench_wall_s'] = time.perf_counter() - t0
     write(results)
     print((ROOT / 'bench' / 'RESULTS.md').read_text())

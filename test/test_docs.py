@@ -41,7 +41,8 @@ def test_layout_table_matches_the_tree():
     wanted = {str(p.relative_to(ROOT)) for p in package.rglob('*')
               if '__pycache__' not in p.parts and p.name != '__init__.py'
               and (p.is_dir() or p.parent == package)}
-    wanted |= {d for d in ('config', 'bags', 'bench', 'docs', 'test') if (ROOT / d).is_dir()}
+    wanted |= {d for d in ('config', 'bags', 'bench', 'docs', 'test', 'launch', 'foxglove')
+               if (ROOT / d).is_dir()}
     assert wanted <= listed, f'missing from the README layout: {sorted(wanted - listed)}'
     # the modules named in a package's row are that package's modules, all of them
     for path, what in rows:

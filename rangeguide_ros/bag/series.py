@@ -25,7 +25,8 @@ class RunSeries:
 
     ``t``, ``pursuer_xy``, ``target_xy``, ``d``: both odometries paired by stamp;
     ``range_t``, ``range_m``: the readings; ``cmd_t``, ``cmd_speed``, ``cmd_u``: the
-    pursuer's stamped commands; ``est_t``, ``d_hat``, ``d_dot_hat``, ``sigma``: its beliefs.
+    pursuer's stamped commands; ``est_t``, ``d_hat``, ``d_dot_hat``, ``sigma``: its beliefs;
+    ``truth_t``, ``truth_d_dot``: the plant's true range rate (empty in older bags).
     """
 
     t: np.ndarray
@@ -41,6 +42,8 @@ class RunSeries:
     d_hat: np.ndarray
     d_dot_hat: np.ndarray
     sigma: np.ndarray
+    truth_t: np.ndarray
+    truth_d_dot: np.ndarray
 
     def metrics(self, d0: float, band: float) -> Metrics:
         """Return the closed-loop metrics; u sampled at the odometry stamps."""
@@ -56,7 +59,7 @@ class RunSeries:
 def load_run(bag: str | Path, *, pursuer_odom: str = '/pursuer/odom',
              target_odom: str = '/target/odom', range_topic: str = '/range',
              command_topic: str = '/guidance/command',
-             state_topic: str = '/guidance/state') -> RunSeries:
+             state_topic: str = '/guidance/state', truth_topic: str = '/truth') -> RunSeries:
     """
     Decode a recorded run.
 
@@ -64,8 +67,8 @@ def load_run(bag: str | Path, *, pursuer_odom: str = '/pursuer/odom',
     """
     pursuer: dict[float, tuple[float, float]] = {}
     target: dict[float, tuple[float, float]] = {}
-    ranges, cmds, states = [], [], []
-    topics = [pursuer_odom, target_odom, range_topic, command_topic, state_topic]
+    ranges, cmds, states, truth = [], [], [], []
+    topics = [pursuer_odom, target_odom, range_topic, command_topic, state_topic, truth_topic]
     for topic, msgtype, _, data in read_bag(bag, topics):
         msg = deserialize(data, msgtype)
         if topic in (pursuer_odom, target_odom):
@@ -75,6 +78,8 @@ def load_run(bag: str | Path, *, pursuer_odom: str = '/pursuer/odom',
             ranges.append((_t(msg.header), msg.range))
         elif topic == command_topic:
             cmds.append((_t(msg.header), msg.twist.linear.x, msg.twist.angular.z))
+        elif topic == truth_topic:
+            truth.append((_t(msg.header), msg.vector.y))
         else:
             states.append((_t(msg.header), msg.vector.x, msg.vector.y, msg.vector.z))
     if not pursuer or not target:
@@ -83,7 +88,8 @@ def load_run(bag: str | Path, *, pursuer_odom: str = '/pursuer/odom',
     r = np.array(ranges, dtype=float).reshape(-1, 2)
     c = np.array(cmds, dtype=float).reshape(-1, 3)
     s = np.array(states, dtype=float).reshape(-1, 4)
+    g = np.array(truth, dtype=float).reshape(-1, 2)
     return RunSeries(t=np.array(keys), pursuer_xy=p, target_xy=q, d=np.hypot(*(p - q).T),
                      range_t=r[:, 0], range_m=r[:, 1], cmd_t=c[:, 0], cmd_speed=c[:, 1],
                      cmd_u=c[:, 2], est_t=s[:, 0], d_hat=s[:, 1], d_dot_hat=s[:, 2],
-                     sigma=s[:, 3])
+                     sigma=s[:, 3], truth_t=g[:, 0], truth_d_dot=g[:, 1])

@@ -17,6 +17,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 import math
+from typing import Any
 
 import numpy as np
 
@@ -74,13 +75,18 @@ def relative_to(state: UnicycleState, origin: UnicycleState) -> UnicycleState:
                          wrap_angle(state.theta - origin.theta), state.v)
 
 
-def range_and_rate(a: UnicycleState, b: UnicycleState) -> tuple[float, float]:
-    """Return the distance d [m] between two unicycles and its rate d' [m/s]."""
+def range_and_rate(a: UnicycleState, b: UnicycleState) -> tuple[Any, Any]:
+    """
+    Return the distance d [m] between two unicycles and its rate d' [m/s].
+
+    The fields may be floats or numpy arrays (a whole run at once); d' is 0 where d is.
+    """
     rx, ry = a.x - b.x, a.y - b.y
-    d = math.hypot(rx, ry)
-    vx = a.v * math.cos(a.theta) - b.v * math.cos(b.theta)
-    vy = a.v * math.sin(a.theta) - b.v * math.sin(b.theta)
-    return d, (rx * vx + ry * vy) / d if d > 0.0 else 0.0
+    d = np.hypot(rx, ry)
+    vx = a.v * np.cos(a.theta) - b.v * np.cos(b.theta)
+    vy = a.v * np.sin(a.theta) - b.v * np.sin(b.theta)
+    rate = np.divide(rx * vx + ry * vy, d, out=np.zeros_like(d * 1.0), where=d > 0.0)
+    return (float(d), float(rate)) if np.ndim(d) == 0 else (d, rate)
 
 
 def _arc(x: float, y: float, theta: float, v: float, a: float, u: float,

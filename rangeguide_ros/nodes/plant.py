@@ -102,6 +102,9 @@ class PlantNode(Node):
             self._start_timer = self.create_timer(0.05, self._try_start, clock=steady)
             self._watch = (self._phase, -1)
             self.create_timer(2.0, self._warn_if_stalled, clock=steady)
+            self._steady = steady
+            self._progress_at: tuple[float, int] | None = None
+            self.create_timer(5.0, self._log_progress, clock=steady)
         else:
             self._last_time: Time | None = None
             self.create_timer(self._dt, self._on_real_time_tick)
@@ -225,6 +228,7 @@ class PlantNode(Node):
         if self._phase is Phase.STARTING and self._ready_polls >= 10:
             self.destroy_timer(self._start_timer)
             self.get_logger().info('peers matched: starting the simulated clock')
+            self._progress_at = (self._steady.now().nanoseconds * 1e-9, 0)
             self._begin_step()
 
     def _begin_step(self) -> None:
@@ -253,6 +257,22 @@ class PlantNode(Node):
         self._state = step(self._state, self._cmd[0], self._cmd[1], self._dt, self._limits)
         self._k += 1
         self._begin_step()
+
+    def _log_progress(self) -> None:
+        """Every 5 s of wall time: simulated time, real-time factor and ETA."""
+        if self._phase in (Phase.STARTING, Phase.FINISHED):
+            return
+        wall = self._steady.now().nanoseconds * 1e-9
+        if self._progress_at is None:
+            self._progress_at = (wall, self._k)
+            return
+        wall0, k0 = self._progress_at
+        self._progress_at = (wall, self._k)
+        rtf = (self._k - k0) * self._dt / max(wall - wall0, 1e-9)
+        t, total = self._k * self._dt, self._p['duration']
+        eta = f', ETA {(total - t) / rtf:.0f} s' if total > 0 and rtf > 0 else ''
+        self.get_logger().info(f'simulated {t:.1f} s' + (f' of {total:g} s' if total else '')
+                               + f', real-time factor {rtf:.1f}{eta}')
 
     def _warn_if_stalled(self) -> None:
         now = (self._phase, self._k)

@@ -15,6 +15,8 @@ from pathlib import Path
 import sys
 from typing import Sequence
 
+import numpy as np
+
 from .figures import plot_run
 from ..bag.repair import repair_bag
 from ..bag.series import load_run
@@ -76,10 +78,12 @@ def main_plot(argv: Sequence[str] | None = None) -> int:
         m = run.metrics(d0, args.band)
         # a bag recorded without the pursuer's topics still plots (no u / estimate panels)
         has_cmd = run.cmd_t.size > 0 and run.cmd_t.size == run.est_t.size
+        truth = (np.interp(run.t, run.truth_t, run.truth_d_dot)
+                 if run.truth_t.size > 1 else None)
         path = plot_run(args.out / f'{args.bag.name}.png', title=f'{args.bag.name} (recorded)',
                         t=run.t, pursuer_xy=run.pursuer_xy, target_xy=run.target_xy, d=run.d,
                         d0=d0, band=args.band, u=run.cmd_u if run.cmd_t.size else None,
-                        d_hat=run.d_hat if has_cmd else None,
+                        d_dot=truth, d_dot_hat=run.d_dot_hat if has_cmd else None,
                         t_estimate=run.cmd_t if run.cmd_t.size else None)
         settle = 'never' if math.isinf(m.settle_time) else f'{m.settle_time:.2f} s'
         print(f'{args.bag.name}: settle(+-{m.band} m) {settle}, steady RMS {m.steady_rms:.4f} m, '

@@ -36,26 +36,33 @@ def plot_run(path: str | Path, **series: Any) -> Path:
 
 def run_figure(*, title: str, t: np.ndarray, pursuer_xy: np.ndarray, target_xy: np.ndarray,
                d: np.ndarray, d0: float, band: float, u: np.ndarray | None = None,
-               d_hat: np.ndarray | None = None,
+               d_dot: np.ndarray | None = None, d_dot_hat: np.ndarray | None = None,
                t_estimate: np.ndarray | None = None) -> Figure:
     """
-    Return a figure with the trajectories, the range, and (if given) u and the estimate.
+    Return a figure read at a glance: trajectories, range, d - d0, and if given u and d'.
+
+    Panels: the trajectories; the range on a scale that shows the approach; d - d0
+    on a scale of a few bands (the band itself visible); the last 10 s of the
+    turn-rate command; the estimated range rate d'_hat against the true d' (the
+    truth drawn wide and light beneath the estimate, so neither hides the other).
 
     :param title: figure title.
-    :param t: times [s] of ``d``, ``pursuer_xy``, ``target_xy``.
+    :param t: times [s] of ``d``, ``pursuer_xy``, ``target_xy``, ``d_dot``.
     :param pursuer_xy: (N, 2) pursuer positions [m].
     :param target_xy: (N, 2) target positions [m].
     :param d: true range [m].
     :param d0: desired range [m].
     :param band: half-width of the band drawn around d0 [m].
     :param u: turn-rate commands [rad/s] at ``t_estimate`` (or ``t``).
-    :param d_hat: estimated range [m] at ``t_estimate`` (or ``t``).
-    :param t_estimate: times of ``u`` and ``d_hat``, if they differ from ``t``.
+    :param d_dot: true range rate [m/s] at ``t``.
+    :param d_dot_hat: estimated range rate [m/s] at ``t_estimate`` (or ``t``).
+    :param t_estimate: times of ``u`` and ``d_dot_hat``, if they differ from ``t``.
     :return: the figure (close it with ``matplotlib.pyplot.close``).
     """
     t_est = t if t_estimate is None else t_estimate
-    panels = 2 + (u is not None) + (d_hat is not None)
-    fig, axes = plt.subplots(1, panels, figsize=(5.0 * panels, 4.6))
+    rates = d_dot_hat is not None
+    panels = 3 + (u is not None) + rates
+    fig, axes = plt.subplots(1, panels, figsize=(4.6 * panels, 4.6))
     ax = axes[0]
     ax.plot(target_xy[:, 0], target_xy[:, 1], 'r-', lw=1.2, label='target')
     ax.plot(pursuer_xy[:, 0], pursuer_xy[:, 1], 'b-', lw=0.8, label='pursuer')
@@ -67,22 +74,27 @@ def run_figure(*, title: str, t: np.ndarray, pursuer_xy: np.ndarray, target_xy: 
     ax = axes[1]
     ax.plot(t, d, 'k-', lw=1.0, label='d')
     ax.axhline(d0, color='g', ls='--', lw=1.0, label=f'd0 = {d0:g} m')
-    ax.axhspan(d0 - band, d0 + band, color='g', alpha=0.15, label=f'+-{band:g} m')
     ax.set(xlabel='t [s]', ylabel='range [m]', title='range to target')
     ax.legend(loc='best', fontsize=8)
-    k = 2
+    ax = axes[2]
+    ax.axhspan(-band, band, color='g', alpha=0.2, label=f'band +-{band:g} m')
+    ax.plot(t, d - d0, 'k-', lw=0.8, label='d - d0')
+    ax.set_ylim(-5 * band, 5 * band)
+    ax.set(xlabel='t [s]', ylabel='d - d0 [m]', title='range error (band scale)')
+    ax.legend(loc='best', fontsize=8)
+    k = 3
     if u is not None:
         ax = axes[k]
         last = t_est >= t_est[-1] - 10.0     # the sign law chatters: show the last 10 s
         ax.step(t_est[last], u[last], where='post', lw=0.7)
         ax.set(xlabel='t [s]', ylabel='u [rad/s]', title='turn-rate command (last 10 s)')
         k += 1
-    if d_hat is not None:
+    if rates:
         ax = axes[k]
-        ax.plot(t, d - d0, 'k-', lw=1.0, label='true d - d0')
-        ax.plot(t_est, d_hat - d0, 'm-', lw=0.6, label='estimated')
-        ax.set_ylim(-5 * band, 5 * band)
-        ax.set(xlabel='t [s]', ylabel='d - d0 [m]', title='estimate vs truth (zoomed)')
+        if d_dot is not None:
+            ax.plot(t, d_dot, '-', color='0.6', lw=3.0, label="true d'")
+        ax.plot(t_est, d_dot_hat, 'm-', lw=0.7, label="d'_hat")
+        ax.set(xlabel='t [s]', ylabel="d' [m/s]", title='range rate: estimate vs truth')
         ax.legend(loc='best', fontsize=8)
     fig.suptitle(title)
     fig.tight_layout()

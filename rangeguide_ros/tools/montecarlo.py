@@ -15,15 +15,17 @@ import json
 import math
 from pathlib import Path
 import sys
-from typing import Sequence
+from typing import Any, Sequence
 
 import numpy as np
 
 from ..cli import Parser, run_cli
 from ..core.batch import simulate_batch
 from ..core.theory import Bounds, check, condition7_lhs_of, d_init_bound, lambda_interval
+from ..progress import Progress
 
-__all__ = ['EVIDENCE_SETS', 'Evidence', 'evidence', 'main', 'random_starts', 'region']
+__all__ = ['EVIDENCE_SETS', 'Evidence', 'evidence', 'main', 'random_starts', 'region',
+           'region_figure']
 
 # Table I speeds and turn rates; d0 raised so that Theorem 3.1 applies.
 EVIDENCE_SETS = {
@@ -96,11 +98,18 @@ def region(b: Bounds, *, cells: int = 10, runs: int = 12, seed: int = 0, band: f
     return {'v_star': vs, 'gamma': gs, 'fraction': fraction, 'approved': approved}
 
 
-def _figure(b: Bounds, reg: dict[str, np.ndarray], path: Path) -> Path:
+def region_figure(b: Bounds, reg: dict[str, np.ndarray], d_init: float = 14.0) -> Any:
+    """
+    Return the figure of :func:`region`: fraction converged, with what the checker approves.
+
+    Legend: the black contour is the checker's approved boundary, the blue ones
+    ellipse (7) at lambda = 2, 4 and infinity.
+    """
     import matplotlib
     matplotlib.use('Agg')
+    from matplotlib.lines import Line2D
     import matplotlib.pyplot as plt
-    fig, ax = plt.subplots(figsize=(6.5, 5))
+    fig, ax = plt.subplots(figsize=(7.0, 5.6))
     mesh = ax.pcolormesh(reg['v_star'], reg['gamma'], reg['fraction'], shading='nearest',
                          cmap='RdYlGn', vmin=0, vmax=1)
     fig.colorbar(mesh, ax=ax, label='fraction of random runs that converge')
@@ -109,16 +118,26 @@ def _figure(b: Bounds, reg: dict[str, np.ndarray], path: Path) -> Path:
     vv = np.linspace(0.001, b.vmax2 - b.vmax1, 200)
     gg = np.linspace(0.001, reg['gamma'].max(), 200)
     V, G = np.meshgrid(vv, gg)
-    for lam, style in ((2.0, ':'), (4.0, '--'), (1e6, '-.')):
+    styles = ((2.0, ':'), (4.0, '--'), (1e6, '-.'))
+    for lam, style in styles:
         lhs = condition7_lhs_of(G, V, lam, vmax1=b.vmax1, vmax2=b.vmax2, umax1=b.umax1,
                                 umax2=b.umax2, amax1=b.amax1)
         ax.contour(V, G, lhs - (b.vmax2 - b.vmax1) ** 2, levels=[0], colors='b',
                    linestyles=style, linewidths=1)
+    handles = [Line2D([], [], color='k', lw=1.5, label='boundary the checker approves')]
+    handles += [Line2D([], [], color='b', ls=style, lw=1,
+                       label=f'(7) at lambda = {"inf" if lam > 1e5 else f"{lam:g}"}')
+                for lam, style in styles]
+    ax.legend(handles=handles, loc='upper right', fontsize=8, framealpha=0.9)
     ax.set(xlabel='v* [m/s]', ylabel='gamma [1/s]',
-           title=f'd0 = {b.d0:g} m, d(0) = 14 m, 150 s runs (too short for tiny v*); '
-                 'black: checker approves; blue: (7) at lambda = 2, 4, inf')
-    ax.title.set_fontsize(8)
+           title=f'Convergence region: d0 = {b.d0:g} m, d(0) = {d_init:g} m, 150 s runs')
     fig.tight_layout()
+    return fig
+
+
+def _figure(b: Bounds, reg: dict[str, np.ndarray], path: Path) -> Path:
+    import matplotlib.pyplot as plt
+    fig = region_figure(b, reg)
     path.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(path, dpi=90)
     plt.close(fig)
@@ -136,14 +155,21 @@ def main(argv: Sequence[str] | None = None) -> int:
         parser.error('--runs must be >= 1 and --cells >= 2')
 
     def body() -> int:
-        rows = [evidence(name, b, args.runs) for name, b in EVIDENCE_SETS.items()]
+        progress = Progress(len(EVIDENCE_SETS) + (args.out is not None),
+                            'montecarlo: parameter sets', every=0.0)
+        rows = []
+        for name, b in EVIDENCE_SETS.items():
+            rows.append(evidence(name, b, args.runs))
+            progress.step()
         for e in rows:
             print(f'{e.name:<26} runs {e.runs:4d}  approved {e.approved:4d}  converged among '
                   f'approved {e.converged_approved:4d}  worst final |d-d0| '
                   f'{e.worst_final_error:.3f} m  worst settle {e.worst_settle_time:.1f} s')
         if args.out is not None:
             b = EVIDENCE_SETS['maneuver_d0_7']
-            print(f'figure: {_figure(b, region(b, cells=args.cells), args.out / "region.png")}')
+            reg = region(b, cells=args.cells)
+            progress.step()
+            print(f'figure: {_figure(b, reg, args.out / "region.png")}')
             (args.out / 'evidence.json').write_text(json.dumps([e.__dict__ for e in rows],
                                                                indent=2))
         return 0 if all(e.converged_approved == e.approved for e in rows) else 1

@@ -13,20 +13,28 @@ from pathlib import Path
 import sys
 from typing import Sequence
 
+import numpy as np
+
 from .figures import plot_run
 from ..cli import Parser, run_cli
 from ..core.estimation import ESTIMATORS
+from ..core.kinematics import range_and_rate, UnicycleState
 from ..core.metrics import compute_metrics, Metrics
 from ..core.simulator import SimResult, simulate
 from ..scenario import scenario_from_file
 
-__all__ = ['main', 'metrics_of', 'run_file']
+__all__ = ['main', 'metrics_of', 'run_file', 'true_range_rate']
 
 
 def metrics_of(result: SimResult, band: float) -> Metrics:
     """Return the metrics of a run, steady state over its last 50 s (or last third)."""
     return compute_metrics(result.t, result.d, result.scenario.law.d0, result.pursuer[:, :2],
                            result.target[:, :2], result.u, band=band)
+
+
+def true_range_rate(result: SimResult) -> np.ndarray:
+    """Return the true d' [m/s] of a run, from both robots' states (x, y, theta, v)."""
+    return range_and_rate(UnicycleState(*result.pursuer.T), UnicycleState(*result.target.T))[1]
 
 
 def run_file(path: Path, band: float, figures: Path | None,
@@ -40,7 +48,7 @@ def run_file(path: Path, band: float, figures: Path | None,
         plot_run(figures / f'{path.stem}.png', title=f'{path.stem} (offline simulation)',
                  t=result.t, pursuer_xy=result.pursuer[:, :2], target_xy=result.target[:, :2],
                  d=result.d, d0=result.scenario.law.d0, band=band, u=result.u,
-                 d_hat=result.d_hat)
+                 d_dot=true_range_rate(result), d_dot_hat=result.d_dot_hat)
     return result, metrics
 
 

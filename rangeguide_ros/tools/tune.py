@@ -26,6 +26,7 @@ from ..cli import Parser, run_cli
 from ..core.metrics import settle_time
 from ..core.simulator import Scenario, simulate
 from ..core.theory import Bounds, check, Report
+from ..progress import Progress
 from ..scenario import load_params_file, scenario_from_params
 
 __all__ = ['MANEUVERS', 'Proposal', 'main', 'propose']
@@ -92,8 +93,10 @@ def propose(params: dict, *, d_init: float | None = None, band: float = 0.05,
         return None
     candidates.sort(key=lambda c: c[0])
     best = None
+    progress = Progress(min(simulate_best, len(candidates)), 'tune: candidates simulated')
     for _, b, r in candidates[:simulate_best]:
         worst, times = _worst_settle(base, b, band)
+        progress.step()
         if best is None or worst < best.settle_time:
             best = Proposal(b.gamma, b.delta, b.v_star, worst, times, r)
     return best
