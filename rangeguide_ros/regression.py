@@ -22,8 +22,10 @@ from pathlib import Path
 from typing import Any, Sequence
 
 import numpy as np
+from rosbags.highlevel import AnyReader
+from rosbags.highlevel.anyreader import AnyReaderError
 
-from .bag.storage import BagError, read_metadata
+from .bag.storage import BagError, read_metadata, TYPESTORE
 from .core.controller import ControlOutput, GuidanceController
 from .core.stamps import pair_by_stamp, to_seconds
 from .pursuer_config import PursuerConfig
@@ -86,17 +88,13 @@ def read_run(bag: str | Path, *, range_topic: str | None = None,
 
     :raises BagError: one line for an unusable bag, an absent or ambiguous topic.
     """
-    from rosbags.highlevel import AnyReader
-    from rosbags.highlevel.anyreader import AnyReaderError
-    from rosbags.typesys import get_typestore, Stores
-
     bag = Path(bag)
     if not bag.is_dir():
         raise BagError(f'{bag}: not a bag directory')
     if read_metadata(bag) is None:
         raise BagError(f'{bag}: no metadata.yaml (a killed recording? try the repair command)')
     try:
-        with AnyReader([bag], default_typestore=get_typestore(Stores.ROS2_JAZZY)) as reader:
+        with AnyReader([bag], default_typestore=TYPESTORE) as reader:
             topics = {c.topic: c.msgtype for c in reader.connections}
             r_topic = _pick('range', range_topic, topics, (RANGE,))
             if r_topic is None:
