@@ -18,7 +18,7 @@ from conftest import executable, isolate_dds, node_env
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from geometry_msgs.msg import Twist, Vector3Stamped
 import pytest
-from rangeguide_ros.nodes.messages import seconds_to_stamp
+from rangeguide_ros.nodes.messages import seconds_to_stamp, stamp_to_seconds
 from rcl_interfaces.srv import SetParameters
 import rclpy
 from rclpy.executors import SingleThreadedExecutor
@@ -149,7 +149,7 @@ def test_clock_jump_restarts_the_estimator_and_tracking_goes_on(jump, capsys):
         rig.stream(2.0, lambda k: t1 + k * 0.05, clock_of=lambda k: t1 + k * 0.05)
         rig.spin(1.2)
         after = [s for s in rig.states[n_before:]
-                 if abs(s.header.stamp.sec + s.header.stamp.nanosec * 1e-9 - t1) < 2.5]
+                 if abs(stamp_to_seconds(s.header.stamp) - t1) < 2.5]
         tracked = [s for s in after if math.isfinite(s.vector.x)]
         assert len(tracked) >= 10, f'{len(tracked)} readings tracked after the jump'
         assert all(abs(s.vector.x - 5.0) < 0.2 for s in tracked)
