@@ -114,6 +114,7 @@ class SafetyMonitor:
         self._ros_since = steady_now
         self._frozen_readings = 0        # readings since the ROS clock last moved
         self._recent: deque[tuple[float, bool]] = deque()
+        self._suspects = 0                # suspect readings in _recent (kept, not recounted)
         self._untrusted = False
 
     def set_clock(self, *, sim_time: bool, ros_now: float, steady_now: float) -> None:
@@ -133,6 +134,7 @@ class SafetyMonitor:
             self._accept_steady = steady_now
             self._accept_ros = ros_now
         self._recent.append((steady_now, suspect))
+        self._suspects += suspect
         self._trim(steady_now)
 
     def jump(self, *, ros_now: float, steady_now: float) -> None:
@@ -144,7 +146,7 @@ class SafetyMonitor:
 
     def _trim(self, steady_now: float) -> None:
         while self._recent and self._recent[0][0] < steady_now - self.config.window:
-            self._recent.popleft()
+            self._suspects -= self._recent.popleft()[1]
 
     def verdict(self, *, steady_now: float, ros_now: float, refused: str = '') -> Verdict:
         """
@@ -167,7 +169,7 @@ class SafetyMonitor:
             return SAFE
         self._trim(steady_now)
         n = len(self._recent)
-        bad = sum(1 for _, suspect in self._recent if suspect)
+        bad = self._suspects
         if bad >= c.min_refusals and bad >= c.refuse_fraction * n:
             self._untrusted = True
         elif bad == 0:

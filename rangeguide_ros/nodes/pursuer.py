@@ -212,7 +212,8 @@ class PursuerNode(Node):
         return self._steady.now().nanoseconds * 1e-9
 
     def _sim_time(self) -> bool:
-        return bool(self.get_parameter('use_sim_time').value)
+        """Tell whether the node clock runs on /clock (use_sim_time, also set at run time)."""
+        return self.get_clock().ros_time_is_active
 
     def _on_clock_jump(self, jump: TimeJump) -> None:
         """Forget the estimate and re-anchor the rules: the ROS clock jumped or changed source."""
