@@ -398,14 +398,14 @@ class PursuerNode(Node):
         self._diag_pub.publish(arr)
 
     def on_exit(self) -> None:
-        """Publish a zero command so the robot stops when the node ends, and see it delivered."""
+        """Publish a zero command so the robot stops when the node ends; give it 0.3 s to land."""
         stop = TwistStamped()
         stop.header.stamp = self.get_clock().now().to_msg()
         stop.header.frame_id = self._frames['frame_id']
         self._cmd_pub.publish(stop if self._params['cmd_vel_stamped'] else stop.twist)
         # the process ends next: wait (briefly) until reliable subscribers have the stop,
         # or a busy machine can end the process before the last command is on its way
-        self._cmd_pub.wait_for_all_acked(Duration(seconds=2.0))
+        self._cmd_pub.wait_for_all_acked(Duration(seconds=0.3))
 
 
 def main(args: list[str] | None = None) -> int:
