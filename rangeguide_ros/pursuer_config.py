@@ -31,11 +31,11 @@ def _estimator_settings(p: Mapping[str, Any], noise_std: float) -> dict[str, Any
         return {'process_noise': p['kalman.process_noise'], 'measurement_std': noise_std}
     if name == 'levant':
         return {'lipschitz': p['levant.lipschitz']}
-    if name == 'ekf':    # uses the target bounds the pursuer is told
-        return {'measurement_std': noise_std, 'turn_noise': p['ekf.turn_noise'],
-                'speed_noise': p['ekf.speed_noise'],
-                'target_max_speed': p['target.max_speed'],
-                'target_max_turn_rate': p['target.max_turn_rate']}
+    if name == 'kalman_turn':    # the range-rate bound comes from the speeds it is told
+        return {'measurement_std': noise_std, 'accel_noise': p['turn.accel_noise'],
+                'drift_noise': p['turn.drift_noise'],
+                'coupling_noise': p['turn.coupling_noise'],
+                'max_range_rate': p['speed'] + p['target.max_speed']}
     return {}
 
 

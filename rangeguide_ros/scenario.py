@@ -8,11 +8,13 @@ estimator, the target and the sensor identically.
 
 from __future__ import annotations
 
+import math
 from pathlib import Path
 from typing import Any, Mapping
 
 from .core.errors import UserError
 from .core.kinematics import UnicycleLimits, UnicycleState
+from .core.plant import ActuatorConfig, OdometryConfig
 from .core.sensor import FaultConfig, RangeSensorConfig
 from .core.simulator import Scenario
 from .core.targets import make_target_model, TargetModel
@@ -23,7 +25,8 @@ from .params_file import (check_ros_parameter, closest, is_ros_parameter, Params
 from .pursuer_config import PursuerConfig
 
 __all__ = [
-    'NODE_SPECS', 'ParamsFileError', 'faults_from_params', 'load_params_file',
+    'NODE_SPECS', 'ParamsFileError', 'actuator_from_params', 'faults_from_params',
+    'odometry_from_params', 'load_params_file',
     'pursuer_config_of', 'scenario_from_file', 'scenario_from_params', 'sensor_from_params',
     'target_limits_from_params', 'target_model_from_params', 'target_settings',
     'target_start_from_params',
@@ -65,7 +68,25 @@ def sensor_from_params(p: Mapping[str, Any]) -> RangeSensorConfig:
         outlier_probability=p['sensor.outlier_probability'],
         outlier_size=p['sensor.outlier_size'],
         invalid_probability=p['sensor.invalid_probability'],
-        min_range=p['sensor.min_range'], max_range=p['sensor.max_range'])
+        min_range=p['sensor.min_range'], max_range=p['sensor.max_range'],
+        noise_dof=p['sensor.noise_dof'] or math.inf, nlos_rate=p['sensor.nlos_rate'],
+        nlos_bias=p['sensor.nlos_bias'], nlos_duration=p['sensor.nlos_duration'])
+
+
+def actuator_from_params(p: Mapping[str, Any]) -> ActuatorConfig:
+    """Return how the pursuer's drives follow commands, from plant parameters."""
+    return ActuatorConfig(speed_lag=p['actuator.speed_lag'], turn_lag=p['actuator.turn_lag'],
+                          max_accel=p['actuator.max_accel'] or math.inf,
+                          max_turn_accel=p['actuator.max_turn_accel'] or math.inf)
+
+
+def odometry_from_params(p: Mapping[str, Any], enabled: bool = True) -> OdometryConfig:
+    """Return the pursuer's odometry model, from plant parameters."""
+    return OdometryConfig(enabled=enabled, rate_hz=p['odometry.rate'],
+                          scale_error=p['odometry.scale_error'],
+                          gyro_bias=p['odometry.gyro_bias'],
+                          speed_noise=p['odometry.speed_noise'],
+                          turn_noise=p['odometry.turn_noise'])
 
 
 def faults_from_params(p: Mapping[str, Any]) -> FaultConfig:
@@ -173,6 +194,8 @@ def scenario_from_params(params: Mapping[str, Mapping[str, Any]]) -> Scenario:
         pursuer_bounds=UnicycleLimits(plant['max_speed'], plant['max_turn_rate']),
         faults=faults_from_params(plant),
         gate=config.gate,
+        actuator=actuator_from_params(plant),
+        odometry=odometry_from_params(plant, enabled=pursuer['ego_motion'] == 'odometry'),
     )
 
 

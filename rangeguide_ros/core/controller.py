@@ -28,7 +28,8 @@ class OutlierGate:
     A reading is an outlier when |z - d_pred| > max_range_rate * dt + k * noise_std + margin,
     dt being the time since the last accepted reading. After ``recover_after``
     consecutive outliers that agree with each other, the jump is taken as real: the
-    estimator restarts from the new reading.
+    estimator restarts from the new reading. An estimator that judges its readings
+    itself (``handles_outliers``, as ``kalman_turn`` does with its model) is not gated.
 
     :param max_range_rate: bound on |d'| [m/s], vmax_1 + vmax_2.
     :param noise_std: range noise standard deviation [m].
@@ -104,7 +105,7 @@ class GuidanceController:
     def _is_outlier(self, t: float, value: float) -> bool:
         """Gate the reading; True if it is refused (it may instead restart the estimator)."""
         gate, est = self.gate, self.estimator
-        if gate is None or not est.initialized:
+        if gate is None or not est.initialized or est.handles_outliers:
             return False
         if abs(value - est.predict(t).d) <= gate.width(t - est.last_time):
             self._suspects.clear()
@@ -187,6 +188,11 @@ class GuidanceController:
         ahead = age if 0.0 < age <= self.max_extrapolation else 0.0  # else: clocks disagree
         self._last = self._decide(t + ahead)
         return self._last
+
+    def on_odometry(self, t: float, x: float, y: float, theta: float, v: float,
+                    w: float) -> None:
+        """Pass the pursuer's own odometry (odom frame, time t [s]) to the estimator."""
+        self.estimator.set_odometry(t, x, y, theta, v, w)
 
     def on_tick(self, t: float) -> ControlOutput:
         """Decide at time ``t`` [s] between readings, from the estimator's prediction."""

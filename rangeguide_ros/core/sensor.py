@@ -35,6 +35,12 @@ class RangeSensorConfig:
     :param invalid_probability: chance that a sample is NaN (invalid).
     :param min_range: smallest reportable range [m]; below it the reading is -Inf.
     :param max_range: largest reportable range [m]; beyond it the reading is +Inf.
+    :param noise_dof: degrees of freedom of a Student-t noise of the same standard
+        deviation (heavy tails; > 2); ``inf`` keeps it Gaussian.
+    :param nlos_rate: non-line-of-sight bursts per second (a positive bias on every
+        reading while one lasts, as UWB shows behind an obstacle).
+    :param nlos_bias: mean bias of a burst [m] (each burst: uniform in 0.5-1.5 times it).
+    :param nlos_duration: mean length of a burst [s] (each: uniform in 0.5-1.5 times it).
     """
 
     rate_hz: float = 50.0
@@ -45,10 +51,18 @@ class RangeSensorConfig:
     invalid_probability: float = 0.0
     min_range: float = 0.05
     max_range: float = 100.0
+    noise_dof: float = math.inf
+    nlos_rate: float = 0.0
+    nlos_bias: float = 0.3
+    nlos_duration: float = 1.0
 
     def __post_init__(self) -> None:
         """Refuse settings without meaning."""
         positive('rate_hz', self.rate_hz)
+        if not (self.noise_dof > 2.0):
+            raise ConfigError(f'noise_dof must be > 2 (inf: Gaussian), got {self.noise_dof!r}')
+        for name in ('nlos_rate', 'nlos_bias', 'nlos_duration'):
+            nonnegative(name, getattr(self, name))
         for name in ('noise_std', 'outlier_size'):
             nonnegative(name, getattr(self, name))
         for name in ('dropout_probability', 'outlier_probability', 'invalid_probability'):
@@ -67,15 +81,37 @@ class RangeSensor:
     """Seeded generator of range readings from true ranges."""
 
     def __init__(self, config: RangeSensorConfig, seed: int = 0) -> None:
-        """Create the sensor with its own random generator."""
+        """Create the sensor; heavy tails and bursts draw from a second generator."""
         self.config = config
         self._rng = np.random.default_rng(seed)
+        self._extra = np.random.default_rng(seed + 15485863)
+        self._heavy = math.isfinite(config.noise_dof)
+        self._nlos = config.nlos_rate > 0.0 and config.nlos_bias > 0.0
+        self._burst_left = 0
+        self._burst_bias = 0.0
+
+    def _bias(self) -> float:
+        """Return the non-line-of-sight bias of this sample [m] (0 outside a burst)."""
+        c = self.config
+        u_start, u_bias, u_len = self._extra.random(3)
+        if self._burst_left == 0 and u_start < c.nlos_rate / c.rate_hz:
+            self._burst_bias = c.nlos_bias * (0.5 + u_bias)
+            self._burst_left = max(1, round(c.nlos_duration * (0.5 + u_len) * c.rate_hz))
+        if self._burst_left == 0:
+            return 0.0
+        self._burst_left -= 1
+        return self._burst_bias
 
     def measure(self, true_range: float) -> float | None:
         """Return one reading for the true range [m]: a float (maybe +-Inf or NaN) or None."""
         c = self.config
         u_drop, u_invalid, u_outlier, u_sign = self._rng.random(4)
         noise = self._rng.standard_normal() * c.noise_std
+        if self._heavy:     # Student-t of the same standard deviation
+            nu = c.noise_dof
+            noise *= math.sqrt((nu - 2.0) / self._extra.chisquare(nu))
+        if self._nlos:
+            noise += self._bias()
         if u_drop < c.dropout_probability:
             return None
         if u_invalid < c.invalid_probability:

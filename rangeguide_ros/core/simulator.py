@@ -19,9 +19,10 @@ import numpy as np
 
 from .controller import GuidanceController, OutlierGate
 from .errors import ConfigError
-from .estimation import make_estimator
-from .kinematics import step, UnicycleLimits, UnicycleState
+from .estimation import make_estimator, RangeEstimate, RangeRateEstimator
+from .kinematics import range_and_rate, step, UnicycleLimits, UnicycleState
 from .law import GuidanceLaw
+from .plant import ActuatorConfig, OdometryConfig, PursuerPlant
 from .sensor import FaultConfig, RangeChannel, RangeSensorConfig
 from .targets import make_target_model
 
@@ -52,6 +53,11 @@ class Scenario:
     :param gate: the controller's outlier gate, or None.
     :param sensor_seed: seed of the sensor's noise, dropouts and outliers.
     :param target_seed: seed of random target models.
+    :param actuator: how the pursuer's drives follow commands (default: ideal).
+    :param odometry: the pursuer's odometry; when enabled its samples go to the estimator.
+    :param exact_rate: feed the controller the true d' (and the reading as d) at each
+        accepted reading instead of an estimate: the exact-d' floor of a sensor
+        (``estimator`` unused).
     """
 
     law: GuidanceLaw
@@ -60,7 +66,7 @@ class Scenario:
     target_limits: UnicycleLimits
     target_model: str = 'stationary'
     target_settings: Mapping[str, Any] = field(default_factory=dict)
-    estimator: str = 'kalman_cv'
+    estimator: str = 'kalman_turn'
     estimator_settings: Mapping[str, Any] = field(default_factory=dict)
     sensor: RangeSensorConfig = field(default_factory=RangeSensorConfig)
     control_rate_hz: float | None = None
@@ -70,6 +76,9 @@ class Scenario:
     pursuer_bounds: UnicycleLimits | None = None
     faults: FaultConfig = field(default_factory=FaultConfig)
     gate: OutlierGate | None = None
+    exact_rate: bool = False
+    actuator: ActuatorConfig = field(default_factory=ActuatorConfig)
+    odometry: OdometryConfig = field(default_factory=OdometryConfig)
 
     def __post_init__(self) -> None:
         """Refuse a duration or control rate without meaning."""
@@ -119,20 +128,49 @@ def _range(a: UnicycleState, b: UnicycleState) -> float:
     return math.hypot(a.x - b.x, a.y - b.y)
 
 
+class _ExactRate(RangeRateEstimator):
+    """Not an estimator: the last reading as d and the true d' it is given (the floor)."""
+
+    name = 'exact'
+
+    def __init__(self) -> None:
+        super().__init__()
+        self.true_rate = math.nan
+        self._d = math.nan
+
+    def estimate(self) -> RangeEstimate:
+        return RangeEstimate(self._d, self.true_rate)
+
+    def predict(self, t: float) -> RangeEstimate:
+        return self.estimate()
+
+    def _initialise(self, d: float) -> None:
+        self._d = d
+
+    def _correct(self, dt: float, d: float) -> None:
+        self._d = d
+
+
 def simulate(scenario: Scenario) -> SimResult:
     """Run the closed loop for ``scenario.duration`` seconds and return its series."""
     law = scenario.law
     p_limits = scenario.pursuer_limits
     t_limits = scenario.target_limits
-    estimator = make_estimator(scenario.estimator, **dict(scenario.estimator_settings))
+    estimator = (_ExactRate() if scenario.exact_rate
+                 else make_estimator(scenario.estimator, **dict(scenario.estimator_settings)))
     model = make_target_model(scenario.target_model, t_limits, seed=scenario.target_seed,
                               **dict(scenario.target_settings))
     channel = RangeChannel(scenario.sensor, scenario.faults, seed=scenario.sensor_seed)
     s = scenario.pursuer_start
-    pursuer = UnicycleState(s.x, s.y, s.theta, law.speed)
+    plant = PursuerPlant(UnicycleState(s.x, s.y, s.theta, law.speed), p_limits,
+                         scenario.actuator, scenario.odometry, seed=scenario.sensor_seed)
+    pursuer = plant.state
     target = scenario.target_start
 
     controller = GuidanceController(law, estimator, scenario.gate)
+    first = plant.first_odometry(0.0)
+    if first is not None:
+        controller.on_odometry(*first)
     sensor_period = 1.0 / scenario.sensor.rate_hz
     control_period = None if scenario.control_rate_hz is None else 1.0 / scenario.control_rate_hz
     k_sensor = k_control = 0
@@ -141,6 +179,8 @@ def simulate(scenario: Scenario) -> SimResult:
     while t <= scenario.duration + _TIME_TOL:
         t_control = math.inf if control_period is None else k_control * control_period
         d = _range(pursuer, target)
+        if scenario.exact_rate:
+            estimator.true_rate = range_and_rate(pursuer, target)[1]
         z = math.nan
         if k_sensor * sensor_period <= t + _TIME_TOL:
             k_sensor += 1
@@ -160,7 +200,9 @@ def simulate(scenario: Scenario) -> SimResult:
         t_next = min(k_sensor * sensor_period,
                      math.inf if control_period is None else k_control * control_period)
         dt = t_next - t
-        pursuer = step(pursuer, law.speed, u, dt, p_limits)
+        for sample in plant.advance(t, dt, law.speed, u):
+            controller.on_odometry(*sample)
+        pursuer = plant.state
         target = step(target, speed_cmd, turn_cmd, dt, t_limits)
         t = t_next
 

@@ -2,11 +2,12 @@
 ``plant``: the pursuer's kinematics and range sensor, standing in for hardware.
 
 Integrates the unicycle from ``cmd_vel`` (saturated to ``max_speed`` and
-``max_turn_rate``, last command held), computes the true range to the latest
+``max_turn_rate``, last command held; ``actuator.*`` add first-order lag and rate
+bounds, :mod:`rangeguide_ros.core.plant`), computes the true range to the latest
 ``target/odom`` and publishes ``range`` through the core sensor model, plus
 ground truth on ``pursuer/odom`` (in ``world_frame``), the pursuer's own
 odometry on ``pursuer/wheel_odom`` (in ``odom_frame``, REP 105: its start pose
-is the origin), the true range and range rate on ``truth`` (``Vector3Stamped``:
+is the origin; ``odometry.*`` add scale error, gyro bias and noise), the true range and range rate on ``truth`` (``Vector3Stamped``:
 x = d [m], y = d' [m/s], z = d - ``markers.d0`` [m]) and, every ``markers.period``,
 ``markers`` (``visualization_msgs/MarkerArray`` in ``world_frame``: the d0
 circle around the true target and both robots). Frame ids are namespace-aware
@@ -38,14 +39,16 @@ from rosgraph_msgs.msg import Clock as ClockMsg
 from sensor_msgs.msg import Range
 from visualization_msgs.msg import Marker, MarkerArray
 
-from .messages import frame, odometry, qos_by_name, seconds_to_stamp, state_from_odometry
+from .messages import (frame, odometry, qos_by_name, seconds_to_stamp, stamp_to_seconds,
+                       state_from_odometry)
 from .ros_params import declare_specs
 from .runtime import run_nodes
-from ..core.kinematics import (range_and_rate, relative_to, step, UnicycleLimits,
-                               UnicycleState)
+from ..core.kinematics import range_and_rate, UnicycleLimits, UnicycleState
+from ..core.plant import OdometrySample, PursuerPlant
 from ..core.sensor import RangeChannel
 from ..param_spec import PLANT_PARAMS
-from ..scenario import faults_from_params, sensor_from_params
+from ..scenario import (actuator_from_params, faults_from_params, odometry_from_params,
+                        sensor_from_params)
 
 __all__ = ['Phase', 'PlantNode', 'main']
 
@@ -74,7 +77,9 @@ class PlantNode(Node):
         self._channel = RangeChannel(self._sensor_cfg, faults_from_params(p), seed=p['seed'])
         self._pending = 0
         self._state = UnicycleState(p['initial_x'], p['initial_y'], p['initial_theta'], 0.0)
-        self._origin = self._state          # of the pursuer's own odometry frame
+        self._body = PursuerPlant(self._state, self._limits, actuator_from_params(p),
+                                  odometry_from_params(p), seed=p['seed'])
+        self._wheel: list[OdometrySample] = []   # odometry samples not yet published
         ns = self.get_namespace()
         self.frames = {k: frame(ns, p[k])
                        for k in ('world_frame', 'odom_frame', 'base_frame', 'sensor_frame_id')}
@@ -135,8 +140,19 @@ class PlantNode(Node):
         f, turn = self.frames, self._applied_turn()
         self._odom_pub.publish(odometry(self._state, turn, stamp, f['world_frame'],
                                         f['base_frame']))
-        self._wheel_pub.publish(odometry(relative_to(self._state, self._origin), turn, stamp,
-                                         f['odom_frame'], f['base_frame']))
+        if not self._wheel:            # the start: the odom frame's origin
+            first = self._body.first_odometry(stamp_to_seconds(stamp))
+            self._wheel = [first] if first is not None else []
+        for s in self._wheel:          # the pursuer's own (drifting) odometry, REP 105
+            self._wheel_pub.publish(odometry(UnicycleState(s.x, s.y, s.theta, s.v), s.w,
+                                             seconds_to_stamp(s.t), f['odom_frame'],
+                                             f['base_frame']))
+        self._wheel = []
+
+    def _move(self, t: float, dt: float) -> None:
+        """Move the pursuer's body by dt [s] from t [s]; keep its odometry samples."""
+        self._wheel.extend(self._body.advance(t, dt, self._cmd[0], self._cmd[1]))
+        self._state = self._body.state
 
     def _publish_truth(self, t: float, stamp: Any) -> None:
         """Publish the true d and d', and (every markers.period) the markers."""
@@ -178,7 +194,7 @@ class PlantNode(Node):
         return out
 
     def _applied_turn(self) -> float:
-        return min(max(self._cmd[1], -self._limits.max_turn_rate), self._limits.max_turn_rate)
+        return self._body.turn_rate
 
     def _publish_range(self, t: float) -> int:
         """Sample the true range at t [s] through the channel; return messages published."""
@@ -204,7 +220,7 @@ class PlantNode(Node):
         if self._last_time is not None:
             dt = (now - self._last_time).nanoseconds * 1e-9
             if dt > 0.0:
-                self._state = step(self._state, self._cmd[0], self._cmd[1], dt, self._limits)
+                self._move(self._last_time.nanoseconds * 1e-9, dt)
         self._last_time = now
         self._publish_odom(now.to_msg())
         self._publish_range(now.nanoseconds * 1e-9)
@@ -254,7 +270,7 @@ class PlantNode(Node):
             self._advance()
 
     def _advance(self) -> None:
-        self._state = step(self._state, self._cmd[0], self._cmd[1], self._dt, self._limits)
+        self._move(self._k * self._dt, self._dt)
         self._k += 1
         self._begin_step()
 

@@ -2,7 +2,9 @@
 ``pursuer``: range-only guidance node.
 
 Subscribes ``range`` (``sensor_msgs/Range``) and nothing else that reveals a
-position. For every range message it publishes one command on ``cmd_vel``
+position of the target; with ``ego_motion: odometry`` also ``odom``
+(``nav_msgs/Odometry``: the robot's *own* wheel or visual odometry, whose speed
+and turn rate ``kalman_turn`` takes instead of its commands). For every range message it publishes one command on ``cmd_vel``
 (``Twist``, or ``TwistStamped`` with ``cmd_vel_stamped``): an accepted reading
 updates the estimate and the law; a rejected one (NaN, +-Inf, out of range or
 with invalid limits, stale or future stamp, outlier) holds the last command.
@@ -10,8 +12,9 @@ With ``control_rate`` > 0 it instead commands at that rate from the
 estimator's prediction. It also publishes what it believed: ``guidance/state``
 (``Vector3Stamped``: x = d_hat [m], y = d'_hat [m/s], z = sigma [m/s]),
 ``guidance/command`` (``TwistStamped``), ``/diagnostics``, and where the
-estimator tracks the target's relative position (``ekf``), up to 10 times a
-second ``guidance/target_estimate`` (``PointStamped`` in ``frame_id``).
+estimator has an idea of the target's side (``kalman_turn``), up to 10 times a
+second ``guidance/target_estimate`` (``PointStamped`` in ``frame_id``: a sketch
+for display, see the estimator).
 
 Safety (:mod:`rangeguide_ros.core.safety`): a watchdog on the **steady** clock
 publishes ``timeout_action`` whenever the estimate may not drive the robot —
@@ -34,6 +37,7 @@ from rclpy.duration import Duration
 from rclpy.event_handler import QoSRequestedIncompatibleQoSInfo, SubscriptionEventCallbacks
 from rclpy.node import Node
 from rclpy.qos_overriding_options import QoSOverridingOptions
+from nav_msgs.msg import Odometry
 from sensor_msgs.msg import Range
 
 from .messages import frame, qos_by_name, qos_summary, stamp_to_seconds
@@ -50,7 +54,7 @@ __all__ = ['PursuerNode', 'main']
 WATCHDOG_PERIOD = 0.05   # [s] of steady time between safety checks
 SAFE_REPEAT = 2          # the safe command goes out every SAFE_REPEAT checks (10 Hz)
 SUSPECT = ('stale_stamp', 'outlier')   # refusals that a second source or a spoofer causes
-START_UP_ONLY = ('cmd_vel_stamped', 'range_qos')   # they shape the topics
+START_UP_ONLY = ('cmd_vel_stamped', 'range_qos', 'ego_motion')   # they shape the topics
 
 
 class PursuerNode(Node):
@@ -90,6 +94,9 @@ class PursuerNode(Node):
             qos_overriding_options=QoSOverridingOptions.with_default_policies(),
             event_callbacks=SubscriptionEventCallbacks(
                 incompatible_qos=self._on_incompatible_qos))
+        self.odometry_received = 0
+        if self._params['ego_motion'] == 'odometry':
+            self.create_subscription(Odometry, 'odom', self._on_odom, qos_by_name('sensor_data'))
         self._control_timer = None
         self._set_control_rate(self._params['control_rate'])
         self.create_timer(1.0, self._publish_diagnostics, clock=self._steady)
@@ -278,6 +285,15 @@ class PursuerNode(Node):
         if self._control_timer is None:
             self._publish(out, msg.header.stamp)
 
+    def _on_odom(self, msg: Odometry) -> None:
+        """The robot's own odometry: its speed and turn rate go to the estimator."""
+        self.odometry_received += 1
+        q = msg.pose.pose.orientation
+        yaw = math.atan2(2.0 * (q.w * q.z + q.x * q.y), 1.0 - 2.0 * (q.y * q.y + q.z * q.z))
+        p, tw = msg.pose.pose.position, msg.twist.twist
+        self._controller.on_odometry(stamp_to_seconds(msg.header.stamp), p.x, p.y, yaw,
+                                     tw.linear.x, tw.angular.z)
+
     def _refusals(self) -> str:
         c = self._controller
         counts = dict(c.rejected)
@@ -388,6 +404,12 @@ class PursuerNode(Node):
                   'incompatible_qos_events': self.incompatible_qos,
                   **{f'rejected_{k}': v for k, v in sorted(c.rejected.items())},
                   'turn_rate': c.last.turn_rate, 'd_hat': c.last.d_hat}
+        if self._params['ego_motion'] == 'odometry':
+            values['odometry_received'] = self.odometry_received
+        est = c.estimator
+        for name in ('rejected', 'rescues'):    # the estimator's own robust counters
+            if hasattr(est, name):
+                values[f'estimator_{name}'] = getattr(est, name)
         if theory is not None:
             values['conditions'] = theory.theorem + (' hold' if theory.holds else ' fail')
             values.update({f'margin {cond.name}': f'{cond.margin:.4g}'

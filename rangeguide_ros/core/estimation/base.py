@@ -29,6 +29,7 @@ class RangeRateEstimator(ABC):
 
     name: ClassVar[str] = ''
     uses_ego_motion: ClassVar[bool] = False
+    handles_outliers: ClassVar[bool] = False   # True: the controller's gate leaves it alone
 
     def __init__(self) -> None:
         """Start empty: the first sample initialises the estimate."""
@@ -36,6 +37,14 @@ class RangeRateEstimator(ABC):
 
     def set_ego(self, t: float, speed: float, turn_rate: float) -> None:
         """Tell the estimator the pursuer's own command from time t [s] on (ignored here)."""
+
+    def set_odometry(self, t: float, x: float, y: float, theta: float, v: float,
+                     w: float) -> None:
+        """
+        Tell the estimator the pursuer's own odometry at time t [s] (ignored here).
+
+        Pose x, y [m], theta [rad] in the odom frame; speed v [m/s], turn rate w [rad/s].
+        """
 
     def set_noise_std(self, std: float) -> None:
         """Assume range noise of standard deviation ``std`` [m] from now on (ignored here)."""

@@ -10,15 +10,15 @@ from __future__ import annotations
 from typing import Any, Callable
 
 from .base import RangeRateEstimator
-from .ekf import RangeOnlyEKF
+from .turning import TurnAwareKalman
 from .scalar import ConstantVelocityKalman, FiniteDifference, LevantDifferentiator
 from ..factory import build
 
 __all__ = ['ESTIMATORS', 'make_estimator']
 
 ESTIMATORS: dict[str, Callable[..., RangeRateEstimator]] = {
-    cls.name: cls for cls in (FiniteDifference, ConstantVelocityKalman, LevantDifferentiator,
-                              RangeOnlyEKF)
+    cls.name: cls for cls in (TurnAwareKalman, FiniteDifference, ConstantVelocityKalman,
+                              LevantDifferentiator)
 }
 
 

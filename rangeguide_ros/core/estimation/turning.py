@@ -1,0 +1,364 @@
+"""
+The default estimator: a Kalman filter that knows the pursuer's own turning.
+
+Under the sign law most of d'' is the pursuer's own doing: with r_hat the unit
+vector from the target to the pursuer and n the pursuer's left normal,
+
+    d'' = (|v_2 - v_1|^2 - d'^2) / d + r_hat . a_2 - r_hat . a_1
+        = b + c * (v_2 u_2)
+
+where v_2 u_2 is the pursuer's own lateral acceleration (speed times turn rate:
+known from its commands, or measured by its odometry), c = r_hat . n in [-1, 1]
+is how much of it the range feels, and b collects everything else (the relative
+speed's centripetal part and the target's own, bounded, acceleration). A
+bang-bang turn rate flips d'' by 2 v_2 umax_2 |c| at every switch, which a
+constant-velocity filter on d can only follow with a huge process noise (and
+then passes the range noise to d'). Here the flip is explained by the known
+input; b and c change slowly (random walks), so the filter can average the
+noise over a long memory. The state (d, d', b, c) is linear given the input,
+so this is an exact linear Kalman filter: no bearing, no bank of hypotheses.
+
+Real sensors: innovations beyond ``huber_k`` standard deviations are clipped;
+those beyond ``jump_k`` are not used (a heavy-tailed error) while the model
+coasts on the known input. A two-sided CUSUM of the normalised innovations finds a
+level change of the readings, which d itself cannot make; the readings since it
+began are then explained and processed again: upwards it is a non-line-of-sight
+burst (a bias state takes the offset until the readings come back down, or for
+``bias_timeout`` seconds at most), downwards the range really moved. Readings
+that keep disagreeing without agreeing for ``rescue_after`` seconds are taken
+with the range and rate uncertainty re-opened.
+"""
+
+from __future__ import annotations
+
+from collections import deque
+import math
+from typing import ClassVar
+
+import numpy as np
+
+from .base import RangeEstimate, RangeRateEstimator
+from .ego import EgoMotion
+from ..checks import nonnegative, positive
+from ..errors import ConfigError
+
+__all__ = ['TurnAwareKalman']
+
+# 3-point Gauss-Legendre on [0, 1]: exact for the degree-4 polynomials of the noise integral
+_GAUSS_S = np.array([0.5 - math.sqrt(0.15), 0.5, 0.5 + math.sqrt(0.15)])
+_GAUSS_W = np.array([5.0, 8.0, 5.0]) / 18.0
+
+
+def _transition(g: float, tau: float) -> np.ndarray:
+    """Return exp(A tau) for d' = d', d'' = b + g c, b' = c' = 0, bias' = 0 (A nilpotent)."""
+    h = 0.5 * tau * tau
+    return np.array([[1.0, tau, h, g * h, 0.0],
+                     [0.0, 1.0, tau, g * tau, 0.0],
+                     [0.0, 0.0, 1.0, 0.0, 0.0],
+                     [0.0, 0.0, 0.0, 1.0, 0.0],
+                     [0.0, 0.0, 0.0, 0.0, 1.0]])
+
+
+def _noise(g: float, tau: float, q: np.ndarray) -> np.ndarray:
+    """Return int_0^tau exp(A s) diag(0, q_a, q_b, q_c, 0) exp(A s)^T ds (exact quadrature)."""
+    out = np.zeros((5, 5))
+    for s, w in zip(_GAUSS_S * tau, _GAUSS_W * tau):
+        f = _transition(g, s) * np.sqrt(q)[None, :]
+        out += w * (f @ f.T)
+    return out
+
+
+class TurnAwareKalman(RangeRateEstimator):
+    """
+    Kalman filter on (d, d', b, c) with the pursuer's lateral acceleration v_2 u_2 as input.
+
+    :param measurement_std: range noise standard deviation [m].
+    :param accel_noise: q_a, white part of d'' the model does not explain [m^2/s^3].
+    :param drift_noise: q_b, random-walk density of b [m^2/s^5].
+    :param coupling_noise: q_c, random-walk density of c [1/s].
+    :param max_range_rate: bound on |d'| (vmax_1 + vmax_2) for the prior [m/s].
+    :param huber_k: innovations beyond this many standard deviations are clipped.
+    :param jump_k: innovations beyond this many are not used (the model coasts).
+    :param rescue_after: seconds of unused readings after which the filter takes them.
+    :param bias_timeout: longest non-line-of-sight burst [s]; a longer offset is real.
+    :param burst_detection: look for level changes (non-line-of-sight bursts) at all.
+    """
+
+    name: ClassVar[str] = 'kalman_turn'
+    uses_ego_motion: ClassVar[bool] = True
+    handles_outliers: ClassVar[bool] = False
+    JUMP_SAMPLES: ClassVar[int] = 3      # readings that must agree on a level change
+    CUSUM_DRIFT: ClassVar[float] = 1.0   # [sigma] per reading the CUSUM forgets
+    CUSUM_ALARM: ClassVar[float] = 6.0   # [sigma] of summed excess that is a level change
+    CUSUM_CAP: ClassVar[float] = 4.0     # one reading adds at most this much
+    CUSUM_HOLD: ClassVar[float] = 2.0    # [sigma] above which readings wait for the verdict
+    BIAS_DRIFT: ClassVar[float] = 1e-3   # random-walk density of a burst's bias [m^2/s]
+
+    def __init__(self, *, measurement_std: float = 0.05, accel_noise: float = 0.01,
+                 drift_noise: float = 0.01, coupling_noise: float = 0.01,
+                 max_range_rate: float = 0.65, huber_k: float = 3.0, jump_k: float = 6.0,
+                 rescue_after: float = 2.0, bias_timeout: float = 10.0,
+                 burst_detection: bool = False) -> None:
+        """Create the filter; see the class docstring for the settings."""
+        super().__init__()
+        self.r = positive('measurement_std', measurement_std) ** 2
+        self.q = np.array([0.0, nonnegative('accel_noise', accel_noise),
+                           nonnegative('drift_noise', drift_noise),
+                           nonnegative('coupling_noise', coupling_noise), 0.0])
+        self.rate_bound = positive('max_range_rate', max_range_rate)
+        self.huber_k = positive('huber_k', huber_k)
+        self.jump_k = positive('jump_k', jump_k)
+        if self.jump_k < self.huber_k:
+            raise ConfigError(f'jump_k must be >= huber_k, got {jump_k!r} < {huber_k!r}')
+        self.rescue_after = positive('rescue_after', rescue_after)
+        self.bias_timeout = positive('bias_timeout', bias_timeout)
+        self.burst_detection = bool(burst_detection)
+        self.ego_motion = EgoMotion()
+        self.rejected = 0
+        self.rescues = 0
+        self.bursts = 0
+        self._x = np.zeros(5)
+        self._p = np.zeros((5, 5))
+        self._recent: deque[tuple] = deque(maxlen=64)   # (n, F, Q, nu, x, P before, d)
+        self._n = 0
+        self._up = self._down = 0.0
+        self._up_from = self._down_from = 0
+        self._held_from: int | None = None
+        self._bias_since: float | None = None
+        self._g = 0.0                                  # input in force at the last sample
+        self._changes: list[tuple[float, float]] = []  # (time, input) after the last sample
+        self._since_good: float | None = None
+
+    # --- the pursuer's own motion ---------------------------------------------------------
+
+    def _input(self, t: float, g: float) -> None:
+        if self._t is None or t <= self._t:
+            self._g = g
+            self._changes.clear()
+        else:
+            self._changes.append((t, g))
+
+    def set_ego(self, t: float, speed: float, turn_rate: float) -> None:
+        """Hold the commanded lateral acceleration from time t [s] (until odometry arrives)."""
+        self.ego_motion.command(t, speed, turn_rate)
+        if not self.ego_motion.has_odometry:
+            self._input(float(t), float(speed) * float(turn_rate))
+
+    def set_odometry(self, t: float, x: float, y: float, theta: float, v: float,
+                     w: float) -> None:
+        """Take the pursuer's odometry at time t [s]: its v w is the input from then on."""
+        self.ego_motion.odometry(t, x, y, theta, v, w)
+        if math.isfinite(v) and math.isfinite(w):
+            self._input(float(t), float(v) * float(w))
+
+    def set_noise_std(self, std: float) -> None:
+        """Assume range noise of standard deviation ``std`` [m] from the next sample on."""
+        self.r = positive('measurement_std', std) ** 2
+
+    # --- estimates --------------------------------------------------------------------------
+
+    def estimate(self) -> RangeEstimate:
+        """Return the filtered range and range rate."""
+        return RangeEstimate(float(self._x[0]), float(self._x[1]))
+
+    def relative_position(self) -> tuple[float, float] | None:
+        """
+        Return roughly where the target is in the pursuer's body frame [m], or None.
+
+        The geometry of the model: the target lies at d_hat along -(r_hat . t, c) in the
+        body frame, with r_hat . t ~ d'_hat / v_2 (the target's own radial speed is left
+        out, so this is a sketch for display, not a measurement). None while c and d'
+        say nothing of the side.
+        """
+        if self._t is None:
+            return None
+        d, rate, _, c, _ = self._x
+        v2 = self.ego_motion.at(self._t).v
+        s = max(-1.0, min(1.0, rate / v2)) if v2 > 0.0 else 0.0
+        norm = math.hypot(s, c)
+        if norm < 0.5:
+            return None
+        return (-d * s / norm, -d * c / norm)
+
+    @property
+    def state(self) -> tuple[float, ...]:
+        """Return (d [m], d' [m/s], b [m/s^2], c [1], burst bias [m])."""
+        return tuple(float(v) for v in self._x)
+
+    def predict(self, t: float) -> RangeEstimate:
+        """Extrapolate along the known input to time t [s]."""
+        if self._t is None:
+            raise RuntimeError('predict() before the first sample')
+        x = self._x.copy()
+        for tau, g in self._segments(t):
+            x = _transition(g, tau) @ x
+        return RangeEstimate(float(x[0]), float(x[1]))
+
+    def _segments(self, t: float) -> list[tuple[float, float]]:
+        """Return (duration, input) pieces from the last sample to t [s]."""
+        out, t0, g = [], self._t, self._g
+        for tc, gc in self._changes:
+            if tc >= t:
+                break
+            if tc > t0:
+                out.append((tc - t0, g))
+                t0 = tc
+            g = gc
+        if t > t0:
+            out.append((t - t0, g))
+        return out
+
+    # --- the filter -------------------------------------------------------------------------
+
+    def _initialise(self, d: float) -> None:
+        self._x = np.array([d, 0.0, 0.0, 0.0, 0.0])
+        v2 = self.rate_bound
+        self._p = np.diag([self.r, v2 * v2, (v2 * v2 / max(d, 0.5)) ** 2 + 0.1, 1.0, 0.0])
+        self._since_good = None
+        self._recent.clear()
+        self._up = self._down = 0.0
+        self._up_from = self._down_from = 0
+        self._held_from = None
+        self._bias_since = None
+
+    @property
+    def bias(self) -> float:
+        """Return the range bias [m] of a non-line-of-sight burst in progress (0: none)."""
+        return float(self._x[4]) if self._t is not None else 0.0
+
+    def _motion(self, t: float) -> tuple[np.ndarray, np.ndarray]:
+        """Return (F, Q) from the last sample to t [s] along the known input; consume it."""
+        f_tot, q_tot = np.eye(5), np.zeros((5, 5))
+        g = self._g
+        for tau, g in self._segments(t):
+            f = _transition(g, tau)
+            f_tot = f @ f_tot
+            q_tot = f @ q_tot @ f.T + _noise(g, tau, self.q)
+            if self._bias_since is not None:
+                q_tot[4, 4] += self.BIAS_DRIFT * tau
+        for tc, gc in self._changes:      # a change at t itself holds from t on
+            if tc <= t:
+                g = gc
+        self._g = g
+        self._changes = [c for c in self._changes if c[0] > t]
+        return f_tot, q_tot
+
+    def _update(self, x: np.ndarray, p: np.ndarray, d: float,
+                use: bool) -> tuple[np.ndarray, np.ndarray]:
+        """Correct with the reading d [m] (innovation clipped at huber_k); ``use``: or not."""
+        if not use:
+            return x, p
+        s = p[0, 0] + 2.0 * p[0, 4] + p[4, 4] + self.r
+        k = self.huber_k
+        nu = max(-k, min(k, (d - x[0] - x[4]) / math.sqrt(s))) * math.sqrt(s)
+        ph = p[:, 0] + p[:, 4]
+        gain = ph / s
+        x = x + gain * nu
+        p = p - np.outer(gain, ph)
+        x[3] = max(-1.0, min(1.0, x[3]))
+        return x, 0.5 * (p + p.T)
+
+    def _set_bias(self, x: np.ndarray, p: np.ndarray, t: float, bias: float | None) -> None:
+        """Start a burst with this bias [m], or (None) end it."""
+        p[4, :] = 0.0
+        p[:, 4] = 0.0
+        if bias is None:
+            x[4] = 0.0
+            self._bias_since = None
+        else:
+            x[4] = bias
+            p[4, 4] = self.r / self.JUMP_SAMPLES
+            if self._bias_since is None:
+                self.bursts += 1
+            self._bias_since = t
+
+    def _explain(self, x: np.ndarray, p: np.ndarray, t: float, jump: float, up: bool) -> None:
+        """
+        Explain a level change ``jump`` [m] of the readings, which d itself cannot make.
+
+        Up: a non-line-of-sight burst starts (a bias state takes the offset; d goes on
+        along its model and consecutive biased readings still tell d'), or grows. Down
+        while a burst lasts: it ends (a residual offset starts a new one). Down
+        otherwise: the range really moved (rescue).
+        """
+        if up:
+            self._set_bias(x, p, t, jump + (x[4] if self._bias_since is not None else 0.0))
+        elif self._bias_since is not None:
+            self._set_bias(x, p, t, None)
+        else:
+            self.rescues += 1
+            x[0] += jump
+            p[0, 0] += jump * jump
+            p[1, 1] += self.rate_bound ** 2
+
+    def _replay(self, t: float, change: tuple[int, float, bool] | None) -> None:
+        """
+        Process the held readings again from the first of them, now decided.
+
+        ``change`` (n, jump, up): the level change that starts at reading n.
+        """
+        held = [e for e in self._recent if e[0] >= self._held_from]
+        x, p = held[0][4].copy(), held[0][5].copy()
+        for n, f, q, _, _, _, d in held:
+            x, p = f @ x, f @ p @ f.T + q
+            if change is not None and n == change[0]:
+                self._explain(x, p, t, change[1], change[2])
+            x, p = self._update(x, p, d, True)
+        self._x, self._p = x, p
+        self._held_from = None
+        self._recent.clear()
+
+    def _correct(self, dt: float, d: float) -> None:
+        t = self._t + dt
+        f, q = self._motion(t)
+        x_post, p_post = self._x, self._p
+        x, p = f @ x_post, f @ p_post @ f.T + q
+        if self._bias_since is not None and t - self._bias_since > self.bias_timeout:
+            x[0] += x[4]                  # too long for a burst: the offset is real
+            self._set_bias(x, p, t, None)
+        s = p[0, 0] + 2.0 * p[0, 4] + p[4, 4] + self.r
+        nu = d - x[0] - x[4]
+        z = nu / math.sqrt(s)
+        self._n += 1
+        self._recent.append((self._n, f, q, nu, x_post, p_post, d))
+        # two-sided CUSUM on the normalised innovation: a level change of the readings.
+        # While either sum is up, readings are held (the model coasts), so the filter does
+        # not adapt to the change it is testing for; then they are processed as decided.
+        zc = max(-self.CUSUM_CAP, min(self.CUSUM_CAP, z)) if self.burst_detection else 0.0
+        if self._up == 0.0:
+            self._up_from = self._n
+        if self._down == 0.0:
+            self._down_from = self._n
+        self._up = max(0.0, self._up + zc - self.CUSUM_DRIFT)
+        self._down = max(0.0, self._down - zc - self.CUSUM_DRIFT)
+        for alarm, start, up in ((self._up, self._up_from, True),
+                                 (self._down, self._down_from, False)):
+            if alarm > self.CUSUM_ALARM and self._n - start + 1 >= self.JUMP_SAMPLES:
+                run = [e[3] for e in self._recent if e[0] >= start]
+                self._up = self._down = 0.0
+                self._since_good = None
+                if self._held_from is None:
+                    self._held_from = self._n
+                self._held_from = min(self._held_from, start)
+                self._replay(t, (start, float(np.mean(run)), up))
+                return
+        if max(self._up, self._down) > self.CUSUM_HOLD:
+            if self._held_from is None:
+                self._held_from = self._n
+            self._x, self._p = x, p       # coast on the model
+            return
+        if self._held_from is not None:   # no change after all: use them as they are
+            self._replay(t, None)
+            return
+        use = abs(z) <= self.jump_k
+        if use:
+            self._since_good = None
+        else:
+            self.rejected += 1
+            since = self._since_good = t if self._since_good is None else self._since_good
+            if t - since >= self.rescue_after:      # disagreeing for too long: take them
+                self.rescues += 1
+                p[0, 0] += nu * nu
+                p[1, 1] += self.rate_bound ** 2
+                self._since_good, use = None, True
+        self._x, self._p = self._update(x, p, d, use)
