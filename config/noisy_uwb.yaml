@@ -10,7 +10,7 @@
     max_turn_rate: 1.0
     gamma: 0.3
     delta: 0.83
-    estimator: kalman_cv
+    estimator: kalman_turn   # the default: a Kalman filter that knows its own turning
     range_qos: reliable   # lockstep simulated time needs every range delivered
     frame_id: pursuer/base_link   # the simulated pursuer's body frame (the plant's)
     range_noise_std: 0.05   # the sensor's sigma

@@ -9,8 +9,8 @@
     max_turn_rate: 1.0
     gamma: 0.3
     delta: 0.83
-    estimator: kalman_cv
-    range_noise_std: 0.01   # ideal sensor: the Kalman tuning behind the Table I figures
+    estimator: kalman_turn   # the default: a Kalman filter that knows its own turning
+    range_noise_std: 0.01   # ideal sensor: the small noise the estimator assumes
     range_qos: reliable   # lockstep simulated time needs every range delivered
     frame_id: pursuer/base_link   # the simulated pursuer's body frame (the plant's)
     target:

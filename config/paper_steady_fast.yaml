@@ -10,8 +10,8 @@
     max_turn_rate: 1.0    # umax_2 [rad/s]
     gamma: 0.5421686746987951  # 0.45 / 0.83 [1/s]
     delta: 0.83           # [m]
-    estimator: kalman_cv
-    range_noise_std: 0.01   # ideal sensor: the Kalman tuning behind the Table I figures
+    estimator: kalman_turn   # the default: a Kalman filter that knows its own turning
+    range_noise_std: 0.01   # ideal sensor: the small noise the estimator assumes
     range_qos: reliable   # lockstep simulated time needs every range delivered
     frame_id: pursuer/base_link   # the simulated pursuer's body frame (the plant's)
     target:               # bounds the pursuer assumes of the target (for the checks)

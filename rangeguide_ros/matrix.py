@@ -14,7 +14,7 @@ case with
   rate, the exact-d' floor of that sensor;
 - ``kalman_cv``: the range-only Kalman filter;
 - ``default``: the package's default estimator (``kalman_turn``; on a lagged
-  plant with ``ego_motion: odometry``).
+  plant with ``ego_motion: odometry`` and told the base's turn lag).
 
 Every run is built from node parameters (:func:`params_of`), the same way the
 node trio builds it, and measured in simulated time. :func:`verdicts` applies
@@ -120,8 +120,8 @@ def _cases() -> list[Case]:
     cases += [Case(s, target) for target in TARGETS if target != 'sinusoidal'
               for s in ('ideal50', 's0.05@20')]
     # C: larger d0 with the hardest targets
-    cases += [Case(s, target, d0) for d0 in (3.0, 5.0) for target in ('sinusoidal', 'evasive',
-                                                                       'random')
+    cases += [Case(s, target, d0) for d0 in (3.0, 5.0)
+              for target in ('sinusoidal', 'evasive', 'random')
               for s in ('ideal50', 's0.05@20')]
     # D: other starts
     cases += [Case(s, 'sinusoidal', 2.0, start, duration=250.0 if start == 'far' else 150.0)
@@ -156,7 +156,9 @@ def params_of(case: Case, estimate: str) -> dict[str, dict[str, Any]]:
         'target.max_accel': target['max_accel'],
         'estimator': 'kalman_cv' if estimate == 'kalman_cv' else 'kalman_turn',
         'ego_motion': 'odometry' if case.plant != 'ideal' and estimate == 'default'
-        else 'commands'}
+        else 'commands',
+        'turn.actuator_lag': plant.get('actuator.turn_lag', 0.0) if estimate == 'default'
+        else 0.0}
     return {'pursuer': resolve(PURSUER_PARAMS, pursuer),
             'target_sim': resolve(TARGET_SIM_PARAMS, target),
             'plant': resolve(PLANT_PARAMS, plant)}

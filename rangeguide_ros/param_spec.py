@@ -92,6 +92,11 @@ PURSUER_PARAMS: tuple[ParamSpec, ...] = (
        'm^2/s^5', 0.0, 100.0),
     _P('turn.coupling_noise', 0.03, 'kalman_turn: random-walk density of the coupling c',
        '1/s', 0.0, 100.0),
+    _P('turn.burst_detection', True, 'kalman_turn: take a step of 3 readings beyond 2.5 sigma '
+       'as a non-line-of-sight burst (a bias) while it lasts'),
+    _P('turn.actuator_lag', 0.0, "kalman_turn: time constant of the base's turn rate (0: "
+       'instant; with odometry, the measured turn rate is held between samples)', 's',
+       0.0, 10.0),
     _P('control_rate', 0.0, 'fixed control rate; 0 sends one command per accepted range', 'Hz',
        0.0, 1e4),
     _P('cmd_vel_stamped', False, 'publish cmd_vel as TwistStamped (diff_drive_controller)'),

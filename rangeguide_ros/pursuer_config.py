@@ -35,6 +35,8 @@ def _estimator_settings(p: Mapping[str, Any], noise_std: float) -> dict[str, Any
         return {'measurement_std': noise_std, 'accel_noise': p['turn.accel_noise'],
                 'drift_noise': p['turn.drift_noise'],
                 'coupling_noise': p['turn.coupling_noise'],
+                'turn_lag': p['turn.actuator_lag'],
+                'burst_detection': p['turn.burst_detection'],
                 'max_range_rate': p['speed'] + p['target.max_speed']}
     return {}
 

@@ -22,7 +22,8 @@ names = [m.name for m in pkgutil.walk_packages(rangeguide_ros.__path__, 'rangegu
          if not m.name.startswith('rangeguide_ros.nodes')]
 for name in names:
     importlib.import_module(name)
-assert {'rangeguide_ros.core.estimation.ekf', 'rangeguide_ros.core.theory',
+assert {'rangeguide_ros.core.estimation.turning', 'rangeguide_ros.core.plant',
+        'rangeguide_ros.matrix', 'rangeguide_ros.core.theory',
         'rangeguide_ros.tools.montecarlo', 'rangeguide_ros.bag.storage'} <= set(names), names
 print(len(names), 'modules')
 from rangeguide_ros.scenario import scenario_from_file

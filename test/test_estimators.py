@@ -96,23 +96,82 @@ def _noisy_steady(estimator, control_rate=None, seed=0):
     return float(np.sqrt(np.mean((r.d[late] - 2.0) ** 2)))
 
 
-def test_ekf_uses_own_motion_to_hold_range_under_noise():
+def test_kalman_turn_uses_own_turning_to_hold_range_under_noise():
     kalman = _noisy_steady('kalman_cv')
-    ekf = _noisy_steady('ekf')
-    assert ekf <= 0.05 and ekf * 3 <= kalman
-    assert _noisy_steady('ekf', control_rate=100.0) < ekf     # predicting between samples
+    turn = _noisy_steady('kalman_turn')
+    assert turn <= 0.05 and turn * 3 <= kalman
 
 
-def test_ekf_dead_reckons_commands_that_change_between_samples():
-    from rangeguide_ros.core.estimation import RangeOnlyEKF
-    a, b = RangeOnlyEKF(), RangeOnlyEKF()
-    for est in (a, b):
-        est.set_ego(0.0, 0.5, 0.0)
-        est.update(0.0, 5.0)
-    a.set_ego(0.05, 0.5, 1.0)        # the command changed halfway to the next sample
-    b.set_ego(0.0, 0.5, 1.0)
-    a.update(0.1, 5.0)
-    b.update(0.1, 5.0)
-    assert a.ego.theta == pytest.approx(0.05) and b.ego.theta == pytest.approx(0.1)
-    with pytest.raises(UserError, match='hypotheses|bearings'):
-        make_estimator('ekf', bearings=0)
+def _circling(seed=0, lag=None, noise=0.05):
+    """A pursuer bang-banging around a steady target at ~2 m: times, ranges, rates, commands."""
+    from rangeguide_ros.core.kinematics import range_and_rate, step, UnicycleLimits, UnicycleState
+    lim = UnicycleLimits(0.5, 1.0)
+    rng = np.random.default_rng(seed)
+    p, target = UnicycleState(0.0, -2.0, 0.0, 0.5), UnicycleState(0.0, 0.0, 0.0, 0.0)
+    rows, w = [], 0.0
+    for k in range(1200):                      # 60 s at 20 Hz
+        t = 0.05 * k
+        d, rate = range_and_rate(p, target)
+        u = 1.0 if d - 2.0 + rate > 0 else -1.0 if (k // 3) % 2 else 0.6
+        rows.append((t, d + rng.normal(0.0, noise), rate, u, w))
+        for _ in range(10):                    # 5 ms sub-steps: the applied turn rate lags
+            w = u if lag is None else w + (u - w) * (1.0 - math.exp(-0.005 / lag))
+            p = step(p, 0.5, w, 0.005, lim)
+    return rows
+
+
+def _rate_error(name, rows, odometry=False, noise=0.05, **settings):
+    est = make_estimator(name, measurement_std=noise, **settings)
+    err = []
+    for t, z, rate, u, w in rows:
+        if odometry:
+            est.set_odometry(t, 0.0, 0.0, 0.0, 0.5, w)
+        e = est.update(t, z)
+        est.set_ego(t, 0.5, u)
+        err.append(e.d_dot - rate)
+    return float(np.sqrt(np.mean(np.square(err[400:]))))
+
+
+def test_kalman_turn_explains_the_pursuers_own_switching():
+    rows = _circling()
+    cv, turn = _rate_error('kalman_cv', rows), _rate_error('kalman_turn', rows)
+    assert turn < cv / 3
+
+
+def test_kalman_turn_takes_the_turn_rate_from_odometry_over_commands():
+    rows = _circling(lag=0.2, noise=0.01)      # commands say one thing, the base does another
+    by_commands = _rate_error('kalman_turn', rows, noise=0.01)
+    by_odometry = _rate_error('kalman_turn', rows, odometry=True, noise=0.01)
+    told_the_lag = _rate_error('kalman_turn', rows, odometry=True, noise=0.01, turn_lag=0.2)
+    assert by_odometry < 0.8 * by_commands and told_the_lag <= by_odometry
+
+
+def test_kalman_turn_rides_out_a_non_line_of_sight_burst():
+    rng = np.random.default_rng(5)
+    outs = {}
+    for detect in (True, False):
+        est = make_estimator('kalman_turn', measurement_std=0.05, burst_detection=detect)
+        worst = 0.0
+        for k in range(600):
+            t = 0.05 * k
+            bias = 0.3 if 400 <= k < 420 else 0.0     # +0.3 m for 1 s
+            e = est.update(t, 5.0 + bias + rng.normal(0.0, 0.05))
+            est.set_ego(t, 0.5, 0.0)
+            if k >= 400:
+                worst = max(worst, abs(e.d - 5.0))
+        outs[detect] = (worst, est.bursts)
+    assert outs[True][1] == 1 and outs[True][0] < 0.08
+    assert outs[False][1] == 0 and outs[False][0] > outs[True][0]
+
+
+def test_kalman_turn_sketches_the_target_on_the_side_it_circles():
+    est = make_estimator('kalman_turn', measurement_std=0.05)
+    assert est.relative_position() is None
+    for t, z, rate, u, w in _circling():
+        est.update(t, z)
+        est.set_ego(t, 0.5, u)
+    x, y = est.relative_position()
+    # the pursuer circles counter-clockwise around the target: the target is to its left
+    assert math.hypot(x, y) == pytest.approx(est.estimate().d) and y > 1.5
+    with pytest.raises(UserError, match='jump_k'):
+        make_estimator('kalman_turn', huber_k=3.0, jump_k=2.0)

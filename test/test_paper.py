@@ -9,12 +9,13 @@ The manoeuvring target is ``sinusoidal``: v_1 = 0.15 m/s constant, u_1(t) =
 import numpy as np
 import pytest
 
+from rangeguide_ros.core.estimation import ESTIMATORS as SHIPPED
 from rangeguide_ros.core.metrics import circulation_rate, compute_metrics
 from rangeguide_ros.core.simulator import simulate
 from rangeguide_ros.scenario import scenario_from_file
 
-# ekf is not here: on the manoeuvring case it does not hold Table I (see docs/estimation.md)
-ESTIMATORS = ['finite_difference', 'kalman_cv', 'levant']
+# every estimator the package ships (the registry), the default kalman_turn first
+ESTIMATORS = list(SHIPPED)
 _CACHE = {}
 
 
@@ -62,9 +63,10 @@ def test_maneuvering_target(config_dir, estimator):
     assert m.mean_abs_psi_dot >= (0.5 - 0.15) / 2.0
 
 
-def test_faster_approach_with_larger_v_star(config_dir):
-    slow = run(config_dir, 'paper_steady', 'kalman_cv')
-    fast = run(config_dir, 'paper_steady_fast', 'kalman_cv')
+@pytest.mark.parametrize('estimator', ESTIMATORS)
+def test_faster_approach_with_larger_v_star(config_dir, estimator):
+    slow = run(config_dir, 'paper_steady', estimator)
+    fast = run(config_dir, 'paper_steady_fast', estimator)
     m_slow = compute_metrics(slow.t, slow.d, 2.0, slow.pursuer[:, :2], slow.target[:, :2], slow.u)
     m_fast = compute_metrics(fast.t, fast.d, 2.0, fast.pursuer[:, :2], fast.target[:, :2], fast.u)
     assert m_fast.settle_time < 0.7 * m_slow.settle_time

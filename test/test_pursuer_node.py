@@ -55,9 +55,9 @@ def test_subscribes_to_range_only(graph):
 
 def test_one_command_per_range_message_following_the_law(graph):
     make, probe, spin_until = graph
-    # a precise sensor: two readings 20 ms apart give a sharp d' estimate
+    # two readings 20 ms apart: the finite difference gives d' exactly
     node, pub, got = _connect(make, probe, spin_until,
-                              [Parameter('range_noise_std', value=0.01)])
+                              [Parameter('estimator', value='finite_difference')])
     states = []
     probe.create_subscription(Vector3Stamped, 'guidance/state', states.append, 10)
     # d = 12 m far outside the band, d' = 0: sigma = +v* > 0 -> u = +umax

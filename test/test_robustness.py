@@ -2,7 +2,7 @@
 Robustness of the core: bad readings, outlier gating, and closed loops under faults.
 
 The fault runs use the paper's manoeuvring scenario (config/paper_maneuver.yaml,
-kalman_cv, gate on) with the faults of the issue; each states its band.
+the default kalman_turn, gate on) with the faults of the issue; each states its band.
 """
 
 import dataclasses
@@ -132,6 +132,14 @@ def test_closed_loop_converges_under_faults(name, kw, band):
     assert np.abs(r.d[late] - 2.0).max() <= band, name
 
 
-def test_without_the_gate_outliers_break_the_loop():
-    r = _maneuver(sensor={'outlier_probability': 0.05, 'outlier_size': 5.0}, gate=None)
+def test_without_the_gate_outliers_break_a_range_only_filter():
+    r = _maneuver(sensor={'outlier_probability': 0.05, 'outlier_size': 5.0}, gate=None,
+                  estimator='kalman_cv', estimator_settings={'measurement_std': 0.01})
     assert np.abs(r.d[r.t >= 90.0] - 2.0).max() > 0.3
+
+
+def test_kalman_turn_rejects_outliers_itself_without_the_gate():
+    # its model predicts the range well enough to refuse a 5 m spike on its own
+    r = _maneuver(sensor={'outlier_probability': 0.05, 'outlier_size': 5.0}, gate=None)
+    assert r.scenario.estimator == 'kalman_turn'
+    assert np.abs(r.d[r.t >= 90.0] - 2.0).max() <= 0.10

@@ -61,14 +61,16 @@ def test_same_seed_same_arrays_bit_for_bit():
 def test_commands_are_a_function_of_the_readings_alone():
     # Feeding only the recorded readings through a fresh estimator and law gives back
     # every command: the controller used nothing else (no position, no truth).
+    # (kalman_turn also takes the controller's own commands: its outputs, not information)
     r = simulate(scenario())
-    est = make_estimator(r.scenario.estimator)
+    est = make_estimator(r.scenario.estimator, **r.scenario.estimator_settings)
     u = 0.0
     replayed = []
     for t, z in zip(r.t, r.z):
         if np.isfinite(z):
             e = est.update(t, z)
             u = LAW.command(e.d, e.d_dot)[1]
+            est.set_ego(t, LAW.speed, u)
         replayed.append(u)
     assert np.array_equal(np.array(replayed), r.u)
     assert np.isfinite(r.z).mean() > 0.8

@@ -2,15 +2,16 @@
 ``plant``: the pursuer's kinematics and range sensor, standing in for hardware.
 
 Integrates the unicycle from ``cmd_vel`` (saturated to ``max_speed`` and
-``max_turn_rate``, last command held; ``actuator.*`` add first-order lag and rate
-bounds, :mod:`rangeguide_ros.core.plant`), computes the true range to the latest
-``target/odom`` and publishes ``range`` through the core sensor model, plus
-ground truth on ``pursuer/odom`` (in ``world_frame``), the pursuer's own
+``max_turn_rate``, last command held; ``actuator.*`` add first-order lag and
+rate bounds, :mod:`rangeguide_ros.core.plant`), computes the true range to the
+latest ``target/odom`` and publishes ``range`` through the core sensor model,
+plus ground truth on ``pursuer/odom`` (in ``world_frame``), the pursuer's own
 odometry on ``pursuer/wheel_odom`` (in ``odom_frame``, REP 105: its start pose
-is the origin; ``odometry.*`` add scale error, gyro bias and noise), the true range and range rate on ``truth`` (``Vector3Stamped``:
-x = d [m], y = d' [m/s], z = d - ``markers.d0`` [m]) and, every ``markers.period``,
-``markers`` (``visualization_msgs/MarkerArray`` in ``world_frame``: the d0
-circle around the true target and both robots). Frame ids are namespace-aware
+is the origin; ``odometry.*`` add scale error, gyro bias and noise), the true
+range and range rate on ``truth`` (``Vector3Stamped``: x = d [m], y = d'
+[m/s], z = d - ``markers.d0`` [m]) and, every ``markers.period``, ``markers``
+(``visualization_msgs/MarkerArray`` in ``world_frame``: the d0 circle around
+the true target and both robots). Frame ids are namespace-aware
 (:func:`~rangeguide_ros.nodes.messages.frame`).
 
 Real time (``use_sim_time`` false): a timer at ``sensor.rate`` on the node clock.

@@ -3,13 +3,14 @@
 
 Subscribes ``range`` (``sensor_msgs/Range``) and nothing else that reveals a
 position of the target; with ``ego_motion: odometry`` also ``odom``
-(``nav_msgs/Odometry``: the robot's *own* wheel or visual odometry, whose speed
-and turn rate ``kalman_turn`` takes instead of its commands). For every range message it publishes one command on ``cmd_vel``
-(``Twist``, or ``TwistStamped`` with ``cmd_vel_stamped``): an accepted reading
-updates the estimate and the law; a rejected one (NaN, +-Inf, out of range or
-with invalid limits, stale or future stamp, outlier) holds the last command.
-With ``control_rate`` > 0 it instead commands at that rate from the
-estimator's prediction. It also publishes what it believed: ``guidance/state``
+(``nav_msgs/Odometry``: the robot's *own* wheel or visual odometry, whose
+speed and turn rate ``kalman_turn`` takes instead of its commands). For every
+range message it publishes one command on ``cmd_vel`` (``Twist``, or
+``TwistStamped`` with ``cmd_vel_stamped``): an accepted reading updates the
+estimate and the law; a rejected one (NaN, +-Inf, out of range or with invalid
+limits, stale or future stamp, outlier) holds the last command. With
+``control_rate`` > 0 it instead commands at that rate from the estimator's
+prediction. It also publishes what it believed: ``guidance/state``
 (``Vector3Stamped``: x = d_hat [m], y = d'_hat [m/s], z = sigma [m/s]),
 ``guidance/command`` (``TwistStamped``), ``/diagnostics``, and where the
 estimator has an idea of the target's side (``kalman_turn``), up to 10 times a
@@ -32,12 +33,12 @@ from typing import Any
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import PointStamped, Twist, TwistStamped, Vector3Stamped
+from nav_msgs.msg import Odometry
 from rclpy.clock import Clock, ClockType, JumpThreshold, TimeJump
 from rclpy.duration import Duration
 from rclpy.event_handler import QoSRequestedIncompatibleQoSInfo, SubscriptionEventCallbacks
 from rclpy.node import Node
 from rclpy.qos_overriding_options import QoSOverridingOptions
-from nav_msgs.msg import Odometry
 from sensor_msgs.msg import Range
 
 from .messages import frame, qos_by_name, qos_summary, stamp_to_seconds
@@ -286,7 +287,7 @@ class PursuerNode(Node):
             self._publish(out, msg.header.stamp)
 
     def _on_odom(self, msg: Odometry) -> None:
-        """The robot's own odometry: its speed and turn rate go to the estimator."""
+        """Pass the robot's own odometry (speed and turn rate) to the estimator."""
         self.odometry_received += 1
         q = msg.pose.pose.orientation
         yaw = math.atan2(2.0 * (q.w * q.z + q.x * q.y), 1.0 - 2.0 * (q.y * q.y + q.z * q.z))

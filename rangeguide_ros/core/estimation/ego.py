@@ -65,7 +65,7 @@ class EgoMotion:
         return self.source == 'odometry'
 
     def command(self, t: float, speed: float, turn_rate: float) -> None:
-        """Hold the command (speed [m/s], turn rate [rad/s]) from time t [s] on."""
+        """Take the command (speed [m/s], turn rate [rad/s]) held from time t [s] on."""
         if self._pose is not None and t > self._t:
             self._pose = _advance(self._pose, t - self._t)
             self._t = t

@@ -10,8 +10,8 @@ from __future__ import annotations
 from typing import Any, Callable
 
 from .base import RangeRateEstimator
-from .turning import TurnAwareKalman
 from .scalar import ConstantVelocityKalman, FiniteDifference, LevantDifferentiator
+from .turning import TurnAwareKalman
 from ..factory import build
 
 __all__ = ['ESTIMATORS', 'make_estimator']

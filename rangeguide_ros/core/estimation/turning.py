@@ -20,9 +20,9 @@ so this is an exact linear Kalman filter: no bearing, no bank of hypotheses.
 
 Real sensors: innovations beyond ``huber_k`` standard deviations are clipped;
 those beyond ``jump_k`` are not used (a heavy-tailed error) while the model
-coasts on the known input. A two-sided CUSUM of the normalised innovations finds a
-level change of the readings, which d itself cannot make; the readings since it
-began are then explained and processed again: upwards it is a non-line-of-sight
+coasts on the known input. With ``burst_detection``, a step of the readings (d
+itself cannot make one) is explained and the readings since it began processed
+again: upwards it is a non-line-of-sight
 burst (a bias state takes the offset until the readings come back down, or for
 ``bias_timeout`` seconds at most), downwards the range really moved. Readings
 that keep disagreeing without agreeing for ``rescue_after`` seconds are taken
@@ -33,7 +33,7 @@ from __future__ import annotations
 
 from collections import deque
 import math
-from typing import ClassVar
+from typing import ClassVar, NamedTuple
 
 import numpy as np
 
@@ -68,6 +68,16 @@ def _noise(g: float, tau: float, q: np.ndarray) -> np.ndarray:
     return out
 
 
+class _Event(NamedTuple):
+    """From time t [s]: turn rate w0 [rad/s] held, or going to u with the lag; speed v [m/s]."""
+
+    t: float
+    w0: float
+    u: float
+    v: float
+    hold: bool
+
+
 class TurnAwareKalman(RangeRateEstimator):
     """
     Kalman filter on (d, d', b, c) with the pursuer's lateral acceleration v_2 u_2 as input.
@@ -82,23 +92,23 @@ class TurnAwareKalman(RangeRateEstimator):
     :param rescue_after: seconds of unused readings after which the filter takes them.
     :param bias_timeout: longest non-line-of-sight burst [s]; a longer offset is real.
     :param burst_detection: look for level changes (non-line-of-sight bursts) at all.
+    :param turn_lag: time constant of the base's turn rate [s] (0: instant, or unknown
+        with odometry, whose measured turn rate is then held between samples).
     """
 
     name: ClassVar[str] = 'kalman_turn'
     uses_ego_motion: ClassVar[bool] = True
     handles_outliers: ClassVar[bool] = False
-    JUMP_SAMPLES: ClassVar[int] = 3      # readings that must agree on a level change
-    CUSUM_DRIFT: ClassVar[float] = 1.0   # [sigma] per reading the CUSUM forgets
-    CUSUM_ALARM: ClassVar[float] = 6.0   # [sigma] of summed excess that is a level change
-    CUSUM_CAP: ClassVar[float] = 4.0     # one reading adds at most this much
-    CUSUM_HOLD: ClassVar[float] = 2.0    # [sigma] above which readings wait for the verdict
+    JUMP_SAMPLES: ClassVar[int] = 3      # readings that must agree on a step
+    STEP_K: ClassVar[float] = 2.5        # [sigma] of each innovation of a step
+    LAG_PIECE: ClassVar[float] = 0.01    # [s] pieces of the lag's exponential input
     BIAS_DRIFT: ClassVar[float] = 1e-3   # random-walk density of a burst's bias [m^2/s]
 
-    def __init__(self, *, measurement_std: float = 0.05, accel_noise: float = 0.01,
-                 drift_noise: float = 0.01, coupling_noise: float = 0.01,
+    def __init__(self, *, measurement_std: float = 0.05, accel_noise: float = 1e-3,
+                 drift_noise: float = 0.01, coupling_noise: float = 0.03,
                  max_range_rate: float = 0.65, huber_k: float = 3.0, jump_k: float = 6.0,
-                 rescue_after: float = 2.0, bias_timeout: float = 10.0,
-                 burst_detection: bool = False) -> None:
+                 rescue_after: float = 2.0, bias_timeout: float = 5.0,
+                 burst_detection: bool = True, turn_lag: float = 0.0) -> None:
         """Create the filter; see the class docstring for the settings."""
         super().__init__()
         self.r = positive('measurement_std', measurement_std) ** 2
@@ -113,6 +123,7 @@ class TurnAwareKalman(RangeRateEstimator):
         self.rescue_after = positive('rescue_after', rescue_after)
         self.bias_timeout = positive('bias_timeout', bias_timeout)
         self.burst_detection = bool(burst_detection)
+        self.turn_lag = nonnegative('turn_lag', turn_lag)
         self.ego_motion = EgoMotion()
         self.rejected = 0
         self.rescues = 0
@@ -121,35 +132,60 @@ class TurnAwareKalman(RangeRateEstimator):
         self._p = np.zeros((5, 5))
         self._recent: deque[tuple] = deque(maxlen=64)   # (n, F, Q, nu, x, P before, d)
         self._n = 0
-        self._up = self._down = 0.0
-        self._up_from = self._down_from = 0
+        self._run: list[tuple[int, float, float]] = []   # (n, z, nu) of a candidate step
         self._held_from: int | None = None
         self._bias_since: float | None = None
-        self._g = 0.0                                  # input in force at the last sample
-        self._changes: list[tuple[float, float]] = []  # (time, input) after the last sample
+        # the turn-rate input: events (time, w0, command u, speed v, hold) from which on
+        # w(s) = w0 if hold else u + (w0 - u) exp(-(s - time) / turn_lag); g = v w
+        self._ev = _Event(0.0, 0.0, 0.0, 0.0, True)   # in force at the last sample
+        self._events: list[_Event] = []                # after the last sample, by time
         self._since_good: float | None = None
 
     # --- the pursuer's own motion ---------------------------------------------------------
 
-    def _input(self, t: float, g: float) -> None:
-        if self._t is None or t <= self._t:
-            self._g = g
-            self._changes.clear()
+    def _event_at(self, t: float) -> _Event:
+        ev = self._ev
+        for e in self._events:
+            if e.t > t:
+                break
+            ev = e
+        return ev
+
+    def _w(self, ev: _Event, t: float) -> float:
+        """Return the turn rate [rad/s] that event ``ev`` gives at time t [s]."""
+        if ev.hold:
+            return ev.w0
+        if self.turn_lag == 0.0:
+            return ev.u
+        return ev.u + (ev.w0 - ev.u) * math.exp(-max(0.0, t - ev.t) / self.turn_lag)
+
+    def _input(self, ev: _Event) -> None:
+        if self._t is None or ev.t <= self._t:
+            self._ev = ev._replace(t=self._t if self._t is not None else ev.t)
+            self._events = [e for e in self._events if e.t > ev.t]
         else:
-            self._changes.append((t, g))
+            self._events = [e for e in self._events if e.t <= ev.t] + \
+                [ev] + [e for e in self._events if e.t > ev.t]
 
     def set_ego(self, t: float, speed: float, turn_rate: float) -> None:
-        """Hold the commanded lateral acceleration from time t [s] (until odometry arrives)."""
+        """Take the pursuer's command (speed [m/s], turn rate [rad/s]) from time t [s]."""
         self.ego_motion.command(t, speed, turn_rate)
+        t, u = float(t), float(turn_rate)
         if not self.ego_motion.has_odometry:
-            self._input(float(t), float(speed) * float(turn_rate))
+            ev = self._event_at(t)
+            self._input(_Event(t, self._w(ev, t), u, float(speed), False))
+        elif self.turn_lag > 0.0:      # odometry gives w and v; the command where w goes
+            ev = self._event_at(t)
+            self._input(_Event(t, self._w(ev, t), u, ev.v, False))
 
     def set_odometry(self, t: float, x: float, y: float, theta: float, v: float,
                      w: float) -> None:
-        """Take the pursuer's odometry at time t [s]: its v w is the input from then on."""
+        """Take the pursuer's odometry at time t [s]: its v and w drive the input from then on."""
         self.ego_motion.odometry(t, x, y, theta, v, w)
-        if math.isfinite(v) and math.isfinite(w):
-            self._input(float(t), float(v) * float(w))
+        if math.isfinite(v) and math.isfinite(w) and math.isfinite(t):
+            t = float(t)
+            ev = self._event_at(t)
+            self._input(_Event(t, float(w), ev.u, float(v), self.turn_lag == 0.0))
 
     def set_noise_std(self, std: float) -> None:
         """Assume range noise of standard deviation ``std`` [m] from the next sample on."""
@@ -195,17 +231,22 @@ class TurnAwareKalman(RangeRateEstimator):
         return RangeEstimate(float(x[0]), float(x[1]))
 
     def _segments(self, t: float) -> list[tuple[float, float]]:
-        """Return (duration, input) pieces from the last sample to t [s]."""
-        out, t0, g = [], self._t, self._g
-        for tc, gc in self._changes:
-            if tc >= t:
-                break
-            if tc > t0:
-                out.append((tc - t0, g))
-                t0 = tc
-            g = gc
-        if t > t0:
-            out.append((t - t0, g))
+        """Return (duration, input g = v w) pieces from the last sample to t [s]."""
+        out: list[tuple[float, float]] = []
+        t0, ev = self._t, self._ev
+        bounds = [e for e in self._events if e.t < t] + [None]
+        for nxt in bounds:
+            t1 = t if nxt is None else max(t0, nxt.t)
+            if t1 > t0:
+                if ev.hold or self.turn_lag == 0.0:
+                    out.append((t1 - t0, ev.v * self._w(ev, t0)))
+                else:               # the lag's exponential in short constant pieces
+                    n = max(1, math.ceil((t1 - t0) / self.LAG_PIECE - 1e-9))
+                    h = (t1 - t0) / n
+                    out.extend((h, ev.v * self._w(ev, t0 + (k + 0.5) * h)) for k in range(n))
+                t0 = t1
+            if nxt is not None:
+                ev = nxt
         return out
 
     # --- the filter -------------------------------------------------------------------------
@@ -216,8 +257,7 @@ class TurnAwareKalman(RangeRateEstimator):
         self._p = np.diag([self.r, v2 * v2, (v2 * v2 / max(d, 0.5)) ** 2 + 0.1, 1.0, 0.0])
         self._since_good = None
         self._recent.clear()
-        self._up = self._down = 0.0
-        self._up_from = self._down_from = 0
+        self._run = []
         self._held_from = None
         self._bias_since = None
 
@@ -229,18 +269,15 @@ class TurnAwareKalman(RangeRateEstimator):
     def _motion(self, t: float) -> tuple[np.ndarray, np.ndarray]:
         """Return (F, Q) from the last sample to t [s] along the known input; consume it."""
         f_tot, q_tot = np.eye(5), np.zeros((5, 5))
-        g = self._g
         for tau, g in self._segments(t):
             f = _transition(g, tau)
             f_tot = f @ f_tot
             q_tot = f @ q_tot @ f.T + _noise(g, tau, self.q)
             if self._bias_since is not None:
                 q_tot[4, 4] += self.BIAS_DRIFT * tau
-        for tc, gc in self._changes:      # a change at t itself holds from t on
-            if tc <= t:
-                g = gc
-        self._g = g
-        self._changes = [c for c in self._changes if c[0] > t]
+        ev = self._event_at(t)            # an event at t itself holds from t on
+        self._ev = ev if ev.hold or self.turn_lag == 0.0 else ev._replace(t=t, w0=self._w(ev, t))
+        self._events = [e for e in self._events if e.t > t]
         return f_tot, q_tot
 
     def _update(self, x: np.ndarray, p: np.ndarray, d: float,
@@ -300,9 +337,15 @@ class TurnAwareKalman(RangeRateEstimator):
         held = [e for e in self._recent if e[0] >= self._held_from]
         x, p = held[0][4].copy(), held[0][5].copy()
         for n, f, q, _, _, _, d in held:
-            x, p = f @ x, f @ p @ f.T + q
             if change is not None and n == change[0]:
+                x, p = f @ x, f @ p @ f.T + q
                 self._explain(x, p, t, change[1], change[2])
+            else:
+                x, p = f @ x, f @ p @ f.T + q
+            if self._bias_since is None:    # no burst: the bias stays exactly 0
+                x[4] = 0.0
+                p[4, :] = 0.0
+                p[:, 4] = 0.0
             x, p = self._update(x, p, d, True)
         self._x, self._p = x, p
         self._held_from = None
@@ -321,35 +364,29 @@ class TurnAwareKalman(RangeRateEstimator):
         z = nu / math.sqrt(s)
         self._n += 1
         self._recent.append((self._n, f, q, nu, x_post, p_post, d))
-        # two-sided CUSUM on the normalised innovation: a level change of the readings.
-        # While either sum is up, readings are held (the model coasts), so the filter does
-        # not adapt to the change it is testing for; then they are processed as decided.
-        zc = max(-self.CUSUM_CAP, min(self.CUSUM_CAP, z)) if self.burst_detection else 0.0
-        if self._up == 0.0:
-            self._up_from = self._n
-        if self._down == 0.0:
-            self._down_from = self._n
-        self._up = max(0.0, self._up + zc - self.CUSUM_DRIFT)
-        self._down = max(0.0, self._down - zc - self.CUSUM_DRIFT)
-        for alarm, start, up in ((self._up, self._up_from, True),
-                                 (self._down, self._down_from, False)):
-            if alarm > self.CUSUM_ALARM and self._n - start + 1 >= self.JUMP_SAMPLES:
-                run = [e[3] for e in self._recent if e[0] >= start]
-                self._up = self._down = 0.0
-                self._since_good = None
+        # a step of the readings, which d itself cannot make: JUMP_SAMPLES innovations in a
+        # row beyond +-STEP_K sigma. While a candidate run lasts its
+        # readings are held (the model coasts, so the filter does not adapt to the step it
+        # tests for); then they are processed as decided.
+        if self.burst_detection:
+            run = self._run
+            if abs(z) > self.STEP_K and (not run or (run[-1][1] > 0.0) == (z > 0.0)):
+                run.append((self._n, z, nu))
                 if self._held_from is None:
                     self._held_from = self._n
-                self._held_from = min(self._held_from, start)
-                self._replay(t, (start, float(np.mean(run)), up))
+                if len(run) >= self.JUMP_SAMPLES:
+                    up = z > 0.0
+                    start, jump = run[0][0], float(np.mean([e[2] for e in run]))
+                    run.clear()
+                    self._since_good = None
+                    self._replay(t, (start, jump, up))
+                    return
+                self._x, self._p = x, p     # coast on the model
                 return
-        if max(self._up, self._down) > self.CUSUM_HOLD:
-            if self._held_from is None:
-                self._held_from = self._n
-            self._x, self._p = x, p       # coast on the model
-            return
-        if self._held_from is not None:   # no change after all: use them as they are
-            self._replay(t, None)
-            return
+            if run:                         # no step after all: use them as they are
+                run.clear()
+                self._replay(t, None)
+                return
         use = abs(z) <= self.jump_k
         if use:
             self._since_good = None

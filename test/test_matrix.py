@@ -1,0 +1,77 @@
+"""
+The scenario matrix: its coverage, and the default estimator's bars on a subset of it.
+
+The whole matrix (66 cases) is a ``make bench`` table (bench/RESULTS.md), where
+the cases that miss a bar are listed; here a subset of 14 runs in simulated time
+with the bars of rangeguide_ros.matrix.verdicts as assertions.
+"""
+
+import pytest
+from rangeguide_ros.matrix import (CASES, PLANTS, SENSORS, STARTS, TARGETS, params_of, run_case,
+                                   verdicts)
+
+SUBSET = [
+    'ideal50/sinusoidal/d0=2/table1/ideal',
+    's0.05@20/sinusoidal/d0=2/table1/ideal',
+    's0.02@50/sinusoidal/d0=2/table1/ideal',
+    's0.1@50/sinusoidal/d0=2/table1/ideal',
+    'heavy/sinusoidal/d0=2/table1/ideal',
+    'ideal50/evasive/d0=2/table1/ideal',
+    's0.05@20/steady/d0=2/table1/ideal',
+    's0.05@20/evasive/d0=3/inside/ideal',
+    's0.05@20/random/d0=5/table1/ideal',
+    'ideal50/sinusoidal/d0=2/away/ideal',
+    'ideal50/sinusoidal/d0=2/table1/lag0.1',
+    's0.05@20/steady/d0=2/table1/lag0.1',
+    's0.05@20/random/d0=2/table1/lag0.1',
+    'ideal50/evasive/d0=2/table1/lag0.2',
+]
+BY_NAME = {c.name: c for c in CASES}
+_RESULTS = {}
+
+
+def _result(name):
+    if name not in _RESULTS:
+        _RESULTS[name] = run_case(BY_NAME[name])
+    return _RESULTS[name]
+
+
+def test_the_matrix_covers_every_axis():
+    assert len(CASES) >= 60 and len({c.name for c in CASES}) == len(CASES)
+    assert {c.sensor for c in CASES} == set(SENSORS)
+    assert {c.target for c in CASES} == set(TARGETS)
+    assert {c.d0 for c in CASES} == {2.0, 3.0, 5.0}
+    assert {c.start for c in CASES} == set(STARTS)
+    assert {c.plant for c in CASES} == set(PLANTS)
+    noise = {SENSORS[c.sensor]['sensor.noise_std'] for c in CASES}
+    rates = {SENSORS[c.sensor]['sensor.rate'] for c in CASES}
+    assert {0.0, 0.02, 0.05, 0.1} <= noise and {10.0, 20.0, 50.0} <= rates
+
+
+def test_the_subset_mixes_ideal_and_noisy_sensors_and_plants():
+    cases = [BY_NAME[n] for n in SUBSET]
+    assert len(cases) >= 12
+    assert {c.noisy for c in cases} == {True, False}
+    assert {c.plant != 'ideal' for c in cases} == {True, False}
+
+
+def test_a_lagged_case_runs_the_default_on_odometry_told_the_lag():
+    p = params_of(BY_NAME['s0.05@20/steady/d0=2/table1/lag0.1'], 'default')['pursuer']
+    assert p['estimator'] == 'kalman_turn' and p['ego_motion'] == 'odometry'
+    assert p['turn.actuator_lag'] == 0.1
+    assert params_of(BY_NAME['s0.05@20/steady/d0=2/table1/lag0.1'],
+                     'kalman_cv')['pursuer']['estimator'] == 'kalman_cv'
+
+
+@pytest.mark.parametrize('name', SUBSET)
+def test_the_default_estimator_clears_its_bars(name):
+    result = _result(name)
+    bars = verdicts(result)
+    assert bars, name
+    failed = {bar: figures for bar, (ok, figures) in bars.items() if not ok}
+    assert not failed, f'{name}: {failed}'
+
+
+def test_the_noisy_table_one_case_holds_five_centimetres():
+    # the issue's bar: sigma 0.05 m at 20 Hz, the manoeuvring target, steady RMS <= 0.05 m
+    assert _result('s0.05@20/sinusoidal/d0=2/table1/ideal').rms('default') <= 0.05
