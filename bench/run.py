@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import json
 import math
+import multiprocessing
 import os
 from pathlib import Path
 import signal
@@ -26,6 +27,7 @@ from rangeguide_ros.core.law import GuidanceLaw
 from rangeguide_ros.core.metrics import compute_metrics
 from rangeguide_ros.core.optimal import shortest_time_to_circle
 from rangeguide_ros.core.simulator import simulate
+from rangeguide_ros.matrix import Case, CASES, ESTIMATES, params_of, run_case, verdicts
 from rangeguide_ros.progress import Progress
 from rangeguide_ros.scenario import load_params_file, scenario_from_params
 
@@ -38,10 +40,16 @@ VARIANTS = {   # name: (estimator, control rate [Hz] or 0 for per sample, bounda
     'finite_difference': ('finite_difference', 0.0, 0.0),
     'kalman_cv (baseline)': ('kalman_cv', 0.0, 0.0),
     'levant': ('levant', 0.0, 0.0),
-    'ekf': ('ekf', 0.0, 0.0),
-    'ekf + 100 Hz control': ('ekf', 100.0, 0.0),
-    'ekf + boundary layer 0.05': ('ekf', 0.0, 0.05),
+    'kalman_turn (default)': ('kalman_turn', 0.0, 0.0),
+    'kalman_turn + 100 Hz control': ('kalman_turn', 100.0, 0.0),
 }
+CHATTER = {   # name: (boundary layer phi [m/s], conditional integrator k_i [1/s])
+    'sign law': (0.0, 0.0), 'phi 0.05': (0.05, 0.0), 'phi 0.3': (0.3, 0.0),
+    'phi 0.05, k_i 2 (precise sensor)': (0.05, 2.0), 'phi 0.3, k_i 3 (UWB sensor)': (0.3, 3.0),
+}
+CHATTER_CASES = ('ideal50/sinusoidal/d0=2/table1/lag0.1', 'ideal50/sinusoidal/d0=2/table1/lag0.2',
+                 'ideal50/evasive/d0=2/table1/lag0.2', 's0.05@20/sinusoidal/d0=2/table1/lag0.1',
+                 's0.05@20/sinusoidal/d0=2/table1/lag0.2', 's0.05@20/steady/d0=2/table1/lag0.1')
 
 
 def _params(name: str, *, steady: bool, noise: float | None = None, rate: float | None = None,
@@ -105,11 +113,46 @@ def quality() -> list[dict]:
     return rows
 
 
+def _matrix_case(case: Case) -> dict:
+    r = run_case(case)
+    m = r.metrics
+    return {'case': case.name, 'noisy': case.noisy, 'sigma': case.sigma,
+            **{f'{k}_{field}': getattr(m[k], field) for k in ESTIMATES
+               for field in ('steady_rms', 'steady_max', 'settle_time', 'switches_per_second')},
+            'failed': {bar: figures for bar, (ok, figures) in verdicts(r).items() if not ok}}
+
+
+def matrix() -> list[dict]:
+    """The scenario matrix: exact-d' floor, kalman_cv and the default per case (2 processes)."""
+    with multiprocessing.get_context('spawn').Pool(2) as pool:
+        return pool.map(_matrix_case, CASES)
+
+
+def _chatter_run(arg: tuple) -> dict:
+    name, label, (phi, ki) = arg
+    case = next(c for c in CASES if c.name == name)
+    p = params_of(case, 'default')
+    p['pursuer'] = dict(p['pursuer'], boundary_layer=phi, layer_integral=ki)
+    sc = scenario_from_params(p)
+    r = simulate(sc)
+    m = compute_metrics(r.t, r.d, case.d0, r.pursuer[:, :2], r.target[:, :2], r.u,
+                        band=0.05, window=50.0)
+    return {'case': name, 'setting': label, 'rms': m.steady_rms, 'max': m.steady_max,
+            'switch_rate': m.switches_per_second, 'tv_rate': m.total_variation / m.duration}
+
+
+def chattering() -> list[dict]:
+    """Sign law against boundary layers on the lagged plant (the default estimator)."""
+    jobs = [(n, label, s) for n in CHATTER_CASES for label, s in CHATTER.items()]
+    with multiprocessing.get_context('spawn').Pool(2) as pool:
+        return pool.map(_chatter_run, jobs)
+
+
 def cpu_per_update() -> dict:
     """Microseconds per estimator + law update, each against finite_difference."""
     law = GuidanceLaw(2.0, 0.5, 1.0, 0.3, 0.83)
     out = {}
-    for name in ('finite_difference', 'kalman_cv', 'levant', 'ekf'):
+    for name in ('finite_difference', 'kalman_cv', 'levant', 'kalman_turn'):
         c = GuidanceController(law, make_estimator(name))
         state = {'t': 0.0}
 
@@ -361,6 +404,74 @@ def _fmt(v) -> str:
     return str(v)
 
 
+def _matrix_lines(rows: list[dict]) -> list[str]:
+    lines = ['', '## Scenario matrix', '',
+             f'{len(rows)} cases of rangeguide_ros/matrix.py (150 s, 250 s from 30 m; steady '
+             'state: the last 50 s), each run three ways: floor = the loop fed the true d\' '
+             '(and the measured d) at the sensor rate; kalman_cv; default = kalman_turn '
+             '(told the target bounds and the noise sigma; on lagged plants it reads the '
+             'drifting odometry and is told the turn lag). RMS / max of d - d0 [m]; settle '
+             'within 0.05 m [s]. Bars (rangeguide_ros.matrix.verdicts): ideal sensor: RMS '
+             'within 10 % or 5 mm of kalman_cv and settle within 10 %; noisy: RMS 3x below '
+             'kalman_cv, and within 2.5x of the floor for sigma <= 0.05 m; where the floor '
+             'holds 0.05 m max, the default holds 0.15 m.', '',
+             '| case | floor RMS | kalman_cv RMS | default RMS | default max | '
+             'kalman_cv / default | default / floor | settle kalman_cv | settle default | '
+             'bars missed |', '|---|---|---|---|---|---|---|---|---|---|']
+    for r in rows:
+        lines.append(
+            f'| {r["case"]} | {r["floor_steady_rms"]:.4f} | {r["kalman_cv_steady_rms"]:.4f} | '
+            f'{r["default_steady_rms"]:.4f} | {r["default_steady_max"]:.4f} | '
+            f'{r["kalman_cv_steady_rms"] / r["default_steady_rms"]:.2f}x | '
+            f'{r["default_steady_rms"] / r["floor_steady_rms"]:.2f}x | '
+            f'{_fmt(r["kalman_cv_settle_time"])} | {_fmt(r["default_settle_time"])} | '
+            + ('; '.join(f'{k}: {v}' for k, v in r['failed'].items()) or '-') + ' |')
+    noisy = [r for r in rows if r['noisy']]
+    ideal = [r for r in rows if not r['noisy']]
+
+    gain = min(noisy, key=lambda r: r['kalman_cv_steady_rms'] / r['default_steady_rms'])
+    floor_ratio = max((r for r in noisy if r['sigma'] <= 0.05),
+                      key=lambda r: r['default_steady_rms'] / r['floor_steady_rms'])
+    ideal_ratio = max(ideal, key=lambda r: r['default_steady_rms'] / r['kalman_cv_steady_rms'])
+    lines += ['', 'Worst case of each column:', '',
+              '| column | worst | case |', '|---|---|---|']
+    for key, label in (('floor_steady_rms', 'floor RMS'), ('kalman_cv_steady_rms',
+                                                           'kalman_cv RMS'),
+                       ('default_steady_rms', 'default RMS'),
+                       ('default_steady_max', 'default max')):
+        r = max(rows, key=lambda x: x[key])
+        lines.append(f'| {label} [m] | {r[key]:.4f} | {r["case"]} |')
+    lines += [f'| kalman_cv / default, noisy (smallest gain) | '
+              f'{gain["kalman_cv_steady_rms"] / gain["default_steady_rms"]:.2f}x | '
+              f'{gain["case"]} |',
+              f'| default / floor, sigma <= 0.05 m (largest) | '
+              f'{floor_ratio["default_steady_rms"] / floor_ratio["floor_steady_rms"]:.2f}x | '
+              f'{floor_ratio["case"]} |',
+              f'| default / kalman_cv, ideal sensor (largest) | '
+              f'{ideal_ratio["default_steady_rms"] / ideal_ratio["kalman_cv_steady_rms"]:.2f}x | '
+              f'{ideal_ratio["case"]} |']
+    missed = [r for r in rows if r['failed']]
+    lines += ['', f'Cases missing a bar: {len(missed)} of {len(rows)}'
+              + (': ' + ', '.join(r['case'] for r in missed) if missed else '') + '.']
+    return lines
+
+
+def _chatter_lines(rows: list[dict]) -> list[str]:
+    lines = ['', '## Chattering on a lagged actuator', '',
+             'The default estimator on lagged plants (rangeguide_ros/matrix.py PLANTS), the '
+             'sign law against boundary layers sat(sigma / phi), with and without the '
+             'conditional integrator k_i (layer_integral). Switches: sign changes of u per '
+             'second; TV: total variation of u per second [rad/s^2].', '',
+             '| case | setting | RMS [m] | max [m] | RMS / sign law | switches/s | TV(u)/s |',
+             '|---|---|---|---|---|---|---|']
+    sign = {r['case']: r['rms'] for r in rows if r['setting'] == 'sign law'}
+    for r in rows:
+        lines.append(f'| {r["case"]} | {r["setting"]} | {r["rms"]:.4f} | {r["max"]:.4f} | '
+                     f'{r["rms"] / sign[r["case"]]:.2f} | {r["switch_rate"]:.2f} | '
+                     f'{r["tv_rate"]:.3f} |')
+    return lines
+
+
 def write(results: dict) -> None:
     """Write bench/results.json and bench/RESULTS.md."""
     (ROOT / 'bench' / 'results.json').write_text(json.dumps(results, indent=2, default=str))
@@ -387,6 +498,7 @@ def write(results: dict) -> None:
             b = base[r['case']]
             lines.append(f'| {r["case"].split()[0]} | {r["variant"]} | {r["rms"]:.4f} | '
                          f'{b:.4f} | {b / r["rms"]:.2f}x |')
+    lines += _matrix_lines(results['matrix']) + _chatter_lines(results['chattering'])
     c = results['cpu_per_update']
     lines += ['', '## Cost', '',
               '| estimator + law | us per update | ratio to finite_difference |',
@@ -436,7 +548,7 @@ def main() -> None:
     results = {'machine': f'{os.cpu_count()} cores, Python {sys.version.split()[0]}'}
     sections = (('cpu_per_update', cpu_per_update), ('simulator', simulator_speed),
                 ('round_trip', round_trip), ('load', load_stream), ('trio', trio_rtf),
-                ('quality', quality))
+                ('quality', quality), ('matrix', matrix), ('chattering', chattering))
     progress = Progress(len(sections), 'bench: sections', every=0.0)
     for name, run in sections:
         print(f'bench: {name} ...', file=sys.stderr, flush=True)

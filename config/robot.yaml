@@ -10,10 +10,14 @@
     max_turn_rate: 1.0      # umax_2 [rad/s]: what the base turns at without slipping
     gamma: 0.3              # [1/s]
     delta: 0.5              # [m]: v* = gamma * delta = 0.15 m/s approach speed
-    # The estimator uses the range alone (no odometry input exists yet; the default
-    # kalman_cv needs none). Noise as typical UWB ranging; if the driver fills
-    # Range.variance, that is used instead.
-    estimator: kalman_cv
+    # The default estimator also uses the robot's own turning, taken from its odometry
+    # (nav_msgs/Odometry on `odom`: wheel or visual odometry of THIS robot; launch
+    # argument odom_topic). Tell it the base's turn-rate time constant if you know it.
+    # Noise as typical UWB ranging; if the driver fills Range.variance, that is used.
+    estimator: kalman_turn
+    ego_motion: odometry
+    turn:
+      actuator_lag: 0.0     # [s]: 0 holds the measured turn rate between odometry samples
     range_noise_std: 0.10
     range_noise_from_variance: true
     range_qos: sensor_data  # best effort: receives best-effort AND reliable drivers

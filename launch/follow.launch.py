@@ -27,6 +27,9 @@ def generate_launch_description() -> LaunchDescription:
                               description='the ranging driver topic (sensor_msgs/Range)'),
         DeclareLaunchArgument('cmd_vel_topic', default_value='cmd_vel',
                               description='the base command topic'),
+        DeclareLaunchArgument('odom_topic', default_value='odom',
+                              description="the robot's own odometry (nav_msgs/Odometry), read "
+                              'with ego_motion: odometry'),
         DeclareLaunchArgument('cmd_vel_stamped', default_value='true',
                               description='TwistStamped (diff_drive_controller) or Twist'),
         DeclareLaunchArgument('use_sim_time', default_value='false'),
@@ -40,5 +43,6 @@ def generate_launch_description() -> LaunchDescription:
                                                value_type=bool),
             }],
             remappings=[('range', LaunchConfiguration('range_topic')),
-                        ('cmd_vel', LaunchConfiguration('cmd_vel_topic'))]),
+                        ('cmd_vel', LaunchConfiguration('cmd_vel_topic')),
+                        ('odom', LaunchConfiguration('odom_topic'))]),
     ])

@@ -30,7 +30,8 @@ def generate_launch_description() -> LaunchDescription:
         DeclareLaunchArgument('record', default_value='',
                               description='bag directory to record to (empty: none)'),
         Node(package='rangeguide_ros', executable='pursuer', name='pursuer', output='screen',
-             parameters=[params, sim_time]),
+             parameters=[params, sim_time],
+             remappings=[('odom', 'pursuer/wheel_odom')]),   # its own (wheel) odometry
         Node(package='rangeguide_ros', executable='target_sim', name='target_sim',
              output='screen', parameters=[params, sim_time]),
         Node(package='rangeguide_ros', executable='plant', name='plant', output='screen',

@@ -73,6 +73,8 @@ PURSUER_PARAMS: tuple[ParamSpec, ...] = (
     _P('max_turn_rate', 1.0, 'turn-rate magnitude umax_2 of the sign law', 'rad/s', _POS, 100.0),
     _P('gamma', 0.3, 'slope of chi inside the band', '1/s', _POS, 100.0),
     _P('delta', 0.83, 'half-width of the linear band of chi', 'm', _POS, 1e4),
+    _P('layer_integral', 0.0, 'k_i of the conditional integrator inside the boundary layer '
+       '(removes its steady offset); 0: none', '1/s', 0.0, 100.0),
     _P('boundary_layer', 0.0, 'phi of sat(sigma/phi); 0 keeps the pure sign law', 'm/s',
        0.0, 100.0),
     _P('estimator', 'kalman_turn', 'range-rate estimator', choices=tuple(ESTIMATORS)),

@@ -76,7 +76,8 @@ class PursuerConfig:
         std = p['range_noise_std'] if noise_std is None else noise_std
         law = GuidanceLaw(d0=p['d0'], speed=p['speed'], max_turn_rate=p['max_turn_rate'],
                           gamma=p['gamma'], delta=p['delta'],
-                          boundary_layer=p['boundary_layer'])
+                          boundary_layer=p['boundary_layer'],
+                          layer_integral=p['layer_integral'])
         settings = _estimator_settings(p, std)
         make_estimator(p['estimator'], **settings)       # refuse bad settings now
         gate = (OutlierGate(max_range_rate=p['speed'] + p['target.max_speed'], noise_std=std,

@@ -18,7 +18,7 @@ LAUNCH = sorted((ROOT / 'launch').glob('*.launch.py'))
 SHARE = install_space() / 'rangeguide_ros' / 'share' / 'rangeguide_ros'
 LIB = install_space() / 'rangeguide_ros' / 'lib' / 'rangeguide_ros'
 # the topics each node subscribes or publishes by a relative name (what a remap can rename)
-TOPICS = {'pursuer': {'range', 'cmd_vel', 'guidance/state', 'guidance/command',
+TOPICS = {'pursuer': {'range', 'cmd_vel', 'odom', 'guidance/state', 'guidance/command',
                       'guidance/target_estimate'},
           'plant': {'range', 'cmd_vel', 'target/odom', 'pursuer/odom', 'pursuer/wheel_odom',
                     'truth', 'markers'},

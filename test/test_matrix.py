@@ -75,3 +75,27 @@ def test_the_default_estimator_clears_its_bars(name):
 def test_the_noisy_table_one_case_holds_five_centimetres():
     # the bar: sigma 0.05 m at 20 Hz, the manoeuvring target, steady RMS <= 0.05 m
     assert _result('s0.05@20/sinusoidal/d0=2/table1/ideal').rms('default') <= 0.05
+
+
+def _with_layer(name, phi, ki):
+    from dataclasses import replace
+    from rangeguide_ros.core.metrics import compute_metrics
+    from rangeguide_ros.core.simulator import simulate
+    from rangeguide_ros.scenario import scenario_from_params
+    case = BY_NAME[name]
+    p = params_of(case, 'default')
+    p['pursuer'] = dict(p['pursuer'], boundary_layer=phi, layer_integral=ki)
+    r = simulate(replace(scenario_from_params(p)))
+    return compute_metrics(r.t, r.d, case.d0, r.pursuer[:, :2], r.target[:, :2], r.u,
+                           window=50.0)
+
+
+@pytest.mark.parametrize('name,phi,ki', [
+    ('ideal50/sinusoidal/d0=2/table1/lag0.1', 0.05, 2.0),    # a precise sensor
+    ('s0.05@20/sinusoidal/d0=2/table1/lag0.1', 0.3, 3.0),    # UWB-like (config/lagged_uwb.yaml)
+])
+def test_the_documented_boundary_layer_calms_a_lagged_actuator(name, phi, ki):
+    sign = _with_layer(name, 0.0, 0.0)
+    layer = _with_layer(name, phi, ki)
+    assert layer.steady_rms <= 1.5 * sign.steady_rms
+    assert layer.switches_per_second <= 2.0 < sign.switches_per_second

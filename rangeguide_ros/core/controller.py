@@ -15,7 +15,7 @@ import math
 from typing import NamedTuple
 
 from .estimation import RangeRateEstimator
-from .law import GuidanceLaw
+from .law import GuidanceLaw, turn_rate_command
 
 __all__ = ['ControlOutput', 'GuidanceController', 'OutlierGate']
 
@@ -81,6 +81,8 @@ class GuidanceController:
         self._suspects: list[tuple[float, float]] = []
         self.rejected: Counter[str] = Counter()
         self.accepted = 0
+        self._integral = 0.0              # of the boundary layer's conditional integrator
+        self._integral_t: float | None = None
         self._last = ControlOutput(True, '', math.nan, math.nan, math.nan, law.speed, 0.0)
 
     @property
@@ -101,6 +103,7 @@ class GuidanceController:
         """Forget the estimate (after a silence): the next accepted reading starts afresh."""
         self.estimator.reset()
         self._suspects.clear()
+        self._integral, self._integral_t = 0.0, None
 
     def _is_outlier(self, t: float, value: float) -> bool:
         """Gate the reading; True if it is refused (it may instead restart the estimator)."""
@@ -135,10 +138,26 @@ class GuidanceController:
 
     def _decide(self, t: float) -> ControlOutput:
         est = self.estimator.predict(t)
-        sigma, u = self.law.command(est.d, est.d_dot)
+        law = self.law
+        if law.layer_integral > 0.0 and law.boundary_layer > 0.0:
+            sigma, u = self._integrated(t, law, est.d, est.d_dot)
+        else:
+            sigma, u = law.command(est.d, est.d_dot)
         out = self._finite(ControlOutput(True, '', est.d, est.d_dot, sigma, self.law.speed, u))
         self.estimator.set_ego(t, out.speed, out.turn_rate)
         return out
+
+    def _integrated(self, t: float, law: GuidanceLaw, d: float,
+                    d_dot: float) -> tuple[float, float]:
+        """Boundary layer with a conditional integrator: I' = sigma while inside the layer."""
+        sigma = law.sigma(d, d_dot)
+        if self._integral_t is not None and t > self._integral_t and math.isfinite(sigma):
+            inside = abs(sigma + law.layer_integral * self._integral) < law.boundary_layer
+            if inside:
+                self._integral += sigma * (t - self._integral_t)
+        self._integral_t = t
+        s = sigma + law.layer_integral * self._integral
+        return sigma, turn_rate_command(s, law.max_turn_rate, law.boundary_layer)
 
     def _reject(self, reason: str) -> ControlOutput:
         self.rejected[reason] += 1

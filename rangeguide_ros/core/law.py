@@ -85,6 +85,10 @@ class GuidanceLaw:
     :param gamma: slope of chi inside the band [1/s].
     :param delta: half-width of the band [m].
     :param boundary_layer: phi [m/s]; 0 (default) keeps the pure sign law.
+    :param layer_integral: k_i [1/s] of the conditional integrator inside the boundary
+        layer (u = umax sat((sigma + k_i I) / phi), I' = sigma while inside): it removes
+        the steady offset sat() leaves where circling needs u != 0. 0: none. The
+        controller keeps I (:class:`~rangeguide_ros.core.controller.GuidanceController`).
     """
 
     d0: float
@@ -93,12 +97,14 @@ class GuidanceLaw:
     gamma: float
     delta: float
     boundary_layer: float = 0.0
+    layer_integral: float = 0.0
 
     def __post_init__(self) -> None:
         """Refuse values without physical meaning."""
         for name in ('d0', 'speed', 'max_turn_rate', 'gamma', 'delta'):
             positive(name, getattr(self, name))
         nonnegative('boundary_layer', self.boundary_layer)
+        nonnegative('layer_integral', self.layer_integral)
 
     @property
     def v_star(self) -> float:

@@ -32,6 +32,8 @@ from ..cli import Parser
 
 __all__ = ['main']
 
+ODOM_REMAP = 'odom:=pursuer/wheel_odom'
+
 
 def _report(nodes: dict[str, Node], wall: float, metrics_json: Path | None) -> None:
     plant, pursuer, monitor = nodes['plant'], nodes['pursuer'], nodes['monitor']
@@ -64,13 +66,17 @@ def main(args: list[str] | None = None) -> int:
         parser.error(f'--record {options.record}: exists already; choose a new bag directory')
     nodes: dict[str, Node] = {}
 
-    def make(name: str, cls: type, overrides: list[Parameter] | None = None) -> Callable:
+    def make(name: str, cls: type, overrides: list[Parameter] | None = None,
+             remaps: tuple[str, ...] = ()) -> Callable:
         def factory() -> Node:
-            nodes[name] = cls(parameter_overrides=overrides or [])
+            cli = ['--ros-args', *(a for r in remaps for a in ('-r', r))] if remaps else None
+            nodes[name] = cls(parameter_overrides=overrides or [], cli_args=cli)
             return nodes[name]
         return factory
 
-    factories = [make('pursuer', PursuerNode), make('target_sim', TargetSimNode),
+    # the pursuer's own odometry (ego_motion: odometry) is the plant's wheel odometry
+    factories = [make('pursuer', PursuerNode, remaps=(ODOM_REMAP,)),
+                 make('target_sim', TargetSimNode),
                  make('monitor', MonitorNode)]
     plant_overrides = []
     if options.record is not None:
