@@ -123,7 +123,7 @@ def _matrix_case(case: Case) -> dict:
 
 
 def matrix() -> list[dict]:
-    """The scenario matrix: exact-d' floor, kalman_cv and the default per case (2 processes)."""
+    """Run the scenario matrix: exact-d' floor, kalman_cv, the default per case (2 processes)."""
     with multiprocessing.get_context('spawn').Pool(2) as pool:
         return pool.map(_matrix_case, CASES)
 
@@ -407,7 +407,7 @@ def _fmt(v) -> str:
 def _matrix_lines(rows: list[dict]) -> list[str]:
     lines = ['', '## Scenario matrix', '',
              f'{len(rows)} cases of rangeguide_ros/matrix.py (150 s, 250 s from 30 m; steady '
-             'state: the last 50 s), each run three ways: floor = the loop fed the true d\' '
+             "state: the last 50 s), each run three ways: floor = the loop fed the true d' "
              '(and the measured d) at the sensor rate; kalman_cv; default = kalman_turn '
              '(told the target bounds and the noise sigma; on lagged plants it reads the '
              'drifting odometry and is told the turn lag). RMS / max of d - d0 [m]; settle '

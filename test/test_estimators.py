@@ -103,7 +103,7 @@ def test_kalman_turn_uses_own_turning_to_hold_range_under_noise():
 
 
 def _circling(seed=0, lag=None, noise=0.05):
-    """A pursuer bang-banging around a steady target at ~2 m: times, ranges, rates, commands."""
+    """Return rows of a pursuer bang-banging around a steady target at ~2 m (t, z, d', u, w)."""
     from rangeguide_ros.core.kinematics import range_and_rate, step, UnicycleLimits, UnicycleState
     lim = UnicycleLimits(0.5, 1.0)
     rng = np.random.default_rng(seed)

@@ -7,7 +7,7 @@ with the bars of rangeguide_ros.matrix.verdicts as assertions.
 """
 
 import pytest
-from rangeguide_ros.matrix import (CASES, PLANTS, SENSORS, STARTS, TARGETS, params_of, run_case,
+from rangeguide_ros.matrix import (CASES, params_of, PLANTS, run_case, SENSORS, STARTS, TARGETS,
                                    verdicts)
 
 SUBSET = [

@@ -65,7 +65,7 @@ class EgoMotion:
         return self.source == 'odometry'
 
     def command(self, t: float, speed: float, turn_rate: float) -> None:
-        """Take the command (speed [m/s], turn rate [rad/s]) held from time t [s] on."""
+        """Hold a new command from time t [s] on: speed [m/s] and turn rate [rad/s]."""
         if self._pose is not None and t > self._t:
             self._pose = _advance(self._pose, t - self._t)
             self._t = t
