@@ -93,8 +93,8 @@ def test_the_robot_config_follows_a_best_effort_driver_with_twist_stamped():
 def test_every_frame_of_a_namespaced_simulation_carries_the_namespace():
     domain = isolate_dds(34)
     proc = subprocess.Popen([str(executable('trio')), '--ros-args', '--params-file',
-                             str(CONFIG / 'paper_maneuver.yaml'), '-r', '__ns:=/r1',
-                             '-p', 'estimator:=ekf'], env=node_env(domain),
+                             str(CONFIG / 'paper_maneuver.yaml'), '-r', '__ns:=/r1'],
+                            env=node_env(domain),
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     context, node, ex = _graph(domain)
     frames = {}

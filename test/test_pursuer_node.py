@@ -5,6 +5,7 @@ import math
 from conftest import isolate_dds
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import Twist, TwistStamped, Vector3Stamped
+from nav_msgs.msg import Odometry
 import pytest
 from rangeguide_ros.core.errors import UserError
 from rangeguide_ros.nodes.pursuer import PursuerNode
@@ -51,6 +52,25 @@ def test_subscribes_to_range_only(graph):
     assert pubs['/cmd_vel'] == ['geometry_msgs/msg/Twist']
     assert pubs['/guidance/state'] == ['geometry_msgs/msg/Vector3Stamped']
     assert '/diagnostics' in pubs
+
+
+def test_with_odometry_it_subscribes_its_own_odom_and_takes_the_turn_rate(graph):
+    make, probe, spin_until = graph
+    node = make([Parameter('ego_motion', value='odometry')])
+    pub = probe.create_publisher(Odometry, 'odom', 10)
+    spin_until(lambda: pub.get_subscription_count() > 0)
+    subs = {name for name, _ in node.get_subscriber_names_and_types_by_node('pursuer', '/')}
+    assert subs == {'/range', '/odom'}          # its own odometry: nothing of the target
+    msg = Odometry()
+    msg.header.stamp.sec = 3
+    msg.twist.twist.linear.x, msg.twist.twist.angular.z = 0.5, 0.8
+    msg.pose.pose.orientation.z, msg.pose.pose.orientation.w = math.sin(0.25), math.cos(0.25)
+    pub.publish(msg)
+    assert spin_until(lambda: node.odometry_received == 1)
+    ego = node.controller.estimator.ego_motion
+    assert ego.has_odometry
+    pose = ego.at(3.0)
+    assert (pose.v, pose.w) == (0.5, 0.8) and pose.theta == pytest.approx(0.5)
 
 
 def test_one_command_per_range_message_following_the_law(graph):

@@ -138,3 +138,24 @@ def test_signals_end_nodes_cleanly_and_pursuer_stops_the_robot(maneuver_runs):
     for name, (out, err) in logs.items():
         assert 'Traceback' not in err, (name, err[-2000:])
     assert len(obs.cmds) == n_cmds + 1 and obs.cmds[-1] == (0.0, 0.0)
+
+
+def test_a_lagged_base_with_drifting_odometry_live(tmp_path):
+    # config/lagged_uwb.yaml in the one-process trio: the pursuer reads the plant's drifting
+    # wheel odometry (remapped to its odom) and holds the band the offline loop holds
+    from rangeguide_ros.core.simulator import simulate
+    from rangeguide_ros.scenario import scenario_from_file
+    from rangeguide_ros.tools.simulate import metrics_of
+    domain = isolate_dds(13)
+    out = tmp_path / 'metrics.json'
+    run = subprocess.run([str(EXE / 'trio'), '--metrics-json', str(out), '--ros-args',
+                          '--params-file', str(CONFIG / 'lagged_uwb.yaml'),
+                          '-p', 'use_sim_time:=true'], env=node_env(domain),
+                         capture_output=True, text=True, timeout=300)
+    assert run.returncode == 0, run.stderr[-2000:]
+    assert 'first odometry on /pursuer/wheel_odom' in run.stderr
+    import json
+    live = json.loads(out.read_text())
+    offline = metrics_of(simulate(scenario_from_file(CONFIG / 'lagged_uwb.yaml')), 0.05)
+    assert live['steady_rms'] <= 0.08 and offline.steady_rms <= 0.08
+    assert live['steady_rms'] == pytest.approx(offline.steady_rms, rel=0.3)

@@ -96,8 +96,11 @@ class PursuerNode(Node):
             event_callbacks=SubscriptionEventCallbacks(
                 incompatible_qos=self._on_incompatible_qos))
         self.odometry_received = 0
+        self._odom_topic = ''
         if self._params['ego_motion'] == 'odometry':
-            self.create_subscription(Odometry, 'odom', self._on_odom, qos_by_name('sensor_data'))
+            sub = self.create_subscription(Odometry, 'odom', self._on_odom,
+                                           qos_by_name('sensor_data'))
+            self._odom_topic = sub.topic_name
         self._control_timer = None
         self._set_control_rate(self._params['control_rate'])
         self.create_timer(1.0, self._publish_diagnostics, clock=self._steady)
@@ -289,6 +292,9 @@ class PursuerNode(Node):
     def _on_odom(self, msg: Odometry) -> None:
         """Pass the robot's own odometry (speed and turn rate) to the estimator."""
         self.odometry_received += 1
+        if self.odometry_received == 1:
+            self.get_logger().info(f'first odometry on {self._odom_topic}: the estimator '
+                                   'takes its own turn rate from it')
         q = msg.pose.pose.orientation
         yaw = math.atan2(2.0 * (q.w * q.z + q.x * q.y), 1.0 - 2.0 * (q.y * q.y + q.z * q.z))
         p, tw = msg.pose.pose.position, msg.twist.twist
@@ -397,6 +403,9 @@ class PursuerNode(Node):
         if self.incompatible_qos:
             status.level = DiagnosticStatus.ERROR
             status.message += '; a range publisher offers incompatible QoS'
+        if self._params['ego_motion'] == 'odometry' and c.accepted and not self.odometry_received:
+            status.level = max(status.level, DiagnosticStatus.WARN)
+            status.message += '; no odometry on odom: dead-reckoning the commands'
         values = {'received': self.received, 'accepted': c.accepted,
                   'timeouts': self.timeouts, 'frame_id_mismatches': self.frame_mismatches,
                   'future_stamps': self.future_stamps, 'outlier_recoveries': c.recoveries,
