@@ -49,9 +49,9 @@ def test_odometry_drifts_as_configured_in_its_own_frame():
 
 
 def test_bad_settings_are_one_line_errors():
-    for bad in (dict(turn_lag=-1.0), dict(max_turn_accel=0.0), dict(substep=0.0)):
+    for bad in ({'turn_lag': -1.0}, {'max_turn_accel': 0.0}, {'substep': 0.0}):
         with pytest.raises(UserError):
             ActuatorConfig(**bad)
-    for bad in (dict(scale_error=0.6), dict(rate_hz=0.0), dict(turn_noise=-1.0)):
+    for bad in ({'scale_error': 0.6}, {'rate_hz': 0.0}, {'turn_noise': -1.0}):
         with pytest.raises(UserError):
             OdometryConfig(**bad)
