@@ -47,6 +47,3 @@
     sensor:
       rate: 20.0
       noise_std: 0.05
-/**/recorder:
-  ros__parameters:
-    flush_period: 5.0     # [s] steady time between chunk flushes: larger chunks compress better

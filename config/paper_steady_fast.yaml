@@ -42,6 +42,3 @@
     sensor:
       rate: 50.0
       noise_std: 0.0
-/**/recorder:
-  ros__parameters:
-    flush_period: 5.0     # [s] steady time between chunk flushes: larger chunks compress better

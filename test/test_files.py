@@ -57,15 +57,39 @@ def _alias_bomb():
     return '\n'.join(lines) + '\n'
 
 
-def _damaged_copy(tmp_path, name='bag'):
+def _records(data):
+    """Yield (offset, opcode, length) of the top-level MCAP records."""
+    pos = 8
+    while pos + 9 <= len(data) - 8:
+        opcode, length = data[pos], int.from_bytes(data[pos + 1:pos + 9], 'little')
+        yield pos, opcode, length
+        pos += 9 + length
+
+
+def _damaged_copy(tmp_path, name='bag', opcode=0x06):
+    """Copy the bag and flip 300 bytes in the middle of the record (a chunk) nearest its middle."""
     bag = tmp_path / name
     shutil.copytree(BAG, bag)
     mcap = next(bag.glob('*.mcap'))
     data = bytearray(mcap.read_bytes())
-    middle = len(data) // 2
-    data[middle:middle + 300] = bytes(b ^ 0xFF for b in data[middle:middle + 300])
+    pos, _, length = min((r for r in _records(data) if r[1] == opcode),
+                         key=lambda r: abs(r[0] - len(data) // 2))
+    middle = pos + 9 + length // 2 - min(150, length // 2)
+    span = min(300, length)
+    data[middle:middle + span] = bytes(b ^ 0xFF for b in data[middle:middle + span])
     mcap.write_bytes(bytes(data))
     return bag, mcap
+
+
+def test_a_corrupt_message_index_is_rebuilt_and_every_message_kept(tmp_path):
+    # the chunks are intact, so every message survives; an index reader would have read
+    # garbage offsets, so the bag is not "intact" and the index is written anew
+    bag, mcap = _damaged_copy(tmp_path, opcode=0x07)
+    before = sorted(read_bag(BAG))
+    report = repair_bag(bag)
+    assert report.repaired and report.skipped == () and 'indexes rebuilt' in report.stopped_by
+    assert sorted(read_bag(bag)) == before
+    assert not repair_bag(bag).repaired
 
 
 # -- repair -----------------------------------------------------------------------------

@@ -7,7 +7,8 @@ a chunk in the middle. :func:`repair_bag`:
 
 * leaves an intact bag alone ("nothing to repair"; a missing ``metadata.yaml``
   is written, the MCAP file is not touched), so a second run on a repaired bag
-  changes nothing;
+  changes nothing; intact means every record parses with its CRCs and every
+  message index entry points at its message (a corrupt index is rebuilt);
 * otherwise reads the file record by record; at damage it searches forward for
   the next record that parses (CRC-checked), so data after a corrupt chunk in
   the middle is salvaged too;
@@ -28,8 +29,9 @@ import tempfile
 
 from mcap.exceptions import EndOfFile
 from mcap.reader import make_reader
-from mcap.records import Channel, Message, Schema
-from mcap.stream_reader import StreamReader
+from mcap.records import Channel, Chunk, Message, MessageIndex, Schema
+from mcap.stream_reader import breakup_chunk, StreamReader
+import zstandard
 
 from .storage import (_mcap_file, BagError, BagWriter, check_msgtype, parse_qos, READ_ERRORS,
                       read_metadata, TopicInfo, write_metadata)
@@ -67,8 +69,34 @@ class RepairReport:
         return sum(self.messages.values())
 
 
+def _chunk_messages(chunk: Chunk) -> dict[int, tuple[int, int]]:
+    """Return {offset: (channel id, log time)} of the messages in a chunk's records."""
+    if chunk.compression == 'zstd':
+        data = zstandard.ZstdDecompressor().decompress(chunk.data,
+                                                       max_output_size=chunk.uncompressed_size)
+    elif chunk.compression == '':
+        data = chunk.data
+    else:
+        return {}                             # other compressions: offsets are not checked
+    out, pos = {}, 0
+    while pos + 9 <= len(data):
+        opcode, length = data[pos], struct.unpack_from('<Q', data, pos + 1)[0]
+        if opcode == 0x05 and length >= 22:
+            channel, = struct.unpack_from('<H', data, pos + 9)
+            log_time, = struct.unpack_from('<Q', data, pos + 15)
+            out[pos] = (channel, log_time)
+        pos += 9 + length
+    return out
+
+
 def _intact(path: Path) -> dict[str, int] | None:
-    """Return messages per topic if the file is a finished, fully readable MCAP, else None."""
+    """
+    Return messages per topic if the file is a finished, fully readable MCAP, else None.
+
+    Fully readable: every record parses with its CRCs, and every message index entry
+    points at a message of its channel and log time in the chunk before it (readers
+    that seek by index would otherwise read garbage from an intact-looking file).
+    """
     try:
         with open(path, 'rb') as f:
             reader = make_reader(f)
@@ -77,11 +105,20 @@ def _intact(path: Path) -> dict[str, int] | None:
                 return None
             counts: dict[str, int] = {c.topic: 0 for c in summary.channels.values()}
             f.seek(0)
-            for record in StreamReader(f, validate_crcs=True,
+            in_chunk: dict[int, tuple[int, int]] = {}
+            for record in StreamReader(f, validate_crcs=True, emit_chunks=True,
                                        record_size_limit=_RECORD_LIMIT).records:
-                if isinstance(record, Message):
-                    topic = summary.channels[record.channel_id].topic
-                    counts[topic] += 1
+                if isinstance(record, Chunk):
+                    for chunk_record in breakup_chunk(record, validate_crc=True):
+                        if isinstance(chunk_record, Message):
+                            counts[summary.channels[chunk_record.channel_id].topic] += 1
+                    in_chunk = _chunk_messages(record)
+                elif isinstance(record, MessageIndex):
+                    if in_chunk and any(in_chunk.get(offset) != (record.channel_id, log_time)
+                                        for log_time, offset in record.records):
+                        return None
+                elif isinstance(record, Message):
+                    counts[summary.channels[record.channel_id].topic] += 1
             return counts
     except READ_ERRORS:
         return None
@@ -184,6 +221,8 @@ def repair_bag(bag: str | Path) -> RepairReport:
         return RepairReport(counts, 'nothing to repair', size, size, repaired=False)
     blob = path.read_bytes()
     schemas, channels, messages, stopped, offset, skipped = _salvage(blob)
+    if not skipped and stopped == 'end of file':
+        stopped = 'every record parsed: indexes rebuilt'
     if not channels:
         raise BagError(f'{path}: no readable channel record; nothing to repair')
     work = Path(tempfile.mkdtemp(prefix='.repair-', dir=bag))   # fresh, never a symlink

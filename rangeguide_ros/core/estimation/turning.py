@@ -22,8 +22,8 @@ Real sensors: innovations beyond ``huber_k`` standard deviations are clipped;
 those beyond ``jump_k`` are not used (a heavy-tailed error) while the model
 coasts on the known input. With ``burst_detection``, a step of the readings (d
 itself cannot make one) is explained and the readings since it began processed
-again: upwards it is a non-line-of-sight
-burst (a bias state takes the offset until the readings come back down, or for
+again: upwards it is a non-line-of-sight burst (a bias state takes the offset
+until the readings fit the range without it better than with it, or for
 ``bias_timeout`` seconds at most), downwards the range really moved. Readings
 that keep disagreeing without agreeing for ``rescue_after`` seconds are taken
 with the range and rate uncertainty re-opened.
@@ -132,7 +132,7 @@ class TurnAwareKalman(RangeRateEstimator):
         self._p = np.zeros((5, 5))
         self._recent: deque[tuple] = deque(maxlen=64)   # (n, F, Q, nu, x, P before, d)
         self._n = 0
-        self._run: list[tuple[int, float, float]] = []   # (n, z, nu) of a candidate step
+        self._run: list[tuple[int, str, float]] = []   # (n, kind, nu) of a candidate step
         self._held_from: int | None = None
         self._bias_since: float | None = None
         # the turn-rate input: events (time, w0, command u, speed v, hold) from which on
@@ -365,21 +365,26 @@ class TurnAwareKalman(RangeRateEstimator):
         self._n += 1
         self._recent.append((self._n, f, q, nu, x_post, p_post, d))
         # a step of the readings, which d itself cannot make: JUMP_SAMPLES innovations in a
-        # row beyond +-STEP_K sigma. While a candidate run lasts its
-        # readings are held (the model coasts, so the filter does not adapt to the step it
-        # tests for); then they are processed as decided.
+        # row beyond +-STEP_K sigma (or, during a burst, closer to d than to d + bias).
+        # While a candidate run lasts its readings are held (the model coasts, so the filter
+        # does not adapt to the step it tests for); then they are processed as decided.
         if self.burst_detection:
             run = self._run
-            if abs(z) > self.STEP_K and (not run or (run[-1][1] > 0.0) == (z > 0.0)):
-                run.append((self._n, z, nu))
+            if self._bias_since is not None:
+                # its end is a test of two hypotheses: JUMP_SAMPLES readings in a row fit d
+                # without the bias better than with it
+                kind = 'end' if abs(nu + x[4]) < abs(nu) else 'up' if z > self.STEP_K else ''
+            else:
+                kind = 'up' if z > self.STEP_K else 'down' if z < -self.STEP_K else ''
+            if kind and (not run or run[-1][1] == kind):
+                run.append((self._n, kind, nu))
                 if self._held_from is None:
                     self._held_from = self._n
                 if len(run) >= self.JUMP_SAMPLES:
-                    up = z > 0.0
                     start, jump = run[0][0], float(np.mean([e[2] for e in run]))
                     run.clear()
                     self._since_good = None
-                    self._replay(t, (start, jump, up))
+                    self._replay(t, (start, jump, kind == 'up'))
                     return
                 self._x, self._p = x, p     # coast on the model
                 return
