@@ -32,6 +32,7 @@ with the range and rate uncertainty re-opened.
 from __future__ import annotations
 
 from collections import deque
+from functools import lru_cache
 import math
 from typing import ClassVar, NamedTuple
 
@@ -49,22 +50,28 @@ _GAUSS_S = np.array([0.5 - math.sqrt(0.15), 0.5, 0.5 + math.sqrt(0.15)])
 _GAUSS_W = np.array([5.0, 8.0, 5.0]) / 18.0
 
 
+@lru_cache(maxsize=512)
 def _transition(g: float, tau: float) -> np.ndarray:
     """Return exp(A tau) for d' = d', d'' = b + g c, b' = c' = 0, bias' = 0 (A nilpotent)."""
     h = 0.5 * tau * tau
-    return np.array([[1.0, tau, h, g * h, 0.0],
-                     [0.0, 1.0, tau, g * tau, 0.0],
-                     [0.0, 0.0, 1.0, 0.0, 0.0],
-                     [0.0, 0.0, 0.0, 1.0, 0.0],
-                     [0.0, 0.0, 0.0, 0.0, 1.0]])
+    out = np.array([[1.0, tau, h, g * h, 0.0],
+                    [0.0, 1.0, tau, g * tau, 0.0],
+                    [0.0, 0.0, 1.0, 0.0, 0.0],
+                    [0.0, 0.0, 0.0, 1.0, 0.0],
+                    [0.0, 0.0, 0.0, 0.0, 1.0]])
+    out.flags.writeable = False          # cached: shared by every caller
+    return out
 
 
-def _noise(g: float, tau: float, q: np.ndarray) -> np.ndarray:
-    """Return int_0^tau exp(A s) diag(0, q_a, q_b, q_c, 0) exp(A s)^T ds (exact quadrature)."""
+@lru_cache(maxsize=512)
+def _noise(g: float, tau: float, q: tuple[float, ...]) -> np.ndarray:
+    """Return int_0^tau exp(A s) diag(q) exp(A s)^T ds (exact quadrature), q = (0, q_a, ...)."""
     out = np.zeros((5, 5))
+    root = np.sqrt(np.array(q))[None, :]
     for s, w in zip(_GAUSS_S * tau, _GAUSS_W * tau):
-        f = _transition(g, s) * np.sqrt(q)[None, :]
+        f = _transition(g, s) * root
         out += w * (f @ f.T)
+    out.flags.writeable = False
     return out
 
 
@@ -115,6 +122,7 @@ class TurnAwareKalman(RangeRateEstimator):
         self.q = np.array([0.0, nonnegative('accel_noise', accel_noise),
                            nonnegative('drift_noise', drift_noise),
                            nonnegative('coupling_noise', coupling_noise), 0.0])
+        self._q_key = tuple(float(v) for v in self.q)
         self.rate_bound = positive('max_range_rate', max_range_rate)
         self.huber_k = positive('huber_k', huber_k)
         self.jump_k = positive('jump_k', jump_k)
@@ -268,11 +276,16 @@ class TurnAwareKalman(RangeRateEstimator):
 
     def _motion(self, t: float) -> tuple[np.ndarray, np.ndarray]:
         """Return (F, Q) from the last sample to t [s] along the known input; consume it."""
-        f_tot, q_tot = np.eye(5), np.zeros((5, 5))
-        for tau, g in self._segments(t):
+        segments = self._segments(t)
+        if len(segments) == 1 and self._bias_since is None:    # the common case: cached
+            f_tot, q_tot = _transition(segments[0][1], segments[0][0]), \
+                _noise(segments[0][1], segments[0][0], self._q_key)
+        else:
+            f_tot, q_tot = np.eye(5), np.zeros((5, 5))
+        for tau, g in segments if f_tot.flags.writeable else ():
             f = _transition(g, tau)
             f_tot = f @ f_tot
-            q_tot = f @ q_tot @ f.T + _noise(g, tau, self.q)
+            q_tot = f @ q_tot @ f.T + _noise(g, tau, self._q_key)
             if self._bias_since is not None:
                 q_tot[4, 4] += self.BIAS_DRIFT * tau
         ev = self._event_at(t)            # an event at t itself holds from t on
