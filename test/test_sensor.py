@@ -49,3 +49,29 @@ def test_same_seed_same_readings():
 def test_config_refuses_bad_settings(kwargs):
     with pytest.raises(UserError):
         RangeSensorConfig(**kwargs)
+
+
+def test_heavy_tails_keep_sigma_and_leave_the_gaussian_stream_alone():
+    base = RangeSensor(RangeSensorConfig(noise_std=0.05), seed=3)
+    heavy = RangeSensor(RangeSensorConfig(noise_std=0.05, noise_dof=3.0), seed=3)
+    g = np.array([base.measure(10.0) for _ in range(40000)]) - 10.0
+    t = np.array([heavy.measure(10.0) for _ in range(40000)]) - 10.0
+    assert np.std(g) == pytest.approx(0.05, rel=0.03)
+    assert np.std(t) == pytest.approx(0.05, rel=0.15)          # Student-t, 3 dof, same sigma
+    assert np.mean(np.abs(t) > 0.2) > 10 * np.mean(np.abs(g) > 0.2)   # beyond 4 sigma
+    assert np.all(np.sign(t) == np.sign(g))     # the same Gaussian draws, rescaled
+
+
+def test_nlos_bursts_add_a_positive_bias_for_their_length():
+    cfg = RangeSensorConfig(rate_hz=20.0, noise_std=0.0, nlos_rate=0.05, nlos_bias=0.3,
+                            nlos_duration=1.0)
+    s = RangeSensor(cfg, seed=1)
+    bias = np.array([s.measure(5.0) for _ in range(20 * 2000)]) - 5.0   # 2000 s
+    on = bias > 0.0
+    assert np.all(bias >= 0.0) and np.all(bias[on] >= 0.15 - 1e-12)
+    assert np.all(bias[on] <= 0.45 + 1e-12)
+    starts = np.count_nonzero(np.diff(on.astype(int)) == 1)
+    assert 0.7 * 100 < starts < 1.3 * 100                       # 0.05 bursts/s over 2000 s
+    assert on.mean() == pytest.approx(0.05 * 1.0, rel=0.3)      # mean length 1 s
+    with pytest.raises(UserError):
+        RangeSensorConfig(noise_dof=2.0)

@@ -133,3 +133,14 @@ def test_batch_simulator_runs_the_same_loop_as_the_scalar_one():
     assert b.final_error[0] == pytest.approx(np.abs(r.d[late] - 2.0).max(), abs=1e-9)
     assert b.d_final[0] == pytest.approx(np.hypot(*(r.pursuer[-1, :2] - r.target[-1, :2])),
                                          abs=1e-9)
+
+
+def test_the_exact_rate_floor_is_fed_the_true_range_rate_and_the_reading():
+    import dataclasses
+    from rangeguide_ros.tools.simulate import true_range_rate
+    sc = dataclasses.replace(scenario(sensor=RangeSensorConfig(rate_hz=20.0, noise_std=0.05)),
+                             exact_rate=True)
+    r = simulate(sc)
+    seen = np.isfinite(r.z)
+    assert np.allclose(r.d_dot_hat[seen], true_range_rate(r)[seen])
+    assert np.array_equal(r.d_hat[seen], r.z[seen])
