@@ -45,7 +45,7 @@ VARIANTS = {   # name: (estimator, control rate [Hz] or 0 for per sample, bounda
 }
 CHATTER = {   # name: (boundary layer phi [m/s], conditional integrator k_i [1/s])
     'sign law': (0.0, 0.0), 'phi 0.05': (0.05, 0.0), 'phi 0.3': (0.3, 0.0),
-    'phi 0.05, k_i 2 (precise sensor)': (0.05, 2.0), 'phi 0.3, k_i 3 (UWB sensor)': (0.3, 3.0),
+    'phi 0.03, k_i 2 (precise sensor)': (0.03, 2.0), 'phi 0.3, k_i 3 (UWB sensor)': (0.3, 3.0),
 }
 CHATTER_CASES = ('ideal50/sinusoidal/d0=2/table1/lag0.1', 'ideal50/sinusoidal/d0=2/table1/lag0.2',
                  'ideal50/evasive/d0=2/table1/lag0.2', 's0.05@20/sinusoidal/d0=2/table1/lag0.1',

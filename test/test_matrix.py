@@ -91,7 +91,7 @@ def _with_layer(name, phi, ki):
 
 
 @pytest.mark.parametrize('name,phi,ki', [
-    ('ideal50/sinusoidal/d0=2/table1/lag0.1', 0.05, 2.0),    # a precise sensor
+    ('ideal50/sinusoidal/d0=2/table1/lag0.2', 0.03, 2.0),    # a precise sensor
     ('s0.05@20/sinusoidal/d0=2/table1/lag0.1', 0.3, 3.0),    # UWB-like (config/lagged_uwb.yaml)
 ])
 def test_the_documented_boundary_layer_calms_a_lagged_actuator(name, phi, ki):

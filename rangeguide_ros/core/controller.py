@@ -137,14 +137,18 @@ class GuidanceController:
         return ControlOutput(False, 'non_finite_estimate', math.nan, math.nan, math.nan, 0.0, 0.0)
 
     def _decide(self, t: float) -> ControlOutput:
-        est = self.estimator.predict(t)
+        # a base that lags acts on a command only once it has turned: decide on the estimate
+        # predicted one lag ahead and let the estimator take the command as starting then
+        # (a predictor for the lag; command_lead is 0 for an ideal base)
+        lead = self.estimator.command_lead
+        est = self.estimator.predict(t + lead)
         law = self.law
         if law.layer_integral > 0.0 and law.boundary_layer > 0.0:
             sigma, u = self._integrated(t, law, est.d, est.d_dot)
         else:
             sigma, u = law.command(est.d, est.d_dot)
         out = self._finite(ControlOutput(True, '', est.d, est.d_dot, sigma, self.law.speed, u))
-        self.estimator.set_ego(t, out.speed, out.turn_rate)
+        self.estimator.set_ego(t + lead, out.speed, out.turn_rate)
         return out
 
     def _integrated(self, t: float, law: GuidanceLaw, d: float,

@@ -49,6 +49,11 @@ class RangeRateEstimator(ABC):
     def set_noise_std(self, std: float) -> None:
         """Assume range noise of standard deviation ``std`` [m] from now on (ignored here)."""
 
+    @property
+    def command_lead(self) -> float:
+        """Return how far ahead [s] a decision should look: the base's lag it models (0)."""
+        return 0.0
+
     def relative_position(self) -> tuple[float, float] | None:
         """
         Return where the estimator believes the target is, in the pursuer's body frame [m].

@@ -205,6 +205,11 @@ class TurnAwareKalman(RangeRateEstimator):
         """Return the filtered range and range rate."""
         return RangeEstimate(float(self._x[0]), float(self._x[1]))
 
+    @property
+    def command_lead(self) -> float:
+        """Return the base's turn lag [s]: the controller decides that far ahead."""
+        return self.turn_lag
+
     def relative_position(self) -> tuple[float, float] | None:
         """
         Return roughly where the target is in the pursuer's body frame [m], or None.
