@@ -27,7 +27,7 @@ from rangeguide_ros.core.law import GuidanceLaw
 from rangeguide_ros.core.metrics import compute_metrics
 from rangeguide_ros.core.optimal import shortest_time_to_circle
 from rangeguide_ros.core.simulator import simulate
-from rangeguide_ros.matrix import Case, CASES, ESTIMATES, params_of, run_case, verdicts
+from rangeguide_ros.matrix import Case, CASES, ESTIMATES, run_case, verdicts
 from rangeguide_ros.progress import Progress
 from rangeguide_ros.scenario import load_params_file, scenario_from_params
 
@@ -131,12 +131,8 @@ def matrix() -> list[dict]:
 def _chatter_run(arg: tuple) -> dict:
     name, label, (phi, ki) = arg
     case = next(c for c in CASES if c.name == name)
-    p = params_of(case, 'default')
-    p['pursuer'] = dict(p['pursuer'], boundary_layer=phi, layer_integral=ki)
-    sc = scenario_from_params(p)
-    r = simulate(sc)
-    m = compute_metrics(r.t, r.d, case.d0, r.pursuer[:, :2], r.target[:, :2], r.u,
-                        band=0.05, window=50.0)
+    m = run_case(case, ('default',), {'boundary_layer': phi, 'layer_integral': ki}
+                 ).metrics['default']
     return {'case': name, 'setting': label, 'rms': m.steady_rms, 'max': m.steady_max,
             'switch_rate': m.switches_per_second, 'tv_rate': m.total_variation / m.duration}
 

@@ -142,15 +142,20 @@ CASES: tuple[Case, ...] = tuple(_cases())
 ESTIMATES = ('floor', 'kalman_cv', 'default')
 
 
-def params_of(case: Case, estimate: str) -> dict[str, dict[str, Any]]:
-    """Return the resolved node parameters of one run of a case (pursuer, target_sim, plant)."""
+def params_of(case: Case, estimate: str,
+              pursuer: Mapping[str, Any] | None = None) -> dict[str, dict[str, Any]]:
+    """
+    Return the resolved node parameters of one run of a case (pursuer, target_sim, plant).
+
+    :param pursuer: pursuer parameters to set beyond the case's (a boundary layer, say).
+    """
     px, py, pth, tx, ty, tth = STARTS[case.start]
     target = {'initial_x': tx, 'initial_y': ty, 'initial_theta': tth, 'initial_speed': 0.15,
               'max_speed': 0.15, 'max_turn_rate': 0.5, 'max_accel': 0.0, 'seed': case.seed + 1,
               **TARGETS[case.target]}
     plant = {'initial_x': px, 'initial_y': py, 'initial_theta': pth, 'duration': case.duration,
              'seed': case.seed, **SENSORS[case.sensor], **PLANTS[case.plant]}
-    pursuer: dict[str, Any] = {
+    own: dict[str, Any] = {
         'd0': case.d0, 'range_noise_std': max(case.sigma, 0.01),
         'target.max_speed': target['max_speed'], 'target.max_turn_rate': target['max_turn_rate'],
         'target.max_accel': target['max_accel'],
@@ -158,8 +163,8 @@ def params_of(case: Case, estimate: str) -> dict[str, dict[str, Any]]:
         'ego_motion': 'odometry' if case.plant != 'ideal' and estimate == 'default'
         else 'commands',
         'turn.actuator_lag': plant.get('actuator.turn_lag', 0.0) if estimate == 'default'
-        else 0.0}
-    return {'pursuer': resolve(PURSUER_PARAMS, pursuer),
+        else 0.0, **(pursuer or {})}
+    return {'pursuer': resolve(PURSUER_PARAMS, own),
             'target_sim': resolve(TARGET_SIM_PARAMS, target),
             'plant': resolve(PLANT_PARAMS, plant)}
 
@@ -180,11 +185,12 @@ class CaseResult:
         return self.metrics[estimate].steady_max
 
 
-def run_case(case: Case, estimates: tuple[str, ...] = ESTIMATES) -> CaseResult:
-    """Run a case (each of ``estimates``) and return its metrics."""
+def run_case(case: Case, estimates: tuple[str, ...] = ESTIMATES,
+             pursuer: Mapping[str, Any] | None = None) -> CaseResult:
+    """Run a case (each of ``estimates``, ``pursuer`` parameters set); return its metrics."""
     out = {}
     for estimate in estimates:
-        scenario = scenario_from_params(params_of(case, estimate))
+        scenario = scenario_from_params(params_of(case, estimate, pursuer))
         if estimate == 'floor':
             scenario = replace(scenario, exact_rate=True)
         r = simulate(scenario)

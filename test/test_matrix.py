@@ -78,16 +78,8 @@ def test_the_noisy_table_one_case_holds_five_centimetres():
 
 
 def _with_layer(name, phi, ki):
-    from dataclasses import replace
-    from rangeguide_ros.core.metrics import compute_metrics
-    from rangeguide_ros.core.simulator import simulate
-    from rangeguide_ros.scenario import scenario_from_params
-    case = BY_NAME[name]
-    p = params_of(case, 'default')
-    p['pursuer'] = dict(p['pursuer'], boundary_layer=phi, layer_integral=ki)
-    r = simulate(replace(scenario_from_params(p)))
-    return compute_metrics(r.t, r.d, case.d0, r.pursuer[:, :2], r.target[:, :2], r.u,
-                           window=50.0)
+    layer = {'boundary_layer': phi, 'layer_integral': ki}
+    return run_case(BY_NAME[name], ('default',), layer).metrics['default']
 
 
 @pytest.mark.parametrize('name,phi,ki', [

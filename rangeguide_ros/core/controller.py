@@ -28,8 +28,7 @@ class OutlierGate:
     A reading is an outlier when |z - d_pred| > max_range_rate * dt + k * noise_std + margin,
     dt being the time since the last accepted reading. After ``recover_after``
     consecutive outliers that agree with each other, the jump is taken as real: the
-    estimator restarts from the new reading. An estimator that judges its readings
-    itself (``handles_outliers``, as ``kalman_turn`` does with its model) is not gated.
+    estimator restarts from the new reading.
 
     :param max_range_rate: bound on |d'| [m/s], vmax_1 + vmax_2.
     :param noise_std: range noise standard deviation [m].
@@ -108,7 +107,7 @@ class GuidanceController:
     def _is_outlier(self, t: float, value: float) -> bool:
         """Gate the reading; True if it is refused (it may instead restart the estimator)."""
         gate, est = self.gate, self.estimator
-        if gate is None or not est.initialized or est.handles_outliers:
+        if gate is None or not est.initialized:
             return False
         if abs(value - est.predict(t).d) <= gate.width(t - est.last_time):
             self._suspects.clear()

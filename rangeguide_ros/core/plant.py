@@ -137,7 +137,6 @@ class PursuerPlant:
         self.odometry = odometry or OdometryConfig()
         self.state = start
         self.turn_rate = 0.0
-        self._origin = start
         self._odom = UnicycleState(0.0, 0.0, 0.0, start.v)
         self._rng = np.random.default_rng(seed + 104729)
         self._next_odom = 0.0
@@ -180,16 +179,14 @@ class PursuerPlant:
         n = max(1, math.ceil(dt / a.substep - 1e-9))
         h = dt / n
         for i in range(n):
-            if a.ideal:
-                sample = self._measure(t + (i + 1) * h, self.state.v, w_cmd, h)
-                if sample is not None:
-                    out.append(sample)
-                continue
-            v = _follow(self.state.v, v_cmd, a.speed_lag, a.max_accel, h)
-            w = _follow(self.turn_rate, w_cmd, a.turn_lag, a.max_turn_accel, h)
-            s = self.state
-            self.state = step(UnicycleState(s.x, s.y, s.theta, v), v, w, h, lim)
-            self.turn_rate = w
+            if a.ideal:                   # moved above: only the odometry integrates here
+                v, w = self.state.v, w_cmd
+            else:
+                v = _follow(self.state.v, v_cmd, a.speed_lag, a.max_accel, h)
+                w = _follow(self.turn_rate, w_cmd, a.turn_lag, a.max_turn_accel, h)
+                s = self.state
+                self.state = step(UnicycleState(s.x, s.y, s.theta, v), v, w, h, lim)
+                self.turn_rate = w
             sample = self._measure(t + (i + 1) * h, v, w, h)
             if sample is not None:
                 out.append(sample)

@@ -29,7 +29,6 @@ class RangeRateEstimator(ABC):
 
     name: ClassVar[str] = ''
     uses_ego_motion: ClassVar[bool] = False
-    handles_outliers: ClassVar[bool] = False   # True: the controller's gate leaves it alone
 
     def __init__(self) -> None:
         """Start empty: the first sample initialises the estimate."""

@@ -32,11 +32,6 @@ class EgoPose(NamedTuple):
     v: float
     w: float
 
-    @property
-    def velocity(self) -> tuple[float, float]:
-        """Return the velocity vector [m/s] in the ego frame."""
-        return self.v * math.cos(self.theta), self.v * math.sin(self.theta)
-
 
 def _advance(p: EgoPose, dt: float) -> EgoPose:
     """Move a pose dt [s] >= 0 along its own arc (speed and turn rate held)."""

@@ -105,7 +105,6 @@ class TurnAwareKalman(RangeRateEstimator):
 
     name: ClassVar[str] = 'kalman_turn'
     uses_ego_motion: ClassVar[bool] = True
-    handles_outliers: ClassVar[bool] = False
     JUMP_SAMPLES: ClassVar[int] = 3      # readings that must agree on a step
     STEP_K: ClassVar[float] = 2.5        # [sigma] of each innovation of a step
     LAG_PIECE: ClassVar[float] = 0.01    # [s] pieces of the lag's exponential input
@@ -138,7 +137,7 @@ class TurnAwareKalman(RangeRateEstimator):
         self.bursts = 0
         self._x = np.zeros(5)
         self._p = np.zeros((5, 5))
-        self._recent: deque[tuple] = deque(maxlen=64)   # (n, F, Q, nu, x, P before, d)
+        self._recent: deque[tuple] = deque(maxlen=64)   # (n, F, Q, x, P before, d)
         self._n = 0
         self._run: list[tuple[int, str, float]] = []   # (n, kind, nu) of a candidate step
         self._held_from: int | None = None
@@ -229,11 +228,6 @@ class TurnAwareKalman(RangeRateEstimator):
             return None
         return (-d * s / norm, -d * c / norm)
 
-    @property
-    def state(self) -> tuple[float, ...]:
-        """Return (d [m], d' [m/s], b [m/s^2], c [1], burst bias [m])."""
-        return tuple(float(v) for v in self._x)
-
     def predict(self, t: float) -> RangeEstimate:
         """Extrapolate along the known input to time t [s]."""
         if self._t is None:
@@ -283,16 +277,16 @@ class TurnAwareKalman(RangeRateEstimator):
         """Return (F, Q) from the last sample to t [s] along the known input; consume it."""
         segments = self._segments(t)
         if len(segments) == 1 and self._bias_since is None:    # the common case: cached
-            f_tot, q_tot = _transition(segments[0][1], segments[0][0]), \
-                _noise(segments[0][1], segments[0][0], self._q_key)
+            (tau, g), = segments
+            f_tot, q_tot = _transition(g, tau), _noise(g, tau, self._q_key)
         else:
             f_tot, q_tot = np.eye(5), np.zeros((5, 5))
-        for tau, g in segments if f_tot.flags.writeable else ():
-            f = _transition(g, tau)
-            f_tot = f @ f_tot
-            q_tot = f @ q_tot @ f.T + _noise(g, tau, self._q_key)
-            if self._bias_since is not None:
-                q_tot[4, 4] += self.BIAS_DRIFT * tau
+            for tau, g in segments:
+                f = _transition(g, tau)
+                f_tot = f @ f_tot
+                q_tot = f @ q_tot @ f.T + _noise(g, tau, self._q_key)
+                if self._bias_since is not None:
+                    q_tot[4, 4] += self.BIAS_DRIFT * tau
         ev = self._event_at(t)            # an event at t itself holds from t on
         self._ev = ev if ev.hold or self.turn_lag == 0.0 else ev._replace(t=t, w0=self._w(ev, t))
         self._events = [e for e in self._events if e.t > t]
@@ -341,10 +335,14 @@ class TurnAwareKalman(RangeRateEstimator):
         elif self._bias_since is not None:
             self._set_bias(x, p, t, None)
         else:
-            self.rescues += 1
             x[0] += jump
-            p[0, 0] += jump * jump
-            p[1, 1] += self.rate_bound ** 2
+            self._rescue(p, jump)
+
+    def _rescue(self, p: np.ndarray, offset: float) -> None:
+        """Re-open the range and rate uncertainty: the range really moved by ``offset`` [m]."""
+        self.rescues += 1
+        p[0, 0] += offset * offset
+        p[1, 1] += self.rate_bound ** 2
 
     def _replay(self, t: float, change: tuple[int, float, bool] | None) -> None:
         """
@@ -353,13 +351,11 @@ class TurnAwareKalman(RangeRateEstimator):
         ``change`` (n, jump, up): the level change that starts at reading n.
         """
         held = [e for e in self._recent if e[0] >= self._held_from]
-        x, p = held[0][4].copy(), held[0][5].copy()
-        for n, f, q, _, _, _, d in held:
+        x, p = held[0][3].copy(), held[0][4].copy()
+        for n, f, q, _, _, d in held:
+            x, p = f @ x, f @ p @ f.T + q
             if change is not None and n == change[0]:
-                x, p = f @ x, f @ p @ f.T + q
                 self._explain(x, p, t, change[1], change[2])
-            else:
-                x, p = f @ x, f @ p @ f.T + q
             if self._bias_since is None:    # no burst: the bias stays exactly 0
                 x[4] = 0.0
                 p[4, :] = 0.0
@@ -381,7 +377,7 @@ class TurnAwareKalman(RangeRateEstimator):
         nu = d - x[0] - x[4]
         z = nu / math.sqrt(s)
         self._n += 1
-        self._recent.append((self._n, f, q, nu, x_post, p_post, d))
+        self._recent.append((self._n, f, q, x_post, p_post, d))
         # a step of the readings, which d itself cannot make: JUMP_SAMPLES innovations in a
         # row beyond +-STEP_K sigma (or, during a burst, closer to d than to d + bias).
         # While a candidate run lasts its readings are held (the model coasts, so the filter
@@ -417,8 +413,6 @@ class TurnAwareKalman(RangeRateEstimator):
             self.rejected += 1
             since = self._since_good = t if self._since_good is None else self._since_good
             if t - since >= self.rescue_after:      # disagreeing for too long: take them
-                self.rescues += 1
-                p[0, 0] += nu * nu
-                p[1, 1] += self.rate_bound ** 2
+                self._rescue(p, nu)
                 self._since_good, use = None, True
         self._x, self._p = self._update(x, p, d, use)
