@@ -3,14 +3,21 @@ Start-up and shutdown shared by every node's ``main``.
 
 rclpy's own signal handler shuts the context down before ``finally`` runs,
 which would make the pursuer's last zero command impossible. So SIGINT and
-SIGTERM raise KeyboardInterrupt in Python instead, a steady-clock wake-up
-timer makes the executor return to Python at least every 0.1 s (also when the
+SIGTERM raise KeyboardInterrupt in Python instead, the executor is spun in
+steps of at most 0.1 s of wall time (so Python sees the signal also when the
 simulated clock is stopped), and each node gets an ``on_exit`` hook that runs
 before it is destroyed.
+
+The executor is rclpy's ``EventsExecutor`` (event-driven, in C++: the
+lockstep trio runs about three times faster on it than on the
+``SingleThreadedExecutor``, and each range message costs the pursuer less
+CPU; ``make bench`` measures both). ``RANGEGUIDE_EXECUTOR=single`` selects the
+``SingleThreadedExecutor`` instead.
 """
 
 from __future__ import annotations
 
+import os
 from pathlib import Path
 import signal
 import sys
@@ -18,9 +25,9 @@ from typing import Any, Callable, Sequence
 
 import rclpy
 from rclpy._rclpy_pybind11 import RCLError
-from rclpy.clock import Clock, ClockType
 from rclpy.exceptions import ParameterException
-from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.executors import Executor, ExternalShutdownException, SingleThreadedExecutor
+from rclpy.experimental import EventsExecutor
 from rclpy.node import Node
 from rclpy.signals import SignalHandlerOptions
 from rclpy.utilities import remove_ros_args
@@ -28,9 +35,26 @@ from rclpy.utilities import remove_ros_args
 from ..core.errors import UserError
 from ..params_file import closest, params_files_in, read_sections, section_node
 
-__all__ = ['preflight', 'run_nodes', 'WAKE_PERIOD', 'warn_unknown_parameters']
+__all__ = ['EXECUTORS', 'make_executor', 'preflight', 'run_nodes', 'WAKE_PERIOD',
+           'warn_unknown_parameters']
 
-WAKE_PERIOD = 0.1  # [s] of steady time between guaranteed returns to Python
+WAKE_PERIOD = 0.1  # [s] of wall time between guaranteed returns to Python
+EXECUTORS: dict[str, Callable[[], Executor]] = {'events': EventsExecutor,
+                                                'single': SingleThreadedExecutor}
+EXECUTOR_VARIABLE = 'RANGEGUIDE_EXECUTOR'
+
+
+def executor_name() -> str:
+    """Return the executor ``RANGEGUIDE_EXECUTOR`` selects (``events`` unless set)."""
+    name = os.environ.get(EXECUTOR_VARIABLE, '') or 'events'
+    if name not in EXECUTORS:
+        raise UserError(f'{EXECUTOR_VARIABLE}={name!r}: choose one of {", ".join(EXECUTORS)}')
+    return name
+
+
+def make_executor() -> Executor:
+    """Create the executor ``RANGEGUIDE_EXECUTOR`` selects, after ``rclpy.init``."""
+    return EXECUTORS[executor_name()]()
 
 
 def _raise_interrupt(signum: int, frame: Any) -> None:
@@ -104,12 +128,13 @@ def run_nodes(factories: Sequence[Callable[[], Node]], args: list[str] | None = 
     signal.signal(signal.SIGINT, _raise_interrupt)
     signal.signal(signal.SIGTERM, _raise_interrupt)
     try:
+        executor_name()
         rclpy.init(args=argv, signal_handler_options=SignalHandlerOptions.NO)
-    except RCLError as err:
+    except (RCLError, UserError) as err:
         print(f'{prog}: error: {str(err).splitlines()[0]}', file=sys.stderr)
         return 2
     nodes: list[Node] = []
-    executor = SingleThreadedExecutor()
+    executor = make_executor()
     code = 0
     try:
         for factory in factories:
@@ -122,16 +147,11 @@ def run_nodes(factories: Sequence[Callable[[], Node]], args: list[str] | None = 
                 f'ignoring argument(s) {" ".join(ignored)}: node settings go after --ros-args '
                 f'(for example: {prog} --ros-args -p name:=value)')
         for node in nodes:
-            steady = Clock(clock_type=ClockType.STEADY_TIME)
-            node.create_timer(WAKE_PERIOD, lambda: None, clock=steady)
             executor.add_node(node)
-        if until is None:
-            executor.spin()
-        else:
-            while not until():
-                executor.spin_once(timeout_sec=WAKE_PERIOD)
-            for _ in range(20):  # deliver what is still in flight (last commands, logs)
-                executor.spin_once(timeout_sec=0.01)
+        while until is None or not until():
+            executor.spin_once(timeout_sec=WAKE_PERIOD)
+        for _ in range(20):  # deliver what is still in flight (last commands, logs)
+            executor.spin_once(timeout_sec=0.01)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except (UserError, ParameterException) as err:
