@@ -1,9 +1,15 @@
-"""Bench baseline: a bare relay node, Range in -> Twist out, same QoS as the pursuer."""
+"""
+Bench baseline: a bare relay node, Range in -> Twist out, same QoS as the pursuer.
+
+``RANGEGUIDE_EXECUTOR`` selects its executor as it does the package's nodes'
+(``single``: the SingleThreadedExecutor that ``rclpy.spin`` uses; ``events``).
+"""
 
 import sys
 
 from geometry_msgs.msg import Twist
 from rangeguide_ros.nodes.messages import qos_by_name
+from rangeguide_ros.nodes.runtime import make_executor, WAKE_PERIOD
 import rclpy
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
@@ -30,8 +36,11 @@ def main() -> None:
     """Spin the relay."""
     rclpy.init(args=sys.argv)
     node = Relay()
+    executor = make_executor()
+    executor.add_node(node)
     try:
-        rclpy.spin(node)
+        while True:
+            executor.spin_once(timeout_sec=WAKE_PERIOD)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:

@@ -12,6 +12,7 @@ import math
 import multiprocessing
 import os
 from pathlib import Path
+import re
 import signal
 import subprocess
 import sys
@@ -206,11 +207,14 @@ def round_trip(count: int = 1000, block: int = 50) -> dict:
     from rclpy.executors import SingleThreadedExecutor
     from rangeguide_ros.nodes.messages import qos_by_name
     from sensor_msgs.msg import Range
-    commands = {
-        'relay': [sys.executable, str(ROOT / 'bench' / 'relay.py')],
-        'pursuer': [str(EXE / 'pursuer'), '--ros-args', '-p', 'range_qos:=reliable',
-                    '-p', 'range_timeout:=60.0'],
-    }
+    relay = [sys.executable, str(ROOT / 'bench' / 'relay.py')]
+    pursuer = [str(EXE / 'pursuer'), '--ros-args', '-p', 'range_qos:=reliable',
+               '-p', 'range_timeout:=60.0']
+    # each node on both executors (RANGEGUIDE_EXECUTOR): the package's default, events,
+    # and the SingleThreadedExecutor that rclpy.spin uses
+    commands = {f'{name} ({ex})': (cmd, ex) for name, cmd in (('relay', relay),
+                                                              ('pursuer', pursuer))
+                for ex in ('single', 'events')}
     rigs = {}
     # The drivers run here on core 0, both nodes under test on core 1: neither gets a
     # better seat than the other (unpinned, the p50 ratio swung 0.98-1.33 between runs).
@@ -219,15 +223,16 @@ def round_trip(count: int = 1000, block: int = 50) -> dict:
     if pinned:
         os.sched_setaffinity(0, {min(previous)})
     node_cpu = {max(previous)}
-    for k, (name, cmd) in enumerate(commands.items()):
-        domain = 90 + k
-        proc = subprocess.Popen(cmd, env=_env(domain), stdout=subprocess.DEVNULL,
+    for k, (name, (cmd, executor)) in enumerate(commands.items()):
+        domain = 84 + k
+        proc = subprocess.Popen(cmd, env=dict(_env(domain), RANGEGUIDE_EXECUTOR=executor),
+                                stdout=subprocess.DEVNULL,
                                 stderr=subprocess.DEVNULL,
                                 preexec_fn=(lambda: os.sched_setaffinity(0, node_cpu))
                                 if pinned else None)
         context = rclpy.Context()
         rclpy.init(context=context, domain_id=domain)
-        node = rclpy.create_node(f'driver_{name}', context=context)
+        node = rclpy.create_node(f'driver_{k}', context=context)
         ex = SingleThreadedExecutor(context=context)
         ex.add_node(node)
         got = []
@@ -290,11 +295,17 @@ def round_trip(count: int = 1000, block: int = 50) -> dict:
     if pinned:
         os.sched_setaffinity(0, previous)
     results['pinned_cpus'] = pinned
-    results['ratio_p50'] = results['pursuer']['p50_us'] / results['relay']['p50_us']
-    results['ratio_p99'] = results['pursuer']['p99_us'] / results['relay']['p99_us']
-    results['ratio_cpu'] = (results['pursuer']['cpu_share_50hz']
-                            / results['relay']['cpu_share_50hz'])
+    results['ratios'] = {}
+    for label, (a, b) in RATIOS.items():
+        results['ratios'][label] = {
+            k: results[a][k] / results[b][k] for k in ('p50_us', 'p99_us', 'cpu_share_50hz')}
     return results
+
+
+# round-trip ratios: (node, baseline) of round_trip's rigs
+RATIOS = {'pursuer (events) / relay (single)': ('pursuer (events)', 'relay (single)'),
+          'pursuer (events) / relay (events)': ('pursuer (events)', 'relay (events)'),
+          'pursuer (single) / relay (single)': ('pursuer (single)', 'relay (single)')}
 
 
 def load_stream(rate: int = 1000, seconds: int = 30) -> dict:
@@ -306,7 +317,6 @@ def load_stream(rate: int = 1000, seconds: int = 30) -> dict:
     the commands that come back. Lag: readings sent minus commands received, once a
     second. Recorder: received and written counts it reports at exit.
     """
-    import re
     import tempfile
 
     import rclpy
@@ -382,14 +392,20 @@ def load_stream(rate: int = 1000, seconds: int = 30) -> dict:
 
 
 def trio_rtf() -> dict:
-    """Real-time factor of the one-process trio in lockstep simulated time."""
-    t0 = time.perf_counter()
-    out = subprocess.run([str(EXE / 'trio'), '--ros-args', '--params-file',
-                          str(CONFIG / 'paper_maneuver.yaml'), '-p', 'use_sim_time:=true'],
-                         env=_env(89), capture_output=True, text=True, timeout=600)
-    wall = time.perf_counter() - t0
-    return {'simulated_s': 150.0, 'wall_s': wall, 'real_time_factor': 150.0 / wall,
-            'ok': out.returncode == 0}
+    """Real-time factor of the one-process trio in lockstep simulated time, per executor."""
+    out = {}
+    for executor in ('single', 'events'):
+        t0 = time.perf_counter()
+        run = subprocess.run([str(EXE / 'trio'), '--ros-args', '--params-file',
+                              str(CONFIG / 'paper_maneuver.yaml'), '-p', 'use_sim_time:=true'],
+                             env=dict(_env(89), RANGEGUIDE_EXECUTOR=executor),
+                             capture_output=True, text=True, timeout=600)
+        wall = time.perf_counter() - t0
+        rms = re.search(r'steady RMS = ([0-9.]+) m', run.stderr + run.stdout)
+        out[executor] = {'simulated_s': 150.0, 'wall_s': wall,
+                         'real_time_factor': 150.0 / wall, 'ok': run.returncode == 0,
+                         'steady_rms': float(rms.group(1)) if rms else None}
+    return out
 
 
 def _fmt(v) -> str:
@@ -507,15 +523,18 @@ def write(results: dict) -> None:
               'domains; drivers pinned to one core, the nodes to the other).', '',
               '| node (separate process, reliable QoS) | RTT p50 [us] | RTT p99 [us] | '
               'CPU share at 50 Hz |', '|---|---|---|---|']
-    for k in ('relay', 'pursuer'):
+    for k in (k for k in rt if ' (' in k):
         lines.append(f'| {k} | {rt[k]["p50_us"]:.0f} | {rt[k]["p99_us"]:.0f} | '
                      f'{rt[k]["cpu_share_50hz"]:.3f} |')
-    lines.append(f'| ratio pursuer / relay | {rt["ratio_p50"]:.2f} | {rt["ratio_p99"]:.2f} | '
-                 f'{rt["ratio_cpu"]:.2f} |')
+    for label, r in rt['ratios'].items():
+        lines.append(f'| ratio {label} | {r["p50_us"]:.2f} | {r["p99_us"]:.2f} | '
+                     f'{r["cpu_share_50hz"]:.2f} |')
     ld = results['load']
     lines += ['', f'Load: {ld["rate_hz"]} Hz of ranges (reliable QoS) for {ld["seconds"]} s into '
               'the node, a recorder of range and cmd_vel beside it; lag = readings sent - '
-              'commands received, sampled once a second.', '',
+              'commands received, sampled once a second. The pursuer answers the newest '
+              'reading waiting and drops the stale ones behind it, so for it lost = '
+              'stale readings dropped, not lost commands.', '',
               '| node | sent | answered | lost | lag max | lag max, first 10 s | '
               'lag max, last 10 s | recorder /range received/written | '
               'recorder /cmd_vel received/written |', '|---|---|---|---|---|---|---|---|---|']
@@ -533,8 +552,12 @@ def write(results: dict) -> None:
               f'real time 1 | {s["scalar_sim_s_per_wall_s"]:.0f} |',
               f'| batch Monte Carlo (runs / s, 150 s runs) | {s["batch_runs_per_s"]:.1f} | '
               f'scalar simulator {s["scalar_runs_per_s"]:.2f} | {s["batch_over_scalar"]:.0f} |',
-              f'| trio, lockstep simulated time (150 s) | {t["wall_s"]:.1f} s wall | real time '
-              f'150 s | {t["real_time_factor"]:.1f} |', '']
+              f'| trio on the EventsExecutor, lockstep simulated time (150 s; steady RMS '
+              f'{_fmt(t["events"]["steady_rms"])} m) | {t["events"]["wall_s"]:.1f} s wall | '
+              f'SingleThreadedExecutor {t["single"]["wall_s"]:.1f} s (RTF '
+              f'{t["single"]["real_time_factor"]:.1f}; steady RMS '
+              f'{_fmt(t["single"]["steady_rms"])} m) | RTF {t["events"]["real_time_factor"]:.1f}, '
+              f'{t["single"]["wall_s"] / t["events"]["wall_s"]:.2f}x faster |', '']
     (ROOT / 'bench' / 'RESULTS.md').write_text('\n'.join(lines))
 
 

@@ -130,6 +130,15 @@ def test_every_node_refuses_an_unusable_params_file_in_one_line(tmp_path, exe, c
     assert time.monotonic() - started < 20       # no hang (a loose bound: start-up included)
 
 
+@pytest.mark.parametrize('exe', ['pursuer', 'trio'])
+def test_an_unknown_executor_is_refused_in_one_line(exe):
+    out = subprocess.run([str(executable(exe))], env=dict(node_env(DOMAIN),
+                                                          RANGEGUIDE_EXECUTOR='multi'),
+                         capture_output=True, text=True, timeout=60)
+    assert out.returncode == 2 and out.stderr.count('\n') == 1, out.stderr[-2000:]
+    assert "RANGEGUIDE_EXECUTOR='multi': choose one of events, single" in out.stderr
+
+
 @pytest.mark.parametrize('tool', ['check', 'tune', 'simulate'])
 def test_tools_refuse_an_unknown_section(tmp_path, tool):
     path = tmp_path / 'p.yaml'
