@@ -532,9 +532,7 @@ def write(results: dict) -> None:
     ld = results['load']
     lines += ['', f'Load: {ld["rate_hz"]} Hz of ranges (reliable QoS) for {ld["seconds"]} s into '
               'the node, a recorder of range and cmd_vel beside it; lag = readings sent - '
-              'commands received, sampled once a second. The pursuer answers the newest '
-              'reading waiting and drops the stale ones behind it, so for it lost = '
-              'stale readings dropped, not lost commands.', '',
+              'commands received, sampled once a second.', '',
               '| node | sent | answered | lost | lag max | lag max, first 10 s | '
               'lag max, last 10 s | recorder /range received/written | '
               'recorder /cmd_vel received/written |', '|---|---|---|---|---|---|---|---|---|']

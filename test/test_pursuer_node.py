@@ -234,7 +234,7 @@ def test_future_stamps_and_foreign_frames(graph):
         other = _range(now + 0.05 * (k + 1), 12.0)
         other.header.frame_id = 'sonar'
         pub.publish(other)
-        assert spin_until(lambda: len(got) == 3 + k)
+    assert spin_until(lambda: len(got) == 4)
     assert node.frame_mismatches == 2 and node.controller.accepted == 3
 
 
@@ -250,26 +250,3 @@ def test_topics_follow_the_namespace(graph):
         assert {'/robot1/cmd_vel', '/robot1/guidance/state', '/diagnostics'} <= pubs
     finally:
         node.destroy_node()
-
-
-def test_in_real_time_a_backlog_is_answered_from_its_newest_reading(graph):
-    make, probe, spin_until = graph
-    node = make([Parameter('range_qos', value='reliable')])   # queues 100 readings
-    states = []
-    probe.create_subscription(TwistStamped, 'guidance/command', states.append, 100)
-    pub = probe.create_publisher(Range, 'range', 100)   # keeps a burst until delivered
-    assert spin_until(lambda: pub.get_subscription_count() > 0 and
-                      node.count_subscribers('guidance/command') > 0)
-    pub.publish(_range(1.0, 5.0))
-    assert spin_until(lambda: len(states) == 1)
-    # 30 readings queue up while the pursuer is busy (here: not spun)
-    burst = [_range(2.0 + 0.02 * k, 5.0 + 0.001 * k) for k in range(30)]
-    for msg in burst:
-        pub.publish(msg)
-    assert spin_until(lambda: node.received == 31 and len(states) >= 2, limit=500)
-    spin_until(lambda: False, limit=10)
-    answered = len(states) - 1
-    assert node.received == 31 and node.stale_dropped == 30 - answered
-    assert 1 <= answered < 30
-    # the last command answers the newest reading of the burst
-    assert states[-1].header.stamp == burst[-1].header.stamp

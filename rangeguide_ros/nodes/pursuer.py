@@ -5,14 +5,10 @@ Subscribes ``range`` (``sensor_msgs/Range``) and nothing else that reveals a
 position of the target; with ``ego_motion: odometry`` also ``odom``
 (``nav_msgs/Odometry``: the robot's *own* wheel or visual odometry, whose
 speed and turn rate ``kalman_turn`` takes instead of its commands). For every
-range message it handles it publishes one command on ``cmd_vel`` (``Twist``, or
+range message it publishes one command on ``cmd_vel`` (``Twist``, or
 ``TwistStamped`` with ``cmd_vel_stamped``): an accepted reading updates the
 estimate and the law; a rejected one (NaN, +-Inf, out of range or with invalid
-limits, stale or future stamp, outlier) holds the last command. In real time,
-when readings arrive faster than it answers, it acts on the newest one waiting
-and drops those queued behind it (``stale_dropped`` in diagnostics), so the
-reading behind a command is never older than the backlog of one answer; in
-simulated time (``use_sim_time``) it answers every reading, as lockstep needs. With
+limits, stale or future stamp, outlier) holds the last command. With
 ``control_rate`` > 0 it instead commands at that rate from the estimator's
 prediction. It also publishes what it believed: ``guidance/state``
 (``Vector3Stamped``: x = d_hat [m], y = d'_hat [m/s], z = sigma [m/s]),
@@ -77,7 +73,6 @@ class PursuerNode(Node):
         self._controller = GuidanceController(self.config.law, self.config.make_estimator(),
                                               self.config.gate)
         self.received = 0
-        self.stale_dropped = 0
         self.timeouts = 0
         self.frame_mismatches = 0
         self.future_stamps = 0
@@ -256,26 +251,8 @@ class PursuerNode(Node):
             'qos_overrides./range.subscription.reliability:=best_effort')
 
     # -- data path ----------------------------------------------------------------------
-    def _newest(self, msg: Range) -> Range:
-        """Return the newest reading waiting in the range queue, counting the ones it ends."""
-        handle = self._range_sub.handle
-        while True:
-            with handle:
-                taken = handle.take_message(Range, False)
-            if taken is None:
-                return msg
-            self.received += 1
-            self.stale_dropped += 1
-            msg = taken[0]
-
     def _on_range(self, msg: Range) -> None:
         self.received += 1
-        if not self._sim_time() and self._safety.publishers <= 1:
-            # real time: act on the newest reading; the ones queued behind it are stale.
-            # (In simulated time every reading is answered: lockstep waits for each. With
-            # a second publisher on range every reading is judged: the newest could be a
-            # spoofer's.)
-            msg = self._newest(msg)
         now = self.get_clock().now()
         now_s = now.nanoseconds * 1e-9
         steady = self._steady_now()
@@ -429,8 +406,7 @@ class PursuerNode(Node):
         if self._params['ego_motion'] == 'odometry' and c.accepted and not self.odometry_received:
             status.level = max(status.level, DiagnosticStatus.WARN)
             status.message += '; no odometry on odom: dead-reckoning the commands'
-        values = {'received': self.received, 'stale_dropped': self.stale_dropped,
-                  'accepted': c.accepted,
+        values = {'received': self.received, 'accepted': c.accepted,
                   'timeouts': self.timeouts, 'frame_id_mismatches': self.frame_mismatches,
                   'future_stamps': self.future_stamps, 'outlier_recoveries': c.recoveries,
                   'clock_jumps': self._safety.clock_jumps,
