@@ -9,9 +9,9 @@ simulated clock is stopped), and each node gets an ``on_exit`` hook that runs
 before it is destroyed.
 
 The executor is rclpy's ``EventsExecutor`` (event-driven, in C++: the
-lockstep trio runs about three times faster on it than on the
-``SingleThreadedExecutor``, and each range message costs the pursuer less
-CPU; ``make bench`` measures both). ``RANGEGUIDE_EXECUTOR=single`` selects the
+lockstep trio ran 2.65x faster on it than on the ``SingleThreadedExecutor``
+in the committed ``make bench`` run, and each range message cost the pursuer
+less CPU; the bench measures both). ``RANGEGUIDE_EXECUTOR=single`` selects the
 ``SingleThreadedExecutor`` instead.
 """
 
@@ -52,9 +52,9 @@ def executor_name() -> str:
     return name
 
 
-def make_executor() -> Executor:
-    """Create the executor ``RANGEGUIDE_EXECUTOR`` selects, after ``rclpy.init``."""
-    return EXECUTORS[executor_name()]()
+def make_executor(name: str | None = None) -> Executor:
+    """Create executor ``name`` (default: what ``RANGEGUIDE_EXECUTOR`` selects), after init."""
+    return EXECUTORS[executor_name() if name is None else name]()
 
 
 def _raise_interrupt(signum: int, frame: Any) -> None:
@@ -128,13 +128,13 @@ def run_nodes(factories: Sequence[Callable[[], Node]], args: list[str] | None = 
     signal.signal(signal.SIGINT, _raise_interrupt)
     signal.signal(signal.SIGTERM, _raise_interrupt)
     try:
-        executor_name()
+        name = executor_name()
         rclpy.init(args=argv, signal_handler_options=SignalHandlerOptions.NO)
     except (RCLError, UserError) as err:
         print(f'{prog}: error: {str(err).splitlines()[0]}', file=sys.stderr)
         return 2
     nodes: list[Node] = []
-    executor = make_executor()
+    executor = make_executor(name)
     code = 0
     try:
         for factory in factories:
