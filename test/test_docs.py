@@ -1,5 +1,6 @@
 """The documentation is current: the generated parameter page, README links and layout."""
 
+import json
 import re
 
 from conftest import ROOT
@@ -51,3 +52,13 @@ def test_layout_table_matches_the_tree():
             modules = {p.stem for p in (ROOT / path).glob('*.py') if p.stem != '__init__'}
             if named & modules:
                 assert named >= modules, (path, sorted(modules - named))
+
+
+def test_the_reference_bag_table_quotes_the_stored_figures():
+    text = (ROOT / 'docs' / 'recording.md').read_text()
+    for bag in ('paper_steady', 'paper_maneuver', 'noisy_uwb'):
+        stored = json.loads((ROOT / 'bags' / f'{bag}.json').read_text())
+        m = stored['metrics']
+        row = (f"| {bag} | {stored['size_bytes'] / 1e6:.2f} MB | {m['settle_time']:.2f} s "
+               f"(+-{m['band']:.2f} m) | {m['steady_rms']:.4f} m | {m['steady_max']:.4f} m |")
+        assert row in text, f'docs/recording.md should have the row {row}'

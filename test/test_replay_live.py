@@ -10,6 +10,7 @@ import pytest
 from rangeguide_ros.bag.storage import deserialize, read_bag
 import rclpy
 from rclpy.executors import SingleThreadedExecutor
+from std_msgs.msg import Empty
 
 pytestmark = pytest.mark.slow  # node processes over DDS
 
@@ -17,6 +18,16 @@ EXE = executable('')
 
 
 def test_replayed_ranges_make_the_live_pursuer_repeat_the_recorded_commands():
+    """
+    Every recorded command comes back from a live pursuer fed the bag's ranges.
+
+    Lossless on a loaded machine by construction: the checker echoes each command
+    it hears on ``guidance/checked`` and the replay awaits that echo, so neither the
+    pursuer nor the checker ever has more than one message in flight; the replay
+    publishes ``/clock`` and the pursuer runs on it (as with ``ros2 bag play
+    --clock``), so a replay stalled by the load is a paused simulation, not a
+    silence the steady-clock watchdog would act on.
+    """
     domain = isolate_dds(30)
     env = node_env(domain)
     bag = ROOT / 'bags' / 'paper_maneuver'
@@ -31,35 +42,46 @@ def test_replayed_ranges_make_the_live_pursuer_repeat_the_recorded_commands():
     node = rclpy.create_node('checker', context=context)
     executor.add_node(node)
     live = {}
-    node.create_subscription(TwistStamped, 'guidance/command', lambda m: live.__setitem__(
-        (m.header.stamp.sec, m.header.stamp.nanosec), (m.twist.linear.x, m.twist.angular.z)),
-        10_000)     # deeper than the 7501 commands it counts: a slow checker loses none
+    heard = []
+    echo = node.create_publisher(Empty, 'guidance/checked', 10)
+
+    def on_command(m: TwistStamped) -> None:
+        key = (m.header.stamp.sec, m.header.stamp.nanosec)
+        heard.append(key)
+        live[key] = (m.twist.linear.x, m.twist.angular.z)
+        echo.publish(Empty())
+    node.create_subscription(TwistStamped, 'guidance/command', on_command, 10)
     pursuer = subprocess.Popen([str(EXE / 'pursuer'), '--ros-args', '--params-file',
-                                str(CONFIG / 'paper_maneuver.yaml')], env=env,
+                                str(CONFIG / 'paper_maneuver.yaml'),
+                                '-p', 'use_sim_time:=true'], env=env,
                                stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     replay = None
     try:
         deadline = time.monotonic() + 20
         while node.count_publishers('guidance/command') < 1 and time.monotonic() < deadline:
             executor.spin_once(timeout_sec=0.05)
-        # paced by the pursuer's replies: lossless however busy the machine is
         replay = subprocess.Popen([str(EXE / 'replay'), str(bag), '--topics', '/range',
-                                   '--rate', '0', '--wait-for-subscribers', '1',
-                                   '--await-reply', 'guidance/command'], env=env,
+                                   '--clock', '--rate', '0', '--wait-for-subscribers', '1',
+                                   '--await-reply', 'guidance/checked'], env=env,
                                   stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-        deadline = time.monotonic() + 120
+        deadline = time.monotonic() + 180
         while replay.poll() is None and time.monotonic() < deadline:
             executor.spin_once(timeout_sec=0.02)
         for _ in range(50):
             executor.spin_once(timeout_sec=0.02)
         out, err = replay.communicate(timeout=10)
         assert replay.returncode == 0, err
-        same = sum(live.get(k) == v for k, v in recorded.items())
         assert 'no reply' not in err, err[-2000:]
-        assert same == len(recorded), f'{same} of {len(recorded)} commands repeated'
+        same = sum(live.get(k) == v for k, v in recorded.items())
+        if same != len(recorded) or len(heard) != len(recorded):
+            pursuer.send_signal(signal.SIGINT)
+            log = pursuer.communicate(timeout=10)[1]
+            pytest.fail(f'{same} of {len(recorded)} commands repeated, {len(heard)} heard; '
+                        f'pursuer log:\n{log[-3000:]}')
     finally:
-        pursuer.send_signal(signal.SIGINT)
-        pursuer.wait(timeout=10)
+        if pursuer.poll() is None:
+            pursuer.send_signal(signal.SIGINT)
+            pursuer.wait(timeout=10)
         if replay is not None and replay.poll() is None:
             replay.kill()
         node.destroy_node()

@@ -60,9 +60,12 @@ def _reply_counter(node: Node, topic: str, timeout: float) -> list[int]:
 
     def on_reply(_: bytes) -> None:
         count[0] += 1
-    node.create_subscription(message_class(types[0]), name, on_reply,
-                             QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE),
-                             raw=True)
+    sub = node.create_subscription(message_class(types[0]), name, on_reply,
+                                   QoSProfile(depth=1000,
+                                              reliability=ReliabilityPolicy.RELIABLE),
+                                   raw=True)
+    while sub.get_publisher_count() < 1 and time.monotonic() < deadline:
+        rclpy.spin_once(node, timeout_sec=0.05)     # matched, so the first reply is heard
     return count
 
 
@@ -96,8 +99,6 @@ def replay_bag(node: Node, bag: Path, *, rate: float = 1.0, topics: Sequence[str
             p.get_subscription_count() < wait_for_subscribers for p in pubs.values()):
         time.sleep(0.05)
     replies = _reply_counter(node, await_reply, 10.0) if await_reply else None
-    if replies is not None:
-        time.sleep(0.5)      # let the reply subscription match before the first message
     start_wall: float | None = None
     first: int | None = None
     count = missing = 0
