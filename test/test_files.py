@@ -4,7 +4,9 @@ Hostile and careless files: repair never destroys data, YAML is parsed with limi
 Every bad file or path is one line and exit 2, and the recorder survives a full disk.
 """
 
+import errno
 import hashlib
+import os
 import random
 import resource
 import shutil
@@ -290,6 +292,59 @@ def test_trio_refuses_an_existing_record_path_before_starting(tmp_path):
 def _limit_file_size():
     signal.signal(signal.SIGXFSZ, signal.SIG_IGN)     # a failed write, not a killed process
     resource.setrlimit(resource.RLIMIT_FSIZE, (64 * 1024, 64 * 1024))
+
+
+class _Device:
+    """``os`` for the bag writer on a device that holds ``capacity`` bytes (short writes at the end)."""
+
+    def __init__(self, capacity):
+        self.capacity = capacity
+
+    def __getattr__(self, name):
+        return getattr(os, name)
+
+    def write(self, fd, data):
+        room = self.capacity - os.lseek(fd, 0, os.SEEK_CUR)
+        if room <= 0:
+            raise OSError(errno.EFBIG, 'File too large')
+        return os.write(fd, bytes(data[:room]))
+
+    def pwrite(self, fd, data, offset):
+        room = self.capacity - offset
+        if room <= 0:
+            raise OSError(errno.EFBIG, 'File too large')
+        return os.pwrite(fd, bytes(data[:room]), offset)
+
+
+def test_a_flush_whose_end_marker_is_cut_short_fails_and_the_bag_stays_readable(
+        tmp_path, monkeypatch):
+    # the chunk of the second flush fits, its 50-byte end marker does not: pwrite writes
+    # part of it and reports no error; the flush must fail and the bag end at the first
+    from rangeguide_ros.bag import storage
+    probe = tmp_path / 'probe'
+    with storage.BagWriter(probe) as w:
+        w.add_topic('/range', 'sensor_msgs/msg/Range')
+        first = w._sink.offset
+        for i in range(40):
+            w.write('/range', i, _range_cdr(i))
+        w.flush()
+        second = w._sink.offset
+    monkeypatch.setattr(storage, 'os', _Device(second + 20))
+    bag = tmp_path / 'bag'
+    w = storage.BagWriter(bag)
+    w.add_topic('/range', 'sensor_msgs/msg/Range')
+    assert w._sink.offset == first
+    for i in range(40):
+        w.write('/range', i, _range_cdr(i))
+    with pytest.raises(storage.BagWriteError):
+        w.flush()
+    monkeypatch.undo()
+    assert sum(1 for _ in read_bag(bag)) == 0 == read_metadata(bag)['message_count']
+
+
+def _range_cdr(i):
+    from rclpy.serialization import serialize_message
+    return serialize_message(Range(range=float(i)))
 
 
 @pytest.mark.slow

@@ -11,6 +11,7 @@ Message definitions and type hashes come from rosbags' Jazzy typestore.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+import errno
 import os
 from pathlib import Path
 import re
@@ -116,6 +117,18 @@ _BARE_END = (struct.pack('<BQI', 0x0F, 4, 0) + struct.pack('<BQQQI', 0x02, 20, 0
              + b'\x89MCAP0\r\n')
 
 
+def _pwrite_all(fd: int, data: bytes, offset: int) -> None:
+    """
+    Write all of ``data`` at ``offset``, or raise OSError.
+
+    At a file-size limit or on a full disk ``pwrite`` may write part and report no
+    error; a flush whose end marker is cut short would leave a bag that ends mid-record.
+    """
+    n = os.pwrite(fd, data, offset)
+    if n != len(data):
+        raise OSError(errno.ENOSPC, f'no room: {n} of {len(data)} bytes written')
+
+
 class BagWriter:
     """
     Write a rosbag2 directory ``path`` (which must not exist) with one MCAP file.
@@ -197,7 +210,7 @@ class BagWriter:
         offset, counts, start, end = self._flushed
         fd = self._sink.fd
         try:
-            os.pwrite(fd, _BARE_END, offset)      # within what the last flush allocated
+            _pwrite_all(fd, _BARE_END, offset)    # within what the last flush allocated
             os.ftruncate(fd, offset + len(_BARE_END))
             os.fsync(fd)
         except OSError:
@@ -240,7 +253,7 @@ class BagWriter:
         # End the file here already (the next chunk overwrites it): the 50 bytes a
         # failure needs to finish the bag are then allocated, so even a full disk
         # leaves it readable, and so does a killed process (unless mid-chunk).
-        os.pwrite(self._sink.fd, _BARE_END, self._sink.offset)
+        _pwrite_all(self._sink.fd, _BARE_END, self._sink.offset)   # all 50 bytes, or a failure
         os.fsync(self._sink.fd)
         self._flushed = (self._sink.offset, {n: t.count for n, t in self.topics.items()},
                          self.start, self.end)
