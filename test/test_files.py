@@ -295,7 +295,7 @@ def _limit_file_size():
 
 
 class _Device:
-    """``os`` for the bag writer on a device that holds ``capacity`` bytes (short writes at the end)."""
+    """``os`` for the bag writer on a device of ``capacity`` bytes (short writes at its end)."""
 
     def __init__(self, capacity):
         self.capacity = capacity
