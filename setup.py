@@ -22,6 +22,7 @@ EXECUTABLES = {
     'metrics': 'rangeguide_ros.tools.bagtools:main_metrics',
     'repair': 'rangeguide_ros.tools.bagtools:main_repair',
     'regress': 'rangeguide_ros.tools.regress:main',
+    'falsify': 'rangeguide_ros.tools.falsify:main',
 }
 
 setup(

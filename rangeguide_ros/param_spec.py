@@ -146,6 +146,12 @@ TARGET_SIM_PARAMS: tuple[ParamSpec, ...] = (
     _P('random.max_hold', 10.0, 'random: longest hold of a command', 's', _POS, 1e6),
     _P('random.min_speed_fraction', 0.0, 'random: lowest speed / vmax_1', '', 0.0, 1.0),
     _P('evasive.gain', 5.0, 'evasive: heading-error gain', '1/s', _POS, 1e4),
+    _P('mimic.gain', 5.0, 'mimic: heading-error gain (copies the pursuer heading)', '1/s',
+       _POS, 1e4),
+    _P('cut_inside.gain', 5.0, 'cut_inside: heading-error gain (turns towards the pursuer)',
+       '1/s', _POS, 1e4),
+    _P('scripted.path', '', 'scripted: command table (CSV t,speed,turn_rate, as falsify '
+       'writes it); a relative path is taken from the current directory'),
     _P('publish_rate', 50.0, 'odometry rate in real-time mode', 'Hz', _POS, 1e4),
     _P('lockstep', True, 'with use_sim_time: step when the plant publishes pursuer/odom'),
     _P('world_frame', '/world', 'frame of the ground truth (shared by both robots)'),

@@ -12,12 +12,12 @@ import math
 from pathlib import Path
 from typing import Any, Mapping
 
-from .core.errors import UserError
+from .core.errors import ConfigError, UserError
 from .core.kinematics import UnicycleLimits, UnicycleState
 from .core.plant import ActuatorConfig, OdometryConfig
 from .core.sensor import FaultConfig, RangeSensorConfig
 from .core.simulator import Scenario
-from .core.targets import make_target_model, TargetModel
+from .core.targets import make_target_model, read_script, TargetModel
 from .param_spec import (PLANT_PARAMS, PURSUER_PARAMS, RECORDER_PARAMS, resolve,
                          TARGET_SIM_PARAMS)
 from .params_file import (check_ros_parameter, closest, is_ros_parameter, ParamsFileError,
@@ -49,9 +49,23 @@ def target_start_from_params(p: Mapping[str, Any]) -> UnicycleState:
 
 
 def target_settings(p: Mapping[str, Any]) -> dict[str, Any]:
-    """Return the keyword settings of the chosen target model from target_sim parameters."""
+    """
+    Return the keyword settings of the chosen target model from target_sim parameters.
+
+    ``scripted`` reads its command table from ``scripted.path`` here.
+
+    :raises ConfigError: for a scripted model without a readable table.
+    """
     prefix = p['model'] + '.'
-    return {name[len(prefix):]: value for name, value in p.items() if name.startswith(prefix)}
+    settings = {name[len(prefix):]: value for name, value in p.items()
+                if name.startswith(prefix)}
+    if p['model'] == 'scripted':
+        path = settings.pop('path')
+        if not path:
+            raise ConfigError('target model scripted needs scripted.path (a command table '
+                              'written by falsify)')
+        settings.update(read_script(path))
+    return settings
 
 
 def target_model_from_params(p: Mapping[str, Any]) -> TargetModel:

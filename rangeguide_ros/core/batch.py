@@ -1,11 +1,15 @@
 """
 Vectorised Monte Carlo: many closed-loop runs at once with numpy.
 
-Each run has its own gains, initial poses and random target manoeuvre
-(piecewise-constant speed and turn commands within vmax_1, umax_1, amax_1,
-re-drawn after random holds). The sensor is ideal and sampled every step;
-d' is estimated by the two-point difference (the ``finite_difference``
-estimator: with an ideal sensor the best estimate). The law is
+Each run has its own gains, initial poses and target policy (``policy``, one of
+:data:`POLICIES` per run): ``random`` manoeuvres (piecewise-constant speed and
+turn commands within vmax_1, umax_1, amax_1, re-drawn after random holds) or a
+closed-loop adversary that reacts to the pursuer at full speed — ``mimic``
+(copies its heading), ``evasive`` (flees), ``cut_inside`` (turns into it),
+as the scalar models of the same names with gain :data:`ADVERSARY_GAIN`. The
+sensor is ideal and sampled every step; d' is estimated by the two-point
+difference (the ``finite_difference`` estimator: with an ideal sensor the best
+estimate). The law is
 :mod:`~rangeguide_ros.core.law` and the motion :func:`~rangeguide_ros.core.kinematics.step_arrays`,
 the same exact arcs (and speed ramps) as the scalar simulator.
 """
@@ -16,10 +20,13 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .kinematics import step_arrays, UnicycleLimits
+from .kinematics import step_arrays, UnicycleLimits, wrap_angle
 from .law import sliding_variable, turn_rate_command
 
-__all__ = ['BatchResult', 'simulate_batch']
+__all__ = ['ADVERSARY_GAIN', 'BatchResult', 'POLICIES', 'simulate_batch']
+
+POLICIES = ('random', 'mimic', 'evasive', 'cut_inside')
+ADVERSARY_GAIN = 5.0     # [1/s], the scalar models' default
 
 
 @dataclass(frozen=True)
@@ -36,19 +43,23 @@ def simulate_batch(*, gamma: np.ndarray, delta: np.ndarray, d0: np.ndarray, vmax
                    umax2: float, vmax1: float, umax1: float, amax1: float,
                    pursuer0: np.ndarray, target0: np.ndarray, duration: float = 150.0,
                    rate: float = 50.0, band: float = 0.1, window: float = 30.0,
-                   hold: tuple[float, float] = (2.0, 10.0), seed: int = 0) -> BatchResult:
+                   hold: tuple[float, float] = (2.0, 10.0), seed: int = 0,
+                   policy: np.ndarray | int = 0) -> BatchResult:
     """
     Run ``n`` closed loops in lockstep; arrays of length n (or scalars broadcast).
 
     :param pursuer0: (n, 3) initial x, y, theta of the pursuer.
     :param target0: (n, 4) initial x, y, theta, v of the target.
     :param band: convergence band on |d - d0| over the final ``window`` seconds [m].
+    :param policy: per run, the index of its target policy in :data:`POLICIES`.
     """
     n = pursuer0.shape[0]
     rng = np.random.default_rng(seed)
     gamma = np.broadcast_to(gamma, n).astype(float)
     delta = np.broadcast_to(delta, n).astype(float)
     d0 = np.broadcast_to(d0, n).astype(float)
+    policy = np.broadcast_to(policy, n)
+    adversary = policy > 0
     px, py, pth = (pursuer0[:, k].astype(float).copy() for k in range(3))
     tx, ty, tth, tv = (target0[:, k].astype(float).copy() for k in range(4))
     tv = np.clip(tv, 0.0, vmax1)
@@ -80,6 +91,11 @@ def simulate_batch(*, gamma: np.ndarray, delta: np.ndarray, d0: np.ndarray, vmax
             v_cmd[redraw] = rng.uniform(0.0, vmax1, m)
             u_cmd[redraw] = rng.uniform(-umax1, umax1, m)
             switch[redraw] = t + rng.uniform(hold[0], hold[1], m)
+        if adversary.any():
+            heading = np.where(policy == 1, pth, np.arctan2(ty - py, tx - px))
+            heading = np.where(policy == 3, np.arctan2(py - ty, px - tx), heading)
+            v_cmd = np.where(adversary, vmax1, v_cmd)
+            u_cmd = np.where(adversary, ADVERSARY_GAIN * wrap_angle(heading - tth), u_cmd)
         if k == steps:
             break                       # the state at t = duration is the last one
         px, py, pth, pv = step_arrays(px, py, pth, pv, pv, u, dt, p_limits)

@@ -22,6 +22,7 @@ from .errors import ConfigError
 from .estimation import make_estimator, RangeEstimate, RangeRateEstimator
 from .kinematics import range_and_rate, step, UnicycleLimits, UnicycleState
 from .law import GuidanceLaw
+from .metrics import compute_metrics, Metrics
 from .plant import ActuatorConfig, OdometryConfig, PursuerPlant
 from .sensor import FaultConfig, RangeChannel, RangeSensorConfig
 from .targets import make_target_model
@@ -104,7 +105,10 @@ class SimResult:
     Arrays: ``t`` [s]; ``pursuer`` and ``target`` as (N, 4) of x, y, theta, v;
     ``d`` true range [m]; ``z`` the reading [m] (NaN when none or invalid);
     ``d_hat`` [m], ``d_dot_hat`` [m/s] the estimate used (NaN before the first);
-    ``sigma`` [m/s]; ``u`` the turn-rate command held from t [rad/s].
+    ``sigma`` [m/s]; ``u`` the turn-rate command held from t [rad/s];
+    ``target_command`` (N, 2) the target model's speed and turn-rate commands held
+    from t (before the bounds saturate them): a ``scripted`` target given them
+    repeats the run exactly.
     """
 
     scenario: Scenario
@@ -117,6 +121,12 @@ class SimResult:
     d_dot_hat: np.ndarray
     sigma: np.ndarray
     u: np.ndarray
+    target_command: np.ndarray
+
+    def metrics(self, band: float) -> Metrics:
+        """Return the run's metrics: steady state over the last 50 s (or last third)."""
+        return compute_metrics(self.t, self.d, self.scenario.law.d0, self.pursuer[:, :2],
+                               self.target[:, :2], self.u, band=band)
 
     def arrays(self) -> dict[str, np.ndarray]:
         """Return the series by name."""
@@ -196,7 +206,7 @@ def simulate(scenario: Scenario) -> SimResult:
         speed_cmd, turn_cmd = model.command(t, target, pursuer)
         rows.append((t, pursuer.x, pursuer.y, pursuer.theta, pursuer.v,
                      target.x, target.y, target.theta, target.v,
-                     d, z, d_hat, d_dot_hat, sigma, u))
+                     d, z, d_hat, d_dot_hat, sigma, u, speed_cmd, turn_cmd))
         t_next = min(k_sensor * sensor_period,
                      math.inf if control_period is None else k_control * control_period)
         dt = t_next - t
@@ -209,4 +219,5 @@ def simulate(scenario: Scenario) -> SimResult:
     data = np.array(rows, dtype=float)
     return SimResult(scenario=scenario, t=data[:, 0], pursuer=data[:, 1:5],
                      target=data[:, 5:9], d=data[:, 9], z=data[:, 10], d_hat=data[:, 11],
-                     d_dot_hat=data[:, 12], sigma=data[:, 13], u=data[:, 14])
+                     d_dot_hat=data[:, 12], sigma=data[:, 13], u=data[:, 14],
+                     target_command=data[:, 15:17])

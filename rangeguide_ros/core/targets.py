@@ -9,8 +9,10 @@ model can exceed them. Random models draw from their own seeded generator.
 from __future__ import annotations
 
 from abc import ABC, abstractmethod
+import bisect
 import math
-from typing import Any, Callable
+from pathlib import Path
+from typing import Any, Callable, Sequence
 
 import numpy as np
 
@@ -20,9 +22,14 @@ from .factory import build
 from .kinematics import UnicycleLimits, UnicycleState, wrap_angle
 
 __all__ = [
-    'TARGET_MODELS', 'ConstantTurn', 'Evasive', 'RandomManeuver', 'Sinusoidal', 'Stationary',
-    'StraightLine', 'TargetModel', 'make_target_model',
+    'ADVERSARIES', 'SCRIPT_HEADER', 'TARGET_MODELS', 'ConstantTurn', 'CutInside', 'Evasive',
+    'Mimic', 'RandomManeuver', 'Scripted', 'Sinusoidal', 'Stationary', 'StraightLine',
+    'TargetModel', 'make_target_model', 'read_script', 'run_length', 'write_script',
 ]
+
+SCRIPT_HEADER = 't,speed,turn_rate'
+# the closed-loop adversaries: they react to the pursuer's pose
+ADVERSARIES = ('mimic', 'evasive', 'cut_inside')
 
 
 class TargetModel(ABC):
@@ -160,7 +167,38 @@ class RandomManeuver(TargetModel):
         return self._cmd
 
 
-class Evasive(TargetModel):
+class _Steering(TargetModel):
+    """
+    A closed-loop adversary: turn at ``gain`` times the error to a heading set by the pursuer.
+
+    :param gain: turn-rate gain on the heading error [1/s] (the command saturates at umax_1).
+    :param offset: added to the model's heading [rad] (the falsifier searches it).
+    :param speed_fraction: speed as a fraction of vmax_1, in [0, 1].
+    """
+
+    def __init__(self, limits: UnicycleLimits, *, gain: float = 5.0, offset: float = 0.0,
+                 speed_fraction: float = 1.0) -> None:
+        """Create the model; see the class docstring."""
+        super().__init__(limits)
+        if not (math.isfinite(gain) and gain > 0.0):
+            raise ConfigError(f'gain must be > 0, got {gain!r}')
+        if not math.isfinite(offset):
+            raise ConfigError(f'offset must be finite, got {offset!r}')
+        self.gain, self.offset = gain, offset
+        self.speed = fraction('speed_fraction', speed_fraction) * limits.max_speed
+
+    @abstractmethod
+    def _heading(self, target: UnicycleState, pursuer: UnicycleState) -> float:
+        """Return the heading the model steers to [rad]."""
+
+    def command(self, t: float, target: UnicycleState,
+                pursuer: UnicycleState) -> tuple[float, float]:
+        """Steer towards the model's heading (plus ``offset``)."""
+        heading = self._heading(target, pursuer) + self.offset
+        return self.speed, self.gain * wrap_angle(heading - target.theta)
+
+
+class Evasive(_Steering):
     """
     Flee: full speed, turning at up to umax_1 towards the heading away from the pursuer.
 
@@ -169,23 +207,129 @@ class Evasive(TargetModel):
 
     name = 'evasive'
 
-    def __init__(self, limits: UnicycleLimits, *, gain: float = 5.0) -> None:
+    def _heading(self, target: UnicycleState, pursuer: UnicycleState) -> float:
+        return math.atan2(target.y - pursuer.y, target.x - pursuer.x)
+
+
+class Mimic(_Steering):
+    """
+    Heading mimic: full speed, turning to copy the pursuer's heading.
+
+    Against a circling pursuer this keeps the relative velocity small and slowly
+    varying: the case where a sampled loop holds a steady offset.
+
+    :param gain: turn-rate gain on the heading error [1/s]; the command saturates at umax_1.
+    """
+
+    name = 'mimic'
+
+    def _heading(self, target: UnicycleState, pursuer: UnicycleState) -> float:
+        return pursuer.theta
+
+
+class CutInside(_Steering):
+    """
+    Cut inside: full speed, turning towards the pursuer (into the d0 circle).
+
+    :param gain: turn-rate gain on the heading error [1/s]; the command saturates at umax_1.
+    """
+
+    name = 'cut_inside'
+
+    def _heading(self, target: UnicycleState, pursuer: UnicycleState) -> float:
+        return math.atan2(pursuer.y - target.y, pursuer.x - target.x)
+
+
+class Scripted(TargetModel):
+    """
+    Replay a command table: from ``times[i]`` hold ``speeds[i]`` and ``turn_rates[i]``.
+
+    ``falsify`` writes its worst cases this way, so ``simulate`` and the live trio
+    drive the target exactly as the search did. Before ``times[0]`` the first pair holds.
+
+    :param times: segment start times [s], strictly increasing.
+    :param speeds: speed commands [m/s], one per segment.
+    :param turn_rates: turn-rate commands [rad/s], one per segment.
+    """
+
+    name = 'scripted'
+    TOLERANCE = 1e-6     # [s]: a node's stamp within this of a segment start is in it
+
+    def __init__(self, limits: UnicycleLimits, *, times: Sequence[float] = (0.0,),
+                 speeds: Sequence[float] = (0.0,), turn_rates: Sequence[float] = (0.0,)) -> None:
         """Create the model; see the class docstring."""
         super().__init__(limits)
-        if not (math.isfinite(gain) and gain > 0.0):
-            raise ConfigError(f'gain must be > 0, got {gain!r}')
-        self.gain = gain
+        self.times = [float(x) for x in times]
+        self.speeds = [float(x) for x in speeds]
+        self.turn_rates = [float(x) for x in turn_rates]
+        n = len(self.times)
+        if n == 0 or len(self.speeds) != n or len(self.turn_rates) != n:
+            raise ConfigError(f'scripted: times, speeds and turn_rates need the same length '
+                              f'>= 1, got {n}, {len(self.speeds)}, {len(self.turn_rates)}')
+        values = self.times + self.speeds + self.turn_rates
+        if not all(math.isfinite(x) for x in values):
+            raise ConfigError('scripted: every time and command must be finite')
+        if any(b <= a for a, b in zip(self.times, self.times[1:])):
+            raise ConfigError('scripted: times must be strictly increasing')
 
     def command(self, t: float, target: UnicycleState,
                 pursuer: UnicycleState) -> tuple[float, float]:
-        """Steer to the bearing that points from the pursuer through the target."""
-        away = math.atan2(target.y - pursuer.y, target.x - pursuer.x)
-        return self.limits.max_speed, self.gain * wrap_angle(away - target.theta)
+        """Return the pair of the segment that holds at t."""
+        i = max(bisect.bisect_right(self.times, t + self.TOLERANCE) - 1, 0)
+        return self.speeds[i], self.turn_rates[i]
+
+
+def read_script(path: str | Path) -> dict[str, list[float]]:
+    """
+    Read a command table written by :func:`write_script` (CSV: t, speed, turn_rate).
+
+    :raises ConfigError: one line, for a missing or malformed file.
+    """
+    path = Path(path)
+    try:
+        lines = path.read_text().splitlines()
+    except OSError as err:
+        raise ConfigError(f'scripted: cannot read {path}: {err.strerror or err}') from None
+    if not lines or lines[0].strip() != SCRIPT_HEADER:
+        raise ConfigError(f'scripted: {path} must start with the line {SCRIPT_HEADER!r}')
+    table: dict[str, list[float]] = {'times': [], 'speeds': [], 'turn_rates': []}
+    for number, line in enumerate(lines[1:], start=2):
+        if not line.strip():
+            continue
+        try:
+            t, v, u = (float(x) for x in line.split(','))
+        except ValueError:
+            raise ConfigError(f'scripted: {path}:{number}: expected three numbers '
+                              f't,speed,turn_rate, got {line[:60]!r}') from None
+        table['times'].append(t)
+        table['speeds'].append(v)
+        table['turn_rates'].append(u)
+    return table
+
+
+def write_script(path: str | Path, times: Sequence[float], speeds: Sequence[float],
+                 turn_rates: Sequence[float]) -> None:
+    """Write a command table that :func:`read_script` reads back bit for bit (repr floats)."""
+    rows = [SCRIPT_HEADER] + [f'{t!r},{v!r},{u!r}' for t, v, u in zip(times, speeds, turn_rates)]
+    Path(path).write_text('\n'.join(rows) + '\n')
+
+
+def run_length(times: Sequence[float], speeds: Sequence[float],
+               turn_rates: Sequence[float]) -> tuple[list[float], list[float], list[float]]:
+    """Drop the rows that repeat the previous command (the table means the same)."""
+    out: tuple[list[float], list[float], list[float]] = ([], [], [])
+    for t, v, u in zip(times, speeds, turn_rates):
+        if not out[0] or (v, u) != (out[1][-1], out[2][-1]):
+            out[0].append(float(t))
+            out[1].append(float(v))
+            out[2].append(float(u))
+    return out
 
 
 TARGET_MODELS: dict[str, Callable[..., TargetModel]] = {
     cls.name: cls
-    for cls in (Stationary, StraightLine, ConstantTurn, Sinusoidal, RandomManeuver, Evasive)
+    for cls in (Stationary, StraightLine, ConstantTurn, Sinusoidal, RandomManeuver, Evasive,
+                Mimic, CutInside, Scripted)
 }
 
 

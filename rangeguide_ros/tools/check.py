@@ -4,8 +4,14 @@
 Reads the pursuer section (d0, speed, max_turn_rate, gamma, delta and the
 target bounds ``target.*``) of a ROS 2 params file; the initial distance comes
 from ``--d-init`` or from the plant's and target_sim's initial positions.
-Exit code 0: the theorem's conditions hold for some lambda; 1: they do not;
-2: unusable input.
+
+Two verdicts. The paper's: Theorem 3.1's conditions, for continuous time and
+exact d'. The sampled loop's (:mod:`rangeguide_ros.core.sampled`): the steady
+band of |d - d0| predicted for the file's sensor rate, noise, latency,
+estimator and plant — the larger of the derived sampling band T A / (2 gamma)
+and a quick simulation of the falsifier's adversaries at the declared bounds —
+against ``--band`` (default 0.1 m). Exit code 0: both hold; 1: one does not;
+2: unusable input. ``--paper-only`` gives the paper's verdict alone.
 """
 
 from __future__ import annotations
@@ -17,10 +23,12 @@ import sys
 from typing import Any, Mapping, Sequence
 
 from ..cli import Parser, run_cli
+from ..core.sampled import predicted_band, SampledVerdict
 from ..core.theory import Bounds, check, Report
-from ..scenario import load_params_file, pursuer_config_of
+from ..scenario import load_params_file, pursuer_config_of, scenario_from_params
 
-__all__ = ['bounds_from_params', 'format_report', 'main', 'report_dict']
+__all__ = ['bounds_from_params', 'format_report', 'format_sampled', 'main', 'report_dict',
+           'sampled_dict']
 
 
 def bounds_from_params(params: Mapping[str, Mapping[str, Any]],
@@ -47,6 +55,24 @@ def report_dict(r: Report) -> dict[str, Any]:
     }
 
 
+def sampled_dict(v: SampledVerdict) -> dict[str, Any]:
+    """Return the sampled-loop verdict as plain data."""
+    return {'holds': v.holds, 'band': v.band, 'tolerance': v.tolerance, 'period': v.period,
+            'sampling_band': v.sampling, 'simulated_band': v.simulated,
+            'worst_target': v.worst_target, 'per_target': v.per_target}
+
+
+def format_sampled(v: SampledVerdict) -> str:
+    """Return the sampled-loop verdict as lines."""
+    return '\n'.join([
+        f'Sampled loop (sensor period {v.period * 1e3:g} ms): predicted steady band of '
+        f'|d - d0| {v.band:.4f} m {"<=" if v.holds else ">"} tolerance {v.tolerance:g} m: '
+        + ('holds.' if v.holds else 'does NOT hold.'),
+        f'  sampling (derived, T A / (2 gamma)): {v.sampling:.4f} m; simulated worst over '
+        f'the adversaries: {v.simulated:.4f} m ({v.worst_target})',
+        '  ' + ', '.join(f'{k} {x:.4f}' for k, x in v.per_target.items())])
+
+
 def format_report(r: Report) -> str:
     """Return the report as a table a control engineer can read."""
     b = r.bounds
@@ -71,13 +97,31 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser = Parser(prog='check', description=__doc__.strip().splitlines()[0])
     parser.add_argument('params', type=Path, help='ROS 2 params file')
     parser.add_argument('--d-init', type=float, help='initial distance d(0) [m]')
+    parser.add_argument('--band', type=float, default=0.1,
+                        help='tolerance on the steady |d - d0| of the sampled loop [m] (0.1)')
+    parser.add_argument('--paper-only', action='store_true',
+                        help="the paper's verdict alone (no sampled-loop simulation)")
     parser.add_argument('--json', action='store_true', help='print JSON')
     args = parser.parse_args(argv)
+    if not (math.isfinite(args.band) and args.band > 0):
+        parser.error(f'--band must be > 0, got {args.band}')
 
     def body() -> int:
-        report = check(bounds_from_params(load_params_file(args.params), args.d_init))
-        print(json.dumps(report_dict(report), indent=2) if args.json else format_report(report))
-        return 0 if report.holds else 1
+        params = load_params_file(args.params)
+        bounds = bounds_from_params(params, args.d_init)
+        report = check(bounds)
+        sampled = None if args.paper_only else predicted_band(
+            scenario_from_params(params), bounds, args.band)
+        if args.json:
+            data = report_dict(report)
+            if sampled is not None:
+                data['sampled'] = sampled_dict(sampled)
+            print(json.dumps(data, indent=2))
+        else:
+            print(format_report(report))
+            if sampled is not None:
+                print('\n' + format_sampled(sampled))
+        return 0 if report.holds and (sampled is None or sampled.holds) else 1
     return run_cli('check', body)
 
 

@@ -1,16 +1,26 @@
 """
 ``montecarlo``: evidence for the theorem, and the empirical region of convergence.
 
-1. For each parameter set, N runs with random target manoeuvres within the
-   bounds and random initial poses whose distance satisfies (6): every run the
-   checker approves must converge (|d - d0| <= band over the last 30 s).
+1. For each parameter set (Table I's speeds and two others), N runs from random
+   initial poses whose distance meets (6), a quarter each against random
+   manoeuvres within the bounds and the three closed-loop adversaries (mimic,
+   evasive, cut_inside at full speed): every run the checker approves must
+   converge (|d - d0| <= band over the last 30 s). Runs from starts that
+   violate (6) are reported apart (the theorem says nothing of them), and so is
+   the falsifier's worst case at the same bounds (a search, not a random draw).
 2. Over a (v*, gamma) grid, the fraction of M random runs that converge,
    drawn beside the region where the checker approves and ellipse (7).
+
+What it shows: on these bounds, for an ideal sensor at 50 Hz with
+finite-difference d', no approved run and no adversary found fails. What it
+does not: a proof, other estimators or noisy sensors (``falsify`` and
+``check`` take those from a params file), or targets beyond the policies
+searched.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass, replace
+from dataclasses import dataclass, field, replace
 import json
 import math
 from pathlib import Path
@@ -20,24 +30,42 @@ from typing import Any, Sequence
 import numpy as np
 
 from ..cli import Parser, run_cli
-from ..core.batch import simulate_batch
-from ..core.theory import Bounds, check, condition7_lhs_of, d_init_bound, lambda_interval
+from ..core.batch import POLICIES, simulate_batch
+from ..core.falsify import (cross_entropy, evaluate, least_start_distance,
+                            search_space)
+from ..core.kinematics import UnicycleLimits, UnicycleState
+from ..core.law import GuidanceLaw
+from ..core.sensor import RangeSensorConfig
+from ..core.simulator import Scenario
+from ..core.theory import Bounds, check, condition7_lhs_of
+from ..parallel import add_arguments, Runner
 from ..progress import Progress
 
-__all__ = ['EVIDENCE_SETS', 'Evidence', 'evidence', 'main', 'random_starts', 'region',
-           'region_figure']
+__all__ = ['EVIDENCE_SETS', 'Evidence', 'evidence', 'format_evidence', 'main', 'random_starts',
+           'region', 'region_figure', 'scenario_of_bounds']
 
-# Table I speeds and turn rates; d0 raised so that Theorem 3.1 applies.
+# Table I speeds and turn rates with d0 raised so that Theorem 3.1 applies, and two
+# sets with other speeds: a faster pursuer, and a target at 40 % of the pursuer's speed.
 EVIDENCE_SETS = {
     'maneuver_d0_7': Bounds(0.5, 1.0, 0.15, 0.5, 0.01, 0.3, 0.83, 7.0),
     'maneuver_d0_6_vstar_0.2': Bounds(0.5, 1.0, 0.15, 0.5, 0.0, 0.25, 0.8, 6.0),
     'steady_table_I': Bounds(0.5, 1.0, 0.0, 0.0, 0.0, 0.3, 0.83, 2.0),
+    'fast_pursuer_d0_4': Bounds(1.0, 2.0, 0.3, 0.5, 0.05, 0.5, 0.6, 4.0),
+    'fast_target_d0_5': Bounds(1.0, 1.5, 0.4, 0.3, 0.02, 0.3, 1.0, 5.0),
 }
+CHUNK = 50          # runs per task: the unit of work a worker takes
 
 
 @dataclass(frozen=True)
 class Evidence:
-    """Outcome of one parameter set: runs, approved by the checker, converged among those."""
+    """
+    Outcome of one parameter set.
+
+    ``runs`` start meeting (6); ``approved`` of them the checker approves and
+    ``converged_approved`` of those converge; ``per_policy`` gives (runs,
+    converged) per target policy. ``violating_*``: runs from starts that violate
+    (6). ``falsified_*``: the falsifier's worst final |d - d0| and its target.
+    """
 
     name: str
     runs: int
@@ -45,14 +73,28 @@ class Evidence:
     converged_approved: int
     worst_final_error: float
     worst_settle_time: float
+    per_policy: dict[str, list[int]] = field(default_factory=dict)
+    violating_runs: int = 0
+    violating_converged: int = 0
+    violating_worst_final_error: float = math.nan
+    falsified_worst: float = math.nan
+    falsified_target: str = ''
 
 
-def random_starts(b: Bounds, n: int, rng: np.random.Generator,
-                  spread: float = 8.0) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Return pursuer (n, 3) and target (n, 4) initial states, and d(0) meeting (6)."""
-    lo = max(lambda_interval(b)[0], 1.0)
-    need = d_init_bound(b, lo * 1.01) if b.umax2 > b.umax1 else b.d0
-    d_init = rng.uniform(1.05 * need, 1.05 * need + spread, n)
+def random_starts(b: Bounds, n: int, rng: np.random.Generator, spread: float = 8.0,
+                  violate: bool = False) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """
+    Return pursuer (n, 3) and target (n, 4) initial states, and d(0).
+
+    d(0) meets (6) by 5 % or more; with ``violate`` it lies between d0 / 2 and
+    the least d(0) that meets (6) instead.
+    """
+    need = least_start_distance(b)
+    need = b.d0 if need is None else need
+    if violate:
+        d_init = rng.uniform(0.5 * b.d0, need, n)
+    else:
+        d_init = rng.uniform(1.05 * need, 1.05 * need + spread, n)
     bearing = rng.uniform(-math.pi, math.pi, n)
     pursuer = np.c_[np.zeros(n), np.zeros(n), rng.uniform(-math.pi, math.pi, n)]
     target = np.c_[d_init * np.cos(bearing), d_init * np.sin(bearing),
@@ -60,18 +102,71 @@ def random_starts(b: Bounds, n: int, rng: np.random.Generator,
     return pursuer, target, d_init
 
 
-def evidence(name: str, b: Bounds, n: int, *, seed: int = 0, band: float = 0.1) -> Evidence:
-    """Run n random closed loops for one parameter set."""
+def _chunk(task: tuple[Bounds, int, int, bool, float]) -> dict[str, np.ndarray]:
+    """Run one chunk of runs (a top-level function: it runs on workers)."""
+    b, n, seed, violate, band = task
     rng = np.random.default_rng(seed)
-    pursuer, target, d_init = random_starts(b, n, rng)
+    pursuer, target, d_init = random_starts(b, n, rng, violate=violate)
     approved = np.array([check(replace(b, d_init=float(x))).holds for x in d_init])
+    policy = np.arange(n) % len(POLICIES)
     res = simulate_batch(gamma=b.gamma, delta=b.delta, d0=b.d0, vmax2=b.vmax2, umax2=b.umax2,
                          vmax1=b.vmax1, umax1=b.umax1, amax1=b.amax1, pursuer0=pursuer,
-                         target0=target, band=band, seed=seed + 1)
-    ok = res.converged & approved
+                         target0=target, band=band, seed=seed + 1, policy=policy)
+    return {'approved': approved, 'policy': policy, 'converged': res.converged,
+            'final_error': res.final_error, 'settle_time': res.settle_time}
+
+
+def _tasks(b: Bounds, n: int, seed: int, violate: bool, band: float) -> list[tuple]:
+    sizes = [min(CHUNK, n - k) for k in range(0, n, CHUNK)]
+    return [(b, size, seed + 1000 * i + (500 if violate else 0), violate, band)
+            for i, size in enumerate(sizes)]
+
+
+def _join(parts: list[dict[str, np.ndarray]]) -> dict[str, np.ndarray]:
+    return {k: np.concatenate([p[k] for p in parts]) for k in parts[0]}
+
+
+def scenario_of_bounds(b: Bounds, duration: float = 150.0) -> Scenario:
+    """Return the scalar scenario of a parameter set: ideal 50 Hz sensor, finite differences."""
+    return Scenario(law=GuidanceLaw(b.d0, b.vmax2, b.umax2, b.gamma, b.delta),
+                    pursuer_start=UnicycleState(0.0, 0.0, 0.0),
+                    target_start=UnicycleState(-10.0, 0.0, 0.0),
+                    target_limits=UnicycleLimits(b.vmax1, b.umax1, b.amax1),
+                    estimator='finite_difference', sensor=RangeSensorConfig(rate_hz=50.0),
+                    duration=duration)
+
+
+def evidence(name: str, b: Bounds, n: int, *, seed: int = 0, band: float = 0.1,
+             runner: Runner | None = None, falsify_runs: int = 16) -> Evidence:
+    """Run n closed loops from starts meeting (6), n // 4 from starts violating it, a search."""
+    runner = runner or Runner()
+    ok_tasks = _tasks(b, n, seed, False, band)
+    bad_tasks = _tasks(b, max(n // 4, 1), seed, True, band) \
+        if least_start_distance(b) is not None else []
+    parts = runner.run(_chunk, ok_tasks + bad_tasks)
+    good = _join(parts[:len(ok_tasks)])
+    approved, conv = good['approved'], good['converged']
+    per_policy = {p: [int((good['policy'] == i).sum()),
+                      int(((good['policy'] == i) & conv).sum())]
+                  for i, p in enumerate(POLICIES)}
+    out: dict[str, Any] = {}
+    if bad_tasks:
+        bad = _join(parts[len(ok_tasks):])
+        out = {'violating_runs': len(bad['converged']),
+               'violating_converged': int(bad['converged'].sum()),
+               'violating_worst_final_error': float(bad['final_error'].max())}
+    if falsify_runs:
+        space = search_space(scenario_of_bounds(b), b, band=band)
+        gens = max(falsify_runs // 8, 1)
+        found = cross_entropy(space, lambda batch: runner.run(evaluate, batch, space),
+                              population=8, generations=gens, seed=seed).best
+        if found is not None:
+            out.update(falsified_worst=found[1].value, falsified_target=found[0].family)
+    ok = conv & approved
     return Evidence(name, n, int(approved.sum()), int(ok.sum()),
-                    float(res.final_error[approved].max()) if approved.any() else math.nan,
-                    float(res.settle_time[approved].max()) if approved.any() else math.nan)
+                    float(good['final_error'][approved].max()) if approved.any() else math.nan,
+                    float(good['settle_time'][approved].max()) if approved.any() else math.nan,
+                    per_policy, **out)
 
 
 def region(b: Bounds, *, cells: int = 10, runs: int = 12, seed: int = 0, band: float = 0.1,
@@ -144,27 +239,55 @@ def _figure(b: Bounds, reg: dict[str, np.ndarray], path: Path) -> Path:
     return path
 
 
+def format_evidence(e: Evidence, band: float) -> str:
+    """Return the lines of one parameter set's evidence."""
+    policies = ', '.join(f'{p} {c}/{r}' for p, (r, c) in e.per_policy.items())
+    lines = [f'{e.name}: {e.runs} runs from starts meeting (6), approved {e.approved}, '
+             f'converged among approved {e.converged_approved} ({policies}); worst final '
+             f'|d-d0| {e.worst_final_error:.3f} m, worst settle {e.worst_settle_time:.1f} s']
+    if e.violating_runs:
+        lines.append(f'  starts violating (6), not covered by the theorem: '
+                     f'{e.violating_converged}/{e.violating_runs} converged, worst final '
+                     f'|d-d0| {e.violating_worst_final_error:.3f} m')
+    if e.falsified_target:
+        lines.append(f'  falsifier worst case: {e.falsified_worst:.4f} m ({e.falsified_target})'
+                     f', {"within" if e.falsified_worst <= band else "BEYOND"} the {band:g} m '
+                     'band')
+    return '\n'.join(lines)
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of ``montecarlo``."""
     parser = Parser(prog='montecarlo', description=__doc__.strip().splitlines()[0])
     parser.add_argument('--runs', type=int, default=200, help='runs per parameter set (>= 1)')
     parser.add_argument('--cells', type=int, default=10, help='grid cells per axis')
+    parser.add_argument('--falsify-runs', type=int, default=16,
+                        help='falsifier runs per parameter set (0: none)')
     parser.add_argument('--out', type=Path, help='write region.png and evidence.json here')
+    add_arguments(parser)
     args = parser.parse_args(argv)
-    if args.runs < 1 or args.cells < 2:
-        parser.error('--runs must be >= 1 and --cells >= 2')
+    if args.runs < 1 or args.cells < 2 or args.falsify_runs < 0:
+        parser.error('--runs must be >= 1, --cells >= 2 and --falsify-runs >= 0')
+    band = 0.1
 
     def body() -> int:
         progress = Progress(len(EVIDENCE_SETS) + (args.out is not None),
                             'montecarlo: parameter sets', every=0.0)
         rows = []
-        for name, b in EVIDENCE_SETS.items():
-            rows.append(evidence(name, b, args.runs))
-            progress.step()
+        with Runner(args.workers, args.scheduler) as runner:
+            try:
+                for name, b in EVIDENCE_SETS.items():
+                    rows.append(evidence(name, b, args.runs, runner=runner, band=band,
+                                         falsify_runs=args.falsify_runs))
+                    progress.step()
+            except KeyboardInterrupt:
+                print(f'montecarlo: interrupted after {len(rows)} parameter sets',
+                      file=sys.stderr)
+                for e in rows:
+                    print(format_evidence(e, band))
+                return 130
         for e in rows:
-            print(f'{e.name:<26} runs {e.runs:4d}  approved {e.approved:4d}  converged among '
-                  f'approved {e.converged_approved:4d}  worst final |d-d0| '
-                  f'{e.worst_final_error:.3f} m  worst settle {e.worst_settle_time:.1f} s')
+            print(format_evidence(e, band))
         if args.out is not None:
             b = EVIDENCE_SETS['maneuver_d0_7']
             reg = region(b, cells=args.cells)
@@ -172,7 +295,9 @@ def main(argv: Sequence[str] | None = None) -> int:
             print(f'figure: {_figure(b, reg, args.out / "region.png")}')
             (args.out / 'evidence.json').write_text(json.dumps([e.__dict__ for e in rows],
                                                                indent=2))
-        return 0 if all(e.converged_approved == e.approved for e in rows) else 1
+        failed = [e.name for e in rows if e.converged_approved != e.approved
+                  or (e.falsified_target and e.falsified_worst > band)]
+        return 1 if failed else 0
     return run_cli('montecarlo', body)
 
 

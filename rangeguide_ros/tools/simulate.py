@@ -19,7 +19,7 @@ from .figures import plot_run
 from ..cli import Parser, run_cli
 from ..core.estimation import ESTIMATORS
 from ..core.kinematics import range_and_rate, UnicycleState
-from ..core.metrics import compute_metrics, Metrics
+from ..core.metrics import Metrics
 from ..core.simulator import SimResult, simulate
 from ..scenario import scenario_from_file
 
@@ -28,8 +28,7 @@ __all__ = ['main', 'metrics_of', 'run_file', 'true_range_rate']
 
 def metrics_of(result: SimResult, band: float) -> Metrics:
     """Return the metrics of a run, steady state over its last 50 s (or last third)."""
-    return compute_metrics(result.t, result.d, result.scenario.law.d0, result.pursuer[:, :2],
-                           result.target[:, :2], result.u, band=band)
+    return result.metrics(band)
 
 
 def true_range_rate(result: SimResult) -> np.ndarray:

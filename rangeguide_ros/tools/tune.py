@@ -3,9 +3,14 @@
 
 Candidates (v*, gamma) on a grid are kept when the conditions hold for some
 lambda with a 5 % margin on (7) / (11); the most promising by a simple time
-estimate are simulated (core simulator, ideal sensor) against a set of target
-manoeuvres within the bounds, and the one with the shortest worst-case settling
-time wins. ``--write`` saves the params file with the proposal.
+estimate are simulated (the params file's own loop: estimator, sensor, plant)
+against a set of target manoeuvres within the bounds, beside the file's current
+gains when the conditions hold for them, and the one with the shortest
+worst-case settling time wins — so a proposal is never slower than the current
+gains over the same targets. Before it is proposed, the falsifier searches it
+(``falsify``'s adversaries and starts) and a candidate whose worst final
+|d - d0| leaves the band is passed over. ``--write`` saves the params file with
+the proposal.
 """
 
 from __future__ import annotations
@@ -23,9 +28,11 @@ import yaml
 
 from .check import bounds_from_params, format_report
 from ..cli import Parser, run_cli
+from ..core.falsify import cross_entropy, evaluate, search_space
 from ..core.metrics import settle_time
 from ..core.simulator import Scenario, simulate
 from ..core.theory import Bounds, check, Report
+from ..parallel import add_arguments, Runner
 from ..progress import Progress
 from ..scenario import load_params_file, scenario_from_params
 
@@ -42,7 +49,12 @@ MARGIN = 0.05
 
 @dataclass(frozen=True)
 class Proposal:
-    """The tuned gains, their worst simulated settling time and the condition report."""
+    """
+    The tuned gains, their worst simulated settling time and the condition report.
+
+    ``current``: the file's own gains were the fastest. ``falsified_worst``: the
+    falsifier's worst final |d - d0| for these gains, and its target.
+    """
 
     gamma: float
     delta: float
@@ -50,6 +62,10 @@ class Proposal:
     settle_time: float
     per_maneuver: dict[str, float]
     report: Report
+    current: bool = False
+    falsified_worst: float = math.nan
+    falsified_target: str = ''
+    current_settle_time: float = math.nan
 
 
 def _acceptable(r: Report) -> bool:
@@ -76,9 +92,32 @@ def _worst_settle(base: Scenario, b: Bounds, band: float) -> tuple[float, dict[s
     return max(times.values()), times
 
 
+def _worst_settle_task(task: tuple[Scenario, Bounds, float]) -> tuple[float, dict[str, float]]:
+    """:func:`_worst_settle` of one candidate (a top-level function: it runs on workers)."""
+    return _worst_settle(*task)
+
+
+def _falsified(base: Scenario, b: Bounds, band: float, runs: int,
+               runner: Runner) -> tuple[float, str]:
+    """Return the falsifier's worst final |d - d0| for gains ``b`` and its target."""
+    law = dataclasses.replace(base.law, gamma=b.gamma, delta=b.delta)
+    space = search_space(dataclasses.replace(base, law=law), b, band=band)
+    found = cross_entropy(space, lambda batch: runner.run(evaluate, batch, space),
+                          population=8, generations=max(runs // 8, 1)).best
+    return (found[1].value, found[0].family) if found is not None else (math.nan, '')
+
+
 def propose(params: dict, *, d_init: float | None = None, band: float = 0.05,
-            grid: int = 14, simulate_best: int = 6) -> Proposal | None:
-    """Return the best proposal for resolved node parameters (None: no candidate qualifies)."""
+            grid: int = 14, simulate_best: int = 6, falsify_runs: int = 16,
+            runner: Runner | None = None) -> Proposal | None:
+    """
+    Return the best proposal for resolved node parameters (None: no candidate qualifies).
+
+    The file's current gains compete when the conditions hold for them; candidates
+    go to the falsifier fastest first, and the first whose worst case stays in the
+    band is proposed (``falsify_runs`` = 0 skips the falsifier).
+    """
+    runner = runner or Runner()
     base_b = bounds_from_params(params, d_init)
     base = scenario_from_params(params)
     limit = base_b.vmax2 - base_b.vmax1
@@ -88,18 +127,28 @@ def propose(params: dict, *, d_init: float | None = None, band: float = 0.05,
             b = dataclasses.replace(base_b, gamma=float(gamma), delta=float(v_star / gamma))
             r = check(b)
             if _acceptable(r):
-                candidates.append((_estimate(b, band), b, r))
-    if not candidates:
-        return None
+                candidates.append((_estimate(b, band), b, r, False))
     candidates.sort(key=lambda c: c[0])
-    best = None
-    progress = Progress(min(simulate_best, len(candidates)), 'tune: candidates simulated')
-    for _, b, r in candidates[:simulate_best]:
-        worst, times = _worst_settle(base, b, band)
-        progress.step()
-        if best is None or worst < best.settle_time:
-            best = Proposal(b.gamma, b.delta, b.v_star, worst, times, r)
-    return best
+    chosen = candidates[:simulate_best]
+    current = check(base_b)
+    if current.holds:
+        chosen.append((0.0, base_b, current, True))
+    if not chosen:
+        return None
+    progress = Progress(len(chosen), 'tune: candidates simulated')
+    settles = runner.run(_worst_settle_task, [(base, b, band) for _, b, _, _ in chosen],
+                         progress=progress)
+    ranked = sorted(zip(chosen, settles), key=lambda cs: (cs[1][0], not cs[0][3]))
+    current_settle = next((w for (_, _, _, cur), (w, _) in zip(chosen, settles) if cur),
+                          math.nan)
+    for (_, b, r, is_current), (worst, times) in ranked:
+        worst_found, target = (math.nan, '') if falsify_runs == 0 else _falsified(
+            base, b, band, falsify_runs, runner)
+        if falsify_runs and not worst_found <= band:
+            continue
+        return Proposal(b.gamma, b.delta, b.v_star, worst, times, r, is_current,
+                        worst_found, target, current_settle)
+    return None
 
 
 def main(argv: Sequence[str] | None = None) -> int:
@@ -110,30 +159,47 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument('--band', type=float, default=0.05, help='settling band [m]')
     parser.add_argument('--write', type=Path, help='write the params file with the proposal')
     parser.add_argument('--json', action='store_true')
+    parser.add_argument('--falsify-runs', type=int, default=16,
+                        help='falsifier runs that check a proposal (0: no check)')
+    add_arguments(parser)
     args = parser.parse_args(argv)
+    if args.falsify_runs < 0:
+        parser.error('--falsify-runs must be >= 0')
 
     def body() -> int:
         params = load_params_file(args.params)
         current = bounds_from_params(params, args.d_init)
-        prop = propose(params, d_init=args.d_init, band=args.band)
-        if prop is None:
-            print('tune: no (v*, gamma) meets the conditions for these bounds and distances; '
-                  'raise d0 or d(0), or a faster pursuer', file=sys.stderr)
-            return 1
-        base_worst, base_times = _worst_settle(scenario_from_params(params), current, args.band)
+        with Runner(args.workers, args.scheduler) as runner:
+            try:
+                prop = propose(params, d_init=args.d_init, band=args.band, runner=runner,
+                               falsify_runs=args.falsify_runs)
+            except KeyboardInterrupt:
+                print('tune: interrupted before a proposal was checked', file=sys.stderr)
+                return 130
+            if prop is None:
+                print('tune: no (v*, gamma) meets the conditions for these bounds and '
+                      'distances (or passes the falsifier); raise d0 or d(0), or a faster '
+                      'pursuer', file=sys.stderr)
+                return 1
         if args.json:
             print(json.dumps({'gamma': prop.gamma, 'delta': prop.delta, 'v_star': prop.v_star,
                               'worst_settle_time': prop.settle_time,
-                              'per_maneuver': prop.per_maneuver,
-                              'current_worst_settle_time': base_worst,
-                              'current_per_maneuver': base_times}, indent=2))
+                              'per_maneuver': prop.per_maneuver, 'current': prop.current,
+                              'current_worst_settle_time': prop.current_settle_time,
+                              'falsified_worst': prop.falsified_worst,
+                              'falsified_target': prop.falsified_target}, indent=2))
         else:
             print(f'proposal: gamma = {prop.gamma:.4g} 1/s, delta = {prop.delta:.4g} m '
-                  f'(v* = {prop.v_star:.4g} m/s)')
+                  f'(v* = {prop.v_star:.4g} m/s)'
+                  + (': the current gains, none found faster' if prop.current else ''))
             print(f'  simulated worst settling time (+-{args.band} m): {prop.settle_time:.2f} s '
                   + ', '.join(f'{k} {v:.1f} s' for k, v in prop.per_maneuver.items()))
-            print(f'  current gamma = {current.gamma:.4g}, delta = {current.delta:.4g}: '
-                  f'{base_worst:.2f} s worst')
+            cur = ('not admissible (the conditions fail)' if math.isnan(prop.current_settle_time)
+                   else f'{prop.current_settle_time:.2f} s worst')
+            print(f'  current gamma = {current.gamma:.4g}, delta = {current.delta:.4g}: {cur}')
+            if prop.falsified_target:
+                print(f'  falsifier: worst final |d - d0| {prop.falsified_worst:.4f} m '
+                      f'({prop.falsified_target}), within the {args.band:g} m band')
             print(format_report(prop.report))
         if args.write:
             tree = yaml.safe_load(args.params.read_text())

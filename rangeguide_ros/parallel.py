@@ -1,0 +1,124 @@
+"""
+Where a sweep's independent runs execute: this process, worker processes, or a Dask cluster.
+
+:class:`Runner` maps a top-level function over a batch of items and returns the
+results in the batch's order, so a sweep's result does not depend on where it
+ran. ``workers`` > 1 uses a :class:`concurrent.futures.ProcessPoolExecutor`;
+``scheduler`` (an address such as ``tcp://host:8786``) uses a
+``dask.distributed`` client, imported only then. Each finished run advances an
+optional :class:`~rangeguide_ros.progress.Progress`. Ctrl-C cancels what has not
+started and raises :class:`KeyboardInterrupt` to the caller, which keeps what it
+has.
+"""
+
+from __future__ import annotations
+
+from concurrent.futures import as_completed, ProcessPoolExecutor
+import functools
+import signal
+from typing import Any, Callable, Sequence
+
+from .core.errors import UserError
+from .progress import Progress
+
+__all__ = ['Runner', 'add_arguments']
+
+
+class Runner:
+    """
+    Run batches of independent calls; results in input order.
+
+    :param workers: processes on this machine (1: this process).
+    :param scheduler: address of a Dask distributed scheduler (overrides ``workers``).
+    """
+
+    def __init__(self, workers: int = 1, scheduler: str | None = None) -> None:
+        """Start the pool or connect to the scheduler."""
+        if workers < 1:
+            raise UserError(f'--workers must be >= 1, got {workers}')
+        self.workers, self.scheduler = workers, scheduler
+        self._pool: ProcessPoolExecutor | None = None
+        self._client: Any = None
+        if scheduler:
+            try:
+                from distributed import Client
+            except ImportError:
+                raise UserError('--scheduler needs dask.distributed: pip install '
+                                'distributed') from None
+            try:
+                self._client = Client(scheduler, timeout=10)
+            except (OSError, TimeoutError) as err:
+                raise UserError(f'cannot reach the Dask scheduler at {scheduler}: '
+                                f'{err}') from None
+        elif workers > 1:
+            self._pool = ProcessPoolExecutor(max_workers=workers, initializer=_ignore_sigint)
+
+    def __enter__(self) -> 'Runner':
+        """Use as a context manager: the pool or client closes at exit."""
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        """Close the pool or client."""
+        self.close()
+
+    @property
+    def where(self) -> str:
+        """Say where the runs execute."""
+        if self._client is not None:
+            return f'Dask scheduler {self.scheduler}'
+        return f'{self.workers} worker processes' if self._pool else 'this process'
+
+    def run(self, fn: Callable[..., Any], items: Sequence[Any], *args: Any,
+            progress: Progress | None = None) -> list[Any]:
+        """Return ``[fn(*args, item) for item in items]``, computed where configured."""
+        call = functools.partial(fn, *args) if args else fn
+        if self._pool is None and self._client is None:
+            out = []
+            for item in items:
+                out.append(call(item))
+                if progress is not None:
+                    progress.step()
+            return out
+        if self._client is not None:
+            futures = self._client.map(call, list(items), pure=False)
+            index = {f.key: i for i, f in enumerate(futures)}
+            from distributed import as_completed as dask_completed
+            done_iter = dask_completed(futures)
+        else:
+            futures = [self._pool.submit(call, item) for item in items]
+            index = {id(f): i for i, f in enumerate(futures)}
+            done_iter = as_completed(futures)
+        results: list[Any] = [None] * len(futures)
+        try:
+            for f in done_iter:
+                key = f.key if self._client is not None else id(f)
+                results[index[key]] = f.result()
+                if progress is not None:
+                    progress.step()
+        except KeyboardInterrupt:
+            for f in futures:
+                f.cancel()
+            raise
+        return results
+
+    def close(self) -> None:
+        """Shut the pool down (cancelling what has not started) or close the client."""
+        if self._pool is not None:
+            self._pool.shutdown(wait=True, cancel_futures=True)
+            self._pool = None
+        if self._client is not None:
+            self._client.close()
+            self._client = None
+
+
+def _ignore_sigint() -> None:
+    """Leave Ctrl-C to the parent: it cancels the pool and prints what it has."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+
+def add_arguments(parser: Any) -> None:
+    """Add ``--workers`` and ``--scheduler`` to a command-line parser."""
+    parser.add_argument('--workers', type=int, default=1,
+                        help='worker processes on this machine (default 1: this process)')
+    parser.add_argument('--scheduler', metavar='ADDRESS',
+                        help='Dask distributed scheduler to run on, e.g. tcp://host:8786')

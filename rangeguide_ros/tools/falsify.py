@@ -1,0 +1,201 @@
+"""
+``falsify``: search the declared target bounds for a counterexample to a params file.
+
+Maximises the final |d - d0| (largest over the last 50 s; ``--objective
+settle``: the settling time) of the user's own closed loop — estimator, sensor
+rate and noise, latency, actuator lag, as ``simulate`` runs it — over target
+manoeuvres within the pursuer's declared ``target.*`` bounds (piecewise
+commands and the closed-loop adversaries mimic, evasive, cut_inside), start
+poses (meeting condition (6) when the theorem applies) and sensor noise seeds,
+with the cross-entropy method (:mod:`rangeguide_ros.core.falsify`). The worst
+case is written as a params file plus the target's command table
+(``--out DIR``): ``simulate`` and the live trio replay it exactly, so a
+counterexample becomes a regression case. Exit 0; 2 for unusable input; 130
+after Ctrl-C (the worst case so far is still printed and written).
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+import sys
+import time
+from typing import Any, Sequence
+
+from .check import bounds_from_params
+from ..cli import Parser, run_cli
+from ..core.errors import UserError
+from ..core.falsify import (Candidate, case_tables, cross_entropy, evaluate, Outcome,
+                            scenario_of, search_space, SearchResult, SearchSpace)
+from ..core.simulator import simulate
+from ..core.targets import write_script
+from ..parallel import add_arguments, Runner
+from ..progress import Progress
+from ..safeyaml import load_yaml_file
+from ..scenario import load_params_file, scenario_from_file, scenario_from_params
+
+__all__ = ['describe', 'main', 'run_search', 'write_case']
+
+
+def run_search(space: SearchSpace, runner: Runner, *, population: int = 16,
+               generations: int = 8, seed: int = 0, budget: float | None = None,
+               label: str = 'falsify') -> tuple[SearchResult, bool]:
+    """
+    Search the space; return every evaluated candidate, and whether Ctrl-C ended it.
+
+    Stops after ``generations``, or after the first generation that ends past
+    ``budget`` wall seconds. The result depends on ``seed``, not on the runner.
+    """
+    progress = Progress(population * generations, f'{label} ({runner.where}): runs')
+    result = SearchResult()
+    start = time.monotonic()
+
+    def evaluate_many(batch: Sequence[Candidate]) -> list[Outcome]:
+        outcomes = runner.run(evaluate, batch, space, progress=progress)
+        result.evaluated.extend(zip(batch, outcomes))     # kept if Ctrl-C comes next
+        result.generations += 1
+        return outcomes
+
+    def stop(_: SearchResult) -> bool:
+        return budget is not None and time.monotonic() - start >= budget
+    try:
+        cross_entropy(space, evaluate_many, population=population, generations=generations,
+                      seed=seed, stop=stop)
+    except KeyboardInterrupt:
+        return result, True
+    return result, False
+
+
+def describe(space: SearchSpace, c: Candidate, o: Outcome) -> dict[str, Any]:
+    """Return the worst case as plain data (what it is, where it starts, its value)."""
+    sc = scenario_of(space, c)
+    settings = {k: v for k, v in sc.target_settings.items()
+                if not isinstance(v, list)}
+    return {
+        'value': o.value, 'objective': space.objective, 'final_error': o.final_error,
+        'settle_time': o.settle_time if math.isfinite(o.settle_time) else None,
+        'steady_rms': o.steady_rms, 'family': c.family, 'settings': settings,
+        'start': {'pursuer': [sc.pursuer_start.x, sc.pursuer_start.y, sc.pursuer_start.theta],
+                  'target': [sc.target_start.x, sc.target_start.y, sc.target_start.theta,
+                             sc.target_start.v]},
+        'start_distance': math.hypot(sc.target_start.x, sc.target_start.y),
+        'starts_meet_6': space.meets_6, 'sensor_seed': c.seed,
+    }
+
+
+def _section(tree: dict, node: str) -> dict:
+    key = next((k for k in tree if str(k).rsplit('/', 1)[-1] == node), f'/**/{node}')
+    return tree.setdefault(key, {}).setdefault('ros__parameters', {})
+
+
+def write_case(params_path: Path, space: SearchSpace, c: Candidate, out: Path) -> Path:
+    """
+    Write the worst case as ``out/<stem>_worst.yaml`` and its command table ``.csv``.
+
+    The target becomes ``scripted`` with the commands the searched run gave, its
+    bounds the ones the pursuer declares; the start poses and the sensor seed are
+    the candidate's. Everything else is the user's file.
+    """
+    import yaml
+    out.mkdir(parents=True, exist_ok=True)
+    stem = f'{params_path.stem}_worst'
+    run = simulate(scenario_of(space, c))
+    table = out / f'{stem}.csv'
+    write_script(table, *case_tables(run))
+    tree = load_yaml_file(params_path) or {}
+    if not isinstance(tree, dict):
+        raise UserError(f'{params_path}: not a params file')
+    sc = run.scenario
+    target, plant = _section(tree, 'target_sim'), _section(tree, 'plant')
+    for stale in [k for k in target if str(k).split('.')[0] in
+                  ('straight', 'constant_turn', 'sinusoidal', 'random', 'evasive', 'mimic',
+                   'cut_inside', 'scripted')]:
+        del target[stale]
+    lim = space.limits
+    target.update({'model': 'scripted', 'scripted': {'path': str(table)},
+                   'max_speed': lim.max_speed, 'max_turn_rate': lim.max_turn_rate,
+                   'max_accel': lim.max_accel, 'initial_x': sc.target_start.x,
+                   'initial_y': sc.target_start.y, 'initial_theta': sc.target_start.theta,
+                   'initial_speed': sc.target_start.v})
+    plant.update({'initial_x': sc.pursuer_start.x, 'initial_y': sc.pursuer_start.y,
+                  'initial_theta': sc.pursuer_start.theta, 'seed': c.seed})
+    path = out / f'{stem}.yaml'
+    header = (f'# Worst case falsify found for {params_path}: target {c.family} within the '
+              f'declared bounds,\n# replayed from {table.name}. Run: simulate {path}\n')
+    path.write_text(header + yaml.safe_dump(tree, sort_keys=False))
+    return path
+
+
+def _report(space: SearchSpace, result: SearchResult, params_path: Path,
+            out: Path | None, as_json: bool, interrupted: bool, band: float) -> None:
+    best = result.best
+    if best is None:
+        print('falsify: interrupted before any run finished', file=sys.stderr)
+        return
+    c, o = best
+    info = describe(space, c, o)
+    info.update({'runs': len(result.evaluated), 'generations': result.generations,
+                 'interrupted': interrupted})
+    if out is not None:
+        path = write_case(params_path, space, c, out)
+        replayed = simulate(scenario_from_file(path)).metrics(band)
+        again = replayed.steady_max if space.objective == 'final' else replayed.settle_time
+        info.update({'written': str(path), 'replayed_value': again})
+    if as_json:
+        print(json.dumps(info, indent=2))
+        return
+    unit = 'm' if space.objective == 'final' else 's'
+    what = 'largest |d - d0| over the last 50 s' if space.objective == 'final' \
+        else 'settling time'
+    print(f'worst found after {info["runs"]} runs ({result.generations} generations'
+          f'{", interrupted" if interrupted else ""}): {what} {o.value:.6f} {unit}')
+    print(f'  target {c.family} {info["settings"] or ""}, start distance '
+          f'{info["start_distance"]:.3f} m ('
+          + ('meets (6)' if space.meets_6 else 'the theorem does not apply: starts unrestricted')
+          + f'), sensor seed {c.seed}; steady RMS {o.steady_rms:.4f} m, settle '
+          + ('never' if info['settle_time'] is None else f'{o.settle_time:.2f} s'))
+    if out is not None:
+        print(f'  written: {info["written"]} (simulate gives {info["replayed_value"]:.6f} '
+              f'{unit})')
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Entry point of ``falsify``."""
+    parser = Parser(prog='falsify', description=__doc__.strip().splitlines()[0])
+    parser.add_argument('params', type=Path, help='ROS 2 params file')
+    parser.add_argument('--budget', type=float, help='stop after the generation that passes '
+                        'this many wall seconds')
+    parser.add_argument('--generations', type=int, default=8, help='at most this many (8)')
+    parser.add_argument('--population', type=int, default=16, help='runs per generation (16)')
+    parser.add_argument('--seed', type=int, default=0, help='seed of the search (0)')
+    parser.add_argument('--objective', choices=('final', 'settle'), default='final')
+    parser.add_argument('--band', type=float, default=0.05, help='settling band [m] (0.05)')
+    parser.add_argument('--out', type=Path, help='write the worst case here')
+    parser.add_argument('--json', action='store_true', help='print JSON')
+    add_arguments(parser)
+    args = parser.parse_args(argv)
+    if args.population < 2 or args.generations < 1:
+        parser.error('--population must be >= 2 and --generations >= 1')
+    if args.budget is not None and not (math.isfinite(args.budget) and args.budget > 0):
+        parser.error(f'--budget must be > 0, got {args.budget}')
+    if not (math.isfinite(args.band) and args.band > 0):
+        parser.error(f'--band must be > 0, got {args.band}')
+
+    def body() -> int:
+        params = load_params_file(args.params)
+        space = search_space(scenario_from_params(params), bounds_from_params(params),
+                             objective=args.objective, band=args.band)
+        with Runner(args.workers, args.scheduler) as runner:
+            result, interrupted = run_search(space, runner, population=args.population,
+                                             generations=args.generations, seed=args.seed,
+                                             budget=args.budget)
+        if interrupted:
+            print('falsify: interrupted; the worst case so far:', file=sys.stderr)
+        _report(space, result, args.params, args.out, args.json, interrupted, args.band)
+        return 130 if interrupted else 0
+    return run_cli('falsify', body)
+
+
+if __name__ == '__main__':
+    sys.exit(main())
