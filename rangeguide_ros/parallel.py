@@ -7,8 +7,8 @@ ran. ``workers`` > 1 uses a :class:`concurrent.futures.ProcessPoolExecutor`;
 ``scheduler`` (an address such as ``tcp://host:8786``) uses a
 ``dask.distributed`` client, imported only then. Each finished run advances an
 optional :class:`~rangeguide_ros.progress.Progress`. Ctrl-C cancels what has not
-started and raises :class:`KeyboardInterrupt` to the caller, which keeps what it
-has.
+started and raises :class:`Interrupted` (a :class:`KeyboardInterrupt`) carrying
+the results that finished, so the caller keeps what it has.
 """
 
 from __future__ import annotations
@@ -21,7 +21,16 @@ from typing import Any, Callable, Sequence
 from .core.errors import UserError
 from .progress import Progress
 
-__all__ = ['Runner', 'add_arguments']
+__all__ = ['Interrupted', 'Runner', 'add_arguments']
+
+
+class Interrupted(KeyboardInterrupt):
+    """Ctrl-C during :meth:`Runner.run`: ``results`` holds what finished (None: not run)."""
+
+    def __init__(self, results: list[Any]) -> None:
+        """Keep the finished results."""
+        super().__init__()
+        self.results = results
 
 
 class Runner:
@@ -73,11 +82,14 @@ class Runner:
         """Return ``[fn(*args, item) for item in items]``, computed where configured."""
         call = functools.partial(fn, *args) if args else fn
         if self._pool is None and self._client is None:
-            out = []
-            for item in items:
-                out.append(call(item))
-                if progress is not None:
-                    progress.step()
+            out: list[Any] = []
+            try:
+                for item in items:
+                    out.append(call(item))
+                    if progress is not None:
+                        progress.step()
+            except KeyboardInterrupt:
+                raise Interrupted(out + [None] * (len(items) - len(out))) from None
             return out
         if self._client is not None:
             futures = self._client.map(call, list(items), pure=False)
@@ -98,7 +110,7 @@ class Runner:
         except KeyboardInterrupt:
             for f in futures:
                 f.cancel()
-            raise
+            raise Interrupted(results) from None
         return results
 
     def close(self) -> None:

@@ -144,3 +144,22 @@ def test_the_exact_rate_floor_is_fed_the_true_range_rate_and_the_reading():
     seen = np.isfinite(r.z)
     assert np.allclose(r.d_dot_hat[seen], true_range_rate(r)[seen])
     assert np.array_equal(r.d_hat[seen], r.z[seen])
+
+
+@pytest.mark.parametrize('policy', ['mimic', 'evasive', 'cut_inside'])
+def test_batch_adversaries_are_the_scalar_models(policy):
+    # a closed-loop adversary reacts to the pursuer: both simulators must still agree
+    from rangeguide_ros.core.batch import POLICIES
+    limits = UnicycleLimits(0.15, 0.5, 0.0)
+    sc = scenario(target_model=policy, target_limits=limits,
+                  target_start=UnicycleState(-9.0, 3.0, 1.0, 0.15), estimator='finite_difference',
+                  sensor=RangeSensorConfig(rate_hz=50.0), duration=60.0)
+    r = simulate(sc)
+    b = simulate_batch(gamma=0.3, delta=0.83, d0=2.0, vmax2=0.5, umax2=1.0, vmax1=0.15,
+                       umax1=0.5, amax1=0.0, pursuer0=np.array([[0.0, 0.0, 0.0]]),
+                       target0=np.array([[-9.0, 3.0, 1.0, 0.15]]), duration=60.0, rate=50.0,
+                       band=0.05, window=20.0, policy=POLICIES.index(policy))
+    late = r.t >= 40.0
+    assert b.final_error[0] == pytest.approx(np.abs(r.d[late] - 2.0).max(), abs=1e-9)
+    assert b.d_final[0] == pytest.approx(np.hypot(*(r.pursuer[-1, :2] - r.target[-1, :2])),
+                                         abs=1e-9)

@@ -23,7 +23,8 @@ reproduces the value exactly.
 
 The optimiser is the cross-entropy method (:func:`cross_entropy`): per family a
 Gaussian over the cube and a categorical distribution over families, refitted to
-the best fifth of each generation. Why: the objective is a non-smooth function of
+the best fifth of each generation, with elitism: after the first generation half
+of each is drawn close around the best candidate so far. Why: the objective is a non-smooth function of
 a bang-bang loop (no gradient), the space mixes a categorical choice with
 continuous settings (CMA-ES and differential evolution take only the latter),
 each generation is one batch of independent runs (parallel over processes or a
@@ -207,6 +208,16 @@ def _draw(rng: np.random.Generator, n: int, probs: np.ndarray, mean: np.ndarray,
     return out
 
 
+def _around(rng: np.random.Generator, best: Candidate, n: int, std: float) -> list[Candidate]:
+    """Return n candidates of the best one's family near it (the elitist half of a generation)."""
+    out = []
+    for _ in range(n):
+        x = np.clip(np.array(best.x) + std * rng.standard_normal(DIM), 0.0, 1.0)
+        out.append(Candidate(best.family, tuple(float(v) for v in x),
+                             int(rng.integers(0, 2 ** 31 - 1))))
+    return out
+
+
 def _seeds(rng: np.random.Generator) -> list[Candidate]:
     """Return the first candidates: each adversary at its plain setting, a full-turn script."""
     x = np.full(DIM, 0.5)
@@ -221,13 +232,17 @@ def _seeds(rng: np.random.Generator) -> list[Candidate]:
 def cross_entropy(space: SearchSpace,
                   evaluate_many: Callable[[Sequence[Candidate]], Iterable[Outcome]], *,
                   population: int = 16, generations: int = 8, seed: int = 0,
-                  elite_fraction: float = 0.2, smoothing: float = 0.7,
+                  elite_fraction: float = 0.2, smoothing: float = 0.7, local: float = 0.03,
                   stop: Callable[[SearchResult], bool] | None = None) -> SearchResult:
     """
     Maximise the objective over the space with the cross-entropy method.
 
     :param evaluate_many: evaluates a batch of candidates, returning outcomes in order
         (in this process, on worker processes or on a Dask cluster).
+    :param local: after the first generation, half of each one is drawn around the best
+        candidate so far (this standard deviation on the unit cube), half from the fitted
+        distributions: the search climbs the sharp ridges a bang-bang loop has while it
+        keeps exploring.
     :param stop: asked after each generation; True ends the search (a time budget).
     :return: every candidate evaluated, in order; an interrupted search
         (KeyboardInterrupt) keeps what finished before it in ``evaluated``.
@@ -243,7 +258,8 @@ def cross_entropy(space: SearchSpace,
     n_elite = max(2, int(math.ceil(elite_fraction * population)))
     result = SearchResult()
     for g in range(generations):
-        batch = list(first) if g == 0 else []
+        batch = list(first[:population]) if g == 0 else _around(rng, result.best[0],
+                                                                 population // 2, local)
         batch += _draw(rng, population - len(batch), probs, mean, std)
         for c, o in zip(batch, evaluate_many(batch)):
             result.evaluated.append((c, o))

@@ -30,7 +30,7 @@ from ..core.falsify import (Candidate, case_tables, cross_entropy, evaluate, Out
                             scenario_of, search_space, SearchResult, SearchSpace)
 from ..core.simulator import simulate
 from ..core.targets import write_script
-from ..parallel import add_arguments, Runner
+from ..parallel import add_arguments, Interrupted, Runner
 from ..progress import Progress
 from ..safeyaml import load_yaml_file
 from ..scenario import load_params_file, scenario_from_file, scenario_from_params
@@ -52,8 +52,13 @@ def run_search(space: SearchSpace, runner: Runner, *, population: int = 16,
     start = time.monotonic()
 
     def evaluate_many(batch: Sequence[Candidate]) -> list[Outcome]:
-        outcomes = runner.run(evaluate, batch, space, progress=progress)
-        result.evaluated.extend(zip(batch, outcomes))     # kept if Ctrl-C comes next
+        try:
+            outcomes = runner.run(evaluate, batch, space, progress=progress)
+        except Interrupted as stopped:     # keep the runs of this generation that finished
+            result.evaluated.extend((c, o) for c, o in zip(batch, stopped.results)
+                                    if o is not None)
+            raise
+        result.evaluated.extend(zip(batch, outcomes))
         result.generations += 1
         return outcomes
 
