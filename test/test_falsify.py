@@ -52,8 +52,8 @@ def test_a_scripted_target_holds_each_command_from_its_start(tmp_path):
     times, speeds, turns = [0.1 / 3, 0.2], [math.pi / 10, 0.0], [-1 / 7, 1e-300]
     write_script(table, times, speeds, turns)
     assert read_script(table) == {'times': times, 'speeds': speeds, 'turn_rates': turns}
-    assert run_length([0, 1, 2, 3], [1, 1, 2, 2], [0, 0, 0, 1]) == ([0, 2, 3], [1, 2, 2],
-                                                                     [0, 0, 1])
+    rows = run_length([0, 1, 2, 3], [1, 1, 2, 2], [0, 0, 0, 1])
+    assert rows == ([0, 2, 3], [1, 2, 2], [0, 0, 1])
     for text, what in (('t,speed\n', 'start with'), ('t,speed,turn_rate\n1,2\n', ':2:'),
                        ('t,speed,turn_rate\n1,2,x\n', 'three numbers')):
         table.write_text(text)

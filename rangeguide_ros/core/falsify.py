@@ -24,8 +24,8 @@ reproduces the value exactly.
 The optimiser is the cross-entropy method (:func:`cross_entropy`): per family a
 Gaussian over the cube and a categorical distribution over families, refitted to
 the best fifth of each generation, with elitism: after the first generation half
-of each is drawn close around the best candidate so far. Why: the objective is a non-smooth function of
-a bang-bang loop (no gradient), the space mixes a categorical choice with
+of each is drawn close around the best candidate so far. Why: the objective is
+a non-smooth function of a bang-bang loop (no gradient), the space mixes a categorical choice with
 continuous settings (CMA-ES and differential evolution take only the latter),
 each generation is one batch of independent runs (parallel over processes or a
 Dask cluster without changing the result), and the draws come from one seeded
@@ -258,8 +258,10 @@ def cross_entropy(space: SearchSpace,
     n_elite = max(2, int(math.ceil(elite_fraction * population)))
     result = SearchResult()
     for g in range(generations):
-        batch = list(first[:population]) if g == 0 else _around(rng, result.best[0],
-                                                                 population // 2, local)
+        if g == 0:
+            batch = list(first[:population])
+        else:
+            batch = _around(rng, result.best[0], population // 2, local)
         batch += _draw(rng, population - len(batch), probs, mean, std)
         for c, o in zip(batch, evaluate_many(batch)):
             result.evaluated.append((c, o))
