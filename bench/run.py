@@ -24,13 +24,19 @@ import numpy as np
 from rangeguide_ros.core.batch import simulate_batch
 from rangeguide_ros.core.controller import GuidanceController
 from rangeguide_ros.core.estimation import make_estimator
+from rangeguide_ros.core.falsify import search_space
 from rangeguide_ros.core.law import GuidanceLaw
 from rangeguide_ros.core.metrics import compute_metrics
 from rangeguide_ros.core.optimal import shortest_time_to_circle
+from rangeguide_ros.core.sampled import predicted_band
 from rangeguide_ros.core.simulator import simulate
+from rangeguide_ros.core.theory import check
 from rangeguide_ros.matrix import Case, CASES, ESTIMATES, run_case, verdicts
+from rangeguide_ros.parallel import Runner
 from rangeguide_ros.progress import Progress
 from rangeguide_ros.scenario import load_params_file, scenario_from_params
+from rangeguide_ros.tools.check import bounds_from_params
+from rangeguide_ros.tools.falsify import describe, run_search
 
 ROOT = Path(__file__).resolve().parents[1]
 CONFIG = ROOT / 'config'
@@ -180,6 +186,61 @@ def simulator_speed() -> dict:
             'scalar_runs_per_s': 1.0 / scalar_wall,
             'batch_runs_per_s': n / batch_wall,
             'batch_over_scalar': (n / batch_wall) / (1.0 / scalar_wall)}
+
+
+def _space_of(path: Path):
+    params = load_params_file(path)
+    bounds = bounds_from_params(params)
+    return params, bounds, search_space(scenario_from_params(params), bounds)
+
+
+def falsifier_cost() -> dict:
+    """Falsifier cost (simulated s per wall s) in one process and on 2 workers; the fast case."""
+    _, _, space = _space_of(ROOT / 'config' / 'paper_maneuver.yaml')
+    out: dict = {}
+    for workers in (1, 2):
+        with Runner(workers) as runner:
+            t0 = time.perf_counter()
+            res, _ = run_search(space, runner, population=16, generations=2, seed=0,
+                                label=f'bench falsify x{workers}')
+            wall = time.perf_counter() - t0
+        out[f'workers_{workers}'] = {
+            'runs': len(res.evaluated), 'wall_s': wall,
+            'sim_s_per_wall_s': len(res.evaluated) * space.base.duration / wall,
+            'worst': res.best[1].value}
+    out['speedup'] = out['workers_1']['wall_s'] / out['workers_2']['wall_s']
+    out['same_result'] = out['workers_1']['worst'] == out['workers_2']['worst']
+    _, _, fast = _space_of(ROOT / 'config' / 'fast_target.yaml')
+    with Runner(2) as runner:
+        t0 = time.perf_counter()
+        res, _ = run_search(fast, runner, population=16, generations=8, seed=0,
+                            label='bench falsify fast_target')
+        wall = time.perf_counter() - t0
+    c, o = res.best
+    out['fast_target'] = {'runs': len(res.evaluated), 'wall_s': wall,
+                          **describe(fast, c, o)}
+    return out
+
+
+def theory_per_config() -> list[dict]:
+    """For every shipped config: both verdicts of check and the worst case a short search finds."""
+    rows = []
+    for path in sorted((ROOT / 'config').glob('*.yaml')):
+        params, bounds, space = _space_of(path)
+        sampled = predicted_band(space.base, bounds)
+        with Runner(2) as runner:
+            t0 = time.perf_counter()
+            res, _ = run_search(space, runner, population=8, generations=2, seed=0,
+                                label=f'bench falsify {path.stem}')
+            wall = time.perf_counter() - t0
+        c, o = res.best
+        rows.append({'config': path.stem, 'paper_holds': check(bounds).holds,
+                     'band': sampled.band, 'sampling_band': sampled.sampling,
+                     'simulated_band': sampled.simulated, 'sampled_holds': sampled.holds,
+                     'worst': o.value, 'worst_family': c.family, 'settle': o.settle_time,
+                     'starts_meet_6': space.meets_6, 'runs': len(res.evaluated),
+                     'wall_s': wall})
+    return rows
 
 
 def _env(domain: int) -> dict:
@@ -484,6 +545,41 @@ def _chatter_lines(rows: list[dict]) -> list[str]:
     return lines
 
 
+def _theory_lines(results: dict) -> list[str]:
+    f = results['falsifier']
+    one, two, fast = f['workers_1'], f['workers_2'], f['fast_target']
+    lines = ['## Theory tools', '',
+             'Falsifier cost: `falsify config/paper_maneuver.yaml`, 2 generations of 16 runs '
+             '(150 s each, kalman_turn) from the same seed.', '',
+             '| where | runs | wall [s] | simulated s / wall s | worst found [m] |',
+             '|---|---|---|---|---|',
+             f'| one process (baseline) | {one["runs"]} | {one["wall_s"]:.1f} | '
+             f'{one["sim_s_per_wall_s"]:.0f} | {one["worst"]:.6f} |',
+             f'| 2 worker processes | {two["runs"]} | {two["wall_s"]:.1f} | '
+             f'{two["sim_s_per_wall_s"]:.0f} | {two["worst"]:.6f} |',
+             f'| ratio | | {f["speedup"]:.2f}x faster | | '
+             f'{"same" if f["same_result"] else "DIFFERENT"} result |', '',
+             f'`falsify config/fast_target.yaml` (the default search, 16 x 8, 2 workers): worst '
+             f'final |d - d0| **{fast["value"]:.4f} m** ({fast["family"]}, gain '
+             f'{fast["settings"].get("gain", float("nan")):.2f} 1/s, offset '
+             f'{fast["settings"].get("offset", float("nan")):+.4f} rad, speed '
+             f'{fast["settings"].get("speed_fraction", float("nan")):.3f} vmax_1; start '
+             f'{fast["start_distance"]:.1f} m, meets (6)) after {fast["runs"]} runs of 3000 s '
+             f'in {fast["wall_s"]:.0f} s.', '',
+             "Every shipped config: `check` (the paper's verdict; the sampled loop's "
+             'predicted band: the larger of the derived T A / (2 gamma) and the simulated '
+             'adversaries; tolerance 0.1 m) and the worst final |d - d0| a short search '
+             '(2 generations of 8, 2 workers) finds.', '',
+             '| config | paper | sampled band [m] (derived / simulated) | sampled | '
+             'worst found [m] | target | starts meet (6) |', '|---|---|---|---|---|---|---|']
+    for r in results['theory']:
+        lines.append(f'| {r["config"]} | {"holds" if r["paper_holds"] else "fails"} | '
+                     f'{r["band"]:.4f} ({r["sampling_band"]:.4f} / {r["simulated_band"]:.4f}) | '
+                     f'{"holds" if r["sampled_holds"] else "fails"} | {r["worst"]:.4f} | '
+                     f'{r["worst_family"]} | {"yes" if r["starts_meet_6"] else "no"} |')
+    return lines + ['']
+
+
 def write(results: dict) -> None:
     """Write bench/results.json and bench/RESULTS.md."""
     (ROOT / 'bench' / 'results.json').write_text(json.dumps(results, indent=2, default=str))
@@ -556,6 +652,7 @@ def write(results: dict) -> None:
               f'{t["single"]["real_time_factor"]:.1f}; steady RMS '
               f'{_fmt(t["single"]["steady_rms"])} m) | RTF {t["events"]["real_time_factor"]:.1f}, '
               f'{t["single"]["wall_s"] / t["events"]["wall_s"]:.2f}x faster |', '']
+    lines += _theory_lines(results)
     (ROOT / 'bench' / 'RESULTS.md').write_text('\n'.join(lines))
 
 
@@ -565,7 +662,8 @@ def main() -> None:
     results = {'machine': f'{os.cpu_count()} cores, Python {sys.version.split()[0]}'}
     sections = (('cpu_per_update', cpu_per_update), ('simulator', simulator_speed),
                 ('round_trip', round_trip), ('load', load_stream), ('trio', trio_rtf),
-                ('quality', quality), ('matrix', matrix), ('chattering', chattering))
+                ('quality', quality), ('matrix', matrix), ('chattering', chattering),
+                ('falsifier', falsifier_cost), ('theory', theory_per_config))
     progress = Progress(len(sections), 'bench: sections', every=0.0)
     for name, run in sections:
         print(f'bench: {name} ...', file=sys.stderr, flush=True)

@@ -21,7 +21,9 @@ from typing import Any, Callable, Sequence
 from .core.errors import UserError
 from .progress import Progress
 
-__all__ = ['Interrupted', 'Runner', 'add_arguments']
+__all__ = ['CONNECT_TIMEOUT', 'Interrupted', 'Runner', 'add_arguments']
+
+CONNECT_TIMEOUT = 10.0      # [s] to reach a Dask scheduler
 
 
 class Interrupted(KeyboardInterrupt):
@@ -55,7 +57,7 @@ class Runner:
                 raise UserError('--scheduler needs dask.distributed: pip install '
                                 'distributed') from None
             try:
-                self._client = Client(scheduler, timeout=10)
+                self._client = Client(scheduler, timeout=CONNECT_TIMEOUT)
             except (OSError, TimeoutError) as err:
                 raise UserError(f'cannot reach the Dask scheduler at {scheduler}: '
                                 f'{err}') from None

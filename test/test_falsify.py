@@ -1,5 +1,6 @@
 """The theory tools on the user's real loop: scripted targets, falsify, check's sampled verdict."""
 
+import dataclasses
 import json
 import math
 import signal
@@ -121,6 +122,11 @@ def _space(name):
     return search_space(scenario_from_params(params), bounds_from_params(params))
 
 
+def _short(space, duration=60.0):
+    """Return the same space with 60 s runs: for tests of the machinery, not of the loop."""
+    return dataclasses.replace(space, base=dataclasses.replace(space.base, duration=duration))
+
+
 def test_every_candidate_stays_within_the_declared_bounds():
     space = _space('paper_maneuver.yaml')
     rng = np.random.default_rng(4)
@@ -133,9 +139,10 @@ def test_every_candidate_stays_within_the_declared_bounds():
         assert space.r_range[0] - 1e-9 <= math.hypot(*r.target[0, :2]) <= space.r_range[1]
 
 
+@pytest.mark.slow
 def test_the_search_is_the_same_on_worker_processes():
     from rangeguide_ros.parallel import Runner
-    space = _space('paper_steady.yaml')
+    space = _short(_space('paper_steady.yaml'))
     here = cross_entropy(space, lambda b: [evaluate(space, c) for c in b], population=6,
                          generations=2, seed=5)
     with Runner(2) as runner:
@@ -144,6 +151,7 @@ def test_the_search_is_the_same_on_worker_processes():
     assert here.evaluated == there.evaluated and len(here.evaluated) == 12
 
 
+@pytest.mark.slow
 def test_falsify_writes_a_case_that_simulate_replays_exactly(tmp_path):
     out = subprocess.run([str(executable('falsify')), str(CONFIG / 'paper_maneuver.yaml'),
                           '--population', '6', '--generations', '2', '--out', str(tmp_path),
@@ -164,6 +172,7 @@ def test_falsify_writes_a_case_that_simulate_replays_exactly(tmp_path):
     assert isinstance(model, Scripted) and len(model.times) > 1
 
 
+@pytest.mark.slow
 def test_falsify_finds_the_sampling_offset_of_the_fast_target():
     # the issue's case: the paper's conditions hold, yet the sampled loop holds an offset
     # of 0.17 m or more against a target that copies the pursuer's heading. Two small
@@ -178,10 +187,14 @@ def test_falsify_finds_the_sampling_offset_of_the_fast_target():
     assert found[0].family == 'mimic' and found[1].value >= 0.17, found
 
 
+@pytest.mark.slow
 def test_falsify_stops_on_ctrl_c_and_prints_the_worst_so_far(tmp_path):
+    # a job started in the background inherits SIGINT ignored (Python then keeps it so):
+    # the child gets the default disposition back, as a terminal's foreground job has it
     proc = subprocess.Popen([str(executable('falsify')), str(CONFIG / 'paper_maneuver.yaml'),
                              '--workers', '2', '--out', str(tmp_path)],
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
     deadline = time.monotonic() + 120
     line = ''
     while 'runs:' not in line and time.monotonic() < deadline:
@@ -193,11 +206,12 @@ def test_falsify_stops_on_ctrl_c_and_prints_the_worst_so_far(tmp_path):
     assert 'worst found after' in out and (tmp_path / 'paper_maneuver_worst.yaml').exists()
 
 
+@pytest.mark.slow
 def test_without_a_scheduler_nothing_of_dask_is_imported(tmp_path):
     code = ('import sys\nfrom rangeguide_ros.tools import falsify, montecarlo\n'
             f'falsify.main([{str(CONFIG / "paper_steady.yaml")!r}, "--population", "2", '
             '"--generations", "1"])\n'
-            'montecarlo.main(["--runs", "4", "--falsify-runs", "0"])\n'
+            'montecarlo.main(["--runs", "1", "--falsify-runs", "0"])\n'
             'print(sorted(m for m in sys.modules if m.split(".")[0] in ("dask", "distributed")))')
     out = subprocess.run([sys.executable, '-c', code], capture_output=True, text=True,
                          timeout=300)
@@ -205,26 +219,30 @@ def test_without_a_scheduler_nothing_of_dask_is_imported(tmp_path):
     assert out.stdout.strip().splitlines()[-1] == '[]'
 
 
+@pytest.mark.slow
 def test_a_dask_cluster_gives_the_single_process_results():
     from distributed import LocalCluster
     from rangeguide_ros.parallel import Runner
     from rangeguide_ros.tools.montecarlo import EVIDENCE_SETS, evidence
     b = EVIDENCE_SETS['fast_pursuer_d0_4']
-    space = _space('paper_steady.yaml')
-    alone = evidence('x', b, 60, seed=2, falsify_runs=8)
+    space = _short(_space('paper_steady.yaml'))
+    alone = evidence('x', b, 20, seed=2, falsify_runs=8)
     here = cross_entropy(space, lambda c: [evaluate(space, x) for x in c], population=4,
                          generations=2, seed=1)
     with LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
                       dashboard_address=None) as cluster:
         with Runner(scheduler=cluster.scheduler_address) as runner:
             assert runner.where.startswith('Dask')
-            spread = evidence('x', b, 60, seed=2, falsify_runs=8, runner=runner)
+            spread = evidence('x', b, 20, seed=2, falsify_runs=8, runner=runner)
             there = cross_entropy(space, lambda c: runner.run(evaluate, c, space),
                                   population=4, generations=2, seed=1)
     assert spread == alone and here.evaluated == there.evaluated
 
 
-def test_an_unreachable_scheduler_is_one_line(capsys):
+@pytest.mark.slow
+def test_an_unreachable_scheduler_is_one_line(capsys, monkeypatch):
+    from rangeguide_ros import parallel
+    monkeypatch.setattr(parallel, 'CONNECT_TIMEOUT', 1.0)      # 10 s by default
     assert falsify_cli.main([str(CONFIG / 'paper_steady.yaml'), '--scheduler',
                              'tcp://127.0.0.1:9']) == 2
     err = capsys.readouterr().err

@@ -19,8 +19,9 @@ PROVIDERS = {
     'ament_flake8': 'ament_flake8', 'ament_pep257': 'ament_pep257',
     'launch': 'launch', 'launch_ros': 'launch_ros',
 }
-# Imported, with no rosdep key in rosdistro: the README's native route pip-installs them.
-UNKEYED = {'mcap', 'zstandard'}
+# Imported, with no rosdep key in rosdistro: the README's native route pip-installs them
+# (distributed only for --scheduler; it is imported only then).
+UNKEYED = {'mcap', 'zstandard', 'distributed'}
 
 
 pytestmark = pytest.mark.slow  # runs colcon and the installed executables

@@ -1,6 +1,7 @@
 """The paper's conditions: special cases, the worked example, check, tune, Monte Carlo."""
 
 import dataclasses
+import json
 import math
 
 from conftest import CONFIG
@@ -62,14 +63,16 @@ def test_meaningless_values_are_refused(field):
 
 
 def test_check_cli_on_the_paper_files(capsys):
-    assert check_cli.main([str(CONFIG / 'paper_maneuver.yaml')]) == 1
+    # the paper's verdict alone (test_falsify.py checks the sampled loop's)
+    assert check_cli.main([str(CONFIG / 'paper_maneuver.yaml'), '--paper-only']) == 1
     out = capsys.readouterr().out
-    assert 'Theorem 3.1 does not hold for any lambda' in out
+    assert 'Theorem 3.1 does not hold for any lambda' in out and 'Sampled' not in out
     assert 'omega = 0.354' in out and '(5)' in out and 'NO' in out
-    assert check_cli.main([str(CONFIG / 'paper_steady.yaml')]) == 0
+    assert check_cli.main([str(CONFIG / 'paper_steady.yaml'), '--paper-only']) == 0
     assert 'Corollary 3.1 (steady target) holds' in capsys.readouterr().out
-    assert check_cli.main([str(CONFIG / 'paper_steady.yaml'), '--json']) == 0
-    assert '"holds": true' in capsys.readouterr().out
+    assert check_cli.main([str(CONFIG / 'paper_steady.yaml'), '--json', '--paper-only']) == 0
+    data = json.loads(capsys.readouterr().out)
+    assert data['holds'] is True and 'sampled' not in data
 
 
 def test_check_cli_bad_input_exits_2(tmp_path, capsys):
@@ -83,7 +86,7 @@ def test_check_cli_bad_input_exits_2(tmp_path, capsys):
 
 def test_tune_beats_the_paper_on_the_steady_scenario():
     params = load_params_file(CONFIG / 'paper_steady.yaml')
-    prop = propose(params)
+    prop = propose(params, falsify_runs=8)
     assert prop is not None and prop.report.holds
     assert prop.report.theorem.startswith('Corollary 3.1')
     assert prop.v_star > 0.25 and prop.settle_time < 52.0   # the paper's gains: 52.62 s
@@ -93,7 +96,7 @@ def test_tune_on_a_manoeuvring_target_meets_theorem_31():
     params = load_params_file(CONFIG / 'paper_maneuver.yaml')
     params['pursuer'] = dict(params['pursuer'], d0=7.0)
     params['target_sim'] = dict(params['target_sim'], initial_x=-15.0)
-    prop = propose(params, band=0.1, grid=8, simulate_best=2)
+    prop = propose(params, band=0.1, grid=8, simulate_best=2, falsify_runs=0)
     assert prop is not None and prop.report.holds and prop.report.theorem == 'Theorem 3.1'
     assert len(prop.per_maneuver) == 6 and math.isfinite(prop.settle_time)
 
