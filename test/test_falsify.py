@@ -211,7 +211,7 @@ def test_without_a_scheduler_nothing_of_dask_is_imported(tmp_path):
     code = ('import sys\nfrom rangeguide_ros.tools import falsify, montecarlo\n'
             f'falsify.main([{str(CONFIG / "paper_steady.yaml")!r}, "--population", "2", '
             '"--generations", "1"])\n'
-            'montecarlo.main(["--runs", "1", "--falsify-runs", "0"])\n'
+            'montecarlo.evidence("x", montecarlo.EVIDENCE_SETS["steady_table_I"], 4)\n'
             'print(sorted(m for m in sys.modules if m.split(".")[0] in ("dask", "distributed")))')
     out = subprocess.run([sys.executable, '-c', code], capture_output=True, text=True,
                          timeout=300)

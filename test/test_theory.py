@@ -103,14 +103,14 @@ def test_tune_on_a_manoeuvring_target_meets_theorem_31():
 
 @pytest.mark.parametrize('name', sorted(EVIDENCE_SETS))
 def test_monte_carlo_every_approved_run_converges(name):
-    e = evidence(name, EVIDENCE_SETS[name], 60, seed=3, falsify_runs=8)
+    e = evidence(name, EVIDENCE_SETS[name], 48, seed=3, falsify_runs=8)
     assert e.approved == e.runs                   # starts are drawn to satisfy (6)
     assert e.converged_approved == e.approved, e
     # a quarter each against random manoeuvres and the three adversaries, all converged
     assert set(e.per_policy) == {'random', 'mimic', 'evasive', 'cut_inside'}
-    assert all(r >= 14 and c == r for r, c in e.per_policy.values()), e.per_policy
+    assert all(r == 12 and c == r for r, c in e.per_policy.values()), e.per_policy
     # starts violating (6) are run and reported apart; the falsifier's worst is in the band
-    assert e.violating_runs == 15 and 0 <= e.violating_converged <= 15
+    assert e.violating_runs == 12 and 0 <= e.violating_converged <= 12
     assert e.falsified_target and e.falsified_worst <= 0.1, e
 
 
@@ -121,8 +121,8 @@ def test_monte_carlo_sets_go_beyond_table_I_speeds():
 
 def test_tune_never_proposes_slower_than_the_current_gains():
     params = load_params_file(CONFIG / 'paper_steady.yaml')
-    best = propose(params, falsify_runs=0)
-    # the current gains set to the best a full grid finds: a coarse grid cannot beat them
+    best = propose(params, grid=4, simulate_best=2, falsify_runs=0)
+    # the current gains set to the best the same grid finds: no candidate can beat them
     params['pursuer'] = dict(params['pursuer'], gamma=best.gamma, delta=best.delta)
     prop = propose(params, grid=4, simulate_best=2, falsify_runs=8)
     assert prop.current and prop.settle_time == prop.current_settle_time

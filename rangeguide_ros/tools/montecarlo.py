@@ -53,7 +53,7 @@ EVIDENCE_SETS = {
     'fast_pursuer_d0_4': Bounds(1.0, 2.0, 0.3, 0.5, 0.05, 0.5, 0.6, 4.0),
     'fast_target_d0_5': Bounds(1.0, 1.5, 0.4, 0.3, 0.02, 0.3, 1.0, 5.0),
 }
-CHUNK = 50          # runs per task: the unit of work a worker takes
+CHUNK = 100         # runs per task: the unit of work a worker takes
 
 
 @dataclass(frozen=True)
