@@ -1,7 +1,7 @@
 # Two commands do all set-up on a fresh machine with Python 3.10-3.12 and PyPI:
 #   make demo   -- build, then run the scenarios and write figures to out/
 #   make test   -- build, then run the whole test suite
-#   make check  -- build, then only the fast layer (no processes, under a minute)
+#   make check  -- build, then only the fast layer (no node processes)
 # Everything goes into .venv/ (pinned dependencies) and .ws/ (colcon workspace).
 
 SHELL := /bin/bash
