@@ -8,7 +8,7 @@ import subprocess
 import sys
 import time
 
-from conftest import CONFIG, executable
+from conftest import CONFIG, executable, isolate_dds, node_env
 import numpy as np
 import pytest
 from rangeguide_ros.core.errors import ConfigError
@@ -170,6 +170,17 @@ def test_falsify_writes_a_case_that_simulate_replays_exactly(tmp_path):
     # the live trio's target_sim builds the same scripted target from the written file
     model = target_model_from_params(load_params_file(case)['target_sim'])
     assert isinstance(model, Scripted) and len(model.times) > 1
+    # and the live trio (lockstep simulated time over DDS) replays the case: the first 30 s
+    short = tmp_path / 'short.yaml'
+    short.write_text(case.read_text().replace('    duration: 150.0', '    duration: 30.0'))
+    metrics = tmp_path / 'live.json'
+    live = subprocess.run([str(executable('trio')), '--metrics-json', str(metrics),
+                           '--ros-args', '--params-file', str(short), '-p', 'use_sim_time:=true'],
+                          env=node_env(isolate_dds(35)), capture_output=True, text=True,
+                          timeout=300)
+    assert live.returncode == 0, live.stderr[-2000:]
+    offline = simulate(scenario_from_file(short)).metrics(0.05)
+    assert abs(json.loads(metrics.read_text())['steady_max'] - offline.steady_max) <= 1e-9
 
 
 @pytest.mark.slow
