@@ -118,17 +118,25 @@ def test_scenario_refuses_bad_values():
         simulate(dataclasses.replace(scenario(), estimator='nope'))
 
 
-def test_batch_simulator_runs_the_same_loop_as_the_scalar_one():
-    # a steady target, an ideal 50 Hz sensor, the two-point difference: both simulators
-    # then integrate the same law along the same arcs and must agree to rounding
-    sc = scenario(target_model='stationary', target_limits=UnicycleLimits(0.0, 0.0, 0.0),
-                  target_start=UnicycleState(-9.0, 3.0, 0.0, 0.0), estimator='finite_difference',
+@pytest.mark.parametrize('policy', ['random', 'mimic', 'evasive', 'cut_inside'])
+def test_batch_simulator_runs_the_same_loop_as_the_scalar_one(policy):
+    # an ideal 50 Hz sensor and the two-point difference: both simulators then integrate
+    # the same law along the same arcs and must agree to rounding, against a steady target
+    # ('random' at vmax_1 = 0) and against each closed-loop adversary, which reacts to
+    # the pursuer
+    from rangeguide_ros.core.batch import POLICIES
+    steady = policy == 'random'
+    limits = UnicycleLimits(0.0, 0.0, 0.0) if steady else UnicycleLimits(0.15, 0.5, 0.0)
+    start = (-9.0, 3.0, 0.0, 0.0) if steady else (-9.0, 3.0, 1.0, 0.15)
+    sc = scenario(target_model='stationary' if steady else policy, target_limits=limits,
+                  target_start=UnicycleState(*start), estimator='finite_difference',
                   sensor=RangeSensorConfig(rate_hz=50.0), duration=60.0)
     r = simulate(sc)
-    b = simulate_batch(gamma=0.3, delta=0.83, d0=2.0, vmax2=0.5, umax2=1.0, vmax1=0.0,
-                       umax1=0.0, amax1=0.0, pursuer0=np.array([[0.0, 0.0, 0.0]]),
-                       target0=np.array([[-9.0, 3.0, 0.0, 0.0]]), duration=60.0, rate=50.0,
-                       band=0.05, window=20.0)
+    b = simulate_batch(gamma=0.3, delta=0.83, d0=2.0, vmax2=0.5, umax2=1.0,
+                       vmax1=limits.max_speed, umax1=limits.max_turn_rate, amax1=0.0,
+                       pursuer0=np.array([[0.0, 0.0, 0.0]]), target0=np.array([start]),
+                       duration=60.0, rate=50.0, band=0.05, window=20.0,
+                       policy=POLICIES.index(policy))
     late = r.t >= 40.0
     assert b.final_error[0] == pytest.approx(np.abs(r.d[late] - 2.0).max(), abs=1e-9)
     assert b.d_final[0] == pytest.approx(np.hypot(*(r.pursuer[-1, :2] - r.target[-1, :2])),
@@ -144,22 +152,3 @@ def test_the_exact_rate_floor_is_fed_the_true_range_rate_and_the_reading():
     seen = np.isfinite(r.z)
     assert np.allclose(r.d_dot_hat[seen], true_range_rate(r)[seen])
     assert np.array_equal(r.d_hat[seen], r.z[seen])
-
-
-@pytest.mark.parametrize('policy', ['mimic', 'evasive', 'cut_inside'])
-def test_batch_adversaries_are_the_scalar_models(policy):
-    # a closed-loop adversary reacts to the pursuer: both simulators must still agree
-    from rangeguide_ros.core.batch import POLICIES
-    limits = UnicycleLimits(0.15, 0.5, 0.0)
-    sc = scenario(target_model=policy, target_limits=limits,
-                  target_start=UnicycleState(-9.0, 3.0, 1.0, 0.15), estimator='finite_difference',
-                  sensor=RangeSensorConfig(rate_hz=50.0), duration=60.0)
-    r = simulate(sc)
-    b = simulate_batch(gamma=0.3, delta=0.83, d0=2.0, vmax2=0.5, umax2=1.0, vmax1=0.15,
-                       umax1=0.5, amax1=0.0, pursuer0=np.array([[0.0, 0.0, 0.0]]),
-                       target0=np.array([[-9.0, 3.0, 1.0, 0.15]]), duration=60.0, rate=50.0,
-                       band=0.05, window=20.0, policy=POLICIES.index(policy))
-    late = r.t >= 40.0
-    assert b.final_error[0] == pytest.approx(np.abs(r.d[late] - 2.0).max(), abs=1e-9)
-    assert b.d_final[0] == pytest.approx(np.hypot(*(r.pursuer[-1, :2] - r.target[-1, :2])),
-                                         abs=1e-9)
