@@ -29,13 +29,13 @@ from ..core.errors import UserError
 from ..core.falsify import (Candidate, case_tables, cross_entropy, evaluate, Outcome,
                             scenario_of, search_space, SearchResult, SearchSpace)
 from ..core.simulator import simulate
-from ..core.targets import write_script
+from ..core.targets import TARGET_MODELS, write_script
 from ..parallel import add_arguments, Interrupted, Runner
 from ..progress import Progress
 from ..safeyaml import load_yaml_file
 from ..scenario import load_params_file, scenario_from_file, scenario_from_params
 
-__all__ = ['describe', 'main', 'run_search', 'write_case']
+__all__ = ['describe', 'main', 'quick_worst', 'run_search', 'write_case']
 
 
 def run_search(space: SearchSpace, runner: Runner, *, population: int = 16,
@@ -70,6 +70,13 @@ def run_search(space: SearchSpace, runner: Runner, *, population: int = 16,
     except KeyboardInterrupt:
         return result, True
     return result, False
+
+
+def quick_worst(space: SearchSpace, runner: Runner, runs: int,
+                seed: int = 0) -> tuple[Candidate, Outcome] | None:
+    """Return the worst case of a short silent search: generations of 8, ``runs`` in all."""
+    return cross_entropy(space, lambda batch: runner.run(evaluate, batch, space),
+                         population=8, generations=max(runs // 8, 1), seed=seed).best
 
 
 def describe(space: SearchSpace, c: Candidate, o: Outcome) -> dict[str, Any]:
@@ -113,10 +120,8 @@ def write_case(params_path: Path, space: SearchSpace, c: Candidate, out: Path) -
         raise UserError(f'{params_path}: not a params file')
     sc = run.scenario
     target, plant = _section(tree, 'target_sim'), _section(tree, 'plant')
-    for stale in [k for k in target if str(k).split('.')[0] in
-                  ('straight', 'constant_turn', 'sinusoidal', 'random', 'evasive', 'mimic',
-                   'cut_inside', 'scripted')]:
-        del target[stale]
+    for stale in [k for k in target if str(k).split('.')[0] in TARGET_MODELS]:
+        del target[stale]          # the settings of the file's own target model
     lim = space.limits
     target.update({'model': 'scripted', 'scripted': {'path': str(table)},
                    'max_speed': lim.max_speed, 'max_turn_rate': lim.max_turn_rate,

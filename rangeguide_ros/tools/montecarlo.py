@@ -29,10 +29,10 @@ from typing import Any, Sequence
 
 import numpy as np
 
+from .falsify import quick_worst
 from ..cli import Parser, run_cli
 from ..core.batch import POLICIES, simulate_batch
-from ..core.falsify import (cross_entropy, evaluate, least_start_distance,
-                            search_space)
+from ..core.falsify import least_start_distance, search_space
 from ..core.kinematics import UnicycleLimits, UnicycleState
 from ..core.law import GuidanceLaw
 from ..core.sensor import RangeSensorConfig
@@ -157,9 +157,7 @@ def evidence(name: str, b: Bounds, n: int, *, seed: int = 0, band: float = 0.1,
                'violating_worst_final_error': float(bad['final_error'].max())}
     if falsify_runs:
         space = search_space(scenario_of_bounds(b), b, band=band)
-        gens = max(falsify_runs // 8, 1)
-        found = cross_entropy(space, lambda batch: runner.run(evaluate, batch, space),
-                              population=8, generations=gens, seed=seed).best
+        found = quick_worst(space, runner, falsify_runs, seed)
         if found is not None:
             out.update(falsified_worst=found[1].value, falsified_target=found[0].family)
     ok = conv & approved

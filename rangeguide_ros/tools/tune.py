@@ -27,8 +27,9 @@ import numpy as np
 import yaml
 
 from .check import bounds_from_params, format_report
+from .falsify import quick_worst
 from ..cli import Parser, run_cli
-from ..core.falsify import cross_entropy, evaluate, search_space
+from ..core.falsify import search_space
 from ..core.metrics import settle_time
 from ..core.simulator import Scenario, simulate
 from ..core.theory import Bounds, check, Report
@@ -102,8 +103,7 @@ def _falsified(base: Scenario, b: Bounds, band: float, runs: int,
     """Return the falsifier's worst final |d - d0| for gains ``b`` and its target."""
     law = dataclasses.replace(base.law, gamma=b.gamma, delta=b.delta)
     space = search_space(dataclasses.replace(base, law=law), b, band=band)
-    found = cross_entropy(space, lambda batch: runner.run(evaluate, batch, space),
-                          population=8, generations=max(runs // 8, 1)).best
+    found = quick_worst(space, runner, runs)
     return (found[1].value, found[0].family) if found is not None else (math.nan, '')
 
 
