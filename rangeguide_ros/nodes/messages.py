@@ -6,13 +6,24 @@ import math
 
 from builtin_interfaces.msg import Time
 from nav_msgs.msg import Odometry
+from rclpy.publisher import Publisher
 from rclpy.qos import qos_profile_sensor_data, QoSProfile, ReliabilityPolicy
 
 from ..core.kinematics import UnicycleState
 from ..core.stamps import from_seconds, to_seconds
 
-__all__ = ['frame', 'odometry', 'qos_by_name', 'qos_summary', 'state_from_odometry',
+__all__ = ['frame', 'listened', 'odometry', 'qos_by_name', 'qos_summary', 'state_from_odometry',
            'stamp_to_seconds', 'seconds_to_stamp']
+
+
+def listened(publisher: Publisher) -> bool:
+    """
+    Tell whether anything subscribes to ``publisher`` (a cheap graph query, ~1 us).
+
+    Topics nobody reads are not built or published: a message costs 10-30 us
+    to build and send, and one no one matched would be lost anyway.
+    """
+    return publisher.get_subscription_count() > 0
 
 
 def seconds_to_stamp(t: float) -> Time:

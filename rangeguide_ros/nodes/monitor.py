@@ -14,37 +14,38 @@ from nav_msgs.msg import Odometry
 import numpy as np
 from rclpy.node import Node
 
+from .wire import planar_odometry, stamped_turn_rate
 from ..core.metrics import compute_metrics, Metrics
 from ..core.stamps import pair_by_stamp, to_seconds
 
 __all__ = ['MonitorNode']
 
 
-def _key(msg: Any) -> tuple[int, int]:
-    return msg.header.stamp.sec, msg.header.stamp.nanosec
-
-
 class MonitorNode(Node):
     """Ground-truth recorder in memory; :meth:`metrics` summarises the run."""
 
     def __init__(self, **kwargs: Any) -> None:
-        """Subscribe to the odometry and command topics."""
+        """Subscribe to the odometry and command topics (serialized: it reads 2-3 fields)."""
         super().__init__('monitor', **kwargs)
         self._pursuer: dict[tuple[int, int], tuple[float, float]] = {}
         self._target: dict[tuple[int, int], tuple[float, float]] = {}
         self._u: dict[tuple[int, int], float] = {}
-        self.create_subscription(Odometry, 'pursuer/odom', self._on_pursuer, 100)
-        self.create_subscription(Odometry, 'target/odom', self._on_target, 100)
-        self.create_subscription(TwistStamped, 'guidance/command', self._on_command, 100)
+        self.create_subscription(Odometry, 'pursuer/odom', self._on_pursuer, 100, raw=True)
+        self.create_subscription(Odometry, 'target/odom', self._on_target, 100, raw=True)
+        self.create_subscription(TwistStamped, 'guidance/command', self._on_command, 100,
+                                 raw=True)
 
-    def _on_pursuer(self, msg: Odometry) -> None:
-        self._pursuer[_key(msg)] = (msg.pose.pose.position.x, msg.pose.pose.position.y)
+    def _on_pursuer(self, raw: bytes) -> None:
+        odom = planar_odometry(raw)
+        self._pursuer[odom.stamp] = (odom.state.x, odom.state.y)
 
-    def _on_target(self, msg: Odometry) -> None:
-        self._target[_key(msg)] = (msg.pose.pose.position.x, msg.pose.pose.position.y)
+    def _on_target(self, raw: bytes) -> None:
+        odom = planar_odometry(raw)
+        self._target[odom.stamp] = (odom.state.x, odom.state.y)
 
-    def _on_command(self, msg: TwistStamped) -> None:
-        self._u[_key(msg)] = msg.twist.angular.z
+    def _on_command(self, raw: bytes) -> None:
+        stamp, turn_rate = stamped_turn_rate(raw)
+        self._u[stamp] = turn_rate
 
     def series(self) -> dict[str, np.ndarray]:
         """Return t [s], pursuer_xy, target_xy [m], d [m] and u [rad/s] (NaN if none)."""

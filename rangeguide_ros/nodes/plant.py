@@ -40,10 +40,11 @@ from rosgraph_msgs.msg import Clock as ClockMsg
 from sensor_msgs.msg import Range
 from visualization_msgs.msg import Marker, MarkerArray
 
-from .messages import (frame, odometry, qos_by_name, seconds_to_stamp, stamp_to_seconds,
-                       state_from_odometry)
+from .messages import (frame, listened, odometry, qos_by_name, seconds_to_stamp,
+                       stamp_to_seconds)
 from .ros_params import declare_specs
 from .runtime import run_nodes
+from .wire import planar_odometry
 from ..core.kinematics import range_and_rate, UnicycleLimits, UnicycleState
 from ..core.plant import OdometrySample, PursuerPlant
 from ..core.sensor import RangeChannel
@@ -81,6 +82,7 @@ class PlantNode(Node):
         self._body = PursuerPlant(self._state, self._limits, actuator_from_params(p),
                                   odometry_from_params(p), seed=p['seed'])
         self._wheel: list[OdometrySample] = []   # odometry samples not yet published
+        self._wheel_started = False
         ns = self.get_namespace()
         self.frames = {k: frame(ns, p[k])
                        for k in ('world_frame', 'odom_frame', 'base_frame', 'sensor_frame_id')}
@@ -96,7 +98,7 @@ class PlantNode(Node):
         self._marker_pub = self.create_publisher(MarkerArray, 'markers', 10)
         stamped = p['cmd_vel_stamped']
         self.create_subscription(TwistStamped if stamped else Twist, 'cmd_vel', self._on_cmd, 10)
-        self.create_subscription(Odometry, 'target/odom', self._on_target, 10)
+        self.create_subscription(Odometry, 'target/odom', self._on_target, 10, raw=True)
         self._dt = 1.0 / p['sensor.rate']
         self.lockstep = bool(self.get_parameter('use_sim_time').value) and p['lockstep']
         if self.lockstep:
@@ -129,9 +131,9 @@ class PlantNode(Node):
             if self._pending <= 0:
                 self._advance()
 
-    def _on_target(self, msg: Odometry) -> None:
-        self._target = state_from_odometry(msg)
-        self._target_stamp = (msg.header.stamp.sec, msg.header.stamp.nanosec)
+    def _on_target(self, raw: bytes) -> None:
+        odom = planar_odometry(raw)
+        self._target, self._target_stamp = odom.state, odom.stamp
         if (self.lockstep and self._phase is Phase.TARGET
                 and self._target_stamp == self._stamp_key()):
             self._measure_and_wait()
@@ -141,14 +143,17 @@ class PlantNode(Node):
         f, turn = self.frames, self._applied_turn()
         self._odom_pub.publish(odometry(self._state, turn, stamp, f['world_frame'],
                                         f['base_frame']))
-        if not self._wheel:            # the start: the odom frame's origin
+        if not self._wheel_started:    # the start: the odom frame's origin
+            self._wheel_started = True
             first = self._body.first_odometry(stamp_to_seconds(stamp))
             self._wheel = [first] if first is not None else []
-        for s in self._wheel:          # the pursuer's own (drifting) odometry, REP 105
+        wheel, self._wheel = self._wheel, []
+        if not listened(self._wheel_pub):
+            return
+        for s in wheel:                # the pursuer's own (drifting) odometry, REP 105
             self._wheel_pub.publish(odometry(UnicycleState(s.x, s.y, s.theta, s.v), s.w,
                                              seconds_to_stamp(s.t), f['odom_frame'],
                                              f['base_frame']))
-        self._wheel = []
 
     def _move(self, t: float, dt: float) -> None:
         """Move the pursuer's body by dt [s] from t [s]; keep its odometry samples."""
@@ -159,6 +164,13 @@ class PlantNode(Node):
         """Publish the true d and d', and (every markers.period) the markers."""
         if self._target is None:
             return
+        period = self._p['markers.period']
+        if (period > 0.0 and t >= self._last_markers + period - 1e-9
+                and listened(self._marker_pub)):
+            self._last_markers = t
+            self._marker_pub.publish(self._markers(stamp))
+        if not listened(self._truth_pub):
+            return
         d, d_dot = range_and_rate(self._state, self._target)
         truth = Vector3Stamped()
         truth.header.stamp = stamp
@@ -166,10 +178,6 @@ class PlantNode(Node):
         truth.vector.x, truth.vector.y = d, d_dot
         truth.vector.z = d - self._p['markers.d0']
         self._truth_pub.publish(truth)
-        period = self._p['markers.period']
-        if period > 0.0 and t >= self._last_markers + period - 1e-9:
-            self._last_markers = t
-            self._marker_pub.publish(self._markers(stamp))
 
     def _markers(self, stamp: Any) -> MarkerArray:
         world, d0, tgt = self.frames['world_frame'], self._p['markers.d0'], self._target

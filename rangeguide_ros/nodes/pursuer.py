@@ -41,7 +41,7 @@ from rclpy.node import Node
 from rclpy.qos_overriding_options import QoSOverridingOptions
 from sensor_msgs.msg import Range
 
-from .messages import frame, qos_by_name, qos_summary, stamp_to_seconds
+from .messages import frame, listened, qos_by_name, qos_summary, stamp_to_seconds
 from .ros_params import declare_specs, watch_parameters
 from .runtime import run_nodes
 from ..core.controller import ControlOutput, GuidanceController
@@ -362,22 +362,29 @@ class PursuerNode(Node):
         stamped = self._params['cmd_vel_stamped']
         if not stamped:
             self._cmd_pub.publish(twist)
+        command, state = listened(self._command_pub), listened(self._state_pub)
+        if not (stamped or command or state or listened(self._belief_pub)):
+            return      # nobody reads the beliefs: build nothing more
         cmd = TwistStamped(twist=twist)
         cmd.header.stamp = stamp
         cmd.header.frame_id = self._frames['frame_id']
         if stamped:
             self._cmd_pub.publish(cmd)
-        state = Vector3Stamped()
-        state.header = cmd.header
-        state.vector.x, state.vector.y, state.vector.z = out.d_hat, out.d_dot_hat, out.sigma
-        self._state_pub.publish(state)
-        self._command_pub.publish(cmd)
+        if state:
+            belief = Vector3Stamped(header=cmd.header)
+            belief.vector.x, belief.vector.y = out.d_hat, out.d_dot_hat
+            belief.vector.z = out.sigma
+            self._state_pub.publish(belief)
+        if command:
+            self._command_pub.publish(cmd)
         self._publish_belief(cmd.header)
 
     def _publish_belief(self, header: Any) -> None:
         """Where the estimator believes the target is (ekf only), at most 10 Hz of stamps."""
         t = stamp_to_seconds(header.stamp)
         if not t >= self._last_belief + 0.1 and t >= self._last_belief:
+            return
+        if not listened(self._belief_pub):
             return
         rel = self._controller.estimator.relative_position()
         if rel is None:

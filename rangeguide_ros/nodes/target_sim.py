@@ -19,13 +19,16 @@ from __future__ import annotations
 
 from typing import Any
 
+from builtin_interfaces.msg import Time
 from nav_msgs.msg import Odometry
 from rclpy.node import Node
 
-from .messages import frame, odometry, stamp_to_seconds, state_from_odometry
+from .messages import frame, listened, odometry
 from .ros_params import declare_specs
 from .runtime import run_nodes
+from .wire import planar_odometry
 from ..core.kinematics import relative_to, step, UnicycleState
+from ..core.stamps import to_seconds
 from ..param_spec import TARGET_SIM_PARAMS
 from ..scenario import target_limits_from_params, target_model_from_params
 from ..scenario import target_start_from_params
@@ -52,7 +55,7 @@ class TargetSimNode(Node):
         self._pursuer = UnicycleState(0.0, 0.0, 0.0)
         self._pub = self.create_publisher(Odometry, 'target/odom', 10)
         self._wheel_pub = self.create_publisher(Odometry, 'target/wheel_odom', 10)
-        self.create_subscription(Odometry, 'pursuer/odom', self._on_pursuer, 10)
+        self.create_subscription(Odometry, 'pursuer/odom', self._on_pursuer, 10, raw=True)
         self.lockstep = bool(self.get_parameter('use_sim_time').value) and p['lockstep']
         if not self.lockstep:
             self.create_timer(1.0 / p['publish_rate'], self._on_timer)
@@ -69,13 +72,16 @@ class TargetSimNode(Node):
         f = self.frames
         self._pub.publish(odometry(self._state, applied, stamp, f['world_frame'],
                                    f['base_frame']))
-        self._wheel_pub.publish(odometry(relative_to(self._state, self._origin), applied, stamp,
-                                         f['odom_frame'], f['base_frame']))
+        if listened(self._wheel_pub):
+            self._wheel_pub.publish(odometry(relative_to(self._state, self._origin), applied, stamp,
+                                             f['odom_frame'], f['base_frame']))
 
-    def _on_pursuer(self, msg: Odometry) -> None:
-        self._pursuer = state_from_odometry(msg)
+    def _on_pursuer(self, raw: bytes) -> None:
+        odom = planar_odometry(raw)
+        self._pursuer = odom.state
         if self.lockstep:
-            self._advance_to(stamp_to_seconds(msg.header.stamp), msg.header.stamp)
+            self._advance_to(to_seconds(*odom.stamp), Time(sec=odom.stamp[0],
+                                                           nanosec=odom.stamp[1]))
 
     def _on_timer(self) -> None:
         now = self.get_clock().now()

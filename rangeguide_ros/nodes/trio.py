@@ -77,7 +77,9 @@ def main(args: list[str] | None = None) -> int:
     # the pursuer's own odometry (ego_motion: odometry) is the plant's wheel odometry
     factories = [make('pursuer', PursuerNode, remaps=(ODOM_REMAP,)),
                  make('target_sim', TargetSimNode),
-                 make('monitor', MonitorNode)]
+                 # the monitor pairs messages by stamp and never reads its clock: it need
+                 # not receive /clock (one message fewer per simulated step)
+                 make('monitor', MonitorNode, [Parameter('use_sim_time', value=False)])]
     plant_overrides = []
     if options.record is not None:
         overrides = [Parameter('path', value=str(options.record))]
