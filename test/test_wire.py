@@ -6,11 +6,10 @@ import struct
 from geometry_msgs.msg import TwistStamped
 from nav_msgs.msg import Odometry
 import pytest
-from rclpy.serialization import serialize_message
-
+from rangeguide_ros.core.kinematics import UnicycleState
 from rangeguide_ros.nodes import wire
 from rangeguide_ros.nodes.messages import odometry, seconds_to_stamp, state_from_odometry
-from rangeguide_ros.core.kinematics import UnicycleState
+from rclpy.serialization import serialize_message
 
 # frame ids of every length mod 8 move the doubles to every alignment case
 FRAMES = [('', ''), ('w', 'b'), ('world', 'target/base_link'), ('odom', 'r1/pursuer/base'),

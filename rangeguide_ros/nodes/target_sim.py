@@ -73,8 +73,9 @@ class TargetSimNode(Node):
         self._pub.publish(odometry(self._state, applied, stamp, f['world_frame'],
                                    f['base_frame']))
         if listened(self._wheel_pub):
-            self._wheel_pub.publish(odometry(relative_to(self._state, self._origin), applied, stamp,
-                                             f['odom_frame'], f['base_frame']))
+            own = relative_to(self._state, self._origin)
+            self._wheel_pub.publish(odometry(own, applied, stamp, f['odom_frame'],
+                                             f['base_frame']))
 
     def _on_pursuer(self, raw: bytes) -> None:
         odom = planar_odometry(raw)
