@@ -230,11 +230,11 @@ def test_future_stamps_and_foreign_frames(graph):
     pub.publish(future)
     assert spin_until(lambda: len(got) == 2)
     assert got[1].angular.z == got[0].angular.z and node.future_stamps == 1
-    for k in range(2):
+    for k in range(2):      # one at a time: a backlog would be answered once
         other = _range(now + 0.05 * (k + 1), 12.0)
         other.header.frame_id = 'sonar'
         pub.publish(other)
-    assert spin_until(lambda: len(got) == 4)
+        assert spin_until(lambda: len(got) == 3 + k)
     assert node.frame_mismatches == 2 and node.controller.accepted == 3
 
 
@@ -250,3 +250,30 @@ def test_topics_follow_the_namespace(graph):
         assert {'/robot1/cmd_vel', '/robot1/guidance/state', '/diagnostics'} <= pubs
     finally:
         node.destroy_node()
+
+
+def test_in_real_time_a_backlog_is_judged_whole_and_answered_from_its_newest(graph):
+    make, probe, spin_until = graph
+    node = make([Parameter('range_qos', value='reliable')])   # queues 100 readings
+    commands = []
+    probe.create_subscription(TwistStamped, 'guidance/command', commands.append, 100)
+    pub = probe.create_publisher(Range, 'range', 100)   # keeps a burst until delivered
+    assert spin_until(lambda: pub.get_subscription_count() > 0 and
+                      node.count_subscribers('guidance/command') > 0)
+    now = node.get_clock().now().nanoseconds * 1e-9
+    pub.publish(_range(now - 1.0, 5.0))
+    assert spin_until(lambda: len(commands) == 1)
+    # 30 readings queue up while the pursuer is busy (here: not spun); one of them is
+    # stamped an hour ahead and must still be refused
+    burst = [_range(now - 0.9 + 0.02 * k, 5.0 + 0.001 * k) for k in range(30)]
+    burst[10] = _range(now + 3600.0, 5.0)
+    for msg in burst:
+        pub.publish(msg)
+    assert spin_until(lambda: node.received == 31, limit=500)
+    spin_until(lambda: False, limit=10)
+    answered = len(commands) - 1
+    assert 1 <= answered < 30 and node.stale_dropped == 30 - answered
+    # every reading was judged: 29 folded into the estimate, the future one refused
+    assert node.controller.accepted == 1 + 29 and node.future_stamps == 1
+    # the last command answers the newest reading of the burst
+    assert commands[-1].header.stamp == burst[-1].header.stamp

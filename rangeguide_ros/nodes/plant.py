@@ -91,6 +91,8 @@ class PlantNode(Node):
         self._target: UnicycleState | None = None
         self._target_stamp: tuple[int, int] | None = None
         self.finished = False
+        self.started_at = math.nan      # steady time of the first lockstep step [s]
+        self.stepping_wall = math.nan   # steady seconds from the first step to the end
         self._range_pub = self.create_publisher(Range, 'range', qos_by_name(p['range_qos']))
         self._odom_pub = self.create_publisher(Odometry, 'pursuer/odom', 10)
         self._wheel_pub = self.create_publisher(Odometry, 'pursuer/wheel_odom', 10)
@@ -254,6 +256,7 @@ class PlantNode(Node):
             self.destroy_timer(self._start_timer)
             self.get_logger().info('peers matched: starting the simulated clock')
             self._progress_at = (self._steady.now().nanoseconds * 1e-9, 0)
+            self.started_at = self._progress_at[0]
             self._begin_step()
 
     def _begin_step(self) -> None:
@@ -261,7 +264,11 @@ class PlantNode(Node):
         if self._p['duration'] > 0.0 and t > self._p['duration'] + 1e-9:
             self._phase = Phase.FINISHED
             self.finished = True
-            self.get_logger().info(f'simulated {self._p["duration"]} s in {self._k} steps')
+            wall = self._steady.now().nanoseconds * 1e-9 - self.started_at
+            self.stepping_wall = wall
+            self.get_logger().info(
+                f'simulated {self._p["duration"]} s in {self._k} steps and {wall:.2f} s of '
+                f'wall time from the first step: real-time factor {self._p["duration"] / max(wall, 1e-9):.1f}')
             return
         stamp = seconds_to_stamp(t)
         self._clock_pub.publish(ClockMsg(clock=stamp))

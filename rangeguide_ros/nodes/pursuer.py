@@ -8,7 +8,11 @@ speed and turn rate ``kalman_turn`` takes instead of its commands). For every
 range message it publishes one command on ``cmd_vel`` (``Twist``, or
 ``TwistStamped`` with ``cmd_vel_stamped``): an accepted reading updates the
 estimate and the law; a rejected one (NaN, +-Inf, out of range or with invalid
-limits, stale or future stamp, outlier) holds the last command. With
+limits, stale or future stamp, outlier) holds the last command. Overload (real
+time): readings that queued up while it worked are all judged and folded into
+the estimate in order, and one command answers them from the newest
+(``stale_dropped`` in diagnostics counts the readings left unanswered); in
+simulated time every reading is answered. With
 ``control_rate`` > 0 it instead commands at that rate from the estimator's
 prediction. It also publishes what it believed: ``guidance/state``
 (``Vector3Stamped``: x = d_hat [m], y = d'_hat [m/s], z = sigma [m/s]),
@@ -55,6 +59,7 @@ __all__ = ['PursuerNode', 'main']
 WATCHDOG_PERIOD = 0.05   # [s] of steady time between safety checks
 SAFE_REPEAT = 2          # the safe command goes out every SAFE_REPEAT checks (10 Hz)
 SUSPECT = ('stale_stamp', 'outlier')   # refusals that a second source or a spoofer causes
+MAX_BATCH = 1000         # readings answered at once at most (a bound on one callback's work)
 START_UP_ONLY = ('cmd_vel_stamped', 'range_qos', 'ego_motion')   # they shape the topics
 
 
@@ -73,6 +78,7 @@ class PursuerNode(Node):
         self._controller = GuidanceController(self.config.law, self.config.make_estimator(),
                                               self.config.gate)
         self.received = 0
+        self.stale_dropped = 0     # readings a newer one answered (judged, not answered)
         self.timeouts = 0
         self.frame_mismatches = 0
         self.future_stamps = 0
@@ -252,9 +258,38 @@ class PursuerNode(Node):
 
     # -- data path ----------------------------------------------------------------------
     def _on_range(self, msg: Range) -> None:
+        batch = [msg] if self._sim_time() else self._with_waiting(msg)
+        for reading in batch:
+            out = self._take(reading)
+        self.stale_dropped += len(batch) - 1
+        if self._control_timer is None:
+            self._publish(out, batch[-1].header.stamp)
+
+    def _with_waiting(self, msg: Range) -> list[Range]:
+        """
+        Return ``msg`` and every reading queued behind it, oldest first.
+
+        In real time the pursuer answers a backlog once, from its newest reading:
+        each reading is still judged (stamp, gate, spoof and silence rules) and
+        folded into the estimate in order, but only the newest gets a command,
+        so the reading behind a command is never older than one answer's
+        backlog. In simulated time every reading is answered (lockstep waits
+        for each), so this is not called there.
+        """
+        batch = [msg]
+        handle = self._range_sub.handle
+        while len(batch) < MAX_BATCH:
+            with handle:
+                taken = handle.take_message(Range, False)
+            if taken is None:
+                break
+            batch.append(taken[0])
+        return batch
+
+    def _take(self, msg: Range) -> ControlOutput:
+        """Judge one reading and fold it into the estimate; return the command it means."""
         self.received += 1
-        now = self.get_clock().now()
-        now_s = now.nanoseconds * 1e-9
+        now_s = self.get_clock().now().nanoseconds * 1e-9
         steady = self._steady_now()
         stamp = stamp_to_seconds(msg.header.stamp)
         expected = self._frames['expected_frame_id']
@@ -286,8 +321,7 @@ class PursuerNode(Node):
         if first and accepted:
             self._d_init = float(msg.range)     # d(0) for condition (6)
             self._run_checker()
-        if self._control_timer is None:
-            self._publish(out, msg.header.stamp)
+        return out
 
     def _on_odom(self, msg: Odometry) -> None:
         """Pass the robot's own odometry (speed and turn rate) to the estimator."""
@@ -413,7 +447,8 @@ class PursuerNode(Node):
         if self._params['ego_motion'] == 'odometry' and c.accepted and not self.odometry_received:
             status.level = max(status.level, DiagnosticStatus.WARN)
             status.message += '; no odometry on odom: dead-reckoning the commands'
-        values = {'received': self.received, 'accepted': c.accepted,
+        values = {'received': self.received, 'stale_dropped': self.stale_dropped,
+                  'accepted': c.accepted,
                   'timeouts': self.timeouts, 'frame_id_mismatches': self.frame_mismatches,
                   'future_stamps': self.future_stamps, 'outlier_recoveries': c.recoveries,
                   'clock_jumps': self._safety.clock_jumps,
