@@ -12,7 +12,6 @@ import math
 import multiprocessing
 import os
 from pathlib import Path
-import re
 import signal
 import subprocess
 import sys
@@ -37,11 +36,9 @@ from rangeguide_ros.progress import Progress
 from rangeguide_ros.scenario import load_params_file, scenario_from_params
 from rangeguide_ros.tools.check import bounds_from_params
 from rangeguide_ros.tools.falsify import describe, run_search
+import ros_layer   # bench/ is this script's directory
 
-ROOT = Path(__file__).resolve().parents[1]
-CONFIG = ROOT / 'config'
-INSTALL = ROOT / '.ws' / 'install'
-EXE = INSTALL / 'rangeguide_ros' / 'lib' / 'rangeguide_ros'
+ROOT, CONFIG, EXE = ros_layer.ROOT, ros_layer.CONFIG, ros_layer.EXE
 SEEDS = (0, 1, 2)
 VARIANTS = {   # name: (estimator, control rate [Hz] or 0 for per sample, boundary layer [m/s])
     'finite_difference': ('finite_difference', 0.0, 0.0),
@@ -243,34 +240,20 @@ def theory_per_config() -> list[dict]:
     return rows
 
 
-def _env(domain: int) -> dict:
-    site = next((INSTALL / 'rangeguide_ros' / 'lib').glob('python3*/site-packages'))
-    return dict(os.environ, ROS_DOMAIN_ID=str(domain), ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST',
-                PYTHONPATH=f'{site}:{ROOT}:{os.environ.get("PYTHONPATH", "")}')
-
-
-def _proc_cpu(pid: int) -> float:
-    fields = Path(f'/proc/{pid}/stat').read_text().rsplit(')', 1)[1].split()
-    return (int(fields[11]) + int(fields[12])) / os.sysconf('SC_CLK_TCK')
-
-
 def round_trip(count: int = 1000, block: int = 50) -> dict:
     """
     Range published -> command received: pursuer vs a bare relay (same QoS, same run).
 
     Both run at once as separate processes on their own domains; the pings
     (100 Hz) alternate between them in blocks of ``block``, so machine-load
-    drift hits both alike. CPU share: 5 s of 50 Hz input to each, one after
-    the other.
+    drift hits both alike. (CPU per message: :func:`ros_layer.cpu_per_message`.)
     """
     import rclpy
     from geometry_msgs.msg import Twist
     from rclpy.executors import SingleThreadedExecutor
     from rangeguide_ros.nodes.messages import qos_by_name
     from sensor_msgs.msg import Range
-    relay = [sys.executable, str(ROOT / 'bench' / 'relay.py')]
-    pursuer = [str(EXE / 'pursuer'), '--ros-args', '-p', 'range_qos:=reliable',
-               '-p', 'range_timeout:=60.0']
+    relay, pursuer = ros_layer.RELAY, ros_layer.PURSUER
     # each node on both executors (RANGEGUIDE_EXECUTOR): the package's default, events,
     # and the SingleThreadedExecutor that rclpy.spin uses
     commands = {f'{name} ({ex})': (cmd, ex) for name, cmd in (('relay', relay),
@@ -286,7 +269,7 @@ def round_trip(count: int = 1000, block: int = 50) -> dict:
     node_cpu = {max(previous)}
     for k, (name, (cmd, executor)) in enumerate(commands.items()):
         domain = 84 + k
-        proc = subprocess.Popen(cmd, env=dict(_env(domain), RANGEGUIDE_EXECUTOR=executor),
+        proc = subprocess.Popen(cmd, env=ros_layer.env(domain, executor),
                                 stdout=subprocess.DEVNULL,
                                 stderr=subprocess.DEVNULL,
                                 preexec_fn=(lambda: os.sched_setaffinity(0, node_cpu))
@@ -333,21 +316,9 @@ def round_trip(count: int = 1000, block: int = 50) -> dict:
                 ping(rig)
     results = {}
     for name, rig in rigs.items():
-        cpu0, w0 = _proc_cpu(rig['proc'].pid), time.perf_counter()
-        while time.perf_counter() - w0 < 5.0:
-            i = rig['i']
-            rig['i'] += 1
-            msg = Range(range=5.0, min_range=0.05, max_range=100.0)
-            msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(
-                i * 20_000_000, 1_000_000_000)
-            rig['pub'].publish(msg)
-            rig['ex'].spin_once(timeout_sec=0.0)
-            time.sleep(0.02)
-        share = (_proc_cpu(rig['proc'].pid) - cpu0) / (time.perf_counter() - w0)
         rtt = np.array(rig['rtt']) * 1e6
         results[name] = {'p50_us': float(np.percentile(rtt, 50)),
-                         'p99_us': float(np.percentile(rtt, 99)), 'cpu_share_50hz': share,
-                         'pings': int(rtt.size)}
+                         'p99_us': float(np.percentile(rtt, 99)), 'pings': int(rtt.size)}
     for rig in rigs.values():
         rig['node'].destroy_node()
         rclpy.try_shutdown(context=rig['context'])
@@ -359,7 +330,7 @@ def round_trip(count: int = 1000, block: int = 50) -> dict:
     results['ratios'] = {}
     for label, (a, b) in RATIOS.items():
         results['ratios'][label] = {
-            k: results[a][k] / results[b][k] for k in ('p50_us', 'p99_us', 'cpu_share_50hz')}
+            k: results[a][k] / results[b][k] for k in ('p50_us', 'p99_us')}
     return results
 
 
@@ -367,106 +338,6 @@ def round_trip(count: int = 1000, block: int = 50) -> dict:
 RATIOS = {'pursuer (events) / relay (single)': ('pursuer (events)', 'relay (single)'),
           'pursuer (events) / relay (events)': ('pursuer (events)', 'relay (events)'),
           'pursuer (single) / relay (single)': ('pursuer (single)', 'relay (single)')}
-
-
-def load_stream(rate: int = 1000, seconds: int = 30) -> dict:
-    """
-    Stream ranges (reliable QoS) into the pursuer and, as baseline, the relay.
-
-    Each node runs as its own process beside a recorder of range and cmd_vel; the
-    driver publishes ``rate`` Hz for ``seconds`` s, paced in 5 ms steps, and counts
-    the commands that come back. Lag: readings sent minus commands received, once a
-    second. Recorder: received and written counts it reports at exit.
-    """
-    import tempfile
-
-    import rclpy
-    from geometry_msgs.msg import Twist
-    from rclpy.executors import SingleThreadedExecutor
-    from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
-    from rangeguide_ros.nodes.messages import qos_by_name
-    from sensor_msgs.msg import Range
-    commands = {
-        'relay': [sys.executable, str(ROOT / 'bench' / 'relay.py')],
-        'pursuer': [str(EXE / 'pursuer'), '--ros-args', '-p', 'range_qos:=reliable',
-                    '-p', 'range_timeout:=60.0'],
-    }
-    results = {}
-    for k, (name, cmd) in enumerate(commands.items()):
-        domain = 93 + k
-        env = _env(domain)
-        tmp = Path(tempfile.mkdtemp(prefix='rangeguide_load_'))
-        node_proc = subprocess.Popen(cmd, env=env, stdout=subprocess.DEVNULL,
-                                     stderr=subprocess.DEVNULL)
-        recorder = subprocess.Popen([str(EXE / 'recorder'), '--ros-args', '-p',
-                                     f'path:={tmp / "bag"}', '-p', 'topics:=[range, cmd_vel]'],
-                                    env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
-                                    text=True)
-        context = rclpy.Context()
-        rclpy.init(context=context, domain_id=domain)
-        node = rclpy.create_node(f'load_{name}', context=context)
-        ex = SingleThreadedExecutor(context=context)
-        ex.add_node(node)
-        got = [0]
-
-        def on_cmd(_: bytes, got: list = got) -> None:
-            got[0] += 1
-        node.create_subscription(Twist, 'cmd_vel', on_cmd,
-                                 QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=rate * seconds,
-                                            reliability=ReliabilityPolicy.RELIABLE), raw=True)
-        pub = node.create_publisher(Range, 'range', qos_by_name('reliable'))
-        while (pub.get_subscription_count() < 2 or node.count_publishers('cmd_vel') < 1
-               or node.count_subscribers('cmd_vel') < 2):
-            ex.spin_once(timeout_sec=0.05)
-        time.sleep(1.0)
-        lag = []
-        start = time.monotonic()
-        for i in range(rate * seconds):
-            msg = Range(range=5.0 + 0.001 * (i % 1000), min_range=0.05, max_range=100.0)
-            msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(i * 10 ** 9 // rate, 10 ** 9)
-            pub.publish(msg)
-            if i % 5 == 0:
-                ex.spin_once(timeout_sec=0.0)
-                while time.monotonic() < start + (i + 1) / rate:
-                    ex.spin_once(timeout_sec=0.001)
-            if i % rate == rate - 1:
-                lag.append(i + 1 - got[0])
-        deadline = time.monotonic() + 20
-        while got[0] < rate * seconds and time.monotonic() < deadline:
-            ex.spin_once(timeout_sec=0.01)
-        time.sleep(1.0)
-        recorder.send_signal(signal.SIGINT)
-        _, err = recorder.communicate(timeout=60)
-        counts = {t: [int(a), int(b)] for t, a, b in re.findall(
-            r'(/\w+): received (\d+), written (\d+)', err)}
-        node_proc.send_signal(signal.SIGINT)
-        node_proc.wait(timeout=10)
-        node.destroy_node()
-        rclpy.try_shutdown(context=context)
-        results[name] = {'sent': rate * seconds, 'answered': got[0],
-                         'lost': rate * seconds - got[0], 'lag_max': max(lag),
-                         'lag_first_10s_max': max(lag[:10]), 'lag_last_10s_max': max(lag[-10:]),
-                         'recorder_received_written': counts}
-    results['rate_hz'] = rate
-    results['seconds'] = seconds
-    return results
-
-
-def trio_rtf() -> dict:
-    """Real-time factor of the one-process trio in lockstep simulated time, per executor."""
-    out = {}
-    for executor in ('single', 'events'):
-        t0 = time.perf_counter()
-        run = subprocess.run([str(EXE / 'trio'), '--ros-args', '--params-file',
-                              str(CONFIG / 'paper_maneuver.yaml'), '-p', 'use_sim_time:=true'],
-                             env=dict(_env(89), RANGEGUIDE_EXECUTOR=executor),
-                             capture_output=True, text=True, timeout=600)
-        wall = time.perf_counter() - t0
-        rms = re.search(r'steady RMS = ([0-9.]+) m', run.stderr + run.stdout)
-        out[executor] = {'simulated_s': 150.0, 'wall_s': wall,
-                         'real_time_factor': 150.0 / wall, 'ok': run.returncode == 0,
-                         'steady_rms': float(rms.group(1)) if rms else None}
-    return out
 
 
 def _fmt(v) -> str:
@@ -585,7 +456,11 @@ def write(results: dict) -> None:
     (ROOT / 'bench' / 'results.json').write_text(json.dumps(results, indent=2, default=str))
     q = results['quality']
     lines = ['# Benchmark results', '', f'Produced by `make bench` on {results["machine"]}.',
-             'Every figure is beside its baseline from the same run.', '',
+             'Every figure is beside its baseline from the same run.', '']
+    if results.get('rerun_only'):
+        lines += [f'Sections rerun alone after the full run: {", ".join(results["rerun_only"])}.',
+                  '']
+    lines += [
              '## Closed-loop quality', '',
              'Settle: time after which |d - d0| stays within 0.05 m (ideal) / 0.10 m (noisy); '
              'ratio: settle time / time-optimal bound (shortest arc + straight path to the d0 '
@@ -613,57 +488,39 @@ def write(results: dict) -> None:
               '|---|---|---|']
     lines += [f'| {k} | {v["us"]:.1f} | {v["ratio_to_finite_difference"]:.2f} |'
               for k, v in c.items()]
-    rt = results['round_trip']
-    lines += ['', 'Round trip: range published -> cmd_vel received, 1000 pings at 100 Hz '
-              'alternating in blocks of 50 between the two processes (both running, own '
-              'domains; drivers pinned to one core, the nodes to the other).', '',
-              '| node (separate process, reliable QoS) | RTT p50 [us] | RTT p99 [us] | '
-              'CPU share at 50 Hz |', '|---|---|---|---|']
-    for k in (k for k in rt if ' (' in k):
-        lines.append(f'| {k} | {rt[k]["p50_us"]:.0f} | {rt[k]["p99_us"]:.0f} | '
-                     f'{rt[k]["cpu_share_50hz"]:.3f} |')
-    for label, r in rt['ratios'].items():
-        lines.append(f'| ratio {label} | {r["p50_us"]:.2f} | {r["p99_us"]:.2f} | '
-                     f'{r["cpu_share_50hz"]:.2f} |')
-    ld = results['load']
-    lines += ['', f'Load: {ld["rate_hz"]} Hz of ranges (reliable QoS) for {ld["seconds"]} s into '
-              'the node, a recorder of range and cmd_vel beside it; lag = readings sent - '
-              'commands received, sampled once a second.', '',
-              '| node | sent | answered | lost | lag max | lag max, first 10 s | '
-              'lag max, last 10 s | recorder /range received/written | '
-              'recorder /cmd_vel received/written |', '|---|---|---|---|---|---|---|---|---|']
-    for k in ('relay', 'pursuer'):
-        r = ld[k]
-        rec = r['recorder_received_written']
-        lines.append(f'| {k} | {r["sent"]} | {r["answered"]} | {r["lost"]} | {r["lag_max"]} | '
-                     f'{r["lag_first_10s_max"]} | {r["lag_last_10s_max"]} | '
-                     + ' | '.join('/'.join(map(str, rec.get(t, ['-', '-'])))
-                                  for t in ('/range', '/cmd_vel')) + ' |')
     s = results['simulator']
-    t = results['trio']
     lines += ['', '| speed | value | baseline | ratio |', '|---|---|---|---|',
               f'| offline simulator (sim s / wall s) | {s["scalar_sim_s_per_wall_s"]:.0f} | '
               f'real time 1 | {s["scalar_sim_s_per_wall_s"]:.0f} |',
               f'| batch Monte Carlo (runs / s, 150 s runs) | {s["batch_runs_per_s"]:.1f} | '
               f'scalar simulator {s["scalar_runs_per_s"]:.2f} | {s["batch_over_scalar"]:.0f} |',
-              f'| trio on the EventsExecutor, lockstep simulated time (150 s; steady RMS '
-              f'{_fmt(t["events"]["steady_rms"])} m) | {t["events"]["wall_s"]:.1f} s wall | '
-              f'SingleThreadedExecutor {t["single"]["wall_s"]:.1f} s (RTF '
-              f'{t["single"]["real_time_factor"]:.1f}; steady RMS '
-              f'{_fmt(t["single"]["steady_rms"])} m) | RTF {t["events"]["real_time_factor"]:.1f}, '
-              f'{t["single"]["wall_s"] / t["events"]["wall_s"]:.2f}x faster |', '']
+              '']
+    lines += ros_layer.lines(results)
     lines += _theory_lines(results)
     (ROOT / 'bench' / 'RESULTS.md').write_text('\n'.join(lines))
 
 
+SECTIONS = (('cpu_per_update', cpu_per_update), ('simulator', simulator_speed),
+            ('round_trip', round_trip), ('cpu_per_message', ros_layer.cpu_per_message),
+            ('overload', ros_layer.overload), ('recorder', ros_layer.recorder_throughput),
+            ('trio', ros_layer.trio_rtf), ('profiles', ros_layer.profiles),
+            ('quality', quality), ('matrix', matrix), ('chattering', chattering),
+            ('falsifier', falsifier_cost), ('theory', theory_per_config))
+
+
 def main() -> None:
-    """Run everything and write the files."""
+    """Run every section (or, with ``--only a,b``, those, keeping the rest) and write."""
     t0 = time.perf_counter()
     results = {'machine': f'{os.cpu_count()} cores, Python {sys.version.split()[0]}'}
-    sections = (('cpu_per_update', cpu_per_update), ('simulator', simulator_speed),
-                ('round_trip', round_trip), ('load', load_stream), ('trio', trio_rtf),
-                ('quality', quality), ('matrix', matrix), ('chattering', chattering),
-                ('falsifier', falsifier_cost), ('theory', theory_per_config))
+    sections = SECTIONS
+    if len(sys.argv) == 3 and sys.argv[1] == '--only':   # development: rerun a few
+        names = sys.argv[2].split(',')
+        unknown = set(names) - {n for n, _ in SECTIONS}
+        if unknown:
+            raise SystemExit(f'bench: no section {", ".join(sorted(unknown))}')
+        results = json.loads((ROOT / 'bench' / 'results.json').read_text())
+        sections = tuple((n, f) for n, f in SECTIONS if n in names)
+        results['rerun_only'] = names
     progress = Progress(len(sections), 'bench: sections', every=0.0)
     for name, run in sections:
         print(f'bench: {name} ...', file=sys.stderr, flush=True)

@@ -86,3 +86,22 @@ def test_bad_start_up_values_are_refused(graph, cls, name, value):
     make, _, _ = graph
     with pytest.raises(Exception, match=name.split('.')[-1]):
         make(cls, [Parameter(name, value=value)])
+
+
+def test_in_lockstep_plant_and_target_sim_set_their_clocks_instead_of_hearing_clock(graph):
+    make, probe, spin_until = graph
+    answers = []
+    probe.create_subscription(Odometry, 'target/odom', answers.append, 10)
+    pursuer = probe.create_publisher(Odometry, 'pursuer/odom', 10)
+    sim = [Parameter('use_sim_time', value=True)]
+    target = make(TargetSimNode, sim)
+    plant = make(PlantNode, sim)
+    assert target.lockstep and plant.lockstep
+    for node in (target, plant):       # one delivery per step fewer for each
+        assert '/clock' not in {s.topic_name for s in node.subscriptions}
+    assert spin_until(lambda: pursuer.get_subscription_count() > 0)
+    pursuer.publish(odometry(UnicycleState(0.0, 0.0, 0.0), 0.0, seconds_to_stamp(3.5),
+                             'world', 'b'))
+    assert spin_until(lambda: len(answers) == 1)
+    assert (answers[0].header.stamp.sec, answers[0].header.stamp.nanosec) == (3, 500_000_000)
+    assert target.get_clock().now().nanoseconds == 3_500_000_000   # the step's time

@@ -20,7 +20,8 @@ Simulated time (``use_sim_time`` true and ``lockstep`` true): the plant is the
 clock master. Step k at t_k = k / sensor.rate: publish ``/clock`` = t_k and
 ``pursuer/odom`` (t_k); wait for ``target/odom`` stamped t_k; publish the range
 reading (t_k) and, unless the sensor dropped it, wait for the pursuer's
-command; integrate to t_(k+1). Nothing is timed by the wall clock, so a run is
+command; integrate to t_(k+1). It sets its own clock to t_k rather than hear
+its ``/clock`` back. Nothing is timed by the wall clock, so a run is
 the same however loaded the machine is. A missing peer stops the clock: the
 plant warns every 2 s what it is waiting for.
 """
@@ -43,7 +44,7 @@ from visualization_msgs.msg import Marker, MarkerArray
 from .messages import (frame, listened, odometry, qos_by_name, seconds_to_stamp,
                        stamp_to_seconds)
 from .ros_params import declare_specs
-from .runtime import run_nodes
+from .runtime import LockstepClock, run_nodes
 from .wire import planar_odometry
 from ..core.kinematics import range_and_rate, UnicycleLimits, UnicycleState
 from ..core.plant import OdometrySample, PursuerPlant
@@ -104,6 +105,7 @@ class PlantNode(Node):
         self._dt = 1.0 / p['sensor.rate']
         self.lockstep = bool(self.get_parameter('use_sim_time').value) and p['lockstep']
         if self.lockstep:
+            self._step_clock = LockstepClock(self)     # it publishes /clock: it need not hear it
             self._clock_pub = self.create_publisher(ClockMsg, '/clock', 10)
             self._phase = Phase.STARTING
             self._ready_polls = 0
@@ -266,11 +268,13 @@ class PlantNode(Node):
             self.finished = True
             wall = self._steady.now().nanoseconds * 1e-9 - self.started_at
             self.stepping_wall = wall
+            total = self._p['duration']
             self.get_logger().info(
-                f'simulated {self._p["duration"]} s in {self._k} steps and {wall:.2f} s of '
-                f'wall time from the first step: real-time factor {self._p["duration"] / max(wall, 1e-9):.1f}')
+                f'simulated {total} s in {self._k} steps and {wall:.2f} s of wall time from '
+                f'the first step: real-time factor {total / max(wall, 1e-9):.1f}')
             return
         stamp = seconds_to_stamp(t)
+        self._step_clock.set(stamp.sec, stamp.nanosec)
         self._clock_pub.publish(ClockMsg(clock=stamp))
         self._phase = Phase.TARGET
         self._publish_odom(stamp)

@@ -25,18 +25,20 @@ from typing import Any, Callable, Sequence
 
 import rclpy
 from rclpy._rclpy_pybind11 import RCLError
+from rclpy.clock import ClockType
 from rclpy.exceptions import ParameterException
 from rclpy.executors import Executor, ExternalShutdownException, SingleThreadedExecutor
 from rclpy.experimental import EventsExecutor
 from rclpy.node import Node
 from rclpy.signals import SignalHandlerOptions
+from rclpy.time import Time
 from rclpy.utilities import remove_ros_args
 
 from ..core.errors import UserError
 from ..params_file import closest, params_files_in, read_sections, section_node
 
-__all__ = ['EXECUTORS', 'make_executor', 'preflight', 'run_nodes', 'WAKE_PERIOD',
-           'warn_unknown_parameters']
+__all__ = ['EXECUTORS', 'LockstepClock', 'make_executor', 'preflight', 'run_nodes',
+           'WAKE_PERIOD', 'warn_unknown_parameters']
 
 WAKE_PERIOD = 0.1  # [s] of wall time between guaranteed returns to Python
 EXECUTORS: dict[str, Callable[[], Executor]] = {'events': EventsExecutor,
@@ -55,6 +57,31 @@ def executor_name() -> str:
 def make_executor(name: str | None = None) -> Executor:
     """Create executor ``name`` (default: what ``RANGEGUIDE_EXECUTOR`` selects), after init."""
     return EXECUTORS[executor_name() if name is None else name]()
+
+
+class LockstepClock:
+    """
+    The ROS clock of a node that the lockstep steps (plant, target_sim): set, not heard.
+
+    With ``use_sim_time`` rclpy subscribes every node to ``/clock``. The plant
+    publishes that clock and target_sim steps on the plant's stamps, so for
+    them each ``/clock`` message is one more delivery per step and nothing else
+    (a quarter of the lockstep trio's time). This drops that subscription and
+    sets the node's clock to each step's time instead, so ``get_clock()``
+    still tells the simulated time.
+    """
+
+    def __init__(self, node: Node) -> None:
+        """Destroy the ``/clock`` subscription rclpy created for ``node``."""
+        self._clock = node.get_clock()
+        for sub in list(node.subscriptions):
+            if sub.topic_name == '/clock':
+                node.destroy_subscription(sub)
+
+    def set(self, sec: int, nanosec: int) -> None:
+        """Set the node's clock to the step's time (a stamp's fields)."""
+        self._clock.set_ros_time_override(Time(seconds=sec, nanoseconds=nanosec,
+                                               clock_type=ClockType.ROS_TIME))
 
 
 def _raise_interrupt(signum: int, frame: Any) -> None:

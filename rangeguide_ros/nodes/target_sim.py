@@ -12,7 +12,8 @@ pursuer (the pursuer itself never sees either odometry).
 
 Real time: a timer at ``publish_rate`` on the node clock. Simulated time
 (``use_sim_time`` and ``lockstep``): each ``pursuer/odom`` stamped t from the
-plant advances the target to t and answers with ``target/odom`` stamped t.
+plant advances the target (and the node's clock) to t and answers with
+``target/odom`` stamped t; it does not subscribe to ``/clock``.
 """
 
 from __future__ import annotations
@@ -25,7 +26,7 @@ from rclpy.node import Node
 
 from .messages import frame, listened, odometry
 from .ros_params import declare_specs
-from .runtime import run_nodes
+from .runtime import LockstepClock, run_nodes
 from .wire import planar_odometry
 from ..core.kinematics import relative_to, step, UnicycleState
 from ..core.stamps import to_seconds
@@ -57,6 +58,7 @@ class TargetSimNode(Node):
         self._wheel_pub = self.create_publisher(Odometry, 'target/wheel_odom', 10)
         self.create_subscription(Odometry, 'pursuer/odom', self._on_pursuer, 10, raw=True)
         self.lockstep = bool(self.get_parameter('use_sim_time').value) and p['lockstep']
+        self._step_clock = LockstepClock(self) if self.lockstep else None
         if not self.lockstep:
             self.create_timer(1.0 / p['publish_rate'], self._on_timer)
         self.get_logger().info(f'model {p["model"]}, vmax {p["max_speed"]} m/s, '
@@ -80,7 +82,8 @@ class TargetSimNode(Node):
     def _on_pursuer(self, raw: bytes) -> None:
         odom = planar_odometry(raw)
         self._pursuer = odom.state
-        if self.lockstep:
+        if self._step_clock is not None:
+            self._step_clock.set(*odom.stamp)
             self._advance_to(to_seconds(*odom.stamp), Time(sec=odom.stamp[0],
                                                            nanosec=odom.stamp[1]))
 
