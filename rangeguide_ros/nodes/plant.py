@@ -274,7 +274,7 @@ class PlantNode(Node):
                 f'the first step: real-time factor {total / max(wall, 1e-9):.1f}')
             return
         stamp = seconds_to_stamp(t)
-        self._step_clock.set(stamp.sec, stamp.nanosec)
+        self._step_clock.step_to(stamp.sec, stamp.nanosec)
         self._clock_pub.publish(ClockMsg(clock=stamp))
         self._phase = Phase.TARGET
         self._publish_odom(stamp)

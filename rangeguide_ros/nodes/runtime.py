@@ -78,7 +78,7 @@ class LockstepClock:
             if sub.topic_name == '/clock':
                 node.destroy_subscription(sub)
 
-    def set(self, sec: int, nanosec: int) -> None:
+    def step_to(self, sec: int, nanosec: int) -> None:
         """Set the node's clock to the step's time (a stamp's fields)."""
         self._clock.set_ros_time_override(Time(seconds=sec, nanoseconds=nanosec,
                                                clock_type=ClockType.ROS_TIME))

@@ -83,7 +83,7 @@ class TargetSimNode(Node):
         odom = planar_odometry(raw)
         self._pursuer = odom.state
         if self._step_clock is not None:
-            self._step_clock.set(*odom.stamp)
+            self._step_clock.step_to(*odom.stamp)
             self._advance_to(to_seconds(*odom.stamp), Time(sec=odom.stamp[0],
                                                            nanosec=odom.stamp[1]))
 
