@@ -9,7 +9,7 @@ import pytest
 from rangeguide_ros.core.kinematics import UnicycleState
 from rangeguide_ros.nodes.messages import odometry, seconds_to_stamp, state_from_odometry
 from rangeguide_ros.nodes.plant import PlantNode
-from rangeguide_ros.nodes.target_sim import TargetSimNode
+from rangeguide_ros.nodes.target_sim import AHEAD_TOPIC, TargetSimNode
 from rclpy.parameter import Parameter
 from rclpy.qos import qos_profile_sensor_data
 from sensor_msgs.msg import Range
@@ -105,3 +105,25 @@ def test_in_lockstep_plant_and_target_sim_set_their_clocks_instead_of_hearing_cl
     assert spin_until(lambda: len(answers) == 1)
     assert (answers[0].header.stamp.sec, answers[0].header.stamp.nanosec) == (3, 500_000_000)
     assert target.get_clock().now().nanoseconds == 3_500_000_000   # the step's time
+
+
+def test_in_lockstep_target_sim_sends_its_next_state_a_step_ahead(graph):
+    make, probe, spin_until = graph
+    now, ahead = [], []
+    probe.create_subscription(Odometry, 'target/odom', now.append, 10)
+    probe.create_subscription(Odometry, AHEAD_TOPIC, ahead.append, 10)
+    pursuer = probe.create_publisher(Odometry, 'pursuer/odom', 10)
+    make(TargetSimNode, [Parameter('use_sim_time', value=True),
+                         Parameter('model', value='sinusoidal')])
+    assert spin_until(lambda: pursuer.get_subscription_count() > 0)
+    for k in range(4):          # steps of 20 ms, as the plant sends them
+        pursuer.publish(odometry(UnicycleState(0.0, 0.0, 0.0), 0.0,
+                                 seconds_to_stamp(0.02 * k), 'world', 'b'))
+        assert spin_until(lambda: len(now) == k + 1 and len(ahead) == max(k, 0))
+    # from the second step on, each step also announces the next one ...
+    assert [(m.header.stamp.sec, m.header.stamp.nanosec) for m in ahead] == [
+        (0, 40_000_000), (0, 60_000_000), (0, 80_000_000)]
+    # ... with the very pose target/odom then reports for it
+    for early, late in zip(ahead[:2], now[2:]):
+        assert early.header.stamp == late.header.stamp
+        assert early.pose.pose == late.pose.pose

@@ -18,7 +18,8 @@ Real time (``use_sim_time`` false): a timer at ``sensor.rate`` on the node clock
 
 Simulated time (``use_sim_time`` true and ``lockstep`` true): the plant is the
 clock master. Step k at t_k = k / sensor.rate: publish ``/clock`` = t_k and
-``pursuer/odom`` (t_k); wait for ``target/odom`` stamped t_k; publish the range
+``pursuer/odom`` (t_k); wait for the target's state at t_k (``target/odom``, or
+``lockstep/target_next`` that target_sim sent a step ahead); publish the range
 reading (t_k) and, unless the sensor dropped it, wait for the pursuer's
 command; integrate to t_(k+1). It sets its own clock to t_k rather than hear
 its ``/clock`` back. Nothing is timed by the wall clock, so a run is
@@ -45,6 +46,7 @@ from .messages import (frame, listened, odometry, qos_by_name, seconds_to_stamp,
                        stamp_to_seconds)
 from .ros_params import declare_specs
 from .runtime import LockstepClock, run_nodes
+from .target_sim import AHEAD_TOPIC
 from .wire import planar_odometry
 from ..core.kinematics import range_and_rate, UnicycleLimits, UnicycleState
 from ..core.plant import OdometrySample, PursuerPlant
@@ -90,7 +92,7 @@ class PlantNode(Node):
         self._last_markers = -math.inf
         self._cmd = (0.0, 0.0)
         self._target: UnicycleState | None = None
-        self._target_stamp: tuple[int, int] | None = None
+        self._held: dict[tuple[int, int], UnicycleState] = {}   # lockstep: target by stamp
         self.finished = False
         self.started_at = math.nan      # steady time of the first lockstep step [s]
         self.stepping_wall = math.nan   # steady seconds from the first step to the end
@@ -106,6 +108,8 @@ class PlantNode(Node):
         self.lockstep = bool(self.get_parameter('use_sim_time').value) and p['lockstep']
         if self.lockstep:
             self._step_clock = LockstepClock(self)     # it publishes /clock: it need not hear it
+            # the target's next state, sent a step ahead: no wait for target/odom
+            self.create_subscription(Odometry, AHEAD_TOPIC, self._on_target, 10, raw=True)
             self._clock_pub = self.create_publisher(ClockMsg, '/clock', 10)
             self._phase = Phase.STARTING
             self._ready_polls = 0
@@ -137,9 +141,12 @@ class PlantNode(Node):
 
     def _on_target(self, raw: bytes) -> None:
         odom = planar_odometry(raw)
-        self._target, self._target_stamp = odom.state, odom.stamp
-        if (self.lockstep and self._phase is Phase.TARGET
-                and self._target_stamp == self._stamp_key()):
+        if not self.lockstep:
+            self._target = odom.state
+            return
+        # by stamp: the next step's state (sent a step ahead) can pass this step's
+        self._held[odom.stamp] = odom.state
+        if self._phase is Phase.TARGET and odom.stamp == self._stamp_key():
             self._measure_and_wait()
 
     # -- outputs ------------------------------------------------------------------------
@@ -278,10 +285,16 @@ class PlantNode(Node):
         self._clock_pub.publish(ClockMsg(clock=stamp))
         self._phase = Phase.TARGET
         self._publish_odom(stamp)
+        if (stamp.sec, stamp.nanosec) in self._held:     # sent a step ahead
+            self._measure_and_wait()
 
     def _measure_and_wait(self) -> None:
         # the pursuer answers every range message with one command: wait for all of them
         t = self._k * self._dt
+        key = self._stamp_key()
+        self._target = self._held.pop(key)
+        for old in [k for k in self._held if k < key]:
+            del self._held[old]
         self._pending = self._publish_range(t)
         self._publish_truth(t, seconds_to_stamp(t))
         if self._pending > 0:

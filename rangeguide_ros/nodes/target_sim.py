@@ -13,7 +13,9 @@ pursuer (the pursuer itself never sees either odometry).
 Real time: a timer at ``publish_rate`` on the node clock. Simulated time
 (``use_sim_time`` and ``lockstep``): each ``pursuer/odom`` stamped t from the
 plant advances the target (and the node's clock) to t and answers with
-``target/odom`` stamped t; it does not subscribe to ``/clock``.
+``target/odom`` stamped t and, on ``lockstep/target_next``, the state it will
+have at the next step (the command is held over a step); it does not
+subscribe to ``/clock``.
 """
 
 from __future__ import annotations
@@ -34,7 +36,9 @@ from ..param_spec import TARGET_SIM_PARAMS
 from ..scenario import target_limits_from_params, target_model_from_params
 from ..scenario import target_start_from_params
 
-__all__ = ['TargetSimNode', 'main']
+__all__ = ['AHEAD_TOPIC', 'TargetSimNode', 'main']
+
+AHEAD_TOPIC = 'lockstep/target_next'   # lockstep only: the target's state one step ahead
 
 
 class TargetSimNode(Node):
@@ -59,6 +63,9 @@ class TargetSimNode(Node):
         self.create_subscription(Odometry, 'pursuer/odom', self._on_pursuer, 10, raw=True)
         self.lockstep = bool(self.get_parameter('use_sim_time').value) and p['lockstep']
         self._step_clock = LockstepClock(self) if self.lockstep else None
+        self._last_ns: int | None = None      # stamp of the last lockstep step [ns]
+        if self.lockstep:
+            self._ahead_pub = self.create_publisher(Odometry, AHEAD_TOPIC, 10)
         if not self.lockstep:
             self.create_timer(1.0 / p['publish_rate'], self._on_timer)
         self.get_logger().info(f'model {p["model"]}, vmax {p["max_speed"]} m/s, '
@@ -86,6 +93,27 @@ class TargetSimNode(Node):
             self._step_clock.step_to(*odom.stamp)
             self._advance_to(to_seconds(*odom.stamp), Time(sec=odom.stamp[0],
                                                            nanosec=odom.stamp[1]))
+            self._look_ahead(odom.stamp[0] * 10 ** 9 + odom.stamp[1])
+
+    def _look_ahead(self, ns: int) -> None:
+        """
+        Publish on ``lockstep/target_next`` the state the target will have at the next step.
+
+        The command is held over a step, so the next state is known now; the
+        plant measures the next range with it at once instead of waiting a
+        round trip for ``target/odom`` (the lockstep's speed across processes).
+        The next step is taken to come as long after this one as this one
+        after the last (exact for sensor rates that divide 1 s in whole
+        nanoseconds; where it is not, the plant waits for ``target/odom``).
+        """
+        last, self._last_ns = self._last_ns, ns
+        if last is None or not ns > last or not listened(self._ahead_pub):
+            return
+        sec, nanosec = divmod(2 * ns - last, 10 ** 9)
+        t_next = to_seconds(sec, nanosec)
+        state = step(self._state, *self._cmd, t_next - self._time, self._limits)
+        self._ahead_pub.publish(odometry(state, self._cmd[1], Time(sec=sec, nanosec=nanosec),
+                                         self.frames['world_frame'], self.frames['base_frame']))
 
     def _on_timer(self) -> None:
         now = self.get_clock().now()
