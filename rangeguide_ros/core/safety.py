@@ -36,7 +36,7 @@ from __future__ import annotations
 from collections import deque
 from dataclasses import dataclass
 import math
-from typing import NamedTuple
+from typing import Callable, NamedTuple
 
 from .checks import positive
 from .errors import ConfigError
@@ -148,11 +148,13 @@ class SafetyMonitor:
         while self._recent and self._recent[0][0] < steady_now - self.config.window:
             self._suspects -= self._recent.popleft()[1]
 
-    def verdict(self, *, steady_now: float, ros_now: float, refused: str = '') -> Verdict:
+    def verdict(self, *, steady_now: float, ros_now: float,
+                refused: str | Callable[[], str] = '') -> Verdict:
         """
         Return the :class:`Verdict`: its reason is '' while the estimate may drive.
 
-        :param refused: what the refused readings were, for the message.
+        :param refused: what the refused readings were, for the message (or a
+            callable that says it: called only when a message needs it).
         """
         c = self.config
         if self.publishers > c.max_publishers:
@@ -179,6 +181,8 @@ class SafetyMonitor:
                            'readings refused for their stamps or as outliers in the last '
                            f'{c.window:g} s')
         refused_since = self._receive_steady > self._accept_steady
+        if refused_since and callable(refused):
+            refused = refused()
         why = f' (every reading refused: {refused})' if refused_since and refused else ''
         if self.sim_time:
             frozen = steady_now - self._ros_since >= c.timeout

@@ -345,7 +345,7 @@ class PursuerNode(Node):
     def _judge(self, steady: float, ros_now: float) -> None:
         """Apply the safety verdict: enter or leave the safe behaviour."""
         reason, stale = self._safety.verdict(steady_now=steady, ros_now=ros_now,
-                                             refused=self._refusals())
+                                             refused=self._refusals)
         if reason and stale and (not self._timed_out or not self._stale):
             # a silence: the estimate is out of date; the readings that clear the verdict
             # build a fresh one (no stale derivative survives)
