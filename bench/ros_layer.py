@@ -309,38 +309,53 @@ def _plant_rtf(text: str) -> float | None:
     return 150.0 / float(m.group(1)) if m else None
 
 
-def trio_rtf() -> dict:
+def _median_run(runs: list[dict]) -> dict:
+    """Return the run of median stepping RTF, with the spread of all of them."""
+    ranked = sorted(runs, key=lambda r: r['stepping_rtf'] or 0.0)
+    mid = dict(ranked[len(ranked) // 2])
+    mid['stepping_rtf_runs'] = [r['stepping_rtf'] for r in runs]
+    return mid
+
+
+def trio_rtf(repeats: int = 3) -> dict:
     """
     Lockstep real-time factor on paper_maneuver (150 s): one process and three.
 
     ``stepping``: simulated time / wall time from the plant's first step to its
     last (the plant's own steady clock); ``process``: simulated time / wall time
-    of the whole command, start-up and discovery included.
+    of the whole command, start-up and discovery included. Each is run
+    ``repeats`` times, interleaved; the median run is reported with all RTFs.
     """
     params = ['--params-file', str(CONFIG / 'paper_maneuver.yaml'), '-p', 'use_sim_time:=true']
-    out: dict = {}
-    for executor in ('single', 'events'):
+    runs: dict[str, list[dict]] = {}
+    for _ in range(repeats):
+        for executor in ('single', 'events'):
+            t0 = time.perf_counter()
+            run = subprocess.run([str(EXE / 'trio'), '--ros-args', *params],
+                                 env=env(89, executor), capture_output=True, text=True,
+                                 timeout=600)
+            wall = time.perf_counter() - t0
+            text = run.stderr + run.stdout
+            rms = re.search(r'steady RMS = ([0-9.]+) m', text)
+            runs.setdefault(f'one process ({executor})', []).append({
+                'wall_s': wall, 'process_rtf': 150.0 / wall, 'stepping_rtf': _plant_rtf(text),
+                'ok': run.returncode == 0, 'steady_rms': float(rms.group(1)) if rms else None})
+        peers = [subprocess.Popen([str(EXE / name), '--ros-args', *params],
+                                  env=env(90, 'events'), stdout=subprocess.DEVNULL,
+                                  stderr=subprocess.DEVNULL)
+                 for name in ('pursuer', 'target_sim')]
         t0 = time.perf_counter()
-        run = subprocess.run([str(EXE / 'trio'), '--ros-args', *params],
-                             env=env(89, executor), capture_output=True, text=True, timeout=600)
+        run = subprocess.run([str(EXE / 'plant'), '--ros-args', *params],
+                             env=env(90, 'events'), capture_output=True, text=True, timeout=600)
         wall = time.perf_counter() - t0
-        text = run.stderr + run.stdout
-        rms = re.search(r'steady RMS = ([0-9.]+) m', text)
-        out[f'one process ({executor})'] = {
-            'wall_s': wall, 'process_rtf': 150.0 / wall, 'stepping_rtf': _plant_rtf(text),
-            'ok': run.returncode == 0, 'steady_rms': float(rms.group(1)) if rms else None}
-    peers = [subprocess.Popen([str(EXE / name), '--ros-args', *params], env=env(90, 'events'),
-                              stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-             for name in ('pursuer', 'target_sim')]
-    t0 = time.perf_counter()
-    run = subprocess.run([str(EXE / 'plant'), '--ros-args', *params], env=env(90, 'events'),
-                         capture_output=True, text=True, timeout=600)
-    wall = time.perf_counter() - t0
-    for p in peers:
-        _stop(p)
-    out['three processes (events)'] = {'wall_s': wall, 'process_rtf': 150.0 / wall,
-                                       'stepping_rtf': _plant_rtf(run.stderr + run.stdout),
-                                       'ok': run.returncode == 0, 'steady_rms': None}
+        for p in peers:
+            _stop(p)
+        runs.setdefault('three processes (events)', []).append({
+            'wall_s': wall, 'process_rtf': 150.0 / wall,
+            'stepping_rtf': _plant_rtf(run.stderr + run.stdout), 'ok': run.returncode == 0,
+            'steady_rms': None})
+    out = {name: _median_run(r) for name, r in runs.items()}
+    out['repeats'] = repeats
     return out
 
 
@@ -447,16 +462,19 @@ def lines(results: dict) -> list[str]:
         out += ['', 'Lockstep simulated time, paper_maneuver (150 s at 50 Hz): stepping = '
                 "simulated s / wall s from the plant's first step to its last; process = "
                 'simulated s / wall s of the whole command (start-up and discovery included). '
-                'Three processes: pursuer, target_sim and plant each on its own.', '',
-                '| run | wall [s] | RTF stepping | RTF process | steady RMS [m] |',
-                '|---|---|---|---|---|']
+                'Three processes: pursuer, target_sim and plant each on its own. Each run '
+                f'{trio["repeats"]} times, interleaved: the median run, and every stepping RTF.',
+                '', '| run | wall [s] | RTF stepping | RTF process | stepping RTF of each run '
+                '| steady RMS [m] |', '|---|---|---|---|---|---|']
         out += [f'| {name} | {r["wall_s"]:.1f} | {_f(r["stepping_rtf"], ".1f")} | '
-                f'{r["process_rtf"]:.1f} | {_f(r["steady_rms"], ".4f")} |'
-                for name, r in trio.items()]
+                f'{r["process_rtf"]:.1f} | '
+                + ', '.join(_f(v, '.1f') for v in r['stepping_rtf_runs'])
+                + f' | {_f(r["steady_rms"], ".4f")} |'
+                for name, r in trio.items() if name != 'repeats']
         one, single = trio['one process (events)'], trio['one process (single)']
         if one['stepping_rtf'] and single['stepping_rtf']:
             out.append(f'| ratio events / single (stepping) | | '
-                       f'{one["stepping_rtf"] / single["stepping_rtf"]:.2f} | | |')
+                       f'{one["stepping_rtf"] / single["stepping_rtf"]:.2f} | | | |')
     prof = results.get('profiles')
     if prof:
         out += ['', 'Profiles (cProfile, five largest own times): the one-process lockstep trio '

@@ -147,13 +147,21 @@ class PlantNode(Node):
         # by stamp: the next step's state (sent a step ahead) can pass this step's
         self._held[odom.stamp] = odom.state
         if self._phase is Phase.TARGET and odom.stamp == self._stamp_key():
-            self._measure_and_wait()
+            self._measure()
+            self._wait_or_advance()
 
     # -- outputs ------------------------------------------------------------------------
     def _publish_odom(self, stamp: Any) -> None:
-        f, turn = self.frames, self._applied_turn()
-        self._odom_pub.publish(odometry(self._state, turn, stamp, f['world_frame'],
-                                        f['base_frame']))
+        self._publish_ground_truth(stamp)
+        self._publish_wheel(stamp)
+
+    def _publish_ground_truth(self, stamp: Any) -> None:
+        f = self.frames
+        self._odom_pub.publish(odometry(self._state, self._applied_turn(), stamp,
+                                        f['world_frame'], f['base_frame']))
+
+    def _publish_wheel(self, stamp: Any) -> None:
+        """Publish the pursuer's own (drifting) odometry samples, REP 105, if anyone listens."""
         if not self._wheel_started:    # the start: the odom frame's origin
             self._wheel_started = True
             first = self._body.first_odometry(stamp_to_seconds(stamp))
@@ -161,7 +169,8 @@ class PlantNode(Node):
         wheel, self._wheel = self._wheel, []
         if not listened(self._wheel_pub):
             return
-        for s in wheel:                # the pursuer's own (drifting) odometry, REP 105
+        f = self.frames
+        for s in wheel:
             self._wheel_pub.publish(odometry(UnicycleState(s.x, s.y, s.theta, s.v), s.w,
                                              seconds_to_stamp(s.t), f['odom_frame'],
                                              f['base_frame']))
@@ -284,12 +293,18 @@ class PlantNode(Node):
         self._step_clock.step_to(stamp.sec, stamp.nanosec)
         self._clock_pub.publish(ClockMsg(clock=stamp))
         self._phase = Phase.TARGET
-        self._publish_odom(stamp)
-        if (stamp.sec, stamp.nanosec) in self._held:     # sent a step ahead
-            self._measure_and_wait()
+        if (stamp.sec, stamp.nanosec) in self._held:
+            # the target's state came a step ahead: what the pursuer reads (its odometry,
+            # the range) goes out first, the ground truth only observers read after it
+            self._publish_wheel(stamp)
+            self._measure()
+            self._publish_ground_truth(stamp)
+            self._wait_or_advance()
+        else:               # target_sim answers this step's ground truth
+            self._publish_odom(stamp)
 
-    def _measure_and_wait(self) -> None:
-        # the pursuer answers every range message with one command: wait for all of them
+    def _measure(self) -> None:
+        """Publish this step's range reading(s) and the truth; count the answers due."""
         t = self._k * self._dt
         key = self._stamp_key()
         self._target = self._held.pop(key)
@@ -297,6 +312,9 @@ class PlantNode(Node):
             del self._held[old]
         self._pending = self._publish_range(t)
         self._publish_truth(t, seconds_to_stamp(t))
+
+    def _wait_or_advance(self) -> None:
+        # the pursuer answers every range message with one command: wait for all of them
         if self._pending > 0:
             self._phase = Phase.COMMAND
         else:
