@@ -62,3 +62,18 @@ def test_the_reference_bag_table_quotes_the_stored_figures():
         row = (f"| {bag} | {stored['size_bytes'] / 1e6:.2f} MB | {m['settle_time']:.2f} s "
                f"(+-{m['band']:.2f} m) | {m['steady_rms']:.4f} m | {m['steady_max']:.4f} m |")
         assert row in text, f'docs/recording.md should have the row {row}'
+
+
+def test_the_readme_cost_figures_are_the_committed_bench_run():
+    """The README quotes the ROS-layer figures of bench/results.json, rounded as printed."""
+    r = json.loads((ROOT / 'bench' / 'results.json').read_text())
+    trio, cpu, over = r['trio'], r['cpu_per_message'], r['overload']['pursuer (events)']
+    text = ' '.join((ROOT / 'README.md').read_text().split())
+    ratio = 'pursuer (events) / relay (events)'
+    expected = [f'{trio["one process (events)"]["stepping_rtf"]:.1f}x real time in one process',
+                f'{trio["three processes (events)"]["stepping_rtf"]:.1f}x as three',
+                f'{cpu["50 Hz"]["ratios"][ratio]:.2f}x (50 Hz)',
+                f'{cpu["1000 Hz"]["ratios"][ratio]:.2f}x (1 kHz)',
+                f'lag p50 {over["p50_ms"]:.2f} ms, p99 {over["p99_ms"]:.1f} ms']
+    for phrase in expected:
+        assert phrase in text, phrase
