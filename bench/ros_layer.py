@@ -62,6 +62,8 @@ def cpu_seconds(pid: int) -> float:
 class Driver:
     """An rclpy context of the bench's own on one domain: publishes range, counts answers."""
 
+    base_ns = 0     # stamp of reading 0 [ns]
+
     def __init__(self, domain: int, *, stamped: bool = False) -> None:
         """Create the node, its range publisher and its command subscription."""
         import rclpy
@@ -112,8 +114,6 @@ class Driver:
         msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(self.base_ns + i * 10 ** 9 // rate,
                                                                 10 ** 9)
         return msg
-
-    base_ns = 0
 
     def close(self) -> None:
         """End the context."""
