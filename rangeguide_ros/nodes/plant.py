@@ -17,11 +17,11 @@ the true target and both robots). Frame ids are namespace-aware
 Real time (``use_sim_time`` false): a timer at ``sensor.rate`` on the node clock.
 
 Simulated time (``use_sim_time`` true and ``lockstep`` true): the plant is the
-clock master. Step k at t_k = k / sensor.rate: publish ``/clock`` = t_k and
-``pursuer/odom`` (t_k); wait for the target's state at t_k (``target/odom``, or
-``lockstep/target_next`` that target_sim sent a step ahead); publish the range
-reading (t_k) and, unless the sensor dropped it, wait for the pursuer's
-command; integrate to t_(k+1). It sets its own clock to t_k rather than hear
+clock master. Step k at t_k = k / sensor.rate: publish ``/clock`` = t_k; take
+the target's state at t_k (sent a step ahead on ``lockstep/target_next``, else
+wait for ``target/odom`` stamped t_k); publish the range reading (t_k), then
+``pursuer/odom`` (t_k), and unless the sensor dropped the reading wait for the
+pursuer's command; integrate to t_(k+1). It sets its own clock to t_k rather than hear
 its ``/clock`` back. Nothing is timed by the wall clock, so a run is
 the same however loaded the machine is. A missing peer stops the clock: the
 plant warns every 2 s what it is waiting for.
@@ -95,7 +95,6 @@ class PlantNode(Node):
         self._held: dict[tuple[int, int], UnicycleState] = {}   # lockstep: target by stamp
         self.finished = False
         self.started_at = math.nan      # steady time of the first lockstep step [s]
-        self.stepping_wall = math.nan   # steady seconds from the first step to the end
         self._range_pub = self.create_publisher(Range, 'range', qos_by_name(p['range_qos']))
         self._odom_pub = self.create_publisher(Odometry, 'pursuer/odom', 10)
         self._wheel_pub = self.create_publisher(Odometry, 'pursuer/wheel_odom', 10)
@@ -283,7 +282,6 @@ class PlantNode(Node):
             self._phase = Phase.FINISHED
             self.finished = True
             wall = self._steady.now().nanoseconds * 1e-9 - self.started_at
-            self.stepping_wall = wall
             total = self._p['duration']
             self.get_logger().info(
                 f'simulated {total} s in {self._k} steps and {wall:.2f} s of wall time from '

@@ -65,8 +65,8 @@ class LockstepClock:
 
     With ``use_sim_time`` rclpy subscribes every node to ``/clock``. The plant
     publishes that clock and target_sim steps on the plant's stamps, so for
-    them each ``/clock`` message is one more delivery per step and nothing else
-    (a quarter of the lockstep trio's time). This drops that subscription and
+    them each ``/clock`` message is one more delivery per step and nothing else.
+    This drops that subscription and
     sets the node's clock to each step's time instead, so ``get_clock()``
     still tells the simulated time.
     """

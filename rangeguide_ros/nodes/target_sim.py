@@ -66,7 +66,7 @@ class TargetSimNode(Node):
         self._last_ns: int | None = None      # stamp of the last lockstep step [ns]
         if self.lockstep:
             self._ahead_pub = self.create_publisher(Odometry, AHEAD_TOPIC, 10)
-        if not self.lockstep:
+        else:
             self.create_timer(1.0 / p['publish_rate'], self._on_timer)
         self.get_logger().info(f'model {p["model"]}, vmax {p["max_speed"]} m/s, '
                                f'umax {p["max_turn_rate"]} rad/s')
