@@ -13,7 +13,7 @@ from ..core.kinematics import UnicycleState
 from ..core.stamps import from_seconds, to_seconds
 
 __all__ = ['frame', 'listened', 'odometry', 'qos_by_name', 'qos_summary', 'state_from_odometry',
-           'stamp_to_seconds', 'seconds_to_stamp']
+           'stamp_to_seconds', 'seconds_to_stamp', 'yaw_of']
 
 
 def listened(publisher: Publisher) -> bool:
@@ -53,12 +53,16 @@ def odometry(state: UnicycleState, turn_rate: float, stamp: Time, frame_id: str,
     return msg
 
 
+def yaw_of(qx: float, qy: float, qz: float, qw: float) -> float:
+    """Return the yaw [rad] of an orientation quaternion (rotation about z)."""
+    return math.atan2(2.0 * (qw * qz + qx * qy), 1.0 - 2.0 * (qy * qy + qz * qz))
+
+
 def state_from_odometry(msg: Odometry) -> UnicycleState:
     """Return the planar state carried by an odometry message."""
     q = msg.pose.pose.orientation
-    theta = math.atan2(2.0 * (q.w * q.z + q.x * q.y), 1.0 - 2.0 * (q.y * q.y + q.z * q.z))
-    return UnicycleState(msg.pose.pose.position.x, msg.pose.pose.position.y, theta,
-                         msg.twist.twist.linear.x)
+    return UnicycleState(msg.pose.pose.position.x, msg.pose.pose.position.y,
+                         yaw_of(q.x, q.y, q.z, q.w), msg.twist.twist.linear.x)
 
 
 def qos_by_name(name: str) -> QoSProfile:

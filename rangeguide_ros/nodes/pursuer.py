@@ -45,7 +45,7 @@ from rclpy.node import Node
 from rclpy.qos_overriding_options import QoSOverridingOptions
 from sensor_msgs.msg import Range
 
-from .messages import frame, listened, qos_by_name, qos_summary, stamp_to_seconds
+from .messages import frame, listened, qos_by_name, qos_summary, stamp_to_seconds, yaw_of
 from .ros_params import declare_specs, watch_parameters
 from .runtime import run_nodes
 from ..core.controller import ControlOutput, GuidanceController
@@ -330,7 +330,7 @@ class PursuerNode(Node):
             self.get_logger().info(f'first odometry on {self._odom_topic}: the estimator '
                                    'takes its own turn rate from it')
         q = msg.pose.pose.orientation
-        yaw = math.atan2(2.0 * (q.w * q.z + q.x * q.y), 1.0 - 2.0 * (q.y * q.y + q.z * q.z))
+        yaw = yaw_of(q.x, q.y, q.z, q.w)
         p, tw = msg.pose.pose.position, msg.twist.twist
         self._controller.on_odometry(stamp_to_seconds(msg.header.stamp), p.x, p.y, yaw,
                                      tw.linear.x, tw.angular.z)

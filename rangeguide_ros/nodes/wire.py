@@ -16,7 +16,6 @@ is slower, never wrong (``test/test_wire.py`` compares both on every layout).
 
 from __future__ import annotations
 
-import math
 import struct
 from typing import NamedTuple
 
@@ -24,6 +23,7 @@ from geometry_msgs.msg import TwistStamped
 from nav_msgs.msg import Odometry
 from rclpy.serialization import deserialize_message
 
+from .messages import state_from_odometry, yaw_of
 from ..core.kinematics import UnicycleState
 
 __all__ = ['PlanarOdometry', 'planar_odometry', 'stamped_turn_rate']
@@ -61,26 +61,20 @@ def _header_end(raw: bytes, little: bool) -> tuple[tuple[int, int], int]:
     return (stamp[0], stamp[1]), _after_string(raw, _HEADER + 8, little)
 
 
-def _yaw(qx: float, qy: float, qz: float, qw: float) -> float:
-    return math.atan2(2.0 * (qw * qz + qx * qy), 1.0 - 2.0 * (qy * qy + qz * qz))
-
-
 def planar_odometry(raw: bytes) -> PlanarOdometry:
     """Return stamp, planar state and turn rate of a serialized ``nav_msgs/Odometry``."""
     order = _ORDER.get(raw[:2])
     if order is None:
         msg = deserialize_message(raw, Odometry)
-        p, q, tw = msg.pose.pose.position, msg.pose.pose.orientation, msg.twist.twist
         return PlanarOdometry((msg.header.stamp.sec, msg.header.stamp.nanosec),
-                              UnicycleState(p.x, p.y, _yaw(q.x, q.y, q.z, q.w), tw.linear.x),
-                              tw.angular.z)
+                              state_from_odometry(msg), msg.twist.twist.angular.z)
     little = order == '<'
     k = 0 if little else 1
     stamp, pos = _header_end(raw, little)
     pos = _align(_after_string(raw, pos, little), 8)      # child_frame_id, then doubles
     x, y, _, qx, qy, qz, qw = _POSE[k].unpack_from(raw, pos)
     v, _, _, _, _, w = _TWIST[k].unpack_from(raw, pos + 56 + _COVARIANCE)
-    return PlanarOdometry(stamp, UnicycleState(x, y, _yaw(qx, qy, qz, qw), v), w)
+    return PlanarOdometry(stamp, UnicycleState(x, y, yaw_of(qx, qy, qz, qw), v), w)
 
 
 def stamped_turn_rate(raw: bytes) -> tuple[tuple[int, int], float]:
