@@ -117,8 +117,8 @@ PURSUER_PARAMS: tuple[ParamSpec, ...] = (
     _P('max_future', 1.0, 'stamps further ahead of the node clock are refused', 's',
        0.0, 1e6),
     _P('gate.enabled', True, 'refuse range jumps the speed bounds cannot explain'),
-    _P('gate.recover_after', 3, 'consistent jumps after which the estimator restarts', '',
-       1, 1000),
+    _P('gate.recover_after', 3, 'consistent jumps taken as real (the estimator restarts, '
+       'or kalman_turn judges them)', '', 1, 1000),
     _P('target.max_speed', 0.15, 'known bound vmax_1 of the target speed', 'm/s', 0.0, 100.0),
     _P('target.max_turn_rate', 0.5, 'known bound umax_1 of the target turn rate', 'rad/s',
        0.0, 100.0),

@@ -2,7 +2,7 @@
 The scenario matrix: its coverage, and the default estimator's bars on a subset of it.
 
 The whole matrix (66 cases) is a ``make bench`` table (bench/RESULTS.md), where
-the cases that miss a bar are listed; here a subset of 14 runs in simulated time
+the cases that miss a bar are listed; here a subset of 16 runs in simulated time
 with the bars of rangeguide_ros.matrix.verdicts as assertions.
 """
 
@@ -16,6 +16,7 @@ SUBSET = [
     's0.02@50/sinusoidal/d0=2/table1/ideal',
     's0.1@50/sinusoidal/d0=2/table1/ideal',
     'heavy/sinusoidal/d0=2/table1/ideal',
+    'nlos/sinusoidal/d0=2/table1/ideal',
     'ideal50/evasive/d0=2/table1/ideal',
     's0.05@20/steady/d0=2/table1/ideal',
     's0.05@20/evasive/d0=3/inside/ideal',
@@ -24,6 +25,7 @@ SUBSET = [
     'ideal50/sinusoidal/d0=2/table1/lag0.1',
     's0.05@20/steady/d0=2/table1/lag0.1',
     's0.05@20/random/d0=2/table1/lag0.1',
+    'nlos/steady/d0=2/table1/lag0.1',
     'ideal50/evasive/d0=2/table1/lag0.2',
 ]
 BY_NAME = {c.name: c for c in CASES}

@@ -67,6 +67,33 @@ def test_gate_refuses_a_jump_and_recovers_when_the_jump_was_real():
     assert out.d_hat == pytest.approx(9.0, abs=0.05)
 
 
+def test_gate_hands_a_non_line_of_sight_burst_to_the_estimator_that_explains_it():
+    # a +0.4 m bias for 1 s is wider than the gate (0.33 m): the gate must not restart
+    # kalman_turn on the biased readings, which its bias state explains
+    c = GuidanceController(LAW, make_estimator('kalman_turn', measurement_std=0.05),
+                           OutlierGate(max_range_rate=0.65, noise_std=0.05))
+    during, after = [], []
+    for k in range(1, 201):
+        t = 0.05 * k
+        out = c.on_range(t, 5.4 if 100 < k <= 120 else 5.0)
+        if 110 <= k <= 120:
+            during.append((out.d_hat, c.estimator.bias))
+        elif k > 140:
+            after.append((out.d_hat, c.estimator.bias))
+    assert c.recoveries == 2                            # the burst's start and its end
+    assert all(abs(d - 5.0) < 0.05 and abs(b - 0.4) < 0.05 for d, b in during)
+    assert all(abs(d - 5.0) < 0.05 and b == 0.0 for d, b in after)
+
+
+def test_gate_recovery_keeps_reordered_suspects_in_time_order():
+    c = _controller()
+    c.on_range(0.05, 5.0)
+    assert c.on_range(0.20, 9.0).reason == 'outlier'
+    assert c.on_range(0.10, 9.0).reason == 'outlier'    # older than the first suspect
+    out = c.on_range(0.25, 9.0)
+    assert out.accepted and c.recoveries == 1 and c.estimator.last_time == 0.25
+
+
 def test_gate_off_lets_outliers_through():
     c = _controller(gate=False)
     c.on_range(0.0, 5.0)

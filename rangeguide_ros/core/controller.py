@@ -28,7 +28,10 @@ class OutlierGate:
     A reading is an outlier when |z - d_pred| > max_range_rate * dt + k * noise_std + margin,
     dt being the time since the last accepted reading. After ``recover_after``
     consecutive outliers that agree with each other, the jump is taken as real: the
-    estimator restarts from the new reading.
+    estimator restarts from the new readings, or, if it explains level changes itself
+    (:attr:`~rangeguide_ros.core.estimation.RangeRateEstimator.explains_steps`: a
+    non-line-of-sight burst is one), takes them to judge. The prediction compared is
+    the expected reading (a burst's bias included).
 
     :param max_range_rate: bound on |d'| [m/s], vmax_1 + vmax_2.
     :param noise_std: range noise standard deviation [m].
@@ -109,7 +112,7 @@ class GuidanceController:
         gate, est = self.gate, self.estimator
         if gate is None or not est.initialized:
             return False
-        if abs(value - est.predict(t).d) <= gate.width(t - est.last_time):
+        if abs(value - est.predict_reading(t)) <= gate.width(t - est.last_time):
             self._suspects.clear()
             return False
         if self._suspects:
@@ -118,11 +121,17 @@ class GuidanceController:
                 self._suspects.clear()
         self._suspects.append((t, value))
         if len(self._suspects) >= gate.recover_after:
-            # the jump was real (the target truly moved, or the sensor re-locked)
-            self.restart()
+            # the jump was real (the target truly moved, the sensor re-locked, or a
+            # non-line-of-sight burst began or ended): an estimator that explains level
+            # changes judges the readings itself; any other starts afresh from them
+            suspects = sorted(self._suspects[:-1])      # in order, all before this one
+            if not est.explains_steps:
+                self.restart()
             self.recoveries += 1
-            for ts, z in self._suspects[:-1]:
-                self.estimator.update(ts, z)
+            for ts, z in suspects:
+                last = self.estimator.last_time
+                if ts < t and (last is None or ts > last):
+                    self.estimator.update(ts, z)
             self._suspects.clear()
             return False
         return True

@@ -49,6 +49,15 @@ class RangeRateEstimator(ABC):
         """Assume range noise of standard deviation ``std`` [m] from now on (ignored here)."""
 
     @property
+    def explains_steps(self) -> bool:
+        """Tell whether the estimator judges level changes of the readings itself (no)."""
+        return False
+
+    def predict_reading(self, t: float) -> float:
+        """Return the reading [m] expected at time t [s]: the predicted range here."""
+        return self.predict(t).d
+
+    @property
     def command_lead(self) -> float:
         """Return how far ahead [s] a decision should look: the base's lag it models (0)."""
         return 0.0

@@ -109,6 +109,7 @@ class TurnAwareKalman(RangeRateEstimator):
     STEP_K: ClassVar[float] = 2.5        # [sigma] of each innovation of a step
     LAG_PIECE: ClassVar[float] = 0.01    # [s] pieces of the lag's exponential input
     BIAS_DRIFT: ClassVar[float] = 1e-3   # random-walk density of a burst's bias [m^2/s]
+    END_LLR: ClassVar[float] = 6.0       # log-likelihood ratio that ends a burst
 
     def __init__(self, *, measurement_std: float = 0.05, accel_noise: float = 1e-3,
                  drift_noise: float = 0.01, coupling_noise: float = 0.03,
@@ -139,7 +140,7 @@ class TurnAwareKalman(RangeRateEstimator):
         self._p = np.zeros((5, 5))
         self._recent: deque[tuple] = deque(maxlen=64)   # (n, F, Q, x, P before, d)
         self._n = 0
-        self._run: list[tuple[int, str, float]] = []   # (n, kind, nu) of a candidate step
+        self._run: list[tuple[int, str, float, float]] = []   # (n, kind, nu, sum of llr)
         self._held_from: int | None = None
         self._bias_since: float | None = None
         # the turn-rate input: events (time, w0, command u, speed v, hold) from which on
@@ -203,6 +204,15 @@ class TurnAwareKalman(RangeRateEstimator):
     def estimate(self) -> RangeEstimate:
         """Return the filtered range and range rate."""
         return RangeEstimate(float(self._x[0]), float(self._x[1]))
+
+    @property
+    def explains_steps(self) -> bool:
+        """Tell whether level changes are judged here (with ``burst_detection``)."""
+        return self.burst_detection
+
+    def predict_reading(self, t: float) -> float:
+        """Return the reading [m] expected at time t [s]: the range plus a burst's bias."""
+        return self.predict(t).d + self.bias
 
     @property
     def command_lead(self) -> float:
@@ -384,17 +394,25 @@ class TurnAwareKalman(RangeRateEstimator):
         # does not adapt to the step it tests for); then they are processed as decided.
         if self.burst_detection:
             run = self._run
+            llr = 0.0
             if self._bias_since is not None:
-                # its end is a test of two hypotheses: JUMP_SAMPLES readings in a row fit d
-                # without the bias better than with it
-                kind = 'end' if abs(nu + x[4]) < abs(nu) else 'up' if z > self.STEP_K else ''
+                # its end is a sequential test of two hypotheses: the log-likelihood ratio
+                # of d without the bias against d with it, summed over the readings since
+                # the run began, stays positive and reaches END_LLR (a single noisy reading
+                # does not break it)
+                llr = (nu * nu - (nu + x[4]) ** 2) / (2.0 * s)
+                if run and run[-1][1] == 'end':
+                    kind = 'end' if run[-1][3] + llr > 0.0 else ''
+                else:
+                    kind = 'end' if llr > 0.0 else 'up' if z > self.STEP_K else ''
             else:
                 kind = 'up' if z > self.STEP_K else 'down' if z < -self.STEP_K else ''
             if kind and (not run or run[-1][1] == kind):
-                run.append((self._n, kind, nu))
+                total = llr + (run[-1][3] if run else 0.0)
+                run.append((self._n, kind, nu, total))
                 if self._held_from is None:
                     self._held_from = self._n
-                if len(run) >= self.JUMP_SAMPLES:
+                if len(run) >= self.JUMP_SAMPLES and (kind != 'end' or total >= self.END_LLR):
                     start, jump = run[0][0], float(np.mean([e[2] for e in run]))
                     run.clear()
                     self._since_good = None
