@@ -20,9 +20,10 @@ LIB = install_space() / 'rangeguide_ros' / 'lib' / 'rangeguide_ros'
 # the topics each node subscribes or publishes by a relative name (what a remap can rename)
 TOPICS = {'pursuer': {'range', 'cmd_vel', 'odom', 'guidance/state', 'guidance/command',
                       'guidance/target_estimate'},
-          'plant': {'range', 'cmd_vel', 'target/odom', 'pursuer/odom', 'pursuer/wheel_odom',
-                    'truth', 'markers'},
-          'target_sim': {'pursuer/odom', 'target/odom', 'target/wheel_odom'},
+          'plant': {'range', 'cmd_vel', 'target/odom', 'lockstep/target_next', 'pursuer/odom',
+                    'pursuer/wheel_odom', 'truth', 'markers'},
+          'target_sim': {'pursuer/odom', 'target/odom', 'lockstep/target_next',
+                         'target/wheel_odom'},
           'recorder': set()}
 
 

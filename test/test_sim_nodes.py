@@ -91,7 +91,7 @@ def test_bad_start_up_values_are_refused(graph, cls, name, value):
 def test_in_lockstep_plant_and_target_sim_set_their_clocks_instead_of_hearing_clock(graph):
     make, probe, spin_until = graph
     answers = []
-    probe.create_subscription(Odometry, 'target/odom', answers.append, 10)
+    probe.create_subscription(Odometry, AHEAD_TOPIC, answers.append, 10)
     pursuer = probe.create_publisher(Odometry, 'pursuer/odom', 10)
     sim = [Parameter('use_sim_time', value=True)]
     target = make(TargetSimNode, sim)
@@ -99,6 +99,8 @@ def test_in_lockstep_plant_and_target_sim_set_their_clocks_instead_of_hearing_cl
     assert target.lockstep and plant.lockstep
     for node in (target, plant):       # one delivery per step fewer for each
         assert '/clock' not in {s.topic_name for s in node.subscriptions}
+    # the plant hears the target on the lockstep topic alone: one delivery a step
+    assert '/target/odom' not in {s.topic_name for s in plant.subscriptions}
     assert spin_until(lambda: pursuer.get_subscription_count() > 0)
     pursuer.publish(odometry(UnicycleState(0.0, 0.0, 0.0), 0.0, seconds_to_stamp(3.5),
                              'world', 'b'))
@@ -116,14 +118,17 @@ def test_in_lockstep_target_sim_sends_its_next_state_a_step_ahead(graph):
     make(TargetSimNode, [Parameter('use_sim_time', value=True),
                          Parameter('model', value='sinusoidal')])
     assert spin_until(lambda: pursuer.get_subscription_count() > 0)
-    for k in range(4):          # steps of 20 ms, as the plant sends them
-        pursuer.publish(odometry(UnicycleState(0.0, 0.0, 0.0), 0.0,
-                                 seconds_to_stamp(0.02 * k), 'world', 'b'))
-        assert spin_until(lambda: len(now) == k + 1 and len(ahead) == max(k, 0))
-    # from the second step on, each step also announces the next one ...
-    assert [(m.header.stamp.sec, m.header.stamp.nanosec) for m in ahead] == [
-        (0, 40_000_000), (0, 60_000_000), (0, 80_000_000)]
+    stamps = [0.0, 0.02, 0.04, 0.06, 0.09]   # steps of 20 ms, as the plant sends them ...
+    for k, t in enumerate(stamps):          # ... then one it could not foresee
+        pursuer.publish(odometry(UnicycleState(0.0, 0.0, 0.0), 0.0, seconds_to_stamp(t),
+                                 'world', 'b'))
+        assert spin_until(lambda: len(now) == k + 1)
+    assert spin_until(lambda: len(ahead) == 7)
+    # a step's own state where none was foreseen (the first two: the interval is not known
+    # before), else only the next step's; the 90 ms step was not foreseen: its own follows
+    assert [(m.header.stamp.sec, m.header.stamp.nanosec // 10 ** 6) for m in ahead] == [
+        (0, 0), (0, 20), (0, 40), (0, 60), (0, 80), (0, 90), (0, 120)]
     # ... with the very pose target/odom then reports for it
-    for early, late in zip(ahead[:2], now[2:]):
+    for early, late in zip(ahead[2:4], now[2:4]):
         assert early.header.stamp == late.header.stamp
         assert early.pose.pose == late.pose.pose

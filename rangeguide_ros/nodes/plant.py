@@ -18,8 +18,8 @@ Real time (``use_sim_time`` false): a timer at ``sensor.rate`` on the node clock
 
 Simulated time (``use_sim_time`` true and ``lockstep`` true): the plant is the
 clock master. Step k at t_k = k / sensor.rate: publish ``/clock`` = t_k; take
-the target's state at t_k (sent a step ahead on ``lockstep/target_next``, else
-wait for ``target/odom`` stamped t_k); publish the range reading (t_k), then
+the target's state at t_k from ``lockstep/target_next`` (target_sim sends it a
+step ahead, else wait for it); publish the range reading (t_k), then
 ``pursuer/odom`` (t_k), and unless the sensor dropped the reading wait for the
 pursuer's command; integrate to t_(k+1). It sets its own clock to t_k rather than hear
 its ``/clock`` back. Nothing is timed by the wall clock, so a run is
@@ -64,7 +64,7 @@ class Phase(Enum):
     """Where a lockstep step is: what the plant waits for before it goes on."""
 
     STARTING = 'peers (pursuer on range, target_sim on pursuer/odom)'
-    TARGET = 'target/odom'
+    TARGET = "the target's state (lockstep/target_next from target_sim)"
     COMMAND = 'cmd_vel'
     FINISHED = 'nothing (finished)'
 
@@ -102,13 +102,14 @@ class PlantNode(Node):
         self._marker_pub = self.create_publisher(MarkerArray, 'markers', 10)
         stamped = p['cmd_vel_stamped']
         self.create_subscription(TwistStamped if stamped else Twist, 'cmd_vel', self._on_cmd, 10)
-        self.create_subscription(Odometry, 'target/odom', self._on_target, 10, raw=True)
         self._dt = 1.0 / p['sensor.rate']
         self.lockstep = bool(self.get_parameter('use_sim_time').value) and p['lockstep']
+        # lockstep: target_sim's states by stamp, the next step's sent a step ahead (one
+        # delivery a step); real time: the latest ground truth
+        self._target_topic = AHEAD_TOPIC if self.lockstep else 'target/odom'
+        self.create_subscription(Odometry, self._target_topic, self._on_target, 10, raw=True)
         if self.lockstep:
             self._step_clock = LockstepClock(self)     # it publishes /clock: it need not hear it
-            # the target's next state, sent a step ahead: no wait for target/odom
-            self.create_subscription(Odometry, AHEAD_TOPIC, self._on_target, 10, raw=True)
             self._clock_pub = self.create_publisher(ClockMsg, '/clock', 10)
             self._phase = Phase.STARTING
             self._ready_polls = 0
@@ -262,7 +263,7 @@ class PlantNode(Node):
     def _peers_ready(self) -> bool:
         return (self.count_subscribers('range') >= self._p['min_range_subscribers']
                 and self.count_publishers('cmd_vel') > 0
-                and self.count_publishers('target/odom') > 0
+                and self.count_publishers(self._target_topic) > 0
                 and self.count_subscribers('pursuer/odom') >= self._p['min_odom_subscribers'])
 
     def _try_start(self) -> None:

@@ -12,10 +12,13 @@ pursuer (the pursuer itself never sees either odometry).
 
 Real time: a timer at ``publish_rate`` on the node clock. Simulated time
 (``use_sim_time`` and ``lockstep``): each ``pursuer/odom`` stamped t from the
-plant advances the target (and the node's clock) to t and answers with
-``target/odom`` stamped t and, on ``lockstep/target_next``, the state it will
-have at the next step (the command is held over a step); it does not
-subscribe to ``/clock``.
+plant advances the target (and the node's clock) to t and answers on
+``lockstep/target_next`` with the state it will have at the next step (the
+command is held over a step), preceded by the state at t itself whenever t
+is not the step it foresaw (the first step, an irregular interval). That
+topic is the plant's only view of the target in lockstep; ``target/odom``
+goes to observers (monitor, recorder) and is not built when none listens.
+It does not subscribe to ``/clock``.
 """
 
 from __future__ import annotations
@@ -64,6 +67,7 @@ class TargetSimNode(Node):
         self.lockstep = bool(self.get_parameter('use_sim_time').value) and p['lockstep']
         self._step_clock = LockstepClock(self) if self.lockstep else None
         self._last_ns: int | None = None      # stamp of the last lockstep step [ns]
+        self._foreseen: tuple[int, int] | None = None   # stamp of the last state sent ahead
         if self.lockstep:
             self._ahead_pub = self.create_publisher(Odometry, AHEAD_TOPIC, 10)
         else:
@@ -79,8 +83,13 @@ class TargetSimNode(Node):
             self._cmd = self._model.command(t, self._state, self._pursuer)
         applied = max(-self._limits.max_turn_rate, min(self._limits.max_turn_rate, self._cmd[1]))
         f = self.frames
-        self._pub.publish(odometry(self._state, applied, stamp, f['world_frame'],
-                                   f['base_frame']))
+        if self.lockstep and (stamp.sec, stamp.nanosec) != self._foreseen:
+            # the plant waits for the state at this step, which it was not sent ahead
+            self._ahead_pub.publish(odometry(self._state, applied, stamp, f['world_frame'],
+                                             f['base_frame']))
+        if listened(self._pub):
+            self._pub.publish(odometry(self._state, applied, stamp, f['world_frame'],
+                                       f['base_frame']))
         if listened(self._wheel_pub):
             own = relative_to(self._state, self._origin)
             self._wheel_pub.publish(odometry(own, applied, stamp, f['odom_frame'],
@@ -101,15 +110,17 @@ class TargetSimNode(Node):
 
         The command is held over a step, so the next state is known now; the
         plant measures the next range with it at once instead of waiting a
-        round trip for ``target/odom`` (the lockstep's speed across processes).
-        The next step is taken to come as long after this one as this one
-        after the last (exact for sensor rates that divide 1 s in whole
-        nanoseconds; where it is not, the plant waits for ``target/odom``).
+        round trip (the lockstep's speed across processes). The next step is
+        taken to come as long after this one as this one after the last (exact
+        for sensor rates that divide 1 s in whole nanoseconds; where it is not,
+        the state at the step itself follows when the step comes, and the
+        plant waits for it).
         """
         last, self._last_ns = self._last_ns, ns
-        if last is None or not ns > last or not listened(self._ahead_pub):
+        if last is None or not ns > last:
             return
         sec, nanosec = divmod(2 * ns - last, 10 ** 9)
+        self._foreseen = (sec, nanosec)
         t_next = to_seconds(sec, nanosec)
         state = step(self._state, *self._cmd, t_next - self._time, self._limits)
         self._ahead_pub.publish(odometry(state, self._cmd[1], Time(sec=sec, nanosec=nanosec),

@@ -23,8 +23,11 @@ those beyond ``jump_k`` are not used (a heavy-tailed error) while the model
 coasts on the known input. With ``burst_detection``, a step of the readings (d
 itself cannot make one) is explained and the readings since it began processed
 again: upwards it is a non-line-of-sight burst (a bias state takes the offset
-until the readings fit the range without it better than with it, or for
-``bias_timeout`` seconds at most), downwards the range really moved. Readings
+until the readings fit the range without it better than with it, a sequential
+log-likelihood-ratio test, or for ``bias_timeout`` seconds at most), downwards
+the range really moved. The controller's outlier gate hands such steps to this
+filter (:attr:`explains_steps`) and compares readings with
+:meth:`predict_reading` (the bias included). Readings
 that keep disagreeing without agreeing for ``rescue_after`` seconds are taken
 with the range and rate uncertainty re-opened.
 """
