@@ -96,6 +96,8 @@ PURSUER_PARAMS: tuple[ParamSpec, ...] = (
        '1/s', 0.0, 100.0),
     _P('turn.burst_detection', True, 'kalman_turn: take a step of 3 readings beyond 2.5 sigma '
        'as a non-line-of-sight burst (a bias) while it lasts'),
+    _P('turn.max_burst_bias', 1.0, 'kalman_turn: largest non-line-of-sight bias; an upward '
+       'step beyond it is a real jump of the range', 'm', _POS, 100.0),
     _P('turn.actuator_lag', 0.0, "kalman_turn: time constant of the base's turn rate (0: "
        'instant; with odometry, the measured turn rate is held between samples)', 's',
        0.0, 10.0),

@@ -37,6 +37,7 @@ def _estimator_settings(p: Mapping[str, Any], noise_std: float) -> dict[str, Any
                 'coupling_noise': p['turn.coupling_noise'],
                 'turn_lag': p['turn.actuator_lag'],
                 'burst_detection': p['turn.burst_detection'],
+                'max_burst_bias': p['turn.max_burst_bias'],
                 'max_range_rate': p['speed'] + p['target.max_speed']}
     return {}
 

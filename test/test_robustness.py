@@ -85,6 +85,18 @@ def test_gate_hands_a_non_line_of_sight_burst_to_the_estimator_that_explains_it(
     assert all(abs(d - 5.0) < 0.05 and b == 0.0 for d, b in after)
 
 
+def test_gate_and_kalman_turn_take_a_jump_beyond_any_burst_as_real_at_once():
+    # the sensor re-locks 4 m farther: no non-line-of-sight bias is that large
+    c = GuidanceController(LAW, make_estimator('kalman_turn', measurement_std=0.05),
+                           OutlierGate(max_range_rate=0.65, noise_std=0.05))
+    for k in range(1, 101):
+        c.on_range(0.05 * k, 5.0)
+    for k in range(101, 106):
+        out = c.on_range(0.05 * k, 9.0)
+    assert c.recoveries == 1 and c.estimator.bias == 0.0
+    assert out.d_hat == pytest.approx(9.0, abs=0.1)
+
+
 def test_gate_recovery_keeps_reordered_suspects_in_time_order():
     c = _controller()
     c.on_range(0.05, 5.0)

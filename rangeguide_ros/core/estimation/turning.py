@@ -101,6 +101,8 @@ class TurnAwareKalman(RangeRateEstimator):
     :param jump_k: innovations beyond this many are not used (the model coasts).
     :param rescue_after: seconds of unused readings after which the filter takes them.
     :param bias_timeout: longest non-line-of-sight burst [s]; a longer offset is real.
+    :param max_burst_bias: largest bias of a burst [m]; an upward step beyond it is a
+        real jump of the range (a re-locked sensor, say), taken at once.
     :param burst_detection: look for level changes (non-line-of-sight bursts) at all.
     :param turn_lag: time constant of the base's turn rate [s] (0: instant, or unknown
         with odometry, whose measured turn rate is then held between samples).
@@ -118,6 +120,7 @@ class TurnAwareKalman(RangeRateEstimator):
                  drift_noise: float = 0.01, coupling_noise: float = 0.03,
                  max_range_rate: float = 0.65, huber_k: float = 3.0, jump_k: float = 6.0,
                  rescue_after: float = 2.0, bias_timeout: float = 5.0,
+                 max_burst_bias: float = 1.0,
                  burst_detection: bool = True, turn_lag: float = 0.0) -> None:
         """Create the filter; see the class docstring for the settings."""
         super().__init__()
@@ -133,6 +136,7 @@ class TurnAwareKalman(RangeRateEstimator):
             raise ConfigError(f'jump_k must be >= huber_k, got {jump_k!r} < {huber_k!r}')
         self.rescue_after = positive('rescue_after', rescue_after)
         self.bias_timeout = positive('bias_timeout', bias_timeout)
+        self.max_burst_bias = positive('max_burst_bias', max_burst_bias)
         self.burst_detection = bool(burst_detection)
         self.turn_lag = nonnegative('turn_lag', turn_lag)
         self.ego_motion = EgoMotion()
@@ -339,12 +343,17 @@ class TurnAwareKalman(RangeRateEstimator):
         Explain a level change ``jump`` [m] of the readings, which d itself cannot make.
 
         Up: a non-line-of-sight burst starts (a bias state takes the offset; d goes on
-        along its model and consecutive biased readings still tell d'), or grows. Down
-        while a burst lasts: it ends (a residual offset starts a new one). Down
-        otherwise: the range really moved (rescue).
+        along its model and consecutive biased readings still tell d'), or grows; beyond
+        ``max_burst_bias`` the range really moved (rescue). Down while a burst lasts: it
+        ends (a residual offset starts a new one). Down otherwise: the range really
+        moved (rescue).
         """
-        if up:
-            self._set_bias(x, p, t, jump + (x[4] if self._bias_since is not None else 0.0))
+        current = x[4] if self._bias_since is not None else 0.0
+        if up and jump + current > self.max_burst_bias:
+            x[0] += jump
+            self._rescue(p, jump)
+        elif up:
+            self._set_bias(x, p, t, jump + current)
         elif self._bias_since is not None:
             self._set_bias(x, p, t, None)
         else:
