@@ -83,13 +83,15 @@ class TargetSimNode(Node):
             self._cmd = self._model.command(t, self._state, self._pursuer)
         applied = max(-self._limits.max_turn_rate, min(self._limits.max_turn_rate, self._cmd[1]))
         f = self.frames
-        if self.lockstep and (stamp.sec, stamp.nanosec) != self._foreseen:
-            # the plant waits for the state at this step, which it was not sent ahead
-            self._ahead_pub.publish(odometry(self._state, applied, stamp, f['world_frame'],
-                                             f['base_frame']))
-        if listened(self._pub):
-            self._pub.publish(odometry(self._state, applied, stamp, f['world_frame'],
-                                       f['base_frame']))
+        # lockstep: the plant waits for the state at this step if it was not sent ahead
+        unforeseen = self.lockstep and (stamp.sec, stamp.nanosec) != self._foreseen
+        observed = listened(self._pub)
+        if unforeseen or observed:
+            msg = odometry(self._state, applied, stamp, f['world_frame'], f['base_frame'])
+            if unforeseen:
+                self._ahead_pub.publish(msg)
+            if observed:
+                self._pub.publish(msg)
         if listened(self._wheel_pub):
             own = relative_to(self._state, self._origin)
             self._wheel_pub.publish(odometry(own, applied, stamp, f['odom_frame'],
