@@ -299,7 +299,7 @@ class PlantNode(Node):
             self._measure()
             self._publish_ground_truth(stamp)
             self._wait_or_advance()
-        else:               # target_sim answers this step's ground truth
+        else:               # not sent ahead: target_sim answers with this step's state
             self._publish_odom(stamp)
 
     def _measure(self) -> None:
