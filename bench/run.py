@@ -123,7 +123,8 @@ def _matrix_case(case: Case) -> dict:
     return {'case': case.name, 'noisy': case.noisy, 'sigma': case.sigma,
             **{f'{k}_{field}': getattr(m[k], field) for k in ESTIMATES
                for field in ('steady_rms', 'steady_max', 'settle_time', 'switches_per_second')},
-            'failed': {bar: figures for bar, (ok, figures) in verdicts(r).items() if not ok}}
+            'failed': {bar: figures for bar, (ok, figures) in verdicts(r).items() if not ok},
+            'rates': {k: [b.estimate_rms, b.bound_rms, b.accel_std] for k, b in r.rates.items()}}
 
 
 def matrix() -> list[dict]:
@@ -358,17 +359,27 @@ def _matrix_lines(rows: list[dict]) -> list[str]:
              'within 0.05 m [s]. Bars (rangeguide_ros.matrix.verdicts): ideal sensor: RMS '
              'within 10 % or 5 mm of kalman_cv and settle within 10 %; noisy: RMS 3x below '
              'kalman_cv, and within 2.5x of the floor for sigma <= 0.05 m; where the floor '
-             'holds 0.05 m max, the default holds 0.15 m.', '',
+             "holds 0.05 m max, the default holds 0.15 m. Noisy rows: the d' RMS error of "
+             "the default's decisions over the last 50 s (on lagged plants predicted one lag "
+             'ahead) against the posterior Cramer-Rao bound of the same path '
+             '(rangeguide_ros.core.bound: a target accelerating as hard at random, Singer '
+             "model with the per-axis RMS acceleration a [m/s^2] of the run's target, tau "
+             '5 s; own pose known exactly). Where the target does not accelerate (steady, '
+             'straight: a ~ 0) the bound knows it and the estimators are not told.', '',
              '| case | floor RMS | kalman_cv RMS | default RMS | default max | '
              'kalman_cv / default | default / floor | settle kalman_cv | settle default | '
-             'bars missed |', '|---|---|---|---|---|---|---|---|---|---|']
+             "default d' RMS / PCRB [m/s] | bars missed |",
+             '|---|---|---|---|---|---|---|---|---|---|---|']
     for r in rows:
+        rate = r.get('rates', {}).get('default')
         lines.append(
             f'| {r["case"]} | {r["floor_steady_rms"]:.4f} | {r["kalman_cv_steady_rms"]:.4f} | '
             f'{r["default_steady_rms"]:.4f} | {r["default_steady_max"]:.4f} | '
             f'{r["kalman_cv_steady_rms"] / r["default_steady_rms"]:.2f}x | '
             f'{r["default_steady_rms"] / r["floor_steady_rms"]:.2f}x | '
             f'{_fmt(r["kalman_cv_settle_time"])} | {_fmt(r["default_settle_time"])} | '
+            + ('-' if rate is None else f'{rate[0]:.4f} / {rate[1]:.4f} = '
+               f'{rate[0] / rate[1]:.2f}x (a {rate[2]:.3f})') + ' | '
             + ('; '.join(f'{k}: {v}' for k, v in r['failed'].items()) or '-') + ' |')
     noisy = [r for r in rows if r['noisy']]
     ideal = [r for r in rows if not r['noisy']]
@@ -394,10 +405,36 @@ def _matrix_lines(rows: list[dict]) -> list[str]:
               f'| default / kalman_cv, ideal sensor (largest) | '
               f'{ideal_ratio["default_steady_rms"] / ideal_ratio["kalman_cv_steady_rms"]:.2f}x | '
               f'{ideal_ratio["case"]} |']
+    lines += _bound_lines(noisy)
     missed = [r for r in rows if r['failed']]
     lines += ['', f'Cases missing a bar: {len(missed)} of {len(rows)}'
               + (': ' + ', '.join(r['case'] for r in missed) if missed else '') + '.']
     return lines
+
+
+def _bound_ratio(row: dict, estimate: str = 'default') -> float:
+    rms, bound, _ = row['rates'][estimate]
+    return rms / bound
+
+
+ACCELERATING = 0.005     # [m/s^2] per-axis RMS acceleration of a target that manoeuvres
+
+
+def _bound_lines(noisy: list[dict]) -> list[str]:
+    """Worst-case rows of the d' error against the PCRB (all noisy; accelerating targets)."""
+    if not all('rates' in r for r in noisy):
+        return []
+    turning = [r for r in noisy if r['rates']['default'][2] >= ACCELERATING]
+    out = []
+    for label, group in (('noisy', noisy), ('noisy, accelerating target', turning)):
+        for estimate in ('default', 'kalman_cv'):
+            worst = max(group, key=lambda r: _bound_ratio(r, estimate))
+            best = min(group, key=lambda r: _bound_ratio(r, estimate))
+            out.append(f"| {estimate} d' RMS / PCRB, {label} (largest; smallest) | "
+                       f'{_bound_ratio(worst, estimate):.2f}x; '
+                       f'{_bound_ratio(best, estimate):.2f}x | '
+                       f'{worst["case"]}; {best["case"]} |')
+    return out
 
 
 def _chatter_lines(rows: list[dict]) -> list[str]:

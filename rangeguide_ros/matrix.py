@@ -17,7 +17,9 @@ case with
   plant with ``ego_motion: odometry`` and told the base's turn lag).
 
 Every run is built from node parameters (:func:`params_of`), the same way the
-node trio builds it, and measured in simulated time. :func:`verdicts` applies
+node trio builds it, and measured in simulated time. With a noisy sensor the d'
+error of each estimating run is set beside the posterior Cramer-Rao bound of
+its path (:mod:`~rangeguide_ros.core.bound`). :func:`verdicts` applies
 the bars of the default estimator; ``make bench`` writes the whole table and
 the tests run a subset.
 """
@@ -28,6 +30,7 @@ from dataclasses import dataclass, field, replace
 import math
 from typing import Any, Mapping
 
+from .core.bound import rate_bound_of, RateBound
 from .core.metrics import compute_metrics, Metrics
 from .core.simulator import simulate
 from .param_spec import PLANT_PARAMS, PURSUER_PARAMS, resolve, TARGET_SIM_PARAMS
@@ -171,10 +174,15 @@ def params_of(case: Case, estimate: str,
 
 @dataclass(frozen=True)
 class CaseResult:
-    """The metrics of one case's three runs (steady state over the last 50 s)."""
+    """
+    The metrics of one case's three runs (steady state over the last 50 s).
+
+    ``rates``: with a noisy sensor, each estimating run's d' error and its bound.
+    """
 
     case: Case
     metrics: Mapping[str, Metrics] = field(default_factory=dict)
+    rates: Mapping[str, RateBound] = field(default_factory=dict)
 
     def rms(self, estimate: str) -> float:
         """Return the steady RMS of |d - d0| [m] of one run."""
@@ -188,7 +196,7 @@ class CaseResult:
 def run_case(case: Case, estimates: tuple[str, ...] = ESTIMATES,
              pursuer: Mapping[str, Any] | None = None) -> CaseResult:
     """Run a case (each of ``estimates``, ``pursuer`` parameters set); return its metrics."""
-    out = {}
+    out, rates = {}, {}
     for estimate in estimates:
         scenario = scenario_from_params(params_of(case, estimate, pursuer))
         if estimate == 'floor':
@@ -196,7 +204,9 @@ def run_case(case: Case, estimates: tuple[str, ...] = ESTIMATES,
         r = simulate(scenario)
         out[estimate] = compute_metrics(r.t, r.d, case.d0, r.pursuer[:, :2], r.target[:, :2],
                                         r.u, band=0.05, window=50.0)
-    return CaseResult(case, out)
+        if case.noisy and estimate != 'floor':
+            rates[estimate] = rate_bound_of(r, window=50.0)
+    return CaseResult(case, out, rates)
 
 
 def verdicts(result: CaseResult) -> dict[str, tuple[bool, str]]:

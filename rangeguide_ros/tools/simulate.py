@@ -2,7 +2,10 @@
 ``simulate``: run params files through the offline core simulator.
 
 Prints a metrics table (or JSON) and, with ``--figures DIR``, writes one PNG per
-file like the paper's Fig. 1-3. Exit code 0 on success, 2 for unusable input.
+file like the paper's Fig. 1-3. With ``--rate-bound`` it also gives the d' error
+of the decisions over the last 50 s and the posterior Cramer-Rao bound of the
+run's path (:mod:`~rangeguide_ros.core.bound`; noisy sensors only). Exit code 0
+on success, 2 for unusable input.
 """
 
 from __future__ import annotations
@@ -17,6 +20,7 @@ import numpy as np
 
 from .figures import plot_run
 from ..cli import Parser, run_cli
+from ..core.bound import rate_bound_of, RateBound
 from ..core.estimation import ESTIMATORS
 from ..core.kinematics import range_and_rate, UnicycleState
 from ..core.metrics import Metrics
@@ -51,14 +55,23 @@ def run_file(path: Path, band: float, figures: Path | None,
     return result, metrics
 
 
-def _table(rows: list[tuple[str, Metrics]]) -> str:
+def _table(rows: list[tuple[str, Metrics, RateBound | None]]) -> str:
+    bounds = any(b is not None for _, _, b in rows)
     head = (f'{"scenario":<22}{"settle[s]":>10}{"rms[m]":>9}{"max[m]":>9}'
             f'{"|psi_dot|":>10}{"switch/s":>9}')
+    if bounds:
+        head += f'{"rate rms":>10}{"PCRB":>9}{"ratio":>7}'
     lines = [head, '-' * len(head)]
-    for name, m in rows:
+    for name, m, b in rows:
         settle = 'never' if math.isinf(m.settle_time) else f'{m.settle_time:.2f}'
-        lines.append(f'{name:<22}{settle:>10}{m.steady_rms:>9.4f}{m.steady_max:>9.4f}'
-                     f'{m.mean_abs_psi_dot:>10.4f}{m.switches_per_second:>9.1f}')
+        line = (f'{name:<22}{settle:>10}{m.steady_rms:>9.4f}{m.steady_max:>9.4f}'
+                f'{m.mean_abs_psi_dot:>10.4f}{m.switches_per_second:>9.1f}')
+        if b is not None:
+            line += f'{b.estimate_rms:>10.4f}{b.bound_rms:>9.4f}{b.ratio:>7.2f}'
+        lines.append(line)
+    if bounds:
+        lines.append("rate rms: d' error of the decisions [m/s]; PCRB: the bound for a target "
+                     'accelerating as hard at random (last 50 s)')
     return '\n'.join(lines)
 
 
@@ -72,15 +85,30 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument('--json', action='store_true', help='print metrics as JSON')
     parser.add_argument('--estimator', choices=tuple(ESTIMATORS),
                         help='override the pursuer estimator')
+    parser.add_argument('--rate-bound', action='store_true',
+                        help="also give the d' error and its posterior Cramer-Rao bound "
+                             '(noisy sensors)')
+    parser.add_argument('--accel-time', type=float, default=5.0,
+                        help="correlation time of the bound's target acceleration [s] "
+                             '(default 5)')
     args = parser.parse_args(argv)
     if not (math.isfinite(args.band) and args.band > 0):
         parser.error(f'--band must be > 0, got {args.band}')
+    if not (math.isfinite(args.accel_time) and args.accel_time > 0):
+        parser.error(f'--accel-time must be > 0, got {args.accel_time}')
 
     def body() -> int:
-        rows = [(path.stem, run_file(path, args.band, args.figures, args.estimator)[1])
-                for path in args.params]
+        rows = []
+        for path in args.params:
+            result, metrics = run_file(path, args.band, args.figures, args.estimator)
+            bound = (rate_bound_of(result, accel_time=args.accel_time) if args.rate_bound
+                     else None)
+            rows.append((path.stem, metrics, bound))
         if args.json:
-            print(json.dumps({name: m.as_json_dict() for name, m in rows}, indent=2))
+            print(json.dumps({name: {**m.as_json_dict(), **({} if b is None else {
+                'rate_rms': b.estimate_rms, 'rate_bound': b.bound_rms,
+                'bound_accel_std': b.accel_std, 'bound_accel_time': b.accel_time})}
+                for name, m, b in rows}, indent=2))
         else:
             print(_table(rows))
             if args.figures is not None:

@@ -1,0 +1,210 @@
+"""
+What range readings can tell of d': a posterior Cramer-Rao bound (PCRB).
+
+No estimator, of whatever kind, can know d' better than the information in the
+readings and in what it assumes of the target allows. This module computes that
+limit for a run, as the recursive PCRB of Tichavsky, Muravchik and Nehorai
+(IEEE Trans. Signal Processing 46(5), 1998). For a linear motion model with
+additive Gaussian noise x_{k+1} = F x_k + w_k (covariance Q) and readings with
+Fisher information I about the range, the information matrix obeys
+
+    J_{k+1} = (Q + F J_k^-1 F^T)^-1 + I h_k h_k^T,
+
+h_k being the gradient of the range at the true state, and the mean square error
+of any estimate of d' = g(x) is at least grad g^T J^-1 grad g.
+
+The model, in the world frame: the target's position, velocity and acceleration
+per axis, the acceleration a first-order Gauss-Markov process (Singer's model:
+a' = -a / tau + white noise, stationary standard deviation ``accel_std`` per axis).
+Its power comes from the run itself (the target's own acceleration, matched per
+axis), so the bound answers: for a target that manoeuvres as hard, but at random,
+what could the readings give. The pursuer's own pose is taken as known exactly (a
+gift to the bound: an estimator reading drifting odometry knows less), and the
+gradients are evaluated along the run's true trajectory (the expectation over
+target paths replaced by this one path). Readings: one per sensor sample, with
+the information of its noise (Gaussian or Student-t); biases and dropouts are
+left out, which again only lowers the bound.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import NamedTuple
+
+import numpy as np
+
+from .checks import nonnegative, positive
+from .errors import ConfigError
+from .estimation import make_estimator
+from .kinematics import range_and_rate, UnicycleState
+from .simulator import SimResult
+
+__all__ = ['RateBound', 'matched_accel_std', 'rate_bound', 'rate_bound_of',
+           'reading_information', 'singer_step']
+
+# 5-point Gauss-Legendre on [0, 1]: the noise integral's integrand is smooth
+_GL_X, _GL_W = np.polynomial.legendre.leggauss(5)
+_GL_S, _GL_W = 0.5 * (_GL_X + 1.0), 0.5 * _GL_W
+ACCEL_FLOOR = 1e-4       # [m/s^2] least acceleration spread (a steady target)
+
+
+def reading_information(noise_std: float, dof: float = math.inf) -> float:
+    """
+    Return the Fisher information [1/m^2] of one reading about the range.
+
+    Gaussian noise: 1 / sigma^2. Student-t noise with ``dof`` > 2 degrees of freedom
+    and standard deviation ``noise_std`` (the sensor model's): (nu + 1) nu /
+    ((nu + 3) (nu - 2) sigma^2), more than a Gaussian of the same spread.
+    """
+    sigma = positive('noise_std', noise_std)
+    if math.isinf(dof):
+        return 1.0 / (sigma * sigma)
+    if not dof > 2.0:
+        raise ConfigError(f'dof must be > 2 (inf: Gaussian), got {dof!r}')
+    return (dof + 1.0) * dof / ((dof + 3.0) * (dof - 2.0) * sigma * sigma)
+
+
+def singer_step(dt: float, tau: float, accel_std: float) -> tuple[np.ndarray, np.ndarray]:
+    """
+    Return (F, Q) of one axis (position, velocity, acceleration) over dt [s].
+
+    a' = -a / tau + w with white w of density 2 accel_std^2 / tau, so that a keeps the
+    stationary standard deviation ``accel_std`` [m/s^2]; tau [s] is its correlation time.
+    """
+    e = math.exp(-dt / tau)
+    f = np.array([[1.0, dt, tau * tau * (dt / tau - 1.0 + e)],
+                  [0.0, 1.0, tau * (1.0 - e)],
+                  [0.0, 0.0, e]])
+    q = np.zeros((3, 3))
+    for s, w in zip(_GL_S * dt, _GL_W * dt):
+        es = math.exp(-s / tau)
+        g = np.array([tau * tau * (s / tau - 1.0 + es), tau * (1.0 - es), es])
+        q += w * np.outer(g, g)
+    return f, q * (2.0 * accel_std * accel_std / tau)
+
+
+def matched_accel_std(t: np.ndarray, target: np.ndarray) -> float:
+    """
+    Return the per-axis RMS of the target's acceleration over a run [m/s^2].
+
+    :param t: times [s], increasing.
+    :param target: (n, 4) target states x, y, theta, v.
+    """
+    vx = target[:, 3] * np.cos(target[:, 2])
+    vy = target[:, 3] * np.sin(target[:, 2])
+    ax, ay = np.gradient(vx, t), np.gradient(vy, t)
+    return max(float(np.sqrt(0.5 * np.mean(ax * ax + ay * ay))), ACCEL_FLOOR)
+
+
+def rate_bound(t: np.ndarray, pursuer: np.ndarray, target: np.ndarray, *,
+               information: float, accel_std: float, accel_time: float = 5.0,
+               prior_position_std: float | None = None,
+               prior_speed_std: float = 1.0) -> np.ndarray:
+    """
+    Return the PCRB on d' [m/s, a standard deviation] after each reading.
+
+    :param t: reading times [s], increasing.
+    :param pursuer: (n, 4) the pursuer's true x, y, theta, v at those times.
+    :param target: (n, 4) the target's true x, y, theta, v at those times.
+    :param information: Fisher information of one reading [1/m^2]
+        (:func:`reading_information`).
+    :param accel_std: the target's acceleration spread per axis [m/s^2].
+    :param accel_time: its correlation time tau [s].
+    :param prior_position_std: what is known of the target's position before the
+        first reading, per axis [m] (default: the first range, bearing unknown).
+    :param prior_speed_std: likewise for its velocity [m/s].
+    """
+    positive('information', information)
+    accel_std = max(nonnegative('accel_std', accel_std), ACCEL_FLOOR)
+    tau = positive('accel_time', accel_time)
+    n = len(t)
+    if n == 0:
+        return np.zeros(0)
+    p2, p1 = pursuer[:, :2], target[:, :2]
+    r = p2 - p1
+    d = np.hypot(r[:, 0], r[:, 1])
+    if not np.all(d > 0.0):
+        raise ConfigError('the range must stay > 0 for the rate bound')
+    rh = r / d[:, None]
+    u = (pursuer[:, 3:4] * np.c_[np.cos(pursuer[:, 2]), np.sin(pursuer[:, 2])]
+         - target[:, 3:4] * np.c_[np.cos(target[:, 2]), np.sin(target[:, 2])])
+    rate = np.sum(rh * u, axis=1)
+    # state order: x, y, vx, vy, ax, ay; d' = r_hat . (v2 - v1) with r = p2 - p1
+    grad = np.zeros((n, 6))
+    grad[:, :2] = -(u - rh * rate[:, None]) / d[:, None]
+    grad[:, 2:4] = -rh
+    h = np.zeros((n, 6))
+    h[:, :2] = -rh
+    pos = (float(d[0]) if prior_position_std is None
+           else positive('prior_position_std', prior_position_std))
+    speed = positive('prior_speed_std', prior_speed_std)
+    j = np.diag(1.0 / np.array([pos, pos, speed, speed, accel_std, accel_std]) ** 2)
+    steps: dict[float, tuple[np.ndarray, np.ndarray]] = {}
+    out = np.empty(n)
+    for k in range(n):
+        if k:
+            dt = round(float(t[k] - t[k - 1]), 9)
+            if dt <= 0.0:
+                raise ConfigError('reading times must increase')
+            if dt not in steps:
+                f1, q1 = singer_step(dt, tau, accel_std)
+                f, q = np.zeros((6, 6)), np.zeros((6, 6))
+                for axis in (0, 1):
+                    idx = [axis, axis + 2, axis + 4]
+                    f[np.ix_(idx, idx)], q[np.ix_(idx, idx)] = f1, q1
+                steps[dt] = f, q
+            f, q = steps[dt]
+            cov = np.linalg.inv(j)
+            j = np.linalg.inv(q + f @ cov @ f.T)
+        j = j + information * np.outer(h[k], h[k])
+        j = 0.5 * (j + j.T)
+        out[k] = math.sqrt(max(float(grad[k] @ np.linalg.solve(j, grad[k])), 0.0))
+    return out
+
+
+class RateBound(NamedTuple):
+    """A run's d' error against the bound (RMS over the window) [m/s], and its target prior."""
+
+    estimate_rms: float
+    bound_rms: float
+    accel_std: float
+    accel_time: float
+
+    @property
+    def ratio(self) -> float:
+        """Return estimate RMS / bound RMS (>= 1 for any estimator, bar the path's luck)."""
+        return self.estimate_rms / self.bound_rms
+
+
+def rate_bound_of(result: SimResult, *, accel_time: float = 5.0,
+                  window: float = 50.0) -> RateBound:
+    """
+    Return the d' error of a run's decisions and the PCRB, both over its last ``window`` s.
+
+    The decisions' d' is compared with the true d' at the time it is for (one
+    ``command_lead`` ahead on a lagging base: then it is a prediction, which the
+    filtering bound still bounds from below).
+    """
+    sc = result.scenario
+    if sc.exact_rate:
+        raise ConfigError("the rate bound compares an estimate: this run was fed the true d'")
+    if not sc.sensor.noise_std > 0.0:
+        raise ConfigError('the rate bound needs a noisy sensor (sensor.noise_std > 0)')
+    info = reading_information(sc.sensor.noise_std, sc.sensor.noise_dof)
+    t = result.t
+    ticks = t * sc.sensor.rate_hz
+    rows = np.abs(ticks - np.round(ticks)) < 1e-6
+    tr, pursuer, target = t[rows], result.pursuer[rows], result.target[rows]
+    accel = matched_accel_std(t, result.target)
+    bound = rate_bound(tr, pursuer, target, information=info, accel_std=accel,
+                       accel_time=accel_time)
+    lead = make_estimator(sc.estimator, **dict(sc.estimator_settings)).command_lead
+    true_rate = range_and_rate(UnicycleState(*result.pursuer.T),
+                               UnicycleState(*result.target.T))[1]
+    rate_then = np.interp(t + lead, t, true_rate)
+    err = result.d_dot_hat - rate_then
+    late = t >= t[-1] - window
+    used = late & np.isfinite(err) & (t + lead <= t[-1])
+    tail = tr >= t[-1] - window
+    return RateBound(float(np.sqrt(np.mean(err[used] ** 2))),
+                     float(np.sqrt(np.mean(bound[tail] ** 2))), accel, float(accel_time))

@@ -1,0 +1,146 @@
+"""The posterior Cramer-Rao bound on d': exact where it must be, never beaten by an estimator."""
+
+import dataclasses
+import math
+
+import numpy as np
+import pytest
+from rangeguide_ros.core.bound import rate_bound, rate_bound_of, reading_information
+from rangeguide_ros.core.errors import ConfigError
+from rangeguide_ros.core.kinematics import range_and_rate, UnicycleState
+from rangeguide_ros.core.simulator import simulate
+from rangeguide_ros.scenario import scenario_from_file
+from rangeguide_ros.tools.simulate import main as simulate_main
+
+
+def _expm(a: np.ndarray, terms: int = 40) -> np.ndarray:
+    """Matrix exponential by its Taylor series (the step is short: it converges fast)."""
+    out, term = np.eye(len(a)), np.eye(len(a))
+    for k in range(1, terms):
+        term = term @ a / k
+        out = out + term
+    return out
+
+
+def _singer_by_van_loan(dt, tau, accel_std):
+    """One axis's (F, Q) from the continuous model, by Van Loan's block exponential."""
+    a = np.array([[0.0, 1.0, 0.0], [0.0, 0.0, 1.0], [0.0, 0.0, -1.0 / tau]])
+    g = np.array([[0.0], [0.0], [1.0]]) * math.sqrt(2.0 * accel_std ** 2 / tau)
+    block = np.zeros((6, 6))
+    block[:3, :3], block[:3, 3:], block[3:, 3:] = -a, g @ g.T, a.T
+    e = _expm(block * dt)
+    f = e[3:, 3:].T
+    return f, f @ e[:3, 3:]
+
+
+def _radial_path(n=600, rate=20.0, speed=0.1):
+    """Return a still pursuer at the origin and a target going straight away along +x."""
+    t = np.arange(n) / rate
+    pursuer = np.zeros((n, 4))
+    target = np.c_[5.0 + speed * t, np.zeros(n), np.zeros(n), np.full(n, speed)]
+    return t, pursuer, target
+
+
+def test_on_a_radial_path_the_bound_is_the_kalman_covariance_of_d_dot():
+    # the range then measures the target's x alone, d' = its x speed: a linear problem
+    # whose best estimate is the Kalman filter, so the bound must equal its covariance
+    t, pursuer, target = _radial_path()
+    sigma, accel, tau = 0.05, 0.03, 4.0
+    bound = rate_bound(t, pursuer, target, information=1.0 / sigma ** 2, accel_std=accel,
+                       accel_time=tau, prior_position_std=5.0, prior_speed_std=0.5)
+    f, q = _singer_by_van_loan(t[1] - t[0], tau, accel)
+    p = np.diag([25.0, 0.25, accel ** 2])
+    h = np.array([1.0, 0.0, 0.0])
+    for k in range(len(t)):
+        if k:
+            p = f @ p @ f.T + q
+        gain = p @ h / (h @ p @ h + sigma ** 2)
+        p = p - np.outer(gain, h @ p)
+        assert bound[k] == pytest.approx(math.sqrt(p[1, 1]), rel=1e-6)
+    assert bound[-1] < 0.5 * bound[10]          # and the readings do teach something
+
+
+def _rate(pursuer_row, x, y, vx, vy):
+    target = UnicycleState(x, y, math.atan2(vy, vx), math.hypot(vx, vy))
+    return range_and_rate(UnicycleState(*pursuer_row), target)
+
+
+def test_on_a_circling_path_the_bound_is_the_linearised_covariance():
+    # covariance form with every gradient by finite differences of range_and_rate: the
+    # information form must agree (the two are the same recursion, written apart)
+    n, rate, tau, accel, sigma = 300, 20.0, 5.0, 0.04, 0.05
+    t = np.arange(n) / rate
+    pursuer = np.c_[2.0 * np.sin(0.25 * t), 2.0 - 2.0 * np.cos(0.25 * t), 0.25 * t,
+                    np.full(n, 0.5)]
+    target = np.c_[0.1 * t, 0.3 + 0.02 * t, np.full(n, math.atan2(0.02, 0.1)),
+                   np.full(n, math.hypot(0.1, 0.02))]
+    bound = rate_bound(t, pursuer, target, information=1.0 / sigma ** 2, accel_std=accel,
+                       accel_time=tau, prior_position_std=3.0, prior_speed_std=0.3)
+    f1, q1 = _singer_by_van_loan(1.0 / rate, tau, accel)
+    f, q = np.zeros((6, 6)), np.zeros((6, 6))
+    for axis in (0, 1):
+        idx = [axis, axis + 2, axis + 4]
+        f[np.ix_(idx, idx)], q[np.ix_(idx, idx)] = f1, q1
+    p = np.diag([9.0, 9.0, 0.09, 0.09, accel ** 2, accel ** 2])
+    eps = 1e-6
+    for k in range(n):
+        if k:
+            p = f @ p @ f.T + q
+        state = [target[k, 0], target[k, 1], target[k, 3] * math.cos(target[k, 2]),
+                 target[k, 3] * math.sin(target[k, 2])]
+        d0, r0 = _rate(pursuer[k], *state)
+        h, g = np.zeros(6), np.zeros(6)
+        for i in range(4):
+            moved = list(state)
+            moved[i] += eps
+            d1, r1 = _rate(pursuer[k], *moved)
+            h[i], g[i] = (d1 - d0) / eps, (r1 - r0) / eps
+        gain = p @ h / (h @ p @ h + sigma ** 2)
+        p = p - np.outer(gain, h @ p)
+        assert bound[k] == pytest.approx(math.sqrt(g @ p @ g), rel=1e-4)
+
+
+def test_more_noise_or_a_harder_target_raise_the_bound():
+    t, pursuer, target = _radial_path()
+
+    def last(info, accel):
+        return rate_bound(t, pursuer, target, information=info, accel_std=accel)[-1]
+    assert last(400.0, 0.03) < last(100.0, 0.03)
+    assert last(400.0, 0.01) < last(400.0, 0.03)
+
+
+def test_reading_information_of_gaussian_and_student_t_noise():
+    assert reading_information(0.05) == pytest.approx(400.0)
+    # Student-t, 3 degrees of freedom, the same standard deviation: (4 * 3) / (6 * 1) = 2x
+    assert reading_information(0.05, 3.0) == pytest.approx(800.0)
+    with pytest.raises(ConfigError):
+        reading_information(0.05, 2.0)
+    with pytest.raises(ConfigError):
+        reading_information(0.0)
+
+
+def test_no_estimator_beats_the_bound_on_the_noisy_table_i_case(config_dir):
+    for estimator in ('kalman_turn', 'kalman_cv', 'levant'):
+        r = simulate(scenario_from_file(config_dir / 'noisy_uwb.yaml',
+                                        {'pursuer': {'estimator': estimator}}))
+        b = rate_bound_of(r)
+        assert b.bound_rms > 0.0 and b.accel_std == pytest.approx(0.15 * 0.5 / 2, rel=0.05)
+        assert b.estimate_rms >= b.bound_rms, (estimator, b)
+
+
+def test_the_bound_needs_a_noisy_sensor_and_an_estimate(config_dir):
+    ideal = simulate(scenario_from_file(config_dir / 'paper_maneuver.yaml'))
+    with pytest.raises(ConfigError, match='noisy sensor'):
+        rate_bound_of(ideal)
+    sc = scenario_from_file(config_dir / 'noisy_uwb.yaml')
+    with pytest.raises(ConfigError, match="true d'"):
+        rate_bound_of(simulate(dataclasses.replace(sc, exact_rate=True, duration=10.0)))
+
+
+def test_simulate_prints_the_bound(config_dir, capsys):
+    assert simulate_main([str(config_dir / 'noisy_uwb.yaml'), '--rate-bound']) == 0
+    out = capsys.readouterr().out
+    assert 'PCRB' in out and 'noisy_uwb' in out
+    assert simulate_main([str(config_dir / 'paper_maneuver.yaml'), '--rate-bound']) == 2
+    err = capsys.readouterr().err
+    assert err.count('\n') == 1 and 'noisy sensor' in err
