@@ -79,6 +79,18 @@ def test_the_noisy_table_one_case_holds_five_centimetres():
     assert _result('s0.05@20/sinusoidal/d0=2/table1/ideal').rms('default') <= 0.05
 
 
+def test_no_estimate_beats_the_bound_and_the_default_comes_close_on_a_manoeuvre():
+    # the PCRB is a floor for every estimator on every noisy case; on the Table I target
+    # (ideal plant) the default's d' error stays within 1.5x of it (bench: 1.25-1.46x)
+    for name in SUBSET:
+        for estimate, rate in _result(name).rates.items():
+            assert rate.estimate_rms >= rate.bound_rms, (name, estimate, rate)
+    for name in ('s0.05@20/sinusoidal/d0=2/table1/ideal', 's0.02@50/sinusoidal/d0=2/table1/ideal',
+                 's0.1@50/sinusoidal/d0=2/table1/ideal', 'heavy/sinusoidal/d0=2/table1/ideal'):
+        assert _result(name).rates['default'].ratio <= 1.5, name
+        assert _result(name).rates['kalman_cv'].ratio >= 3.0, name
+
+
 def _with_layer(name, phi, ki):
     layer = {'boundary_layer': phi, 'layer_integral': ki}
     return run_case(BY_NAME[name], ('default',), layer).metrics['default']
