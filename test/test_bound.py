@@ -7,6 +7,7 @@ import numpy as np
 import pytest
 from rangeguide_ros.core.bound import rate_bound, rate_bound_of, reading_information
 from rangeguide_ros.core.errors import ConfigError
+from rangeguide_ros.core.estimation import ESTIMATORS
 from rangeguide_ros.core.kinematics import range_and_rate, UnicycleState
 from rangeguide_ros.core.simulator import simulate
 from rangeguide_ros.scenario import scenario_from_file
@@ -120,7 +121,7 @@ def test_reading_information_of_gaussian_and_student_t_noise():
 
 
 def test_no_estimator_beats_the_bound_on_the_noisy_table_i_case(config_dir):
-    for estimator in ('kalman_turn', 'kalman_cv', 'levant'):
+    for estimator in ESTIMATORS:             # every estimator the package ships
         r = simulate(scenario_from_file(config_dir / 'noisy_uwb.yaml',
                                         {'pursuer': {'estimator': estimator}}))
         b = rate_bound_of(r)
