@@ -36,7 +36,6 @@ import numpy as np
 from .checks import nonnegative, positive
 from .errors import ConfigError
 from .estimation import make_estimator
-from .kinematics import range_and_rate, UnicycleState
 from .simulator import SimResult
 
 __all__ = ['RateBound', 'matched_accel_std', 'rate_bound', 'rate_bound_of',
@@ -199,9 +198,7 @@ def rate_bound_of(result: SimResult, *, accel_time: float = 5.0,
     bound = rate_bound(tr, pursuer, target, information=info, accel_std=accel,
                        accel_time=accel_time)
     lead = make_estimator(sc.estimator, **dict(sc.estimator_settings)).command_lead
-    true_rate = range_and_rate(UnicycleState(*result.pursuer.T),
-                               UnicycleState(*result.target.T))[1]
-    rate_then = np.interp(t + lead, t, true_rate)
+    rate_then = np.interp(t + lead, t, result.true_rate())
     err = result.d_dot_hat - rate_then
     late = t >= t[-1] - window
     used = late & np.isfinite(err) & (t + lead <= t[-1])

@@ -128,6 +128,10 @@ class SimResult:
         return compute_metrics(self.t, self.d, self.scenario.law.d0, self.pursuer[:, :2],
                                self.target[:, :2], self.u, band=band)
 
+    def true_rate(self) -> np.ndarray:
+        """Return the true d' [m/s] of the run, from both robots' states."""
+        return range_and_rate(UnicycleState(*self.pursuer.T), UnicycleState(*self.target.T))[1]
+
     def arrays(self) -> dict[str, np.ndarray]:
         """Return the series by name."""
         return {name: getattr(self, name) for name in

@@ -22,7 +22,6 @@ from .figures import plot_run
 from ..cli import Parser, run_cli
 from ..core.bound import rate_bound_of, RateBound
 from ..core.estimation import ESTIMATORS
-from ..core.kinematics import range_and_rate, UnicycleState
 from ..core.metrics import Metrics
 from ..core.simulator import SimResult, simulate
 from ..scenario import scenario_from_file
@@ -37,7 +36,7 @@ def metrics_of(result: SimResult, band: float) -> Metrics:
 
 def true_range_rate(result: SimResult) -> np.ndarray:
     """Return the true d' [m/s] of a run, from both robots' states (x, y, theta, v)."""
-    return range_and_rate(UnicycleState(*result.pursuer.T), UnicycleState(*result.target.T))[1]
+    return result.true_rate()
 
 
 def run_file(path: Path, band: float, figures: Path | None,
