@@ -349,14 +349,11 @@ class TurnAwareKalman(RangeRateEstimator):
         moved (rescue).
         """
         current = x[4] if self._bias_since is not None else 0.0
-        if up and jump + current > self.max_burst_bias:
-            x[0] += jump
-            self._rescue(p, jump)
-        elif up:
+        if up and jump + current <= self.max_burst_bias:
             self._set_bias(x, p, t, jump + current)
-        elif self._bias_since is not None:
+        elif not up and self._bias_since is not None:
             self._set_bias(x, p, t, None)
-        else:
+        else:                           # the range itself moved
             x[0] += jump
             self._rescue(p, jump)
 
