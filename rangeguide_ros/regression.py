@@ -6,9 +6,13 @@ rosbags' ``AnyReader``, after :func:`~rangeguide_ros.bag.storage.read_metadata`
 has checked ``metadata.yaml`` with limits): the range stream, the recorded
 commands (``cmd_vel`` as ``Twist`` or ``TwistStamped``, or ``guidance/command``)
 and, where the bag has both odometries, the ground-truth range.
-:func:`replay` feeds the ranges through the controller of a
-:class:`~rangeguide_ros.pursuer_config.PursuerConfig` in the recorded order
-(log time) with their stamps; :func:`compare` pairs recorded and new commands
+:func:`replay` runs the pursuer's own step
+(:class:`~rangeguide_ros.core.pursuer_step.PursuerStep`, with the rules of the
+params file) on what the node saw, in the recorded order (log time): the
+ranges with their stamps and log times (the node's arrival clock), the
+robot's odometry (with ``ego_motion: odometry``), and the watchdog checks at
+the stamps of the recorded commands that answer no range (the watchdog's
+stops: they are compared too). :func:`compare` pairs recorded and new commands
 (by stamp when the commands carry the range's stamp, else each range with the
 first command logged after it) and finds the first divergence. No ROS needed.
 """
@@ -26,7 +30,10 @@ from rosbags.highlevel import AnyReader
 from rosbags.highlevel.anyreader import AnyReaderError
 
 from .bag.storage import BagError, read_metadata, TYPESTORE
-from .core.controller import ControlOutput, GuidanceController
+from .core.controller import ControlOutput
+from .core.kinematics import yaw_of
+from .core.pursuer_step import PursuerStep, StepRules
+from .core.safety import SafetyConfig
 from .core.stamps import pair_by_stamp, to_seconds
 from .pursuer_config import PursuerConfig
 
@@ -47,7 +54,9 @@ class RecordedRun:
     ``ranges``: (log time [ns], stamp [s], range, min_range, max_range);
     ``raw_ranges``: their CDR bytes as recorded (for a live replay);
     ``commands``: (log time [ns], stamp [s] or None for ``Twist``, speed, turn rate);
-    ``truth``: (t [s], d [m]) from the two odometries, or None.
+    ``truth``: (t [s], d [m]) from the two odometries, or None;
+    ``odometry``: the pursuer's own odometry on ``odom_topic`` (what its ``odom`` read),
+    as (log time [ns], stamp [s], x, y, yaw, v, w).
     """
 
     bag: Path
@@ -58,6 +67,9 @@ class RecordedRun:
     commands: list[tuple[int, float | None, float, float]] = field(default_factory=list)
     truth: tuple[np.ndarray, np.ndarray] | None = None
     reordered: int = 0
+    odom_topic: str | None = None
+    odometry: list[tuple[int, float, float, float, float, float, float]] = field(
+        default_factory=list)
 
 
 def _pick(kind: str, chosen: str | None, topics: dict[str, str], types: Sequence[str],
@@ -82,9 +94,12 @@ def _pick(kind: str, chosen: str | None, topics: dict[str, str], types: Sequence
 
 
 def read_run(bag: str | Path, *, range_topic: str | None = None,
-             command_topic: str | None = None) -> RecordedRun:
+             command_topic: str | None = None, odom_topic: str | None = None) -> RecordedRun:
     """
-    Read a bag's range stream, recorded commands and ground truth.
+    Read a bag's range stream, recorded commands, ground truth and the pursuer's odometry.
+
+    :param odom_topic: the odometry the pursuer read (default: ``/pursuer/wheel_odom``,
+        what the trio and ``sim.launch.py`` connect it to, when the bag has it).
 
     :raises BagError: one line for an unusable bag, an absent or ambiguous topic.
     """
@@ -102,8 +117,11 @@ def read_run(bag: str | Path, *, range_topic: str | None = None,
             c_topic = _pick('command', command_topic, topics, (TWIST, TWIST_STAMPED),
                             prefer=('/guidance/command',))
             odom = [t for t in ('/pursuer/odom', '/target/odom') if topics.get(t) == ODOMETRY]
-            wanted = {r_topic, *([c_topic] if c_topic else []), *odom}
-            run = RecordedRun(bag, r_topic, c_topic, [])
+            own = _pick('odom', odom_topic, topics, (ODOMETRY,),
+                        prefer=('/pursuer/wheel_odom',)) if odom_topic else (
+                '/pursuer/wheel_odom' if topics.get('/pursuer/wheel_odom') == ODOMETRY else None)
+            wanted = {r_topic, *([c_topic] if c_topic else []), *odom, *([own] if own else [])}
+            run = RecordedRun(bag, r_topic, c_topic, [], odom_topic=own)
             pose: dict[str, dict[float, tuple[float, float]]] = {t: {} for t in odom}
             last = -1
             for conn, log_time, raw in reader.messages(
@@ -125,8 +143,14 @@ def read_run(bag: str | Path, *, range_topic: str | None = None,
                                          float(twist.angular.z)))
                 else:
                     p = msg.pose.pose.position
-                    pose[conn.topic][to_seconds(msg.header.stamp.sec,
-                                                msg.header.stamp.nanosec)] = (p.x, p.y)
+                    stamp = to_seconds(msg.header.stamp.sec, msg.header.stamp.nanosec)
+                    if conn.topic == own:
+                        q, tw = msg.pose.pose.orientation, msg.twist.twist
+                        run.odometry.append((log_time, stamp, p.x, p.y,
+                                             yaw_of(q.x, q.y, q.z, q.w),
+                                             tw.linear.x, tw.angular.z))
+                    if conn.topic in pose:
+                        pose[conn.topic][stamp] = (p.x, p.y)
     except AnyReaderError as err:
         raise BagError(f'{bag}: unreadable ({str(err).splitlines()[0][:200]})') from None
     except (KeyError, ValueError, AttributeError) as err:   # rosbags' decoding of odd data
@@ -138,6 +162,7 @@ def read_run(bag: str | Path, *, range_topic: str | None = None,
     run.ranges = [run.ranges[k] for k in order]
     run.raw_ranges = [run.raw_ranges[k][1] for k in order]
     run.commands.sort(key=lambda c: c[0])
+    run.odometry.sort(key=lambda o: o[0])
     if len(odom) == 2 and pose[odom[0]] and pose[odom[1]]:
         keys, p, q = pair_by_stamp(pose[odom[0]], pose[odom[1]])
         if keys:
@@ -145,11 +170,57 @@ def read_run(bag: str | Path, *, range_topic: str | None = None,
     return run
 
 
-def replay(run: RecordedRun, config: PursuerConfig) -> list[tuple[int, float, ControlOutput]]:
-    """Return (log time, stamp, decision) for every range, through ``config``'s controller."""
-    c = GuidanceController(config.law, config.make_estimator(), config.gate)
-    return [(log, stamp, c.on_range(stamp, value, min_range=lo, max_range=hi))
-            for log, stamp, value, lo, hi in run.ranges]
+def _rules(config: PursuerConfig) -> StepRules:
+    """Return the step rules of ``config``'s parameters (the node's defaults without them)."""
+    if config.params:
+        return StepRules.from_params(config.params)
+    return StepRules(SafetyConfig(timeout=0.5))
+
+
+def _watchdog_stamps(run: RecordedRun) -> list[tuple[int, float]]:
+    """Return (log time, stamp) of the recorded commands that answer no range: the watchdog's."""
+    answers = {stamp for _, stamp, _, _, _ in run.ranges}
+    return [(log, stamp) for log, stamp, _, _ in run.commands
+            if stamp is not None and stamp not in answers]
+
+
+def replay(run: RecordedRun, config: PursuerConfig, *, odometry: bool | None = None
+           ) -> list[tuple[int, float, ControlOutput]]:
+    """
+    Return (log time, stamp, decision) for every range and recorded watchdog stop.
+
+    The pursuer's step of ``config`` takes the ranges (arrival: their log time), the
+    odometry when ``config`` reads it (``ego_motion: odometry``; ``odometry`` forces
+    it on or off) and the watchdog checks at the recorded stops' stamps, in log-time
+    order (odometry before a range logged at the same time, as the plant sends them).
+    A watchdog check's decision is the safe command while the rules say unsafe, else
+    the held command marked ``accepted=False, reason='tracking'``.
+    """
+    if odometry is None:
+        odometry = config.params.get('ego_motion') == 'odometry'
+    t0 = run.ranges[0][0] * 1e-9 if run.ranges else 0.0
+    step = PursuerStep(config, _rules(config), t0)
+    events: list[tuple[int, int, int]] = [(log, 1, k) for k, (log, *_) in enumerate(run.ranges)]
+    if odometry:
+        events += [(log, 0, k) for k, (log, *_) in enumerate(run.odometry)]
+    stops = _watchdog_stamps(run)
+    events += [(log, 2, k) for k, (log, _) in enumerate(stops)]
+    events.sort()
+    out: list[tuple[int, float, ControlOutput]] = []
+    for log, kind, k in events:
+        now = log * 1e-9
+        if kind == 0:
+            step.odometry(*run.odometry[k][1:])
+        elif kind == 1:
+            _, stamp, value, lo, hi = run.ranges[k]
+            out.append((log, stamp, step.reading(stamp, value, min_range=lo, max_range=hi,
+                                                 ros_now=now, steady_now=now)))
+        else:
+            stamp = stops[k][1]
+            step.watchdog(ros_now=stamp, steady_now=now)
+            held = step.controller.last._replace(accepted=False, reason='tracking')
+            out.append((log, stamp, step.safe_output() if step.timed_out else held))
+    return out
 
 
 @dataclass(frozen=True)

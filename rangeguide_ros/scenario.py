@@ -15,6 +15,7 @@ from typing import Any, Mapping
 from .core.errors import ConfigError, UserError
 from .core.kinematics import UnicycleLimits, UnicycleState
 from .core.plant import ActuatorConfig, OdometryConfig
+from .core.pursuer_step import StepRules
 from .core.sensor import FaultConfig, RangeSensorConfig
 from .core.simulator import Scenario
 from .core.targets import make_target_model, read_script, TargetModel
@@ -210,6 +211,7 @@ def scenario_from_params(params: Mapping[str, Mapping[str, Any]]) -> Scenario:
         gate=config.gate,
         actuator=actuator_from_params(plant),
         odometry=odometry_from_params(plant, enabled=pursuer['ego_motion'] == 'odometry'),
+        rules=StepRules.from_params(pursuer),
     )
 
 

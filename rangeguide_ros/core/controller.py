@@ -171,6 +171,10 @@ class GuidanceController:
         s = sigma + law.layer_integral * self._integral
         return sigma, turn_rate_command(s, law.max_turn_rate, law.boundary_layer)
 
+    def refuse(self, reason: str) -> ControlOutput:
+        """Refuse a reading for ``reason`` (counted): the last command is held."""
+        return self._reject(reason)
+
     def _reject(self, reason: str) -> ControlOutput:
         self.rejected[reason] += 1
         last = self._last

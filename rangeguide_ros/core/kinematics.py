@@ -25,7 +25,7 @@ from .checks import nonnegative
 from .errors import ConfigError
 
 __all__ = ['UnicycleLimits', 'UnicycleState', 'range_and_rate', 'relative_to', 'step',
-           'step_arrays', 'wrap_angle']
+           'step_arrays', 'wrap_angle', 'yaw_of']
 
 
 def wrap_angle(a: float) -> float:
@@ -206,3 +206,8 @@ def step_arrays(x: np.ndarray, y: np.ndarray, theta: np.ndarray, v: np.ndarray,
         remaining = dt - t_ramp
     x, y, theta = _arc_arrays(x, y, theta, v, np.zeros_like(v), u, remaining)
     return x, y, (theta + math.pi) % (2.0 * math.pi) - math.pi, v
+
+
+def yaw_of(qx: float, qy: float, qz: float, qw: float) -> float:
+    """Return the yaw [rad] of an orientation quaternion (rotation about z)."""
+    return math.atan2(2.0 * (qw * qz + qx * qy), 1.0 - 2.0 * (qy * qy + qz * qz))

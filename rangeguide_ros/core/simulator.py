@@ -4,26 +4,33 @@ Closed-loop simulation of the range-only pursuer against a target model.
 The loop runs on a merged timeline of sensor samples (``sensor.rate_hz``) and,
 optionally, control ticks (``control_rate_hz``; ``None`` issues one command per
 accepted sample, like the pursuer node). Between events both robots move
-exactly along their arcs with held commands. The controller sees only the
-range readings: never a position. Everything random is seeded from
-the scenario's seeds, so a scenario gives the same arrays bit for bit.
+exactly along their arcs with held commands. The pursuer's decisions are the
+node's own (:class:`~rangeguide_ros.core.pursuer_step.PursuerStep`: stamps,
+gate, estimator, law, safety rules), its watchdog checked at every sensor
+sample time (also when no reading arrives), with the simulated time as both
+its ROS and its steady time. It sees only the range readings: never a
+position. Everything random is seeded from the scenario's seeds, so a
+scenario gives the same arrays bit for bit.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass, field
 import math
+from types import SimpleNamespace
 from typing import Any, Mapping
 
 import numpy as np
 
-from .controller import GuidanceController, OutlierGate
+from .controller import OutlierGate
 from .errors import ConfigError
 from .estimation import make_estimator, RangeEstimate, RangeRateEstimator
 from .kinematics import range_and_rate, step, UnicycleLimits, UnicycleState
 from .law import GuidanceLaw
 from .metrics import compute_metrics, Metrics
 from .plant import ActuatorConfig, OdometryConfig, PursuerPlant
+from .pursuer_step import PursuerStep, StepRules
+from .safety import SafetyConfig
 from .sensor import FaultConfig, RangeChannel, RangeSensorConfig
 from .targets import make_target_model
 
@@ -59,6 +66,8 @@ class Scenario:
     :param exact_rate: feed the controller the true d' (and the reading as d) at each
         accepted reading instead of an estimate: the exact-d' floor of a sensor
         (``estimator`` unused).
+    :param rules: the pursuer's rules around estimator and law (its ``range_timeout``,
+        ``timeout_action``, ...), as the node applies them.
     """
 
     law: GuidanceLaw
@@ -80,6 +89,7 @@ class Scenario:
     exact_rate: bool = False
     actuator: ActuatorConfig = field(default_factory=ActuatorConfig)
     odometry: OdometryConfig = field(default_factory=OdometryConfig)
+    rules: StepRules = field(default_factory=lambda: StepRules(SafetyConfig(timeout=0.5)))
 
     def __post_init__(self) -> None:
         """Refuse a duration or control rate without meaning."""
@@ -181,10 +191,17 @@ def simulate(scenario: Scenario) -> SimResult:
     pursuer = plant.state
     target = scenario.target_start
 
-    controller = GuidanceController(law, estimator, scenario.gate)
+    noise = scenario.estimator_settings.get(
+        'measurement_std', scenario.gate.noise_std if scenario.gate is not None else 0.05)
+    pursuer_step = PursuerStep(SimpleNamespace(
+        law=law, estimator=scenario.estimator, estimator_settings=scenario.estimator_settings,
+        gate=scenario.gate, noise_std=noise, make_estimator=lambda: estimator),
+        scenario.rules, 0.0)
+    controller = pursuer_step.controller
     first = plant.first_odometry(0.0)
     if first is not None:
-        controller.on_odometry(*first)
+        pursuer_step.odometry(*first)
+    out = controller.last
     sensor_period = 1.0 / scenario.sensor.rate_hz
     control_period = None if scenario.control_rate_hz is None else 1.0 / scenario.control_rate_hz
     k_sensor = k_control = 0
@@ -198,13 +215,23 @@ def simulate(scenario: Scenario) -> SimResult:
         z = math.nan
         if k_sensor * sensor_period <= t + _TIME_TOL:
             k_sensor += 1
-            for stamp, reading in channel.step(t, d):
-                if controller.on_range(stamp, reading, now=t).accepted:
+            readings = channel.step(t, d)
+            for stamp, reading in readings:
+                before = controller.accepted
+                answer = pursuer_step.reading(stamp, reading, ros_now=t, steady_now=t)
+                if control_period is None:
+                    out = answer
+                if controller.accepted > before:
                     z = reading
+            if not readings:
+                safe = pursuer_step.watchdog(ros_now=t, steady_now=t)
+                out = safe if safe is not None else out
         if control_period is not None and t_control <= t + _TIME_TOL:
             k_control += 1
-            controller.on_tick(t)
-        out = controller.last
+            tick = pursuer_step.control_tick(t)
+            out = tick if tick is not None else pursuer_step.safe_output()
+        if pursuer_step.timed_out:
+            out = pursuer_step.safe_output()
         u = out.turn_rate
         d_hat, d_dot_hat, sigma = out.d_hat, out.d_dot_hat, out.sigma
         speed_cmd, turn_cmd = model.command(t, target, pursuer)
@@ -214,8 +241,8 @@ def simulate(scenario: Scenario) -> SimResult:
         t_next = min(k_sensor * sensor_period,
                      math.inf if control_period is None else k_control * control_period)
         dt = t_next - t
-        for sample in plant.advance(t, dt, law.speed, u):
-            controller.on_odometry(*sample)
+        for sample in plant.advance(t, dt, out.speed, u):
+            pursuer_step.odometry(*sample)
         pursuer = plant.state
         target = step(target, speed_cmd, turn_cmd, dt, t_limits)
         t = t_next

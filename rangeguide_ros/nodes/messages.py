@@ -9,7 +9,7 @@ from nav_msgs.msg import Odometry
 from rclpy.publisher import Publisher
 from rclpy.qos import qos_profile_sensor_data, QoSProfile, ReliabilityPolicy
 
-from ..core.kinematics import UnicycleState
+from ..core.kinematics import UnicycleState, yaw_of
 from ..core.stamps import from_seconds, to_seconds
 
 __all__ = ['frame', 'listened', 'odometry', 'qos_by_name', 'qos_summary', 'state_from_odometry',
@@ -51,11 +51,6 @@ def odometry(state: UnicycleState, turn_rate: float, stamp: Time, frame_id: str,
     msg.twist.twist.linear.x = state.v
     msg.twist.twist.angular.z = turn_rate
     return msg
-
-
-def yaw_of(qx: float, qy: float, qz: float, qw: float) -> float:
-    """Return the yaw [rad] of an orientation quaternion (rotation about z)."""
-    return math.atan2(2.0 * (qw * qz + qx * qy), 1.0 - 2.0 * (qy * qy + qz * qz))
 
 
 def state_from_odometry(msg: Odometry) -> UnicycleState:

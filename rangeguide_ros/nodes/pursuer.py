@@ -49,16 +49,14 @@ from .messages import frame, listened, qos_by_name, qos_summary, stamp_to_second
 from .ros_params import declare_specs, watch_parameters
 from .runtime import run_nodes
 from ..core.controller import ControlOutput, GuidanceController
-from ..core.safety import SafetyConfig, SafetyMonitor
+from ..core.pursuer_step import PursuerStep, StepRules, WATCHDOG_PERIOD
+from ..core.safety import SafetyMonitor
 from ..core.theory import check, Report
 from ..param_spec import PURSUER_PARAMS
 from ..pursuer_config import PursuerConfig
 
 __all__ = ['PursuerNode', 'main']
 
-WATCHDOG_PERIOD = 0.05   # [s] of steady time between safety checks
-SAFE_REPEAT = 2          # the safe command goes out every SAFE_REPEAT checks (10 Hz)
-SUSPECT = ('stale_stamp', 'outlier')   # refusals that a second source or a spoofer causes
 MAX_BATCH = 1000         # readings answered at once at most (a bound on one callback's work)
 START_UP_ONLY = ('cmd_vel_stamped', 'range_qos', 'ego_motion')   # they shape the topics
 
@@ -72,23 +70,14 @@ class PursuerNode(Node):
         self._params = declare_specs(self, PURSUER_PARAMS, read_only=START_UP_ONLY)
         self._frames = self._resolve_frames(self._params)
         self.config = PursuerConfig.from_params(self._params)
-        self._pending: PursuerConfig | None = None
-        self._estimator_settings = dict(self.config.estimator_settings)
-        self._variance_std: float | None = None   # noise taken from Range.variance
-        self._controller = GuidanceController(self.config.law, self.config.make_estimator(),
-                                              self.config.gate)
-        self.received = 0
-        self.stale_dropped = 0     # readings a newer one answered (judged, not answered)
-        self.timeouts = 0
-        self.frame_mismatches = 0
-        self.future_stamps = 0
-        self.incompatible_qos = 0
-        self._timed_out = False
-        self._unsafe = ''
-        self._stale = False
-        self._ticks = 0
+        self._pending: tuple[PursuerConfig, StepRules] | None = None
         self._steady = Clock(clock_type=ClockType.STEADY_TIME)
-        self._safety = SafetyMonitor(self._safety_config(self._params), self._steady_now())
+        self._step = PursuerStep(self.config, StepRules.from_params(self._params),
+                                 self._steady_now())
+        self.stale_dropped = 0     # readings a newer one answered (judged, not answered)
+        self.frame_mismatches = 0
+        self.incompatible_qos = 0
+        self._ticks = 0
         stamped = self._params['cmd_vel_stamped']
         self._cmd_pub = self.create_publisher(TwistStamped if stamped else Twist, 'cmd_vel', 10)
         self._state_pub = self.create_publisher(Vector3Stamped, 'guidance/state', 10)
@@ -111,16 +100,13 @@ class PursuerNode(Node):
         self._set_control_rate(self._params['control_rate'])
         self.create_timer(1.0, self._publish_diagnostics, clock=self._steady)
         self.create_timer(WATCHDOG_PERIOD, self._watchdog, clock=self._steady)
-        self._jump_handle = self.get_clock().create_jump_callback(
-            JumpThreshold(min_forward=Duration(seconds=self._params['range_timeout']),
-                          min_backward=Duration(nanoseconds=-1), on_clock_change=True),
-            post_callback=self._on_clock_jump)
-        self._d_init: float | None = None
+        self._jump_handle = None
+        self._watch_jumps(self._params['range_timeout'])
         self._theory: Report | None = None
         self._warned: tuple = ()
         self._run_checker()
         watch_parameters(self, PURSUER_PARAMS, self._params, self._validate, self._apply)
-        law = self._controller.law
+        law = self.controller.law
         self.get_logger().info(
             f'd0={law.d0} m, speed={law.speed} m/s, umax={law.max_turn_rate} rad/s, '
             f'gamma={law.gamma} 1/s, delta={law.delta} m (v*={law.v_star:.3f} m/s), '
@@ -128,9 +114,29 @@ class PursuerNode(Node):
 
     # -- public state ----------------------------------------------------------------
     @property
+    def step(self) -> PursuerStep:
+        """Return the pursuer's decisions (rules, safety, controller) and their counters."""
+        return self._step
+
+    @property
     def controller(self) -> GuidanceController:
         """Return the decision logic (estimator, law, gate) and its counters."""
-        return self._controller
+        return self._step.controller
+
+    @property
+    def received(self) -> int:
+        """Return how many range readings arrived."""
+        return self._step.received
+
+    @property
+    def timeouts(self) -> int:
+        """Return how often the safe behaviour started."""
+        return self._step.timeouts
+
+    @property
+    def future_stamps(self) -> int:
+        """Return how many readings were refused for stamps in the future."""
+        return self._step.future_stamps
 
     @property
     def theory(self) -> Report | None:
@@ -140,22 +146,22 @@ class PursuerNode(Node):
     @property
     def timed_out(self) -> bool:
         """Tell whether the safe behaviour is on (the estimate may not drive the robot)."""
-        return self._timed_out
+        return self._step.timed_out
 
     @property
     def safety(self) -> SafetyMonitor:
         """Return the safety rules' state (clock jumps, publishers seen)."""
-        return self._safety
+        return self._step.safety
 
     @property
     def unsafe_reason(self) -> str:
         """Return why the safe behaviour is on ('' while tracking)."""
-        return self._unsafe
+        return self._step.unsafe_reason
 
     # -- the paper's conditions ---------------------------------------------------------
     def _run_checker(self) -> None:
         """Check Theorem 3.1 / Corollary 3.1; warn once per distinct set of failures."""
-        self._theory = check(self.config.bounds(self._d_init))
+        self._theory = check(self.config.bounds(self._step.first_range))
         failed = tuple((c.name, round(c.margin, 6)) for c in self._theory.conditions
                        if not c.holds)
         if failed and failed != self._warned:
@@ -167,55 +173,44 @@ class PursuerNode(Node):
         self._warned = failed
 
     # -- parameters -------------------------------------------------------------------
-    @staticmethod
-    def _safety_config(p: dict[str, Any]) -> SafetyConfig:
-        return SafetyConfig(timeout=p['range_timeout'], max_publishers=p['range_publishers'])
-
     def _validate(self, proposed: dict[str, Any]) -> None:
         """Build the configuration the proposal means (once); refuse it if it has none."""
-        noise = self._variance_std if proposed['range_noise_from_variance'] else None
-        self._pending = PursuerConfig.from_params(proposed, noise_std=noise)
-        self._safety_config(proposed)
+        noise = self._step.variance_std if proposed['range_noise_from_variance'] else None
+        self._pending = (PursuerConfig.from_params(proposed, noise_std=noise),
+                         StepRules.from_params(proposed))
 
     def _apply(self, values: dict[str, Any]) -> None:
-        old, new = self._params, self._pending
-        if new is None:   # pragma: no cover - rclpy validates before it applies
+        old, pending = self._params, self._pending
+        if pending is None:   # pragma: no cover - rclpy validates before it applies
             return
-        self._params, self.config, self._pending = values, new, None
+        self._params, (self.config, rules), self._pending = values, pending, None
         self._frames = self._resolve_frames(values)
-        self._use_config(new, restart=values['estimator'] != old['estimator'])
-        self._safety.config = self._safety_config(values)
+        self._step.configure(self.config, rules)
+        if values['range_timeout'] != old['range_timeout']:
+            self._watch_jumps(values['range_timeout'])
         if values['control_rate'] != old['control_rate']:
             self._set_control_rate(values['control_rate'])
         self._run_checker()
         self.get_logger().info('parameters updated')
 
+    def _watch_jumps(self, timeout: float) -> None:
+        """(Re)register the clock-jump callback: forward jumps beyond ``timeout`` [s] count."""
+        clock = self.get_clock()
+        if self._jump_handle is not None:
+            self._jump_handle.unregister()
+        self._jump_threshold = timeout
+        self._jump_handle = clock.create_jump_callback(
+            JumpThreshold(min_forward=Duration(seconds=timeout),
+                          min_backward=Duration(nanoseconds=-1), on_clock_change=True),
+            post_callback=self._on_clock_jump)
+
+    @property
+    def jump_threshold(self) -> float:
+        """Return the forward ROS clock jump [s] that restarts the estimator."""
+        return self._jump_threshold
+
     def _resolve_frames(self, p: dict[str, Any]) -> dict[str, str]:
         return {k: frame(self.get_namespace(), p[k]) for k in ('frame_id', 'expected_frame_id')}
-
-    def _use_config(self, config: PursuerConfig, *, restart: bool = False) -> None:
-        """Hand a new configuration to the controller; a changed estimator starts afresh."""
-        c = self._controller
-        c.set_law(config.law)
-        c.gate = config.gate
-        old = {k: v for k, v in self._estimator_settings.items() if k != 'measurement_std'}
-        new = {k: v for k, v in config.estimator_settings.items() if k != 'measurement_std'}
-        if restart or old != new:
-            c.set_estimator(config.make_estimator())
-        else:            # at most the noise changed: keep the estimate
-            c.estimator.set_noise_std(config.noise_std)
-        self._estimator_settings = dict(config.estimator_settings)
-
-    def _noise_from(self, msg: Range) -> None:
-        """With range_noise_from_variance, follow the driver's Range.variance when it is set."""
-        var = msg.variance
-        if not (self._params['range_noise_from_variance'] and math.isfinite(var) and var > 0.0):
-            return
-        std = math.sqrt(var)
-        if std != self.config.noise_std and std >= 1e-6:
-            self._variance_std = std
-            self.config = self.config.with_noise_std(std)
-            self._use_config(self.config)
 
     def _set_control_rate(self, rate: float) -> None:
         if self._control_timer is not None:
@@ -235,12 +230,11 @@ class PursuerNode(Node):
     def _on_clock_jump(self, jump: TimeJump) -> None:
         """Forget the estimate and re-anchor the rules: the ROS clock jumped or changed source."""
         now = self.get_clock().now().nanoseconds * 1e-9
-        self._controller.restart()
-        self._safety.jump(ros_now=now, steady_now=self._steady_now())
+        self._step.clock_jump(ros_now=now, steady_now=self._steady_now())
         self.get_logger().warning(
             f'ROS clock jumped by {jump.delta.nanoseconds * 1e-9:+.3f} s '
             f'({jump.clock_change.name}): estimator restarted, stamps re-anchored '
-            f'({self._safety.clock_jumps} jumps so far)')
+            f'({self.safety.clock_jumps} jumps so far)')
 
     def _on_incompatible_qos(self, event: QoSRequestedIncompatibleQoSInfo) -> None:
         self.incompatible_qos += 1
@@ -287,11 +281,7 @@ class PursuerNode(Node):
         return batch
 
     def _take(self, msg: Range) -> ControlOutput:
-        """Judge one reading and fold it into the estimate; return the command it means."""
-        self.received += 1
-        now_s = self.get_clock().now().nanoseconds * 1e-9
-        steady = self._steady_now()
-        stamp = stamp_to_seconds(msg.header.stamp)
+        """Translate one reading into a step call; return the command it means."""
         expected = self._frames['expected_frame_id']
         if expected and msg.header.frame_id != expected:
             self.frame_mismatches += 1
@@ -299,29 +289,28 @@ class PursuerNode(Node):
                 self.get_logger().warning(
                     f'range frame_id {msg.header.frame_id!r} is not the expected {expected!r}; '
                     'using it anyway (warned once, counted in diagnostics)')
-        self._noise_from(msg)
-        c = self._controller
-        first = c.accepted == 0
-        accepted_before = c.accepted
-        future = stamp > now_s + self._params['max_future']
-        if future:
-            self.future_stamps += 1      # refused: the command is held
-            out = c.last
-        else:
-            out = c.on_range(stamp, msg.range, min_range=msg.min_range,
-                             max_range=msg.max_range, now=now_s)
-        accepted = c.accepted > accepted_before
-        suspect = not accepted and (future or out.reason in SUSPECT)
-        self._safety.set_clock(sim_time=self._sim_time(), ros_now=now_s, steady_now=steady)
-        self._safety.reading(accepted=accepted, steady_now=steady, ros_now=now_s,
-                             suspect=suspect)
-        self._judge(steady, now_s)
-        if self._timed_out:
-            out = self._safe_output()
-        if first and accepted:
-            self._d_init = float(msg.range)     # d(0) for condition (6)
-            self._run_checker()
+        step = self._step
+        first = step.first_range is None
+        out = step.reading(stamp_to_seconds(msg.header.stamp), msg.range,
+                           min_range=msg.min_range, max_range=msg.max_range,
+                           variance=msg.variance,
+                           ros_now=self.get_clock().now().nanoseconds * 1e-9,
+                           steady_now=self._steady_now(), sim_time=self._sim_time())
+        self._log_events()
+        if first and step.first_range is not None:
+            self._run_checker()     # d(0) is known: condition (6)
         return out
+
+    def _log_events(self) -> None:
+        log = self.get_logger()
+        for level, text in self._step.take_events():
+            # rclpy refuses one call site logging at several severities: one site each
+            if level == 'error':
+                log.error(text)
+            elif level == 'warning':
+                log.warning(text)
+            else:
+                log.info(text)
 
     def _on_odom(self, msg: Odometry) -> None:
         """Pass the robot's own odometry (speed and turn rate) to the estimator."""
@@ -332,61 +321,28 @@ class PursuerNode(Node):
         q = msg.pose.pose.orientation
         yaw = yaw_of(q.x, q.y, q.z, q.w)
         p, tw = msg.pose.pose.position, msg.twist.twist
-        self._controller.on_odometry(stamp_to_seconds(msg.header.stamp), p.x, p.y, yaw,
-                                     tw.linear.x, tw.angular.z)
-
-    def _refusals(self) -> str:
-        c = self._controller
-        counts = dict(c.rejected)
-        if self.future_stamps:
-            counts['future_stamp'] = self.future_stamps
-        return ', '.join(f'{k} {v}' for k, v in sorted(counts.items(), key=lambda kv: -kv[1]))
-
-    def _judge(self, steady: float, ros_now: float) -> None:
-        """Apply the safety verdict: enter or leave the safe behaviour."""
-        reason, stale = self._safety.verdict(steady_now=steady, ros_now=ros_now,
-                                             refused=self._refusals)
-        if reason and stale and (not self._timed_out or not self._stale):
-            # a silence: the estimate is out of date; the readings that clear the verdict
-            # build a fresh one (no stale derivative survives)
-            self._controller.restart()
-        self._stale = bool(reason) and stale
-        if reason and not self._timed_out:
-            self._timed_out = True
-            self.timeouts += 1
-            self.get_logger().error(f'{reason}: {self._params["timeout_action"]} until it clears')
-        elif not reason and self._timed_out:
-            self._timed_out = False
-            self.get_logger().info('range is back: tracking resumed')
-        self._unsafe = reason
-
-    def _safe_output(self) -> ControlOutput:
-        law = self._controller.law
-        circle = self._params['timeout_action'] == 'circle'
-        nan = float('nan')
-        return ControlOutput(False, 'timeout', nan, nan, nan, law.speed if circle else 0.0,
-                             law.max_turn_rate if circle else 0.0)
+        self._step.odometry(stamp_to_seconds(msg.header.stamp), p.x, p.y, yaw,
+                            tw.linear.x, tw.angular.z)
+        self._log_events()
 
     def _watchdog(self) -> None:
         """Steady-clock safety check; while unsafe, publish the safe behaviour at 10 Hz."""
-        steady = self._steady_now()
         now = self.get_clock().now()
         self._ticks += 1
+        publishers = None
         if self._ticks % 5 == 0:          # the graph, 4 times a second
-            self._safety.publishers = self.count_publishers(self._range_sub.topic_name)
-        self._safety.set_clock(sim_time=self._sim_time(), ros_now=now.nanoseconds * 1e-9,
-                               steady_now=steady)
-        was = self._timed_out
-        self._judge(steady, now.nanoseconds * 1e-9)
-        if self._timed_out and (not was or self._ticks % SAFE_REPEAT == 0):
-            self._publish(self._safe_output(), now.to_msg())
+            publishers = self.count_publishers(self._range_sub.topic_name)
+        out = self._step.watchdog(ros_now=now.nanoseconds * 1e-9, steady_now=self._steady_now(),
+                                  sim_time=self._sim_time(), publishers=publishers)
+        self._log_events()
+        if out is not None:
+            self._publish(out, now.to_msg())
 
     def _on_control_tick(self) -> None:
-        if self._timed_out:
-            return          # the watchdog commands while the estimate may not drive
         now = self.get_clock().now()
-        out = self._controller.on_tick(now.nanoseconds * 1e-9)
-        self._publish(out, now.to_msg())
+        out = self._step.control_tick(now.nanoseconds * 1e-9)
+        if out is not None:
+            self._publish(out, now.to_msg())
 
     def _publish(self, out: ControlOutput, stamp: Any) -> None:
         # The command goes out first and as cheaply as possible; the beliefs follow.
@@ -420,7 +376,7 @@ class PursuerNode(Node):
             return
         if not listened(self._belief_pub):
             return
-        rel = self._controller.estimator.relative_position()
+        rel = self.controller.estimator.relative_position()
         if rel is None:
             return
         self._last_belief = t
@@ -429,14 +385,14 @@ class PursuerNode(Node):
         self._belief_pub.publish(point)
 
     def _publish_diagnostics(self) -> None:
-        c = self._controller
+        c = self.controller
         # named as diagnostic_updater names its tasks: "<node name>: <task>"
         status = DiagnosticStatus(name=f'{self.get_name()}: guidance', hardware_id='none')
         theory = self._theory
-        ok = c.accepted and theory is not None and theory.holds and not self._timed_out
-        if self._timed_out:
+        ok = c.accepted and theory is not None and theory.holds and not self.timed_out
+        if self.timed_out:
             status.level = DiagnosticStatus.ERROR
-            status.message = f'{self._unsafe}: {self._params["timeout_action"]}'
+            status.message = f'{self.unsafe_reason}: {self._params["timeout_action"]}'
         else:
             status.level = DiagnosticStatus.OK if ok else DiagnosticStatus.WARN
             status.message = ('tracking' if c.accepted else 'no accepted range yet') + (
@@ -444,20 +400,35 @@ class PursuerNode(Node):
         if self.incompatible_qos:
             status.level = DiagnosticStatus.ERROR
             status.message += '; a range publisher offers incompatible QoS'
-        if self._params['ego_motion'] == 'odometry' and c.accepted and not self.odometry_received:
+        step = self._step
+        odometry = self._params['ego_motion'] == 'odometry'
+        if odometry and c.accepted and not step.odometry_accepted:
             status.level = max(status.level, DiagnosticStatus.WARN)
-            status.message += '; no odometry on odom: dead-reckoning the commands'
+            status.message += ('; no odometry on odom: dead-reckoning the commands'
+                               if not self.odometry_received else
+                               '; every odometry sample refused: dead-reckoning the commands')
+        age = step.odometry_age() if odometry else None
+        if age is not None and age > self._params['range_timeout']:
+            status.level = max(status.level, DiagnosticStatus.WARN)
+            status.message += f'; odometry {age:.2f} s behind the range: turn rate held'
+        if step.odometry_refused:
+            status.level = max(status.level, DiagnosticStatus.WARN)
+            status.message += '; odometry refused (' + ', '.join(
+                f'{k} {v}' for k, v in sorted(step.odometry_refused.items())) + ')'
         values = {'received': self.received, 'stale_dropped': self.stale_dropped,
                   'accepted': c.accepted,
                   'timeouts': self.timeouts, 'frame_id_mismatches': self.frame_mismatches,
                   'future_stamps': self.future_stamps, 'outlier_recoveries': c.recoveries,
-                  'clock_jumps': self._safety.clock_jumps,
-                  'range_publishers': self._safety.publishers,
+                  'clock_jumps': self.safety.clock_jumps,
+                  'stamp_steps': self._step.clock_steps,
+                  'range_publishers': self.safety.publishers,
                   'incompatible_qos_events': self.incompatible_qos,
                   **{f'rejected_{k}': v for k, v in sorted(c.rejected.items())},
                   'turn_rate': c.last.turn_rate, 'd_hat': c.last.d_hat}
-        if self._params['ego_motion'] == 'odometry':
+        if odometry:
             values['odometry_received'] = self.odometry_received
+            values['odometry_accepted'] = step.odometry_accepted
+            values.update({f'rejected_{k}': v for k, v in sorted(step.odometry_refused.items())})
         est = c.estimator
         for name in ('rejected', 'rescues'):    # the estimator's own robust counters
             if hasattr(est, name):

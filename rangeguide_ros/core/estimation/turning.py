@@ -113,6 +113,8 @@ class TurnAwareKalman(RangeRateEstimator):
     JUMP_SAMPLES: ClassVar[int] = 3      # readings that must agree on a step
     STEP_K: ClassVar[float] = 2.5        # [sigma] of each innovation of a step
     LAG_PIECE: ClassVar[float] = 0.01    # [s] pieces of the lag's exponential input
+    MAX_PIECES: ClassVar[int] = 200      # at most this many pieces a segment (a long gap)
+    MAX_EVENTS: ClassVar[int] = 256      # inputs queued ahead of the readings at most
     BIAS_DRIFT: ClassVar[float] = 1e-3   # random-walk density of a burst's bias [m^2/s]
     END_LLR: ClassVar[float] = 6.0       # log-likelihood ratio that ends a burst
 
@@ -143,6 +145,8 @@ class TurnAwareKalman(RangeRateEstimator):
         self.rejected = 0
         self.rescues = 0
         self.bursts = 0
+        self.restarts = 0          # numerical trouble: started afresh from a reading
+        self.dropped_inputs = 0
         self._x = np.zeros(5)
         self._p = np.zeros((5, 5))
         self._recent: deque[tuple] = deque(maxlen=64)   # (n, F, Q, x, P before, d)
@@ -181,6 +185,9 @@ class TurnAwareKalman(RangeRateEstimator):
         else:
             self._events = [e for e in self._events if e.t <= ev.t] + \
                 [ev] + [e for e in self._events if e.t > ev.t]
+            if len(self._events) > self.MAX_EVENTS:    # inputs far ahead: keep the newest
+                self.dropped_inputs += len(self._events) - self.MAX_EVENTS
+                self._events = self._events[-self.MAX_EVENTS:]
 
     def set_ego(self, t: float, speed: float, turn_rate: float) -> None:
         """Take the pursuer's command (speed [m/s], turn rate [rad/s]) from time t [s]."""
@@ -265,7 +272,8 @@ class TurnAwareKalman(RangeRateEstimator):
                 if ev.hold or self.turn_lag == 0.0:
                     out.append((t1 - t0, ev.v * self._w(ev, t0)))
                 else:               # the lag's exponential in short constant pieces
-                    n = max(1, math.ceil((t1 - t0) / self.LAG_PIECE - 1e-9))
+                    n = min(self.MAX_PIECES,
+                            max(1, math.ceil((t1 - t0) / self.LAG_PIECE - 1e-9)))
                     h = (t1 - t0) / n
                     out.extend((h, ev.v * self._w(ev, t0 + (k + 0.5) * h)) for k in range(n))
                 t0 = t1
@@ -308,6 +316,11 @@ class TurnAwareKalman(RangeRateEstimator):
         self._ev = ev if ev.hold or self.turn_lag == 0.0 else ev._replace(t=t, w0=self._w(ev, t))
         self._events = [e for e in self._events if e.t > t]
         return f_tot, q_tot
+
+    def _restart(self, d: float) -> None:
+        """Start afresh from the reading d [m]: the covariance is no longer usable."""
+        self.restarts += 1
+        self._initialise(d)
 
     def _update(self, x: np.ndarray, p: np.ndarray, d: float,
                 use: bool) -> tuple[np.ndarray, np.ndarray]:
@@ -394,6 +407,9 @@ class TurnAwareKalman(RangeRateEstimator):
             self._set_bias(x, p, t, None)
         s = p[0, 0] + 2.0 * p[0, 4] + p[4, 4] + self.r
         nu = d - x[0] - x[4]
+        if not (s > 0.0 and math.isfinite(s) and math.isfinite(nu)):
+            self._restart(d)     # the arithmetic broke down (an absurd gap or input)
+            return
         z = nu / math.sqrt(s)
         self._n += 1
         self._recent.append((self._n, f, q, x_post, p_post, d))
@@ -442,4 +458,9 @@ class TurnAwareKalman(RangeRateEstimator):
             if t - since >= self.rescue_after:      # disagreeing for too long: take them
                 self._rescue(p, nu)
                 self._since_good, use = None, True
-        self._x, self._p = self._update(x, p, d, use)
+        x, p = self._update(x, p, d, use)
+        if not (np.all(np.isfinite(x)) and p[0, 0] > 0.0 and p[1, 1] > 0.0
+                and np.all(np.isfinite(p))):
+            self._restart(d)
+            return
+        self._x, self._p = x, p
