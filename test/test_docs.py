@@ -94,3 +94,10 @@ def test_the_readme_bound_figures_are_the_committed_bench_run():
                    f'worst {max(accelerating):.2f}x with an accelerating target',
                    f'{max(still):.0f}x with a still one'):
         assert phrase in text, phrase
+
+
+def test_the_testing_page_names_every_test_file():
+    page = (ROOT / 'docs' / 'testing.md').read_text(encoding='utf-8')
+    missing = sorted(f.name for f in (ROOT / 'test').glob('test_*.py')
+                     if f'`{f.name}`' not in page)
+    assert not missing, f'docs/testing.md does not list {missing}'

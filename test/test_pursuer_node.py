@@ -277,3 +277,60 @@ def test_in_real_time_a_backlog_is_judged_whole_and_answered_from_its_newest(gra
     assert node.controller.accepted == 1 + 29 and node.future_stamps == 1
     # the last command answers the newest reading of the burst
     assert commands[-1].header.stamp == burst[-1].header.stamp
+
+
+def test_run_time_range_timeout_rebuilds_every_value_derived_from_it(graph):
+    # the clock-jump threshold was built once at start-up and kept 0.5 s (#28)
+    make, probe, spin_until = graph
+    node = make(timeout=0.5)
+    assert node.jump_threshold == 0.5 and node.safety.config.timeout == 0.5
+    assert node.step.rules.safety.timeout == 0.5
+    assert node.set_parameters([Parameter('range_timeout', value=2.0)])[0].successful
+    assert node.jump_threshold == 2.0
+    assert node.safety.config.timeout == 2.0 and node.step.rules.safety.timeout == 2.0
+    assert node.set_parameters([Parameter('max_future', value=0.3)])[0].successful
+    assert node.step.rules.max_future == 0.3
+    assert node.set_parameters([Parameter('timeout_action', value='circle')])[0].successful
+    assert node.step.safe_output().turn_rate == node.controller.law.max_turn_rate
+
+
+def test_the_node_and_the_core_step_give_the_same_commands_stops_included(graph):
+    # the same input through the live node and through regress's replay of the core step
+    from rangeguide_ros.pursuer_config import PursuerConfig
+    from rangeguide_ros.regression import compare, RecordedRun, replay
+    make, probe, spin_until = graph
+    node, pub, _ = _connect(make, probe, spin_until,
+                            [Parameter('range_timeout', value=0.3)])
+    got = []
+    probe.create_subscription(TwistStamped, 'guidance/command',
+                              lambda m: got.append((probe.get_clock().now().nanoseconds, m)),
+                              100)
+    spin_until(lambda: node.count_subscribers('guidance/command') > 0)
+    ranges = []
+    base = node.get_clock().now().nanoseconds * 1e-9 - 20.0   # old: no latency extrapolation
+
+    def send(k, t):
+        value = 3.0 + 0.2 * math.sin(0.3 * k)
+        msg = _range(t, value)
+        ranges.append((probe.get_clock().now().nanoseconds, round(t * 1e9) * 1e-9, value,
+                       0.05, 100.0))
+        n = len(got)
+        pub.publish(msg)
+        assert spin_until(lambda: len(got) > n)
+    for k in range(30):
+        send(k, base + 0.05 * k)
+    assert spin_until(lambda: node.timed_out, limit=200)          # silence: stops
+    n = len(got)
+    assert spin_until(lambda: len(got) >= n + 2)
+    for k in range(30, 60):
+        send(k, base + 1.0 + 0.05 * k)
+    spin_until(lambda: False, limit=5)
+    commands = [(log, m.header.stamp.sec + m.header.stamp.nanosec * 1e-9, m.twist.linear.x,
+                 m.twist.angular.z) for log, m in got]
+    assert sum(c[2] == 0.0 for c in commands) >= 2                 # the stops were recorded
+    run = RecordedRun(bag=None, range_topic='/range', command_topic='/guidance/command',
+                      ranges=ranges, commands=commands)
+    config = PursuerConfig.from_params(node._params)
+    result = compare(run, replay(run, config), tolerance=0.0)
+    assert result.ok, result.first and result.first.describe()
+    assert result.compared == len(commands)
