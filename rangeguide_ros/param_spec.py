@@ -69,6 +69,10 @@ _POS = 1e-6  # smallest accepted value of quantities that must be > 0
 
 PURSUER_PARAMS: tuple[ParamSpec, ...] = (
     _P('d0', 2.0, 'desired range to the target', 'm', _POS, 1e4),
+    _P('min_separation', 0.0, 'a valid reading below this is always believed and acted on, '
+       'whatever the gate or a burst detector says, and reported (0: automatic, d0/4 or the '
+       'turn radius speed/max_turn_rate when larger, at most d0/2); must be below d0', 'm',
+       0.0, 1e4),
     _P('speed', 0.5, 'constant forward speed vmax_2', 'm/s', _POS, 100.0),
     _P('max_turn_rate', 1.0, 'turn-rate magnitude umax_2 of the sign law', 'rad/s', _POS, 100.0),
     _P('gamma', 0.3, 'slope of chi inside the band', '1/s', _POS, 100.0),

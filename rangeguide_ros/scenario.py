@@ -113,6 +113,19 @@ def faults_from_params(p: Mapping[str, Any]) -> FaultConfig:
                        reorder_probability=p['faults.reorder_probability'])
 
 
+# parameters that name a file: a relative name is relative to the params file that gives it
+PATH_PARAMETERS = ('scripted.path',)
+
+
+def _resolve_paths(sections: dict[str, dict[str, Any]], base: Path) -> None:
+    """Make the relative file names of ``PATH_PARAMETERS`` relative to ``base`` (in place)."""
+    for params in sections.values():
+        for name in PATH_PARAMETERS:
+            value = params.get(name)
+            if isinstance(value, str) and value and not Path(value).is_absolute():
+                params[name] = str(base / value)
+
+
 def load_params_file(path: str | Path, overrides: Mapping[str, Mapping[str, Any]] | None = None
                      ) -> dict[str, dict[str, Any]]:
     """
@@ -121,7 +134,9 @@ def load_params_file(path: str | Path, overrides: Mapping[str, Mapping[str, Any]
     Sections are matched by node name (``pursuer``, ``/pursuer``, ``/**/pursuer``);
     a ``/**`` section applies to every node. Missing sections take the defaults.
     ``overrides`` (``{node: {name: value}}``) replace values of the file, as
-    ``-p name:=value`` after ``--params-file`` would. rclpy's own parameters
+    ``-p name:=value`` after ``--params-file`` would. A relative file name in a
+    parameter that names a file (``scripted.path``) is relative to the params
+    file's folder, wherever the tool runs. rclpy's own parameters
     (``use_sim_time``, ``qos_overrides.*``) are checked and left out.
 
     :raises ParamsFileError: one line naming the file and the problem: unreadable,
@@ -143,6 +158,7 @@ def load_params_file(path: str | Path, overrides: Mapping[str, Mapping[str, Any]
                     raise ParamsFileError(f'{path}: {key}: {err}') from None
         sections.setdefault(node, {}).update(
             {k: v for k, v in params.items() if not is_ros_parameter(k)})
+    _resolve_paths(sections, path.parent)
     common = sections.pop('**', {})
     known = {spec.name for specs in NODE_SPECS.values() for spec in specs}
     stray = sorted(set(common) - known)

@@ -46,9 +46,10 @@ class OutlierGate:
     margin: float = 0.1
     recover_after: int = 3
 
-    def width(self, dt: float) -> float:
-        """Return the allowed |innovation| after dt [s] [m]."""
-        return self.max_range_rate * max(dt, 0.0) + self.k * self.noise_std + self.margin
+    def width(self, dt: float, noise_std: float | None = None) -> float:
+        """Return the allowed |innovation| after dt [s] [m] (``noise_std``: a larger noise)."""
+        noise = self.noise_std if noise_std is None else max(noise_std, self.noise_std)
+        return self.max_range_rate * max(dt, 0.0) + self.k * noise + self.margin
 
 
 class ControlOutput(NamedTuple):
@@ -112,12 +113,13 @@ class GuidanceController:
         gate, est = self.gate, self.estimator
         if gate is None or not est.initialized:
             return False
-        if abs(value - est.predict_reading(t)) <= gate.width(t - est.last_time):
+        noise = est.noise_std        # what the data showed, when the estimator knows
+        if abs(value - est.predict_reading(t)) <= gate.width(t - est.last_time, noise):
             self._suspects.clear()
             return False
         if self._suspects:
             t_prev, z_prev = self._suspects[-1]
-            if abs(value - z_prev) > gate.width(t - t_prev):
+            if abs(value - z_prev) > gate.width(t - t_prev, noise):
                 self._suspects.clear()
         self._suspects.append((t, value))
         if len(self._suspects) >= gate.recover_after:
@@ -183,7 +185,8 @@ class GuidanceController:
         return self._last
 
     def on_range(self, t: float, value: float, *, min_range: float | None = None,
-                 max_range: float | None = None, now: float | None = None) -> ControlOutput:
+                 max_range: float | None = None, now: float | None = None,
+                 trusted: bool = False) -> ControlOutput:
         """
         Take a range reading ``value`` [m] stamped ``t`` [s] and decide.
 
@@ -194,7 +197,9 @@ class GuidanceController:
         0 <= min_range < max_range, else the reading is ``invalid_limits``.
         ``now`` [s], the arrival time, lets the decision predict across the
         reading's latency (only for ages up to ``max_extrapolation``: beyond, the
-        clocks are taken to disagree).
+        clocks are taken to disagree). A ``trusted`` reading (a near target) skips
+        the gate and is believed by the estimator
+        (:meth:`~rangeguide_ros.core.estimation.RangeRateEstimator.believe`).
         """
         if math.isnan(value) or not math.isfinite(t):
             return self._reject('invalid')
@@ -215,9 +220,13 @@ class GuidanceController:
         last_t = self.estimator.last_time
         if last_t is not None and not t > last_t:
             return self._reject('stale_stamp')
-        if self._is_outlier(t, value):
+        if trusted:
+            self._suspects.clear()
+            self.estimator.believe(t, value)
+        elif self._is_outlier(t, value):
             return self._reject('outlier')
-        self.estimator.update(t, value)
+        else:
+            self.estimator.update(t, value)
         self.accepted += 1
         age = 0.0 if now is None else now - t
         ahead = age if 0.0 < age <= self.max_extrapolation else 0.0  # else: clocks disagree

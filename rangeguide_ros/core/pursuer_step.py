@@ -25,15 +25,18 @@ The rules, in order, for a reading:
    that resynchronised, NTP, PTP): the estimator starts afresh on the new
    clock (relative time is all it needs) and the step counts as a suspect
    reading for the safety rules (a sender that keeps stepping is a spoofer);
-3. a reading accepted after more than ``range_timeout`` of stamp time since
+3. a valid reading below ``min_separation`` is believed: the gate and the
+   estimator's burst and outlier logic take it as it is (a near target is
+   never explained away), and the safety monitor reports it;
+4. a reading accepted after more than ``range_timeout`` of stamp time since
    the last accepted one also starts the estimator afresh (its estimate is
    stale): decided at the reading, so the same recording always gives the
    same commands, whenever a watchdog happened to run;
-4. :class:`~rangeguide_ros.core.controller.GuidanceController` judges it
+5. :class:`~rangeguide_ros.core.controller.GuidanceController` judges it
    (REP 117 limits, stamp order, gate) and decides;
-5. :class:`~rangeguide_ros.core.safety.SafetyMonitor` gives its verdict;
+6. :class:`~rangeguide_ros.core.safety.SafetyMonitor` gives its verdict;
    while unsafe the answer is the safe command (stop, or circle);
-6. with ``noise_from_variance`` a valid reading's ``Range.variance`` (a std
+7. with ``noise_from_variance`` a valid reading's ``Range.variance`` (a std
    in [1e-6, 100] m) is assumed while it is judged and kept only if the
    reading is accepted: a refused reading never changes the filter's noise.
 
@@ -63,12 +66,32 @@ from .estimation import RangeRateEstimator
 from .law import GuidanceLaw
 from .safety import SafetyConfig, SafetyMonitor
 
-__all__ = ['PursuerStep', 'StepConfig', 'StepRules', 'WATCHDOG_PERIOD', 'SAFE_REPEAT']
+__all__ = ['PursuerStep', 'StepConfig', 'StepRules', 'WATCHDOG_PERIOD', 'SAFE_REPEAT',
+           'min_separation_of']
 
 WATCHDOG_PERIOD = 0.05   # [s] of steady time between safety checks
 SAFE_REPEAT = 2          # the safe command goes out every SAFE_REPEAT checks (10 Hz)
 SUSPECT = ('stale_stamp', 'outlier')   # refusals that a second source or a spoofer causes
 TIMEOUT_ACTIONS = ('stop', 'circle')
+
+
+def min_separation_of(p: Mapping[str, Any]) -> float:
+    """
+    Return the minimum separation [m] of pursuer parameters (``min_separation``, or automatic).
+
+    Automatic (0): d0/4, or the pursuer's turn radius speed/max_turn_rate when that is
+    larger (at constant speed, the distance a full-rate turn needs to head away), at
+    most d0/2.
+
+    :raises ConfigError: if it is not below d0.
+    """
+    d0, given = float(p['d0']), float(p['min_separation'])
+    if given == 0.0:
+        return min(0.5 * d0, max(0.25 * d0, float(p['speed']) / float(p['max_turn_rate'])))
+    if not given < d0:
+        raise ConfigError(f'min_separation ({given:g} m) must be below d0 ({d0:g} m): the '
+                          'pursuer would refuse to follow at the distance it is asked to keep')
+    return given
 
 
 class StepConfig(Protocol):
@@ -103,6 +126,8 @@ class StepRules:
         clock step of the sender [s].
     :param odometry_skew: odometry stamped further than this from the last accepted
         range stamp is on another clock: refused [s].
+    :param min_separation: a valid reading below this is believed whatever the gate or
+        the estimator's burst detector says, and reported [m] (0: no such rule).
     """
 
     safety: SafetyConfig
@@ -111,6 +136,7 @@ class StepRules:
     noise_from_variance: bool = False
     stamp_step: float = 10.0
     odometry_skew: float = 1.0
+    min_separation: float = 0.0
 
     def __post_init__(self) -> None:
         """Refuse rules without meaning."""
@@ -121,15 +147,23 @@ class StepRules:
             raise ConfigError(f'max_future must be finite and >= 0, got {self.max_future!r}')
         positive('stamp_step', self.stamp_step)
         positive('odometry_skew', self.odometry_skew)
+        if not (self.min_separation >= 0.0 and math.isfinite(self.min_separation)):
+            raise ConfigError(f'min_separation must be finite and >= 0, got '
+                              f'{self.min_separation!r}')
 
     @classmethod
-    def from_params(cls, p: Mapping[str, object]) -> StepRules:
-        """Return the rules from resolved pursuer parameters."""
+    def from_params(cls, p: Mapping[str, Any]) -> StepRules:
+        """
+        Return the rules from resolved pursuer parameters.
+
+        :raises ConfigError: for a ``min_separation`` not below ``d0``.
+        """
         return cls(SafetyConfig(timeout=float(p['range_timeout']),
                                 max_publishers=int(p['range_publishers'])),
                    timeout_action=str(p['timeout_action']),
                    max_future=float(p['max_future']),
-                   noise_from_variance=bool(p['range_noise_from_variance']))
+                   noise_from_variance=bool(p['range_noise_from_variance']),
+                   min_separation=min_separation_of(p))
 
 
 class PursuerStep:
@@ -219,8 +253,11 @@ class PursuerStep:
             stepped = valid and self._before(stamp)
             told = self.noise_std
             tried = valid and rules.noise_from_variance and self._noise_from(variance)
+            close = valid and value < rules.min_separation
+            if close:
+                self.safety.too_close(value, rules.min_separation, steady_now)
             out = c.on_range(stamp, value, min_range=min_range, max_range=max_range,
-                             now=ros_now)
+                             now=ros_now, trusted=close)
             if tried and c.accepted == accepted_before:
                 self.set_noise_std(told)        # a refused reading changes nothing
             elif tried:

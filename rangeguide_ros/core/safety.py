@@ -27,6 +27,11 @@ The rules, with T = ``timeout`` (the pursuer's ``range_timeout``):
 * in simulated time with a running clock: no reading accepted for T of
   **simulated** time (a silence in the simulated world).
 
+A reading below the pursuer's minimum separation is believed and acted on
+(the law turns away: with range alone and constant speed, a full-rate turn is
+the fastest way to make d grow), never refused; :meth:`SafetyMonitor.separation`
+reports it for ``window`` seconds after the last one (diagnostics WARN).
+
 Before the first reading the pursuer has commanded nothing, so silence is not
 unsafe yet. A clock jump re-anchors the simulated-time rule at the new time.
 """
@@ -116,6 +121,25 @@ class SafetyMonitor:
         self._recent: deque[tuple[float, bool]] = deque()
         self._suspects = 0                # suspect readings in _recent (kept, not recounted)
         self._untrusted = False
+        self.too_close_count = 0           # readings below the minimum separation
+        self.closest = math.inf            # the nearest such reading [m]
+        self._close_steady = -math.inf
+        self._close = (math.inf, 0.0)      # the last such reading, its limit
+
+    def too_close(self, value: float, limit: float, steady_now: float) -> None:
+        """Count a reading below the minimum separation (it is believed and acted on)."""
+        self.too_close_count += 1
+        self.closest = min(self.closest, value)
+        self._close_steady = steady_now
+        self._close = (value, limit)
+
+    def separation(self, steady_now: float) -> str:
+        """Return why the separation is a concern ('' unless a reading was too close lately)."""
+        if steady_now - self._close_steady > self.config.window:
+            return ''
+        value, limit = self._close
+        return (f'closer than min_separation: reading {value:.3f} m < {limit:.3f} m '
+                f'({self.too_close_count} such readings, nearest {self.closest:.3f} m)')
 
     def set_clock(self, *, sim_time: bool, ros_now: float, steady_now: float) -> None:
         """Tell which clock the node runs on and where it stands (call often)."""

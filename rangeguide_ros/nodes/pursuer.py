@@ -411,6 +411,16 @@ class PursuerNode(Node):
         if age is not None and age > self._params['range_timeout']:
             status.level = max(status.level, DiagnosticStatus.WARN)
             status.message += f'; odometry {age:.2f} s behind the range: turn rate held'
+        est = c.estimator
+        told, used = est.told_noise_std, est.noise_std
+        if told is not None and used is not None and used > told:
+            status.level = max(status.level, DiagnosticStatus.WARN)
+            status.message += (f'; range noise told {told:.3g} m, the readings show '
+                               f'{used:.3g} m: using {used:.3g} m (set range_noise_std)')
+        close = self.safety.separation(self._steady_now())
+        if close:
+            status.level = max(status.level, DiagnosticStatus.WARN)
+            status.message += f'; {close}'
         if step.odometry_refused:
             status.level = max(status.level, DiagnosticStatus.WARN)
             status.message += '; odometry refused (' + ', '.join(
@@ -429,8 +439,11 @@ class PursuerNode(Node):
             values['odometry_received'] = self.odometry_received
             values['odometry_accepted'] = step.odometry_accepted
             values.update({f'rejected_{k}': v for k, v in sorted(step.odometry_refused.items())})
-        est = c.estimator
-        for name in ('rejected', 'rescues'):    # the estimator's own robust counters
+        values['min_separation'] = step.rules.min_separation
+        values['too_close_readings'] = self.safety.too_close_count
+        if used is not None:
+            values['noise_std_used'] = f'{used:.4g}'
+        for name in ('rejected', 'rescues', 'restarts', 'believed'):   # the estimator's own
             if hasattr(est, name):
                 values[f'estimator_{name}'] = getattr(est, name)
         if theory is not None:

@@ -123,7 +123,8 @@ def write_case(params_path: Path, space: SearchSpace, c: Candidate, out: Path) -
     for stale in [k for k in target if str(k).split('.')[0] in TARGET_MODELS]:
         del target[stale]          # the settings of the file's own target model
     lim = space.limits
-    target.update({'model': 'scripted', 'scripted': {'path': str(table)},
+    # the table beside the case, named relative to it: the pair moves as one
+    target.update({'model': 'scripted', 'scripted': {'path': table.name},
                    'max_speed': lim.max_speed, 'max_turn_rate': lim.max_turn_rate,
                    'max_accel': lim.max_accel, 'initial_x': sc.target_start.x,
                    'initial_y': sc.target_start.y, 'initial_theta': sc.target_start.theta,

@@ -49,6 +49,16 @@ class RangeRateEstimator(ABC):
         """Assume range noise of standard deviation ``std`` [m] from now on (ignored here)."""
 
     @property
+    def noise_std(self) -> float | None:
+        """Return the range noise [m] the estimator uses, if it has one (None here)."""
+        return None
+
+    @property
+    def told_noise_std(self) -> float | None:
+        """Return the range noise [m] it was told (None: no noise model)."""
+        return None
+
+    @property
     def explains_steps(self) -> bool:
         """Tell whether the estimator judges level changes of the readings itself (no)."""
         return False
@@ -102,6 +112,15 @@ class RangeRateEstimator(ABC):
             self._correct(dt, d)
         self._t = t
         return self.estimate()
+
+    def believe(self, t: float, d: float) -> RangeEstimate:
+        """
+        Take a sample that must not be explained away (a near target); return the estimate.
+
+        Range-only estimators take it as any sample; one that can refuse or explain
+        readings (outliers, bursts) overrides this.
+        """
+        return self.update(t, d)
 
     def predict(self, t: float) -> RangeEstimate:
         """

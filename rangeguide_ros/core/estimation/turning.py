@@ -42,6 +42,7 @@ from typing import ClassVar, NamedTuple
 import numpy as np
 
 from .base import RangeEstimate, RangeRateEstimator
+from .consistency import NoiseMonitor
 from .ego import EgoMotion
 from ..checks import nonnegative, positive
 from ..errors import ConfigError
@@ -127,6 +128,7 @@ class TurnAwareKalman(RangeRateEstimator):
         """Create the filter; see the class docstring for the settings."""
         super().__init__()
         self.r = positive('measurement_std', measurement_std) ** 2
+        self.noise = NoiseMonitor(self.r)
         self.q = np.array([0.0, nonnegative('accel_noise', accel_noise),
                            nonnegative('drift_noise', drift_noise),
                            nonnegative('coupling_noise', coupling_noise), 0.0])
@@ -146,6 +148,8 @@ class TurnAwareKalman(RangeRateEstimator):
         self.rescues = 0
         self.bursts = 0
         self.restarts = 0          # numerical trouble: started afresh from a reading
+        self.believed = 0          # readings taken as they are (a near target)
+        self._believing = False
         self.dropped_inputs = 0
         self._x = np.zeros(5)
         self._p = np.zeros((5, 5))
@@ -153,6 +157,8 @@ class TurnAwareKalman(RangeRateEstimator):
         self._n = 0
         self._run: list[tuple[int, str, float, float]] = []   # (n, kind, nu, sum of llr)
         self._held_from: int | None = None
+        self._held_t0 = 0.0                # time of the last reading before the held ones
+        self._held_rate = 0.0              # and d'_hat then
         self._bias_since: float | None = None
         # the turn-rate input: events (time, w0, command u, speed v, hold) from which on
         # w(s) = w0 if hold else u + (w0 - u) exp(-(s - time) / turn_lag); g = v w
@@ -212,6 +218,17 @@ class TurnAwareKalman(RangeRateEstimator):
     def set_noise_std(self, std: float) -> None:
         """Assume range noise of standard deviation ``std`` [m] from the next sample on."""
         self.r = positive('measurement_std', std) ** 2
+        self.noise.reset(self.r)
+
+    @property
+    def noise_std(self) -> float:
+        """Return the range noise [m] in use: the told one, or what the data showed (larger)."""
+        return math.sqrt(self.r)
+
+    @property
+    def told_noise_std(self) -> float:
+        """Return the range noise [m] the filter was told."""
+        return math.sqrt(self.noise.told)
 
     # --- estimates --------------------------------------------------------------------------
 
@@ -317,6 +334,27 @@ class TurnAwareKalman(RangeRateEstimator):
         self._events = [e for e in self._events if e.t > t]
         return f_tot, q_tot
 
+    def believe(self, t: float, d: float) -> RangeEstimate:
+        """
+        Take the sample d [m] at t [s] as it is: a near target is never explained away.
+
+        A burst in progress ends, readings held for a step decision are used as they
+        are, and the sample is not clipped or refused; one far from the prediction
+        re-opens the range and rate uncertainty so the estimate goes to it.
+        """
+        if self._t is not None and t > self._t:
+            if self._held_from is not None:
+                self._run.clear()
+                self._replay(self._t, None)
+            if self._bias_since is not None:
+                self._set_bias(self._x, self._p, self._t, None)
+            self.believed += 1
+            self._believing = True
+        try:
+            return self.update(t, d)
+        finally:
+            self._believing = False
+
     def _restart(self, d: float) -> None:
         """Start afresh from the reading d [m]: the covariance is no longer usable."""
         self.restarts += 1
@@ -328,7 +366,7 @@ class TurnAwareKalman(RangeRateEstimator):
         if not use:
             return x, p
         s = p[0, 0] + 2.0 * p[0, 4] + p[4, 4] + self.r
-        k = self.huber_k
+        k = math.inf if self._believing else self.huber_k
         nu = max(-k, min(k, (d - x[0] - x[4]) / math.sqrt(s))) * math.sqrt(s)
         ph = p[:, 0] + p[:, 4]
         gain = ph / s
@@ -369,6 +407,21 @@ class TurnAwareKalman(RangeRateEstimator):
         else:                           # the range itself moved
             x[0] += jump
             self._rescue(p, jump)
+
+    def _could_move(self, jump: float, t: float) -> bool:
+        """
+        Tell whether an upward step ``jump`` [m] of the readings, ending at t [s], is motion.
+
+        Since the last reading before the step the range can have grown by at most
+        (max_range_rate - d'_hat) times the time elapsed beyond what the model predicted
+        (the declared speeds bound d'). A step within that is motion, never a burst: at
+        a low sensor rate a real approach or retreat takes a few readings and looks
+        like a step. During a burst the test does not apply (a burst growing is one).
+        """
+        if self._bias_since is not None:
+            return False
+        elapsed = t - self._held_t0
+        return jump <= (self.rate_bound - self._held_rate) * elapsed
 
     def _rescue(self, p: np.ndarray, offset: float) -> None:
         """Re-open the range and rate uncertainty: the range really moved by ``offset`` [m]."""
@@ -411,12 +464,21 @@ class TurnAwareKalman(RangeRateEstimator):
             self._restart(d)     # the arithmetic broke down (an absurd gap or input)
             return
         z = nu / math.sqrt(s)
+        if self.noise.observe(nu, s):
+            self.r = self.noise.variance      # the data shows another noise: use it
         self._n += 1
         self._recent.append((self._n, f, q, x_post, p_post, d))
         # a step of the readings, which d itself cannot make: JUMP_SAMPLES innovations in a
         # row beyond +-STEP_K sigma (or, during a burst, closer to d than to d + bias).
         # While a candidate run lasts its readings are held (the model coasts, so the filter
         # does not adapt to the step it tests for); then they are processed as decided.
+        if self._believing:
+            if abs(z) > self.jump_k:            # far from the model: the reading wins
+                self._rescue(p, nu)
+            self._since_good = None
+            x, p = self._update(x, p, d, True)
+            self._x, self._p = x, p
+            return
         if self.burst_detection:
             run = self._run
             llr = 0.0
@@ -437,11 +499,13 @@ class TurnAwareKalman(RangeRateEstimator):
                 run.append((self._n, kind, nu, total))
                 if self._held_from is None:
                     self._held_from = self._n
+                    self._held_t0, self._held_rate = self._t, float(x_post[1])
                 if len(run) >= self.JUMP_SAMPLES and (kind != 'end' or total >= self.END_LLR):
                     start, jump = run[0][0], float(np.mean([e[2] for e in run]))
                     run.clear()
                     self._since_good = None
-                    self._replay(t, (start, jump, kind == 'up'))
+                    up = kind == 'up' and not self._could_move(jump, t)
+                    self._replay(t, (start, jump, up))
                     return
                 self._x, self._p = x, p     # coast on the model
                 return

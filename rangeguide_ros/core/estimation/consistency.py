@@ -1,0 +1,96 @@
+"""
+Innovation consistency: is the told range noise the noise the readings show.
+
+A Kalman filter told too small a noise trusts each reading too much: its
+innovations nu are larger than their predicted variance s says, and detectors
+built on nu / sqrt(s) (outliers, steps, bursts) fire on plain noise. With the
+told noise 3x too small, kalman_turn's burst detector read noise as upward
+interference and the pursuer ran away (issue #25).
+
+:class:`NoiseMonitor` watches the innovations over a window of readings and
+estimates the reading noise the data shows,
+
+    r_hat = median(nu^2) / m_1 - median(s - r),
+
+where m_1 = 0.4549 is the median of a chi-square variable with one degree of
+freedom (the median, not the mean, so that spikes and the first readings of a
+burst do not count) and s - r is the part of the innovation variance that the
+state's own uncertainty contributes. When r_hat exceeds ``widen`` times the
+noise in use, the filter widens to r_hat; when a widened noise is ``widen``
+times more than the data shows, it narrows back, **never below the told
+value** (a told noise is only ever raised on evidence). With 50 readings the
+median's own spread is about a third of r_hat, so ``widen`` = 2.5 in variance
+(1.6x in standard deviation) keeps a correctly told filter where it is.
+"""
+
+from __future__ import annotations
+
+from collections import deque
+import math
+
+import numpy as np
+
+__all__ = ['NoiseMonitor']
+
+CHI2_1_MEDIAN = 0.45493642311957184   # median of a chi-square variable, 1 degree of freedom
+
+
+class NoiseMonitor:
+    """
+    Innovation consistency test of the reading noise variance (all in m^2).
+
+    :param told: the reading noise variance the filter was told.
+    :param window: readings per decision.
+    :param widen: ratio of the data's variance to the one in use that changes it.
+    """
+
+    def __init__(self, told: float, *, window: int = 50, widen: float = 2.5) -> None:
+        """Start at the told variance with an empty window."""
+        self.told = float(told)
+        self.variance = float(told)
+        self.window = int(window)
+        self.widen = float(widen)
+        self.changes = 0
+        self.shown = math.nan        # the variance the last full window showed
+        self._nu2: deque[float] = deque(maxlen=self.window)
+        self._state: deque[float] = deque(maxlen=self.window)
+
+    @property
+    def widened(self) -> bool:
+        """Tell whether the data made the filter assume more noise than it was told."""
+        return self.variance > self.told
+
+    def reset(self, told: float | None = None) -> None:
+        """Forget the window (and, given ``told``, go back to a new told variance)."""
+        if told is not None:
+            self.told = self.variance = float(told)
+        self._nu2.clear()
+        self._state.clear()
+
+    def observe(self, nu: float, s: float) -> bool:
+        """
+        Take one innovation nu [m] with its predicted variance s [m^2]; True if the noise changed.
+
+        Decisions come once per full window (windows do not overlap), so each rests
+        on readings filtered with the noise then in use.
+        """
+        if not (math.isfinite(nu) and math.isfinite(s) and s > 0.0):
+            return False
+        self._nu2.append(nu * nu)
+        self._state.append(max(0.0, s - self.variance))
+        if len(self._nu2) < self.window:
+            return False
+        shown = (float(np.median(self._nu2)) / CHI2_1_MEDIAN - float(np.median(self._state)))
+        self._nu2.clear()
+        self._state.clear()
+        self.shown = shown
+        new = self.variance
+        if shown > self.widen * self.variance:
+            new = shown
+        elif self.variance > self.told and shown * self.widen < self.variance:
+            new = max(self.told, shown)
+        if new == self.variance:
+            return False
+        self.variance = new
+        self.changes += 1
+        return True
