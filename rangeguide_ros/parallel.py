@@ -6,7 +6,9 @@ results in the batch's order, so a sweep's result does not depend on where it
 ran. ``workers`` > 1 uses a :class:`concurrent.futures.ProcessPoolExecutor`;
 ``scheduler`` (an address such as ``tcp://host:8786``) uses a
 ``dask.distributed`` client, imported only then. Each finished run advances an
-optional :class:`~rangeguide_ros.progress.Progress`. Ctrl-C cancels what has not
+optional :class:`~rangeguide_ros.progress.Progress`. The worker processes start
+with the first batch, at most as many as it has runs and four per core (a note
+on standard error says so when that is fewer than asked). Ctrl-C cancels what has not
 started and raises :class:`Interrupted` (a :class:`KeyboardInterrupt`) carrying
 the results that finished, so the caller keeps what it has.
 """
@@ -15,7 +17,9 @@ from __future__ import annotations
 
 from concurrent.futures import as_completed, ProcessPoolExecutor
 import functools
+import os
 import signal
+import sys
 from typing import Any, Callable, Sequence
 
 from .core.errors import UserError
@@ -61,8 +65,21 @@ class Runner:
             except (OSError, TimeoutError) as err:
                 raise UserError(f'cannot reach the Dask scheduler at {scheduler}: '
                                 f'{err}') from None
-        elif workers > 1:
-            self._pool = ProcessPoolExecutor(max_workers=workers, initializer=_ignore_sigint)
+            except (ValueError, TypeError) as err:      # a malformed address
+                raise UserError(f'--scheduler {scheduler!r}: not a scheduler address '
+                                f'(e.g. tcp://host:8786): {err}') from None
+
+    def _start_pool(self, runs: int) -> None:
+        """Start the worker processes: as asked, but no more than the runs and 4 per core."""
+        if self._pool is not None or self.workers <= 1 or self._client is not None:
+            return
+        useful = max(1, min(self.workers, runs, 4 * (os.cpu_count() or 1)))
+        if useful < self.workers:
+            print(f'--workers {self.workers}: {useful} started (at most the {runs} runs and '
+                  f'4 per core)', file=sys.stderr)
+            self.workers = useful
+        if useful > 1:
+            self._pool = ProcessPoolExecutor(max_workers=useful, initializer=_ignore_sigint)
 
     def __enter__(self) -> 'Runner':
         """Use as a context manager: the pool or client closes at exit."""
@@ -77,12 +94,13 @@ class Runner:
         """Say where the runs execute."""
         if self._client is not None:
             return f'Dask scheduler {self.scheduler}'
-        return f'{self.workers} worker processes' if self._pool else 'this process'
+        return f'{self.workers} worker processes' if self.workers > 1 else 'this process'
 
     def run(self, fn: Callable[..., Any], items: Sequence[Any], *args: Any,
             progress: Progress | None = None) -> list[Any]:
         """Return ``[fn(*args, item) for item in items]``, computed where configured."""
         call = functools.partial(fn, *args) if args else fn
+        self._start_pool(len(items))
         if self._pool is None and self._client is None:
             out: list[Any] = []
             try:

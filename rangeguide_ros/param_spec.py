@@ -105,8 +105,8 @@ PURSUER_PARAMS: tuple[ParamSpec, ...] = (
     _P('turn.actuator_lag', 0.0, "kalman_turn: time constant of the base's turn rate (0: "
        'instant; with odometry, the measured turn rate is held between samples)', 's',
        0.0, 10.0),
-    _P('control_rate', 0.0, 'fixed control rate; 0 sends one command per accepted range', 'Hz',
-       0.0, 1e4),
+    _P('control_rate', 0.0, 'fixed control rate; 0 sends one command per accepted range '
+       '(else at least 1 Hz)', 'Hz', 0.0, 1e3),
     _P('cmd_vel_stamped', False, 'publish cmd_vel as TwistStamped (diff_drive_controller)'),
     _P('range_qos', 'sensor_data', 'QoS of the range subscription',
        choices=('sensor_data', 'reliable')),
@@ -115,7 +115,7 @@ PURSUER_PARAMS: tuple[ParamSpec, ...] = (
     _P('expected_frame_id', '', 'frame_id the range must carry; others are used but warned '
        'about once (empty: any)'),
     _P('range_timeout', 0.5, 'no accepted range for this long (steady clock; in simulated '
-       'time also the simulated clock): safe behaviour', 's', 0.01, 60.0),
+       'time also the simulated clock): safe behaviour', 's', 0.1, 60.0),
     _P('range_publishers', 1, 'publishers expected on range; more: safe behaviour (spoofing)',
        '', 1, 100),
     _P('timeout_action', 'stop', 'safe behaviour on timeout: stop, or circle (speed, +umax)',

@@ -16,12 +16,15 @@ from dataclasses import dataclass, field, replace
 from typing import Any, Mapping
 
 from .core.controller import OutlierGate
+from .core.errors import ConfigError
 from .core.estimation import make_estimator, RangeRateEstimator
 from .core.kinematics import UnicycleLimits
 from .core.law import GuidanceLaw
 from .core.theory import Bounds
 
-__all__ = ['PursuerConfig']
+__all__ = ['MIN_CONTROL_RATE', 'PursuerConfig']
+
+MIN_CONTROL_RATE = 1.0     # [Hz] a fixed control rate below this leaves the robot uncommanded
 
 
 def _estimator_settings(p: Mapping[str, Any], noise_std: float) -> dict[str, Any]:
@@ -74,6 +77,10 @@ class PursuerConfig:
             driver's ``Range.variance`` when ``range_noise_from_variance`` is set).
         :raises ConfigError: for values the law, the estimator or the gate refuse.
         """
+        rate = p.get('control_rate', 0.0)
+        if rate and not MIN_CONTROL_RATE <= rate:
+            raise ConfigError(f'control_rate must be 0 (one command per range) or at least '
+                              f'{MIN_CONTROL_RATE:g} Hz, got {rate:g}')
         std = p['range_noise_std'] if noise_std is None else noise_std
         law = GuidanceLaw(d0=p['d0'], speed=p['speed'], max_turn_rate=p['max_turn_rate'],
                           gamma=p['gamma'], delta=p['delta'],

@@ -3,7 +3,7 @@
 import math
 
 from conftest import isolate_dds
-from diagnostic_msgs.msg import DiagnosticArray
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from geometry_msgs.msg import Twist, TwistStamped, Vector3Stamped
 from nav_msgs.msg import Odometry
 import pytest
@@ -334,3 +334,108 @@ def test_the_node_and_the_core_step_give_the_same_commands_stops_included(graph)
     result = compare(run, replay(run, config), tolerance=0.0)
     assert result.ok, result.first and result.first.describe()
     assert result.compared == len(commands)
+
+
+# -- no input crashes, freezes or blinds the pursuer (#29) ------------------------------
+
+def _diagnostics(probe, spin_until, node):
+    seen = []
+    probe.create_subscription(DiagnosticArray, '/diagnostics', seen.append, 10)
+    assert spin_until(lambda: seen, limit=200)
+    status = seen[-1].status[0]
+    return status, {kv.key: kv.value for kv in status.values}
+
+
+def test_an_exception_in_a_callback_stops_the_robot_and_is_reported_not_fatal(graph):
+    make, probe, spin_until = graph
+    node, pub, got = _connect(make, probe, spin_until)
+    pub.publish(_range(1.0, 5.0))
+    assert spin_until(lambda: len(got) == 1) and got[-1].linear.x == 0.5
+    real = node.step.reading
+    node.step.reading = lambda *a, **k: 1 / 0          # a bug meets an input
+    pub.publish(_range(1.05, 5.0))
+    assert spin_until(lambda: len(got) == 2)
+    assert (got[-1].linear.x, got[-1].angular.z) == (0.0, 0.0)        # the safe command
+    assert node.timed_out and 'internal fault in the range callback' in node.unsafe_reason
+    assert node.faults == {'range: ZeroDivisionError': 1}
+    status, values = _diagnostics(probe, spin_until, node)
+    assert status.level == DiagnosticStatus.ERROR and 'ZeroDivisionError' in status.message
+    node.step.reading = real                            # the input is sane again
+    pub.publish(_range(1.1, 5.0))
+    assert spin_until(lambda: not node.timed_out and got[-1].linear.x == 0.5)
+
+
+def test_a_range_driver_stamping_since_boot_then_stepping_to_wall_time_is_followed(graph):
+    # robot.yaml died with 'math domain error' in kalman_turn (#29): odometry on the wall
+    # clock, ranges since boot (an embedded board without a real-time clock), then a resync
+    make, probe, spin_until = graph
+    node, pub, got = _connect(make, probe, spin_until,
+                              [Parameter('ego_motion', value='odometry'),
+                               Parameter('range_noise_from_variance', value=True),
+                               Parameter('range_noise_std', value=0.1),
+                               Parameter('speed', value=0.3), Parameter('gamma', value=0.3),
+                               Parameter('delta', value=0.5)])
+    odom = probe.create_publisher(Odometry, 'odom', 10)
+    assert spin_until(lambda: odom.get_subscription_count() > 0)
+    wall = node.get_clock().now().nanoseconds * 1e-9
+    for k in range(120):
+        msg = Odometry()
+        msg.header.stamp.sec, msg.header.stamp.nanosec = int(wall + 0.02 * k), 0
+        msg.twist.twist.linear.x, msg.twist.twist.angular.z = 0.3, 0.5
+        odom.publish(msg)
+        stamp = 100.0 + 0.05 * k if k < 60 else wall - 10.0 + 0.05 * k
+        reading = _range(stamp, 3.0 + 0.05 * math.sin(k))
+        reading.variance = 0.01
+        pub.publish(reading)
+        assert spin_until(lambda: len(got) == k + 1)
+    assert all(math.isfinite(m.angular.z) for m in got)
+    assert node.step.clock_steps == 1 and node.controller.accepted >= 110
+    assert not node.faults
+
+
+def test_raising_range_timeout_after_the_range_died_never_resumes_driving_blind(graph):
+    make, probe, spin_until = graph
+    node, pub, got = _connect(make, probe, spin_until,
+                              [Parameter('range_timeout', value=0.3),
+                               Parameter('control_rate', value=20.0)])
+    now = node.get_clock().now().nanoseconds * 1e-9
+    for k in range(5):
+        pub.publish(_range(now + 0.05 * k - 0.2, 5.0))
+        spin_until(lambda: False, limit=3)
+    assert spin_until(lambda: node.timed_out, limit=300)
+    assert spin_until(lambda: got and got[-1].linear.x == 0.0)   # the stop has arrived
+    assert node.set_parameters([Parameter('range_timeout', value=30.0)])[0].successful
+    n = len(got)
+    spin_until(lambda: False, limit=60)                # 1.2 s of control ticks, no range
+    assert len(got) > n and all(m.linear.x == 0.0 for m in got[n:])
+    assert node.timed_out
+
+
+@pytest.mark.parametrize('rate', [1e-11, 1e-6, 0.5])
+def test_a_control_rate_the_node_cannot_run_is_refused_in_one_line(graph, rate):
+    make, probe, spin_until = graph
+    node = make()
+    result = node.set_parameters([Parameter('control_rate', value=rate)])[0]
+    assert not result.successful and 'at least 1 Hz' in result.reason
+    assert node.set_parameters([Parameter('control_rate', value=1.0)])[0].successful
+
+
+def test_refused_and_absurd_odometry_is_reported_not_used(graph):
+    make, probe, spin_until = graph
+    node, pub, got = _connect(make, probe, spin_until, [Parameter('ego_motion', value='odometry')])
+    odom = probe.create_publisher(Odometry, 'odom', 10)
+    assert spin_until(lambda: odom.get_subscription_count() > 0)
+    pub.publish(_range(10.0, 5.0))
+    assert spin_until(lambda: len(got) == 1)
+    for w, t in ((math.nan, 10.0), (1e200, 10.02), (0.5, 3600.0)):   # NaN, absurd, far ahead
+        msg = Odometry()
+        msg.header.stamp.sec = int(t)
+        msg.header.stamp.nanosec = int(round((t - int(t)) * 1e9))
+        msg.twist.twist.linear.x, msg.twist.twist.angular.z = 0.5, w
+        odom.publish(msg)
+    assert spin_until(lambda: node.odometry_received == 3)
+    refused = node.step.odometry_refused
+    assert refused == {'odometry_invalid': 1, 'odometry_absurd': 1, 'odometry_clock': 1}
+    assert node.step.odometry_accepted == 0
+    status, values = _diagnostics(probe, spin_until, node)
+    assert status.level == DiagnosticStatus.WARN and 'odometry refused' in status.message

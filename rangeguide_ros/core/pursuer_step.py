@@ -190,6 +190,7 @@ class PursuerStep:
         self.first_range: float | None = None   # d(0): the first accepted reading
         self.timed_out = False
         self.unsafe_reason = ''
+        self._entered_at = 0           # accepted readings when the safe behaviour began
         self._stale = False
         self._ticks = 0
         self._last_stamp: float | None = None   # of the last accepted reading
@@ -380,8 +381,25 @@ class PursuerStep:
             counts['future_stamp'] = self.future_stamps
         return ', '.join(f'{k} {v}' for k, v in sorted(counts.items(), key=lambda kv: -kv[1]))
 
+    def fault(self, reason: str) -> None:
+        """Enter the safe behaviour for ``reason`` (an internal fault) until a fresh reading."""
+        if not self.timed_out:
+            self.timeouts += 1
+        self.timed_out = True
+        self.unsafe_reason = reason
+        self._entered_at = self.controller.accepted
+        self.controller.restart()
+        self.events.append(('error', f'{reason}: {self.rules.timeout_action} until a reading '
+                                     'is accepted again'))
+
     def _judge(self, steady: float, ros_now: float) -> None:
-        """Apply the safety verdict: enter or leave the safe behaviour."""
+        """
+        Apply the safety verdict: enter or leave the safe behaviour.
+
+        The safe behaviour ends only with a reading accepted after it began: a verdict
+        that clears by itself (a longer ``range_timeout`` set at run time, a second
+        publisher gone) never resumes driving on an old estimate.
+        """
         reason, stale = self.safety.verdict(steady_now=steady, ros_now=ros_now,
                                             refused=self.refusals)
         if reason and stale and (not self.timed_out or not self._stale):
@@ -392,9 +410,12 @@ class PursuerStep:
         if reason and not self.timed_out:
             self.timed_out = True
             self.timeouts += 1
+            self._entered_at = self.controller.accepted
             self.events.append(('error', f'{reason}: {self.rules.timeout_action} until it '
                                          'clears'))
         elif not reason and self.timed_out:
+            if self.controller.accepted <= self._entered_at:
+                return          # cleared, but no fresh reading yet: stay safe
             self.timed_out = False
             self.events.append(('info', 'range is back: tracking resumed'))
         self.unsafe_reason = reason

@@ -33,7 +33,7 @@ re-anchor the stamp rules. On exit it publishes a zero command.
 from __future__ import annotations
 
 import math
-from typing import Any
+from typing import Any, Callable
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import PointStamped, Twist, TwistStamped, Vector3Stamped
@@ -77,6 +77,7 @@ class PursuerNode(Node):
         self.stale_dropped = 0     # readings a newer one answered (judged, not answered)
         self.frame_mismatches = 0
         self.incompatible_qos = 0
+        self.faults: dict[str, int] = {}    # exceptions caught in callbacks, by callback and kind
         self._ticks = 0
         stamped = self._params['cmd_vel_stamped']
         self._cmd_pub = self.create_publisher(TwistStamped if stamped else Twist, 'cmd_vel', 10)
@@ -86,20 +87,24 @@ class PursuerNode(Node):
         self._last_belief = -math.inf
         self._diag_pub = self.create_publisher(DiagnosticArray, '/diagnostics', 1)
         self._range_sub = self.create_subscription(
-            Range, 'range', self._on_range, qos_by_name(self._params['range_qos']),
+            Range, 'range', self._guard('range', self._on_range),
+            qos_by_name(self._params['range_qos']),
             qos_overriding_options=QoSOverridingOptions.with_default_policies(),
             event_callbacks=SubscriptionEventCallbacks(
                 incompatible_qos=self._on_incompatible_qos))
         self.odometry_received = 0
         self._odom_topic = ''
         if self._params['ego_motion'] == 'odometry':
-            sub = self.create_subscription(Odometry, 'odom', self._on_odom,
+            sub = self.create_subscription(Odometry, 'odom',
+                                           self._guard('odometry', self._on_odom),
                                            qos_by_name('sensor_data'))
             self._odom_topic = sub.topic_name
         self._control_timer = None
         self._set_control_rate(self._params['control_rate'])
-        self.create_timer(1.0, self._publish_diagnostics, clock=self._steady)
-        self.create_timer(WATCHDOG_PERIOD, self._watchdog, clock=self._steady)
+        self.create_timer(1.0, self._guard('diagnostics', self._publish_diagnostics),
+                          clock=self._steady)
+        self.create_timer(WATCHDOG_PERIOD, self._guard('watchdog', self._watchdog),
+                          clock=self._steady)
         self._jump_handle = None
         self._watch_jumps(self._params['range_timeout'])
         self._theory: Report | None = None
@@ -158,6 +163,39 @@ class PursuerNode(Node):
         """Return why the safe behaviour is on ('' while tracking)."""
         return self._step.unsafe_reason
 
+    # -- fail-safe callbacks ------------------------------------------------------------
+    def _guard(self, name: str, callback: Callable[..., None]) -> Callable[..., None]:
+        """
+        Return ``callback`` made fail-safe: nothing it raises ends the node.
+
+        An exception stops the robot (the safe command, until a reading is accepted
+        again), is counted in diagnostics and logged once per callback and kind with
+        its value, and the next call runs as usual.
+        """
+        def call(*args: Any) -> None:
+            try:
+                callback(*args)
+            except Exception as err:  # noqa: B902 - a callback must never end the node
+                self._fault(name, err)
+        return call
+
+    def _fault(self, name: str, err: Exception) -> None:
+        key = f'{name}: {type(err).__name__}'
+        self.faults[key] = self.faults.get(key, 0) + 1
+        text = str(err).splitlines()[0][:200] if str(err) else ''
+        if self.faults[key] == 1:
+            self.get_logger().error(f'internal fault in the {name} callback ({type(err).__name__}'
+                                    f': {text}): safe behaviour until a reading is accepted; '
+                                    'counted in diagnostics (logged once)')
+        try:
+            self._step.fault(f'internal fault in the {name} callback: {type(err).__name__}')
+            self._step.take_events()          # logged above, once
+            now = self.get_clock().now()
+            self._publish(self._step.safe_output(), now.to_msg())
+        except Exception:  # noqa: B902 - the stop is best effort from here
+            self._cmd_pub.publish(Twist() if not self._params['cmd_vel_stamped']
+                                  else TwistStamped())
+
     # -- the paper's conditions ---------------------------------------------------------
     def _run_checker(self) -> None:
         """Check Theorem 3.1 / Corollary 3.1; warn once per distinct set of failures."""
@@ -180,6 +218,12 @@ class PursuerNode(Node):
                          StepRules.from_params(proposed))
 
     def _apply(self, values: dict[str, Any]) -> None:
+        try:
+            self._apply_checked(values)
+        except Exception as err:  # noqa: B902 - a parameter change must never end the node
+            self._fault('parameters', err)
+
+    def _apply_checked(self, values: dict[str, Any]) -> None:
         old, pending = self._params, self._pending
         if pending is None:   # pragma: no cover - rclpy validates before it applies
             return
@@ -202,7 +246,7 @@ class PursuerNode(Node):
         self._jump_handle = clock.create_jump_callback(
             JumpThreshold(min_forward=Duration(seconds=timeout),
                           min_backward=Duration(nanoseconds=-1), on_clock_change=True),
-            post_callback=self._on_clock_jump)
+            post_callback=self._guard('clock jump', self._on_clock_jump))
 
     @property
     def jump_threshold(self) -> float:
@@ -217,7 +261,8 @@ class PursuerNode(Node):
             self.destroy_timer(self._control_timer)
             self._control_timer = None
         if rate > 0.0:
-            self._control_timer = self.create_timer(1.0 / rate, self._on_control_tick)
+            self._control_timer = self.create_timer(
+                1.0 / rate, self._guard('control tick', self._on_control_tick))
 
     # -- clocks -------------------------------------------------------------------------
     def _steady_now(self) -> float:
@@ -397,6 +442,10 @@ class PursuerNode(Node):
             status.level = DiagnosticStatus.OK if ok else DiagnosticStatus.WARN
             status.message = ('tracking' if c.accepted else 'no accepted range yet') + (
                 '' if theory is None or theory.holds else '; convergence not guaranteed')
+        if self.faults:
+            status.level = DiagnosticStatus.ERROR
+            status.message += '; internal faults: ' + ', '.join(
+                f'{k} x{v}' for k, v in sorted(self.faults.items()))
         if self.incompatible_qos:
             status.level = DiagnosticStatus.ERROR
             status.message += '; a range publisher offers incompatible QoS'

@@ -2,11 +2,13 @@
 Start-up and shutdown shared by every node's ``main``.
 
 rclpy's own signal handler shuts the context down before ``finally`` runs,
-which would make the pursuer's last zero command impossible. So SIGINT and
-SIGTERM raise KeyboardInterrupt in Python instead, the executor is spun in
-steps of at most 0.1 s of wall time (so Python sees the signal also when the
-simulated clock is stopped), and each node gets an ``on_exit`` hook that runs
-before it is destroyed.
+which would make the pursuer's last zero command impossible. So SIGINT,
+SIGTERM, SIGHUP (a closed terminal or SSH session) and SIGQUIT only *ask* the
+loop to stop: the executor is spun in steps of at most 0.1 s of wall time (so
+the request is seen also when the simulated clock is stopped), and each node
+gets an ``on_exit`` hook that runs before it is destroyed. Nothing is raised
+inside a callback, so a signal that lands while one runs prints no FATAL line
+and no traceback; a second signal ends the loop at once (KeyboardInterrupt).
 
 The executor is rclpy's ``EventsExecutor`` (event-driven, in C++: the
 lockstep trio ran 2.65x faster on it than on the ``SingleThreadedExecutor``
@@ -84,8 +86,28 @@ class LockstepClock:
                                                clock_type=ClockType.ROS_TIME))
 
 
-def _raise_interrupt(signum: int, frame: Any) -> None:
-    raise KeyboardInterrupt
+STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM, signal.SIGHUP, signal.SIGQUIT)
+
+
+class _StopRequest:
+    """The signal handler: the first signal asks the loop to stop, a second one interrupts."""
+
+    def __init__(self) -> None:
+        self.signal: int | None = None
+
+    def __call__(self, signum: int, frame: Any) -> None:
+        if self.signal is not None:
+            raise KeyboardInterrupt
+        self.signal = signum
+
+    def install(self) -> None:
+        for sig in STOP_SIGNALS:
+            signal.signal(sig, self)
+
+    @staticmethod
+    def ignore() -> None:
+        for sig in STOP_SIGNALS:
+            signal.signal(sig, signal.SIG_IGN)
 
 
 Sections = list[tuple[str, dict[str, dict]]]
@@ -152,8 +174,8 @@ def run_nodes(factories: Sequence[Callable[[], Node]], args: list[str] | None = 
         sections = preflight(argv, prog)
     except SystemExit as done:
         return int(done.code)
-    signal.signal(signal.SIGINT, _raise_interrupt)
-    signal.signal(signal.SIGTERM, _raise_interrupt)
+    stop = _StopRequest()
+    stop.install()
     try:
         name = executor_name()
         rclpy.init(args=argv, signal_handler_options=SignalHandlerOptions.NO)
@@ -175,18 +197,18 @@ def run_nodes(factories: Sequence[Callable[[], Node]], args: list[str] | None = 
                 f'(for example: {prog} --ros-args -p name:=value)')
         for node in nodes:
             executor.add_node(node)
-        while until is None or not until():
+        while stop.signal is None and (until is None or not until()):
             executor.spin_once(timeout_sec=WAKE_PERIOD)
-        for _ in range(20):  # deliver what is still in flight (last commands, logs)
-            executor.spin_once(timeout_sec=0.01)
+        if stop.signal is None:
+            for _ in range(20):  # deliver what is still in flight (last commands, logs)
+                executor.spin_once(timeout_sec=0.01)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except (UserError, ParameterException) as err:
         print(f'{prog}: error: {err}', file=sys.stderr)
         code = 2
     finally:
-        signal.signal(signal.SIGINT, signal.SIG_IGN)
-        signal.signal(signal.SIGTERM, signal.SIG_IGN)
+        _StopRequest.ignore()
         if before_exit is not None and code == 0:
             before_exit()
         for node in reversed(nodes):
