@@ -47,12 +47,14 @@ demo: build
 	$(RUN) $(BIN)/simulate config/paper_steady.yaml config/paper_steady_fast.yaml \
 	  config/paper_maneuver.yaml --figures $(OUT)
 
-# Tests take their DDS domains from RANGEGUIDE_TEST_DOMAIN (base, 0-182) when it is set.
+# Tests take their DDS domains from RANGEGUIDE_TEST_DOMAIN (base, 0-132) when it is set;
+# two xdist workers, a file's tests on one worker (docs/testing.md).
+XDIST := -n 2 --dist loadfile
 test: build
-	$(RUN) pytest -q
+	$(RUN) pytest -q $(XDIST)
 
 check: build
-	$(RUN) pytest -q -m "not slow"
+	$(RUN) pytest -q $(XDIST) -m "not slow"
 
 lint: build
 	$(RUN) pytest -q -m linter

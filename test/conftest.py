@@ -15,22 +15,34 @@ def config_dir() -> Path:
     return CONFIG
 
 
-# Each test that talks DDS uses domain BASE + offset, offset in [0, DOMAIN_SPAN). Two suites
-# on one host stay apart when their bases are DOMAIN_SPAN apart: set RANGEGUIDE_TEST_DOMAIN
-# (0-182; README "Tests"). Unset, the base is drawn from the process id.
+# Each test that talks DDS uses domain BASE + offset, offset in [0, DOMAIN_SPAN). Under
+# pytest-xdist (make test runs 2 workers) worker N adds N * DOMAIN_SPAN. Two suites on one
+# host stay apart when their bases are 2 * DOMAIN_SPAN apart: set RANGEGUIDE_TEST_DOMAIN
+# (0-132; docs/testing.md). Unset, the base is drawn from the process id.
 DOMAIN_SPAN = 50
+WORKERS_MAX = 2           # the xdist workers the domain plan has room for
+
+
+def _worker() -> int:
+    """Return this xdist worker's index (0 without xdist)."""
+    name = os.environ.get('PYTEST_XDIST_WORKER', '')
+    return int(name[2:]) if name.startswith('gw') and name[2:].isdigit() else 0
 
 
 def domain_base() -> int:
-    """Return the first DDS domain of this test run (RANGEGUIDE_TEST_DOMAIN, or from the pid)."""
+    """Return the first DDS domain of this process (RANGEGUIDE_TEST_DOMAIN, or from the pid)."""
+    worker = _worker()
+    if worker >= WORKERS_MAX:
+        raise pytest.UsageError(f'at most {WORKERS_MAX} xdist workers have DDS domains')
     text = os.environ.get('RANGEGUIDE_TEST_DOMAIN')
-    if text is None:
-        return (os.getpid() % 4) * DOMAIN_SPAN
+    if text is None:        # the controller's pid, shared by its workers
+        pid = os.getppid() if 'PYTEST_XDIST_WORKER' in os.environ else os.getpid()
+        return (pid % 2) * WORKERS_MAX * DOMAIN_SPAN + worker * DOMAIN_SPAN
     base = int(text)
-    if not 0 <= base <= 232 - DOMAIN_SPAN:
-        raise pytest.UsageError(f'RANGEGUIDE_TEST_DOMAIN must lie in 0-{232 - DOMAIN_SPAN}, '
-                                f'got {text}')
-    return base
+    top = 232 - WORKERS_MAX * DOMAIN_SPAN
+    if not 0 <= base <= top:
+        raise pytest.UsageError(f'RANGEGUIDE_TEST_DOMAIN must lie in 0-{top}, got {text}')
+    return base + worker * DOMAIN_SPAN
 
 
 def isolate_dds(offset: int = 0) -> str:

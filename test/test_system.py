@@ -24,6 +24,7 @@ from sensor_msgs.msg import Range
 pytestmark = pytest.mark.slow  # three node processes over DDS, 150 s simulated twice
 
 EXE = executable('')
+STEPS = 7501            # messages of each per-step topic in a 150 s run at 50 Hz
 
 
 # The observer keeps every message it counts: a run has 7501 of each topic, and its
@@ -81,8 +82,18 @@ def run_trio(params: Path, offset: int):
         deadline = time.monotonic() + 240
         while procs['plant'].poll() is None and time.monotonic() < deadline:
             executor.spin_once(timeout_sec=0.05)
-        for _ in range(20):                      # drain what is still in flight
-            executor.spin_once(timeout_sec=0.02)
+        # what is still in flight: wait until every range has its command and each topic
+        # its last message, or until the counts stop changing (a generous deadline)
+        deadline, last, quiet = time.monotonic() + 60, None, time.monotonic()
+        while time.monotonic() < deadline:
+            counts = (len(obs.ranges), len(obs.cmds), len(obs.pursuer), len(obs.target))
+            if counts[1] >= counts[0] and min(counts) >= STEPS:
+                break
+            if counts != last:
+                last, quiet = counts, time.monotonic()
+            elif time.monotonic() - quiet > 10.0:
+                break
+            executor.spin_once(timeout_sec=0.05)
         assert procs['plant'].returncode == 0, procs['plant'].communicate()[1][-2000:]
         n_cmds = len(obs.cmds)
         stopped = {}
