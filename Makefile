@@ -59,7 +59,7 @@ check: build
 lint: build
 	$(RUN) pytest -q -m linter
 
-# docs/parameters.md is generated from rangeguide_ros/param_spec.py (test_docs.py checks it)
+# docs/parameters.md is generated from rangeguide_ros/params/param_spec.py (test_docs.py checks it)
 docs: build
 	$(RUN) python -m rangeguide_ros.tools.paramdoc docs/parameters.md
 

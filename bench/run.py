@@ -20,6 +20,8 @@ import timeit
 
 import numpy as np
 
+from rangeguide_ros.app.parallel import Runner
+from rangeguide_ros.app.progress import Progress
 from rangeguide_ros.core.batch import simulate_batch
 from rangeguide_ros.core.controller import GuidanceController
 from rangeguide_ros.core.estimation import make_estimator
@@ -30,10 +32,8 @@ from rangeguide_ros.core.optimal import shortest_time_to_circle
 from rangeguide_ros.core.sampled import predicted_band
 from rangeguide_ros.core.simulator import simulate
 from rangeguide_ros.core.theory import check
-from rangeguide_ros.matrix import Case, CASES, ESTIMATES, run_case, verdicts
-from rangeguide_ros.parallel import Runner
-from rangeguide_ros.progress import Progress
-from rangeguide_ros.scenario import load_params_file, scenario_from_params
+from rangeguide_ros.evaluation.matrix import Case, CASES, ESTIMATES, run_case, verdicts
+from rangeguide_ros.params.scenario import load_params_file, scenario_from_params
 from rangeguide_ros.tools.check import bounds_from_params
 from rangeguide_ros.tools.falsify import describe, run_search
 import ros_layer   # bench/ is this script's directory
@@ -351,12 +351,14 @@ def _fmt(v) -> str:
 
 def _matrix_lines(rows: list[dict]) -> list[str]:
     lines = ['', '## Scenario matrix', '',
-             f'{len(rows)} cases of rangeguide_ros/matrix.py (150 s, 250 s from 30 m; steady '
+             f'{len(rows)} cases of rangeguide_ros/evaluation/matrix.py (150 s, 250 s from 30 m; '
+             'steady '
              "state: the last 50 s), each run three ways: floor = the loop fed the true d' "
              '(and the measured d) at the sensor rate; kalman_cv; default = kalman_turn '
              '(told the target bounds and the noise sigma; on lagged plants it reads the '
              'drifting odometry and is told the turn lag). RMS / max of d - d0 [m]; settle '
-             'within 0.05 m [s]. Bars (rangeguide_ros.matrix.verdicts): ideal sensor: RMS '
+             'within 0.05 m [s]. Bars (rangeguide_ros.evaluation.matrix.verdicts): ideal sensor: '
+             'RMS '
              'within 10 % or 5 mm of kalman_cv and settle within 10 %; noisy: RMS 3x below '
              'kalman_cv, and within 2.5x of the floor for sigma <= 0.05 m; where the floor '
              "holds 0.05 m max, the default holds 0.15 m. Noisy rows: the d' RMS error of "
@@ -439,9 +441,9 @@ def _bound_lines(noisy: list[dict]) -> list[str]:
 
 def _chatter_lines(rows: list[dict]) -> list[str]:
     lines = ['', '## Chattering on a lagged actuator', '',
-             'The default estimator on lagged plants (rangeguide_ros/matrix.py PLANTS), the '
-             'sign law against boundary layers sat(sigma / phi), with and without the '
-             'conditional integrator k_i (layer_integral). Switches: sign changes of u per '
+             'The default estimator on lagged plants (rangeguide_ros/evaluation/matrix.py '
+             'PLANTS), the sign law against boundary layers sat(sigma / phi), with and without '
+             'the conditional integrator k_i (layer_integral). Switches: sign changes of u per '
              'second; TV: total variation of u per second [rad/s^2].', '',
              '| case | setting | RMS [m] | max [m] | RMS / sign law | switches/s | TV(u)/s |',
              '|---|---|---|---|---|---|---|']

@@ -19,8 +19,8 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from .regression import compare, Comparison, read_run, replay
-from .scenario import load_params_file, pursuer_config_of
+from .evaluation.regression import compare, Comparison, read_run, replay
+from .params.scenario import load_params_file, pursuer_config_of
 
 __all__ = ['assert_bag_reproduces']
 

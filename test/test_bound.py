@@ -10,7 +10,7 @@ from rangeguide_ros.core.errors import ConfigError
 from rangeguide_ros.core.estimation import ESTIMATORS
 from rangeguide_ros.core.kinematics import range_and_rate, UnicycleState
 from rangeguide_ros.core.simulator import simulate
-from rangeguide_ros.scenario import scenario_from_file
+from rangeguide_ros.params.scenario import scenario_from_file
 from rangeguide_ros.tools.simulate import main as simulate_main
 
 

@@ -23,11 +23,11 @@ names = [m.name for m in pkgutil.walk_packages(rangeguide_ros.__path__, 'rangegu
 for name in names:
     importlib.import_module(name)
 assert {'rangeguide_ros.core.estimation.turning', 'rangeguide_ros.core.plant',
-        'rangeguide_ros.matrix', 'rangeguide_ros.core.theory',
+        'rangeguide_ros.evaluation.matrix', 'rangeguide_ros.core.theory',
         'rangeguide_ros.tools.montecarlo', 'rangeguide_ros.bag.storage'} <= set(names), names
 print(len(names), 'modules')
-from rangeguide_ros.scenario import scenario_from_file
 from rangeguide_ros.core.simulator import simulate
+from rangeguide_ros.params.scenario import scenario_from_file
 import dataclasses
 sc = dataclasses.replace(scenario_from_file(sys.argv[1]), duration=5.0)
 r = simulate(sc)

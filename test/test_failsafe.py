@@ -17,9 +17,9 @@ from rangeguide_ros.core.estimation import make_estimator
 from rangeguide_ros.core.law import GuidanceLaw
 from rangeguide_ros.core.pursuer_step import min_separation_of, PursuerStep, StepRules
 from rangeguide_ros.core.simulator import simulate
-from rangeguide_ros.param_spec import PURSUER_PARAMS, resolve
-from rangeguide_ros.pursuer_config import PursuerConfig
-from rangeguide_ros.scenario import scenario_from_file
+from rangeguide_ros.params.param_spec import PURSUER_PARAMS, resolve
+from rangeguide_ros.params.pursuer_config import PursuerConfig
+from rangeguide_ros.params.scenario import scenario_from_file
 
 DATA = Path(__file__).parent / 'data'
 

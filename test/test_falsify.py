@@ -20,8 +20,8 @@ from rangeguide_ros.core.simulator import simulate
 from rangeguide_ros.core.targets import (make_target_model, read_script, run_length, Scripted,
                                          write_script)
 from rangeguide_ros.core.theory import Bounds, check
-from rangeguide_ros.scenario import (load_params_file, scenario_from_file,
-                                     scenario_from_params, target_model_from_params)
+from rangeguide_ros.params.scenario import (load_params_file, scenario_from_file,
+                                            scenario_from_params, target_model_from_params)
 from rangeguide_ros.tools import check as check_cli
 from rangeguide_ros.tools import falsify as falsify_cli
 from rangeguide_ros.tools.check import bounds_from_params
@@ -141,7 +141,7 @@ def test_every_candidate_stays_within_the_declared_bounds():
 
 @pytest.mark.slow
 def test_the_search_is_the_same_on_worker_processes():
-    from rangeguide_ros.parallel import Runner
+    from rangeguide_ros.app.parallel import Runner
     space = _short(_space('paper_steady.yaml'))
     here = cross_entropy(space, lambda b: [evaluate(space, c) for c in b], population=6,
                          generations=2, seed=5)
@@ -191,7 +191,7 @@ def test_falsify_finds_the_sampling_offset_of_the_fast_target():
     # search (16 x 8) and reports what it finds.
     space = _space('fast_target.yaml')
     assert space.meets_6 and space.r_range[0] > 40.0
-    from rangeguide_ros.parallel import Runner
+    from rangeguide_ros.app.parallel import Runner
     with Runner(2) as runner:
         found = cross_entropy(space, lambda b: runner.run(evaluate, b, space), population=8,
                               generations=2, seed=2).best
@@ -233,7 +233,7 @@ def test_without_a_scheduler_nothing_of_dask_is_imported(tmp_path):
 @pytest.mark.slow
 def test_a_dask_cluster_gives_the_single_process_results():
     from distributed import LocalCluster
-    from rangeguide_ros.parallel import Runner
+    from rangeguide_ros.app.parallel import Runner
     from rangeguide_ros.tools.montecarlo import EVIDENCE_SETS, evidence
     b = EVIDENCE_SETS['fast_pursuer_d0_4']
     space = _short(_space('paper_steady.yaml'))

@@ -89,7 +89,7 @@ def test_region_figure_title_fits_and_the_legend_names_every_boundary():
 
 def test_progress_lines_count_rate_and_eta():
     import io
-    from rangeguide_ros.progress import Progress
+    from rangeguide_ros.app.progress import Progress
     out = io.StringIO()
     p = Progress(3, 'runs', every=0.0, stream=out)
     for _ in range(3):

@@ -22,9 +22,9 @@ from rangeguide_ros.bag.repair import repair_bag
 from rangeguide_ros.bag.series import load_run
 from rangeguide_ros.bag.storage import (BagError, deserialize, read_bag, read_metadata, read_qos,
                                         read_topics)
-from rangeguide_ros.params_file import ParamsFileError
-from rangeguide_ros.safeyaml import load_yaml, YamlError
-from rangeguide_ros.scenario import load_params_file
+from rangeguide_ros.params.params_file import ParamsFileError
+from rangeguide_ros.params.safeyaml import load_yaml, YamlError
+from rangeguide_ros.params.scenario import load_params_file
 import rclpy
 from rclpy.executors import SingleThreadedExecutor
 from sensor_msgs.msg import Range

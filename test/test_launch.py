@@ -11,8 +11,8 @@ import ast
 
 from conftest import install_space, ROOT
 import pytest
-from rangeguide_ros.params_file import is_ros_parameter
-from rangeguide_ros.scenario import load_params_file, NODE_SPECS
+from rangeguide_ros.params.params_file import is_ros_parameter
+from rangeguide_ros.params.scenario import load_params_file, NODE_SPECS
 
 LAUNCH = sorted((ROOT / 'launch').glob('*.launch.py'))
 SHARE = install_space() / 'rangeguide_ros' / 'share' / 'rangeguide_ros'

@@ -3,12 +3,12 @@ The scenario matrix: its coverage, and the default estimator's bars on a subset 
 
 The whole matrix (66 cases) is a ``make bench`` table (bench/RESULTS.md), where
 the cases that miss a bar are listed; here a subset of 16 runs in simulated time
-with the bars of rangeguide_ros.matrix.verdicts as assertions.
+with the bars of rangeguide_ros.evaluation.matrix.verdicts as assertions.
 """
 
 import pytest
-from rangeguide_ros.matrix import (CASES, params_of, PLANTS, run_case, SENSORS, STARTS, TARGETS,
-                                   verdicts)
+from rangeguide_ros.evaluation.matrix import (CASES, params_of, PLANTS, run_case, SENSORS, STARTS,
+                                              TARGETS, verdicts)
 
 SUBSET = [
     'ideal50/sinusoidal/d0=2/table1/ideal',

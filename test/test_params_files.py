@@ -2,8 +2,8 @@
 
 import pytest
 from rangeguide_ros.core.errors import UserError
-from rangeguide_ros.param_spec import flatten, PURSUER_PARAMS, resolve
-from rangeguide_ros.scenario import load_params_file, ParamsFileError, scenario_from_file
+from rangeguide_ros.params.param_spec import flatten, PURSUER_PARAMS, resolve
+from rangeguide_ros.params.scenario import load_params_file, ParamsFileError, scenario_from_file
 
 
 @pytest.mark.parametrize('name', ['paper_steady', 'paper_steady_fast', 'paper_maneuver',

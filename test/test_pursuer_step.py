@@ -5,8 +5,8 @@ import math
 import pytest
 from rangeguide_ros.core.pursuer_step import PursuerStep, StepRules
 from rangeguide_ros.core.safety import SafetyConfig
-from rangeguide_ros.param_spec import PURSUER_PARAMS, resolve
-from rangeguide_ros.pursuer_config import PursuerConfig
+from rangeguide_ros.params.param_spec import PURSUER_PARAMS, resolve
+from rangeguide_ros.params.pursuer_config import PursuerConfig
 
 
 def _step(**params):

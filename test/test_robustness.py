@@ -16,7 +16,7 @@ from rangeguide_ros.core.estimation import make_estimator
 from rangeguide_ros.core.law import GuidanceLaw
 from rangeguide_ros.core.sensor import FaultConfig, RangeChannel, RangeSensorConfig
 from rangeguide_ros.core.simulator import simulate
-from rangeguide_ros.scenario import scenario_from_file
+from rangeguide_ros.params.scenario import scenario_from_file
 
 LAW = GuidanceLaw(2.0, 0.5, 1.0, 0.3, 0.83)
 

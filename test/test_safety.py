@@ -10,105 +10,20 @@ and what /diagnostics reports. The delays to the safe command are printed
 """
 
 import math
-import signal
-import subprocess
 import time
 
-from conftest import executable, isolate_dds, node_env
-from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
-from geometry_msgs.msg import Twist, Vector3Stamped
+from conftest import PursuerRig as Rig
+from diagnostic_msgs.msg import DiagnosticStatus
 import pytest
-from rangeguide_ros.nodes.messages import seconds_to_stamp, stamp_to_seconds
+from rangeguide_ros.nodes.messages import stamp_to_seconds
 from rcl_interfaces.srv import SetParameters
-import rclpy
-from rclpy.executors import SingleThreadedExecutor
 from rclpy.parameter import Parameter
-from rclpy.qos import qos_profile_sensor_data, QoSProfile, ReliabilityPolicy
-from rosgraph_msgs.msg import Clock
+from rclpy.qos import qos_profile_sensor_data
 from sensor_msgs.msg import Range
 
 pytestmark = pytest.mark.slow  # pursuer processes over DDS
 
-EXE = executable('')
-DEEP = QoSProfile(depth=10_000, reliability=ReliabilityPolicy.RELIABLE)
 STOP = (0.0, 0.0)
-
-
-class Rig:
-    """A pursuer process and a driver node: range (and /clock) out, commands in."""
-
-    def __init__(self, offset, args=(), range_qos=None):
-        self.domain = isolate_dds(offset)
-        self.proc = subprocess.Popen(
-            [str(EXE / 'pursuer'), '--ros-args', '-p', 'range_timeout:=0.5', *args],
-            env=node_env(self.domain), stdout=subprocess.PIPE, stderr=subprocess.PIPE,
-            text=True)
-        self.context = rclpy.Context()
-        rclpy.init(context=self.context, domain_id=int(self.domain))
-        self.node = rclpy.create_node('driver', context=self.context)
-        self.ex = SingleThreadedExecutor(context=self.context)
-        self.ex.add_node(self.node)
-        self.cmds, self.states, self.diag = [], [], []
-        self.node.create_subscription(Twist, 'cmd_vel', lambda m: self.cmds.append(
-            (time.monotonic(), (m.linear.x, m.angular.z))), DEEP)
-        self.node.create_subscription(Vector3Stamped, 'guidance/state', self.states.append, DEEP)
-        self.node.create_subscription(DiagnosticArray, '/diagnostics', self.diag.append, DEEP)
-        self.range_pub = self.node.create_publisher(Range, 'range', range_qos or 10)
-        self.clock_pub = self.node.create_publisher(Clock, '/clock', 10)
-        deadline = time.monotonic() + 60
-        while (self.node.count_subscribers('range') < 1
-               or self.node.count_publishers('cmd_vel') < 1) and time.monotonic() < deadline:
-            self.ex.spin_once(timeout_sec=0.05)
-        if self.node.count_subscribers('range') != 1:
-            self.close()                   # no orphan process when the start fails
-            raise AssertionError('the pursuer never subscribed')
-        self.spin(0.5)
-
-    def spin(self, seconds):
-        end = time.monotonic() + seconds
-        while time.monotonic() < end:
-            self.ex.spin_once(timeout_sec=0.01)
-
-    def send(self, stamp, value=5.0, pub=None, **fields):
-        msg = Range(range=float(value), min_range=0.05, max_range=100.0, **fields)
-        msg.header.stamp = seconds_to_stamp(stamp)
-        (pub or self.range_pub).publish(msg)
-
-    def clock(self, t):
-        self.clock_pub.publish(Clock(clock=seconds_to_stamp(t)))
-
-    def stream(self, seconds, stamp_of, value_of=lambda k: 5.0 + 0.01 * math.sin(k / 5),
-               rate=20.0, clock_of=None):
-        """Publish ranges at ``rate`` for ``seconds``; return the send times."""
-        sent = []
-        start = time.monotonic()
-        k = 0
-        while time.monotonic() - start < seconds:
-            if clock_of is not None:
-                self.clock(clock_of(k))
-            self.send(stamp_of(k), value_of(k))
-            sent.append(time.monotonic())
-            k += 1
-            self.spin(1.0 / rate)
-        return sent
-
-    def diag_values(self):
-        for arr in reversed(self.diag):
-            for status in arr.status:
-                if status.name.endswith('guidance'):
-                    return status, {kv.key: kv.value for kv in status.values}
-        return None, {}
-
-    def close(self):
-        self.proc.send_signal(signal.SIGINT)
-        try:
-            _, err = self.proc.communicate(timeout=10)
-        except subprocess.TimeoutExpired:
-            self.proc.kill()
-            _, err = self.proc.communicate()
-        self.node.destroy_node()
-        rclpy.try_shutdown(context=self.context)
-        return err
 
 
 def _first_stop_then_only_stops(cmds, after=0.0):

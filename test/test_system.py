@@ -155,7 +155,7 @@ def test_a_lagged_base_with_drifting_odometry_live(tmp_path):
     # config/lagged_uwb.yaml in the one-process trio: the pursuer reads the plant's drifting
     # wheel odometry (remapped to its odom) and holds the band the offline loop holds
     from rangeguide_ros.core.simulator import simulate
-    from rangeguide_ros.scenario import scenario_from_file
+    from rangeguide_ros.params.scenario import scenario_from_file
     from rangeguide_ros.tools.simulate import metrics_of
     domain = isolate_dds(13)
     out = tmp_path / 'metrics.json'

@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 from rangeguide_ros.core.errors import UserError
 from rangeguide_ros.core.theory import Bounds, check, condition7_lhs, lambda_interval, omega
-from rangeguide_ros.scenario import load_params_file
+from rangeguide_ros.params.scenario import load_params_file
 from rangeguide_ros.tools import check as check_cli
 from rangeguide_ros.tools.montecarlo import evidence, EVIDENCE_SETS, region
 from rangeguide_ros.tools.tune import propose

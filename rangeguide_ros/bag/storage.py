@@ -28,7 +28,7 @@ import yaml
 import zstandard
 
 from ..core.errors import UserError
-from ..safeyaml import load_yaml, load_yaml_file, YamlError
+from ..params.safeyaml import load_yaml, load_yaml_file, YamlError
 
 __all__ = ['BagError', 'BagWriteError', 'BagWriter', 'READ_ERRORS', 'TopicInfo', 'TYPESTORE',
            'check_msgtype', 'deserialize', 'parse_qos', 'read_bag', 'read_metadata', 'read_qos',

@@ -36,7 +36,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field, replace
 import math
-from typing import Callable, Iterable, Sequence
+from typing import Any, Callable, Iterable, Sequence
 
 import numpy as np
 
@@ -45,7 +45,7 @@ from .simulator import Scenario, SimResult, simulate
 from .targets import ADVERSARIES, run_length
 from .theory import Bounds, check
 
-__all__ = ['DIM', 'FAMILIES', 'SEGMENTS', 'Candidate', 'Outcome', 'SearchResult',
+__all__ = ['DIM', 'FAMILIES', 'SEGMENTS', 'Candidate', 'Outcome', 'SearchResult', 'quick_worst',
            'SearchSpace', 'case_tables', 'cross_entropy', 'evaluate', 'least_start_distance',
            'outcome_of', 'scenario_of', 'search_space']
 
@@ -282,3 +282,14 @@ def cross_entropy(space: SearchSpace,
         if stop is not None and stop(result):
             break
     return result
+
+
+def quick_worst(space: SearchSpace, runner: Any, runs: int,
+                seed: int = 0) -> tuple[Candidate, Outcome] | None:
+    """
+    Return the worst case of a short silent search: generations of 8, ``runs`` in all.
+
+    :param runner: has ``run(fn, items, *args)`` (a :class:`~rangeguide_ros.app.parallel.Runner`).
+    """
+    return cross_entropy(space, lambda batch: runner.run(evaluate, batch, space),
+                         population=8, generations=max(runs // 8, 1), seed=seed).best

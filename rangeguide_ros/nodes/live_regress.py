@@ -22,7 +22,7 @@ from sensor_msgs.msg import Range
 from ..bag.storage import BagError
 from ..core.controller import ControlOutput
 from ..core.stamps import to_seconds
-from ..regression import RecordedRun
+from ..evaluation.regression import RecordedRun
 
 __all__ = ['live_decisions']
 

@@ -42,8 +42,7 @@ from rosgraph_msgs.msg import Clock as ClockMsg
 from sensor_msgs.msg import Range
 from visualization_msgs.msg import Marker, MarkerArray
 
-from .messages import (frame, listened, odometry, qos_by_name, seconds_to_stamp,
-                       stamp_to_seconds)
+from .messages import frame, listened, odometry, qos_by_name, seconds_to_stamp, stamp_to_seconds
 from .ros_params import declare_specs
 from .runtime import LockstepClock, run_nodes
 from .target_sim import AHEAD_TOPIC
@@ -51,9 +50,9 @@ from .wire import planar_odometry
 from ..core.kinematics import range_and_rate, UnicycleLimits, UnicycleState
 from ..core.plant import OdometrySample, PursuerPlant
 from ..core.sensor import RangeChannel
-from ..param_spec import PLANT_PARAMS
-from ..scenario import (actuator_from_params, faults_from_params, odometry_from_params,
-                        sensor_from_params)
+from ..params.param_spec import PLANT_PARAMS
+from ..params.scenario import (actuator_from_params, faults_from_params, odometry_from_params,
+                               sensor_from_params)
 
 __all__ = ['Phase', 'PlantNode', 'main']
 

@@ -52,8 +52,8 @@ from ..core.controller import ControlOutput, GuidanceController
 from ..core.pursuer_step import PursuerStep, StepRules, WATCHDOG_PERIOD
 from ..core.safety import SafetyMonitor
 from ..core.theory import check, Report
-from ..param_spec import PURSUER_PARAMS
-from ..pursuer_config import PursuerConfig
+from ..params.param_spec import PURSUER_PARAMS
+from ..params.pursuer_config import PursuerConfig
 
 __all__ = ['PursuerNode', 'main']
 

@@ -32,7 +32,7 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 from .ros_params import declare_specs
 from .runtime import run_nodes
 from ..bag.storage import BagWriteError, BagWriter
-from ..param_spec import RECORDER_PARAMS
+from ..params.param_spec import RECORDER_PARAMS
 
 __all__ = ['RecorderNode', 'main', 'message_class', 'qos_to_dict']
 

@@ -28,8 +28,8 @@ from rosgraph_msgs.msg import Clock as ClockMsg
 from .messages import seconds_to_stamp
 from .recorder import message_class
 from .runtime import preflight
+from ..app.cli import Parser
 from ..bag.storage import BagError, read_bag, read_qos, read_topics
-from ..cli import Parser
 
 __all__ = ['main', 'replay_bag']
 

@@ -1,4 +1,4 @@
-"""Declare a node's parameters from :mod:`rangeguide_ros.param_spec` tables, with descriptors."""
+"""Declare a node's parameters from the :mod:`~rangeguide_ros.params.param_spec` tables."""
 
 from __future__ import annotations
 
@@ -11,7 +11,7 @@ from rclpy.node import Node
 from rclpy.parameter import Parameter
 
 from ..core.errors import UserError
-from ..param_spec import ParamSpec
+from ..params.param_spec import ParamSpec
 
 __all__ = ['declare_specs', 'descriptor', 'watch_parameters']
 

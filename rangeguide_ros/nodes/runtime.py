@@ -37,7 +37,7 @@ from rclpy.time import Time
 from rclpy.utilities import remove_ros_args
 
 from ..core.errors import UserError
-from ..params_file import closest, params_files_in, read_sections, section_node
+from ..params.params_file import closest, params_files_in, read_sections, section_node
 
 __all__ = ['EXECUTORS', 'LockstepClock', 'make_executor', 'preflight', 'run_nodes',
            'WAKE_PERIOD', 'warn_unknown_parameters']

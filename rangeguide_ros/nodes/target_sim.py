@@ -35,9 +35,9 @@ from .runtime import LockstepClock, run_nodes
 from .wire import planar_odometry
 from ..core.kinematics import relative_to, step, UnicycleState
 from ..core.stamps import to_seconds
-from ..param_spec import TARGET_SIM_PARAMS
-from ..scenario import target_limits_from_params, target_model_from_params
-from ..scenario import target_start_from_params
+from ..params.param_spec import TARGET_SIM_PARAMS
+from ..params.scenario import target_limits_from_params, target_model_from_params
+from ..params.scenario import target_start_from_params
 
 __all__ = ['AHEAD_TOPIC', 'TargetSimNode', 'main']
 

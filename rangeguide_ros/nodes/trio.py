@@ -28,7 +28,7 @@ from .pursuer import PursuerNode
 from .recorder import RecorderNode
 from .runtime import preflight, run_nodes
 from .target_sim import TargetSimNode
-from ..cli import Parser
+from ..app.cli import Parser
 
 __all__ = ['main']
 

@@ -17,13 +17,13 @@ from typing import Sequence
 
 import numpy as np
 
-from .figures import plot_run
+from ..app.cli import Parser, run_cli
+from ..app.figures import plot_run
 from ..bag.repair import repair_bag
 from ..bag.series import load_run
-from ..cli import Parser, run_cli
 from ..core.errors import UserError
 from ..core.metrics import Metrics
-from ..scenario import load_params_file
+from ..params.scenario import load_params_file
 
 __all__ = ['main_metrics', 'main_plot', 'main_repair', 'metrics_of_bag']
 

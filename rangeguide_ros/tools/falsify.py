@@ -23,19 +23,19 @@ import sys
 import time
 from typing import Any, Sequence
 
-from .check import bounds_from_params
-from ..cli import Parser, run_cli
+from ..app.cli import Parser, run_cli
+from ..app.parallel import add_arguments, Interrupted, Runner
+from ..app.progress import Progress
 from ..core.errors import UserError
 from ..core.falsify import (Candidate, case_tables, cross_entropy, evaluate, Outcome,
                             scenario_of, search_space, SearchResult, SearchSpace)
 from ..core.simulator import simulate
 from ..core.targets import TARGET_MODELS, write_script
-from ..parallel import add_arguments, Interrupted, Runner
-from ..progress import Progress
-from ..safeyaml import load_yaml_file
-from ..scenario import load_params_file, scenario_from_file, scenario_from_params
+from ..params.safeyaml import load_yaml_file
+from ..params.scenario import (bounds_from_params, load_params_file, scenario_from_file,
+                               scenario_from_params)
 
-__all__ = ['describe', 'main', 'quick_worst', 'run_search', 'write_case']
+__all__ = ['describe', 'main', 'run_search', 'write_case']
 
 
 def run_search(space: SearchSpace, runner: Runner, *, population: int = 16,
@@ -70,13 +70,6 @@ def run_search(space: SearchSpace, runner: Runner, *, population: int = 16,
     except KeyboardInterrupt:
         return result, True
     return result, False
-
-
-def quick_worst(space: SearchSpace, runner: Runner, runs: int,
-                seed: int = 0) -> tuple[Candidate, Outcome] | None:
-    """Return the worst case of a short silent search: generations of 8, ``runs`` in all."""
-    return cross_entropy(space, lambda batch: runner.run(evaluate, batch, space),
-                         population=8, generations=max(runs // 8, 1), seed=seed).best
 
 
 def describe(space: SearchSpace, c: Candidate, o: Outcome) -> dict[str, Any]:

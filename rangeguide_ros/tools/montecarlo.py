@@ -11,7 +11,17 @@
 2. Over a (v*, gamma) grid, the fraction of M random runs that converge,
    drawn beside the region where the checker approves and ellipse (7).
 
-What it shows: on these bounds, for an ideal sensor at 50 Hz with
+3. ``montecarlo PARAMS...``: failure rates of the user's own loops. Per params
+   file, ``--runs`` runs drawn uniformly from its falsification space (target
+   behaviour, start and sensor seed within the bounds the pursuer declares),
+   each judged for collision (closer than ``min_separation``), lost and runaway
+   (:mod:`~rangeguide_ros.core.rates`), each rate with its count, N and the
+   exact one-sided 95 % upper bound (Clopper-Pearson); then the falsifier's
+   worst cases of a short search (``--falsify-runs``), judged the same way and
+   reported apart (a search, not a random draw). Exit code 1 if any run of a
+   file collides or runs away.
+
+What it shows (1, 2): on these bounds, for an ideal sensor at 50 Hz with
 finite-difference d', no approved run and no adversary found fails. What it
 does not: a proof, other estimators or noisy sensors (``falsify`` and
 ``check`` take those from a params file), or targets beyond the policies
@@ -29,17 +39,21 @@ from typing import Any, Sequence
 
 import numpy as np
 
-from .falsify import quick_worst
-from ..cli import Parser, run_cli
+from ..app.cli import Parser, run_cli
+from ..app.parallel import add_arguments, Runner
+from ..app.progress import Progress
 from ..core.batch import POLICIES, simulate_batch
-from ..core.falsify import least_start_distance, search_space
+from ..core.errors import UserError
+from ..core.falsify import (cross_entropy, evaluate, least_start_distance, quick_worst,
+                            search_space)
 from ..core.kinematics import UnicycleLimits, UnicycleState
 from ..core.law import GuidanceLaw
+from ..core.pursuer_step import StepRules
+from ..core.rates import (clopper_pearson_upper, escape_distance, rate_candidates,
+                          run_verdict, RunVerdict)
 from ..core.sensor import RangeSensorConfig
 from ..core.simulator import Scenario
 from ..core.theory import Bounds, check, condition7_lhs_of
-from ..parallel import add_arguments, Runner
-from ..progress import Progress
 
 __all__ = ['EVIDENCE_SETS', 'Evidence', 'evidence', 'format_evidence', 'main', 'random_starts',
            'region', 'region_figure', 'scenario_of_bounds']
@@ -254,9 +268,97 @@ def format_evidence(e: Evidence, band: float) -> str:
     return '\n'.join(lines)
 
 
+FAILURES = ('collision', 'lost', 'runaway')
+
+
+def rates_of(path: Path, runs: int, runner: Runner, *, seed: int = 0,
+             falsify_runs: int = 16) -> dict[str, Any]:
+    """Return the failure rates of one params file (see the module docstring, 3)."""
+    from ..params.scenario import (bounds_from_params, load_params_file, ParamsFileError,
+                                   scenario_from_params)
+    params = load_params_file(path)
+    try:
+        bounds = bounds_from_params(params)
+        space = search_space(scenario_from_params(params), bounds)
+        limit = StepRules.from_params(params['pursuer']).min_separation
+    except UserError as err:
+        raise ParamsFileError(f'{path}: {err}') from err
+    lo, hi = space.r_range
+    least = escape_distance(limit, bounds.vmax2, bounds.umax2, bounds.vmax1)
+    space = replace(space, r_range=(max(lo, least), max(hi, least + 1.0)))
+    progress = Progress(runs, f'montecarlo {path.name} ({runner.where}): runs')
+    verdicts: list[RunVerdict] = runner.run(run_verdict, rate_candidates(runs, seed), space,
+                                            limit, progress=progress)
+    row: dict[str, Any] = {'params': str(path), 'runs': runs, 'min_separation': limit,
+                           'start_distances': list(space.r_range),
+                           'nearest': min(v.nearest for v in verdicts),
+                           'worst_after_settle': max((v.worst_after_settle for v in verdicts
+                                                      if math.isfinite(v.worst_after_settle)),
+                                                     default=math.nan),
+                           'farthest': max(v.farthest for v in verdicts)}
+    for name in FAILURES:
+        k = sum(getattr(v, name) for v in verdicts)
+        row[name] = {'count': k, 'rate': k / runs,
+                     'upper95': clopper_pearson_upper(k, runs)}
+    if falsify_runs > 0:
+        found = cross_entropy(space, lambda b: runner.run(evaluate, b, space), population=8,
+                              generations=max(falsify_runs // 8, 1), seed=seed)
+        worst = sorted(found.evaluated, key=lambda co: -co[1].value)[:8]
+        judged = runner.run(run_verdict, [c for c, _ in worst], space, limit)
+        row['falsifier'] = {'runs': len(judged),
+                            **{name: sum(getattr(v, name) for v in judged)
+                               for name in FAILURES},
+                            'nearest': min(v.nearest for v in judged)}
+    return row
+
+
+def format_rates(row: dict[str, Any]) -> str:
+    """Return one file's failure rates in a few lines."""
+    parts = [f'{name} {row[name]["count"]}/{row["runs"]} (95 % upper '
+             f'{row[name]["upper95"]:.2g})' for name in FAILURES]
+    lines = [f'{row["params"]}: ' + ', '.join(parts),
+             f'  nearest {row["nearest"]:.3f} m (min_separation {row["min_separation"]:.3f} m),'
+             f' worst |d - d0| after settling {row["worst_after_settle"]:.3f} m, farthest '
+             f'{row["farthest"]:+.2f} m from the start; starts '
+             f'{row["start_distances"][0]:.2f}-{row["start_distances"][1]:.2f} m']
+    f = row.get('falsifier')
+    if f:
+        lines.append(f'  falsifier\'s {f["runs"]} worst: ' + ', '.join(
+            f'{name} {f[name]}' for name in FAILURES) + f', nearest {f["nearest"]:.3f} m')
+    return '\n'.join(lines)
+
+
+def _rates_main(args: Any) -> int:
+    rows = []
+    for path in args.params:
+        if not path.is_file():
+            raise UserError(f'{path}: no such params file')
+    if args.out is not None and args.out.exists() and not args.out.is_dir():
+        raise UserError(f'--out {args.out}: exists and is not a folder')
+    with Runner(args.workers, args.scheduler) as runner:
+        for path in args.params:
+            try:
+                rows.append(rates_of(path, args.runs, runner, falsify_runs=args.falsify_runs))
+            except KeyboardInterrupt:
+                print(f'montecarlo: interrupted after {len(rows)} params files',
+                      file=sys.stderr)
+                for row in rows:
+                    print(format_rates(row))
+                return 130
+            print(format_rates(rows[-1]), flush=True)
+    if args.out is not None:
+        args.out.mkdir(parents=True, exist_ok=True)
+        (args.out / 'rates.json').write_text(json.dumps(rows, indent=2))
+    bad = [r for r in rows if r['collision']['count'] or r['runaway']['count']
+           or (r.get('falsifier') and (r['falsifier']['collision'] or r['falsifier']['runaway']))]
+    return 1 if bad else 0
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of ``montecarlo``."""
     parser = Parser(prog='montecarlo', description=__doc__.strip().splitlines()[0])
+    parser.add_argument('params', nargs='*', type=Path,
+                        help='params files: their failure rates (else the built-in evidence)')
     parser.add_argument('--runs', type=int, default=200, help='runs per parameter set (>= 1)')
     parser.add_argument('--cells', type=int, default=10, help='grid cells per axis')
     parser.add_argument('--falsify-runs', type=int, default=16,
@@ -269,6 +371,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     band = 0.1
 
     def body() -> int:
+        if args.params:
+            return _rates_main(args)
         progress = Progress(len(EVIDENCE_SETS) + (args.out is not None),
                             'montecarlo: parameter sets', every=0.0)
         rows = []

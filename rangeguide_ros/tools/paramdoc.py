@@ -1,5 +1,5 @@
 """
-Write ``docs/parameters.md`` from :mod:`rangeguide_ros.param_spec` (``make docs``).
+Write ``docs/parameters.md`` from :mod:`rangeguide_ros.params.param_spec` (``make docs``).
 
 The page is generated, never edited by hand: ``test/test_docs.py`` fails when
 it differs from what :func:`render` gives for the current parameter tables.
@@ -11,8 +11,8 @@ from pathlib import Path
 import sys
 from typing import Iterable, Sequence
 
-from ..param_spec import (ParamSpec, PLANT_PARAMS, PURSUER_PARAMS, RECORDER_PARAMS,
-                          TARGET_SIM_PARAMS)
+from ..params.param_spec import (ParamSpec, PLANT_PARAMS, PURSUER_PARAMS, RECORDER_PARAMS,
+                                 TARGET_SIM_PARAMS)
 
 __all__ = ['main', 'render']
 
@@ -40,7 +40,7 @@ def _table(specs: Iterable[ParamSpec]) -> list[str]:
 def render() -> str:
     """Return the Markdown page of every node's parameters."""
     lines = ['# Parameters', '',
-             'Generated from `rangeguide_ros/param_spec.py` by `make docs`; do not edit.',
+             'Generated from `rangeguide_ros/params/param_spec.py` by `make docs`; do not edit.',
              'Dotted names are nested keys in a params file (`kalman.process_noise` is',
              '`kalman: {process_noise: ...}`). Ranges are declared in the ROS parameter',
              'descriptors, so rclpy refuses a value outside them; the offline tools refuse',

@@ -12,8 +12,8 @@ from pathlib import Path
 import sys
 from typing import Sequence
 
-from .bagtools import metrics_of_bag
-from ..scenario import load_params_file
+from ..bag.series import load_run
+from ..params.scenario import load_params_file
 
 __all__ = ['main', 'write_note']
 
@@ -23,7 +23,7 @@ def write_note(bag: Path, params: Path, command: str) -> dict:
     p = load_params_file(params)
     d0 = p['pursuer']['d0']
     band = 0.05 if p['plant']['sensor.noise_std'] == 0.0 else 0.10  # as in the benchmarks
-    m = metrics_of_bag(bag, d0, band)
+    m = load_run(bag).metrics(d0, band)
     size = sum(p.stat().st_size for p in bag.iterdir())
     record = {'bag': bag.name, 'params': str(params), 'command': command, 'd0': d0,
               'band': band, 'size_bytes': size, 'metrics': m.as_json_dict()}

@@ -23,11 +23,11 @@ import sys
 from typing import Any, Sequence
 from xml.sax.saxutils import escape, quoteattr
 
-from ..cli import Parser, run_cli
+from ..app.cli import Parser, run_cli
 from ..core.errors import UserError
-from ..pursuer_config import PursuerConfig
-from ..regression import compare, Comparison, read_run, replay, what_if
-from ..scenario import load_params_file, pursuer_config_of
+from ..evaluation.regression import compare, Comparison, read_run, replay, what_if
+from ..params.pursuer_config import PursuerConfig
+from ..params.scenario import load_params_file, pursuer_config_of
 
 __all__ = ['main', 'params_for', 'write_junit']
 

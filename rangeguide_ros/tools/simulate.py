@@ -18,13 +18,13 @@ from typing import Sequence
 
 import numpy as np
 
-from .figures import plot_run
-from ..cli import Parser, run_cli
+from ..app.cli import Parser, run_cli
+from ..app.figures import plot_run
 from ..core.bound import rate_bound_of, RateBound
 from ..core.estimation import ESTIMATORS
 from ..core.metrics import Metrics
 from ..core.simulator import SimResult, simulate
-from ..scenario import scenario_from_file
+from ..params.scenario import scenario_from_file
 
 __all__ = ['main', 'metrics_of', 'run_file', 'true_range_rate']
 

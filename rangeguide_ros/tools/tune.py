@@ -26,16 +26,15 @@ from typing import Any, Sequence
 import numpy as np
 import yaml
 
-from .check import bounds_from_params, format_report
-from .falsify import quick_worst
-from ..cli import Parser, run_cli
-from ..core.falsify import search_space
+from ..app.cli import Parser, run_cli
+from ..app.parallel import add_arguments, Runner
+from ..app.progress import Progress
+from ..app.reports import format_report
+from ..core.falsify import quick_worst, search_space
 from ..core.metrics import settle_time
 from ..core.simulator import Scenario, simulate
 from ..core.theory import Bounds, check, Report
-from ..parallel import add_arguments, Runner
-from ..progress import Progress
-from ..scenario import load_params_file, scenario_from_params
+from ..params.scenario import bounds_from_params, load_params_file, scenario_from_params
 
 __all__ = ['MANEUVERS', 'Proposal', 'main', 'propose']
 

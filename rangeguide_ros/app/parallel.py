@@ -6,7 +6,7 @@ results in the batch's order, so a sweep's result does not depend on where it
 ran. ``workers`` > 1 uses a :class:`concurrent.futures.ProcessPoolExecutor`;
 ``scheduler`` (an address such as ``tcp://host:8786``) uses a
 ``dask.distributed`` client, imported only then. Each finished run advances an
-optional :class:`~rangeguide_ros.progress.Progress`. The worker processes start
+optional :class:`~rangeguide_ros.app.progress.Progress`. The worker processes start
 with the first batch, at most as many as it has runs and four per core (a note
 on standard error says so when that is fewer than asked). Ctrl-C cancels what has not
 started and raises :class:`Interrupted` (a :class:`KeyboardInterrupt`) carrying
@@ -22,8 +22,8 @@ import signal
 import sys
 from typing import Any, Callable, Sequence
 
-from .core.errors import UserError
 from .progress import Progress
+from ..core.errors import UserError
 
 __all__ = ['CONNECT_TIMEOUT', 'Interrupted', 'Runner', 'add_arguments']
 

@@ -2,10 +2,10 @@
 The pursuer's configuration, built once from its parameters and handed on.
 
 :class:`PursuerConfig` is the single mapping from the pursuer's parameter
-values (see :data:`~rangeguide_ros.param_spec.PURSUER_PARAMS`) to core objects:
+values (see :data:`~rangeguide_ros.params.param_spec.PURSUER_PARAMS`) to core objects:
 the guidance law, the estimator (name, settings and a factory), the outlier
 gate, the range noise, and the theory's :class:`~rangeguide_ros.core.theory.Bounds`.
-The pursuer node, the offline simulator (:mod:`rangeguide_ros.scenario`),
+The pursuer node, the offline simulator (:mod:`rangeguide_ros.params.scenario`),
 ``check`` and ``tune`` all build it with :meth:`PursuerConfig.from_params`, so a
 setting is checked in one place and means the same thing everywhere.
 """
@@ -15,12 +15,12 @@ from __future__ import annotations
 from dataclasses import dataclass, field, replace
 from typing import Any, Mapping
 
-from .core.controller import OutlierGate
-from .core.errors import ConfigError
-from .core.estimation import make_estimator, RangeRateEstimator
-from .core.kinematics import UnicycleLimits
-from .core.law import GuidanceLaw
-from .core.theory import Bounds
+from ..core.controller import OutlierGate
+from ..core.errors import ConfigError
+from ..core.estimation import make_estimator, RangeRateEstimator
+from ..core.kinematics import UnicycleLimits
+from ..core.law import GuidanceLaw
+from ..core.theory import Bounds
 
 __all__ = ['MIN_CONTROL_RATE', 'PursuerConfig']
 

@@ -29,13 +29,13 @@ import numpy as np
 from rosbags.highlevel import AnyReader
 from rosbags.highlevel.anyreader import AnyReaderError
 
-from .bag.storage import BagError, read_metadata, TYPESTORE
-from .core.controller import ControlOutput
-from .core.kinematics import yaw_of
-from .core.pursuer_step import PursuerStep, StepRules
-from .core.safety import SafetyConfig
-from .core.stamps import pair_by_stamp, to_seconds
-from .pursuer_config import PursuerConfig
+from ..bag.storage import BagError, read_metadata, TYPESTORE
+from ..core.controller import ControlOutput
+from ..core.kinematics import yaw_of
+from ..core.pursuer_step import PursuerStep, StepRules
+from ..core.safety import SafetyConfig
+from ..core.stamps import pair_by_stamp, to_seconds
+from ..params.pursuer_config import PursuerConfig
 
 __all__ = ['Comparison', 'Divergence', 'RecordedRun', 'compare', 'read_run', 'replay',
            'what_if']

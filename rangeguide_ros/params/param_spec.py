@@ -16,9 +16,9 @@ from dataclasses import dataclass
 import math
 from typing import Any, Iterable, Mapping
 
-from .core.errors import ConfigError
-from .core.estimation import ESTIMATORS
-from .core.targets import TARGET_MODELS
+from ..core.errors import ConfigError
+from ..core.estimation import ESTIMATORS
+from ..core.targets import TARGET_MODELS
 
 __all__ = ['PLANT_PARAMS', 'PURSUER_PARAMS', 'ParamSpec', 'RECORDER_PARAMS', 'TARGET_SIM_PARAMS',
            'flatten', 'resolve']

@@ -7,7 +7,7 @@ import os
 import sys
 from typing import Callable, NoReturn
 
-from .core.errors import UserError
+from ..core.errors import UserError
 
 __all__ = ['Parser', 'run_cli']
 

@@ -30,11 +30,11 @@ from dataclasses import dataclass, field, replace
 import math
 from typing import Any, Mapping
 
-from .core.bound import rate_bound_of, RateBound
-from .core.metrics import compute_metrics, Metrics
-from .core.simulator import simulate
-from .param_spec import PLANT_PARAMS, PURSUER_PARAMS, resolve, TARGET_SIM_PARAMS
-from .scenario import scenario_from_params
+from ..core.bound import rate_bound_of, RateBound
+from ..core.metrics import compute_metrics, Metrics
+from ..core.simulator import simulate
+from ..params.param_spec import PLANT_PARAMS, PURSUER_PARAMS, resolve, TARGET_SIM_PARAMS
+from ..params.scenario import scenario_from_params
 
 __all__ = ['CASES', 'Case', 'CaseResult', 'SENSORS', 'params_of', 'run_case', 'verdicts']
 

@@ -1,7 +1,7 @@
 """
 ROS 2 params files, read with limits, as sections of flat parameter names.
 
-Shared by the offline tools (:func:`rangeguide_ros.scenario.load_params_file`
+Shared by the offline tools (:func:`rangeguide_ros.params.scenario.load_params_file`
 resolves the sections against the parameter tables) and by the nodes (which
 warn about names they do not declare). A params file maps node names to
 ``ros__parameters``; ``/**`` applies to every node, ``/**/pursuer`` and
@@ -15,9 +15,9 @@ from pathlib import Path
 import re
 from typing import Any, Iterable, Mapping
 
-from .core.errors import UserError
 from .param_spec import flatten
 from .safeyaml import load_yaml_file, YamlError
+from ..core.errors import UserError
 
 __all__ = ['ParamsFileError', 'check_ros_parameter', 'closest', 'is_ros_parameter',
            'params_files_in', 'read_sections', 'section_node']

@@ -20,7 +20,7 @@ from typing import Any
 
 import yaml
 
-from .core.errors import UserError
+from ..core.errors import UserError
 
 __all__ = ['YamlError', 'load_yaml', 'load_yaml_file']
 

@@ -12,21 +12,23 @@ import math
 from pathlib import Path
 from typing import Any, Mapping
 
-from .core.errors import ConfigError, UserError
-from .core.kinematics import UnicycleLimits, UnicycleState
-from .core.plant import ActuatorConfig, OdometryConfig
-from .core.pursuer_step import StepRules
-from .core.sensor import FaultConfig, RangeSensorConfig
-from .core.simulator import Scenario
-from .core.targets import make_target_model, read_script, TargetModel
 from .param_spec import (PLANT_PARAMS, PURSUER_PARAMS, RECORDER_PARAMS, resolve,
                          TARGET_SIM_PARAMS)
 from .params_file import (check_ros_parameter, closest, is_ros_parameter, ParamsFileError,
                           read_sections, section_node)
 from .pursuer_config import PursuerConfig
+from ..core.errors import ConfigError, UserError
+from ..core.kinematics import UnicycleLimits, UnicycleState
+from ..core.plant import ActuatorConfig, OdometryConfig
+from ..core.pursuer_step import StepRules
+from ..core.sensor import FaultConfig, RangeSensorConfig
+from ..core.simulator import Scenario
+from ..core.targets import make_target_model, read_script, TargetModel
+from ..core.theory import Bounds
 
 __all__ = [
-    'NODE_SPECS', 'ParamsFileError', 'actuator_from_params', 'faults_from_params',
+    'NODE_SPECS', 'bounds_from_params', 'ParamsFileError', 'actuator_from_params',
+    'faults_from_params',
     'odometry_from_params', 'load_params_file',
     'pursuer_config_of', 'scenario_from_file', 'scenario_from_params', 'sensor_from_params',
     'target_limits_from_params', 'target_model_from_params', 'target_settings',
@@ -243,3 +245,12 @@ def scenario_from_file(path: str | Path,
         return scenario_from_params(params)
     except UserError as err:
         raise ParamsFileError(f'{path}: {err}') from err
+
+
+def bounds_from_params(params: Mapping[str, Mapping[str, Any]],
+                       d_init: float | None = None) -> Bounds:
+    """Return the theory inputs of resolved node parameters (see :func:`load_params_file`)."""
+    if d_init is None and 'plant' in params and 'target_sim' in params:
+        pl, tg = params['plant'], params['target_sim']
+        d_init = math.hypot(pl['initial_x'] - tg['initial_x'], pl['initial_y'] - tg['initial_y'])
+    return pursuer_config_of(params).bounds(d_init)

@@ -1,0 +1,1 @@
+"""What every command-line tool shares: one-line errors, sweeps, progress, figures, reports."""

@@ -1,0 +1,135 @@
+"""
+How often does the closed loop fail? Failure rates over random runs, with confidence.
+
+A run (:class:`~rangeguide_ros.core.simulator.SimResult`) is judged by
+:func:`judge_run` for three failures:
+
+* **collision**: the true range falls below the pursuer's ``min_separation``;
+* **lost**: after the run has first settled (|d - d0| <= ``settle_band``),
+  |d - d0| exceeds ``lost_band`` (1 m) again, or it never settles;
+* **runaway**: d grows beyond its start plus ``runaway_margin`` (5 m).
+
+:func:`clopper_pearson_upper` gives the exact one-sided binomial upper bound of
+a rate seen k times in n runs (Clopper-Pearson): with k = 0 and n = 10 000 the
+95 % bound is 3.0e-4. :func:`rate_candidates` draws runs uniformly from a
+params file's falsification space (:mod:`~rangeguide_ros.core.falsify`: target
+behaviour, start and sensor seed within the declared bounds), from start
+distances of at least :func:`escape_distance`.
+
+Why a least start distance: with range alone the pursuer cannot tell on which
+side the target is, so its first full-rate turn may be towards it. Heading
+straight at the target, a turn of radius R = v_2 / umax_2 brings it up to 2R
+closer before it heads away, and the target closes up to v_1 pi / umax_2 during
+that half turn. From nearer than min_separation plus both, no range-only law
+at constant speed can promise the separation; from farther, a collision is a
+failure of the loop (estimator, law, rules), which is what the rate measures.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+import math
+
+import numpy as np
+
+from .falsify import Candidate, DIM, FAMILIES, scenario_of, SearchSpace
+from .simulator import SimResult, simulate
+
+__all__ = ['RunVerdict', 'clopper_pearson_upper', 'escape_distance', 'judge_run',
+           'rate_candidates', 'run_verdict']
+
+
+def escape_distance(min_separation: float, vmax2: float, umax2: float, vmax1: float) -> float:
+    """Return the least start distance [m] from which a half turn keeps ``min_separation``."""
+    return min_separation + 2.0 * vmax2 / umax2 + vmax1 * math.pi / umax2
+
+
+@dataclass(frozen=True)
+class RunVerdict:
+    """
+    The failures of one run and what they rest on.
+
+    ``nearest`` [m] is the smallest true range; ``settle_time`` [s] the first
+    time |d - d0| <= settle band (inf: never); ``worst_after_settle`` [m] the
+    largest |d - d0| after it; ``farthest`` [m] the largest d minus its start.
+    """
+
+    collision: bool
+    lost: bool
+    runaway: bool
+    nearest: float
+    settle_time: float
+    worst_after_settle: float
+    farthest: float
+
+
+def judge_run(result: SimResult, min_separation: float, *, settle_band: float = 0.1,
+              lost_band: float = 1.0, runaway_margin: float = 5.0) -> RunVerdict:
+    """Return the :class:`RunVerdict` of a run against ``min_separation`` [m]."""
+    d, t = result.d, result.t
+    d0 = result.scenario.law.d0
+    err = np.abs(d - d0)
+    inside = np.flatnonzero(err <= settle_band)
+    settle = float(t[inside[0]]) if inside.size else math.inf
+    after = float(err[inside[0]:].max()) if inside.size else math.nan
+    farthest = float(d.max() - d[0])
+    return RunVerdict(collision=bool(d.min() < min_separation),
+                      lost=bool(not inside.size or after > lost_band),
+                      runaway=bool(farthest > runaway_margin), nearest=float(d.min()),
+                      settle_time=settle, worst_after_settle=after, farthest=farthest)
+
+
+def run_verdict(space: SearchSpace, min_separation: float, c: Candidate) -> RunVerdict:
+    """Simulate one candidate and judge it (a top-level function: it runs in workers)."""
+    return judge_run(simulate(scenario_of(space, c)), min_separation)
+
+
+def rate_candidates(n: int, seed: int) -> list[Candidate]:
+    """Return n candidates drawn uniformly: family, the unit cube, a sensor seed."""
+    rng = np.random.default_rng(seed)
+    out = []
+    for _ in range(n):
+        family = FAMILIES[int(rng.integers(len(FAMILIES)))]
+        x = tuple(float(v) for v in rng.random(DIM))
+        out.append(Candidate(family, x, int(rng.integers(0, 2 ** 31 - 1))))
+    return out
+
+
+def _binomial_cdf(k: int, n: int, p: float) -> float:
+    """Return P(X <= k) for X ~ Binomial(n, p)."""
+    if p <= 0.0:
+        return 1.0
+    if p >= 1.0:
+        return 1.0 if k >= n else 0.0
+    lp, lq = math.log(p), math.log1p(-p)
+    terms = [math.lgamma(n + 1) - math.lgamma(i + 1) - math.lgamma(n - i + 1) + i * lp
+             + (n - i) * lq for i in range(k + 1)]
+    top = max(terms)
+    return min(1.0, math.exp(top) * sum(math.exp(x - top) for x in terms))
+
+
+def clopper_pearson_upper(k: int, n: int, confidence: float = 0.95) -> float:
+    """
+    Return the exact one-sided upper confidence bound of a rate seen k times in n runs.
+
+    The p with P(X <= k; n, p) = 1 - confidence (Clopper-Pearson); 1 for k = n.
+
+    :raises ValueError: for counts without meaning.
+    """
+    if not (isinstance(n, int) and n >= 1 and isinstance(k, int) and 0 <= k <= n):
+        raise ValueError(f'need integers 0 <= k <= n, n >= 1; got k={k!r}, n={n!r}')
+    if not 0.0 < confidence < 1.0:
+        raise ValueError(f'confidence must lie in (0, 1), got {confidence!r}')
+    alpha = 1.0 - confidence
+    if k == n:
+        return 1.0
+    if k == 0:
+        return 1.0 - alpha ** (1.0 / n)
+    lo, hi = k / n, 1.0
+    for _ in range(100):
+        mid = 0.5 * (lo + hi)
+        if _binomial_cdf(k, n, mid) > alpha:
+            lo = mid
+        else:
+            hi = mid
+    return hi

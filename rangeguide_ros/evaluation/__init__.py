@@ -1,0 +1,1 @@
+"""Evaluation: ``regression`` (bag replay) and ``matrix`` (the scenario matrix). No rclpy."""

@@ -1,0 +1,47 @@
+"""
+No signal or argument ends the pursuer or a tool badly (#29): process-level cases.
+
+SIGHUP (a closed terminal or SSH session) and SIGQUIT used to kill the pursuer
+without its zero command; every Ctrl-C printed a FATAL line and a traceback.
+"""
+
+import signal
+import time
+
+from conftest import PursuerRig
+import pytest
+
+pytestmark = pytest.mark.slow  # pursuer processes over DDS
+
+STOP = (0.0, 0.0)
+
+
+@pytest.mark.parametrize('sig', [signal.SIGINT, signal.SIGTERM, signal.SIGHUP, signal.SIGQUIT])
+def test_every_stop_signal_ends_the_pursuer_cleanly_with_a_stop(sig):
+    rig = PursuerRig(30 + [signal.SIGINT, signal.SIGTERM, signal.SIGHUP,
+                           signal.SIGQUIT].index(sig))
+    try:
+        wall = time.time()
+        rig.stream(0.6, lambda k: wall + k * 0.05)
+        deadline = time.monotonic() + 30
+        while not any(c != STOP for _, c in rig.cmds) and time.monotonic() < deadline:
+            rig.spin(0.05)
+        assert any(c != STOP for _, c in rig.cmds)        # it was driving
+        n = len(rig.cmds)
+        err = rig.close(sig, keep=True)
+        deadline = time.monotonic() + 30          # wait for the zero command it sent
+        while (len(rig.cmds) == n or rig.cmds[-1][1] != STOP) and time.monotonic() < deadline:
+            rig.spin(0.05)
+        assert rig.proc.returncode == 0, err[-2000:]
+        assert rig.cmds[-1][1] == STOP
+        assert 'Traceback' not in err and 'FATAL' not in err, err[-2000:]
+    finally:
+        rig.shutdown()
+
+
+def test_workers_are_capped_at_the_runs_with_a_note(capsys):
+    from rangeguide_ros.app.parallel import Runner
+    with Runner(200) as runner:
+        assert runner.run(abs, [-1, -2, 3]) == [1, 2, 3]
+        assert runner.workers == 3
+    assert '--workers 200: 3 started' in capsys.readouterr().err

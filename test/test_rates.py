@@ -1,0 +1,77 @@
+"""Failure rates with confidence (core/rates.py, ``montecarlo PARAMS...``)."""
+
+import dataclasses
+import json
+import math
+import subprocess
+
+from conftest import CONFIG, executable
+import numpy as np
+import pytest
+from rangeguide_ros.core.rates import clopper_pearson_upper, escape_distance, judge_run
+from rangeguide_ros.core.simulator import simulate
+from rangeguide_ros.params.scenario import scenario_from_file
+
+
+@pytest.mark.parametrize('k,n,upper', [
+    (0, 10_000, 2.9952e-4),     # 1 - 0.05 ** (1 / n): the issue's bar of 3e-4
+    (0, 10, 0.2589),
+    (1, 10, 0.3942),            # tables of the one-sided Clopper-Pearson bound
+    (5, 100, 0.10225),
+    (10, 10, 1.0),
+])
+def test_the_clopper_pearson_upper_bound_matches_its_tables(k, n, upper):
+    assert clopper_pearson_upper(k, n) == pytest.approx(upper, rel=2e-3)
+
+
+@pytest.mark.parametrize('k,n', [(1, 10), (5, 100), (3, 2000)])
+def test_at_the_bound_the_binomial_cdf_is_five_percent(k, n):
+    p = clopper_pearson_upper(k, n)
+    cdf = sum(math.comb(n, i) * p ** i * (1 - p) ** (n - i) for i in range(k + 1))
+    assert cdf == pytest.approx(0.05, rel=1e-6)
+
+
+def test_the_upper_bound_holds_its_coverage_over_simulated_counts():
+    # the bound is exact: over many binomial draws the true p lies below it >= 95 % of times
+    rng = np.random.default_rng(3)
+    p, n = 0.02, 200
+    counts = rng.binomial(n, p, size=400)
+    covered = np.mean([clopper_pearson_upper(int(k), n) >= p for k in counts])
+    assert covered >= 0.95
+
+
+def test_bad_counts_are_refused():
+    with pytest.raises(ValueError):
+        clopper_pearson_upper(3, 2)
+    with pytest.raises(ValueError):
+        clopper_pearson_upper(0, 0)
+
+
+def test_a_run_is_judged_for_collision_loss_and_runaway():
+    r = simulate(dataclasses.replace(scenario_from_file(CONFIG / 'paper_steady.yaml'),
+                                     duration=80.0))
+    ok = judge_run(r, 0.5)
+    assert not (ok.collision or ok.lost or ok.runaway) and ok.settle_time < 80.0
+    near = dataclasses.replace(r, d=np.minimum(r.d, np.where(r.t > 70.0, 0.4, np.inf)))
+    assert judge_run(near, 0.5).collision and judge_run(near, 0.5).nearest == 0.4
+    lost = dataclasses.replace(r, d=np.where(r.t > 70.0, r.d + 1.5, r.d))
+    assert judge_run(lost, 0.5).lost and not judge_run(lost, 0.5).runaway
+    away = dataclasses.replace(r, d=r.d + np.where(r.t > 70.0, 20.0, 0.0))
+    assert judge_run(away, 0.5).runaway
+
+
+def test_the_least_start_distance_is_the_half_turn_and_the_targets_closing():
+    assert escape_distance(0.5, 0.5, 1.0, 0.15) == pytest.approx(0.5 + 1.0 + 0.15 * math.pi)
+
+
+@pytest.mark.slow
+def test_montecarlo_reports_rates_of_a_users_params_file(tmp_path):
+    run = subprocess.run([str(executable('montecarlo')), str(CONFIG / 'paper_steady.yaml'),
+                          '--runs', '6', '--falsify-runs', '8', '--out', str(tmp_path)],
+                         capture_output=True, text=True, timeout=600)
+    assert run.returncode == 0, run.stderr[-2000:]
+    assert 'collision 0/6 (95 % upper 0.39)' in run.stdout
+    row, = json.loads((tmp_path / 'rates.json').read_text())
+    assert row['runs'] == 6 and row['runaway']['count'] == 0
+    assert row['start_distances'][0] >= row['min_separation']
+    assert row['falsifier']['runs'] == 8

@@ -1,0 +1,58 @@
+"""
+The package's structure: no tool imports another tool, no node holds a decision rule.
+
+The pursuer's decisions (stamps, gate, estimator, law, safety rules, watchdog) live
+in core/pursuer_step.py, which the node, the simulator and regress share; a node
+only turns messages and parameters into calls of it.
+"""
+
+import ast
+from pathlib import Path
+
+import pytest
+
+PACKAGE = Path(__file__).resolve().parents[1] / 'rangeguide_ros'
+
+
+def _imports(path):
+    tree = ast.parse(path.read_text(encoding='utf-8'))
+    for node in ast.walk(tree):
+        if isinstance(node, ast.ImportFrom):
+            yield node.level, node.module or '', [a.name for a in node.names]
+        elif isinstance(node, ast.Import):
+            for a in node.names:
+                yield 0, a.name, []
+
+
+def _calls(path):
+    tree = ast.parse(path.read_text(encoding='utf-8'))
+    for node in ast.walk(tree):
+        if isinstance(node, ast.Call):
+            f = node.func
+            yield f.attr if isinstance(f, ast.Attribute) else getattr(f, 'id', '')
+
+
+@pytest.mark.parametrize('path', sorted((PACKAGE / 'tools').glob('*.py')), ids=lambda p: p.name)
+def test_no_tool_imports_another_tool(path):
+    for level, module, _ in _imports(path):
+        assert not (level == 1 and module), f'{path.name} imports the tool .{module}'
+        assert not module.startswith('rangeguide_ros.tools'), f'{path.name} imports {module}'
+
+
+def test_the_root_holds_only_the_wings_and_the_user_helper():
+    loose = sorted(p.name for p in PACKAGE.glob('*.py') if p.name != '__init__.py')
+    assert loose == ['testing.py']
+
+
+def test_the_pursuer_node_holds_no_decision_rule():
+    path = PACKAGE / 'nodes' / 'pursuer.py'
+    calls = set(_calls(path))
+    # the decisions are the step's: the node never builds or drives them itself
+    for rule in ('GuidanceController', 'SafetyMonitor', 'make_estimator', 'on_range',
+                 'on_tick', 'verdict', 'restart', 'set_estimator', 'set_noise_std'):
+        assert rule not in calls, f'nodes/pursuer.py calls {rule}: a rule outside the step'
+    modules = {module for _, module, _ in _imports(path)}
+    for core in ('core.law', 'core.estimation', 'core.estimation.turning'):
+        assert not any(m.endswith(core) for m in modules), f'nodes/pursuer.py imports {core}'
+    assert {'reading', 'watchdog', 'control_tick', 'odometry', 'clock_jump',
+            'configure'} <= calls
