@@ -120,8 +120,10 @@ def test_every_frame_of_a_namespaced_simulation_carries_the_namespace():
     markers = []
     node.create_subscription(MarkerArray, '/r1/markers', markers.append, DEEP)
     try:
-        end = time.monotonic() + 6.0          # real time: the trio runs until stopped
-        while time.monotonic() < end:
+        # real time: the trio runs until stopped; wait for what is counted (every frame
+        # field and a marker), with a generous deadline for a busy machine
+        end = time.monotonic() + 90.0
+        while time.monotonic() < end and (len(frames) < 12 or not markers):
             ex.spin_once(timeout_sec=0.02)
     finally:
         err = _stop(proc)

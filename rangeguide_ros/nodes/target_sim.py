@@ -23,6 +23,7 @@ It does not subscribe to ``/clock``.
 
 from __future__ import annotations
 
+import sys
 from typing import Any
 
 from builtin_interfaces.msg import Time
@@ -36,6 +37,7 @@ from .wire import planar_odometry
 from ..core.kinematics import relative_to, step, UnicycleState
 from ..core.stamps import to_seconds
 from ..params.param_spec import TARGET_SIM_PARAMS
+from ..params.params_file import beside_params_file, params_files_in
 from ..params.scenario import target_limits_from_params, target_model_from_params
 from ..params.scenario import target_start_from_params
 
@@ -51,6 +53,8 @@ class TargetSimNode(Node):
         """Declare parameters, build the model, create the topics."""
         super().__init__('target_sim', **kwargs)
         p = declare_specs(self, TARGET_SIM_PARAMS, read_only=True)  # start-up only
+        # a relative command table is relative to the params file that names it
+        p['scripted.path'] = beside_params_file(p['scripted.path'], params_files_in(sys.argv))
         self._p = p
         self._limits = target_limits_from_params(p)
         self._model = target_model_from_params(p)

@@ -157,7 +157,8 @@ TARGET_SIM_PARAMS: tuple[ParamSpec, ...] = (
     _P('cut_inside.gain', 5.0, 'cut_inside: heading-error gain (turns towards the pursuer)',
        '1/s', _POS, 1e4),
     _P('scripted.path', '', 'scripted: command table (CSV t,speed,turn_rate, as falsify '
-       'writes it); a relative path is taken from the current directory'),
+       'writes it); a relative path is relative to the params file that names it (nodes: '
+       'the first --params-file folder that holds it, else the working directory)'),
     _P('publish_rate', 50.0, 'odometry rate in real-time mode', 'Hz', _POS, 1e4),
     _P('lockstep', True, 'with use_sim_time: step when the plant publishes pursuer/odom'),
     _P('world_frame', '/world', 'frame of the ground truth (shared by both robots)'),

@@ -19,8 +19,8 @@ from .param_spec import flatten
 from .safeyaml import load_yaml_file, YamlError
 from ..core.errors import UserError
 
-__all__ = ['ParamsFileError', 'check_ros_parameter', 'closest', 'is_ros_parameter',
-           'params_files_in', 'read_sections', 'section_node']
+__all__ = ['ParamsFileError', 'beside_params_file', 'check_ros_parameter', 'closest',
+           'is_ros_parameter', 'params_files_in', 'read_sections', 'section_node']
 
 # The parameters rclpy itself declares on every node, beside a node's own.
 _ROS_BOOL = ('use_sim_time', 'start_type_description_service')
@@ -93,6 +93,23 @@ def closest(name: str, known: Iterable[str]) -> str:
     """Return ``; did you mean X?`` for the closest known name, or ''."""
     match = difflib.get_close_matches(name, list(known), n=1, cutoff=0.6)
     return f'; did you mean {match[0]!r}?' if match else ''
+
+
+def beside_params_file(path: str, params_files: Iterable[str]) -> str:
+    """
+    Return a relative file name a params file gives, made relative to that file.
+
+    A node does not know which of its ``--params-file`` files set a value: the
+    first file whose folder holds ``path`` wins; an absolute ``path``, or one
+    found in none of them, is returned as it is (the working directory).
+    """
+    if not path or Path(path).is_absolute():
+        return path
+    for f in params_files:
+        candidate = Path(f).parent / path
+        if candidate.exists():
+            return str(candidate)
+    return path
 
 
 def params_files_in(args: Iterable[str]) -> list[str]:
