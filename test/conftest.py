@@ -58,19 +58,36 @@ def isolate_dds(offset: int = 0) -> str:
     return domain
 
 
-def install_space() -> Path:
-    """Return the colcon install space that `make` built (or RANGEGUIDE_INSTALL)."""
-    return Path(os.environ.get('RANGEGUIDE_INSTALL', ROOT / '.ws' / 'install'))
+def package_prefix() -> Path:
+    """
+    Return the install prefix of rangeguide_ros, found the way ROS finds it.
+
+    ``RANGEGUIDE_INSTALL`` (an install space) when set; else the install space
+    ``make`` builds (``.ws/install`` beside this tree) when it exists; else the
+    package's prefix on ``AMENT_PREFIX_PATH`` (a sourced workspace, and what
+    ``colcon test`` sets up), isolated or merged.
+    """
+    given = os.environ.get('RANGEGUIDE_INSTALL')
+    if given is None and (ROOT / '.ws' / 'install' / 'rangeguide_ros').is_dir():
+        given = str(ROOT / '.ws' / 'install')
+    if given is not None:
+        return Path(given) / 'rangeguide_ros'
+    marker = Path('share', 'ament_index', 'resource_index', 'packages', 'rangeguide_ros')
+    for entry in os.environ.get('AMENT_PREFIX_PATH', '').split(os.pathsep):
+        if entry and (Path(entry) / marker).is_file():
+            return Path(entry)
+    raise pytest.UsageError('rangeguide_ros is not installed: run make test, or source the '
+                            'workspace (colcon build; source install/setup.bash)')
 
 
 def executable(name: str) -> Path:
     """Return the installed executable ``name`` (what ``ros2 run rangeguide_ros name`` runs)."""
-    return install_space() / 'rangeguide_ros' / 'lib' / 'rangeguide_ros' / name
+    return package_prefix() / 'lib' / 'rangeguide_ros' / name
 
 
 def node_env(domain: str) -> dict:
     """Return the environment for installed executables on DDS domain ``domain``."""
-    site = next((install_space() / 'rangeguide_ros' / 'lib').glob('python3*/site-packages'))
+    site = next((package_prefix() / 'lib').glob('python3*/site-packages'))
     return dict(os.environ, ROS_DOMAIN_ID=str(domain), ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST',
                 PYTHONPATH=f'{site}:{os.environ.get("PYTHONPATH", "")}', PYTHONUNBUFFERED='1')
 

@@ -10,7 +10,7 @@ import signal
 import subprocess
 import time
 
-from conftest import CONFIG, executable, isolate_dds, node_env, ROOT
+from conftest import CONFIG, executable, isolate_dds, node_env, package_prefix, ROOT
 from geometry_msgs.msg import PointStamped, TwistStamped, Vector3Stamped
 from nav_msgs.msg import Odometry
 import pytest
@@ -158,7 +158,7 @@ def _paths(layout):
 
 def test_the_layout_is_installed_and_names_only_what_the_bags_hold():
     from conftest import install_space
-    installed = install_space() / 'rangeguide_ros' / 'share' / 'rangeguide_ros' / 'foxglove'
+    installed = package_prefix() / 'share' / 'rangeguide_ros' / 'foxglove'
     assert (installed / 'layout.json').read_text() == LAYOUT.read_text()
     layout = json.loads(LAYOUT.read_text())
     panels = {key.split('!')[0] for key in layout['configById']}

@@ -9,14 +9,14 @@ launch``; that is not tested here.
 
 import ast
 
-from conftest import install_space, ROOT
+from conftest import package_prefix, ROOT
 import pytest
 from rangeguide_ros.params.params_file import is_ros_parameter
 from rangeguide_ros.params.scenario import load_params_file, NODE_SPECS
 
 LAUNCH = sorted((ROOT / 'launch').glob('*.launch.py'))
-SHARE = install_space() / 'rangeguide_ros' / 'share' / 'rangeguide_ros'
-LIB = install_space() / 'rangeguide_ros' / 'lib' / 'rangeguide_ros'
+SHARE = package_prefix() / 'share' / 'rangeguide_ros'
+LIB = package_prefix() / 'lib' / 'rangeguide_ros'
 # the topics each node subscribes or publishes by a relative name (what a remap can rename)
 TOPICS = {'pursuer': {'range', 'cmd_vel', 'odom', 'guidance/state', 'guidance/command',
                       'guidance/target_estimate'},

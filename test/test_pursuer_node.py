@@ -248,6 +248,13 @@ def test_topics_follow_the_namespace(graph):
         pubs = {n for n, _ in node.get_publisher_names_and_types_by_node('pursuer', '/robot1')}
         assert subs == {'/robot1/range'}
         assert {'/robot1/cmd_vel', '/robot1/guidance/state', '/diagnostics'} <= pubs
+        seen = []
+        probe.create_subscription(DiagnosticArray, '/diagnostics', seen.append, 10)
+        assert spin_until(lambda: probe.count_publishers('/diagnostics') > 0)
+        node._publish_diagnostics()
+        # fully qualified, as diagnostic_updater's use_fqn: two robots' names differ
+        assert spin_until(lambda: any(a.status[0].name == '/robot1/pursuer: guidance'
+                                      for a in seen))
     finally:
         node.destroy_node()
 
@@ -439,3 +446,19 @@ def test_refused_and_absurd_odometry_is_reported_not_used(graph):
     assert node.step.odometry_accepted == 0
     status, values = _diagnostics(probe, spin_until, node)
     assert status.level == DiagnosticStatus.WARN and 'odometry refused' in status.message
+
+
+def test_a_noise_told_too_small_is_a_warning_with_both_values(graph):
+    import numpy as np
+    make, probe, spin_until = graph
+    node, pub, got = _connect(make, probe, spin_until,
+                              [Parameter('range_noise_std', value=0.01)])
+    rng = np.random.default_rng(2)
+    for k in range(150):
+        pub.publish(_range(1.0 + 0.05 * k, 5.0 + 0.05 * rng.standard_normal()))
+        assert spin_until(lambda: len(got) == k + 1)
+    est = node.controller.estimator
+    assert est.told_noise_std == 0.01 and est.noise_std > 0.03
+    status, values = _diagnostics(probe, spin_until, node)
+    assert status.level == DiagnosticStatus.WARN
+    assert 'range noise told 0.01 m, the readings show' in status.message

@@ -431,8 +431,10 @@ class PursuerNode(Node):
 
     def _publish_diagnostics(self) -> None:
         c = self.controller
-        # named as diagnostic_updater names its tasks: "<node name>: <task>"
-        status = DiagnosticStatus(name=f'{self.get_name()}: guidance', hardware_id='none')
+        # named as diagnostic_updater names its tasks with use_fqn: "<fully qualified node
+        # name>: <task>", so two robots' pursuers (/robot1/pursuer, /robot2/pursuer) differ
+        status = DiagnosticStatus(name=f'{self.get_fully_qualified_name()}: guidance',
+                                  hardware_id='none')
         theory = self._theory
         ok = c.accepted and theory is not None and theory.holds and not self.timed_out
         if self.timed_out:
