@@ -45,3 +45,20 @@ def test_workers_are_capped_at_the_runs_with_a_note(capsys):
         assert runner.run(abs, [-1, -2, 3]) == [1, 2, 3]
         assert runner.workers == 3
     assert '--workers 200: 3 started' in capsys.readouterr().err
+
+
+@pytest.mark.parametrize('args', [['--band', '0'], ['--band', 'nan'], ['--band', '-1'],
+                                  ['--band', 'inf'], ['--d-init', '0'],
+                                  ['--write', 'PARAMS'], ['--write', 'missing/out.yaml']])
+def test_tune_refuses_arguments_without_meaning_in_one_line(args, tmp_path):
+    import shutil
+    import subprocess
+    from conftest import CONFIG, executable
+    params = tmp_path / 'p.yaml'
+    shutil.copy(CONFIG / 'paper_steady.yaml', params)
+    args = [str(params) if a == 'PARAMS' else str(tmp_path / a) if '/' in a else a
+            for a in args]
+    run = subprocess.run([str(executable('tune')), str(params), *args, '--falsify-runs', '0'],
+                         capture_output=True, text=True, timeout=120)
+    assert run.returncode == 2, run.stdout[-500:]
+    assert len(run.stderr.strip().splitlines()) == 1 and 'Traceback' not in run.stderr

@@ -164,6 +164,15 @@ def main(argv: Sequence[str] | None = None) -> int:
     args = parser.parse_args(argv)
     if args.falsify_runs < 0:
         parser.error('--falsify-runs must be >= 0')
+    if not (math.isfinite(args.band) and args.band > 0.0):
+        parser.error(f'--band must be a finite distance > 0 [m], got {args.band}')
+    if args.d_init is not None and not (math.isfinite(args.d_init) and args.d_init > 0.0):
+        parser.error(f'--d-init must be a finite distance > 0 [m], got {args.d_init}')
+    if args.write is not None and args.write.resolve() == args.params.resolve():
+        parser.error('--write names the params file itself: write the proposal to another '
+                     'file (it would lose the comments)')
+    if args.write is not None and (args.write.is_dir() or not args.write.parent.is_dir()):
+        parser.error(f'--write {args.write}: not a file in an existing folder')
 
     def body() -> int:
         params = load_params_file(args.params)
