@@ -171,3 +171,26 @@ def test_live_regression_into_a_running_pursuer(capsys):
     assert report['matched'] == report['compared'] >= 7490
     with capsys.disabled():
         print(f'\nregress --live: {report["matched"]} of {report["compared"]} commands')
+
+
+@pytest.mark.slow
+def test_a_trio_recording_with_odometry_as_ego_motion_regresses_exactly(tmp_path):
+    # lagged_uwb.yaml reads the plant's drifting wheel odometry (ego_motion: odometry):
+    # regress said DIFFERS (69 of 1201) while it replayed the ranges alone (#29)
+    from rangeguide_ros.evaluation.regression import compare, replay
+    from rangeguide_ros.params.scenario import load_params_file, pursuer_config_of
+    domain = isolate_dds(38)
+    bag = tmp_path / 'lagged'
+    run = subprocess.run([str(executable('trio')), '--record', str(bag), '--topics',
+                          'range,pursuer/wheel_odom,guidance/command', '--ros-args',
+                          '--params-file', str(CONFIG / 'lagged_uwb.yaml'),
+                          '-p', 'use_sim_time:=true', '-p', 'duration:=30.0'],
+                         env=node_env(domain), capture_output=True, text=True, timeout=300)
+    assert run.returncode == 0, run.stderr[-2000:]
+    recorded = read_run(bag)
+    assert recorded.odom_topic == '/pursuer/wheel_odom' and recorded.odometry
+    config = pursuer_config_of(load_params_file(CONFIG / 'lagged_uwb.yaml'))
+    result = compare(recorded, replay(recorded, config))
+    assert result.ok and result.compared == len(recorded.ranges), result.as_dict()
+    blind = compare(recorded, replay(recorded, config, odometry=False))
+    assert not blind.ok                      # the odometry is what makes it exact
