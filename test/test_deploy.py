@@ -157,7 +157,6 @@ def _paths(layout):
 
 
 def test_the_layout_is_installed_and_names_only_what_the_bags_hold():
-    from conftest import install_space
     installed = package_prefix() / 'share' / 'rangeguide_ros' / 'foxglove'
     assert (installed / 'layout.json').read_text() == LAYOUT.read_text()
     layout = json.loads(LAYOUT.read_text())
