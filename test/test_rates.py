@@ -58,6 +58,13 @@ def test_a_run_is_judged_for_collision_loss_and_runaway():
     assert judge_run(lost, 0.5).lost and not judge_run(lost, 0.5).runaway
     away = dataclasses.replace(r, d=r.d + np.where(r.t > 70.0, 20.0, 0.0))
     assert judge_run(away, 0.5).runaway
+    # crossing d0 on the way in is not settling: a 1.5 m overshoot after it is no loss
+    t = r.t
+    cross = np.where(t < 10.0, 12.0 - t, np.where(t < 30.0, 2.0 + 1.5 * np.sin(
+        np.pi * (t - 10.0) / 20.0), 2.0))
+    crossing = dataclasses.replace(r, d=cross)
+    v = judge_run(crossing, 0.5)
+    assert not v.lost and 29.0 < v.settle_time <= 30.0        # back within 0.1 m
 
 
 def test_the_least_start_distance_is_the_half_turn_and_the_targets_closing():

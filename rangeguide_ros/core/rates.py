@@ -5,8 +5,9 @@ A run (:class:`~rangeguide_ros.core.simulator.SimResult`) is judged by
 :func:`judge_run` for three failures:
 
 * **collision**: the true range falls below the pursuer's ``min_separation``;
-* **lost**: after the run has first settled (|d - d0| <= ``settle_band``),
-  |d - d0| exceeds ``lost_band`` (1 m) again, or it never settles;
+* **lost**: after the run has first settled (|d - d0| <= ``settle_band`` for
+  ``settle_hold`` = 10 s without a break: crossing d0 on the way in is not
+  settling), |d - d0| exceeds ``lost_band`` (1 m) again, or it never settles;
 * **runaway**: d grows beyond its start plus ``runaway_margin`` (5 m).
 
 :func:`clopper_pearson_upper` gives the exact one-sided binomial upper bound of
@@ -49,8 +50,8 @@ class RunVerdict:
     """
     The failures of one run and what they rest on.
 
-    ``nearest`` [m] is the smallest true range; ``settle_time`` [s] the first
-    time |d - d0| <= settle band (inf: never); ``worst_after_settle`` [m] the
+    ``nearest`` [m] is the smallest true range; ``settle_time`` [s] the start of the
+    first stretch of ``settle_hold`` seconds within the settle band (inf: never); ``worst_after_settle`` [m] the
     largest |d - d0| after it; ``farthest`` [m] the largest d minus its start.
     """
 
@@ -63,18 +64,32 @@ class RunVerdict:
     farthest: float
 
 
+def _settled_at(t: np.ndarray, inside: np.ndarray, hold: float) -> int | None:
+    """Return the index where the first stretch inside the band lasting ``hold`` begins."""
+    start = None
+    for k in range(len(t)):
+        if not inside[k]:
+            start = None
+        elif start is None:
+            start = k
+        if start is not None and t[k] - t[start] >= hold:
+            return start
+    return None
+
+
 def judge_run(result: SimResult, min_separation: float, *, settle_band: float = 0.1,
-              lost_band: float = 1.0, runaway_margin: float = 5.0) -> RunVerdict:
+              settle_hold: float = 10.0, lost_band: float = 1.0,
+              runaway_margin: float = 5.0) -> RunVerdict:
     """Return the :class:`RunVerdict` of a run against ``min_separation`` [m]."""
     d, t = result.d, result.t
     d0 = result.scenario.law.d0
     err = np.abs(d - d0)
-    inside = np.flatnonzero(err <= settle_band)
-    settle = float(t[inside[0]]) if inside.size else math.inf
-    after = float(err[inside[0]:].max()) if inside.size else math.nan
+    k = _settled_at(t, err <= settle_band, settle_hold)
+    settle = float(t[k]) if k is not None else math.inf
+    after = float(err[k:].max()) if k is not None else math.nan
     farthest = float(d.max() - d[0])
     return RunVerdict(collision=bool(d.min() < min_separation),
-                      lost=bool(not inside.size or after > lost_band),
+                      lost=bool(k is None or after > lost_band),
                       runaway=bool(farthest > runaway_margin), nearest=float(d.min()),
                       settle_time=settle, worst_after_settle=after, farthest=farthest)
 
