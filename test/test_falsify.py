@@ -101,7 +101,8 @@ def test_check_on_the_fast_target_fails_the_sampled_loop_at_50_hz_not_at_200(cap
 def test_check_on_the_paper_steady_file_holds_both_verdicts(capsys):
     assert check_cli.main([str(CONFIG / 'paper_steady.yaml')]) == 0
     out = capsys.readouterr().out
-    assert 'Corollary 3.1' in out and 'holds.' in out and 'NOT' not in out
+    assert 'Corollary 3.1' in out and 'holds on the tested adversaries.' in out
+    assert 'NOT' not in out
     assert check_cli.main([str(CONFIG / 'paper_steady.yaml'), '--band', '0.001']) == 1
     assert 'does NOT hold' in capsys.readouterr().out
     with pytest.raises(SystemExit, match='2'):
@@ -252,7 +253,7 @@ def test_a_dask_cluster_gives_the_single_process_results():
 
 @pytest.mark.slow
 def test_an_unreachable_scheduler_is_one_line(capsys, monkeypatch):
-    from rangeguide_ros import parallel
+    from rangeguide_ros.app import parallel
     monkeypatch.setattr(parallel, 'CONNECT_TIMEOUT', 1.0)      # 10 s by default
     assert falsify_cli.main([str(CONFIG / 'paper_steady.yaml'), '--scheduler',
                              'tcp://127.0.0.1:9']) == 2

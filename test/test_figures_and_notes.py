@@ -7,7 +7,7 @@ from conftest import ROOT
 import matplotlib.pyplot as plt
 import numpy as np
 import pytest
-from rangeguide_ros.tools.figures import plot_run, run_figure
+from rangeguide_ros.app.figures import plot_run, run_figure
 from rangeguide_ros.tools.refbags import write_note
 
 

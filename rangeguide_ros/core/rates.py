@@ -51,8 +51,9 @@ class RunVerdict:
     The failures of one run and what they rest on.
 
     ``nearest`` [m] is the smallest true range; ``settle_time`` [s] the start of the
-    first stretch of ``settle_hold`` seconds within the settle band (inf: never); ``worst_after_settle`` [m] the
-    largest |d - d0| after it; ``farthest`` [m] the largest d minus its start.
+    first stretch of ``settle_hold`` seconds within the settle band (inf: never);
+    ``worst_after_settle`` [m] the largest |d - d0| after it; ``farthest`` [m] the
+    largest d minus its start.
     """
 
     collision: bool
