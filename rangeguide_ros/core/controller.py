@@ -17,7 +17,7 @@ from typing import NamedTuple
 from .estimation import RangeRateEstimator
 from .law import GuidanceLaw, turn_rate_command
 
-__all__ = ['ControlOutput', 'GuidanceController', 'OutlierGate']
+__all__ = ['ControlOutput', 'GuidanceController', 'OutlierGate', 'reading_problem']
 
 
 @dataclass(frozen=True)
@@ -50,6 +50,34 @@ class OutlierGate:
         """Return the allowed |innovation| after dt [s] [m] (``noise_std``: a larger noise)."""
         noise = self.noise_std if noise_std is None else max(noise_std, self.noise_std)
         return self.max_range_rate * max(dt, 0.0) + self.k * noise + self.margin
+
+
+def reading_problem(value: float, min_range: float | None = None,
+                    max_range: float | None = None) -> str:
+    """
+    Return why a range reading is refused by its own fields (REP 117), or '' if it is not.
+
+    NaN: ``invalid``; limits that are not finite with 0 <= min_range < max_range:
+    ``invalid_limits``; zero or negative: ``non_positive``; -Inf or below
+    ``min_range``: ``below_min_range``; +Inf or above ``max_range``: ``above_max_range``.
+    """
+    if math.isnan(value):
+        return 'invalid'
+    if min_range is None:
+        min_range = 0.0
+    elif not (math.isfinite(min_range) and min_range >= 0.0):
+        return 'invalid_limits'
+    if max_range is None:
+        max_range = math.inf
+    elif not (math.isfinite(max_range) and max_range > min_range):
+        return 'invalid_limits'
+    if value <= 0.0 and value != -math.inf:
+        return 'non_positive'
+    if value < min_range or value == -math.inf:
+        return 'below_min_range'
+    if value > max_range or value == math.inf:
+        return 'above_max_range'
+    return ''
 
 
 class ControlOutput(NamedTuple):
@@ -201,22 +229,11 @@ class GuidanceController:
         the gate and is believed by the estimator
         (:meth:`~rangeguide_ros.core.estimation.RangeRateEstimator.believe`).
         """
-        if math.isnan(value) or not math.isfinite(t):
+        if not math.isfinite(t):
             return self._reject('invalid')
-        if min_range is None:
-            min_range = 0.0
-        elif not (math.isfinite(min_range) and min_range >= 0.0):
-            return self._reject('invalid_limits')
-        if max_range is None:
-            max_range = math.inf
-        elif not (math.isfinite(max_range) and max_range > min_range):
-            return self._reject('invalid_limits')
-        if value <= 0.0 and value != -math.inf:
-            return self._reject('non_positive')
-        if value < min_range or value == -math.inf:
-            return self._reject('below_min_range')
-        if value > max_range or value == math.inf:
-            return self._reject('above_max_range')
+        problem = reading_problem(value, min_range, max_range)
+        if problem:
+            return self._reject(problem)
         last_t = self.estimator.last_time
         if last_t is not None and not t > last_t:
             return self._reject('stale_stamp')

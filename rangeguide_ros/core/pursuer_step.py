@@ -60,7 +60,7 @@ import math
 from typing import Any, Mapping, Protocol
 
 from .checks import positive
-from .controller import ControlOutput, GuidanceController, OutlierGate
+from .controller import ControlOutput, GuidanceController, OutlierGate, reading_problem
 from .errors import ConfigError
 from .estimation import RangeRateEstimator
 from .law import GuidanceLaw
@@ -250,7 +250,7 @@ class PursuerStep:
             out = c.on_range(stamp, value, min_range=min_range, max_range=max_range,
                              now=ros_now)      # refused as invalid
         else:
-            valid = self._valid(value, min_range, max_range)
+            valid = not reading_problem(value, min_range, max_range)
             stepped = valid and self._before(stamp)
             told = self.noise_std
             tried = valid and rules.noise_from_variance and self._noise_from(variance)
@@ -293,13 +293,6 @@ class PursuerStep:
         if gap > timeout:
             self.controller.restart()     # stale: the readings after a silence start afresh
         return False
-
-    @staticmethod
-    def _valid(value: float, min_range: float | None, max_range: float | None) -> bool:
-        """Tell whether the value passes the REP 117 limits (before a restart is worth it)."""
-        lo = 0.0 if min_range is None else min_range
-        hi = math.inf if max_range is None else max_range
-        return math.isfinite(value) and value > 0.0 and lo <= value <= hi
 
     def _noise_from(self, variance: float) -> bool:
         """Assume the noise of a reading's Range.variance (when set and sane); True if changed."""
