@@ -30,6 +30,7 @@
        The mcap and zstandard Python packages have no rosdep key: pip install them (README). -->
   <exec_depend>python3-rosbags-pip</exec_depend>
 
+  <test_depend>ament_copyright</test_depend>
   <test_depend>ament_flake8</test_depend>
   <test_depend>ament_pep257</test_depend>
   <test_depend>python3-pytest</test_depend>

@@ -1,3 +1,17 @@
+# Copyright 2026 The rangeguide_ros developers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
 """The package builds with colcon into the layout ``ros2 run`` uses, and declares its deps."""
 
 import ast
@@ -17,6 +31,7 @@ PROVIDERS = {
     'rosbags': 'python3-rosbags-pip', 'mcap_ros2': 'mcap-ros2-support',
     'catkin_pkg': 'python3-catkin-pkg-modules', 'pytest': 'python3-pytest',
     'ament_flake8': 'ament_flake8', 'ament_pep257': 'ament_pep257',
+    'ament_copyright': 'ament_copyright',
     'launch': 'launch', 'launch_ros': 'launch_ros',
 }
 # Imported, with no rosdep key in rosdistro: the README's native route pip-installs them
