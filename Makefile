@@ -67,19 +67,18 @@ clean:
 	rm -rf $(WS) $(OUT)
 
 # Re-record the reference bags in bags/ from the live trio (lockstep simulated time).
-# cmd_vel is left out: guidance/command carries the same command with its stamp; /clock
-# too (log times are simulated time). truth and markers are what the Foxglove layout shows.
-# /diagnostics too, and markers once a second (config): each bag stays under 2 MB.
+# The topics and flush period are each params file's recorder section (the same that
+# `ros2 launch rangeguide_ros sim.launch.py record:=NAME` uses); markers once a second
+# (config): each bag stays under 2 MB.
 REF_BAGS := paper_steady paper_maneuver noisy_uwb
-REF_TOPICS := range,pursuer/odom,target/odom,truth,markers,guidance/state,guidance/command
 bags: build
 	for n in $(REF_BAGS); do \
 	  rm -rf bags/$$n && \
 	  $(RUN) ROS_DOMAIN_ID=$(DEMO_DOMAIN) ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST \
-	    $(BIN)/trio --record bags/$$n --topics $(REF_TOPICS) --ros-args \
+	    $(BIN)/trio --record bags/$$n --ros-args \
 	    --params-file config/$$n.yaml -p use_sim_time:=true && \
 	  $(RUN) python -m rangeguide_ros.tools.refbags bags/$$n config/$$n.yaml \
-	    "make bags (trio --record bags/$$n --topics $(REF_TOPICS) --ros-args --params-file config/$$n.yaml -p use_sim_time:=true)" \
+	    "make bags (trio --record bags/$$n --ros-args --params-file config/$$n.yaml -p use_sim_time:=true)" \
 	    || exit 1; \
 	done
 

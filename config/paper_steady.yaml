@@ -41,3 +41,10 @@
     sensor:
       rate: 50.0
       noise_std: 0.0
+/**/recorder:
+  ros__parameters:
+    flush_period: 5.0     # [s] steady time between chunk flushes: larger chunks compress better
+    # what make bags records and sim.launch.py record:= records (cmd_vel is left out:
+    # guidance/command carries the same command with its stamp; /clock too: log times are
+    # simulated time); truth and markers are what the Foxglove layout shows
+    topics: [range, pursuer/odom, target/odom, truth, markers, guidance/state, guidance/command]

@@ -18,6 +18,10 @@ Follow a target on a robot: the pursuer alone, with its params file, namespace a
     ros2 launch rangeguide_ros follow.launch.py namespace:=robot1 \
         range_topic:=/uwb/range cmd_vel_topic:=/diff_drive_controller/cmd_vel
 
+The arguments: ``params_file`` (default: the installed ``config/robot.yaml``),
+``namespace``, ``range_topic``, ``cmd_vel_topic``, ``odom_topic`` (remaps of the
+pursuer's relative topics), ``cmd_vel_stamped`` and ``use_sim_time`` (``true`` or
+``false``; launch refuses any other value with a message naming the argument).
 Runs on a native Jazzy install (launch and launch_ros are not on PyPI).
 """
 
@@ -27,6 +31,10 @@ from launch.substitutions import LaunchConfiguration, PathJoinSubstitution
 from launch_ros.actions import Node
 from launch_ros.parameter_descriptions import ParameterValue
 from launch_ros.substitutions import FindPackageShare
+
+
+# a bool argument takes one of these (launch names the argument and these if not)
+BOOL = ['true', 'false']
 
 
 def generate_launch_description() -> LaunchDescription:
@@ -44,9 +52,10 @@ def generate_launch_description() -> LaunchDescription:
         DeclareLaunchArgument('odom_topic', default_value='odom',
                               description="the robot's own odometry (nav_msgs/Odometry), read "
                               'with ego_motion: odometry'),
-        DeclareLaunchArgument('cmd_vel_stamped', default_value='true',
+        DeclareLaunchArgument('cmd_vel_stamped', default_value='true', choices=BOOL,
                               description='TwistStamped (diff_drive_controller) or Twist'),
-        DeclareLaunchArgument('use_sim_time', default_value='false'),
+        DeclareLaunchArgument('use_sim_time', default_value='false', choices=BOOL,
+                              description='follow /clock instead of the system clock'),
         Node(
             package='rangeguide_ros', executable='pursuer', name='pursuer',
             namespace=LaunchConfiguration('namespace'), output='screen',

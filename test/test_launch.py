@@ -92,3 +92,66 @@ def test_the_sim_launch_file_names_every_node_of_the_trio():
     tree = ast.parse((ROOT / 'launch' / 'sim.launch.py').read_text())
     exes = {ast.literal_eval(_kw(n, 'executable')) for n in _calls(tree, 'Node')}
     assert exes == {'pursuer', 'target_sim', 'plant', 'recorder'}
+
+
+def _module_value(tree, name):
+    """Return the literal a module-level ``name = ...`` assigns."""
+    for node in tree.body:
+        if isinstance(node, ast.Assign) and any(getattr(t, 'id', None) == name
+                                                for t in node.targets):
+            return ast.literal_eval(node.value)
+    raise AssertionError(f'{name} is not assigned at module level')
+
+
+@pytest.mark.parametrize('path', LAUNCH, ids=lambda p: p.name)
+def test_no_launch_argument_is_evaluated_as_code(path):
+    tree = ast.parse(path.read_text())
+    names = {getattr(n, 'id', getattr(n, 'attr', None)) for n in ast.walk(tree)
+             if isinstance(n, (ast.Name, ast.Attribute))}
+    imported = {a.name for n in ast.walk(tree) if isinstance(n, ast.ImportFrom)
+                for a in n.names}
+    assert not (names | imported) & {'PythonExpression', 'eval', 'exec', 'compile'}
+
+
+@pytest.mark.parametrize('path', LAUNCH, ids=lambda p: p.name)
+def test_every_argument_has_a_description_and_bool_ones_their_choices(path):
+    tree = ast.parse(path.read_text())
+    for call in _calls(tree, 'DeclareLaunchArgument'):
+        name = ast.literal_eval(call.args[0])
+        assert _kw(call, 'description') is not None, name
+        default = _kw(call, 'default_value')
+        if isinstance(default, ast.Constant) and default.value in ('true', 'false'):
+            choices = _kw(call, 'choices')
+            assert choices is not None, f'{name}: a bool argument without choices'
+            value = (_module_value(tree, choices.id) if isinstance(choices, ast.Name)
+                     else ast.literal_eval(choices))
+            assert sorted(value) == ['false', 'true'], name
+        assert f'``{name}``' in ast.get_docstring(tree), f'{name} not in the docstring'
+
+
+def test_the_simulation_launch_records_like_make_bags_and_ends_with_the_plant():
+    tree = ast.parse((ROOT / 'launch' / 'sim.launch.py').read_text())
+    nodes = {ast.literal_eval(_kw(n, 'executable')): n for n in _calls(tree, 'Node')}
+    recorder, plant = nodes['recorder'], nodes['plant']
+    # the recorder reads the params file (its recorder section: topics, flush period)
+    assert 'params' in {getattr(e, 'id', None) for e in _kw(recorder, 'parameters').elts}
+    assert ast.unparse(_kw(recorder, 'condition')) == 'IfCondition(recording)'
+    # the plant waits for it exactly when there is one
+    waits = [d for d in _kw(plant, 'parameters').elts if isinstance(d, ast.Dict)]
+    assert [ast.unparse(v) for d in waits for k, v in zip(d.keys, d.values)
+            if ast.literal_eval(k) == 'wait_for_recorder'] == \
+        ['ParameterValue(recording, value_type=bool)']
+    assert ast.unparse(next(a.value for a in ast.walk(tree) if isinstance(a, ast.Assign)
+                            and getattr(a.targets[0], 'id', None) == 'recording')) \
+        == "NotEqualsSubstitution(record, '')"
+    # the launch ends when the plant process exits
+    handler, = _calls(tree, 'OnProcessExit')
+    assert ast.unparse(_kw(handler, 'target_action')) == 'plant'
+    assert 'EmitEvent(event=Shutdown(' in ast.unparse(_kw(handler, 'on_exit'))
+    # make bags records what the launch records: each reference params file's section
+    makefile = (ROOT / 'Makefile').read_text()
+    bags = makefile.split('\nbags:', 1)[1].split('\n\n', 1)[0]
+    assert '--topics' not in bags and '--params-file config/$$n.yaml' in bags
+    for name in makefile.split('REF_BAGS := ', 1)[1].split('\n', 1)[0].split():
+        section = load_params_file(ROOT / 'config' / f'{name}.yaml').get('recorder', {})
+        assert {'range', 'truth', 'markers', 'guidance/command'} <= set(section['topics'])

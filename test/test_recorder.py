@@ -19,7 +19,7 @@ import signal
 import subprocess
 import time
 
-from conftest import executable, isolate_dds, node_env
+from conftest import executable, isolate_dds, node_env, ROOT
 from geometry_msgs.msg import Vector3Stamped
 from mcap.reader import make_reader
 from mcap_ros2.decoder import DecoderFactory
@@ -124,3 +124,55 @@ def test_repair_refuses_a_file_without_records(tmp_path):
     (bag / 'empty_0.mcap').write_bytes(b'\x89MCAP0\r\n')
     with pytest.raises(UserError, match='nothing to repair'):
         repair_bag(bag)
+
+
+def test_the_sim_launch_pieces_record_every_message_from_the_first_step(tmp_path):
+    """
+    Run the four processes sim.launch.py starts, the recorder last; then the launch's end.
+
+    The plant (``wait_for_recorder``, as the launch sets it with ``record:=``) holds its
+    clock until the recorder has subscribed every topic of the params file's recorder
+    section; when the plant exits, the others get SIGINT (what the launch's Shutdown does)
+    and exit 0, with no FATAL line or traceback.
+    """
+    domain = isolate_dds(22)
+    params = ROOT / 'config' / 'paper_maneuver.yaml'
+    duration, rate = 10.0, 50.0
+    bag = tmp_path / 'run1'
+    common = ['--params-file', str(params), '-p', 'use_sim_time:=true']
+    commands = {
+        'pursuer': ['--ros-args', *common, '-r', 'odom:=pursuer/wheel_odom'],
+        'target_sim': ['--ros-args', *common],
+        'plant': ['--ros-args', *common, '-p', 'wait_for_recorder:=true',
+                  '-p', f'duration:={duration}'],
+    }
+    procs = {name: subprocess.Popen([str(EXE / name), *args], env=node_env(domain),
+                                    stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+             for name, args in commands.items()}
+    try:
+        time.sleep(2.0)       # the plant is up and must wait: the recorder comes last
+        assert procs['plant'].poll() is None
+        procs['recorder'] = subprocess.Popen(
+            [str(EXE / 'recorder'), '--ros-args', *common, '-p', f'path:={bag}'],
+            env=node_env(domain), stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+        assert procs['plant'].wait(timeout=300) == 0
+        for name in ('pursuer', 'target_sim', 'recorder'):
+            procs[name].send_signal(signal.SIGINT)
+        outputs = {name: p.communicate(timeout=60)[0] for name, p in procs.items()}
+    finally:
+        for p in procs.values():
+            if p.poll() is None:
+                p.kill()
+    for name, p in procs.items():
+        assert p.returncode == 0, (name, outputs[name][-2000:])
+        assert 'FATAL' not in outputs[name] and 'Traceback' not in outputs[name], outputs[name]
+    info = yaml.safe_load((bag / 'metadata.yaml').read_text())['rosbag2_bagfile_information']
+    counts = {e['topic_metadata']['name']: e['message_count']
+              for e in info['topics_with_message_count']}
+    wanted = yaml.safe_load(params.read_text())['/**/recorder']['ros__parameters']['topics']
+    assert sorted(counts) == sorted('/' + t for t in wanted)
+    steps = round(duration * rate) + 1
+    for topic in ('/range', '/truth', '/guidance/command', '/guidance/state', '/pursuer/odom',
+                  '/target/odom'):
+        assert counts[topic] == steps, (topic, counts)
+    assert counts['/markers'] == round(duration / 1.0) + 1     # markers.period 1 s

@@ -57,6 +57,7 @@ from sensor_msgs.msg import Range
 from visualization_msgs.msg import Marker, MarkerArray
 
 from .messages import frame, listened, odometry, qos_by_name, seconds_to_stamp, stamp_to_seconds
+from .recorder import READY_TOPIC
 from .ros_params import declare_specs
 from .runtime import LockstepClock, run_nodes
 from .target_sim import AHEAD_TOPIC
@@ -76,7 +77,7 @@ _STEADY = ClockType.STEADY_TIME
 class Phase(Enum):
     """Where a lockstep step is: what the plant waits for before it goes on."""
 
-    STARTING = 'peers (pursuer on range, target_sim on pursuer/odom)'
+    STARTING = 'peers (pursuer on range, target_sim on pursuer/odom, the recorder if awaited)'
     TARGET = "the target's state (lockstep/target_next from target_sim)"
     COMMAND = 'cmd_vel'
     FINISHED = 'nothing (finished)'
@@ -277,7 +278,8 @@ class PlantNode(Node):
         return (self.count_subscribers('range') >= self._p['min_range_subscribers']
                 and self.count_publishers('cmd_vel') > 0
                 and self.count_publishers(self._target_topic) > 0
-                and self.count_subscribers('pursuer/odom') >= self._p['min_odom_subscribers'])
+                and self.count_subscribers('pursuer/odom') >= self._p['min_odom_subscribers']
+                and (not self._p['wait_for_recorder'] or self.count_publishers(READY_TOPIC) > 0))
 
     def _try_start(self) -> None:
         # Discovery reports endpoints one by one: start once the graph has looked

@@ -42,13 +42,19 @@ from rclpy.clock import Clock, ClockType
 from rclpy.duration import Duration
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from std_msgs.msg import Empty
 
 from .ros_params import declare_specs
 from .runtime import run_nodes
-from ..bag.storage import BagWriteError, BagWriter
+from ..bag.storage import BagError, BagWriteError, BagWriter
 from ..params.param_spec import RECORDER_PARAMS
 
-__all__ = ['RecorderNode', 'main', 'message_class', 'qos_to_dict']
+__all__ = ['READY_TOPIC', 'RecorderNode', 'main', 'message_class', 'qos_to_dict']
+
+# advertised (one latched std_msgs/Empty) once every recorded topic is subscribed
+READY_TOPIC = 'recorder/ready'
+LATCHED = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL,
+                     reliability=ReliabilityPolicy.RELIABLE)
 
 
 def message_class(msgtype: str) -> type:
@@ -87,6 +93,8 @@ class RecorderNode(Node):
         self.received: Counter[str] = Counter()
         self.written: Counter[str] = Counter()
         self._subs: list[Any] = []
+        self.skipped: dict[str, str] = {}     # topic -> type it could not record
+        self._ready: Any = None
         self.failure: str | None = None
         self.exit_code = 0
         self._diag_pub = self.create_publisher(DiagnosticArray, '/diagnostics', 1)
@@ -98,7 +106,10 @@ class RecorderNode(Node):
         self._discover()
 
     def _discover(self) -> None:
+        if self.failure is not None:
+            return
         if not self._pending:
+            self._announce_ready()
             return
         types = dict(self.get_topic_names_and_types())
         for topic in sorted(self._pending):
@@ -106,17 +117,44 @@ class RecorderNode(Node):
             if topic not in types or not infos:
                 continue
             msgtype = types[topic][0]
+            try:
+                cls = message_class(msgtype)
+                self._bag.add_topic(topic, msgtype, [qos_to_dict(i.qos_profile) for i in infos])
+            except BagWriteError as err:
+                self._failed(err)
+                return
+            except (BagError, ImportError, AttributeError, ValueError) as err:
+                # a type this machine or the bag library cannot describe: skip the topic,
+                # keep the recording
+                self._pending.discard(topic)
+                self.skipped[topic] = msgtype
+                self.get_logger().warning(f'{topic}: not recorded ({err})')
+                continue
             offered = [i.qos_profile for i in infos]
             best_effort = any(q.reliability == ReliabilityPolicy.BEST_EFFORT for q in offered)
             qos = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000,
                              reliability=(ReliabilityPolicy.BEST_EFFORT if best_effort
                                           else ReliabilityPolicy.RELIABLE),
                              durability=DurabilityPolicy.VOLATILE)
-            self._bag.add_topic(topic, msgtype, [qos_to_dict(q) for q in offered])
             self._subs.append(self.create_subscription(
-                message_class(msgtype), topic, lambda data, t=topic: self._on_message(t, data),
-                qos, raw=True))
+                cls, topic, lambda data, t=topic: self._on_message(t, data), qos, raw=True))
             self._pending.discard(topic)
+        self._announce_ready()
+
+    def _announce_ready(self) -> None:
+        """
+        Advertise ``recorder/ready`` once every topic is subscribed and matched.
+
+        A lockstep plant with ``wait_for_recorder`` starts only then, so no first
+        message of a recorded topic is published before the recorder hears it.
+        """
+        if self._ready is not None or self._pending:
+            return
+        if any(sub.get_publisher_count() == 0 for sub in self._subs):
+            return
+        self._ready = self.create_publisher(Empty, READY_TOPIC, LATCHED)
+        self._ready.publish(Empty())
+        self.get_logger().info(f'all {len(self._subs)} topics subscribed: ready')
 
     def _on_message(self, topic: str, data: bytes) -> None:
         self.received[topic] += 1
@@ -163,7 +201,9 @@ class RecorderNode(Node):
                                                            if self.failure else ''))
         status.values = [KeyValue(key=f'{t} received/written', value=f'{r}/{w}')
                          for t, (r, w) in self.counts().items()]
-        status.values += [KeyValue(key='waiting for', value=', '.join(sorted(self._pending)))]
+        status.values += [KeyValue(key='waiting for', value=', '.join(sorted(self._pending))),
+                          KeyValue(key='not recordable', value=', '.join(
+                              f'{t} ({m})' for t, m in sorted(self.skipped.items())))]
         arr = DiagnosticArray(status=[status])
         arr.header.stamp = self.get_clock().now().to_msg()
         self._diag_pub.publish(arr)

@@ -100,7 +100,7 @@ def main(args: list[str] | None = None) -> int:
         if options.topics:
             overrides.append(Parameter('topics', value=options.topics.split(',')))
         factories.append(make('recorder', RecorderNode, overrides))
-        plant_overrides.append(Parameter('min_range_subscribers', value=2))
+        plant_overrides.append(Parameter('wait_for_recorder', value=True))
     factories.append(make('plant', PlantNode, plant_overrides))
     start = time.monotonic()  # wall time of the run, only for the real-time factor
     return run_nodes(

@@ -232,8 +232,10 @@ PLANT_PARAMS: tuple[ParamSpec, ...] = (
     _P('faults.reorder_probability', 0.0, 'chance a reading is sent after the next', '',
        0.0, 1.0),
     _P('lockstep', True, 'with use_sim_time: be the clock master and step in lockstep'),
-    _P('min_range_subscribers', 1, 'lockstep starts once range has this many subscribers '
-       '(2 with a recorder)', '', 1, 100),
+    _P('min_range_subscribers', 1, 'lockstep starts once range has this many subscribers',
+       '', 1, 100),
+    _P('wait_for_recorder', False, 'lockstep starts once the recorder has subscribed every '
+       'topic it records (it then advertises recorder/ready)'),
     _P('min_odom_subscribers', 1, 'lockstep starts once pursuer/odom has this many subscribers',
        '', 1, 100),
     _P('cmd_vel_stamped', False, 'expect cmd_vel as TwistStamped'),
