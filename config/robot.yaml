@@ -26,6 +26,8 @@
     timeout_action: stop    # stop, not circle, on a real robot
     max_future: 0.2         # stamps more than 0.2 s ahead of this computer's clock are refused
     cmd_vel_stamped: true   # the Jazzy diff_drive_controller takes TwistStamped
+    cmd_vel_stamp: now      # its cmd_vel_timeout (0.5 s) then times the command, not the
+                            # reading (whose age range_timeout judges)
     frame_id: base_link     # the robot's body frame (gets the namespace: robot1/base_link)
     target:                 # what the target can do (for the checks and the outlier gate)
       max_speed: 0.1        # vmax_1 [m/s]: a walking person stepping around slowly

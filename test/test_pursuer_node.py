@@ -22,6 +22,7 @@ from geometry_msgs.msg import Twist, TwistStamped, Vector3Stamped
 from nav_msgs.msg import Odometry
 import pytest
 from rangeguide_ros.core.errors import UserError
+from rangeguide_ros.nodes.messages import stamp_to_seconds
 from rangeguide_ros.nodes.pursuer import PursuerNode
 from rclpy.parameter import Parameter
 from sensor_msgs.msg import Range
@@ -476,3 +477,27 @@ def test_a_noise_told_too_small_is_a_warning_with_both_values(graph):
     status, values = _diagnostics(probe, spin_until, node)
     assert status.level == DiagnosticStatus.WARN
     assert 'range noise told 0.01 m, the readings show' in status.message
+
+
+@pytest.mark.parametrize('choice', ['reading', 'now'])
+def test_cmd_vel_stamp_is_the_reading_or_the_command_time(graph, choice):
+    # a diff_drive_controller drops commands older than cmd_vel_timeout (0.5 s): with
+    # `now` a reading 2 s late still drives the base; guidance/command keeps the reading's
+    make, probe, spin_until = graph
+    node, pub, got = _connect(make, probe, spin_until,
+                              [Parameter('cmd_vel_stamped', value=True),
+                               Parameter('cmd_vel_stamp', value=choice)], cmd_type=TwistStamped)
+    answers = []
+    probe.create_subscription(TwistStamped, 'guidance/command', answers.append, 10)
+    assert spin_until(lambda: node.count_subscribers('guidance/command') > 0)
+    now = node.get_clock().now().nanoseconds * 1e-9
+    for k in range(3):
+        pub.publish(_range(now - 2.0 + 0.05 * k, 5.0))
+        assert spin_until(lambda: len(got) == k + 1 and len(answers) == k + 1)
+    for k, (cmd, answer) in enumerate(zip(got, answers)):
+        assert stamp_to_seconds(answer.header.stamp) == pytest.approx(now - 2.0 + 0.05 * k)
+        age = now - stamp_to_seconds(cmd.header.stamp)
+        if choice == 'reading':
+            assert cmd.header == answer.header
+        else:
+            assert -1.0 < age < 0.0 and cmd.twist == answer.twist

@@ -417,7 +417,12 @@ class PursuerNode(Node):
         cmd = TwistStamped(twist=twist)
         cmd.header.stamp = stamp
         cmd.header.frame_id = self._frames['frame_id']
-        if stamped:
+        if stamped and self._params['cmd_vel_stamp'] == 'now':
+            now = TwistStamped(twist=twist)
+            now.header.stamp = self.get_clock().now().to_msg()
+            now.header.frame_id = cmd.header.frame_id
+            self._cmd_pub.publish(now)
+        elif stamped:
             self._cmd_pub.publish(cmd)
         if state:
             belief = Vector3Stamped(header=cmd.header)
