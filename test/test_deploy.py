@@ -153,6 +153,14 @@ def test_every_frame_of_a_namespaced_simulation_carries_the_namespace():
             else:
                 assert name.startswith('r1/'), (topic, field, name)
     assert frames[('pursuer/wheel_odom', 'header.frame_id')] == {'r1/pursuer/odom'}
+    # one tree: every child frame the odometries name has one parent
+    parents = {}
+    for topic in ('pursuer/odom', 'pursuer/wheel_odom', 'target/odom', 'target/wheel_odom'):
+        for child in frames[(topic, 'child_frame_id')]:
+            parents.setdefault(child, set()).update(frames[(topic, 'header.frame_id')])
+    assert all(len(p) == 1 for p in parents.values()), parents
+    assert parents['r1/pursuer/base_link_truth'] == {'world'}
+    assert parents['r1/pursuer/base_link'] == {'r1/pursuer/odom'}
     assert frames[('guidance/target_estimate', 'header.frame_id')] == {'r1/pursuer/base_link'}
     assert markers and {m.header.frame_id for m in markers[-1].markers} == {'world'}
     assert {m.ns for m in markers[-1].markers} == {'robots', 'd0'}
@@ -176,6 +184,11 @@ def test_the_layout_is_installed_and_names_only_what_the_bags_hold():
     layout = json.loads(LAYOUT.read_text())
     panels = {key.split('!')[0] for key in layout['configById']}
     assert panels == {'3D', 'Plot'}
+    # Foxglove and Lichtblick read a panel's title from this key (not 'title')
+    for key, config in layout['configById'].items():
+        assert config.get('foxglovePanelTitle') and 'title' not in config, key
+    # the 3D panel draws markers (both robots and the d0 circle), not nav_msgs/Odometry
+    assert set(layout['configById']['3D!scene']['topics']) == {'/markers'}
     paths = _paths(layout)
     for name in BAGS:
         bag = ROOT / 'bags' / name

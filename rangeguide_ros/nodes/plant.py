@@ -102,7 +102,8 @@ class PlantNode(Node):
         self._wheel_started = False
         ns = self.get_namespace()
         self.frames = {k: frame(ns, p[k])
-                       for k in ('world_frame', 'odom_frame', 'base_frame', 'sensor_frame_id')}
+                       for k in ('world_frame', 'odom_frame', 'base_frame', 'truth_frame',
+                                 'sensor_frame_id')}
         self._last_markers = -math.inf
         self._cmd = (0.0, 0.0)
         self._target: UnicycleState | None = None
@@ -172,7 +173,7 @@ class PlantNode(Node):
     def _publish_ground_truth(self, stamp: Any) -> None:
         f = self.frames
         self._odom_pub.publish(odometry(self._state, self._applied_turn(), stamp,
-                                        f['world_frame'], f['base_frame']))
+                                        f['world_frame'], f['truth_frame']))
 
     def _publish_wheel(self, stamp: Any) -> None:
         """Publish the pursuer's own (drifting) odometry samples, REP 105, if anyone listens."""

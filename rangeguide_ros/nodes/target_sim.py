@@ -75,7 +75,8 @@ class TargetSimNode(Node):
         self._state = target_start_from_params(p)
         self._origin = self._state
         ns = self.get_namespace()
-        self.frames = {k: frame(ns, p[k]) for k in ('world_frame', 'odom_frame', 'base_frame')}
+        self.frames = {k: frame(ns, p[k]) for k in ('world_frame', 'odom_frame', 'base_frame',
+                                                   'truth_frame')}
         self._cmd = (0.0, 0.0)
         self._time: float | None = None
         self._pursuer = UnicycleState(0.0, 0.0, 0.0)
@@ -105,7 +106,7 @@ class TargetSimNode(Node):
         unforeseen = self.lockstep and (stamp.sec, stamp.nanosec) != self._foreseen
         observed = listened(self._pub)
         if unforeseen or observed:
-            msg = odometry(self._state, applied, stamp, f['world_frame'], f['base_frame'])
+            msg = odometry(self._state, applied, stamp, f['world_frame'], f['truth_frame'])
             if unforeseen:
                 self._ahead_pub.publish(msg)
             if observed:
@@ -144,7 +145,7 @@ class TargetSimNode(Node):
         t_next = to_seconds(sec, nanosec)
         state = step(self._state, *self._cmd, t_next - self._time, self._limits)
         self._ahead_pub.publish(odometry(state, self._cmd[1], Time(sec=sec, nanosec=nanosec),
-                                         self.frames['world_frame'], self.frames['base_frame']))
+                                         self.frames['world_frame'], self.frames['truth_frame']))
 
     def _on_timer(self) -> None:
         now = self.get_clock().now()

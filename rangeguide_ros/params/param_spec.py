@@ -182,6 +182,8 @@ TARGET_SIM_PARAMS: tuple[ParamSpec, ...] = (
     _P('world_frame', '/world', 'frame of the ground truth (shared by both robots)'),
     _P('odom_frame', 'target/odom', "the target's own odometry frame (origin: its start)"),
     _P('base_frame', 'target/base_link', "the target's body frame"),
+    _P('truth_frame', 'target/base_link_truth', 'child frame of the ground truth (world -> '
+       'it): not base_frame, which the own odometry parents, so no frame has two parents'),
 )
 
 PLANT_PARAMS: tuple[ParamSpec, ...] = (
@@ -248,6 +250,8 @@ PLANT_PARAMS: tuple[ParamSpec, ...] = (
     _P('world_frame', '/world', 'frame of the ground truth, the truth and the markers'),
     _P('odom_frame', 'pursuer/odom', "the pursuer's own odometry frame (origin: its start)"),
     _P('base_frame', 'pursuer/base_link', "the pursuer's body frame"),
+    _P('truth_frame', 'pursuer/base_link_truth', 'child frame of the ground truth (world -> '
+       'it): not base_frame, which the own odometry parents, so no frame has two parents'),
     _P('sensor_frame_id', 'pursuer/range_sensor', 'frame_id of the range messages'),
     _P('markers.d0', 2.0, 'radius of the d0 circle drawn around the true target (0: none)', 'm',
        0.0, 1e4),
