@@ -75,8 +75,8 @@ class TargetSimNode(Node):
         self._state = target_start_from_params(p)
         self._origin = self._state
         ns = self.get_namespace()
-        self.frames = {k: frame(ns, p[k]) for k in ('world_frame', 'odom_frame', 'base_frame',
-                                                   'truth_frame')}
+        names = ('world_frame', 'odom_frame', 'base_frame', 'truth_frame')
+        self.frames = {k: frame(ns, p[k]) for k in names}
         self._cmd = (0.0, 0.0)
         self._time: float | None = None
         self._pursuer = UnicycleState(0.0, 0.0, 0.0)
