@@ -69,6 +69,38 @@ def test_package_xml_declares_every_import():
     assert all('pip install' in native and name in native for name in UNKEYED)
 
 
+# rosdep keys that ros/rosdistro resolves to pip packages (rosdep/python.yaml), and those
+# packages: on Ubuntu 24.04 (PEP 668) the native route installs them into its venv
+PIP_KEYS = {'python3-rosbags-pip': 'rosbags', 'mcap-ros2-support': 'mcap-ros2-support'}
+
+
+def _native_commands(text):
+    block = text.split('## Native route', 1)[1].split('\n## ', 1)[0]
+    return [line.strip() for line in block.splitlines() if line.startswith('    ')]
+
+
+@pytest.mark.parametrize('page', ['README.md', 'docs/native.md'])
+def test_the_native_route_commands_match_the_tree(page):
+    text = (ROOT / page).read_text()
+    lines = _native_commands(text if page == 'README.md' else '## Native route\n' + text)
+    assert lines == _native_commands((ROOT / 'README.md').read_text())   # one route
+    pkg = parse_package(str(ROOT / 'package.xml'))
+    depends = {d.name for d in pkg.exec_depends + pkg.test_depends}
+    joined = '\n'.join(lines)
+    skipped = set(joined.split('--skip-keys "', 1)[1].split('"', 1)[0].split())
+    assert skipped == {k for k in PIP_KEYS if k in depends} and skipped
+    pins = dict(line.split('==') for line in (ROOT / 'requirements.txt').read_text().split()
+                if '==' in line)
+    installed = next(line for line in lines if line.startswith('pip install')).split()[2:]
+    wanted = {PIP_KEYS[k] for k in skipped} | {'mcap', 'zstandard', 'distributed'}
+    assert {p.split('==')[0] for p in installed} == wanted
+    assert all(p.split('==')[1] == pins[p.split('==')[0]] for p in installed)
+    assert f'git clone <this repository> {pkg.name}' in joined
+    assert joined.count(f'--packages-select {pkg.name}') == 2
+    assert 'venv --system-site-packages' in joined and 'COLCON_IGNORE' in joined
+    assert 'python -m colcon build' in joined and 'python -m colcon test' in joined
+
+
 @pytest.fixture(scope='module')
 def install_space(tmp_path_factory) -> Path:
     ws = tmp_path_factory.mktemp('ws')
