@@ -47,9 +47,9 @@ demo: build
 	$(RUN) $(BIN)/simulate config/paper_steady.yaml config/paper_steady_fast.yaml \
 	  config/paper_maneuver.yaml --figures $(OUT)
 
-# Tests take their DDS domains from RANGEGUIDE_TEST_DOMAIN (base, 0-132) when it is set;
-# two xdist workers, a file's tests on one worker (docs/testing.md).
-XDIST := -n 2 --dist loadfile
+# Tests take their DDS domains from RANGEGUIDE_TEST_DOMAIN (base, 0-118) when it is set;
+# three xdist workers; a file sharing one run between its tests stays on one (docs/testing.md).
+XDIST := -n 3 --dist loadgroup
 test: build
 	$(RUN) pytest -q $(XDIST)
 

@@ -33,11 +33,11 @@ def config_dir() -> Path:
 
 
 # Each test that talks DDS uses domain BASE + offset, offset in [0, DOMAIN_SPAN). Under
-# pytest-xdist (make test runs 2 workers) worker N adds N * DOMAIN_SPAN. Two suites on one
-# host stay apart when their bases are 2 * DOMAIN_SPAN apart: set RANGEGUIDE_TEST_DOMAIN
-# (0-132; docs/testing.md). Unset, the base is drawn from the process id.
-DOMAIN_SPAN = 50
-WORKERS_MAX = 2           # the xdist workers the domain plan has room for
+# pytest-xdist (make test runs 3 workers) worker N adds N * DOMAIN_SPAN. Two suites on one
+# host stay apart when their bases are 3 * DOMAIN_SPAN apart: set RANGEGUIDE_TEST_DOMAIN
+# (0-118; docs/testing.md). Unset, the base is drawn from the process id.
+DOMAIN_SPAN = 38
+WORKERS_MAX = 3           # the xdist workers the domain plan has room for
 
 
 def _worker() -> int:

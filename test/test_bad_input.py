@@ -23,7 +23,7 @@ import pytest
 
 pytestmark = pytest.mark.slow  # runs the installed executables
 
-DOMAIN = isolate_dds(39)
+DOMAIN = isolate_dds(4)
 
 
 def _run(*args, timeout=60):

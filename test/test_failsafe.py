@@ -61,16 +61,32 @@ def test_a_noise_told_5x_too_small_does_not_lose_the_target(config_dir, seed):
     assert _late_rms(r) <= 0.10                                # 9.0 m before
 
 
-@pytest.mark.parametrize('factor', [0.1, 0.2, 0.5, 2.0, 5.0, 10.0])
-def test_no_told_noise_from_a_tenth_to_ten_times_the_true_one_runs_away(config_dir, factor):
-    true = 0.05
+TRUE_NOISE = 0.05      # [m] the sensor's, in the told-noise cases below
 
-    def run(told, seed):
-        over = {'pursuer': {'range_noise_std': told},
-                'plant': {'sensor.noise_std': true, 'sensor.rate': 20.0, 'seed': seed}}
-        return simulate(scenario_from_file(config_dir / 'paper_maneuver.yaml', over))
+
+def _told(config_dir, told, seed):
+    over = {'pursuer': {'range_noise_std': told},
+            'plant': {'sensor.noise_std': TRUE_NOISE, 'sensor.rate': 20.0, 'seed': seed}}
+    return simulate(scenario_from_file(config_dir / 'paper_maneuver.yaml', over))
+
+
+@pytest.fixture(scope='module')
+def correctly_told(config_dir):
+    """Return seed -> the run told the true noise (made once per module and worker)."""
+    made = {}
+
+    def of(seed):
+        if seed not in made:
+            made[seed] = _told(config_dir, TRUE_NOISE, seed)
+        return made[seed]
+    return of
+
+
+@pytest.mark.parametrize('factor', [0.1, 0.2, 0.5, 2.0, 5.0, 10.0])
+def test_no_told_noise_from_a_tenth_to_ten_times_the_true_one_runs_away(config_dir, factor,
+                                                                        correctly_told):
     for seed in range(2):
-        wrong, right = run(true * factor, seed), run(true, seed)
+        wrong, right = _told(config_dir, TRUE_NOISE * factor, seed), correctly_told(seed)
         assert wrong.d[wrong.t > 60.0].max() < 12.0 + 5.0       # no runaway
         assert _late_rms(wrong) <= max(0.10, 2.0 * _late_rms(right)), (factor, seed)
 

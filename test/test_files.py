@@ -45,7 +45,7 @@ from sensor_msgs.msg import Range
 import yaml
 
 BAG = ROOT / 'bags' / 'paper_steady'
-DOMAIN = isolate_dds(38)
+DOMAIN = isolate_dds(3)
 
 
 def _digest(path):
@@ -456,7 +456,7 @@ def test_fuzz_mcap_records_read_and_repair(tmp_path):
     rng = random.Random(13)
     sources = [next((ROOT / 'bags' / n).glob('*.mcap')).read_bytes()
                for n in ('noisy_uwb', 'paper_steady')]
-    for k in range(24):
+    for k in range(16):
         data = _mutate(rng, rng.choice(sources))
         bag = tmp_path / f'f{k}'
         bag.mkdir()

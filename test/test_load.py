@@ -52,7 +52,7 @@ def _rss_kib(pid: int) -> int:
 
 def test_sustained_stream_commands_stay_bounded_and_recorder_writes_what_it_received(
         tmp_path):
-    domain = isolate_dds(40)
+    domain = isolate_dds(5)
     env = node_env(domain)
     bag = tmp_path / 'load'
     pursuer = subprocess.Popen([str(EXE / 'pursuer'), '--ros-args', '-p', 'range_qos:=reliable',

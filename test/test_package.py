@@ -39,7 +39,8 @@ PROVIDERS = {
 UNKEYED = {'mcap', 'zstandard', 'distributed'}
 
 
-pytestmark = pytest.mark.slow  # runs colcon and the installed executables
+# runs colcon (one install space for the module, on one worker) and the installed executables
+pytestmark = [pytest.mark.slow, pytest.mark.xdist_group('package')]
 
 
 def _third_party_imports(*dirs):

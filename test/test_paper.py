@@ -30,16 +30,23 @@ from rangeguide_ros.params.scenario import scenario_from_file
 
 # every estimator the package ships (the registry), the default kalman_turn first
 ESTIMATORS = list(SHIPPED)
-_CACHE = {}
+# the runs are shared by the tests of this module: it stays on one xdist worker
+pytestmark = pytest.mark.xdist_group('paper')
 
 
-def run(config_dir, name, estimator):
-    key = (name, estimator)
-    if key not in _CACHE:
-        sc = scenario_from_file(config_dir / f'{name}.yaml', {'pursuer': {'estimator': estimator}})
-        assert sc.estimator == estimator
-        _CACHE[key] = simulate(sc)
-    return _CACHE[key]
+@pytest.fixture(scope='module')
+def run(config_dir):
+    """Return (name, estimator) -> the simulated run, each made once for the module."""
+    made = {}
+
+    def of(name, estimator):
+        if (name, estimator) not in made:
+            sc = scenario_from_file(config_dir / f'{name}.yaml',
+                                    {'pursuer': {'estimator': estimator}})
+            assert sc.estimator == estimator
+            made[name, estimator] = simulate(sc)
+        return made[name, estimator]
+    return of
 
 
 def _err_after(result, t0):
@@ -48,8 +55,8 @@ def _err_after(result, t0):
 
 
 @pytest.mark.parametrize('estimator', ESTIMATORS)
-def test_steady_target_vstar_025(config_dir, estimator):
-    r = run(config_dir, 'paper_steady', estimator)
+def test_steady_target_vstar_025(run, estimator):
+    r = run('paper_steady', estimator)
     assert r.scenario.law.v_star == pytest.approx(0.249)
     assert r.t[-1] == pytest.approx(150.0)
     assert _err_after(r, 60.0).max() <= 0.05
@@ -60,15 +67,15 @@ def test_steady_target_vstar_025(config_dir, estimator):
 
 
 @pytest.mark.parametrize('estimator', ESTIMATORS)
-def test_steady_target_vstar_045(config_dir, estimator):
-    r = run(config_dir, 'paper_steady_fast', estimator)
+def test_steady_target_vstar_045(run, estimator):
+    r = run('paper_steady_fast', estimator)
     assert r.scenario.law.v_star == pytest.approx(0.45)
     assert _err_after(r, 35.0).max() <= 0.05
 
 
 @pytest.mark.parametrize('estimator', ESTIMATORS)
-def test_maneuvering_target(config_dir, estimator):
-    r = run(config_dir, 'paper_maneuver', estimator)
+def test_maneuvering_target(run, estimator):
+    r = run('paper_maneuver', estimator)
     assert r.scenario.target_model == 'sinusoidal'
     assert np.ptp(r.target[:, 2]) > 1.0          # the target really turns
     assert _err_after(r, 90.0).max() <= 0.10
@@ -78,9 +85,9 @@ def test_maneuvering_target(config_dir, estimator):
 
 
 @pytest.mark.parametrize('estimator', ESTIMATORS)
-def test_faster_approach_with_larger_v_star(config_dir, estimator):
-    slow = run(config_dir, 'paper_steady', estimator)
-    fast = run(config_dir, 'paper_steady_fast', estimator)
+def test_faster_approach_with_larger_v_star(run, estimator):
+    slow = run('paper_steady', estimator)
+    fast = run('paper_steady_fast', estimator)
     m_slow = compute_metrics(slow.t, slow.d, 2.0, slow.pursuer[:, :2], slow.target[:, :2], slow.u)
     m_fast = compute_metrics(fast.t, fast.d, 2.0, fast.pursuer[:, :2], fast.target[:, :2], fast.u)
     assert m_fast.settle_time < 0.7 * m_slow.settle_time

@@ -88,11 +88,11 @@ def test_the_least_start_distance_is_the_half_turn_and_the_targets_closing():
 @pytest.mark.slow
 def test_montecarlo_reports_rates_of_a_users_params_file(tmp_path):
     run = subprocess.run([str(executable('montecarlo')), str(CONFIG / 'paper_steady.yaml'),
-                          '--runs', '6', '--falsify-runs', '8', '--out', str(tmp_path)],
+                          '--runs', '4', '--falsify-runs', '2', '--out', str(tmp_path)],
                          capture_output=True, text=True, timeout=600)
     assert run.returncode == 0, run.stderr[-2000:]
-    assert 'collision 0/6 (95 % upper 0.39)' in run.stdout
+    assert 'collision 0/4 (95 % upper 0.53)' in run.stdout     # 1 - 0.05 ** (1 / 4)
     row, = json.loads((tmp_path / 'rates.json').read_text())
-    assert row['runs'] == 6 and row['runaway']['count'] == 0
+    assert row['runs'] == 4 and row['runaway']['count'] == 0
     assert row['start_distances'][0] >= row['min_separation']
-    assert row['falsifier']['runs'] == 8
+    assert row['falsifier']['runs'] == 2

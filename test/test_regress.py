@@ -193,7 +193,7 @@ def test_a_trio_recording_with_odometry_as_ego_motion_regresses_exactly(tmp_path
     # regress said DIFFERS (69 of 1201) while it replayed the ranges alone (#29)
     from rangeguide_ros.evaluation.regression import compare, replay
     from rangeguide_ros.params.scenario import load_params_file, pursuer_config_of
-    domain = isolate_dds(38)
+    domain = isolate_dds(6)
     bag = tmp_path / 'lagged'
     run = subprocess.run([str(executable('trio')), '--record', str(bag), '--topics',
                           'range,pursuer/wheel_odom,guidance/command', '--ros-args',

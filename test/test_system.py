@@ -35,10 +35,11 @@ from rclpy.executors import SingleThreadedExecutor
 from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import Range
 
-pytestmark = pytest.mark.slow  # three node processes over DDS, 150 s simulated twice
+# three node processes over DDS; the module's two manoeuvre runs are made once, on one worker
+pytestmark = [pytest.mark.slow, pytest.mark.xdist_group('system')]
 
 EXE = executable('')
-STEPS = 7501            # messages of each per-step topic in a 150 s run at 50 Hz
+RATE = 50.0             # [Hz] of the sensor in both files: a run of T s has 50 T + 1 steps
 
 
 # The observer keeps every message it counts: a run has 7501 of each topic, and its
@@ -69,8 +70,9 @@ class Observer:
         return np.array(t), np.hypot(*(p - q).T)
 
 
-def run_trio(params: Path, offset: int):
-    """Run pursuer, target_sim, plant; return (observer data, exit info of the nodes)."""
+def run_trio(params: Path, offset: int, duration: float):
+    """Run pursuer, target_sim, plant for ``duration`` simulated s; return what was seen."""
+    steps = round(duration * RATE) + 1
     domain = isolate_dds(offset)
     env = node_env(domain)
     context = rclpy.Context()
@@ -81,7 +83,8 @@ def run_trio(params: Path, offset: int):
     args = ['--ros-args', '--params-file', str(params), '-p', 'use_sim_time:=true']
     # The observer reads range and pursuer/odom too: the plant waits for both readers, and
     # starts only after the observer has seen the other two nodes' publishers.
-    extra = {'plant': ['-p', 'min_range_subscribers:=2', '-p', 'min_odom_subscribers:=2']}
+    extra = {'plant': ['-p', 'min_range_subscribers:=2', '-p', 'min_odom_subscribers:=2',
+                       '-p', f'duration:={duration}']}
 
     def start(name):
         return subprocess.Popen([str(EXE / name)] + args + extra.get(name, []), env=env,
@@ -101,7 +104,7 @@ def run_trio(params: Path, offset: int):
         deadline, last, quiet = time.monotonic() + 60, None, time.monotonic()
         while time.monotonic() < deadline:
             counts = (len(obs.ranges), len(obs.cmds), len(obs.pursuer), len(obs.target))
-            if counts[1] >= counts[0] and min(counts) >= STEPS:
+            if counts[1] >= counts[0] and min(counts) >= steps:
                 break
             if counts != last:
                 last, quiet = counts, time.monotonic()
@@ -131,27 +134,28 @@ def run_trio(params: Path, offset: int):
 
 @pytest.fixture(scope='module')
 def maneuver_runs():
-    return [run_trio(CONFIG / 'paper_maneuver.yaml', offset) for offset in (11, 12)]
+    # 120 s of the paper's 150 s: the last 30 s are past the 90 s the band is held from
+    return [run_trio(CONFIG / 'paper_maneuver.yaml', offset, 120.0) for offset in (11, 12)]
 
 
 def test_steady_target_over_dds():
-    obs, stopped, logs, _ = run_trio(CONFIG / 'paper_steady.yaml', 10)
+    obs, stopped, logs, _ = run_trio(CONFIG / 'paper_steady.yaml', 10, 80.0)
     t, d = obs.distance()
-    assert t[-1] == pytest.approx(150.0) and t.size == 7501
+    assert t[-1] == pytest.approx(80.0) and t.size == 4001
     assert np.abs(d[t >= 60.0] - 2.0).max() <= 0.05
 
 
 def test_maneuvering_target_over_dds(maneuver_runs):
     obs = maneuver_runs[0][0]
     t, d = obs.distance()
-    assert t[-1] == pytest.approx(150.0)
+    assert t[-1] == pytest.approx(120.0)
     assert np.abs(d[t >= 90.0] - 2.0).max() <= 0.10
 
 
 def test_two_runs_are_identical(maneuver_runs):
     (a, *_, na), (b, *_, nb) = maneuver_runs
-    assert len(a.ranges) == 7501 and a.ranges == b.ranges
-    assert na == nb == 7501
+    assert len(a.ranges) == 6001 and a.ranges == b.ranges
+    assert na == nb == 6001
     assert a.cmds[:na] == b.cmds[:nb]
 
 

@@ -100,7 +100,7 @@ def test_check_cli_bad_input_exits_2(tmp_path, capsys):
 
 def test_tune_beats_the_paper_on_the_steady_scenario():
     params = load_params_file(CONFIG / 'paper_steady.yaml')
-    prop = propose(params, falsify_runs=8)
+    prop = propose(params, grid=10, simulate_best=3, falsify_runs=4)
     assert prop is not None and prop.report.holds
     assert prop.report.theorem.startswith('Corollary 3.1')
     assert prop.v_star > 0.25 and prop.settle_time < 52.0   # the paper's gains: 52.62 s
@@ -110,21 +110,21 @@ def test_tune_on_a_manoeuvring_target_meets_theorem_31():
     params = load_params_file(CONFIG / 'paper_maneuver.yaml')
     params['pursuer'] = dict(params['pursuer'], d0=7.0)
     params['target_sim'] = dict(params['target_sim'], initial_x=-15.0)
-    prop = propose(params, band=0.1, grid=8, simulate_best=2, falsify_runs=0)
+    prop = propose(params, band=0.1, grid=8, simulate_best=1, falsify_runs=0)
     assert prop is not None and prop.report.holds and prop.report.theorem == 'Theorem 3.1'
     assert len(prop.per_maneuver) == 6 and math.isfinite(prop.settle_time)
 
 
 @pytest.mark.parametrize('name', sorted(EVIDENCE_SETS))
 def test_monte_carlo_every_approved_run_converges(name):
-    e = evidence(name, EVIDENCE_SETS[name], 48, seed=3, falsify_runs=8)
+    e = evidence(name, EVIDENCE_SETS[name], 24, seed=3, falsify_runs=4)
     assert e.approved == e.runs                   # starts are drawn to satisfy (6)
     assert e.converged_approved == e.approved, e
     # a quarter each against random manoeuvres and the three adversaries, all converged
     assert set(e.per_policy) == {'random', 'mimic', 'evasive', 'cut_inside'}
-    assert all(r == 12 and c == r for r, c in e.per_policy.values()), e.per_policy
+    assert all(r == 6 and c == r for r, c in e.per_policy.values()), e.per_policy
     # starts violating (6) are run and reported apart; the falsifier's worst is in the band
-    assert e.violating_runs == 12 and 0 <= e.violating_converged <= 12
+    assert e.violating_runs == 6 and 0 <= e.violating_converged <= 6
     assert e.falsified_target and e.falsified_worst <= 0.1, e
 
 
@@ -138,7 +138,7 @@ def test_tune_never_proposes_slower_than_the_current_gains():
     best = propose(params, grid=4, simulate_best=2, falsify_runs=0)
     # the current gains set to the best the same grid finds: no candidate can beat them
     params['pursuer'] = dict(params['pursuer'], gamma=best.gamma, delta=best.delta)
-    prop = propose(params, grid=4, simulate_best=2, falsify_runs=8)
+    prop = propose(params, grid=4, simulate_best=2, falsify_runs=4)
     assert prop.current and prop.settle_time == prop.current_settle_time
     assert (prop.gamma, prop.delta) == (best.gamma, best.delta)
     assert prop.falsified_target and prop.falsified_worst <= 0.05

@@ -315,8 +315,10 @@ def rates_of(path: Path, runs: int, runner: Runner, *, seed: int = 0,
         row[name] = {'count': k, 'rate': k / runs,
                      'upper95': clopper_pearson_upper(k, runs)}
     if falsify_runs > 0:
-        found = cross_entropy(space, lambda b: runner.run(evaluate, b, space), population=8,
-                              generations=max(falsify_runs // 8, 1), seed=seed)
+        population = max(2, min(8, falsify_runs))        # the search needs two a generation
+        found = cross_entropy(space, lambda b: runner.run(evaluate, b, space),
+                              population=population,
+                              generations=max(falsify_runs // population, 1), seed=seed)
         worst = sorted(found.evaluated, key=lambda co: -co[1].value)[:8]
         judged = runner.run(run_verdict, [c for c, _ in worst], space, limit)
         row['falsifier'] = {'runs': len(judged),
@@ -376,7 +378,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument('--runs', type=int, default=200, help='runs per parameter set (>= 1)')
     parser.add_argument('--cells', type=int, default=10, help='grid cells per axis')
     parser.add_argument('--falsify-runs', type=int, default=16,
-                        help='falsifier runs per parameter set (0: none)')
+                        help='falsifier runs per parameter set (0: none; else at least 2)')
     parser.add_argument('--out', type=Path, help='write region.png and evidence.json here')
     add_arguments(parser)
     args = parser.parse_args(argv)
