@@ -33,6 +33,7 @@
   <test_depend>ament_copyright</test_depend>
   <test_depend>ament_flake8</test_depend>
   <test_depend>ament_pep257</test_depend>
+  <test_depend>python3-psutil</test_depend>
   <test_depend>python3-pytest</test_depend>
   <test_depend>python3-catkin-pkg-modules</test_depend>
   <test_depend>mcap-ros2-support</test_depend>

@@ -40,6 +40,18 @@ DOMAIN_SPAN = 38
 WORKERS_MAX = 3           # the xdist workers the domain plan has room for
 
 
+# The files whose tests take longest (docs/testing.md), run first: xdist hands out the
+# work in collection order, so a long file started last would hold the whole suite.
+LONGEST_FIRST = ('test_system.py', 'test_matrix.py', 'test_falsify.py', 'test_theory.py',
+                 'test_replay_live.py', 'test_regress.py', 'test_failsafe.py', 'test_safety.py')
+
+
+def pytest_collection_modifyitems(items: list) -> None:
+    """Order the collected tests: the longest files first, the rest as collected."""
+    rank = {name: i for i, name in enumerate(LONGEST_FIRST)}
+    items.sort(key=lambda item: rank.get(item.path.name, len(rank)))
+
+
 def _worker() -> int:
     """Return this xdist worker's index (0 without xdist)."""
     name = os.environ.get('PYTEST_XDIST_WORKER', '')

@@ -72,6 +72,16 @@ def test_nodes_refuse_bad_start_up_parameters_in_one_line(exe, args):
     assert 'Traceback' not in out.stderr and out.stderr.strip().count('\n') == 0, out.stderr
 
 
+@pytest.mark.parametrize('args', [['-r', 'range:=cmd_vel'], ['-r', 'range:=/diagnostics'],
+                                  ['-p', 'ego_motion:=odometry', '-r', 'odom:=guidance/command']])
+def test_the_pursuer_refuses_an_input_remapped_onto_its_own_output(args):
+    # it ended in an RCLError traceback (a Range subscription on the Twist topic it publishes)
+    out = _run('pursuer', '--ros-args', *args, timeout=30)
+    assert out.returncode == 2, out.stderr
+    assert 'Traceback' not in out.stderr and out.stderr.strip().count('\n') == 0, out.stderr
+    assert 'remap' in out.stderr and 'the topic the pursuer publishes' in out.stderr
+
+
 # A params file with a typo and integers where floats are declared, for every node.
 MISTAKES = """
 /**/pursuer:
@@ -166,3 +176,15 @@ def test_recorder_refuses_an_existing_bag_in_one_line(tmp_path):
     out = _run('recorder', '--ros-args', '-p', f'path:={tmp_path}', timeout=30)
     assert out.returncode == 2 and 'exists already' in out.stderr
     assert 'Traceback' not in out.stderr
+
+
+def test_thousands_of_unknown_names_give_a_few_warnings_and_a_count(tmp_path):
+    # 90 000 keys under one unknown name printed 9842 warnings in 60 s before the node started
+    path = tmp_path / 'many.yaml'
+    path.write_text('/**/pursuer:\n  ros__parameters:\n    gamma: 0.4\n    junk:\n'
+                    + ''.join(f'      k{i}: {i}\n' for i in range(3000)))
+    alive, err = _start_and_stop('pursuer', ['--ros-args', '--params-file', str(path)])
+    assert alive, err[-2000:]
+    named = [line for line in err.splitlines() if "has no parameter '" in line]
+    assert len(named) == 10, err[-2000:]
+    assert any('3000 names pursuer has no parameter for' in line for line in err.splitlines())

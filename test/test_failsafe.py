@@ -70,9 +70,9 @@ def _told(config_dir, told, seed):
     return simulate(scenario_from_file(config_dir / 'paper_maneuver.yaml', over))
 
 
-@pytest.fixture(scope='module')
+@pytest.fixture(scope='session')
 def correctly_told(config_dir):
-    """Return seed -> the run told the true noise (made once per module and worker)."""
+    """Return seed -> the run told the true noise (made once per xdist worker)."""
     made = {}
 
     def of(seed):

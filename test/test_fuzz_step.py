@@ -25,6 +25,7 @@ clock jumps and watchdog checks in between.
 """
 
 import math
+import os
 
 import numpy as np
 import pytest
@@ -93,4 +94,6 @@ def _fuzz(seed, n, params):
                                     {'range_noise_from_variance': True, 'control_rate': 20.0}],
                          ids=['default', 'lagged', 'kalman_cv', 'variance'])
 def test_the_step_never_raises_and_never_commands_beyond_its_bounds(seed, params):
-    assert _fuzz(seed, 12_500, params) > 5_000      # 100 000 readings in all
+    # 100 000 readings in all; RANGEGUIDE_FUZZ_SCALE=10 runs 1 000 000 (docs/testing.md)
+    n = 12_500 * int(os.environ.get('RANGEGUIDE_FUZZ_SCALE', '1'))
+    assert _fuzz(seed, n, params) > 0.4 * n

@@ -47,9 +47,14 @@ BY_NAME = {c.name: c for c in CASES}
 pytestmark = pytest.mark.xdist_group('matrix')
 
 
-@pytest.fixture(scope='module')
+@pytest.fixture(scope='session')
 def result_of():
-    """Return case name -> its matrix result, each case run once for the module."""
+    """
+    Return case name -> its matrix result, each case run once.
+
+    Session scope: a module fixture is torn down whenever xdist runs another file's
+    tests in between.
+    """
     made = {}
 
     def of(name):

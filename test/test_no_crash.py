@@ -30,10 +30,14 @@ pytestmark = pytest.mark.slow  # pursuer processes over DDS
 STOP = (0.0, 0.0)
 
 
-@pytest.mark.parametrize('sig', [signal.SIGINT, signal.SIGTERM, signal.SIGHUP, signal.SIGQUIT])
-def test_every_stop_signal_ends_the_pursuer_cleanly_with_a_stop(sig):
-    rig = PursuerRig(30 + [signal.SIGINT, signal.SIGTERM, signal.SIGHUP,
-                           signal.SIGQUIT].index(sig))
+STOPS = [[signal.SIGINT], [signal.SIGTERM], [signal.SIGHUP], [signal.SIGQUIT],
+         [signal.SIGINT, signal.SIGINT]]      # the last: Ctrl-C twice
+
+
+@pytest.mark.parametrize('sigs', STOPS, ids=['+'.join(s.name for s in sigs) for sigs in STOPS])
+def test_every_stop_signal_ends_the_pursuer_cleanly_with_a_stop(sigs):
+    rig = PursuerRig(30 + STOPS.index(sigs))
+    *first, sig = sigs
     try:
         wall = time.time()
         rig.stream(0.6, lambda k: wall + k * 0.05)
@@ -42,6 +46,8 @@ def test_every_stop_signal_ends_the_pursuer_cleanly_with_a_stop(sig):
             rig.spin(0.05)
         assert any(c != STOP for _, c in rig.cmds)        # it was driving
         n = len(rig.cmds)
+        for early in first:
+            rig.proc.send_signal(early)
         err = rig.close(sig, keep=True)
         deadline = time.monotonic() + 30          # wait for the zero command it sent
         while (len(rig.cmds) == n or rig.cmds[-1][1] != STOP) and time.monotonic() < deadline:
@@ -76,3 +82,115 @@ def test_tune_refuses_arguments_without_meaning_in_one_line(args, tmp_path):
                          capture_output=True, text=True, timeout=120)
     assert run.returncode == 2, run.stdout[-500:]
     assert len(run.stderr.strip().splitlines()) == 1 and 'Traceback' not in run.stderr
+
+
+# (tool, its arguments before the output option, the option, what the option names)
+OUTPUTS = [('falsify', ['PARAMS', '--population', '2', '--generations', '1'], '--out', 'dir'),
+           ('montecarlo', ['PARAMS', '--runs', '1', '--falsify-runs', '0'], '--out', 'dir'),
+           ('simulate', ['PARAMS'], '--figures', 'dir'),
+           ('regress', ['BAG', '--params', 'PARAMS'], '--junit', 'file'),
+           ('tune', ['PARAMS', '--falsify-runs', '0'], '--write', 'file')]
+# what cannot take the output: a folder option (made when missing) refuses a file or a path
+# under one; a file option refuses a folder or a path in a missing folder
+UNUSABLE = {'dir': ('a file', 'under a file'), 'file': ('a folder', 'in a missing folder')}
+CASES = [(*o, where) for o in OUTPUTS for where in UNUSABLE[o[3]]]
+
+
+@pytest.mark.parametrize('tool,before,option,kind,where', CASES,
+                         ids=[f'{c[0]}-{c[4]}' for c in CASES])
+def test_an_unusable_output_path_is_refused_before_the_work(tool, before, option, kind, where,
+                                                            tmp_path, capsys):
+    # a traceback came after the work was done (falsify's result lost)
+    import importlib
+    from conftest import CONFIG, ROOT
+    (tmp_path / 'taken').write_text('x')
+    (tmp_path / 'folder').mkdir()
+    target = {'a file': tmp_path / 'taken', 'under a file': tmp_path / 'taken' / 'out',
+              'a folder': tmp_path / 'folder',
+              'in a missing folder': tmp_path / 'none' / 'out'}[where]
+    names = {'PARAMS': str(CONFIG / 'paper_steady.yaml'),
+             'BAG': str(ROOT / 'bags' / 'paper_steady')}
+    argv = [names.get(a, a) for a in before] + [option, str(target)]
+    main = importlib.import_module(f'rangeguide_ros.tools.{tool}').main
+    try:
+        code = main(argv)
+    except SystemExit as done:
+        code = done.code
+    err = capsys.readouterr().err
+    assert code == 2 and err.count('\n') == 1 and option in err, err
+    assert 'runs:' not in err and not (tmp_path / 'none').exists()
+    assert (tmp_path / 'taken').read_text() == 'x'
+
+
+def test_replay_says_it_waits_through_a_huge_log_time_gap_and_stops_on_sigterm(tmp_path):
+    # a bag with a 2e8 s gap between two log times: replay slept it silently, deaf to SIGTERM
+    import subprocess
+    from conftest import executable, isolate_dds, node_env
+    from rangeguide_ros.bag.storage import BagWriter
+    from rclpy.serialization import serialize_message
+    from sensor_msgs.msg import Range
+    bag = tmp_path / 'gap'
+    writer = BagWriter(bag)
+    writer.add_topic('/range', 'sensor_msgs/msg/Range')
+    for t in (0, 200_000_000 * 10 ** 9):
+        writer.write('/range', t, serialize_message(Range(range=1.0, max_range=10.0)))
+    writer.close()
+    proc = subprocess.Popen([str(executable('replay')), str(bag)], env=node_env(isolate_dds(7)),
+                            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    try:
+        import select
+        line, seen, deadline = '', [], time.monotonic() + 60    # generous: a busy machine
+        while 'until message 2' not in line and time.monotonic() < deadline:
+            if select.select([proc.stdout], [], [], 0.5)[0]:
+                line = proc.stdout.readline()
+                seen.append(line)
+        assert 'waiting; Ctrl-C or SIGTERM stops' in line, ''.join(seen)
+        proc.send_signal(signal.SIGTERM)
+        out = proc.communicate(timeout=30)[0]
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    assert proc.returncode == 0 and 'Traceback' not in out, out
+    assert 'stopped by a signal' in out
+
+
+def test_a_second_ctrl_c_ends_a_tool_and_its_workers_at_once():
+    # a double Ctrl-C on falsify / montecarlo / tune hung while the pool waited for its runs
+    import subprocess
+    import sys
+    import psutil
+    code = ('import time\n'
+            'from rangeguide_ros.app.cli import run_cli\n'
+            'from rangeguide_ros.app.parallel import Runner\n'
+            'def body():\n'
+            '    with Runner(2) as runner:\n'
+            '        print("started", flush=True)\n'
+            '        try:\n'
+            '            runner.run(time.sleep, [1000.0, 1000.0])\n'
+            '        except KeyboardInterrupt:\n'
+            '            print("interrupted", flush=True)\n'
+            '            raise\n'
+            '    return 0\n'
+            'raise SystemExit(run_cli("tool", body))\n')
+    proc = subprocess.Popen([sys.executable, '-c', code], stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True,
+                            preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
+    try:
+        assert proc.stdout.readline().strip() == 'started'
+        parent = psutil.Process(proc.pid)
+        deadline = time.monotonic() + 60
+        while len(parent.children()) < 2 and time.monotonic() < deadline:
+            time.sleep(0.05)              # both workers sleeping in their run
+        workers = parent.children()
+        assert len(workers) == 2
+        proc.send_signal(signal.SIGINT)   # the first: the pool waits for the running runs
+        assert proc.stdout.readline().strip() == 'interrupted'
+        assert proc.poll() is None        # still waiting: the runs take 1000 s
+        proc.send_signal(signal.SIGINT)   # the second: now
+        _, err = proc.communicate(timeout=60)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    assert proc.returncode == 130 and 'Traceback' not in err, err
+    gone, alive = psutil.wait_procs(workers, timeout=30)
+    assert not alive

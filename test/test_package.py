@@ -30,6 +30,7 @@ PROVIDERS = {
     'numpy': 'python3-numpy', 'yaml': 'python3-yaml', 'matplotlib': 'python3-matplotlib',
     'rosbags': 'python3-rosbags-pip', 'mcap_ros2': 'mcap-ros2-support',
     'catkin_pkg': 'python3-catkin-pkg-modules', 'pytest': 'python3-pytest',
+    'psutil': 'python3-psutil',
     'ament_flake8': 'ament_flake8', 'ament_pep257': 'ament_pep257',
     'ament_copyright': 'ament_copyright',
     'launch': 'launch', 'launch_ros': 'launch_ros',
@@ -102,7 +103,7 @@ def test_the_native_route_commands_match_the_tree(page):
     assert 'python -m colcon build' in joined and 'python -m colcon test' in joined
 
 
-@pytest.fixture(scope='module')
+@pytest.fixture(scope='session')
 def install_space(tmp_path_factory) -> Path:
     ws = tmp_path_factory.mktemp('ws')
     colcon = Path(sys.executable).with_name('colcon')

@@ -34,9 +34,9 @@ ESTIMATORS = list(SHIPPED)
 pytestmark = pytest.mark.xdist_group('paper')
 
 
-@pytest.fixture(scope='module')
+@pytest.fixture(scope='session')
 def run(config_dir):
-    """Return (name, estimator) -> the simulated run, each made once for the module."""
+    """Return (name, estimator) -> the simulated run, each made once on this worker."""
     made = {}
 
     def of(name, estimator):

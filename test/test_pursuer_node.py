@@ -501,3 +501,42 @@ def test_cmd_vel_stamp_is_the_reading_or_the_command_time(graph, choice):
             assert cmd.header == answer.header
         else:
             assert -1.0 < age < 0.0 and cmd.twist == answer.twist
+
+
+def _near_bounds(spec):
+    """Return the bounds of a numeric parameter and values just inside them."""
+    if isinstance(spec.default, int):
+        return sorted({spec.low, spec.high, min(spec.low + 1, spec.high),
+                       max(spec.high - 1, spec.low)})
+    inside = 1e-6 * (spec.high - spec.low)
+    return [float(spec.low), float(spec.high), spec.low + inside, spec.high - inside]
+
+
+def test_every_numeric_parameter_at_and_just_inside_its_bounds_keeps_the_node_safe(graph):
+    # control_rate 1e-11 (inside its old declared range) crashed the pursuer in create_timer
+    from rangeguide_ros.nodes.pursuer import START_UP_ONLY
+    from rangeguide_ros.params.param_spec import PURSUER_PARAMS
+    make, probe, spin_until = graph
+    node, pub, got = _connect(make, probe, spin_until)
+    numeric = [s for s in PURSUER_PARAMS if s.low is not None and s.name not in START_UP_ONLY]
+    assert len(numeric) >= 20
+    turn_high = next(s.high for s in PURSUER_PARAMS if s.name == 'max_turn_rate')
+    tried = refused = 0
+    for spec in numeric:
+        for value in _near_bounds(spec):
+            result = node.set_parameters([Parameter(spec.name, value=value)])[0]
+            tried += 1
+            refused += not result.successful      # refused with a reason: the node goes on
+            assert result.successful or result.reason, (spec.name, value)
+            before = node.received
+            pub.publish(_range(node.get_clock().now().nanoseconds * 1e-9, 5.0))
+            assert spin_until(lambda: node.received > before), (spec.name, value)
+            spin_until(lambda: False, limit=2)    # the watchdog and any timer get a turn
+            assert not node.faults, (spec.name, value, node.faults)
+            if got:
+                speed, turn = got[-1].linear.x, got[-1].angular.z
+                assert math.isfinite(speed) and math.isfinite(turn), (spec.name, value)
+                assert abs(turn) <= turn_high + 1e-9, (spec.name, value)
+            reset = node.set_parameters([Parameter(spec.name, value=spec.default)])[0]
+            assert reset.successful, (spec.name, reset.reason)
+    assert tried >= 4 * len(numeric) - 2 * 2 and refused < tried

@@ -51,7 +51,7 @@ def _first_stop_then_only_stops(cmds, after=0.0):
 
 
 def test_sim_time_without_clock_stops_and_never_moves(capsys):
-    rig = Rig(41, ['-p', 'use_sim_time:=true'])
+    rig = Rig(15, ['-p', 'use_sim_time:=true'])
     try:
         wall = time.time()
         sent = rig.stream(2.0, lambda k: wall + k * 0.05)     # wall stamps: "future"
@@ -69,7 +69,7 @@ def test_sim_time_without_clock_stops_and_never_moves(capsys):
 
 @pytest.mark.parametrize('jump', [-100.0, -0.3, 100.0])
 def test_clock_jump_restarts_the_estimator_and_tracking_goes_on(jump, capsys):
-    rig = Rig(42 + (jump > 0) + (jump == -0.3) * 2, ['-p', 'use_sim_time:=true'])
+    rig = Rig(16 + (jump > 0) + (jump == -0.3) * 2, ['-p', 'use_sim_time:=true'])
     try:
         t0 = 1000.0
         rig.stream(1.5, lambda k: t0 + k * 0.05, clock_of=lambda k: t0 + k * 0.05)
@@ -93,7 +93,7 @@ def test_clock_jump_restarts_the_estimator_and_tracking_goes_on(jump, capsys):
 
 
 def test_use_sim_time_switched_on_without_clock_stops(capsys):
-    rig = Rig(45)
+    rig = Rig(19)
     try:
         wall = time.time()
         rig.stream(1.0, lambda k: wall + k * 0.05)
@@ -117,7 +117,7 @@ def test_use_sim_time_switched_on_without_clock_stops(capsys):
 
 
 def test_a_second_publisher_is_detected_and_followed_by_neither(capsys):
-    rig = Rig(46)
+    rig = Rig(23)
     try:
         wall = time.time()
         rig.stream(1.0, lambda k: wall + k * 0.05, value_of=lambda k: 4.34)
@@ -146,7 +146,7 @@ def test_a_second_publisher_is_detected_and_followed_by_neither(capsys):
 
 
 def test_a_spoofed_stream_from_the_same_publisher_is_refused(capsys):
-    rig = Rig(47)
+    rig = Rig(24)
     try:
         wall = time.time()
         rig.stream(1.0, lambda k: wall + k * 0.05, value_of=lambda k: 4.34)
@@ -167,7 +167,7 @@ def test_a_spoofed_stream_from_the_same_publisher_is_refused(capsys):
 
 
 def test_best_effort_and_reliable_publishers_both_drive_the_default_pursuer():
-    for offset, qos in ((48, qos_profile_sensor_data), (49, 10)):
+    for offset, qos in ((25, qos_profile_sensor_data), (26, 10)):
         rig = Rig(offset, range_qos=qos)
         try:
             wall = time.time()
@@ -183,7 +183,7 @@ def test_best_effort_and_reliable_publishers_both_drive_the_default_pursuer():
                                   ['-p', 'qos_overrides./range.subscription.reliability:='
                                    'reliable']])
 def test_incompatible_qos_is_one_error_naming_both_profiles_and_the_fix(args):
-    rig = Rig(40, args, range_qos=qos_profile_sensor_data)
+    rig = Rig(14, args, range_qos=qos_profile_sensor_data)
     try:
         rig.spin(1.5)
         status, values = rig.diag_values()

@@ -132,7 +132,7 @@ def run_trio(params: Path, offset: int, duration: float):
         rclpy.try_shutdown(context=context)
 
 
-@pytest.fixture(scope='module')
+@pytest.fixture(scope='session')
 def maneuver_runs():
     # 120 s of the paper's 150 s: the last 30 s are past the 90 s the band is held from
     return [run_trio(CONFIG / 'paper_maneuver.yaml', offset, 120.0) for offset in (11, 12)]

@@ -18,12 +18,13 @@ from __future__ import annotations
 
 import argparse
 import os
+from pathlib import Path
 import sys
 from typing import Callable, NoReturn
 
 from ..core.errors import UserError
 
-__all__ = ['Parser', 'run_cli']
+__all__ = ['Parser', 'output_dir_problem', 'output_file_problem', 'run_cli']
 
 
 class Parser(argparse.ArgumentParser):
@@ -32,6 +33,34 @@ class Parser(argparse.ArgumentParser):
     def error(self, message: str) -> NoReturn:
         """Print one line and exit 2."""
         self.exit(2, f'{self.prog}: error: {message}\n')
+
+
+def output_file_problem(option: str, path: Path) -> str:
+    """
+    Return why ``path`` cannot take a file the tool writes at the end ('' when it can).
+
+    Checked before the work starts, so a bad path costs one line, not the result.
+    """
+    folder = path.parent if str(path.parent) else Path('.')
+    if path.is_dir():
+        return f'{option} {path}: is a folder; name a file'
+    if not folder.is_dir():
+        return f'{option} {path}: the folder {folder} does not exist'
+    if not os.access(folder, os.W_OK) or (path.exists() and not os.access(path, os.W_OK)):
+        return f'{option} {path}: not writable'
+    return ''
+
+
+def output_dir_problem(option: str, path: Path) -> str:
+    """Return why ``path`` cannot be (or be made) the folder a tool writes to ('' if it can)."""
+    if path.exists() and not path.is_dir():
+        return f'{option} {path}: exists and is not a folder'
+    existing = next(p for p in (path, *path.parents) if p.exists() or str(p) in ('', '.'))
+    if not os.access(existing if str(existing) else Path('.'), os.W_OK):
+        return f'{option} {path}: {existing} is not writable'
+    if existing.exists() and not existing.is_dir():
+        return f'{option} {path}: {existing} is not a folder'
+    return ''
 
 
 def run_cli(prog: str, body: Callable[[], int]) -> int:

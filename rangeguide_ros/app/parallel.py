@@ -148,10 +148,21 @@ class Runner:
         return results
 
     def close(self) -> None:
-        """Shut the pool down (cancelling what has not started) or close the client."""
+        """
+        Shut the pool down (cancelling what has not started) or close the client.
+
+        The runs in progress are waited for; a second Ctrl-C while waiting ends the
+        worker processes at once (and is raised on).
+        """
         if self._pool is not None:
-            self._pool.shutdown(wait=True, cancel_futures=True)
-            self._pool = None
+            pool, self._pool = self._pool, None
+            try:
+                pool.shutdown(wait=True, cancel_futures=True)
+            except KeyboardInterrupt:
+                for proc in list((getattr(pool, '_processes', None) or {}).values()):
+                    proc.terminate()
+                pool.shutdown(wait=False, cancel_futures=True)
+                raise
         if self._client is not None:
             self._client.close()
             self._client = None

@@ -63,6 +63,7 @@ from .messages import frame, listened, qos_by_name, qos_summary, stamp_to_second
 from .ros_params import declare_specs, watch_parameters
 from .runtime import run_nodes
 from ..core.controller import ControlOutput, GuidanceController
+from ..core.errors import UserError
 from ..core.pursuer_step import PursuerStep, StepRules, WATCHDOG_PERIOD
 from ..core.safety import SafetyMonitor
 from ..core.theory import check, Report
@@ -73,6 +74,8 @@ __all__ = ['PursuerNode', 'main']
 
 MAX_BATCH = 1000         # readings answered at once at most (a bound on one callback's work)
 START_UP_ONLY = ('cmd_vel_stamped', 'range_qos', 'ego_motion')   # they shape the topics
+PUBLISHED = ('cmd_vel', 'guidance/state', 'guidance/command', 'guidance/target_estimate',
+             '/diagnostics')
 
 
 class PursuerNode(Node):
@@ -93,6 +96,7 @@ class PursuerNode(Node):
         self.incompatible_qos = 0
         self.faults: dict[str, int] = {}    # exceptions caught in callbacks, by callback and kind
         self._ticks = 0
+        self._refuse_looped_topics()
         stamped = self._params['cmd_vel_stamped']
         self._cmd_pub = self.create_publisher(TwistStamped if stamped else Twist, 'cmd_vel', 10)
         self._state_pub = self.create_publisher(Vector3Stamped, 'guidance/state', 10)
@@ -151,6 +155,16 @@ class PursuerNode(Node):
     def timeouts(self) -> int:
         """Return how often the safe behaviour started."""
         return self._step.timeouts
+
+    def _refuse_looped_topics(self) -> None:
+        """Refuse remaps that make an input topic one the pursuer publishes (one line)."""
+        outputs = {self.resolve_topic_name(t): t for t in PUBLISHED}
+        inputs = ['range'] + (['odom'] if self._params['ego_motion'] == 'odometry' else [])
+        for topic in inputs:
+            name = self.resolve_topic_name(topic)
+            if name in outputs:
+                raise UserError(f'{topic} resolves to {name}, the topic the pursuer publishes '
+                                f'{outputs[name]} on: remap {topic} to its own topic')
 
     @property
     def future_stamps(self) -> int:

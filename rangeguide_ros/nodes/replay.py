@@ -29,23 +29,31 @@ message is in flight and no queue can overflow. Timing then follows the replies.
 from __future__ import annotations
 
 from pathlib import Path
+import signal
 import sys
 import time
-from typing import Sequence
+from typing import Any, Sequence
 
 import rclpy
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.signals import SignalHandlerOptions
 from rclpy.utilities import remove_ros_args
 from rosgraph_msgs.msg import Clock as ClockMsg
 
 from .messages import seconds_to_stamp
 from .recorder import message_class
-from .runtime import preflight
+from .runtime import preflight, STOP_SIGNALS
 from ..app.cli import Parser
 from ..bag.storage import BagError, read_bag, read_qos, read_topics
 
 __all__ = ['main', 'replay_bag']
+
+LONG_GAP = 10.0     # [s] a wait for the next log time longer than this is said once
+
+
+def _interrupt(signum: int, frame: Any) -> None:
+    raise KeyboardInterrupt     # also out of a sleep through a long log-time gap
 
 
 def _qos(profiles: list[dict]) -> QoSProfile:
@@ -121,6 +129,9 @@ def replay_bag(node: Node, bag: Path, *, rate: float = 1.0, topics: Sequence[str
             first, start_wall = log_time, time.monotonic()
         if rate > 0:
             delay = start_wall + (log_time - first) * 1e-9 / rate - time.monotonic()
+            if delay > LONG_GAP:
+                node.get_logger().info(f'{delay:.0f} s until message {count + 1} (a gap in the '
+                                       'log times): waiting; Ctrl-C or SIGTERM stops')
             if delay > 0:
                 time.sleep(delay)
         if clock_pub is not None:
@@ -156,7 +167,9 @@ def main(args: list[str] | None = None) -> int:
         parser.error('--rate must be >= 0')
     if not options.reply_timeout > 0:
         parser.error('--reply-timeout must be > 0')
-    rclpy.init(args=argv)
+    for sig in STOP_SIGNALS:
+        signal.signal(sig, _interrupt)
+    rclpy.init(args=argv, signal_handler_options=SignalHandlerOptions.NO)
     node = rclpy.create_node('replay')
     try:
         n = replay_bag(node, options.bag, rate=options.rate, topics=options.topics,
@@ -170,7 +183,10 @@ def main(args: list[str] | None = None) -> int:
         print(f'replay: error: {err}', file=sys.stderr)
         return 2
     except KeyboardInterrupt:
+        node.get_logger().info('stopped by a signal')
         return 0
     finally:
+        for sig in STOP_SIGNALS:          # a second signal must not cut the shutdown short
+            signal.signal(sig, signal.SIG_IGN)
         node.destroy_node()
         rclpy.try_shutdown()

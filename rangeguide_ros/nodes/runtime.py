@@ -146,6 +146,9 @@ def preflight(argv: Sequence[str], prog: str) -> Sections:
     return sections
 
 
+MAX_UNKNOWN_WARNINGS = 10   # names warned about one by one per section; the rest are counted
+
+
 def warn_unknown_parameters(node: Node, sections: Sections) -> None:
     """
     Warn once per name a params file sets for ``node`` that ``node`` does not declare.
@@ -158,10 +161,16 @@ def warn_unknown_parameters(node: Node, sections: Sections) -> None:
         for key, params in by_key.items():
             if section_node(key) != node.get_name():
                 continue
-            for name in sorted(set(params) - known):
+            unknown = sorted(set(params) - known)
+            for name in unknown[:MAX_UNKNOWN_WARNINGS]:
                 node.get_logger().warning(
                     f'params file {path}: section {key!r}: {node.get_name()} has no parameter '
                     f'{name!r}{closest(name, known)} (ignored)')
+            if len(unknown) > MAX_UNKNOWN_WARNINGS:
+                node.get_logger().warning(
+                    f'params file {path}: section {key!r}: {len(unknown)} names '
+                    f'{node.get_name()} has no parameter for, the first '
+                    f'{MAX_UNKNOWN_WARNINGS} named above (all ignored)')
 
 
 def run_nodes(factories: Sequence[Callable[[], Node]], args: list[str] | None = None,

@@ -42,7 +42,7 @@ from .pursuer import PursuerNode
 from .recorder import RecorderNode
 from .runtime import preflight, run_nodes
 from .target_sim import TargetSimNode
-from ..app.cli import Parser
+from ..app.cli import output_file_problem, Parser
 
 __all__ = ['main']
 
@@ -76,6 +76,9 @@ def main(args: list[str] | None = None) -> int:
     parser.add_argument('--topics', help='comma-separated topics to record (default: all)')
     parser.add_argument('--metrics-json', type=Path, help='write the final metrics here')
     options = parser.parse_args(remove_ros_args(argv)[1:])
+    if options.metrics_json is not None and (
+            problem := output_file_problem('--metrics-json', options.metrics_json)):
+        parser.error(problem)
     if options.record is not None and (options.record.exists() or options.record.is_symlink()):
         parser.error(f'--record {options.record}: exists already; choose a new bag directory')
     nodes: dict[str, Node] = {}

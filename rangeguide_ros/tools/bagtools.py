@@ -32,7 +32,6 @@ from typing import Sequence
 import numpy as np
 
 from ..app.cli import Parser, run_cli
-from ..app.figures import plot_run
 from ..bag.repair import repair_bag
 from ..bag.series import load_run
 from ..core.errors import UserError
@@ -94,6 +93,7 @@ def main_plot(argv: Sequence[str] | None = None) -> int:
         has_cmd = run.cmd_t.size > 0 and run.cmd_t.size == run.est_t.size
         truth = (np.interp(run.t, run.truth_t, run.truth_d_dot)
                  if run.truth_t.size > 1 else None)
+        from ..app.figures import plot_run   # matplotlib is imported for a figure only
         path = plot_run(args.out / f'{args.bag.name}.png', title=f'{args.bag.name} (recorded)',
                         t=run.t, pursuer_xy=run.pursuer_xy, target_xy=run.target_xy, d=run.d,
                         d0=d0, band=args.band, u=run.cmd_u if run.cmd_t.size else None,

@@ -37,7 +37,7 @@ import sys
 import time
 from typing import Any, Sequence
 
-from ..app.cli import Parser, run_cli
+from ..app.cli import output_dir_problem, Parser, run_cli
 from ..app.parallel import add_arguments, Interrupted, Runner
 from ..app.progress import Progress
 from ..core.errors import UserError
@@ -193,6 +193,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument('--json', action='store_true', help='print JSON')
     add_arguments(parser)
     args = parser.parse_args(argv)
+    if args.out is not None and (problem := output_dir_problem('--out', args.out)):
+        parser.error(problem)
     if args.population < 2 or args.generations < 1:
         parser.error('--population must be >= 2 and --generations >= 1')
     if args.budget is not None and not (math.isfinite(args.budget) and args.budget > 0):

@@ -53,7 +53,7 @@ from typing import Any, Sequence
 
 import numpy as np
 
-from ..app.cli import Parser, run_cli
+from ..app.cli import output_dir_problem, Parser, run_cli
 from ..app.parallel import add_arguments, Runner
 from ..app.progress import Progress
 from ..core.batch import POLICIES, simulate_batch
@@ -349,8 +349,6 @@ def _rates_main(args: Any) -> int:
     for path in args.params:
         if not path.is_file():
             raise UserError(f'{path}: no such params file')
-    if args.out is not None and args.out.exists() and not args.out.is_dir():
-        raise UserError(f'--out {args.out}: exists and is not a folder')
     with Runner(args.workers, args.scheduler) as runner:
         for path in args.params:
             try:
@@ -382,6 +380,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument('--out', type=Path, help='write region.png and evidence.json here')
     add_arguments(parser)
     args = parser.parse_args(argv)
+    if args.out is not None and (problem := output_dir_problem('--out', args.out)):
+        parser.error(problem)
     if args.runs < 1 or args.cells < 2 or args.falsify_runs < 0:
         parser.error('--runs must be >= 1, --cells >= 2 and --falsify-runs >= 0')
     band = 0.1

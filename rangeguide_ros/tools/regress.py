@@ -37,7 +37,7 @@ import sys
 from typing import Any, Sequence
 from xml.sax.saxutils import escape, quoteattr
 
-from ..app.cli import Parser, run_cli
+from ..app.cli import output_dir_problem, output_file_problem, Parser, run_cli
 from ..core.errors import UserError
 from ..evaluation.regression import compare, Comparison, read_run, replay, what_if
 from ..params.pursuer_config import PursuerConfig
@@ -134,6 +134,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument('--live', action='store_true',
                         help='send the ranges to a running pursuer instead of the offline one')
     args = parser.parse_args(argv)
+    for problem in (args.junit is not None and output_file_problem('--junit', args.junit),
+                    args.against is not None and output_dir_problem('--out', args.out)):
+        if problem:
+            parser.error(problem)
     if not (math.isfinite(args.tolerance) and args.tolerance >= 0):
         parser.error('--tolerance must be >= 0')
     if args.against is not None and args.live:

@@ -32,8 +32,7 @@ from typing import Sequence
 
 import numpy as np
 
-from ..app.cli import Parser, run_cli
-from ..app.figures import plot_run
+from ..app.cli import output_dir_problem, Parser, run_cli
 from ..core.bound import rate_bound_of, RateBound
 from ..core.estimation import ESTIMATORS
 from ..core.metrics import Metrics
@@ -61,6 +60,7 @@ def run_file(path: Path, band: float, figures: Path | None,
     result = simulate(scenario)
     metrics = metrics_of(result, band)
     if figures is not None:
+        from ..app.figures import plot_run   # matplotlib only when a figure is asked for
         plot_run(figures / f'{path.stem}.png', title=f'{path.stem} (offline simulation)',
                  t=result.t, pursuer_xy=result.pursuer[:, :2], target_xy=result.target[:, :2],
                  d=result.d, d0=result.scenario.law.d0, band=band, u=result.u,
@@ -105,6 +105,8 @@ def main(argv: Sequence[str] | None = None) -> int:
                         help="correlation time of the bound's target acceleration [s] "
                              '(default 5)')
     args = parser.parse_args(argv)
+    if args.figures is not None and (problem := output_dir_problem('--figures', args.figures)):
+        parser.error(problem)
     if not (math.isfinite(args.band) and args.band > 0):
         parser.error(f'--band must be > 0, got {args.band}')
     if not (math.isfinite(args.accel_time) and args.accel_time > 0):

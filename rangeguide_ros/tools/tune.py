@@ -40,7 +40,7 @@ from typing import Any, Sequence
 import numpy as np
 import yaml
 
-from ..app.cli import Parser, run_cli
+from ..app.cli import output_file_problem, Parser, run_cli
 from ..app.parallel import add_arguments, Runner
 from ..app.progress import Progress
 from ..app.reports import format_report
@@ -185,8 +185,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     if args.write is not None and args.write.resolve() == args.params.resolve():
         parser.error('--write names the params file itself: write the proposal to another '
                      'file (it would lose the comments)')
-    if args.write is not None and (args.write.is_dir() or not args.write.parent.is_dir()):
-        parser.error(f'--write {args.write}: not a file in an existing folder')
+    if args.write is not None and (problem := output_file_problem('--write', args.write)):
+        parser.error(problem)
 
     def body() -> int:
         params = load_params_file(args.params)
