@@ -15,11 +15,13 @@
 """The pursuer node on real rclpy, in process: topics, parameters, run-time changes."""
 
 import math
+import os
 
 from conftest import isolate_dds
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from geometry_msgs.msg import Twist, TwistStamped, Vector3Stamped
 from nav_msgs.msg import Odometry
+import numpy as np
 import pytest
 from rangeguide_ros.core.errors import UserError
 from rangeguide_ros.nodes.messages import stamp_to_seconds
@@ -540,3 +542,77 @@ def test_every_numeric_parameter_at_and_just_inside_its_bounds_keeps_the_node_sa
             reset = node.set_parameters([Parameter(spec.name, value=spec.default)])[0]
             assert reset.successful, (spec.name, reset.reason)
     assert tried >= 4 * len(numeric) - 2 * 2 and refused < tried
+
+
+F32 = [math.nan, math.inf, -math.inf, 0.0, -1.0, 3e38, -3e38, 1e-38, 1e-45]
+# 4 seeds x 2 500 readings through the node's callbacks; RANGEGUIDE_FUZZ_SCALE=10 runs
+# 100 000 (docs/testing.md)
+READINGS_PER_SEED = 2_500 * int(os.environ.get('RANGEGUIDE_FUZZ_SCALE', '1'))
+
+
+def _fuzzed_range(rng, stamp):
+    """Return a Range message: mostly plausible, with REP 117 fields, stamps and frames fuzzed."""
+    def value(scale):
+        return F32[rng.integers(len(F32))] if rng.random() < 0.05 else float(
+            np.float32(scale * rng.standard_normal()))
+    msg = Range(range=abs(value(5.0)) if rng.random() < 0.9 else value(5.0),
+                min_range=0.05 if rng.random() < 0.9 else value(1.0),
+                max_range=100.0 if rng.random() < 0.9 else value(100.0),
+                variance=0.01 if rng.random() < 0.8 else value(1.0),
+                field_of_view=value(1.0), radiation_type=int(rng.integers(256)))
+    sec, nanosec = stamp
+    if rng.random() < 0.02:
+        sec = int(rng.integers(-2**31, 2**31))
+    if rng.random() < 0.02:
+        nanosec = int(rng.integers(0, 2**32))            # not normalised: beyond 1e9
+    msg.header.stamp.sec, msg.header.stamp.nanosec = sec, nanosec
+    msg.header.frame_id = ['', 'base_link', 'ü' * 3, 'x' * 300, '/a//b'][rng.integers(5)]
+    return msg
+
+
+def _fuzzed_odometry(rng, stamp):
+    msg = Odometry()
+    msg.header.stamp.sec, msg.header.stamp.nanosec = stamp
+    draws = [float(rng.standard_normal()) if rng.random() < 0.95
+             else [math.nan, math.inf, -math.inf, 1e200][rng.integers(4)] for _ in range(6)]
+    msg.pose.pose.position.x, msg.pose.pose.position.y = draws[0], draws[1]
+    msg.pose.pose.orientation.z, msg.pose.pose.orientation.w = draws[2], 1.0
+    msg.twist.twist.linear.x, msg.twist.twist.angular.z = draws[3], draws[4]
+    return msg
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize('seed,params', [
+    (0, []), (1, [Parameter('ego_motion', value='odometry')]),
+    (2, [Parameter('range_noise_from_variance', value=True)]),
+    (3, [Parameter('control_rate', value=20.0), Parameter('estimator', value='kalman_cv')])])
+def test_the_node_survives_fuzzed_readings(graph, seed, params):
+    # the callbacks are called directly (no DDS between): an exception reaches the test
+    make, probe, spin_until = graph
+    node = make(params)
+    sent = []
+    node._cmd_pub.publish = sent.append            # what the base would get
+    rng = np.random.default_rng(seed)
+    t = node.get_clock().now().nanoseconds * 1e-9
+    odometry = node._odom_topic != ''
+    for k in range(READINGS_PER_SEED):
+        t += 0.02 if rng.random() < 0.95 else float(10.0 ** rng.uniform(-9, 4)) * (
+            1 if rng.random() < 0.8 else -1)
+        stamp = (int(t), int((t % 1.0) * 1e9))
+        node._on_range(_fuzzed_range(rng, stamp))
+        if odometry and rng.random() < 0.5:
+            node._on_odom(_fuzzed_odometry(rng, stamp))
+        if k % 100 == 0:
+            node._watchdog()
+            if node._control_timer is not None:
+                node._on_control_tick()
+        if k % 5000 == 0:
+            node._publish_diagnostics()
+    law = node.config.law
+    ticks = node._control_timer is not None        # commands at the ticks, not per reading
+    assert len(sent) > READINGS_PER_SEED // (200 if ticks else 10)
+    for cmd in sent:
+        assert math.isfinite(cmd.linear.x) and math.isfinite(cmd.angular.z)
+        assert abs(cmd.angular.z) <= law.max_turn_rate + 1e-9
+        assert 0.0 <= cmd.linear.x <= law.speed + 1e-9
+    assert not node.faults
