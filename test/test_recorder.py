@@ -176,3 +176,35 @@ def test_the_sim_launch_pieces_record_every_message_from_the_first_step(tmp_path
                   '/target/odom'):
         assert counts[topic] == steps, (topic, counts)
     assert counts['/markers'] == round(duration / 1.0) + 1     # markers.period 1 s
+
+
+def test_a_topic_of_a_type_nobody_can_describe_is_skipped_with_one_warning(ros_graph, tmp_path):
+    # one recorded topic of a type the bag library lacks ended the whole recording (#29)
+    from rangeguide_ros.nodes.recorder import RecorderNode
+    from rclpy.parameter import Parameter
+    make, probe, spin_until = ros_graph
+    pub = probe.create_publisher(Range, 'range', 10)
+    node = make(RecorderNode, [Parameter('path', value=str(tmp_path / 'bag')),
+                               Parameter('topics', value=['range', 'weird'])])
+    real_types = node.get_topic_names_and_types
+    real_infos = node.get_publishers_info_by_topic
+    weird = ('/weird', ['no_such_pkg/msg/Thing'])
+    node.get_topic_names_and_types = lambda: real_types() + [weird]
+    node.get_publishers_info_by_topic = (
+        lambda topic: real_infos('/range') if topic == '/weird' else real_infos(topic))
+    warnings = []
+    log = node.get_logger()
+    node.get_logger = lambda: type('Log', (), {
+        'warning': lambda _, text: warnings.append(text), 'info': log.info,
+        'error': log.error})()
+    assert spin_until(lambda: node.skipped and node.counts().get('/range') is not None)
+    for k in range(5):
+        pub.publish(Range(range=float(k), max_range=10.0))
+    assert spin_until(lambda: node.counts()['/range'] == (5, 5))
+    assert node.skipped == {'/weird': 'no_such_pkg/msg/Thing'} and node.failure is None
+    assert len([w for w in warnings if '/weird' in w]) == 1
+    node.on_exit()
+    info = yaml.safe_load((tmp_path / 'bag' / 'metadata.yaml').read_text())
+    names = [e['topic_metadata']['name']
+             for e in info['rosbag2_bagfile_information']['topics_with_message_count']]
+    assert names == ['/range']
