@@ -14,6 +14,7 @@
 
 """Bad files and arguments: one clear line and exit code 2, never a traceback."""
 
+import select
 import signal
 import subprocess
 import time
@@ -183,8 +184,22 @@ def test_thousands_of_unknown_names_give_a_few_warnings_and_a_count(tmp_path):
     path = tmp_path / 'many.yaml'
     path.write_text('/**/pursuer:\n  ros__parameters:\n    gamma: 0.4\n    junk:\n'
                     + ''.join(f'      k{i}: {i}\n' for i in range(3000)))
-    alive, err = _start_and_stop('pursuer', ['--ros-args', '--params-file', str(path)])
-    assert alive, err[-2000:]
+    proc = subprocess.Popen([str(executable('pursuer')), '--ros-args', '--params-file',
+                             str(path)], env=node_env(DOMAIN), stdout=subprocess.DEVNULL,
+                            stderr=subprocess.PIPE, text=True)
+    lines, deadline = [], time.monotonic() + 180     # reading 3000 keys is slow when busy
+    try:
+        while not any('names pursuer has no parameter for' in line for line in lines) \
+                and proc.poll() is None and time.monotonic() < deadline:
+            if select.select([proc.stderr], [], [], 0.5)[0]:
+                lines.append(proc.stderr.readline())
+        proc.send_signal(signal.SIGINT)
+        err = ''.join(lines) + proc.communicate(timeout=60)[1]
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    assert proc.returncode == 0 and 'Traceback' not in err, err[-2000:]
     named = [line for line in err.splitlines() if "has no parameter '" in line]
     assert len(named) == 10, err[-2000:]
     assert any('3000 names pursuer has no parameter for' in line for line in err.splitlines())
+

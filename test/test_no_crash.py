@@ -194,3 +194,24 @@ def test_a_second_ctrl_c_ends_a_tool_and_its_workers_at_once():
     assert proc.returncode == 130 and 'Traceback' not in err, err
     gone, alive = psutil.wait_procs(workers, timeout=30)
     assert not alive
+
+
+@pytest.mark.parametrize('signals', [1, 2])
+def test_a_stop_while_the_params_files_are_read_starts_nothing(monkeypatch, signals):
+    # Ctrl-C while a large params file was read (before the handler) printed a traceback
+    import os
+    from rangeguide_ros.nodes import runtime
+    made = []
+
+    def slow_preflight(argv, prog):
+        for _ in range(signals):
+            os.kill(os.getpid(), signal.SIGINT)    # the handler runs before the next line
+        return []
+    monkeypatch.setattr(runtime, 'preflight', slow_preflight)
+    try:
+        assert runtime.run_nodes([lambda: made.append(1)], ['pursuer']) == 0
+    finally:
+        signal.signal(signal.SIGINT, signal.default_int_handler)
+        for sig in runtime.STOP_SIGNALS[1:]:
+            signal.signal(sig, signal.SIG_DFL)
+    assert made == []

@@ -193,12 +193,16 @@ def run_nodes(factories: Sequence[Callable[[], Node]], args: list[str] | None = 
     """
     prog = Path(sys.argv[0]).name
     argv = list(sys.argv if args is None else args)
+    stop = _StopRequest()
+    stop.install()          # before the params files are read: a stop there is no traceback
     try:
         sections = preflight(argv, prog)
     except SystemExit as done:
         return int(done.code)
-    stop = _StopRequest()
-    stop.install()
+    except KeyboardInterrupt:          # a second stop signal while the files were read
+        return 0
+    if stop.signal is not None:        # stopped while the files were read: nothing started
+        return 0
     try:
         name = executor_name()
         rclpy.init(args=argv, signal_handler_options=SignalHandlerOptions.NO)
