@@ -202,4 +202,3 @@ def test_thousands_of_unknown_names_give_a_few_warnings_and_a_count(tmp_path):
     named = [line for line in err.splitlines() if "has no parameter '" in line]
     assert len(named) == 10, err[-2000:]
     assert any('3000 names pursuer has no parameter for' in line for line in err.splitlines())
-
