@@ -41,7 +41,7 @@ def output_file_problem(option: str, path: Path) -> str:
 
     Checked before the work starts, so a bad path costs one line, not the result.
     """
-    folder = path.parent if str(path.parent) else Path('.')
+    folder = path.parent            # Path('x').parent is Path('.')
     if path.is_dir():
         return f'{option} {path}: is a folder; name a file'
     if not folder.is_dir():
@@ -55,11 +55,12 @@ def output_dir_problem(option: str, path: Path) -> str:
     """Return why ``path`` cannot be (or be made) the folder a tool writes to ('' if it can)."""
     if path.exists() and not path.is_dir():
         return f'{option} {path}: exists and is not a folder'
-    existing = next(p for p in (path, *path.parents) if p.exists() or str(p) in ('', '.'))
-    if not os.access(existing if str(existing) else Path('.'), os.W_OK):
-        return f'{option} {path}: {existing} is not writable'
-    if existing.exists() and not existing.is_dir():
+    # the nearest part that exists (a relative path's last parent is '.'), made into folders
+    existing = next(p for p in (path, *path.parents) if p.exists())
+    if not existing.is_dir():
         return f'{option} {path}: {existing} is not a folder'
+    if not os.access(existing, os.W_OK):
+        return f'{option} {path}: {existing} is not writable'
     return ''
 
 

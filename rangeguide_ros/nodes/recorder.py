@@ -117,9 +117,10 @@ class RecorderNode(Node):
             if topic not in types or not infos:
                 continue
             msgtype = types[topic][0]
+            offered = [i.qos_profile for i in infos]
             try:
                 cls = message_class(msgtype)
-                self._bag.add_topic(topic, msgtype, [qos_to_dict(i.qos_profile) for i in infos])
+                self._bag.add_topic(topic, msgtype, [qos_to_dict(q) for q in offered])
             except BagWriteError as err:
                 self._failed(err)
                 return
@@ -130,7 +131,6 @@ class RecorderNode(Node):
                 self.skipped[topic] = msgtype
                 self.get_logger().warning(f'{topic}: not recorded ({err})')
                 continue
-            offered = [i.qos_profile for i in infos]
             best_effort = any(q.reliability == ReliabilityPolicy.BEST_EFFORT for q in offered)
             qos = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000,
                              reliability=(ReliabilityPolicy.BEST_EFFORT if best_effort
