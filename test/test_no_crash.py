@@ -215,3 +215,98 @@ def test_a_stop_while_the_params_files_are_read_starts_nothing(monkeypatch, sign
         for sig in runtime.STOP_SIGNALS[1:]:
             signal.signal(sig, signal.SIG_DFL)
     assert made == []
+
+
+def _square_dying_once(marker, x):
+    """Return x * x; the run of 3 kills its worker process the first time."""
+    import os
+    from pathlib import Path
+    if x == 3 and not Path(marker).exists():
+        Path(marker).write_text('died')
+        os.kill(os.getpid(), signal.SIGKILL)
+    time.sleep(0.02)
+    return x * x
+
+
+def _square_dying_always(x):
+    """Return x * x; the run of 3 kills its worker process every time."""
+    import os
+    if x == 3:
+        os.kill(os.getpid(), signal.SIGKILL)
+    time.sleep(0.02)
+    return x * x
+
+
+def test_a_worker_killed_once_is_replaced_and_the_sweep_loses_nothing(tmp_path, capsys):
+    # a worker process killed (the OOM killer, a kill) ended the tool with BrokenProcessPool
+    from rangeguide_ros.app.parallel import Runner
+    with Runner(2) as runner:
+        out = runner.run(_square_dying_once, list(range(10)), str(tmp_path / 'marker'))
+        again = runner.run(_square_dying_once, list(range(10)), str(tmp_path / 'marker'))
+    assert out == again == [x * x for x in range(10)]
+    err = capsys.readouterr().err
+    assert err.count('a worker process died') == 1 and 'starting 2 again' in err
+
+
+def test_workers_that_keep_dying_stop_the_sweep_in_one_line_keeping_what_finished(capsys):
+    from rangeguide_ros.app.parallel import Runner, WorkersLost
+    with Runner(2) as runner:
+        with pytest.raises(WorkersLost) as lost:
+            runner.run(_square_dying_always, list(range(10)))
+    results = lost.value.results
+    assert len(results) == 10 and results[3] is None
+    assert all(r is None or r == x * x for x, r in enumerate(results))
+    err = capsys.readouterr().err.splitlines()
+    assert len(err) == 2 and 'died again' in err[1] and 'runs that finished' in err[1], err
+
+
+def test_falsify_goes_on_when_one_of_its_workers_is_killed(tmp_path):
+    import subprocess
+    import psutil
+    import yaml
+    from conftest import CONFIG, executable
+    tree = yaml.safe_load((CONFIG / 'paper_steady.yaml').read_text())
+    tree['/**/plant']['ros__parameters']['duration'] = 40.0
+    params = tmp_path / 'short.yaml'
+    params.write_text(yaml.safe_dump(tree))
+    proc = subprocess.Popen([str(executable('falsify')), str(params), '--population', '4',
+                             '--generations', '3', '--workers', '2'],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        parent = psutil.Process(proc.pid)
+        deadline = time.monotonic() + 120
+        while len(parent.children()) < 2 and time.monotonic() < deadline:
+            time.sleep(0.05)
+        parent.children()[0].kill()         # one worker, while the first runs go on
+        out, err = proc.communicate(timeout=300)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    assert proc.returncode in (0, 1) and 'Traceback' not in err, err[-2000:]
+    assert 'a worker process died' in err and 'worst found after 12 runs' in out, out + err
+
+
+@pytest.mark.parametrize('case', ['no workers', 'killed workers'])
+def test_a_dask_cluster_that_loses_its_workers_stops_the_sweep_in_one_line(
+        case, capsys, monkeypatch):
+    # all workers gone: the runs waited for ever; a run killing its workers: a traceback
+    import threading
+    import dask
+    from distributed import LocalCluster
+    from rangeguide_ros.app import parallel
+    monkeypatch.setattr(parallel, 'WORKER_WAIT', 2.0)
+    fn = time.sleep if case == 'no workers' else _square_dying_always
+    items = [0.3] * 20 if case == 'no workers' else list(range(6))
+    with dask.config.set({'distributed.scheduler.allowed-failures': 1}):
+        with LocalCluster(n_workers=1, threads_per_worker=1, processes=True,
+                          dashboard_address=None) as cluster:
+            with parallel.Runner(scheduler=cluster.scheduler_address) as runner:
+                if case == 'no workers':
+                    threading.Timer(1.0, lambda: cluster.scale(0)).start()
+                with pytest.raises(parallel.WorkersLost) as lost:
+                    runner.run(fn, items)
+    assert lost.value.results[3] is None
+    ours = [line for line in capsys.readouterr().err.splitlines()
+            if 'runs that finished' in line]
+    want = 'no workers for 2 s' if case == 'no workers' else 'kept killing the Dask workers'
+    assert len(ours) == 1 and want in ours[0], ours

@@ -25,23 +25,36 @@ with the first batch, at most as many as it has runs and four per core (a note
 on standard error says so when that is fewer than asked). Ctrl-C cancels what has not
 started and raises :class:`Interrupted` (a :class:`KeyboardInterrupt`) carrying
 the results that finished, so the caller keeps what it has.
+
+Workers that die are not the end of a sweep: when a worker process dies (the
+out-of-memory killer, a ``kill``), the pool is started again once for the runs
+that had not finished, with a note; a second death, a Dask run that keeps killing
+its workers, a cluster left without workers for :data:`WORKER_WAIT` seconds, or a
+scheduler that goes away raise :class:`WorkersLost` (an :class:`Interrupted`)
+after one line on standard error, so the caller keeps what finished, as after
+Ctrl-C.
 """
 
 from __future__ import annotations
 
-from concurrent.futures import as_completed, ProcessPoolExecutor
+from concurrent.futures import as_completed, CancelledError, ProcessPoolExecutor
+from concurrent.futures.process import BrokenProcessPool
 import functools
 import os
 import signal
 import sys
+import time
 from typing import Any, Callable, Sequence
 
 from .progress import Progress
 from ..core.errors import UserError
 
-__all__ = ['CONNECT_TIMEOUT', 'Interrupted', 'Runner', 'add_arguments']
+__all__ = ['CONNECT_TIMEOUT', 'Interrupted', 'Runner', 'WORKER_WAIT', 'WorkersLost',
+           'add_arguments']
 
 CONNECT_TIMEOUT = 10.0      # [s] to reach a Dask scheduler
+WORKER_WAIT = 60.0          # [s] a Dask cluster may have no workers before the runs stop
+POLL = 1.0                  # [s] between looks at a Dask cluster's workers
 
 
 class Interrupted(KeyboardInterrupt):
@@ -51,6 +64,20 @@ class Interrupted(KeyboardInterrupt):
         """Keep the finished results."""
         super().__init__()
         self.results = results
+
+
+class WorkersLost(Interrupted):
+    """The runs cannot go on where they were sent: ``results`` holds what finished."""
+
+    def __init__(self, results: list[Any], reason: str) -> None:
+        """Keep the finished results and say why the rest did not run."""
+        super().__init__(results)
+        self.reason = reason
+
+    def __str__(self) -> str:
+        """Return the reason, with how many runs finished."""
+        done = sum(r is not None for r in self.results)
+        return f'{self.reason}; stopping with the {done} of {len(self.results)} runs that finished'
 
 
 class Runner:
@@ -68,6 +95,7 @@ class Runner:
         self.workers, self.scheduler = workers, scheduler
         self._pool: ProcessPoolExecutor | None = None
         self._client: Any = None
+        self._sigint: Any = None        # the Ctrl-C handler to put back after a first Ctrl-C
         if scheduler:
             try:
                 from distributed import Client
@@ -125,27 +153,90 @@ class Runner:
             except KeyboardInterrupt:
                 raise Interrupted(out + [None] * (len(items) - len(out))) from None
             return out
-        if self._client is not None:
-            futures = self._client.map(call, list(items), pure=False)
-            index = {f.key: i for i, f in enumerate(futures)}
-            from distributed import as_completed as dask_completed
-            done_iter = dask_completed(futures)
-        else:
-            futures = [self._pool.submit(call, item) for item in items]
-            index = {id(f): i for i, f in enumerate(futures)}
-            done_iter = as_completed(futures)
-        results: list[Any] = [None] * len(futures)
+        results: list[Any] = [None] * len(items)
         try:
-            for f in done_iter:
-                key = f.key if self._client is not None else id(f)
-                results[index[key]] = f.result()
-                if progress is not None:
-                    progress.step()
+            if self._client is not None:
+                self._run_dask(call, items, results, progress)
+            else:
+                self._run_pool(call, items, results, progress)
+        except WorkersLost as lost:
+            print(f'{lost}', file=sys.stderr)
+            raise
+        return results
+
+    def _run_pool(self, call: Callable[[Any], Any], items: Sequence[Any], results: list[Any],
+                  progress: Progress | None) -> None:
+        """Run on the worker processes; start them again once if one dies."""
+        todo = list(range(len(items)))
+        for attempt in (1, 2):
+            futures: dict[Any, int] = {}
+            try:
+                for i in todo:          # a pool whose worker died while idle refuses here
+                    futures[self._pool.submit(call, items[i])] = i
+                for f in as_completed(futures):
+                    results[futures[f]] = f.result()
+                    todo.remove(futures[f])
+                    if progress is not None:
+                        progress.step()
+                return
+            except KeyboardInterrupt:
+                self._arm_second_interrupt()
+                for f in futures:
+                    f.cancel()
+                raise Interrupted(results) from None
+            except BrokenProcessPool:
+                pool, self._pool = self._pool, None
+                pool.shutdown(wait=False, cancel_futures=True)
+                if attempt == 2:
+                    raise WorkersLost(results, 'a worker process died again (killed? out of '
+                                      'memory?)') from None
+                print(f'a worker process died (killed? out of memory?): starting '
+                      f'{self.workers} again for the {len(todo)} runs left', file=sys.stderr)
+                self._pool = ProcessPoolExecutor(max_workers=self.workers,
+                                                 initializer=_ignore_sigint)
+
+    def _run_dask(self, call: Callable[[Any], Any], items: Sequence[Any], results: list[Any],
+                  progress: Progress | None) -> None:
+        """Run on the Dask cluster; stop when it has had no workers for WORKER_WAIT s."""
+        from distributed import KilledWorker, wait
+        futures = self._client.map(call, list(items), pure=False)
+        index = {f.key: i for i, f in enumerate(futures)}
+        pending, alone_since = set(futures), None
+        try:
+            while pending:
+                try:
+                    done = wait(list(pending), timeout=POLL, return_when='FIRST_COMPLETED').done
+                except TimeoutError:
+                    done = set()
+                for f in done:
+                    results[index[f.key]] = f.result()
+                    pending.discard(f)
+                    if progress is not None:
+                        progress.step()
+                if done or not pending:
+                    alone_since = None
+                    continue
+                if self._client.nthreads():
+                    alone_since = None
+                elif alone_since is None:
+                    alone_since = time.monotonic()
+                elif time.monotonic() - alone_since >= WORKER_WAIT:
+                    raise WorkersLost(results, f'the Dask scheduler {self.scheduler} has had '
+                                      f'no workers for {WORKER_WAIT:g} s')
+        except WorkersLost:
+            self._client.cancel(futures)
+            raise
         except KeyboardInterrupt:
             for f in futures:
                 f.cancel()
             raise Interrupted(results) from None
-        return results
+        except KilledWorker as err:
+            self._client.cancel(futures)
+            first = str(err).split('. ')[0]
+            raise WorkersLost(results, f'a run kept killing the Dask workers ({first})') from None
+        except (CancelledError, OSError) as err:
+            raise WorkersLost(results, f'lost the Dask scheduler {self.scheduler} '
+                              f'({type(err).__name__})') from None
 
     def close(self) -> None:
         """
@@ -154,18 +245,52 @@ class Runner:
         The runs in progress are waited for; a second Ctrl-C while waiting ends the
         worker processes at once (and is raised on).
         """
-        if self._pool is not None:
-            pool, self._pool = self._pool, None
-            try:
-                pool.shutdown(wait=True, cancel_futures=True)
-            except KeyboardInterrupt:
-                for proc in list((getattr(pool, '_processes', None) or {}).values()):
-                    proc.terminate()
-                pool.shutdown(wait=False, cancel_futures=True)
-                raise
-        if self._client is not None:
-            self._client.close()
-            self._client = None
+        try:
+            if self._pool is not None:
+                pool = self._pool
+                try:
+                    pool.shutdown(wait=True, cancel_futures=True)
+                except KeyboardInterrupt:
+                    self._end_workers()
+                    raise
+                finally:
+                    self._pool = None
+            if self._client is not None:
+                self._client.close()
+                self._client = None
+        finally:
+            if self._sigint is not None:
+                signal.signal(signal.SIGINT, self._sigint)
+                self._sigint = None
+
+    def _arm_second_interrupt(self) -> None:
+        """
+        After a first Ctrl-C, make the next one end the worker processes at once.
+
+        The handler does it wherever the next Ctrl-C lands (not only inside
+        :meth:`close`), so the interpreter never waits at exit for runs in progress.
+        """
+        if self._sigint is not None:
+            return
+
+        def end_now(signum: int, frame: Any) -> None:
+            self._end_workers(shutdown=False)   # the pool's own lock may be held here
+            raise KeyboardInterrupt
+
+        try:
+            self._sigint = signal.signal(signal.SIGINT, end_now)
+        except ValueError:              # not the main thread: close() still handles it
+            self._sigint = None
+
+    def _end_workers(self, shutdown: bool = True) -> None:
+        """Terminate the worker processes (and shut the pool down without waiting)."""
+        pool = self._pool
+        if pool is None:
+            return
+        for proc in list((getattr(pool, '_processes', None) or {}).values()):
+            proc.terminate()
+        if shutdown:
+            pool.shutdown(wait=False, cancel_futures=True)
 
 
 def _ignore_sigint() -> None:
