@@ -178,6 +178,19 @@ def test_run_time_change_takes_effect_on_next_message(graph):
     assert got[2].linear.x == 0.3
 
 
+def test_a_run_time_calibration_applies_to_the_next_reading(graph):
+    make, probe, spin_until = graph
+    node, pub, got = _connect(make, probe, spin_until)
+    pub.publish(_range(1.0, 2.0))
+    assert spin_until(lambda: len(got) == 1)
+    assert got[0].angular.z == 0.0                   # on d0
+    assert node.set_parameters([Parameter('range_offset', value=0.5)])[0].successful
+    pub.publish(_range(1.02, 2.0))                   # calibrated: 1.5 m, 0.5 m too close
+    assert spin_until(lambda: len(got) == 2)
+    assert got[1].angular.z == -1.0
+    assert node.step.controller.estimator.last_time == 1.02
+
+
 def test_bad_start_up_parameter_is_refused(graph):
     make, _, _ = graph
     with pytest.raises(UserError, match='estimator must be one of'):

@@ -30,6 +30,11 @@ included. It is fed what the node sees:
 
 The rules, in order, for a reading:
 
+0. a valid reading (REP 117, by its own limits) is **calibrated** first:
+   ``(value - range_offset) / range_scale`` (a sensor that reports
+   ``range_scale * d + range_offset``), at least :data:`CONTACT`; every rule
+   below, the estimator and the law see only calibrated ranges (an invalid
+   reading keeps its value and is refused as before);
 1. a stamp more than ``max_future`` ahead of the ROS time is refused (counted);
    an exact duplicate of the last accepted reading (same stamp, same value: a
    transport that delivered it twice) is refused as ``duplicate``, not suspect;
@@ -87,6 +92,7 @@ WATCHDOG_PERIOD = 0.05   # [s] of steady time between safety checks
 SAFE_REPEAT = 2          # the safe command goes out every SAFE_REPEAT checks (10 Hz)
 SUSPECT = ('stale_stamp', 'outlier')   # refusals that a second source or a spoofer causes
 TIMEOUT_ACTIONS = ('stop', 'circle')
+CONTACT = 1e-3           # [m] the least calibrated range (a reading below the offset)
 
 
 def min_separation_of(p: Mapping[str, Any]) -> float:
@@ -142,6 +148,8 @@ class StepRules:
         range stamp is on another clock: refused [s].
     :param min_separation: a valid reading below this is believed whatever the gate or
         the estimator's burst detector says, and reported [m] (0: no such rule).
+    :param range_offset: calibration: the sensor's constant offset [m].
+    :param range_scale: calibration: the sensor's scale (reading = scale * d + offset).
     """
 
     safety: SafetyConfig
@@ -151,6 +159,8 @@ class StepRules:
     stamp_step: float = 10.0
     odometry_skew: float = 1.0
     min_separation: float = 0.0
+    range_offset: float = 0.0
+    range_scale: float = 1.0
 
     def __post_init__(self) -> None:
         """Refuse rules without meaning."""
@@ -164,6 +174,23 @@ class StepRules:
         if not (self.min_separation >= 0.0 and math.isfinite(self.min_separation)):
             raise ConfigError(f'min_separation must be finite and >= 0, got '
                               f'{self.min_separation!r}')
+        if not math.isfinite(self.range_offset):
+            raise ConfigError(f'range_offset must be finite, got {self.range_offset!r}')
+        positive('range_scale', self.range_scale)
+
+    def calibrate(self, value: float, min_range: float | None,
+                  max_range: float | None) -> tuple[float, float | None, float | None]:
+        """
+        Return a reading and its limits as the rules see them (rule 0 of the module).
+
+        A valid reading becomes ``max((value - range_offset) / range_scale, CONTACT)``
+        with its limits dropped (judged already, in the sensor's own units); an
+        invalid one, or any reading without calibration, is returned as it came.
+        """
+        if (self.range_offset == 0.0 and self.range_scale == 1.0) \
+                or reading_problem(value, min_range, max_range):
+            return value, min_range, max_range
+        return max((value - self.range_offset) / self.range_scale, CONTACT), None, None
 
     @classmethod
     def from_params(cls, p: Mapping[str, Any]) -> StepRules:
@@ -177,7 +204,9 @@ class StepRules:
                    timeout_action=str(p['timeout_action']),
                    max_future=float(p['max_future']),
                    noise_from_variance=bool(p['range_noise_from_variance']),
-                   min_separation=min_separation_of(p))
+                   min_separation=min_separation_of(p),
+                   range_offset=float(p['range_offset']),
+                   range_scale=float(p['range_scale']))
 
 
 class PursuerStep:
@@ -219,14 +248,17 @@ class PursuerStep:
         """
         Use new settings from the next reading on; return whether the estimator restarted.
 
-        A changed estimator or estimator setting (beyond the noise) starts it afresh;
-        a changed noise alone keeps the estimate.
+        A changed estimator or estimator setting (beyond the noise) starts it afresh,
+        and so does a changed calibration (the readings change scale); a changed noise
+        alone keeps the estimate.
         """
         c = self.controller
         c.set_law(config.law)
         c.gate = config.gate
         key = _estimator_key(config)
-        restart = key != self._key
+        recalibrated = ((rules.range_offset, rules.range_scale)
+                        != (self.rules.range_offset, self.rules.range_scale))
+        restart = key != self._key or recalibrated
         self._key = key
         if restart:
             c.set_estimator(config.make_estimator())
@@ -252,6 +284,7 @@ class PursuerStep:
         """Judge one reading and fold it into the estimate; return the command that answers it."""
         self.received += 1
         rules, c = self.rules, self.controller
+        value, min_range, max_range = rules.calibrate(value, min_range, max_range)
         accepted_before = c.accepted
         future = not stamp <= ros_now + rules.max_future     # NaN stamps are future too
         stepped = False
@@ -312,7 +345,7 @@ class PursuerStep:
         """Assume the noise of a reading's Range.variance (when set and sane); True if changed."""
         if not (math.isfinite(variance) and variance > 0.0):
             return False
-        std = math.sqrt(variance)
+        std = math.sqrt(variance) / self.rules.range_scale     # in calibrated metres
         if not 1e-6 <= std <= 100.0 or std == self.noise_std:
             return False
         self.set_noise_std(std)

@@ -55,6 +55,8 @@ class RangeSensorConfig:
         reading while one lasts, as UWB shows behind an obstacle).
     :param nlos_bias: mean bias of a burst [m] (each burst: uniform in 0.5-1.5 times it).
     :param nlos_duration: mean length of a burst [s] (each: uniform in 0.5-1.5 times it).
+    :param bias: constant offset of every reading [m] (a UWB antenna delay).
+    :param scale: scale of the reported range: a reading is ``scale * d + bias + noise``.
     """
 
     rate_hz: float = 50.0
@@ -69,10 +71,15 @@ class RangeSensorConfig:
     nlos_rate: float = 0.0
     nlos_bias: float = 0.3
     nlos_duration: float = 1.0
+    bias: float = 0.0
+    scale: float = 1.0
 
     def __post_init__(self) -> None:
         """Refuse settings without meaning."""
         positive('rate_hz', self.rate_hz)
+        positive('scale', self.scale)
+        if not math.isfinite(self.bias):
+            raise ConfigError(f'bias must be finite, got {self.bias!r}')
         if not (self.noise_dof > 2.0):
             raise ConfigError(f'noise_dof must be > 2 (inf: Gaussian), got {self.noise_dof!r}')
         for name in ('nlos_rate', 'nlos_bias', 'nlos_duration'):
@@ -130,7 +137,7 @@ class RangeSensor:
             return None
         if u_invalid < c.invalid_probability:
             return math.nan
-        value = true_range + noise
+        value = c.scale * true_range + c.bias + noise
         if u_outlier < c.outlier_probability:
             value += c.outlier_size if u_sign < 0.5 else -c.outlier_size
         if value < c.min_range:

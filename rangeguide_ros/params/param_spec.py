@@ -101,6 +101,11 @@ PURSUER_PARAMS: tuple[ParamSpec, ...] = (
        choices=('commands', 'odometry')),
     _P('range_noise_std', 0.05, 'range noise standard deviation assumed by the estimator and '
        'the outlier gate', 'm', _POS, 100.0),
+    _P('range_offset', 0.0, 'calibration: constant offset of the sensor, subtracted from '
+       'every valid reading before anything else (reading = range_scale * d + range_offset; '
+       '`calibrate` estimates it)', 'm', -10.0, 10.0),
+    _P('range_scale', 1.0, 'calibration: scale of the sensor; every valid reading minus '
+       'range_offset is divided by it', '', 0.5, 2.0),
     _P('range_noise_from_variance', False, 'use sqrt(Range.variance) instead of '
        'range_noise_std when the driver fills it (> 0)'),
     _P('kalman.process_noise', 1.0, 'kalman_cv: range-acceleration spectral density', 'm^2/s^3',
@@ -197,6 +202,10 @@ PLANT_PARAMS: tuple[ParamSpec, ...] = (
     _P('seed', 0, 'seed of the sensor model', '', 0, 2 ** 31 - 1),
     _P('sensor.rate', 50.0, 'range sample rate', 'Hz', _POS, 1e4),
     _P('sensor.noise_std', 0.0, 'Gaussian range noise sigma', 'm', 0.0, 100.0),
+    _P('sensor.bias', 0.0, 'constant offset of every reading (reading = sensor.scale * d + '
+       'sensor.bias + noise; a UWB antenna delay)', 'm', -10.0, 10.0),
+    _P('sensor.scale', 1.0, 'scale of the reported range (a UWB clock or propagation-speed '
+       'error)', '', 0.5, 2.0),
     _P('sensor.dropout_probability', 0.0, 'chance a sample is not sent', '', 0.0, 1.0),
     _P('sensor.outlier_probability', 0.0, 'chance a sample is an outlier', '', 0.0, 1.0),
     _P('sensor.outlier_size', 0.0, 'size of an outlier', 'm', 0.0, 1e4),

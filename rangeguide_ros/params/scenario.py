@@ -101,7 +101,8 @@ def sensor_from_params(p: Mapping[str, Any]) -> RangeSensorConfig:
         invalid_probability=p['sensor.invalid_probability'],
         min_range=p['sensor.min_range'], max_range=p['sensor.max_range'],
         noise_dof=p['sensor.noise_dof'] or math.inf, nlos_rate=p['sensor.nlos_rate'],
-        nlos_bias=p['sensor.nlos_bias'], nlos_duration=p['sensor.nlos_duration'])
+        nlos_bias=p['sensor.nlos_bias'], nlos_duration=p['sensor.nlos_duration'],
+        bias=p['sensor.bias'], scale=p['sensor.scale'])
 
 
 def actuator_from_params(p: Mapping[str, Any]) -> ActuatorConfig:
