@@ -37,6 +37,7 @@ EXECUTABLES = {
     'repair': 'rangeguide_ros.tools.bagtools:main_repair',
     'regress': 'rangeguide_ros.tools.regress:main',
     'falsify': 'rangeguide_ros.tools.falsify:main',
+    'calibrate': 'rangeguide_ros.tools.calibrate:main',
 }
 
 setup(

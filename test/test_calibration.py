@@ -20,15 +20,22 @@ about 1.5 % of scale; the bias passed one for one into d - d0.
 """
 
 import math
+from pathlib import Path
+import subprocess
+import sys
 
+from conftest import executable
 import numpy as np
 import pytest
+from rangeguide_ros.core.calibration import calibrate
 from rangeguide_ros.core.errors import ConfigError
 from rangeguide_ros.core.pursuer_step import CONTACT, StepRules
 from rangeguide_ros.core.safety import SafetyConfig
 from rangeguide_ros.core.sensor import RangeSensor, RangeSensorConfig
 from rangeguide_ros.core.simulator import simulate
-from rangeguide_ros.params.scenario import scenario_from_file
+from rangeguide_ros.params.scenario import load_params_file, scenario_from_file
+
+DATA = Path(__file__).parent / 'data'
 
 BIAS, SCALE, D0 = 0.14, 1.015, 2.0     # about the shared run's, at 2 m
 
@@ -82,3 +89,104 @@ def test_a_calibrated_pursuer_holds_d0_where_an_uncalibrated_one_keeps_the_bias(
     assert abs(told.mean() - plain.mean()) <= 0.01
     rms_plain, rms_told = (float(np.sqrt(np.mean(e ** 2))) for e in (plain, told))
     assert rms_told <= 1.1 * rms_plain
+
+
+# -- calibrate: the core fit and the tool -------------------------------------------------
+
+def _synthetic(seed, n=200_000, rate=100.0, offset=0.15, scale=1.02, white=0.024, corr=0.05,
+               tau=1.5, spikes=0.01):
+    """Return t, reading, reference of a sensor with white + Gauss-Markov noise and spikes."""
+    rng = np.random.default_rng(seed)
+    t = np.arange(n) / rate
+    ref = 5.0 + 4.0 * np.sin(2.0 * np.pi * t / 40.0)
+    rho = math.exp(-1.0 / (rate * tau))
+    drive = rng.standard_normal(n) * corr * math.sqrt(1.0 - rho * rho)
+    m = np.empty(n)
+    m[0] = rng.standard_normal() * corr
+    for i in range(1, n):
+        m[i] = rho * m[i - 1] + drive[i]
+    z = scale * ref + offset + m + rng.standard_normal(n) * white
+    up = rng.random(n) < spikes
+    z[up] += rng.uniform(0.5, 3.0, int(up.sum()))
+    return t, z, ref
+
+
+@pytest.mark.parametrize('seed', range(3))
+def test_calibrate_recovers_a_synthetic_sensor_within_10_percent(seed):
+    t, z, ref = _synthetic(seed)
+    c = calibrate(t, z, ref, np.full(t.size, 0.46))
+    truth = {'offset': 0.15, 'scale': 1.02, 'white_std': 0.024, 'correlated_std': 0.05,
+             'std': math.hypot(0.024, 0.05), 'correlation_time': 1.5,
+             'correlation_length': 1.5 * 0.46, 'spike_rate': 0.01, 'rate_hz': 100.0}
+    for name, value in truth.items():
+        assert getattr(c, name) == pytest.approx(value, rel=0.10), name
+    assert c.spike_up == 1.0 and c.spike_max <= 3.0 + 0.3
+
+
+def test_calibrate_refuses_data_without_meaning_in_one_line():
+    t = np.arange(100) / 10.0
+    with pytest.raises(ConfigError, match='increasing'):
+        calibrate(t[::-1], t + 1.0, t + 1.0)
+    with pytest.raises(ConfigError, match='two distances'):
+        calibrate(t, np.full(100, 2.0), np.full(100, 2.0))
+    with pytest.raises(ConfigError, match='usable readings'):
+        calibrate(t, np.full(100, math.nan), t + 1.0)
+
+
+def _shared_pair_csv(path, pair='a0-t0'):
+    """Write one pair of the shared UWB run as a calibrate CSV; return its columns."""
+    sys.path.insert(0, str(DATA / 'uwb_lias'))
+    try:
+        from derive import load
+    finally:
+        sys.path.pop(0)
+    run = load()
+    j = run['pairs'].index(pair)
+    ref = np.where(run['truth_valid'], run['true_range'][:, j], np.nan)
+    cols = {'t': run['t_arrival'], 'range': run['reading'][:, j], 'reference': ref,
+            'speed': run['speed'][:, j]}
+    with open(path, 'w', encoding='utf-8') as f:
+        f.write('t,range,reference,speed,comment\n')
+        for row in zip(*cols.values()):
+            f.write(','.join('' if math.isnan(v) else f'{v:.6f}' for v in row) + ',x\n')
+    return cols
+
+
+def _tool(*args):
+    return subprocess.run([str(executable('calibrate')), *map(str, args)],
+                          capture_output=True, text=True, timeout=120)
+
+
+@pytest.mark.slow
+def test_calibrate_on_the_shared_uwb_run_agrees_with_a_direct_computation(tmp_path):
+    cols = _shared_pair_csv(tmp_path / 'a0-t0.csv')
+    out = _tool(tmp_path / 'a0-t0.csv', '--write', tmp_path / 'cal.yaml',
+                '--figure', tmp_path / 'cal.png')
+    assert out.returncode == 0, out.stderr
+    # direct: least squares of reading on reference, readings within 0.5 m of the
+    # median error (the spikes reach 3.3 m), residual std
+    z, ref = cols['range'], cols['reference']
+    ok = np.isfinite(z) & np.isfinite(ref)
+    near = ok & (np.abs(z - ref - np.median((z - ref)[ok])) < 0.5)
+    scale, offset = np.polyfit(ref[near], z[near], 1)
+    std = float(np.std(z[near] - (scale * ref[near] + offset)))
+    p = load_params_file(tmp_path / 'cal.yaml')['pursuer']        # the pursuer takes it
+    assert p['range_offset'] == pytest.approx(offset, abs=0.01)
+    assert p['range_scale'] == pytest.approx(scale, abs=0.002)
+    assert p['range_noise_std'] == pytest.approx(std / scale, rel=0.10)
+    assert 'rate 100.0' in out.stdout and (tmp_path / 'cal.png').stat().st_size > 10_000
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize('case', ['missing', 'no reference', 'not a number', 'one distance'])
+def test_calibrate_refuses_unusable_files_in_one_line(tmp_path, case):
+    path = tmp_path / 'in.csv'
+    rows = {'no reference': 't,range\n0,1\n',
+            'not a number': 't,range,reference\n0,1,1\n0.1,one,1\n',
+            'one distance': 't,range,reference\n' + ''.join(f'{i / 10},2.1,2\n'
+                                                            for i in range(100))}
+    if case != 'missing':
+        path.write_text(rows[case])
+    out = _tool(path)
+    assert out.returncode == 2 and 'Traceback' not in out.stderr, out.stderr
+    assert out.stderr.count('\n') == 1, out.stderr
