@@ -91,8 +91,9 @@ def _fuzz(seed, n, params):
 @pytest.mark.parametrize('seed', range(2))
 @pytest.mark.parametrize('params', [{}, {'turn.actuator_lag': 0.2},
                                     {'estimator': 'kalman_cv'},
-                                    {'range_noise_from_variance': True, 'control_rate': 20.0}],
-                         ids=['default', 'lagged', 'kalman_cv', 'variance'])
+                                    {'range_noise_from_variance': True, 'control_rate': 20.0,
+                                     'range_offset': 0.3, 'range_scale': 1.05}],
+                         ids=['default', 'lagged', 'kalman_cv', 'variance_calibrated'])
 def test_the_step_never_raises_and_never_commands_beyond_its_bounds(seed, params):
     # 100 000 readings in all; RANGEGUIDE_FUZZ_SCALE=10 runs 1 000 000 (docs/testing.md)
     n = 12_500 * int(os.environ.get('RANGEGUIDE_FUZZ_SCALE', '1'))
