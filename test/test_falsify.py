@@ -29,6 +29,7 @@ from rangeguide_ros.core.errors import ConfigError
 from rangeguide_ros.core.falsify import (Candidate, cross_entropy, evaluate, FAMILIES,
                                          least_start_distance, search_space)
 from rangeguide_ros.core.kinematics import UnicycleLimits, UnicycleState
+from rangeguide_ros.core.rates import escape_distance
 from rangeguide_ros.core.sampled import sampling_band
 from rangeguide_ros.core.simulator import simulate
 from rangeguide_ros.core.targets import (make_target_model, read_script, run_length, Scripted,
@@ -167,6 +168,22 @@ def test_the_search_is_the_same_on_worker_processes():
 
 
 @pytest.mark.slow
+def test_falsify_says_when_a_run_comes_closer_than_min_separation_and_exits_1(tmp_path):
+    # a min_separation just below d0: the noisy loop's steady wander around d0 crosses it
+    import yaml
+    tree = yaml.safe_load((CONFIG / 'noisy_uwb.yaml').read_text())
+    tree['/**/pursuer']['ros__parameters']['min_separation'] = 1.99
+    case = tmp_path / 'tight.yaml'
+    case.write_text(yaml.safe_dump(tree))
+    out = subprocess.run([str(executable('falsify')), str(case), '--population', '2',
+                          '--generations', '1', '--objective', 'nearest'],
+                         capture_output=True, text=True, timeout=600)
+    assert out.returncode == 1, out.stdout + out.stderr[-2000:]
+    line = next(x for x in out.stdout.splitlines() if 'every run' in x)
+    assert 'closer than min_separation 1.99 m' in line and '(0 closer' not in line, line
+
+
+@pytest.mark.slow
 def test_falsify_writes_a_case_that_simulate_replays_exactly(tmp_path):
     out = subprocess.run([str(executable('falsify')), str(CONFIG / 'paper_maneuver.yaml'),
                           '--population', '3', '--generations', '2', '--out', str(tmp_path),
@@ -176,6 +193,10 @@ def test_falsify_writes_a_case_that_simulate_replays_exactly(tmp_path):
     found = json.loads(out.stdout)
     assert found['runs'] == 6 and found['family'] in FAMILIES
     assert abs(found['replayed_value'] - found['value']) <= 1e-6
+    # every run judged for separation and runaway, from starts the pursuer can escape
+    assert found['closer_than_min_separation'] == 0 and found['runaways'] == 0
+    assert found['nearest_of_all'] >= found['min_separation'] == 0.5
+    assert found['start_distances'][0] >= escape_distance(0.5, 0.5, 1.0, 0.15) - 1e-9
     case = tmp_path / 'paper_maneuver_worst.yaml'
     sim = subprocess.run([str(executable('simulate')), str(case), '--json'],
                          capture_output=True, text=True, timeout=300)

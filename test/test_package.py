@@ -38,6 +38,7 @@ PROVIDERS = {
 # Imported, with no rosdep key in rosdistro: the README's native route pip-installs them
 # (distributed only for --scheduler; it is imported only then).
 UNKEYED = {'mcap', 'zstandard', 'distributed'}
+WITH = {'dask': 'distributed'}      # installed as a requirement of an unkeyed package
 
 
 # runs colcon (one install space for the module, on one worker) and the installed executables
@@ -64,7 +65,12 @@ def test_package_xml_declares_every_import():
     missing = {n for n in imports - UNKEYED if PROVIDERS.get(n, n) not in declared}
     assert not missing, f'imported but not in package.xml: {sorted(missing)}'
     tests = {d.name for d in pkg.test_depends} | declared
-    test_imports = _third_party_imports('test') - {'conftest'} - UNKEYED
+    from importlib.metadata import requires
+    for name, parent in WITH.items():        # comes with its parent, as its requirement
+        assert any(r.split('<')[0].split('>')[0].split('=')[0].strip() == name
+                   for r in requires(parent)), (name, parent)
+    local = {p.stem for p in (ROOT / 'test').rglob('*.py')}      # conftest, test data's
+    test_imports = _third_party_imports('test') - local - UNKEYED - set(WITH)
     missing = {n for n in test_imports if PROVIDERS.get(n, n) not in tests}
     assert not missing, f'tests import, package.xml lacks: {sorted(missing)}'
     native = (ROOT / 'README.md').read_text().split('## Native route', 1)[1]

@@ -30,7 +30,10 @@ A candidate is a family, a point of the unit cube [0, 1]^:data:`DIM` and a seed.
 Every command is saturated by the target's kinematics to the bounds the pursuer
 declares (``target.*``), so no candidate leaves them. The objective is the
 scalar simulator's metric of the run (:meth:`SimResult.metrics`): ``final``, the
-largest |d - d0| over the last 50 s, or ``settle``, the settling time. The
+largest |d - d0| over the last 50 s, ``settle``, the settling time, or
+``nearest``, how far inside d0 the run came (d0 minus its smallest range: a
+search for a collision). Every outcome also keeps the run's nearest approach
+and the largest growth of its range, whatever the objective. The
 simulator is the user's own loop (estimator, sensor noise and rate, latency,
 actuator lag): what ``simulate`` runs, so a case written by :func:`case_tables`
 reproduces the value exactly.
@@ -59,11 +62,12 @@ from .simulator import Scenario, SimResult, simulate
 from .targets import ADVERSARIES, run_length
 from .theory import Bounds, check
 
-__all__ = ['DIM', 'FAMILIES', 'SEGMENTS', 'Candidate', 'Outcome', 'SearchResult', 'quick_worst',
-           'SearchSpace', 'case_tables', 'cross_entropy', 'evaluate', 'least_start_distance',
-           'outcome_of', 'scenario_of', 'search_space']
+__all__ = ['DIM', 'FAMILIES', 'OBJECTIVES', 'SEGMENTS', 'Candidate', 'Outcome', 'SearchResult',
+           'quick_worst', 'SearchSpace', 'case_tables', 'cross_entropy', 'evaluate',
+           'least_start_distance', 'outcome_of', 'scenario_of', 'search_space']
 
 FAMILIES = ('piecewise',) + ADVERSARIES
+OBJECTIVES = ('final', 'settle', 'nearest')
 SEGMENTS = 6
 START, ADVERSARY = 4, 3                       # cube coordinates of the start, of an adversary
 DIM = START + ADVERSARY + 2 * SEGMENTS
@@ -81,7 +85,7 @@ class SearchSpace:
     :param limits: the target bounds the pursuer declares (vmax_1, umax_1, amax_1).
     :param r_range: start distances [m].
     :param meets_6: the lower end meets condition (6) (the theorem applies).
-    :param objective: ``final`` or ``settle``.
+    :param objective: ``final``, ``settle`` or ``nearest`` (see the module).
     :param band: settling band [m] of the metrics.
     """
 
@@ -110,6 +114,8 @@ class Outcome:
     final_error: float
     settle_time: float
     steady_rms: float
+    nearest: float = math.nan     # [m] smallest true range of the run
+    farthest: float = math.nan    # [m] largest true range minus the first
 
 
 @dataclass
@@ -135,8 +141,8 @@ def search_space(base: Scenario, bounds: Bounds, *, objective: str = 'final',
     Start distances meet (6) when the theorem holds for some lambda at a large
     enough d(0); otherwise they range over the ones the user could meet.
     """
-    if objective not in ('final', 'settle'):
-        raise ValueError(f'objective must be final or settle, got {objective!r}')
+    if objective not in OBJECTIVES:
+        raise ValueError(f'objective must be one of {", ".join(OBJECTIVES)}, got {objective!r}')
     s = base.pursuer_start
     r_file = math.hypot(base.target_start.x - s.x, base.target_start.y - s.y)
     need = least_start_distance(bounds)
@@ -195,9 +201,11 @@ def outcome_of(space: SearchSpace, result: SimResult) -> Outcome:
     """Return the objective and metrics of a run."""
     m = result.metrics(space.band)
     settle = m.settle_time if math.isfinite(m.settle_time) else result.scenario.duration
-    value = m.steady_max if space.objective == 'final' else settle
+    nearest = float(result.d.min())
+    value = {'final': m.steady_max, 'settle': settle,
+             'nearest': space.base.law.d0 - nearest}[space.objective]
     return Outcome(float(value), float(m.steady_max), float(m.settle_time),
-                   float(m.steady_rms))
+                   float(m.steady_rms), nearest, float(result.d.max() - result.d[0]))
 
 
 def evaluate(space: SearchSpace, c: Candidate) -> Outcome:

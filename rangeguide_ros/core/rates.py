@@ -42,21 +42,31 @@ failure of the loop (estimator, law, rules), which is what the rate measures.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 import math
 
 import numpy as np
 
 from .falsify import Candidate, DIM, FAMILIES, scenario_of, SearchSpace
 from .simulator import SimResult, simulate
+from .theory import Bounds
 
-__all__ = ['RunVerdict', 'clopper_pearson_upper', 'escape_distance', 'judge_run',
-           'rate_candidates', 'run_verdict']
+__all__ = ['RUNAWAY_MARGIN', 'RunVerdict', 'clopper_pearson_upper', 'escapable',
+           'escape_distance', 'judge_run', 'rate_candidates', 'run_verdict']
+
+RUNAWAY_MARGIN = 5.0     # [m] a range growing beyond its start plus this has run away
 
 
 def escape_distance(min_separation: float, vmax2: float, umax2: float, vmax1: float) -> float:
     """Return the least start distance [m] from which a half turn keeps ``min_separation``."""
     return min_separation + 2.0 * vmax2 / umax2 + vmax1 * math.pi / umax2
+
+
+def escapable(space: SearchSpace, bounds: Bounds, min_separation: float) -> SearchSpace:
+    """Return ``space`` with start distances of at least :func:`escape_distance`."""
+    least = escape_distance(min_separation, bounds.vmax2, bounds.umax2, bounds.vmax1)
+    lo, hi = space.r_range
+    return replace(space, r_range=(max(lo, least), max(hi, least + 1.0)))
 
 
 @dataclass(frozen=True)
@@ -94,7 +104,7 @@ def _settled_at(t: np.ndarray, inside: np.ndarray, hold: float) -> int | None:
 
 def judge_run(result: SimResult, min_separation: float, *, settle_band: float = 0.1,
               settle_hold: float = 10.0, lost_band: float = 1.0,
-              runaway_margin: float = 5.0) -> RunVerdict:
+              runaway_margin: float = RUNAWAY_MARGIN) -> RunVerdict:
     """Return the :class:`RunVerdict` of a run against ``min_separation`` [m]."""
     d, t = result.d, result.t
     d0 = result.scenario.law.d0

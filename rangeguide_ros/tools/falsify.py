@@ -16,16 +16,24 @@
 ``falsify``: search the declared target bounds for a counterexample to a params file.
 
 Maximises the final |d - d0| (largest over the last 50 s; ``--objective
-settle``: the settling time) of the user's own closed loop — estimator, sensor
+settle``: the settling time; ``--objective nearest``: how far inside d0 the
+range falls, a search for a collision) of the user's own closed loop — estimator, sensor
 rate and noise, latency, actuator lag, as ``simulate`` runs it — over target
 manoeuvres within the pursuer's declared ``target.*`` bounds (piecewise
 commands and the closed-loop adversaries mimic, evasive, cut_inside), start
-poses (meeting condition (6) when the theorem applies) and sensor noise seeds,
+poses (meeting condition (6) when the theorem applies, and never nearer than
+the escape distance of :func:`~rangeguide_ros.core.rates.escape_distance`, from
+which no constant-speed range-only pursuer can promise ``min_separation``) and
+sensor noise seeds,
 with the cross-entropy method (:mod:`rangeguide_ros.core.falsify`). The worst
 case is written as a params file plus the target's command table
 (``--out DIR``): ``simulate`` and the live trio replay it exactly, so a
-counterexample becomes a regression case. Exit 0; 2 for unusable input; 130
-after Ctrl-C (the worst case so far is still printed and written).
+counterexample becomes a regression case. Whatever the objective, the report
+also gives the nearest approach and the largest growth of the range over every
+run of the search, with the runs that came closer than the pursuer's
+``min_separation`` or ran away (the range beyond its start plus 5 m). Exit 0;
+1 when a run came closer than ``min_separation`` or ran away; 2 for unusable
+input; 130 after Ctrl-C (the worst case so far is still printed and written).
 """
 
 from __future__ import annotations
@@ -41,8 +49,11 @@ from ..app.cli import output_dir_problem, Parser, run_cli
 from ..app.parallel import add_arguments, Interrupted, Runner
 from ..app.progress import Progress
 from ..core.errors import UserError
-from ..core.falsify import (Candidate, case_tables, cross_entropy, evaluate, Outcome,
-                            scenario_of, search_space, SearchResult, SearchSpace)
+from ..core.falsify import (Candidate, case_tables, cross_entropy, evaluate, OBJECTIVES,
+                            Outcome, outcome_of, scenario_of, search_space, SearchResult,
+                            SearchSpace)
+from ..core.pursuer_step import StepRules
+from ..core.rates import escapable, RUNAWAY_MARGIN
 from ..core.simulator import simulate
 from ..core.targets import TARGET_MODELS, write_script
 from ..params.safeyaml import load_yaml_file
@@ -146,36 +157,50 @@ def write_case(params_path: Path, space: SearchSpace, c: Candidate, out: Path) -
 
 
 def _report(space: SearchSpace, result: SearchResult, params_path: Path,
-            out: Path | None, as_json: bool, interrupted: bool, band: float) -> None:
+            out: Path | None, as_json: bool, interrupted: bool,
+            min_separation: float) -> bool:
+    """Print (and write) the worst case; return whether a run collided or ran away."""
     best = result.best
     if best is None:
         print('falsify: interrupted before any run finished', file=sys.stderr)
-        return
+        return False
     c, o = best
     info = describe(space, c, o)
+    outcomes = [oc for _, oc in result.evaluated]
+    nearest = min(oc.nearest for oc in outcomes)
+    farthest = max(oc.farthest for oc in outcomes)
+    closer = sum(oc.nearest < min_separation for oc in outcomes)
+    runaways = sum(oc.farthest > RUNAWAY_MARGIN for oc in outcomes)
     info.update({'runs': len(result.evaluated), 'generations': result.generations,
-                 'interrupted': interrupted})
+                 'interrupted': interrupted, 'min_separation': min_separation,
+                 'nearest_of_all': nearest, 'farthest_growth_of_all': farthest,
+                 'closer_than_min_separation': closer, 'runaways': runaways,
+                 'start_distances': list(space.r_range)})
     if out is not None:
         path = write_case(params_path, space, c, out)
-        replayed = simulate(scenario_from_file(path)).metrics(band)
-        again = replayed.steady_max if space.objective == 'final' else replayed.settle_time
+        again = outcome_of(space, simulate(scenario_from_file(path))).value
         info.update({'written': str(path), 'replayed_value': again})
     if as_json:
         print(json.dumps(info, indent=2))
-        return
-    unit = 'm' if space.objective == 'final' else 's'
-    what = 'largest |d - d0| over the last 50 s' if space.objective == 'final' \
-        else 'settling time'
+        return bool(closer or runaways)
+    unit = 's' if space.objective == 'settle' else 'm'
+    what = {'final': 'largest |d - d0| over the last 50 s', 'settle': 'settling time',
+            'nearest': 'd0 minus the nearest approach'}[space.objective]
     print(f'worst found after {info["runs"]} runs ({result.generations} generations'
           f'{", interrupted" if interrupted else ""}): {what} {o.value:.6f} {unit}')
     print(f'  target {c.family} {info["settings"] or ""}, start distance '
           f'{info["start_distance"]:.3f} m ('
-          + ('meets (6)' if space.meets_6 else 'the theorem does not apply: starts unrestricted')
+          + ('meets (6)' if space.meets_6 else 'the theorem does not apply: (6) not asked')
           + f'), sensor seed {c.seed}; steady RMS {o.steady_rms:.4f} m, settle '
           + ('never' if info['settle_time'] is None else f'{o.settle_time:.2f} s'))
+    lo, hi = space.r_range
+    print(f'  every run (starts {lo:.2f}-{hi:.2f} m): nearest approach {nearest:.3f} m '
+          f'({closer} closer than min_separation {min_separation:g} m), largest growth of '
+          f'the range {farthest:.3f} m ({runaways} beyond {RUNAWAY_MARGIN:g} m: runaway)')
     if out is not None:
         print(f'  written: {info["written"]} (simulate gives {info["replayed_value"]:.6f} '
               f'{unit})')
+    return bool(closer or runaways)
 
 
 def main(argv: Sequence[str] | None = None) -> int:
@@ -187,7 +212,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument('--generations', type=int, default=8, help='at most this many (8)')
     parser.add_argument('--population', type=int, default=16, help='runs per generation (16)')
     parser.add_argument('--seed', type=int, default=0, help='seed of the search (0)')
-    parser.add_argument('--objective', choices=('final', 'settle'), default='final')
+    parser.add_argument('--objective', choices=OBJECTIVES, default='final',
+                        help='final |d - d0| (default), settling time, or nearest approach')
     parser.add_argument('--band', type=float, default=0.05, help='settling band [m] (0.05)')
     parser.add_argument('--out', type=Path, help='write the worst case here')
     parser.add_argument('--json', action='store_true', help='print JSON')
@@ -204,16 +230,19 @@ def main(argv: Sequence[str] | None = None) -> int:
 
     def body() -> int:
         params = load_params_file(args.params)
-        space = search_space(scenario_from_params(params), bounds_from_params(params),
-                             objective=args.objective, band=args.band)
+        bounds = bounds_from_params(params)
+        limit = StepRules.from_params(params['pursuer']).min_separation
+        space = escapable(search_space(scenario_from_params(params), bounds,
+                                       objective=args.objective, band=args.band), bounds, limit)
         with Runner(args.workers, args.scheduler) as runner:
             result, interrupted = run_search(space, runner, population=args.population,
                                              generations=args.generations, seed=args.seed,
                                              budget=args.budget)
         if interrupted:
             print('falsify: interrupted; the worst case so far:', file=sys.stderr)
-        _report(space, result, args.params, args.out, args.json, interrupted, args.band)
-        return 130 if interrupted else 0
+        failed = _report(space, result, args.params, args.out, args.json, interrupted,
+                         limit)
+        return 130 if interrupted else 1 if failed else 0
     return run_cli('falsify', body)
 
 

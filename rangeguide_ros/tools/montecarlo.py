@@ -63,7 +63,7 @@ from ..core.falsify import (cross_entropy, evaluate, least_start_distance, quick
 from ..core.kinematics import UnicycleLimits, UnicycleState
 from ..core.law import GuidanceLaw
 from ..core.pursuer_step import StepRules
-from ..core.rates import (clopper_pearson_upper, escape_distance, rate_candidates,
+from ..core.rates import (clopper_pearson_upper, escapable, rate_candidates,
                           run_verdict, RunVerdict)
 from ..core.sensor import RangeSensorConfig
 from ..core.simulator import Scenario
@@ -297,9 +297,7 @@ def rates_of(path: Path, runs: int, runner: Runner, *, seed: int = 0,
         limit = StepRules.from_params(params['pursuer']).min_separation
     except UserError as err:
         raise ParamsFileError(f'{path}: {err}') from err
-    lo, hi = space.r_range
-    least = escape_distance(limit, bounds.vmax2, bounds.umax2, bounds.vmax1)
-    space = replace(space, r_range=(max(lo, least), max(hi, least + 1.0)))
+    space = escapable(space, bounds, limit)
     progress = Progress(runs, f'montecarlo {path.name} ({runner.where}): runs')
     verdicts: list[RunVerdict] = runner.run(run_verdict, rate_candidates(runs, seed), space,
                                             limit, progress=progress)
