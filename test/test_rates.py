@@ -83,6 +83,8 @@ def test_a_run_is_judged_for_collision_loss_and_runaway():
 
 def test_the_least_start_distance_is_the_half_turn_and_the_targets_closing():
     assert escape_distance(0.5, 0.5, 1.0, 0.15) == pytest.approx(0.5 + 1.0 + 0.15 * math.pi)
+    assert escape_distance(0.5, 0.5, 1.0, 0.15, 0.2) == pytest.approx(
+        0.5 + 1.0 + 0.15 * math.pi + 2 * 0.65 * 0.2)      # two 5 Hz periods at 0.65 m/s
 
 
 @pytest.mark.slow

@@ -89,3 +89,68 @@ def test_nlos_bursts_add_a_positive_bias_for_their_length():
     assert on.mean() == pytest.approx(0.05 * 1.0, rel=0.3)      # mean length 1 s
     with pytest.raises(UserError):
         RangeSensorConfig(noise_dof=2.0)
+
+
+# -- real-sensor parts: Gauss-Markov over travel, spikes, a recorded trace -------------------
+
+@pytest.mark.parametrize('seed', range(3))
+def test_the_correlated_error_is_gauss_markov_over_the_distance_travelled(seed):
+    from rangeguide_ros.core.calibration import gauss_markov_fit
+    s = RangeSensor(RangeSensorConfig(correlated_std=0.05, correlation_length=0.7), seed)
+    step = 0.01                                    # [m] travelled between samples
+    e = np.array([s.measure(5.0, travel=step) - 5.0 for _ in range(100_000)])
+    white, correlated, rho = gauss_markov_fit(e - e.mean(), max_lag=2000)
+    assert correlated == pytest.approx(0.05, rel=0.10) and white < 0.005
+    assert -step / math.log(rho) == pytest.approx(0.7, rel=0.10)
+
+
+def test_standing_still_the_correlated_error_stays_and_spikes_go_up():
+    still = RangeSensor(RangeSensorConfig(correlated_std=0.05))
+    first = still.measure(2.0)
+    assert all(still.measure(2.0) == first for _ in range(100))      # multipath stays
+    s = RangeSensor(RangeSensorConfig(spike_probability=0.01, spike_max=3.0), 1)
+    up = np.array([s.measure(2.0) for _ in range(50_000)]) - 2.0
+    spikes = up[up > 0.0]
+    assert np.all(up >= 0.0) and spikes.min() >= 0.2 and spikes.max() <= 3.0
+    assert spikes.size / up.size == pytest.approx(0.01, rel=0.15)
+    with pytest.raises(UserError, match='spike_max'):
+        RangeSensorConfig(spike_max=0.1)
+
+
+def test_a_trace_replays_its_errors_by_time_or_travel_and_wraps(tmp_path):
+    from rangeguide_ros.core.sensor import ErrorTrace, read_trace
+    path = tmp_path / 'trace.csv'
+    path.write_text('t,travel,error\n0,0,0.1\n1,0.5,\n2,1.0,0.3\n')
+    trace = read_trace(str(path))
+    assert trace.index == (0.0, 1.0, 2.0) and math.isnan(trace.error[1])
+    s = RangeSensor(RangeSensorConfig(noise_std=1.0, trace=ErrorTrace((0.0, 2.0), (0.1, 0.3))))
+    assert s.measure(4.0, 0.0) == pytest.approx(4.1)              # in place of the noise
+    assert s.measure(4.0, 1.0) == pytest.approx(4.2)              # interpolated
+    assert s.measure(4.0, 2.5) == pytest.approx(4.15)             # wrapped
+    assert math.isnan(RangeSensor(RangeSensorConfig(trace=trace)).measure(4.0, 1.0))
+    by_travel = RangeSensor(RangeSensorConfig(trace=read_trace(str(path), 'travel'),
+                                              trace_index='travel'))
+    assert by_travel.measure(4.0, 5.0, travel=0.0) == pytest.approx(4.1)
+    for bad in ('t,err\n0,1\n', 't,error\n0,1\n', 't,error\n0,1\n1,x\n', 't,error\n1,0\n0,1\n'):
+        path.write_text(bad)
+        with pytest.raises(UserError, match='sensor.trace'):
+            read_trace(str(path))
+    with pytest.raises(UserError, match='cannot read'):
+        read_trace(str(tmp_path / 'missing.csv'))
+
+
+def test_a_params_file_names_its_trace_relative_to_itself(tmp_path, config_dir):
+    from rangeguide_ros.core.simulator import simulate
+    from rangeguide_ros.params.scenario import scenario_from_file
+    folder = tmp_path / 'case'
+    folder.mkdir()
+    (folder / 'errors.csv').write_text('t,error\n0,0.2\n1000,0.2\n')
+    text = (config_dir / 'paper_steady.yaml').read_text()
+    params = folder / 'case.yaml'
+    params.write_text(text.replace('/**/plant:\n  ros__parameters:\n',
+                                   '/**/plant:\n  ros__parameters:\n'
+                                   '    sensor.trace: errors.csv\n', 1))
+    r = simulate(scenario_from_file(params))         # run from another folder
+    late = r.t > r.t[-1] - 50.0
+    # a constant +0.2 m error: the pursuer holds the reading at d0, 0.2 m short
+    assert np.mean(r.d[late]) == pytest.approx(2.0 - 0.2, abs=0.01)

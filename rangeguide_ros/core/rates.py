@@ -35,9 +35,13 @@ Why a least start distance: with range alone the pursuer cannot tell on which
 side the target is, so its first full-rate turn may be towards it. Heading
 straight at the target, a turn of radius R = v_2 / umax_2 brings it up to 2R
 closer before it heads away, and the target closes up to v_1 pi / umax_2 during
-that half turn. From nearer than min_separation plus both, no range-only law
-at constant speed can promise the separation; from farther, a collision is a
-failure of the loop (estimator, law, rules), which is what the rate measures.
+that half turn. Before that, the sign of d' is unknown until two readings have
+come: the range may close at v_1 + v_2 for two sensor periods (0.26 m at 5 Hz
+with Table I's speeds; a falsifier run from 1.97 m, without that term, fell to
+0.48 m against 0.5 m). From nearer than min_separation plus all three, no
+range-only law at constant speed can promise the separation; from farther, a
+collision is a failure of the loop (estimator, law, rules), which is what the
+rate measures.
 """
 
 from __future__ import annotations
@@ -57,14 +61,21 @@ __all__ = ['RUNAWAY_MARGIN', 'RunVerdict', 'clopper_pearson_upper', 'escapable',
 RUNAWAY_MARGIN = 5.0     # [m] a range growing beyond its start plus this has run away
 
 
-def escape_distance(min_separation: float, vmax2: float, umax2: float, vmax1: float) -> float:
-    """Return the least start distance [m] from which a half turn keeps ``min_separation``."""
-    return min_separation + 2.0 * vmax2 / umax2 + vmax1 * math.pi / umax2
+def escape_distance(min_separation: float, vmax2: float, umax2: float, vmax1: float,
+                    period: float = 0.0) -> float:
+    """
+    Return the least start distance [m] from which a half turn keeps ``min_separation``.
+
+    ``period`` [s] is the sensor's: two of them pass before d' has a sign.
+    """
+    return (min_separation + 2.0 * vmax2 / umax2 + vmax1 * math.pi / umax2
+            + 2.0 * (vmax1 + vmax2) * period)
 
 
 def escapable(space: SearchSpace, bounds: Bounds, min_separation: float) -> SearchSpace:
     """Return ``space`` with start distances of at least :func:`escape_distance`."""
-    least = escape_distance(min_separation, bounds.vmax2, bounds.umax2, bounds.vmax1)
+    least = escape_distance(min_separation, bounds.vmax2, bounds.umax2, bounds.vmax1,
+                            1.0 / space.base.sensor.rate_hz)
     lo, hi = space.r_range
     return replace(space, r_range=(max(lo, least), max(hi, least + 1.0)))
 

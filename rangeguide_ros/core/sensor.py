@@ -15,8 +15,15 @@
 """
 Range sensor model with REP 117 semantics.
 
-A reading is the true range plus Gaussian noise, occasionally an outlier
-(+-outlier_size), dropped (no message: ``None``) or invalid (NaN). Readings
+A reading is ``scale`` times the true range plus ``bias`` plus Gaussian noise,
+occasionally an outlier (+-outlier_size), dropped (no message: ``None``) or
+invalid (NaN). For UWB-like errors (what ``calibrate`` measures on a real
+run) it may add a first-order Gauss-Markov part over the distance travelled
+(``correlated_std``, ``correlation_length``: multipath changes as the robots
+move, and stays while they stand) and upward spikes (``spike_probability``,
+each uniform in [:data:`SPIKE_LEAST`, ``spike_max``]); or it may replay a
+recorded error sequence (:class:`ErrorTrace`, indexed by time or by distance
+travelled, wrapping around at its end) in place of the synthetic noise. Readings
 below ``min_range`` are reported as -Inf and above ``max_range`` as +Inf, as
 REP 117 asks of ``sensor_msgs/Range``. Each sample draws the same amount of
 randomness whatever happens, so changing one probability does not reshuffle
@@ -33,7 +40,72 @@ import numpy as np
 from .checks import fraction, nonnegative, positive
 from .errors import ConfigError
 
-__all__ = ['FaultConfig', 'RangeChannel', 'RangeSensor', 'RangeSensorConfig']
+__all__ = ['ErrorTrace', 'FaultConfig', 'RangeChannel', 'RangeSensor', 'RangeSensorConfig',
+           'SPIKE_LEAST', 'TRACE_INDEXES', 'read_trace']
+
+SPIKE_LEAST = 0.2                  # [m] the smallest spike
+TRACE_INDEXES = ('time', 'travel')
+
+
+@dataclass(frozen=True)
+class ErrorTrace:
+    """
+    A recorded error sequence: ``error[i]`` [m] at ``index[i]`` (time [s] or travel [m]).
+
+    :meth:`at` interpolates linearly and wraps around at the end, so a short
+    recording serves a long run; NaN (no reading there) stays NaN.
+    """
+
+    index: tuple[float, ...]
+    error: tuple[float, ...]
+
+    def __post_init__(self) -> None:
+        """Refuse a trace without meaning."""
+        x = np.asarray(self.index)
+        if len(x) < 2 or len(x) != len(self.error) or not np.all(np.isfinite(x)) \
+                or not np.all(np.diff(x) > 0.0):
+            raise ConfigError('an error trace needs at least two rows, its index finite and '
+                              'increasing')
+
+    def at(self, x: float) -> float:
+        """Return the error at index ``x`` (wrapped into the trace's span)."""
+        lo, hi = self.index[0], self.index[-1]
+        x = lo + (x - lo) % (hi - lo)
+        return float(np.interp(x, self.index, self.error))
+
+
+def read_trace(path: str, index: str = 'time') -> ErrorTrace:
+    """
+    Read an error trace: a CSV whose header names ``t`` (or ``travel``) and ``error``.
+
+    :raises ConfigError: one line, for a missing or malformed file.
+    """
+    import csv
+    column = 't' if index == 'time' else 'travel'
+    try:
+        with open(path, newline='', encoding='utf-8') as f:
+            rows = list(csv.reader(f))
+    except (OSError, UnicodeDecodeError, csv.Error) as err:
+        raise ConfigError(f'sensor.trace: cannot read {path}: {err}') from None
+    header = [h.strip() for h in rows[0]] if rows else []
+    if column not in header or 'error' not in header:
+        raise ConfigError(f'sensor.trace: {path} must have a header naming {column} and error '
+                          f'(sensor.trace_index {index}), got {header}')
+    i, j = header.index(column), header.index('error')
+    xs, es = [], []
+    for number, row in enumerate(rows[1:], start=2):
+        if not any(cell.strip() for cell in row):
+            continue
+        try:
+            xs.append(float(row[i]))
+            es.append(float(row[j]) if row[j].strip() else math.nan)
+        except (ValueError, IndexError):
+            raise ConfigError(f'sensor.trace: {path}:{number}: expected numbers in {column} '
+                              f'and error') from None
+    try:
+        return ErrorTrace(tuple(xs), tuple(es))
+    except ConfigError as err:
+        raise ConfigError(f'sensor.trace: {path}: {err}') from None
 
 
 @dataclass(frozen=True)
@@ -57,6 +129,12 @@ class RangeSensorConfig:
     :param nlos_duration: mean length of a burst [s] (each: uniform in 0.5-1.5 times it).
     :param bias: constant offset of every reading [m] (a UWB antenna delay).
     :param scale: scale of the reported range: a reading is ``scale * d + bias + noise``.
+    :param correlated_std: standard deviation of the Gauss-Markov part [m] (0: none).
+    :param correlation_length: its correlation length in distance travelled [m].
+    :param spike_probability: chance that a reading is a spike (upward).
+    :param spike_max: the largest spike [m] (each uniform from SPIKE_LEAST to it).
+    :param trace: a recorded error sequence replacing the synthetic noise (None: none).
+    :param trace_index: ``time`` or ``travel``: what the trace is indexed by.
     """
 
     rate_hz: float = 50.0
@@ -73,11 +151,24 @@ class RangeSensorConfig:
     nlos_duration: float = 1.0
     bias: float = 0.0
     scale: float = 1.0
+    correlated_std: float = 0.0
+    correlation_length: float = 0.7
+    spike_probability: float = 0.0
+    spike_max: float = 3.0
+    trace: ErrorTrace | None = None
+    trace_index: str = 'time'
 
     def __post_init__(self) -> None:
         """Refuse settings without meaning."""
         positive('rate_hz', self.rate_hz)
         positive('scale', self.scale)
+        nonnegative('correlated_std', self.correlated_std)
+        positive('correlation_length', self.correlation_length)
+        fraction('spike_probability', self.spike_probability)
+        if not self.spike_max >= SPIKE_LEAST:
+            raise ConfigError(f'spike_max must be >= {SPIKE_LEAST} m, got {self.spike_max!r}')
+        if self.trace_index not in TRACE_INDEXES:
+            raise ConfigError(f'trace_index must be time or travel, got {self.trace_index!r}')
         if not math.isfinite(self.bias):
             raise ConfigError(f'bias must be finite, got {self.bias!r}')
         if not (self.noise_dof > 2.0):
@@ -110,6 +201,12 @@ class RangeSensor:
         self._nlos = config.nlos_rate > 0.0 and config.nlos_bias > 0.0
         self._burst_left = 0
         self._burst_bias = 0.0
+        # the real-sensor parts draw from their own generator: the others keep their noise
+        self._real = np.random.default_rng(seed + 2 * 15485863)
+        self._travel = 0.0
+        self._time: float | None = None
+        self._gm = (self._real.standard_normal() * config.correlated_std
+                    if config.correlated_std > 0.0 else 0.0)
 
     def _bias(self) -> float:
         """Return the non-line-of-sight bias of this sample [m] (0 outside a burst)."""
@@ -123,8 +220,35 @@ class RangeSensor:
         self._burst_left -= 1
         return self._burst_bias
 
-    def measure(self, true_range: float) -> float | None:
-        """Return one reading for the true range [m]: a float (maybe +-Inf or NaN) or None."""
+    def _real_error(self, t: float | None, travel: float) -> float:
+        """Return the Gauss-Markov part and a spike, or the trace's error [m]."""
+        c = self.config
+        self._travel += max(travel, 0.0)
+        if t is not None:
+            self._time = t
+        if c.trace is not None:
+            where = self._travel if c.trace_index == 'travel' else (self._time or 0.0)
+            return c.trace.at(where)
+        error = 0.0
+        if c.correlated_std > 0.0:
+            rho = math.exp(-max(travel, 0.0) / c.correlation_length)
+            self._gm = rho * self._gm + math.sqrt(1.0 - rho * rho) * c.correlated_std \
+                * self._real.standard_normal()
+            error += self._gm
+        if c.spike_probability > 0.0:
+            u_spike, u_size = self._real.random(2)
+            if u_spike < c.spike_probability:
+                error += SPIKE_LEAST + u_size * (c.spike_max - SPIKE_LEAST)
+        return error
+
+    def measure(self, true_range: float, t: float | None = None,
+                travel: float = 0.0) -> float | None:
+        """
+        Return one reading for the true range [m]: a float (maybe +-Inf or NaN) or None.
+
+        ``t`` [s] is the sample time and ``travel`` [m] the distance both ends moved
+        since the last sample (the Gauss-Markov part and a trace use them).
+        """
         c = self.config
         u_drop, u_invalid, u_outlier, u_sign = self._rng.random(4)
         noise = self._rng.standard_normal() * c.noise_std
@@ -133,6 +257,10 @@ class RangeSensor:
             noise *= math.sqrt((nu - 2.0) / self._extra.chisquare(nu))
         if self._nlos:
             noise += self._bias()
+        if c.trace is not None:          # in place of the synthetic noise
+            noise = self._real_error(t, travel)
+        elif c.correlated_std > 0.0 or c.spike_probability > 0.0:
+            noise += self._real_error(t, travel)
         if u_drop < c.dropout_probability:
             return None
         if u_invalid < c.invalid_probability:
@@ -193,11 +321,12 @@ class RangeChannel:
         self._held: tuple[float, float] | None = None
         self._silent_until = -math.inf
 
-    def step(self, t: float, true_range: float) -> list[tuple[float, float]]:
-        """Sample at time t [s]; return the messages delivered at t."""
+    def step(self, t: float, true_range: float,
+             travel: float = 0.0) -> list[tuple[float, float]]:
+        """Sample at time t [s] (both ends moved ``travel`` [m]); return what arrives at t."""
         f = self.faults
         u_burst, u_dup, u_reorder = self._rng.random(3)
-        reading = self.sensor.measure(true_range)
+        reading = self.sensor.measure(true_range, t, travel)
         if t < self._silent_until:
             reading = None
         elif u_burst < f.burst_probability and f.burst_duration > 0.0:

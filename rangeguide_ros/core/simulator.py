@@ -219,6 +219,7 @@ def simulate(scenario: Scenario) -> SimResult:
     sensor_period = 1.0 / scenario.sensor.rate_hz
     control_period = None if scenario.control_rate_hz is None else 1.0 / scenario.control_rate_hz
     k_sensor = k_control = 0
+    last_ends = (pursuer.x, pursuer.y, target.x, target.y)   # at the last sample
     rows: list[tuple] = []
     t = 0.0
     while t <= scenario.duration + _TIME_TOL:
@@ -229,7 +230,11 @@ def simulate(scenario: Scenario) -> SimResult:
         z = math.nan
         if k_sensor * sensor_period <= t + _TIME_TOL:
             k_sensor += 1
-            readings = channel.step(t, d)
+            ends = (pursuer.x, pursuer.y, target.x, target.y)
+            travel = math.hypot(ends[0] - last_ends[0], ends[1] - last_ends[1]) \
+                + math.hypot(ends[2] - last_ends[2], ends[3] - last_ends[3])
+            last_ends = ends
+            readings = channel.step(t, d, travel)
             for stamp, reading in readings:
                 before = controller.accepted
                 answer = pursuer_step.reading(stamp, reading, ros_now=t, steady_now=t)

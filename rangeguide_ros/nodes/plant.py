@@ -45,6 +45,7 @@ from __future__ import annotations
 
 from enum import Enum
 import math
+import sys
 from typing import Any
 
 from geometry_msgs.msg import Twist, TwistStamped, Vector3Stamped
@@ -66,6 +67,7 @@ from ..core.kinematics import range_and_rate, UnicycleLimits, UnicycleState
 from ..core.plant import OdometrySample, PursuerPlant
 from ..core.sensor import RangeChannel
 from ..params.param_spec import PLANT_PARAMS
+from ..params.params_file import beside_params_file, params_files_in
 from ..params.scenario import (actuator_from_params, faults_from_params, odometry_from_params,
                                sensor_from_params)
 
@@ -90,10 +92,13 @@ class PlantNode(Node):
         """Declare parameters, create topics, start stepping."""
         super().__init__('plant', **kwargs)
         p = declare_specs(self, PLANT_PARAMS, read_only=True)  # start-up only
+        # a relative error trace is relative to the params file that names it
+        p['sensor.trace'] = beside_params_file(p['sensor.trace'], params_files_in(sys.argv))
         self._p = p
         self._limits = UnicycleLimits(p['max_speed'], p['max_turn_rate'])
         self._sensor_cfg = sensor_from_params(p)
         self._channel = RangeChannel(self._sensor_cfg, faults_from_params(p), seed=p['seed'])
+        self._ends: tuple[float, float, float, float] | None = None   # at the last sample
         self._pending = 0
         self._state = UnicycleState(p['initial_x'], p['initial_y'], p['initial_theta'], 0.0)
         self._body = PursuerPlant(self._state, self._limits, actuator_from_params(p),
@@ -245,9 +250,14 @@ class PlantNode(Node):
         if self._target is None:
             return 0
         true_range = math.hypot(self._state.x - self._target.x, self._state.y - self._target.y)
+        ends = (self._state.x, self._state.y, self._target.x, self._target.y)
+        last = self._ends or ends
+        travel = math.hypot(ends[0] - last[0], ends[1] - last[1]) \
+            + math.hypot(ends[2] - last[2], ends[3] - last[3])
+        self._ends = ends
         c = self._sensor_cfg
         sent = 0
-        for measured_at, reading in self._channel.step(t, true_range):
+        for measured_at, reading in self._channel.step(t, true_range, travel):
             # Range knows only ULTRASOUND and INFRARED; radio ranging is reported as INFRARED.
             msg = Range(radiation_type=Range.INFRARED,
                         field_of_view=self._p['sensor.field_of_view'], min_range=c.min_range,

@@ -206,6 +206,18 @@ PLANT_PARAMS: tuple[ParamSpec, ...] = (
        'sensor.bias + noise; a UWB antenna delay)', 'm', -10.0, 10.0),
     _P('sensor.scale', 1.0, 'scale of the reported range (a UWB clock or propagation-speed '
        'error)', '', 0.5, 2.0),
+    _P('sensor.correlated_std', 0.0, 'standard deviation of a Gauss-Markov error over the '
+       'distance both ends travel (UWB multipath; 0: none)', 'm', 0.0, 100.0),
+    _P('sensor.correlation_length', 0.7, 'its correlation length in distance travelled',
+       'm', 1e-3, 1e4),
+    _P('sensor.spike_probability', 0.0, 'chance a reading is an upward spike', '', 0.0, 1.0),
+    _P('sensor.spike_max', 3.0, 'largest spike (each uniform from 0.2 m to it)', 'm', 0.2,
+       1e3),
+    _P('sensor.trace', '', 'CSV of a recorded error sequence (header t or travel, and error) '
+       'added to the true range in place of the synthetic noise, wrapping at its end; '
+       "relative to the params file's folder; empty: none"),
+    _P('sensor.trace_index', 'time', 'what sensor.trace is indexed by: time [s] or distance '
+       'both ends travelled [m]', choices=('time', 'travel')),
     _P('sensor.dropout_probability', 0.0, 'chance a sample is not sent', '', 0.0, 1.0),
     _P('sensor.outlier_probability', 0.0, 'chance a sample is an outlier', '', 0.0, 1.0),
     _P('sensor.outlier_size', 0.0, 'size of an outlier', 'm', 0.0, 1e4),

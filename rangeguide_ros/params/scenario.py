@@ -35,7 +35,7 @@ from ..core.errors import ConfigError, UserError
 from ..core.kinematics import UnicycleLimits, UnicycleState
 from ..core.plant import ActuatorConfig, OdometryConfig
 from ..core.pursuer_step import StepRules
-from ..core.sensor import FaultConfig, RangeSensorConfig
+from ..core.sensor import FaultConfig, RangeSensorConfig, read_trace
 from ..core.simulator import Scenario
 from ..core.targets import make_target_model, read_script, TargetModel
 from ..core.theory import Bounds
@@ -102,7 +102,12 @@ def sensor_from_params(p: Mapping[str, Any]) -> RangeSensorConfig:
         min_range=p['sensor.min_range'], max_range=p['sensor.max_range'],
         noise_dof=p['sensor.noise_dof'] or math.inf, nlos_rate=p['sensor.nlos_rate'],
         nlos_bias=p['sensor.nlos_bias'], nlos_duration=p['sensor.nlos_duration'],
-        bias=p['sensor.bias'], scale=p['sensor.scale'])
+        bias=p['sensor.bias'], scale=p['sensor.scale'],
+        correlated_std=p['sensor.correlated_std'],
+        correlation_length=p['sensor.correlation_length'],
+        spike_probability=p['sensor.spike_probability'], spike_max=p['sensor.spike_max'],
+        trace=read_trace(p['sensor.trace'], p['sensor.trace_index']) if p['sensor.trace']
+        else None, trace_index=p['sensor.trace_index'])
 
 
 def actuator_from_params(p: Mapping[str, Any]) -> ActuatorConfig:
@@ -131,7 +136,7 @@ def faults_from_params(p: Mapping[str, Any]) -> FaultConfig:
 
 
 # parameters that name a file: a relative name is relative to the params file that gives it
-PATH_PARAMETERS = ('scripted.path',)
+PATH_PARAMETERS = ('scripted.path', 'sensor.trace')
 
 
 def _resolve_paths(sections: dict[str, dict[str, Any]], base: Path) -> None:
