@@ -38,6 +38,7 @@ EXECUTABLES = {
     'regress': 'rangeguide_ros.tools.regress:main',
     'falsify': 'rangeguide_ros.tools.falsify:main',
     'calibrate': 'rangeguide_ros.tools.calibrate:main',
+    'csv2bag': 'rangeguide_ros.tools.csv2bag:main',
 }
 
 setup(

@@ -58,7 +58,8 @@ def test_bag_tools_refuse_bad_bags_in_one_line(tmp_path, tool):
 
 
 @pytest.mark.parametrize('tool', ['plot', 'metrics', 'replay', 'repair', 'simulate', 'trio',
-                                  'regress', 'check', 'tune', 'montecarlo', 'calibrate'])
+                                  'regress', 'check', 'tune', 'montecarlo', 'calibrate',
+                                  'csv2bag'])
 def test_unknown_option_is_one_line_exit_2(tool):
     out = _run(tool, '--no-such-option')
     assert out.returncode == 2 and 'Traceback' not in out.stderr

@@ -39,6 +39,7 @@ import numpy as np
 
 from .checks import fraction, nonnegative, positive
 from .errors import ConfigError
+from .tables import read_columns
 
 __all__ = ['ErrorTrace', 'FaultConfig', 'RangeChannel', 'RangeSensor', 'RangeSensorConfig',
            'SPIKE_LEAST', 'TRACE_INDEXES', 'read_trace']
@@ -80,32 +81,12 @@ def read_trace(path: str, index: str = 'time') -> ErrorTrace:
 
     :raises ConfigError: one line, for a missing or malformed file.
     """
-    import csv
     column = 't' if index == 'time' else 'travel'
     try:
-        with open(path, newline='', encoding='utf-8') as f:
-            rows = list(csv.reader(f))
-    except (OSError, UnicodeDecodeError, csv.Error) as err:
-        raise ConfigError(f'sensor.trace: cannot read {path}: {err}') from None
-    header = [h.strip() for h in rows[0]] if rows else []
-    if column not in header or 'error' not in header:
-        raise ConfigError(f'sensor.trace: {path} must have a header naming {column} and error '
-                          f'(sensor.trace_index {index}), got {header}')
-    i, j = header.index(column), header.index('error')
-    xs, es = [], []
-    for number, row in enumerate(rows[1:], start=2):
-        if not any(cell.strip() for cell in row):
-            continue
-        try:
-            xs.append(float(row[i]))
-            es.append(float(row[j]) if row[j].strip() else math.nan)
-        except (ValueError, IndexError):
-            raise ConfigError(f'sensor.trace: {path}:{number}: expected numbers in {column} '
-                              f'and error') from None
-    try:
-        return ErrorTrace(tuple(xs), tuple(es))
+        table = read_columns(path, (column, 'error'))
+        return ErrorTrace(tuple(table[column]), tuple(table['error']))
     except ConfigError as err:
-        raise ConfigError(f'sensor.trace: {path}: {err}') from None
+        raise ConfigError(f'sensor.trace (indexed by {index}): {err}') from None
 
 
 @dataclass(frozen=True)

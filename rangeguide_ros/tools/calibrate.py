@@ -33,7 +33,6 @@ input it cannot use (one line).
 
 from __future__ import annotations
 
-import csv
 import math
 from pathlib import Path
 import sys
@@ -44,42 +43,10 @@ import numpy as np
 from ..app.cli import output_file_problem, Parser, run_cli
 from ..core.calibration import calibrate, Calibration
 from ..core.errors import UserError
+from ..core.tables import read_columns
 
 COLUMNS = ('t', 'range', 'reference')
 OPTIONAL = ('speed',)
-
-
-def read_csv(path: Path) -> dict[str, np.ndarray]:
-    """
-    Return the columns of a calibration CSV (see the module) as float arrays.
-
-    :raises UserError: one line, for a file that is missing, unreadable or malformed.
-    """
-    try:
-        with open(path, newline='', encoding='utf-8') as f:
-            rows = list(csv.reader(f))
-    except (OSError, UnicodeDecodeError, csv.Error) as err:
-        raise UserError(f'cannot read {path}: {err}') from None
-    if not rows:
-        raise UserError(f'{path}: empty; expected a header row naming {", ".join(COLUMNS)}')
-    header = [h.strip() for h in rows[0]]
-    missing = [c for c in COLUMNS if c not in header]
-    if missing:
-        raise UserError(f'{path}: no column {", ".join(missing)} in the header {header}; '
-                        f'expected {", ".join(COLUMNS)} (optional: {", ".join(OPTIONAL)})')
-    wanted = [c for c in COLUMNS + OPTIONAL if c in header]
-    index = {c: header.index(c) for c in wanted}
-    out: dict[str, list[float]] = {c: [] for c in wanted}
-    for line, row in enumerate(rows[1:], start=2):
-        if not any(cell.strip() for cell in row):
-            continue
-        for c in wanted:
-            cell = row[index[c]].strip() if index[c] < len(row) else ''
-            try:
-                out[c].append(float(cell) if cell else math.nan)
-            except ValueError:
-                raise UserError(f'{path}:{line}: column {c}: not a number: {cell!r}') from None
-    return {c: np.asarray(v) for c, v in out.items()}
 
 
 def format_calibration(c: Calibration, source: str) -> str:
@@ -156,7 +123,7 @@ def main(argv: Sequence[str] | None = None) -> int:
             parser.error(problem)
 
     def body() -> int:
-        data = read_csv(args.csv)
+        data = read_columns(args.csv, COLUMNS, OPTIONAL)
         try:
             result = calibrate(data['t'], data['range'], data['reference'], data.get('speed'))
         except UserError as err:
