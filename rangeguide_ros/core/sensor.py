@@ -32,6 +32,7 @@ the noise of the others.
 
 from __future__ import annotations
 
+import bisect
 from dataclasses import dataclass
 import math
 
@@ -62,7 +63,7 @@ class ErrorTrace:
 
     def __post_init__(self) -> None:
         """Refuse a trace without meaning."""
-        x = np.asarray(self.index)
+        x = np.asarray(self.index, dtype=float)
         if len(x) < 2 or len(x) != len(self.error) or not np.all(np.isfinite(x)) \
                 or not np.all(np.diff(x) > 0.0):
             raise ConfigError('an error trace needs at least two rows, its index finite and '
@@ -70,9 +71,12 @@ class ErrorTrace:
 
     def at(self, x: float) -> float:
         """Return the error at index ``x`` (wrapped into the trace's span)."""
-        lo, hi = self.index[0], self.index[-1]
+        xs, es = self.index, self.error
+        lo, hi = xs[0], xs[-1]
         x = lo + (x - lo) % (hi - lo)
-        return float(np.interp(x, self.index, self.error))
+        k = min(max(bisect.bisect_right(xs, x), 1), len(xs) - 1)     # xs[k-1] <= x < xs[k]
+        w = (x - xs[k - 1]) / (xs[k] - xs[k - 1])
+        return float(es[k - 1] + w * (es[k] - es[k - 1])) if w > 0.0 else float(es[k - 1])
 
 
 def read_trace(path: str, index: str = 'time') -> ErrorTrace:
