@@ -1,0 +1,139 @@
+# Copyright 2026 The rangeguide_ros developers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+The closed loop on real UWB errors: the shared run's error streams in ``noisy_uwb.yaml``.
+
+    python bench/real_uwb.py [--workers N] [--out DIR]
+
+Each of the 24 tag-anchor pairs of ``test/data/uwb_lias`` gives two streams:
+one half of the run is replayed (``sensor.trace``, by time, wrapping over the
+150 s run; the pair's own scale error as ``sensor.scale``), and ``calibrate``
+on the other half gives the pursuer's ``range_offset``, ``range_scale`` and
+``range_noise_std``. Per stream five runs, judged by the RMS of |d - d0| over
+the last 50 s: ``raw`` (the default, uncalibrated), ``calibrated``, ``exact``
+(calibrated, the exact d' fed to the law: the floor the estimator is measured
+against), ``gaussian`` (white noise of the calibrated spread) and ``model``
+(the correlated model with the figures ``calibrate`` gave). Prints one line per
+kind: median and worst RMS, streams within 0.05 m, the nearest approach and the
+largest growth of the range.
+"""
+
+import argparse
+from dataclasses import replace
+import json
+import math
+from pathlib import Path
+import sys
+import tempfile
+
+import numpy as np
+from rangeguide_ros.app.parallel import Runner
+from rangeguide_ros.core.calibration import calibrate
+from rangeguide_ros.core.simulator import simulate
+from rangeguide_ros.params.scenario import scenario_from_file
+
+ROOT = Path(__file__).resolve().parents[1]
+CONFIG = ROOT / 'config' / 'noisy_uwb.yaml'
+KINDS = ('raw', 'calibrated', 'exact', 'gaussian', 'model')
+
+
+def _load():
+    sys.path.insert(0, str(ROOT / 'test' / 'data' / 'uwb_lias'))
+    try:
+        from derive import load
+    finally:
+        sys.path.pop(0)
+    return load()
+
+
+def run_one(job):
+    """Simulate one (name, plant, pursuer, exact) job; return name, (rms, nearest, growth)."""
+    name, plant, pursuer, exact = job
+    sc = scenario_from_file(CONFIG, {'plant': plant, 'pursuer': pursuer})
+    r = simulate(replace(sc, exact_rate=True) if exact else sc)
+    late = r.t >= r.t[-1] - 50.0
+    d0 = sc.law.d0
+    return name, (float(np.sqrt(np.mean((r.d[late] - d0) ** 2))), float(r.d.min()),
+                  float(r.d.max() - r.d[0]))
+
+
+def jobs(folder):
+    """Write the replayed halves as traces; return every job."""
+    run = _load()
+    t = run['t']
+    n = t.size
+    half = n // 2
+    out = []
+    for j, pair in enumerate(run['pairs']):
+        z = run['reading'][:, j]
+        d = np.where(run['truth_valid'], run['true_range'][:, j], np.nan)
+        whole = calibrate(t, z, d)
+        for h, (rows, other) in enumerate([(slice(half, n), slice(0, half)),
+                                           (slice(0, half), slice(half, n))]):
+            cal = calibrate(t[other], z[other], d[other], run['speed'][other, j])
+            error = z[rows] - whole.scale * d[rows]     # the offset and what is left
+            path = folder / f'{pair}_{h}.csv'
+            with open(path, 'w') as f:
+                f.write('t,error\n')
+                for ti, ei in zip(t[rows] - t[rows][0], error):
+                    f.write(f'{ti:.3f},{"" if math.isnan(ei) else f"{ei:.4f}"}\n')
+            stream = f'{pair}_{h}'
+            trace = {'sensor.noise_std': 0.0, 'sensor.scale': whole.scale,
+                     'sensor.trace': str(path)}
+            told = {'range_offset': cal.offset, 'range_scale': cal.scale,
+                    'range_noise_std': max(cal.calibrated_std, 1e-3)}
+            sensor = {'sensor.bias': cal.offset, 'sensor.scale': cal.scale}
+            model = {**sensor, 'sensor.noise_std': cal.white_std,
+                     'sensor.correlated_std': cal.correlated_std,
+                     'sensor.correlation_length': max(cal.correlation_length, 1e-3),
+                     'sensor.spike_probability': cal.spike_rate,
+                     'sensor.spike_max': max(cal.spike_max, 0.2)}
+            out += [(f'{stream} raw', trace, {}, False),
+                    (f'{stream} calibrated', trace, told, False),
+                    (f'{stream} exact', trace, told, True),
+                    (f'{stream} gaussian', {**sensor, 'sensor.noise_std': cal.std}, told, False),
+                    (f'{stream} model', model, told, False)]
+    return out
+
+
+def main():
+    """Run every stream and print the summary."""
+    parser = argparse.ArgumentParser(description=__doc__.strip().splitlines()[0])
+    parser.add_argument('--workers', type=int, default=1)
+    parser.add_argument('--out', type=Path, help='write every run as JSON here')
+    args = parser.parse_args()
+    with tempfile.TemporaryDirectory() as folder:
+        with Runner(args.workers) as runner:
+            results = runner.run(run_one, jobs(Path(folder)))
+    if args.out is not None:
+        args.out.write_text(json.dumps(results))
+    by = {}
+    for name, (rms, near, growth) in results:
+        stream, kind = name.split()
+        by.setdefault(kind, {})[stream] = (rms, near, growth)
+    for kind in KINDS:
+        a = np.array(list(by[kind].values()))
+        print(f'{kind:10s} {len(a)} streams: median RMS {np.median(a[:, 0]):.4f} m, worst '
+              f'{a[:, 0].max():.4f} m, {(a[:, 0] <= 0.05).sum()} within 0.05 m; nearest '
+              f'{a[:, 1].min():.3f} m, largest growth {a[:, 2].max():.3f} m')
+    ratio = np.array([by['model'][s][0] / by['calibrated'][s][0] for s in by['model']])
+    floor = np.array([by['calibrated'][s][0] / by['exact'][s][0] for s in by['exact']])
+    print(f'model / real (calibrated), per stream: median {np.median(ratio):.3f}, '
+          f'{(np.abs(ratio - 1.0) <= 0.25).sum()} of {ratio.size} within 25 %')
+    print(f'calibrated / exact floor: median {np.median(floor):.2f}, worst {floor.max():.2f}')
+
+
+if __name__ == '__main__':
+    main()
