@@ -196,7 +196,7 @@ def test_falsify_writes_a_case_that_simulate_replays_exactly(tmp_path):
     # every run judged for separation and runaway, from starts the pursuer can escape
     assert found['closer_than_min_separation'] == 0 and found['runaways'] == 0
     assert found['nearest_of_all'] >= found['min_separation'] == 0.5
-    assert found['start_distances'][0] >= escape_distance(0.5, 0.5, 1.0, 0.15, 1 / 50) - 1e-9
+    assert found['start_distances'][0] >= escape_distance(0.5, 0.5, 1.0, 0.15, 1 / 50, 0.01) - 1e-9
     case = tmp_path / 'paper_maneuver_worst.yaml'
     sim = subprocess.run([str(executable('simulate')), str(case), '--json'],
                          capture_output=True, text=True, timeout=300)

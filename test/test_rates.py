@@ -22,7 +22,8 @@ import subprocess
 from conftest import CONFIG, executable
 import numpy as np
 import pytest
-from rangeguide_ros.core.rates import clopper_pearson_upper, escape_distance, judge_run
+from rangeguide_ros.core.rates import (clopper_pearson_upper, detection_time, escape_distance,
+                                       judge_run)
 from rangeguide_ros.core.simulator import simulate
 from rangeguide_ros.params.scenario import scenario_from_file
 
@@ -85,6 +86,18 @@ def test_the_least_start_distance_is_the_half_turn_and_the_targets_closing():
     assert escape_distance(0.5, 0.5, 1.0, 0.15) == pytest.approx(0.5 + 1.0 + 0.15 * math.pi)
     assert escape_distance(0.5, 0.5, 1.0, 0.15, 0.2) == pytest.approx(
         0.5 + 1.0 + 0.15 * math.pi + 2 * 0.65 * 0.2)      # two 5 Hz periods at 0.65 m/s
+
+
+def test_noise_lengthens_the_time_before_d_dot_has_a_sign():
+    # a straight-line fit over t: slope std noise * sqrt(12 T) / t^1.5; resolved at half the
+    # closing speed. robot.yaml (told 0.1 m at 50 Hz, closing 0.4 m/s): 0.39 s, not 0.04 s
+    t = detection_time(0.4, 0.02, 0.1)
+    assert 0.1 * math.sqrt(12 * 0.02) / t ** 1.5 == pytest.approx(0.2)
+    assert t == pytest.approx(0.391, abs=1e-3)
+    assert detection_time(0.4, 0.02, 0.0) == 0.04 and detection_time(0.4, 0.0, 0.1) == 0.0
+    assert detection_time(0.65, 0.2, 0.05) == pytest.approx(0.4)   # 5 Hz: two periods
+    assert escape_distance(0.5, 0.3, 1.0, 0.1, 0.02, 0.1) == pytest.approx(
+        0.5 + 0.6 + 0.1 * math.pi + 0.4 * t)        # 1.571 m: falsify found 0.499 m from 1.43
 
 
 @pytest.mark.slow

@@ -35,10 +35,14 @@ Why a least start distance: with range alone the pursuer cannot tell on which
 side the target is, so its first full-rate turn may be towards it. Heading
 straight at the target, a turn of radius R = v_2 / umax_2 brings it up to 2R
 closer before it heads away, and the target closes up to v_1 pi / umax_2 during
-that half turn. Before that, the sign of d' is unknown until two readings have
-come: the range may close at v_1 + v_2 for two sensor periods (0.26 m at 5 Hz
-with Table I's speeds; a falsifier run from 1.97 m, without that term, fell to
-0.48 m against 0.5 m). From nearer than min_separation plus all three, no
+that half turn. Before that, the sign of d' is unknown until the readings tell
+it (:func:`detection_time`: two sensor periods at least, and with noise the time
+a straight-line fit's slope needs to resolve the closing speed): meanwhile the
+range may close at v_1 + v_2 (0.26 m at 5 Hz with Table I's speeds; 0.16 m for
+``robot.yaml``, told 0.1 m of noise at 50 Hz: the filter weighs the readings by the
+larger of the told and the true noise). Without that term ``falsify`` found a
+5 Hz run from 1.97 m falling to 0.48 m against 0.5 m, and a ``robot.yaml`` run
+from 1.43 m falling to 0.499 m. From nearer than min_separation plus all three, no
 range-only law at constant speed can promise the separation; from farther, a
 collision is a failure of the loop (estimator, law, rules), which is what the
 rate measures.
@@ -55,27 +59,46 @@ from .falsify import Candidate, DIM, FAMILIES, scenario_of, SearchSpace
 from .simulator import SimResult, simulate
 from .theory import Bounds
 
-__all__ = ['RUNAWAY_MARGIN', 'RunVerdict', 'clopper_pearson_upper', 'escapable',
-           'escape_distance', 'judge_run', 'rate_candidates', 'run_verdict']
+__all__ = ['RUNAWAY_MARGIN', 'RunVerdict', 'clopper_pearson_upper', 'detection_time',
+           'escapable', 'escape_distance', 'judge_run', 'rate_candidates', 'run_verdict']
 
 RUNAWAY_MARGIN = 5.0     # [m] a range growing beyond its start plus this has run away
 
 
+def detection_time(closing: float, period: float, noise_std: float) -> float:
+    """
+    Return how long [s] readings take to tell the sign of a range closing at ``closing`` m/s.
+
+    At least two sensor periods; with noise ``noise_std`` [m], the time a straight-line
+    fit needs for its slope's standard deviation, noise * sqrt(12 T) / t^1.5, to fall
+    to half the closing speed.
+    """
+    if period <= 0.0:
+        return 0.0
+    fit = (2.0 * noise_std * math.sqrt(12.0 * period) / closing) ** (2.0 / 3.0) \
+        if noise_std > 0.0 and closing > 0.0 else 0.0
+    return max(2.0 * period, fit)
+
+
 def escape_distance(min_separation: float, vmax2: float, umax2: float, vmax1: float,
-                    period: float = 0.0) -> float:
+                    period: float = 0.0, noise_std: float = 0.0) -> float:
     """
     Return the least start distance [m] from which a half turn keeps ``min_separation``.
 
-    ``period`` [s] is the sensor's: two of them pass before d' has a sign.
+    ``period`` [s] and ``noise_std`` [m] are the sensor's: before d' has a sign
+    (:func:`detection_time`) the range may close at vmax1 + vmax2.
     """
+    closing = vmax1 + vmax2
     return (min_separation + 2.0 * vmax2 / umax2 + vmax1 * math.pi / umax2
-            + 2.0 * (vmax1 + vmax2) * period)
+            + closing * detection_time(closing, period, noise_std))
 
 
 def escapable(space: SearchSpace, bounds: Bounds, min_separation: float) -> SearchSpace:
     """Return ``space`` with start distances of at least :func:`escape_distance`."""
+    base = space.base       # the estimator resolves d' no faster than its told noise lets it
     least = escape_distance(min_separation, bounds.vmax2, bounds.umax2, bounds.vmax1,
-                            1.0 / space.base.sensor.rate_hz)
+                            1.0 / base.sensor.rate_hz,
+                            max(base.sensor.noise_std, base.told_noise_std))
     lo, hi = space.r_range
     return replace(space, r_range=(max(lo, least), max(hi, least + 1.0)))
 

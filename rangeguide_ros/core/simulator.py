@@ -120,6 +120,12 @@ class Scenario:
             return self.pursuer_bounds
         return UnicycleLimits(self.law.speed, self.law.max_turn_rate)
 
+    @property
+    def told_noise_std(self) -> float:
+        """Return the range noise the estimator is told [m] (the gate's, else 0.05)."""
+        return float(self.estimator_settings.get(
+            'measurement_std', self.gate.noise_std if self.gate is not None else 0.05))
+
 
 @dataclass(frozen=True)
 class SimResult:
@@ -205,8 +211,7 @@ def simulate(scenario: Scenario) -> SimResult:
     pursuer = plant.state
     target = scenario.target_start
 
-    noise = scenario.estimator_settings.get(
-        'measurement_std', scenario.gate.noise_std if scenario.gate is not None else 0.05)
+    noise = scenario.told_noise_std
     pursuer_step = PursuerStep(SimpleNamespace(
         law=law, estimator=scenario.estimator, estimator_settings=scenario.estimator_settings,
         gate=scenario.gate, noise_std=noise, make_estimator=lambda: estimator),
