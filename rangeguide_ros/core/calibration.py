@@ -44,7 +44,8 @@ import numpy as np
 
 from .errors import ConfigError
 
-__all__ = ['Calibration', 'SPIKE_K', 'SPIKE_MIN', 'calibrate', 'gauss_markov_fit']
+__all__ = ['Calibration', 'SPIKE_K', 'SPIKE_MIN', 'autocovariance', 'calibrate',
+           'gauss_markov_fit']
 
 SPIKE_K = 5.0        # a spike is beyond this many robust standard deviations of the fit
 SPIKE_MIN = 0.2      # [m] and beyond this
@@ -95,6 +96,16 @@ class Calibration:
         return self.std / self.scale
 
 
+def autocovariance(e: np.ndarray, lag: int) -> float:
+    """Return the autocovariance of a zero-mean ``e`` at ``lag`` samples, NaN left out pairwise."""
+    n = e.size
+    finite = np.isfinite(e)
+    z = np.where(finite, e, 0.0)
+    both = finite[:n - lag] & finite[lag:]
+    count = int(both.sum())
+    return float(np.dot(z[:n - lag], z[lag:]) / count) if count else math.nan
+
+
 def gauss_markov_fit(e: np.ndarray, max_lag: int) -> tuple[float, float, float]:
     """
     Return (white std, correlated std, rho per sample) of a zero-mean residual ``e``.
@@ -102,21 +113,12 @@ def gauss_markov_fit(e: np.ndarray, max_lag: int) -> tuple[float, float, float]:
     ``e`` may hold NaN (left out pairwise). With no correlation found (``C(1) <= 0``)
     the correlated part is 0 and rho 0.
     """
-    n = e.size
-    finite = np.isfinite(e)
-    z = np.where(finite, e, 0.0)
-
-    def acov(k: int) -> float:
-        both = finite[:n - k] & finite[k:]
-        count = int(both.sum())
-        return float(np.dot(z[:n - k], z[k:]) / count) if count else math.nan
-
-    c = [acov(0), acov(1)]
+    c = [autocovariance(e, 0), autocovariance(e, 1)]
     if not (c[1] > 0.0):
         return math.sqrt(max(c[0], 0.0)), 0.0, 0.0
     floor = c[1] * math.exp(-1.0)
     while len(c) <= max_lag and c[-1] > floor:   # lags 1..len(c)-2 stay above C(1)/e^2
-        c.append(acov(len(c)))
+        c.append(autocovariance(e, len(c)))
     last = len(c) - 1 if c[-1] > floor else len(c) - 2
     lags = np.arange(1, max(last, 2) + 1)
     logs = np.log(np.clip(np.asarray(c)[lags], 1e-300, None))

@@ -41,7 +41,7 @@ from typing import Sequence
 import numpy as np
 
 from ..app.cli import output_file_problem, Parser, run_cli
-from ..core.calibration import calibrate, Calibration
+from ..core.calibration import autocovariance, calibrate, Calibration
 from ..core.errors import UserError
 from ..core.tables import read_columns
 
@@ -93,10 +93,7 @@ def draw(path: Path, data: dict[str, np.ndarray], c: Calibration) -> None:
     e = e - np.nanmean(e)
     period = 1.0 / c.rate_hz
     lags = np.arange(0, max(3, int(4 * c.correlation_time / period)) + 1)
-    finite = np.isfinite(e)
-    zz = np.where(finite, e, 0.0)
-    acov = [np.dot(zz[:e.size - k], zz[k:]) / max(1, int((finite[:e.size - k]
-                                                          & finite[k:]).sum())) for k in lags]
+    acov = [autocovariance(e, int(k)) for k in lags]
     right.plot(lags * period, acov, '.', label='residual')
     tau = c.correlation_time or period
     model = c.correlated_std ** 2 * np.exp(-lags * period / tau)
