@@ -25,7 +25,10 @@ $(STAMP): requirements.txt
 	  sys.exit(0 if (3, 10) <= v <= (3, 12) else "need Python 3.10-3.12 (ROS 2 Jazzy wheels), found %d.%d" % v)'
 	$(PYTHON) -m venv $(VENV)
 	$(VENV)/bin/python -m pip install --quiet --upgrade pip
-	$(VENV)/bin/python -m pip install --quiet -r requirements.txt
+	# a complete pinned set: no resolution (--no-deps, then pip check); modules are
+	# byte-compiled when first imported, not all 160 packages' at install (--no-compile)
+	$(VENV)/bin/python -m pip install --quiet --no-deps --no-compile -r requirements.txt
+	$(VENV)/bin/python -m pip check
 	touch $@
 
 venv: $(STAMP)

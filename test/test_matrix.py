@@ -43,25 +43,10 @@ SUBSET = [
     'ideal50/evasive/d0=2/table1/lag0.2',
 ]
 BY_NAME = {c.name: c for c in CASES}
-# the case results are shared by the tests of this module: it stays on one xdist worker
-pytestmark = pytest.mark.xdist_group('matrix')
-
-
-@pytest.fixture(scope='session')
-def result_of():
-    """
-    Return case name -> its matrix result, each case run once.
-
-    Session scope: a module fixture is torn down whenever xdist runs another file's
-    tests in between.
-    """
-    made = {}
-
-    def of(name):
-        if name not in made:
-            made[name] = run_case(BY_NAME[name])
-        return made[name]
-    return of
+# the Table I target on the ideal plant with noise: the default's d' error within 1.5x the
+# PCRB there (bench: 1.25-1.46x), kalman_cv's 3x or more
+NEAR_THE_BOUND = ('s0.05@20/sinusoidal/d0=2/table1/ideal', 's0.02@50/sinusoidal/d0=2/table1/ideal',
+                  's0.1@50/sinusoidal/d0=2/table1/ideal', 'heavy/sinusoidal/d0=2/table1/ideal')
 
 
 def test_the_matrix_covers_every_axis():
@@ -92,29 +77,27 @@ def test_a_lagged_case_runs_the_default_on_odometry_told_the_lag():
 
 
 @pytest.mark.parametrize('name', SUBSET)
-def test_the_default_estimator_clears_its_bars(result_of, name):
-    result = result_of(name)
+def test_the_default_estimator_clears_its_bars(name):
+    # each case runs once, in its own test: the cases spread over the xdist workers
+    result = run_case(BY_NAME[name])
     bars = verdicts(result)
     assert bars, name
     failed = {bar: figures for bar, (ok, figures) in bars.items() if not ok}
     assert not failed, f'{name}: {failed}'
+    # the PCRB is a floor for every estimator on every noisy case
+    for estimate, rate in result.rates.items():
+        assert rate.estimate_rms >= rate.bound_rms, (name, estimate, rate)
+    if name in NEAR_THE_BOUND:
+        assert result.rates['default'].ratio <= 1.5, name
+        assert result.rates['kalman_cv'].ratio >= 3.0, name
+    if name == 's0.05@20/sinusoidal/d0=2/table1/ideal':
+        # the issue's bar: sigma 0.05 m at 20 Hz, the manoeuvring target, steady RMS <= 0.05 m
+        assert result.rms('default') <= 0.05
 
 
-def test_the_noisy_table_one_case_holds_five_centimetres(result_of):
-    # the issue's bar: sigma 0.05 m at 20 Hz, the manoeuvring target, steady RMS <= 0.05 m
-    assert result_of('s0.05@20/sinusoidal/d0=2/table1/ideal').rms('default') <= 0.05
-
-
-def test_no_estimate_beats_the_bound_and_the_default_comes_close_on_a_manoeuvre(result_of):
-    # the PCRB is a floor for every estimator on every noisy case; on the Table I target
-    # (ideal plant) the default's d' error stays within 1.5x of it (bench: 1.25-1.46x)
-    for name in SUBSET:
-        for estimate, rate in result_of(name).rates.items():
-            assert rate.estimate_rms >= rate.bound_rms, (name, estimate, rate)
-    for name in ('s0.05@20/sinusoidal/d0=2/table1/ideal', 's0.02@50/sinusoidal/d0=2/table1/ideal',
-                 's0.1@50/sinusoidal/d0=2/table1/ideal', 'heavy/sinusoidal/d0=2/table1/ideal'):
-        assert result_of(name).rates['default'].ratio <= 1.5, name
-        assert result_of(name).rates['kalman_cv'].ratio >= 3.0, name
+def test_the_subset_covers_the_bound_cases():
+    assert set(NEAR_THE_BOUND) <= set(SUBSET)
+    assert 's0.05@20/sinusoidal/d0=2/table1/ideal' in SUBSET
 
 
 def _with_layer(name, phi, ki):

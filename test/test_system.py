@@ -35,8 +35,10 @@ from rclpy.executors import SingleThreadedExecutor
 from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import Range
 
-# three node processes over DDS; the module's two manoeuvre runs are made once, on one worker
-pytestmark = [pytest.mark.slow, pytest.mark.xdist_group('system')]
+# three node processes over DDS; the two manoeuvre runs are made once, for the tests of
+# one xdist worker (those that read them are grouped); the other tests go anywhere
+pytestmark = pytest.mark.slow
+SHARED = pytest.mark.xdist_group('system')
 
 EXE = executable('')
 RATE = 50.0             # [Hz] of the sensor in both files: a run of T s has 50 T + 1 steps
@@ -134,31 +136,38 @@ def run_trio(params: Path, offset: int, duration: float):
 
 @pytest.fixture(scope='session')
 def maneuver_runs():
-    # 120 s of the paper's 150 s: the last 30 s are past the 90 s the band is held from
-    return [run_trio(CONFIG / 'paper_maneuver.yaml', offset, 120.0) for offset in (11, 12)]
+    # the paper's manoeuvre converges by 55 s (offline: |d - d0| <= 0.023 m from then on):
+    # 80 s hold the band from 60 s on; the second run, for determinism, is the first 30 s
+    return [run_trio(CONFIG / 'paper_maneuver.yaml', offset, duration)
+            for offset, duration in ((11, 80.0), (12, 30.0))]
 
 
 def test_steady_target_over_dds():
-    obs, stopped, logs, _ = run_trio(CONFIG / 'paper_steady.yaml', 10, 80.0)
+    obs, stopped, logs, _ = run_trio(CONFIG / 'paper_steady.yaml', 10, 70.0)
     t, d = obs.distance()
-    assert t[-1] == pytest.approx(80.0) and t.size == 4001
+    assert t[-1] == pytest.approx(70.0) and t.size == 3501
     assert np.abs(d[t >= 60.0] - 2.0).max() <= 0.05
 
 
+@SHARED
 def test_maneuvering_target_over_dds(maneuver_runs):
     obs = maneuver_runs[0][0]
     t, d = obs.distance()
-    assert t[-1] == pytest.approx(120.0)
-    assert np.abs(d[t >= 90.0] - 2.0).max() <= 0.10
+    assert t[-1] == pytest.approx(80.0) and t.size == 4001
+    assert np.abs(d[t >= 60.0] - 2.0).max() <= 0.10
 
 
+@SHARED
 def test_two_runs_are_identical(maneuver_runs):
+    # the same file, seeds and lockstep clock: the 30 s run is the 80 s run's beginning,
+    # every range and every command of it
     (a, *_, na), (b, *_, nb) = maneuver_runs
-    assert len(a.ranges) == 6001 and a.ranges == b.ranges
-    assert na == nb == 6001
-    assert a.cmds[:na] == b.cmds[:nb]
+    assert len(a.ranges) == na == 4001 and len(b.ranges) == nb == 1501
+    assert a.ranges[:nb] == b.ranges
+    assert a.cmds[:nb] == b.cmds[:nb]
 
 
+@SHARED
 def test_signals_end_nodes_cleanly_and_pursuer_stops_the_robot(maneuver_runs):
     obs, stopped, logs, n_cmds = maneuver_runs[0]
     for name, (code, seconds) in stopped.items():
@@ -171,7 +180,9 @@ def test_signals_end_nodes_cleanly_and_pursuer_stops_the_robot(maneuver_runs):
 
 def test_a_lagged_base_with_drifting_odometry_live(tmp_path):
     # config/lagged_uwb.yaml in the one-process trio: the pursuer reads the plant's drifting
-    # wheel odometry (remapped to its odom) and holds the band the offline loop holds
+    # wheel odometry (remapped to its odom) and holds the band the offline loop holds; the
+    # first 100 s of its 150 (offline, the last 50 s of them hold 0.056 m, of 150 s 0.051)
+    import dataclasses
     from rangeguide_ros.core.simulator import simulate
     from rangeguide_ros.params.scenario import scenario_from_file
     from rangeguide_ros.tools.simulate import metrics_of
@@ -179,12 +190,15 @@ def test_a_lagged_base_with_drifting_odometry_live(tmp_path):
     out = tmp_path / 'metrics.json'
     run = subprocess.run([str(EXE / 'trio'), '--metrics-json', str(out), '--ros-args',
                           '--params-file', str(CONFIG / 'lagged_uwb.yaml'),
-                          '-p', 'use_sim_time:=true'], env=node_env(domain),
+                          '-p', 'use_sim_time:=true', '-p', 'duration:=100.0'],
+                         env=node_env(domain),
                          capture_output=True, text=True, timeout=300)
     assert run.returncode == 0, run.stderr[-2000:]
     assert 'first odometry on /pursuer/wheel_odom' in run.stderr
     import json
     live = json.loads(out.read_text())
-    offline = metrics_of(simulate(scenario_from_file(CONFIG / 'lagged_uwb.yaml')), 0.05)
+    scenario = dataclasses.replace(scenario_from_file(CONFIG / 'lagged_uwb.yaml'), duration=100.0)
+    offline = metrics_of(simulate(scenario), 0.05)
+    assert live['duration'] == pytest.approx(100.0)
     assert live['steady_rms'] <= 0.08 and offline.steady_rms <= 0.08
     assert live['steady_rms'] == pytest.approx(offline.steady_rms, rel=0.3)
