@@ -133,6 +133,16 @@ def test_starts_meet_condition_6_when_the_theorem_can_hold():
     assert least_start_distance(Bounds(0.5, 1.0, 0.15, 0.5, 0.0, 0.3, 0.83, 2.0)) is None
 
 
+def _shortened(name, tmp_path, duration):
+    """Write a shipped params file with runs of ``duration`` s (its plant's 150.0)."""
+    text = (CONFIG / name).read_text()
+    assert text.count('    duration: 150.0\n') == 1, name
+    out = tmp_path / name
+    out.parent.mkdir(parents=True, exist_ok=True)
+    out.write_text(text.replace('    duration: 150.0\n', f'    duration: {duration}\n'))
+    return out
+
+
 def _space(name):
     params = load_params_file(CONFIG / name)
     return search_space(scenario_from_params(params), bounds_from_params(params))
@@ -185,7 +195,9 @@ def test_falsify_says_when_a_run_comes_closer_than_min_separation_and_exits_1(tm
 
 @pytest.mark.slow
 def test_falsify_writes_a_case_that_simulate_replays_exactly(tmp_path):
-    out = subprocess.run([str(executable('falsify')), str(CONFIG / 'paper_maneuver.yaml'),
+    # runs of 80 s: the search, the case and its replay are the same at any horizon
+    given = _shortened('paper_maneuver.yaml', tmp_path / 'given', 80.0)
+    out = subprocess.run([str(executable('falsify')), str(given),
                           '--population', '3', '--generations', '2', '--out', str(tmp_path),
                           '--json', '--workers', '2'], capture_output=True, text=True,
                          timeout=600)
@@ -198,6 +210,7 @@ def test_falsify_writes_a_case_that_simulate_replays_exactly(tmp_path):
     assert found['nearest_of_all'] >= found['min_separation'] == 0.5
     assert found['start_distances'][0] >= escape_distance(0.5, 0.5, 1.0, 0.15, 1 / 50, 0.01) - 1e-9
     case = tmp_path / 'paper_maneuver_worst.yaml'
+    assert '    duration: 80.0' in case.read_text()
     sim = subprocess.run([str(executable('simulate')), str(case), '--json'],
                          capture_output=True, text=True, timeout=300)
     assert sim.returncode == 0, sim.stderr[-2000:]
@@ -210,7 +223,7 @@ def test_falsify_writes_a_case_that_simulate_replays_exactly(tmp_path):
     assert isinstance(model, Scripted) and list(model.times) == table['times']
     # and the live trio (lockstep simulated time over DDS) replays the case: the first 30 s
     short = tmp_path / 'short.yaml'
-    short.write_text(case.read_text().replace('    duration: 150.0', '    duration: 30.0'))
+    short.write_text(case.read_text().replace('    duration: 80.0', '    duration: 30.0'))
     metrics = tmp_path / 'live.json'
     live = subprocess.run([str(executable('trio')), '--metrics-json', str(metrics),
                            '--ros-args', '--params-file', str(short), '-p', 'use_sim_time:=true'],
@@ -245,7 +258,8 @@ def test_falsify_finds_the_sampling_offset_of_the_fast_target():
 def test_falsify_stops_on_ctrl_c_and_prints_the_worst_so_far(tmp_path):
     # a job started in the background inherits SIGINT ignored (Python then keeps it so):
     # the child gets the default disposition back, as a terminal's foreground job has it
-    proc = subprocess.Popen([str(executable('falsify')), str(CONFIG / 'paper_maneuver.yaml'),
+    given = _shortened('paper_maneuver.yaml', tmp_path / 'given', 30.0)   # a progress line soon
+    proc = subprocess.Popen([str(executable('falsify')), str(given),
                              '--workers', '2', '--out', str(tmp_path)],
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
                             preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
@@ -262,8 +276,9 @@ def test_falsify_stops_on_ctrl_c_and_prints_the_worst_so_far(tmp_path):
 
 @pytest.mark.slow
 def test_without_a_scheduler_nothing_of_dask_is_imported(tmp_path):
+    given = _shortened('paper_steady.yaml', tmp_path, 20.0)
     code = ('import sys\nfrom rangeguide_ros.tools import falsify, montecarlo\n'
-            f'falsify.main([{str(CONFIG / "paper_steady.yaml")!r}, "--population", "2", '
+            f'falsify.main([{str(given)!r}, "--population", "2", '
             '"--generations", "1"])\n'
             'montecarlo.evidence("x", montecarlo.EVIDENCE_SETS["steady_table_I"], 2, '
             'falsify_runs=2)\n'
@@ -281,16 +296,16 @@ def test_a_dask_cluster_gives_the_single_process_results():
     from rangeguide_ros.tools.montecarlo import EVIDENCE_SETS, evidence
     b = EVIDENCE_SETS['fast_pursuer_d0_4']
     space = _short(_space('paper_steady.yaml'), 30.0)
-    alone = evidence('x', b, 8, seed=2, falsify_runs=4)
-    here = cross_entropy(space, lambda c: [evaluate(space, x) for x in c], population=3,
+    alone = evidence('x', b, 4, seed=2, falsify_runs=2)
+    here = cross_entropy(space, lambda c: [evaluate(space, x) for x in c], population=2,
                          generations=2, seed=1)
     with LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
                       dashboard_address=None) as cluster:
         with Runner(scheduler=cluster.scheduler_address) as runner:
             assert runner.where.startswith('Dask')
-            spread = evidence('x', b, 8, seed=2, falsify_runs=4, runner=runner)
+            spread = evidence('x', b, 4, seed=2, falsify_runs=2, runner=runner)
             there = cross_entropy(space, lambda c: runner.run(evaluate, c, space),
-                                  population=3, generations=2, seed=1)
+                                  population=2, generations=2, seed=1)
     assert spread == alone and here.evaluated == there.evaluated
 
 

@@ -98,8 +98,20 @@ def test_check_cli_bad_input_exits_2(tmp_path, capsys):
     assert err.count('\n') == 2 and 'speed must be >=' in err
 
 
+def _params(name, duration):
+    """
+    Return a params file's nodes with runs of ``duration`` s instead of the file's 150.
+
+    Settling is what tune ranks: the paper's gains settle in 52.6 s on the steady target,
+    the proposals of the tests below in 38-42 s; the rest of a run only costs time.
+    """
+    params = load_params_file(CONFIG / name)
+    params['plant'] = dict(params['plant'], duration=duration)
+    return params
+
+
 def test_tune_beats_the_paper_on_the_steady_scenario():
-    params = load_params_file(CONFIG / 'paper_steady.yaml')
+    params = _params('paper_steady.yaml', 90.0)
     prop = propose(params, grid=10, simulate_best=3, falsify_runs=4)
     assert prop is not None and prop.report.holds
     assert prop.report.theorem.startswith('Corollary 3.1')
@@ -107,7 +119,7 @@ def test_tune_beats_the_paper_on_the_steady_scenario():
 
 
 def test_tune_on_a_manoeuvring_target_meets_theorem_31():
-    params = load_params_file(CONFIG / 'paper_maneuver.yaml')
+    params = _params('paper_maneuver.yaml', 80.0)
     params['pursuer'] = dict(params['pursuer'], d0=7.0)
     params['target_sim'] = dict(params['target_sim'], initial_x=-15.0)
     prop = propose(params, band=0.1, grid=8, simulate_best=1, falsify_runs=0)
@@ -134,7 +146,7 @@ def test_monte_carlo_sets_go_beyond_table_I_speeds():
 
 
 def test_tune_never_proposes_slower_than_the_current_gains():
-    params = load_params_file(CONFIG / 'paper_steady.yaml')
+    params = _params('paper_steady.yaml', 90.0)
     best = propose(params, grid=4, simulate_best=2, falsify_runs=0)
     # the current gains set to the best the same grid finds: no candidate can beat them
     params['pursuer'] = dict(params['pursuer'], gamma=best.gamma, delta=best.delta)
