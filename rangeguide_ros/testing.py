@@ -33,7 +33,8 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from .evaluation.regression import compare, Comparison, read_run, replay
+from .bag.run import read_run
+from .evaluation.regression import compare, Comparison, replay
 from .params.scenario import load_params_file, pursuer_config_of
 
 __all__ = ['assert_bag_reproduces']

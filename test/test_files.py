@@ -33,7 +33,7 @@ from conftest import CONFIG, executable, isolate_dds, node_env, ROOT
 from mcap.writer import Writer
 import pytest
 from rangeguide_ros.bag.repair import repair_bag
-from rangeguide_ros.bag.series import load_run
+from rangeguide_ros.bag.run import read_run
 from rangeguide_ros.bag.storage import (BagError, deserialize, read_bag, read_metadata, read_qos,
                                         read_topics)
 from rangeguide_ros.params.params_file import ParamsFileError
@@ -463,7 +463,7 @@ def test_fuzz_mcap_records_read_and_repair(tmp_path):
         mcap = bag / f'f{k}_0.mcap'
         mcap.write_bytes(data)
         for reader in (lambda b: [deserialize(d, t) for _, t, _, d in read_bag(b)],
-                       read_topics, read_qos, load_run):
+                       read_topics, read_qos, read_run):
             try:
                 reader(bag)
             except BagError as err:

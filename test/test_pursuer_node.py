@@ -334,7 +334,8 @@ def test_run_time_range_timeout_rebuilds_every_value_derived_from_it(graph):
 def test_the_node_and_the_core_step_give_the_same_commands_stops_included(graph):
     # the same input through the live node and through regress's replay of the core step
     from rangeguide_ros.params.pursuer_config import PursuerConfig
-    from rangeguide_ros.evaluation.regression import compare, RecordedRun, replay
+    from rangeguide_ros.bag.run import RecordedRun
+    from rangeguide_ros.evaluation.regression import compare, replay
     make, probe, spin_until = graph
     node, pub, _ = _connect(make, probe, spin_until,
                             [Parameter('range_timeout', value=0.3)])

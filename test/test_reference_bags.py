@@ -29,7 +29,7 @@ from mcap.reader import make_reader
 from mcap_ros2.decoder import DecoderFactory
 import numpy as np
 import pytest
-from rangeguide_ros.bag.series import load_run
+from rangeguide_ros.bag.run import read_run
 from rosbags.rosbag2 import Reader
 import yaml
 
@@ -47,7 +47,7 @@ def _note(name):
 @pytest.mark.parametrize('name', BAGS)
 def test_closed_loop_metrics_match_the_stored_ones(name):
     note = _note(name)
-    got = load_run(ROOT / 'bags' / name).metrics(note['d0'], note['band']).as_json_dict()
+    got = read_run(ROOT / 'bags' / name).metrics(note['d0'], note['band']).as_json_dict()
 
     def same(a, b, tol):
         return a == b or (a is not None and b is not None and abs(a - b) <= tol)
@@ -91,7 +91,7 @@ def test_bags_open_with_both_readers_and_metadata_is_complete(name):
 
 
 def test_noisy_bag_is_noisy():
-    run = load_run(ROOT / 'bags' / 'noisy_uwb')
+    run = read_run(ROOT / 'bags' / 'noisy_uwb')
     t_idx = np.searchsorted(run.t, run.range_t)
     noise = run.range_m - run.d[np.clip(t_idx, 0, run.t.size - 1)]
     assert np.std(noise) == pytest.approx(0.05, rel=0.1)

@@ -28,8 +28,8 @@ import xml.etree.ElementTree as ET
 
 from conftest import CONFIG, executable, isolate_dds, node_env, ROOT
 import pytest
+from rangeguide_ros.bag.run import read_run
 from rangeguide_ros.bag.storage import BagError, read_bag, TYPESTORE
-from rangeguide_ros.evaluation.regression import read_run
 from rangeguide_ros.testing import assert_bag_reproduces
 from rangeguide_ros.tools.regress import main
 from rosbags.interfaces import (Qos, QosDurability, QosHistory, QosLiveliness, QosReliability,

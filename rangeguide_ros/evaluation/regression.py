@@ -15,12 +15,10 @@
 """
 Bag-replay regression for anyone's recordings: what the pursuer would command now.
 
-:func:`read_run` reads a rosbag2 bag (MCAP or sqlite3, any writer: through
-rosbags' ``AnyReader``, after :func:`~rangeguide_ros.bag.storage.read_metadata`
-has checked ``metadata.yaml`` with limits): the range stream, the recorded
-commands (``cmd_vel`` as ``Twist`` or ``TwistStamped``, or ``guidance/command``)
-and, where the bag has both odometries, the ground-truth range.
-:func:`replay` runs the pursuer's own step
+:func:`~rangeguide_ros.bag.run.read_run` (the one bag reader) gives the run:
+the range stream, the recorded commands (``cmd_vel`` as ``Twist`` or
+``TwistStamped``, or ``guidance/command``), the pursuer's odometry and, where the
+bag has both odometries, the ground-truth range. :func:`replay` runs the pursuer's own step
 (:class:`~rangeguide_ros.core.pursuer_step.PursuerStep`, with the rules of the
 params file) on what the node saw, in the recorded order (log time): the
 ranges with their stamps and log times (the node's arrival clock), the
@@ -34,154 +32,21 @@ first command logged after it) and finds the first divergence. No ROS needed.
 from __future__ import annotations
 
 from bisect import bisect_left
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 import math
 from pathlib import Path
-from typing import Any, Sequence
+from typing import Any
 
 import numpy as np
-from rosbags.highlevel import AnyReader
-from rosbags.highlevel.anyreader import AnyReaderError
 
-from ..bag.storage import BagError, read_metadata, TYPESTORE
+from ..bag.run import RecordedRun
+from ..bag.storage import BagError
 from ..core.controller import ControlOutput
-from ..core.kinematics import yaw_of
 from ..core.pursuer_step import PursuerStep, StepRules
 from ..core.safety import SafetyConfig
-from ..core.stamps import pair_by_stamp, to_seconds
 from ..params.pursuer_config import PursuerConfig
 
-__all__ = ['Comparison', 'Divergence', 'RecordedRun', 'compare', 'read_run', 'replay',
-           'what_if']
-
-RANGE = 'sensor_msgs/msg/Range'
-TWIST = 'geometry_msgs/msg/Twist'
-TWIST_STAMPED = 'geometry_msgs/msg/TwistStamped'
-ODOMETRY = 'nav_msgs/msg/Odometry'
-
-
-@dataclass
-class RecordedRun:
-    """
-    What a bag holds for regression, in log-time order.
-
-    ``ranges``: (log time [ns], stamp [s], range, min_range, max_range);
-    ``raw_ranges``: their CDR bytes as recorded (for a live replay);
-    ``commands``: (log time [ns], stamp [s] or None for ``Twist``, speed, turn rate);
-    ``truth``: (t [s], d [m]) from the two odometries, or None;
-    ``odometry``: the pursuer's own odometry on ``odom_topic`` (what its ``odom`` read),
-    as (log time [ns], stamp [s], x, y, yaw, v, w).
-    """
-
-    bag: Path
-    range_topic: str
-    command_topic: str | None
-    ranges: list[tuple[int, float, float, float, float]]
-    raw_ranges: list[bytes] = field(default_factory=list)
-    commands: list[tuple[int, float | None, float, float]] = field(default_factory=list)
-    truth: tuple[np.ndarray, np.ndarray] | None = None
-    reordered: int = 0
-    odom_topic: str | None = None
-    odometry: list[tuple[int, float, float, float, float, float, float]] = field(
-        default_factory=list)
-
-
-def _pick(kind: str, chosen: str | None, topics: dict[str, str], types: Sequence[str],
-          prefer: Sequence[str] = ()) -> str | None:
-    if chosen is not None:
-        name = chosen if chosen.startswith('/') else '/' + chosen
-        if name not in topics:
-            raise BagError(f'no topic {name} in the bag (it has {", ".join(sorted(topics))})')
-        if topics[name] not in types:
-            raise BagError(f'{name} is {topics[name]}, not a {kind} ({" or ".join(types)})')
-        return name
-    found = sorted(t for t, ty in topics.items() if ty in types)
-    for name in prefer:
-        if name in found:
-            return name
-    if len(found) == 1:
-        return found[0]
-    if not found:
-        return None
-    raise BagError(f'several {kind} topics ({", ".join(found)}): choose one with '
-                   f'--{kind.replace(" ", "-")}-topic')
-
-
-def read_run(bag: str | Path, *, range_topic: str | None = None,
-             command_topic: str | None = None, odom_topic: str | None = None) -> RecordedRun:
-    """
-    Read a bag's range stream, recorded commands, ground truth and the pursuer's odometry.
-
-    :param odom_topic: the odometry the pursuer read (default: ``/pursuer/wheel_odom``,
-        what the trio and ``sim.launch.py`` connect it to, when the bag has it).
-
-    :raises BagError: one line for an unusable bag, an absent or ambiguous topic.
-    """
-    bag = Path(bag)
-    if not bag.is_dir():
-        raise BagError(f'{bag}: not a bag directory')
-    if read_metadata(bag) is None:
-        raise BagError(f'{bag}: no metadata.yaml (a killed recording? try the repair command)')
-    try:
-        with AnyReader([bag], default_typestore=TYPESTORE) as reader:
-            topics = {c.topic: c.msgtype for c in reader.connections}
-            r_topic = _pick('range', range_topic, topics, (RANGE,))
-            if r_topic is None:
-                raise BagError(f'{bag}: no sensor_msgs/msg/Range topic')
-            c_topic = _pick('command', command_topic, topics, (TWIST, TWIST_STAMPED),
-                            prefer=('/guidance/command',))
-            odom = [t for t in ('/pursuer/odom', '/target/odom') if topics.get(t) == ODOMETRY]
-            own = _pick('odom', odom_topic, topics, (ODOMETRY,),
-                        prefer=('/pursuer/wheel_odom',)) if odom_topic else (
-                '/pursuer/wheel_odom' if topics.get('/pursuer/wheel_odom') == ODOMETRY else None)
-            wanted = {r_topic, *([c_topic] if c_topic else []), *odom, *([own] if own else [])}
-            run = RecordedRun(bag, r_topic, c_topic, [], odom_topic=own)
-            pose: dict[str, dict[float, tuple[float, float]]] = {t: {} for t in odom}
-            last = -1
-            for conn, log_time, raw in reader.messages(
-                    connections=[c for c in reader.connections if c.topic in wanted]):
-                msg = reader.deserialize(raw, conn.msgtype)
-                if conn.topic == r_topic:
-                    run.ranges.append((log_time, to_seconds(msg.header.stamp.sec,
-                                                            msg.header.stamp.nanosec),
-                                       float(msg.range), float(msg.min_range),
-                                       float(msg.max_range)))
-                    run.raw_ranges.append((log_time, bytes(raw)))
-                    run.reordered += log_time < last
-                    last = max(last, log_time)
-                elif conn.topic == c_topic:
-                    twist = msg.twist if conn.msgtype == TWIST_STAMPED else msg
-                    stamp = (to_seconds(msg.header.stamp.sec, msg.header.stamp.nanosec)
-                             if conn.msgtype == TWIST_STAMPED else None)
-                    run.commands.append((log_time, stamp, float(twist.linear.x),
-                                         float(twist.angular.z)))
-                else:
-                    p = msg.pose.pose.position
-                    stamp = to_seconds(msg.header.stamp.sec, msg.header.stamp.nanosec)
-                    if conn.topic == own:
-                        q, tw = msg.pose.pose.orientation, msg.twist.twist
-                        run.odometry.append((log_time, stamp, p.x, p.y,
-                                             yaw_of(q.x, q.y, q.z, q.w),
-                                             tw.linear.x, tw.angular.z))
-                    if conn.topic in pose:
-                        pose[conn.topic][stamp] = (p.x, p.y)
-    except AnyReaderError as err:
-        raise BagError(f'{bag}: unreadable ({str(err).splitlines()[0][:200]})') from None
-    except (KeyError, ValueError, AttributeError) as err:   # rosbags' decoding of odd data
-        raise BagError(f'{bag}: cannot decode ({type(err).__name__}: '
-                       f'{str(err).splitlines()[0][:160] if str(err) else ""})') from None
-    if not run.ranges:
-        raise BagError(f'{bag}: no messages on {r_topic}')
-    order = sorted(range(len(run.ranges)), key=lambda k: run.ranges[k][0])
-    run.ranges = [run.ranges[k] for k in order]
-    run.raw_ranges = [run.raw_ranges[k][1] for k in order]
-    run.commands.sort(key=lambda c: c[0])
-    run.odometry.sort(key=lambda o: o[0])
-    if len(odom) == 2 and pose[odom[0]] and pose[odom[1]]:
-        keys, p, q = pair_by_stamp(pose[odom[0]], pose[odom[1]])
-        if keys:
-            run.truth = (np.array(keys), np.hypot(*(p - q).T))
-    return run
+__all__ = ['Comparison', 'Divergence', 'compare', 'replay', 'what_if']
 
 
 def _rules(config: PursuerConfig) -> StepRules:
@@ -210,6 +75,7 @@ def replay(run: RecordedRun, config: PursuerConfig, *, odometry: bool | None = N
     A watchdog check's decision is the safe command while the rules say unsafe, else
     the held command marked ``accepted=False, reason='tracking'``.
     """
+    run.require_ranges()
     if odometry is None:
         odometry = config.params.get('ego_motion') == 'odometry'
     t0 = run.ranges[0][0] * 1e-9 if run.ranges else 0.0

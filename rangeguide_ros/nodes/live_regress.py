@@ -33,10 +33,10 @@ from rclpy.executors import SingleThreadedExecutor
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import Range
 
+from ..bag.run import RecordedRun
 from ..bag.storage import BagError
 from ..core.controller import ControlOutput
 from ..core.stamps import to_seconds
-from ..evaluation.regression import RecordedRun
 
 __all__ = ['live_decisions']
 

@@ -33,7 +33,7 @@ import numpy as np
 
 from ..app.cli import Parser, run_cli
 from ..bag.repair import repair_bag
-from ..bag.series import load_run
+from ..bag.run import read_run
 from ..core.errors import UserError
 from ..core.metrics import Metrics
 from ..params.scenario import load_params_file
@@ -65,7 +65,7 @@ def _d0(args) -> float:
 
 def metrics_of_bag(bag: Path, d0: float, band: float) -> Metrics:
     """Return the closed-loop metrics of a recorded run."""
-    return load_run(bag).metrics(d0, band)
+    return read_run(bag).metrics(d0, band)
 
 
 def main_metrics(argv: Sequence[str] | None = None) -> int:
@@ -87,7 +87,7 @@ def main_plot(argv: Sequence[str] | None = None) -> int:
 
     def body() -> int:
         d0 = _d0(args)
-        run = load_run(args.bag)
+        run = read_run(args.bag)
         m = run.metrics(d0, args.band)
         # a bag recorded without the pursuer's topics still plots (no u / estimate panels)
         has_cmd = run.cmd_t.size > 0 and run.cmd_t.size == run.est_t.size

@@ -26,7 +26,7 @@ from pathlib import Path
 import sys
 from typing import Sequence
 
-from ..bag.series import load_run
+from ..bag.run import read_run
 from ..params.scenario import load_params_file
 
 __all__ = ['main', 'write_note']
@@ -37,7 +37,7 @@ def write_note(bag: Path, params: Path, command: str) -> dict:
     p = load_params_file(params)
     d0 = p['pursuer']['d0']
     band = 0.05 if p['plant']['sensor.noise_std'] == 0.0 else 0.10  # as in the benchmarks
-    m = load_run(bag).metrics(d0, band)
+    m = read_run(bag).metrics(d0, band)
     size = sum(p.stat().st_size for p in bag.iterdir())
     record = {'bag': bag.name, 'params': str(params), 'command': command, 'd0': d0,
               'band': band, 'size_bytes': size, 'metrics': m.as_json_dict()}

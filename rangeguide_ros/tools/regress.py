@@ -38,8 +38,9 @@ from typing import Any, Sequence
 from xml.sax.saxutils import escape, quoteattr
 
 from ..app.cli import output_dir_problem, output_file_problem, Parser, run_cli
+from ..bag.run import read_run
 from ..core.errors import UserError
-from ..evaluation.regression import compare, Comparison, read_run, replay, what_if
+from ..evaluation.regression import compare, Comparison, replay, what_if
 from ..params.pursuer_config import PursuerConfig
 from ..params.scenario import load_params_file, pursuer_config_of
 
