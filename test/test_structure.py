@@ -70,3 +70,19 @@ def test_the_pursuer_node_holds_no_decision_rule():
         assert not any(m.endswith(core) for m in modules), f'nodes/pursuer.py imports {core}'
     assert {'reading', 'watchdog', 'control_tick', 'odometry', 'clock_jump',
             'configure'} <= calls
+
+
+def test_recorded_runs_are_read_in_one_place():
+    # one reader of recorded runs (bag/run.py) on one storage layer (bag/storage.py):
+    # nothing else opens bags with the mcap or rosbags readers
+    readers = ('mcap.reader', 'mcap.stream_reader', 'rosbags.highlevel', 'rosbags.rosbag2')
+    for path in sorted(PACKAGE.rglob('*.py')):
+        if path.parent.name == 'bag':
+            continue
+        for _, module, _ in _imports(path):
+            assert not module.startswith(readers), f'{path.relative_to(PACKAGE)} imports {module}'
+    users = [p.relative_to(PACKAGE).as_posix() for p in sorted(PACKAGE.rglob('*.py'))
+             if any(m.endswith('bag.run') or (m == 'run' and level == 1 and p.parent.name == 'bag')
+                    for level, m, _ in _imports(p))]
+    for tool in ('tools/bagtools.py', 'tools/regress.py', 'tools/refbags.py', 'testing.py'):
+        assert tool in users, f'{tool} does not read runs through bag/run.py'
