@@ -106,32 +106,47 @@ TYPOS = {'pursuer': ('gama', 'gamma'), 'target_sim': ('max_sped', 'max_speed'),
          'plant': ('duraton', 'duration'), 'recorder': ('flush_perod', 'flush_period')}
 
 
-def _start_and_stop(exe, args, seconds=4.0):
+def _start_and_stop(exe, args, marker):
+    """
+    Start ``exe``, wait for a stderr line with ``marker``, stop it with SIGINT.
+
+    Waits for what it checks, not a fixed time (a loaded machine may take many seconds
+    to import rclpy; a SIGINT before the node is up would test its start-up instead):
+    until the line, the process's end or a generous deadline. Return (alive when the
+    line came, stderr).
+    """
     proc = subprocess.Popen([str(executable(exe)), *args], env=node_env(DOMAIN),
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    time.sleep(seconds)
-    alive = proc.poll() is None
-    proc.send_signal(signal.SIGINT)
-    _, err = proc.communicate(timeout=20)
-    return alive, err
+                            stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+    lines, deadline = [], time.monotonic() + 180
+    try:
+        while not any(marker in line for line in lines) and proc.poll() is None \
+                and time.monotonic() < deadline:
+            if select.select([proc.stderr], [], [], 0.5)[0]:
+                lines.append(proc.stderr.readline())
+        alive = proc.poll() is None
+        proc.send_signal(signal.SIGINT)
+        return alive, ''.join(lines) + proc.communicate(timeout=60)[1]
+    finally:
+        if proc.poll() is None:
+            proc.kill()
 
 
 @pytest.mark.parametrize('exe', sorted(TYPOS))
 def test_nodes_name_the_closest_parameter_and_take_integers_for_floats(tmp_path, exe):
     path = tmp_path / 'mistakes.yaml'
     path.write_text(MISTAKES)
+    typo, known = TYPOS[exe]
     alive, err = _start_and_stop(exe, ['--ros-args', '--params-file', str(path),
                                        '-p', f'path:={tmp_path / "bag"}'] if exe == 'recorder'
-                                 else ['--ros-args', '--params-file', str(path)])
+                                 else ['--ros-args', '--params-file', str(path)], typo)
     assert alive, err[-2000:]                     # the integers were taken as floats
-    typo, known = TYPOS[exe]
     lines = [line for line in err.splitlines() if typo in line]
     assert len(lines) == 1 and f"did you mean '{known}'" in lines[0], err[-2000:]
     assert 'Traceback' not in err
 
 
 def test_arguments_without_ros_args_are_reported():
-    alive, err = _start_and_stop('pursuer', ['gama:=0.4'], seconds=3.0)
+    alive, err = _start_and_stop('pursuer', ['gama:=0.4'], 'ignoring argument')
     assert alive
     lines = [line for line in err.splitlines() if 'ignoring argument' in line]
     assert len(lines) == 1 and 'gama:=0.4' in lines[0] and '--ros-args' in lines[0]
