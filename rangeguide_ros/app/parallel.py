@@ -208,12 +208,21 @@ class Runner:
                     done = wait(list(pending), timeout=POLL, return_when='FIRST_COMPLETED').done
                 except TimeoutError:
                     done = set()
+                taken = 0
                 for f in done:
+                    # a run lost with its worker can be among the done and its result()
+                    # then waits for ever (seen with the cluster scaled to no workers):
+                    # only a finished, failed or cancelled run is taken
+                    if f.status not in ('finished', 'error', 'cancelled'):
+                        continue
                     results[index[f.key]] = f.result()
                     pending.discard(f)
+                    taken += 1
                     if progress is not None:
                         progress.step()
-                if done or not pending:
+                if done and not taken:
+                    time.sleep(POLL)                # wait() returns at once for those
+                if taken or not pending:
                     alone_since = None
                     continue
                 if self._client.nthreads():
