@@ -210,12 +210,19 @@ class Runner:
                     done = set()
                 taken = 0
                 for f in done:
-                    # a run lost with its worker can be among the done and its result()
-                    # then waits for ever (seen with the cluster scaled to no workers):
-                    # only a finished, failed or cancelled run is taken
+                    # a run lost with its worker can be among the done, and a finished
+                    # run's result can be lost with the worker that holds it: result()
+                    # then waits for ever (seen with the cluster scaled to no workers).
+                    # A failed or cancelled run raises at once; a finished one is fetched
+                    # with a time limit, else it stays pending (the scheduler runs it
+                    # again, or the no-workers rule ends the sweep)
                     if f.status not in ('finished', 'error', 'cancelled'):
                         continue
-                    results[index[f.key]] = f.result()
+                    try:
+                        results[index[f.key]] = f.result(
+                            timeout=POLL if f.status == 'finished' else None)
+                    except TimeoutError:
+                        continue
                     pending.discard(f)
                     taken += 1
                     if progress is not None:
