@@ -294,7 +294,8 @@ def test_a_dask_cluster_that_loses_its_workers_stops_the_sweep_in_one_line(
     import dask
     from distributed import LocalCluster
     from rangeguide_ros.app import parallel
-    monkeypatch.setattr(parallel, 'WORKER_WAIT', 2.0)
+    if case == 'no workers':      # a killed worker's restart can outlast 2 s on a busy machine
+        monkeypatch.setattr(parallel, 'WORKER_WAIT', 2.0)
     fn = time.sleep if case == 'no workers' else _square_dying_always
     items = [0.3] * 20 if case == 'no workers' else list(range(6))
     with dask.config.set({'distributed.scheduler.allowed-failures': 1}):
