@@ -113,7 +113,7 @@ def _start_and_stop(exe, args, marker):
     Waits for what it checks, not a fixed time (a loaded machine may take many seconds
     to import rclpy; a SIGINT before the node is up would test its start-up instead):
     until the line, the process's end or a generous deadline. Return (alive when the
-    line came, stderr).
+    line came, its exit code, stderr).
     """
     proc = subprocess.Popen([str(executable(exe)), *args], env=node_env(DOMAIN),
                             stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
@@ -125,7 +125,8 @@ def _start_and_stop(exe, args, marker):
                 lines.append(proc.stderr.readline())
         alive = proc.poll() is None
         proc.send_signal(signal.SIGINT)
-        return alive, ''.join(lines) + proc.communicate(timeout=60)[1]
+        err = ''.join(lines) + proc.communicate(timeout=60)[1]
+        return alive, proc.returncode, err
     finally:
         if proc.poll() is None:
             proc.kill()
@@ -136,9 +137,10 @@ def test_nodes_name_the_closest_parameter_and_take_integers_for_floats(tmp_path,
     path = tmp_path / 'mistakes.yaml'
     path.write_text(MISTAKES)
     typo, known = TYPOS[exe]
-    alive, err = _start_and_stop(exe, ['--ros-args', '--params-file', str(path),
-                                       '-p', f'path:={tmp_path / "bag"}'] if exe == 'recorder'
-                                 else ['--ros-args', '--params-file', str(path)], typo)
+    args = ['--ros-args', '--params-file', str(path)]
+    if exe == 'recorder':
+        args += ['-p', f'path:={tmp_path / "bag"}']
+    alive, _, err = _start_and_stop(exe, args, typo)
     assert alive, err[-2000:]                     # the integers were taken as floats
     lines = [line for line in err.splitlines() if typo in line]
     assert len(lines) == 1 and f"did you mean '{known}'" in lines[0], err[-2000:]
@@ -146,7 +148,7 @@ def test_nodes_name_the_closest_parameter_and_take_integers_for_floats(tmp_path,
 
 
 def test_arguments_without_ros_args_are_reported():
-    alive, err = _start_and_stop('pursuer', ['gama:=0.4'], 'ignoring argument')
+    alive, _, err = _start_and_stop('pursuer', ['gama:=0.4'], 'ignoring argument')
     assert alive
     lines = [line for line in err.splitlines() if 'ignoring argument' in line]
     assert len(lines) == 1 and 'gama:=0.4' in lines[0] and '--ros-args' in lines[0]
@@ -199,21 +201,10 @@ def test_thousands_of_unknown_names_give_a_few_warnings_and_a_count(tmp_path):
     path = tmp_path / 'many.yaml'
     path.write_text('/**/pursuer:\n  ros__parameters:\n    gamma: 0.4\n    junk:\n'
                     + ''.join(f'      k{i}: {i}\n' for i in range(3000)))
-    proc = subprocess.Popen([str(executable('pursuer')), '--ros-args', '--params-file',
-                             str(path)], env=node_env(DOMAIN), stdout=subprocess.DEVNULL,
-                            stderr=subprocess.PIPE, text=True)
-    lines, deadline = [], time.monotonic() + 180     # reading 3000 keys is slow when busy
-    try:
-        while not any('names pursuer has no parameter for' in line for line in lines) \
-                and proc.poll() is None and time.monotonic() < deadline:
-            if select.select([proc.stderr], [], [], 0.5)[0]:
-                lines.append(proc.stderr.readline())
-        proc.send_signal(signal.SIGINT)
-        err = ''.join(lines) + proc.communicate(timeout=60)[1]
-    finally:
-        if proc.poll() is None:
-            proc.kill()
-    assert proc.returncode == 0 and 'Traceback' not in err, err[-2000:]
+    # reading 3000 keys is slow when busy: the helper waits up to 180 s for the count
+    _, code, err = _start_and_stop('pursuer', ['--ros-args', '--params-file', str(path)],
+                                   'names pursuer has no parameter for')
+    assert code == 0 and 'Traceback' not in err, err[-2000:]
     named = [line for line in err.splitlines() if "has no parameter '" in line]
     assert len(named) == 10, err[-2000:]
     assert any('3000 names pursuer has no parameter for' in line for line in err.splitlines())
