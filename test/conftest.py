@@ -111,6 +111,28 @@ def executable(name: str) -> Path:
     return package_prefix() / 'lib' / 'rangeguide_ros' / name
 
 
+def read_until(proc, stream, marker: str, seconds: float = 180.0) -> str:
+    """
+    Return what ``proc`` wrote on ``stream`` until ``marker``, its end or ``seconds``.
+
+    Reads the pipe's file descriptor directly: a text stream's ``readline`` after
+    ``select`` can pull the marker's line into Python's buffer, where ``select`` never
+    sees it again (the wait then ran to its deadline) and ``communicate`` never reads
+    it (the line was lost). Call ``communicate`` afterwards for the rest.
+    """
+    import select
+    data, deadline = b'', time.monotonic() + seconds
+    while marker.encode() not in data and time.monotonic() < deadline:
+        if select.select([stream.fileno()], [], [], 0.5)[0]:
+            chunk = os.read(stream.fileno(), 65536)
+            if not chunk:
+                break                            # the process closed the pipe: it ended
+            data += chunk
+        elif proc.poll() is not None:
+            break
+    return data.decode(errors='replace')
+
+
 def node_env(domain: str) -> dict:
     """Return the environment for installed executables on DDS domain ``domain``."""
     site = next((package_prefix() / 'lib').glob('python3*/site-packages'))

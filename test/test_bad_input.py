@@ -14,12 +14,11 @@
 
 """Bad files and arguments: one clear line and exit code 2, never a traceback."""
 
-import select
 import signal
 import subprocess
 import time
 
-from conftest import executable, isolate_dds, node_env
+from conftest import executable, isolate_dds, node_env, read_until
 import pytest
 
 pytestmark = pytest.mark.slow  # runs the installed executables
@@ -117,16 +116,11 @@ def _start_and_stop(exe, args, marker):
     """
     proc = subprocess.Popen([str(executable(exe)), *args], env=node_env(DOMAIN),
                             stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
-    lines, deadline = [], time.monotonic() + 180
     try:
-        while not any(marker in line for line in lines) and proc.poll() is None \
-                and time.monotonic() < deadline:
-            if select.select([proc.stderr], [], [], 0.5)[0]:
-                lines.append(proc.stderr.readline())
+        seen = read_until(proc, proc.stderr, marker)
         alive = proc.poll() is None
         proc.send_signal(signal.SIGINT)
-        err = ''.join(lines) + proc.communicate(timeout=60)[1]
-        return alive, proc.returncode, err
+        return alive, proc.returncode, seen + proc.communicate(timeout=60)[1]
     finally:
         if proc.poll() is None:
             proc.kill()

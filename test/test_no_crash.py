@@ -125,7 +125,7 @@ def test_an_unusable_output_path_is_refused_before_the_work(tool, before, option
 def test_replay_says_it_waits_through_a_huge_log_time_gap_and_stops_on_sigterm(tmp_path):
     # a bag with a 2e8 s gap between two log times: replay slept it silently, deaf to SIGTERM
     import subprocess
-    from conftest import executable, isolate_dds, node_env
+    from conftest import executable, isolate_dds, node_env, read_until
     from rangeguide_ros.bag.storage import BagWriter
     from rclpy.serialization import serialize_message
     from sensor_msgs.msg import Range
@@ -138,13 +138,9 @@ def test_replay_says_it_waits_through_a_huge_log_time_gap_and_stops_on_sigterm(t
     proc = subprocess.Popen([str(executable('replay')), str(bag)], env=node_env(isolate_dds(7)),
                             stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
     try:
-        import select
-        line, seen, deadline = '', [], time.monotonic() + 60    # generous: a busy machine
-        while 'until message 2' not in line and time.monotonic() < deadline:
-            if select.select([proc.stdout], [], [], 0.5)[0]:
-                line = proc.stdout.readline()
-                seen.append(line)
-        assert 'waiting; Ctrl-C or SIGTERM stops' in line, ''.join(seen)
+        seen = read_until(proc, proc.stdout, 'until message 2', 60)   # generous: busy
+        line = next((x for x in seen.splitlines() if 'until message 2' in x), '')
+        assert 'waiting; Ctrl-C or SIGTERM stops' in line, seen
         proc.send_signal(signal.SIGTERM)
         out = proc.communicate(timeout=30)[0]
     finally:
