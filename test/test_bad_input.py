@@ -120,7 +120,8 @@ def _start_and_stop(exe, args, marker):
         seen = read_until(proc, proc.stderr, marker)
         alive = proc.poll() is None
         proc.send_signal(signal.SIGINT)
-        return alive, proc.returncode, seen + proc.communicate(timeout=60)[1]
+        rest = proc.communicate(timeout=60)[1]
+        return alive, proc.returncode, seen + rest
     finally:
         if proc.poll() is None:
             proc.kill()
