@@ -189,3 +189,37 @@ def test_kalman_turn_sketches_the_target_on_the_side_it_circles():
     assert math.hypot(x, y) == pytest.approx(est.estimate().d) and y > 1.5
     with pytest.raises(UserError, match='jump_k'):
         make_estimator('kalman_turn', huber_k=3.0, jump_k=2.0)
+
+
+@pytest.mark.parametrize('name', sorted(ESTIMATORS))
+def test_each_estimator_declares_the_settings_a_params_file_gives_it(name):
+    # the registry is the one place: the parameter table, the pursuer's configuration and
+    # the docs read what the estimator declares (issue 28 item 5)
+    import inspect
+    from rangeguide_ros.params.param_spec import PURSUER_PARAMS, resolve
+    from rangeguide_ros.params.pursuer_config import PursuerConfig
+    cls = ESTIMATORS[name]
+    keywords = inspect.signature(cls).parameters
+    for s in cls.settings:
+        assert keywords[s.keyword].default == s.default, s      # one default, not two
+        assert type(s.default) is type(keywords[s.keyword].default)
+    assert set(cls.given) <= set(keywords)
+    specs = {p.name: p for p in PURSUER_PARAMS}
+    for s in cls.settings:
+        spec = specs[s.parameter]
+        assert (spec.default, spec.unit, spec.low, spec.high) == \
+            (s.default, s.unit, s.low, s.high) and spec.description.startswith(name + ': ')
+    values = resolve(PURSUER_PARAMS, {'estimator': name, 'range_noise_std': 0.07, 'speed': 0.6,
+                                      **{s.parameter: s.default for s in cls.settings}})
+    config = PursuerConfig.from_params(values)
+    assert set(config.estimator_settings) == set(cls.given) | {s.keyword for s in cls.settings}
+    assert config.estimator_settings.get('measurement_std', 0.07) == 0.07
+    assert config.estimator_settings.get('max_range_rate', 0.75) == pytest.approx(0.75)
+    assert isinstance(config.make_estimator(), cls)
+
+
+def test_every_estimator_parameter_belongs_to_one_estimator():
+    from rangeguide_ros.params.param_spec import ESTIMATOR_PARAMS
+    owners = [s.parameter for cls in ESTIMATORS.values() for s in cls.settings]
+    assert len(owners) == len(set(owners)) == len(ESTIMATOR_PARAMS)
+    assert {'turn.accel_noise', 'kalman.process_noise', 'levant.lipschitz'} <= set(owners)

@@ -21,7 +21,9 @@ from typing import Any
 
 from .errors import ConfigError
 
-__all__ = ['fraction', 'nonnegative', 'positive']
+__all__ = ['POSITIVE', 'fraction', 'nonnegative', 'positive']
+
+POSITIVE = 1e-6   # the smallest value a parameter that must be > 0 accepts
 
 
 def _number(name: str, value: Any) -> float:

@@ -30,12 +30,13 @@ from dataclasses import dataclass
 import math
 from typing import Any, Iterable, Mapping
 
+from ..core.checks import POSITIVE
 from ..core.errors import ConfigError
 from ..core.estimation import ESTIMATORS
 from ..core.targets import TARGET_MODELS
 
-__all__ = ['PLANT_PARAMS', 'PURSUER_PARAMS', 'ParamSpec', 'RECORDER_PARAMS', 'TARGET_SIM_PARAMS',
-           'flatten', 'resolve']
+__all__ = ['ESTIMATOR_PARAMS', 'PLANT_PARAMS', 'PURSUER_PARAMS', 'ParamSpec', 'RECORDER_PARAMS',
+           'TARGET_SIM_PARAMS', 'flatten', 'resolve']
 
 Value = bool | int | float | str | list
 
@@ -79,7 +80,13 @@ class ParamSpec:
 
 
 _P = ParamSpec
-_POS = 1e-6  # smallest accepted value of quantities that must be > 0
+_POS = POSITIVE   # smallest accepted value of quantities that must be > 0
+
+# every estimator's own settings, as it declares them (core.estimation): a new
+# estimator's parameters appear here, in the nodes, the tools and the docs by themselves
+ESTIMATOR_PARAMS: tuple[ParamSpec, ...] = tuple(
+    _P(s.parameter, s.default, f'{name}: {s.description}', s.unit, s.low, s.high)
+    for name, cls in ESTIMATORS.items() for s in cls.settings)
 
 PURSUER_PARAMS: tuple[ParamSpec, ...] = (
     _P('d0', 2.0, 'desired range to the target', 'm', _POS, 1e4),
@@ -108,22 +115,7 @@ PURSUER_PARAMS: tuple[ParamSpec, ...] = (
        'range_offset is divided by it', '', 0.5, 2.0),
     _P('range_noise_from_variance', False, 'use sqrt(Range.variance) instead of '
        'range_noise_std when the driver fills it (> 0)'),
-    _P('kalman.process_noise', 1.0, 'kalman_cv: range-acceleration spectral density', 'm^2/s^3',
-       _POS, 1e4),
-    _P('levant.lipschitz', 2.0, "levant: bound on |d''|", 'm/s^2', _POS, 1e4),
-    _P('turn.accel_noise', 1e-3, "kalman_turn: density of the unexplained part of d''",
-       'm^2/s^3', 0.0, 100.0),
-    _P('turn.drift_noise', 0.01, 'kalman_turn: random-walk density of the drift term b',
-       'm^2/s^5', 0.0, 100.0),
-    _P('turn.coupling_noise', 0.03, 'kalman_turn: random-walk density of the coupling c',
-       '1/s', 0.0, 100.0),
-    _P('turn.burst_detection', True, 'kalman_turn: take a step of 3 readings beyond 2.5 sigma '
-       'as a non-line-of-sight burst (a bias) while it lasts'),
-    _P('turn.max_burst_bias', 1.0, 'kalman_turn: largest non-line-of-sight bias; an upward '
-       'step beyond it is a real jump of the range', 'm', _POS, 100.0),
-    _P('turn.actuator_lag', 0.0, "kalman_turn: time constant of the base's turn rate (0: "
-       'instant; with odometry, the measured turn rate is held between samples)', 's',
-       0.0, 10.0),
+    *ESTIMATOR_PARAMS,
     _P('control_rate', 0.0, 'fixed control rate; 0 sends one command per accepted range '
        '(else at least 1 Hz)', 'Hz', 0.0, 1e3),
     _P('cmd_vel_stamped', False, 'publish cmd_vel as TwistStamped (diff_drive_controller)'),

@@ -31,7 +31,7 @@ from typing import Any, Mapping
 
 from ..core.controller import OutlierGate
 from ..core.errors import ConfigError
-from ..core.estimation import make_estimator, RangeRateEstimator
+from ..core.estimation import ESTIMATORS, make_estimator, RangeRateEstimator
 from ..core.kinematics import UnicycleLimits
 from ..core.law import GuidanceLaw
 from ..core.theory import Bounds
@@ -42,21 +42,12 @@ MIN_CONTROL_RATE = 1.0     # [Hz] a fixed control rate below this leaves the rob
 
 
 def _estimator_settings(p: Mapping[str, Any], noise_std: float) -> dict[str, Any]:
-    """Return the keyword settings of the chosen estimator."""
-    name = p['estimator']
-    if name == 'kalman_cv':
-        return {'process_noise': p['kalman.process_noise'], 'measurement_std': noise_std}
-    if name == 'levant':
-        return {'lipschitz': p['levant.lipschitz']}
-    if name == 'kalman_turn':    # the range-rate bound comes from the speeds it is told
-        return {'measurement_std': noise_std, 'accel_noise': p['turn.accel_noise'],
-                'drift_noise': p['turn.drift_noise'],
-                'coupling_noise': p['turn.coupling_noise'],
-                'turn_lag': p['turn.actuator_lag'],
-                'burst_detection': p['turn.burst_detection'],
-                'max_burst_bias': p['turn.max_burst_bias'],
-                'max_range_rate': p['speed'] + p['target.max_speed']}
-    return {}
+    """Return the chosen estimator's keyword settings: what it declares it takes."""
+    cls = ESTIMATORS[p['estimator']]
+    given = {'measurement_std': noise_std,     # the range-rate bound from the told speeds
+             'max_range_rate': p['speed'] + p['target.max_speed']}
+    return {**{key: given[key] for key in cls.given},
+            **{s.keyword: p[s.parameter] for s in cls.settings}}
 
 
 @dataclass(frozen=True)

@@ -25,10 +25,11 @@ extrapolates to a later time without a sample; ``reset()`` forgets everything;
 from __future__ import annotations
 
 from abc import ABC, abstractmethod
+from dataclasses import dataclass
 import math
 from typing import ClassVar, NamedTuple
 
-__all__ = ['RangeEstimate', 'RangeRateEstimator']
+__all__ = ['RangeEstimate', 'RangeRateEstimator', 'Setting']
 
 
 class RangeEstimate(NamedTuple):
@@ -38,11 +39,43 @@ class RangeEstimate(NamedTuple):
     d_dot: float
 
 
+@dataclass(frozen=True)
+class Setting:
+    """
+    One setting an estimator takes from a params file: parameter, keyword, meaning.
+
+    :param parameter: the pursuer parameter that sets it (``turn.accel_noise``).
+    :param keyword: the estimator's constructor keyword it is passed as.
+    :param default: the default, which fixes its type (the keyword's default too).
+    :param description: what it means, for the parameter table.
+    :param unit: its unit.
+    :param low: smallest accepted value (None: no bound).
+    :param high: largest accepted value (None: no bound).
+    """
+
+    parameter: str
+    keyword: str
+    default: bool | float
+    description: str
+    unit: str = ''
+    low: float | None = None
+    high: float | None = None
+
+
 class RangeRateEstimator(ABC):
-    """Estimate range and range rate from a stream of range samples."""
+    """
+    Estimate range and range rate from a stream of range samples.
+
+    A subclass declares what a params file can set: :attr:`settings` (its own
+    parameters) and :attr:`given` (keywords the pursuer fills from its other
+    parameters: ``measurement_std`` from the range noise, ``max_range_rate`` from
+    speed + target.max_speed).
+    """
 
     name: ClassVar[str] = ''
     uses_ego_motion: ClassVar[bool] = False
+    settings: ClassVar[tuple[Setting, ...]] = ()
+    given: ClassVar[tuple[str, ...]] = ()
 
     def __init__(self) -> None:
         """Start empty: the first sample initialises the estimate."""

@@ -15,7 +15,8 @@
 """
 The estimators by name, for parameter files: :data:`ESTIMATORS` and :func:`make_estimator`.
 
-The pursuer's ``estimator`` parameter takes its choices from this registry, so a
+The pursuer's ``estimator`` parameter takes its choices from this registry, and
+its parameters from what each estimator declares (``settings``, ``given``), so a
 new estimator is registered here and nowhere else.
 """
 

@@ -24,8 +24,8 @@ from __future__ import annotations
 import math
 from typing import ClassVar
 
-from .base import RangeEstimate, RangeRateEstimator
-from ..checks import positive
+from .base import RangeEstimate, RangeRateEstimator, Setting
+from ..checks import POSITIVE, positive
 
 __all__ = ['ConstantVelocityKalman', 'FiniteDifference', 'LevantDifferentiator']
 
@@ -63,6 +63,9 @@ class ConstantVelocityKalman(RangeRateEstimator):
     """
 
     name = 'kalman_cv'
+    settings = (Setting('kalman.process_noise', 'process_noise', 1.0,
+                        'range-acceleration spectral density', 'm^2/s^3', POSITIVE, 1e4),)
+    given = ('measurement_std',)
 
     def __init__(self, *, process_noise: float = 1.0, measurement_std: float = 0.01,
                  initial_rate_std: float = 1.0) -> None:
@@ -121,6 +124,8 @@ class LevantDifferentiator(RangeRateEstimator):
     """
 
     name = 'levant'
+    settings = (Setting('levant.lipschitz', 'lipschitz', 2.0, "bound on |d''|", 'm/s^2',
+                        POSITIVE, 1e4),)
     LAMBDA1: ClassVar[float] = 1.5
     LAMBDA0: ClassVar[float] = 1.1
 

@@ -55,10 +55,10 @@ from typing import ClassVar, NamedTuple
 
 import numpy as np
 
-from .base import RangeEstimate, RangeRateEstimator
+from .base import RangeEstimate, RangeRateEstimator, Setting
 from .consistency import NoiseMonitor
 from .ego import EgoMotion
-from ..checks import nonnegative, positive
+from ..checks import nonnegative, POSITIVE, positive
 from ..errors import ConfigError
 
 __all__ = ['TurnAwareKalman']
@@ -125,6 +125,23 @@ class TurnAwareKalman(RangeRateEstimator):
 
     name: ClassVar[str] = 'kalman_turn'
     uses_ego_motion: ClassVar[bool] = True
+    settings: ClassVar[tuple[Setting, ...]] = (
+        Setting('turn.accel_noise', 'accel_noise', 1e-3,
+                "density of the unexplained part of d''", 'm^2/s^3', 0.0, 100.0),
+        Setting('turn.drift_noise', 'drift_noise', 0.01, 'random-walk density of the drift '
+                'term b', 'm^2/s^5', 0.0, 100.0),
+        Setting('turn.coupling_noise', 'coupling_noise', 0.03, 'random-walk density of the '
+                'coupling c', '1/s', 0.0, 100.0),
+        Setting('turn.burst_detection', 'burst_detection', True, 'take a step of 3 readings '
+                'beyond 2.5 sigma as a non-line-of-sight burst (a bias) while it lasts'),
+        Setting('turn.max_burst_bias', 'max_burst_bias', 1.0, 'largest non-line-of-sight '
+                'bias; an upward step beyond it is a real jump of the range', 'm',
+                POSITIVE, 100.0),
+        Setting('turn.actuator_lag', 'turn_lag', 0.0, "time constant of the base's turn rate "
+                '(0: instant; with odometry, the measured turn rate is held between samples)',
+                's', 0.0, 10.0),
+    )
+    given: ClassVar[tuple[str, ...]] = ('measurement_std', 'max_range_rate')
     JUMP_SAMPLES: ClassVar[int] = 3      # readings that must agree on a step
     STEP_K: ClassVar[float] = 2.5        # [sigma] of each innovation of a step
     LAG_PIECE: ClassVar[float] = 0.01    # [s] pieces of the lag's exponential input
