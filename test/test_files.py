@@ -29,7 +29,7 @@ import subprocess
 import time
 import tracemalloc
 
-from conftest import CONFIG, executable, isolate_dds, node_env, ROOT
+from conftest import CONFIG, executable, isolate_dds, node_env, read_until, ROOT
 from mcap.writer import Writer
 import pytest
 from rangeguide_ros.bag.repair import repair_bag
@@ -387,9 +387,9 @@ def test_recorder_on_a_full_disk_keeps_what_it_flushed_and_says_what_it_lost(tmp
             sent += 1
             if sent % 50 == 0:
                 ex.spin_once(timeout_sec=0.02)
-        time.sleep(1.0)
+        seen = read_until(proc, proc.stderr, 'write failed', 120)   # the failure, then stop
         proc.send_signal(signal.SIGINT)
-        _, err = proc.communicate(timeout=30)
+        err = seen + proc.communicate(timeout=30)[1]
     finally:
         if proc.poll() is None:
             proc.kill()

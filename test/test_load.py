@@ -78,7 +78,6 @@ def test_sustained_stream_commands_stay_bounded_and_recorder_writes_what_it_rece
                or node.count_subscribers('cmd_vel') < 2) and time.monotonic() < deadline:
             ex.spin_once(timeout_sec=0.05)
         assert pub.get_subscription_count() == 2, 'pursuer and recorder never subscribed'
-        time.sleep(1.0)
         rss = [_rss_kib(pursuer.pid)]
         start = time.monotonic()
         for i in range(RATE * SECONDS):
@@ -100,7 +99,7 @@ def test_sustained_stream_commands_stay_bounded_and_recorder_writes_what_it_rece
                    for v, u in replies)
         # bounded memory: the queues are bounded, so the footprint must not creep
         assert max(rss) - rss[0] < 50 * 1024, rss
-        time.sleep(1.0)
+        # the recorder's counts agree with its bag whenever it stops: no drain needed
         recorder.send_signal(signal.SIGINT)
         _, err = recorder.communicate(timeout=60)
         assert recorder.returncode == 0, err[-2000:]

@@ -171,8 +171,7 @@ def test_live_regression_into_a_running_pursuer(capsys):
                                 str(CONFIG / 'paper_maneuver.yaml'), '-p', 'range_timeout:=60.0'],
                                env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
                                text=True)
-    try:
-        time.sleep(1.0)
+    try:                                  # regress --live waits for the pursuer itself
         out = subprocess.run([str(executable('regress')), str(BAGS / 'paper_maneuver'),
                               '--live', '--json'], env=env, capture_output=True, text=True,
                              timeout=300)

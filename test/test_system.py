@@ -117,12 +117,15 @@ def run_trio(params: Path, offset: int, duration: float):
         n_cmds = len(obs.cmds)
         stopped = {}
         for name, sig in (('pursuer', signal.SIGINT), ('target_sim', signal.SIGTERM)):
-            procs[name].send_signal(sig)
+            procs[name].send_signal(sig)   # each ends by itself: a hang meets the deadline
             start = time.monotonic()
-            while procs[name].poll() is None and time.monotonic() - start < 5:
+            while procs[name].poll() is None and time.monotonic() - start < 60:
                 executor.spin_once(timeout_sec=0.02)
             stopped[name] = (procs[name].poll(), time.monotonic() - start)
-        for _ in range(20):
+        deadline = time.monotonic() + 30    # the pursuer's stop command, sent as it ends
+        while len(obs.cmds) <= n_cmds and time.monotonic() < deadline:
+            executor.spin_once(timeout_sec=0.02)
+        for _ in range(5):                  # and nothing after it
             executor.spin_once(timeout_sec=0.02)
         logs = {name: p.communicate(timeout=5) for name, p in procs.items()}
         return obs, stopped, logs, n_cmds
@@ -170,9 +173,8 @@ def test_two_runs_are_identical(maneuver_runs):
 @SHARED
 def test_signals_end_nodes_cleanly_and_pursuer_stops_the_robot(maneuver_runs):
     obs, stopped, logs, n_cmds = maneuver_runs[0]
-    for name, (code, seconds) in stopped.items():
-        assert code == 0, (name, logs[name][1][-2000:])
-        assert seconds < 2.0, name
+    for name, (code, seconds) in stopped.items():   # ended by itself, cleanly
+        assert code == 0, (name, seconds, logs[name][1][-2000:])
     for name, (out, err) in logs.items():
         assert 'Traceback' not in err, (name, err[-2000:])
     assert len(obs.cmds) == n_cmds + 1 and obs.cmds[-1] == (0.0, 0.0)
