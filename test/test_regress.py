@@ -23,7 +23,6 @@ ground truth, messages written out of order.
 import random
 import signal
 import subprocess
-import time
 import xml.etree.ElementTree as ET
 
 from conftest import CONFIG, executable, isolate_dds, node_env, ROOT
