@@ -43,8 +43,10 @@ SUBSET = [
     'ideal50/evasive/d0=2/table1/lag0.2',
 ]
 BY_NAME = {c.name: c for c in CASES}
-# the Table I target on the ideal plant with noise: the default's d' error within 1.5x the
-# PCRB there (bench: 1.25-1.46x), kalman_cv's 3x or more
+# the Table I target on the ideal plant with noise: the default's d' error within 2x the
+# PCRB there, kalman_cv's 3x or more. Over 10 seeds per case (bench/seed_spread.py) the
+# default's means are 1.34-1.46x, the worst 1.79x (heavy tails); the widest case's
+# mean + 3 sd is 1.95x. kalman_cv is at least 4.98x.
 NEAR_THE_BOUND = ('s0.05@20/sinusoidal/d0=2/table1/ideal', 's0.02@50/sinusoidal/d0=2/table1/ideal',
                   's0.1@50/sinusoidal/d0=2/table1/ideal', 'heavy/sinusoidal/d0=2/table1/ideal')
 
@@ -88,7 +90,7 @@ def test_the_default_estimator_clears_its_bars(name):
     for estimate, rate in result.rates.items():
         assert rate.estimate_rms >= rate.bound_rms, (name, estimate, rate)
     if name in NEAR_THE_BOUND:
-        assert result.rates['default'].ratio <= 1.5, name
+        assert result.rates['default'].ratio <= 2.0, name
         assert result.rates['kalman_cv'].ratio >= 3.0, name
     if name == 's0.05@20/sinusoidal/d0=2/table1/ideal':
         # the issue's bar: sigma 0.05 m at 20 Hz, the manoeuvring target, steady RMS <= 0.05 m

@@ -169,13 +169,15 @@ def _maneuver(**kw):
       'faults': FaultConfig(latency=0.1, duplicate_probability=0.05,
                             reorder_probability=0.05)}, 0.15),
 ] + [
-    # every fault of the table at once, over three sensor seeds (worst seen: 0.32 m)
+    # every fault of the table at once, over three sensor seeds. The band is the seed
+    # spread's mean + 4 sd: over 30 seeds (bench/seed_spread.py) mean 0.172 m, sd 0.071 m,
+    # worst 0.402 m, so mean + 4 sd = 0.456 m
     (f'every fault at once, seed {seed}',
      {'sensor_seed': seed,
       'sensor': {'dropout_probability': 0.3, 'outlier_probability': 0.05, 'outlier_size': 5.0,
                  'invalid_probability': 0.05},
       'faults': FaultConfig(latency=0.1, duplicate_probability=0.1, reorder_probability=0.1,
-                            burst_probability=0.005, burst_duration=0.3)}, 0.35)
+                            burst_probability=0.005, burst_duration=0.3)}, 0.45)
     for seed in range(3)
 ])
 def test_closed_loop_converges_under_faults(name, kw, band):

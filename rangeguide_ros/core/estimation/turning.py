@@ -44,6 +44,12 @@ filter (:attr:`explains_steps`) and compares readings with
 :meth:`predict_reading` (the bias included). Readings
 that keep disagreeing without agreeing for ``rescue_after`` seconds are taken
 with the range and rate uncertainty re-opened.
+
+In parts: the input schedule (:class:`~.turn_input.TurnInputSchedule`, the
+pursuer's own turning between readings), the step/burst detector
+(:meth:`TurnAwareKalman._step_kind`, :meth:`TurnAwareKalman._detect_step`, with the
+typed records :class:`Held` and :class:`StepReading`) and the Huber-clipped update
+(:meth:`TurnAwareKalman._update`); :meth:`TurnAwareKalman._correct` runs them in turn.
 """
 
 from __future__ import annotations
@@ -58,10 +64,11 @@ import numpy as np
 from .base import RangeEstimate, RangeRateEstimator, Setting
 from .consistency import NoiseMonitor
 from .ego import EgoMotion
+from .turn_input import TurnInputSchedule
 from ..checks import nonnegative, POSITIVE, positive
 from ..errors import ConfigError
 
-__all__ = ['TurnAwareKalman']
+__all__ = ['Held', 'StepReading', 'TurnAwareKalman']
 
 # 3-point Gauss-Legendre on [0, 1]: exact for the degree-4 polynomials of the noise integral
 _GAUSS_S = np.array([0.5 - math.sqrt(0.15), 0.5, 0.5 + math.sqrt(0.15)])
@@ -93,14 +100,24 @@ def _noise(g: float, tau: float, q: tuple[float, ...]) -> np.ndarray:
     return out
 
 
-class _Event(NamedTuple):
-    """From time t [s]: turn rate w0 [rad/s] held, or going to u with the lag; speed v [m/s]."""
+class Held(NamedTuple):
+    """A reading kept so it can be processed again once a step is decided."""
 
-    t: float
-    w0: float
-    u: float
-    v: float
-    hold: bool
+    n: int                 # its number
+    f: np.ndarray          # transition from the reading before
+    q: np.ndarray          # and its process noise
+    x_before: np.ndarray   # the state after the reading before
+    p_before: np.ndarray   # and its covariance
+    d: float               # the reading [m]
+
+
+class StepReading(NamedTuple):
+    """One reading of a candidate step of the readings (a burst, its end, a jump)."""
+
+    n: int                 # its number
+    kind: str              # 'up', 'down' (beyond +-STEP_K sigma) or 'end' (of a burst)
+    nu: float              # its innovation [m]
+    llr: float             # the run's log-likelihood ratio of 'no bias' so far
 
 
 class TurnAwareKalman(RangeRateEstimator):
@@ -144,9 +161,6 @@ class TurnAwareKalman(RangeRateEstimator):
     given: ClassVar[tuple[str, ...]] = ('measurement_std', 'max_range_rate')
     JUMP_SAMPLES: ClassVar[int] = 3      # readings that must agree on a step
     STEP_K: ClassVar[float] = 2.5        # [sigma] of each innovation of a step
-    LAG_PIECE: ClassVar[float] = 0.01    # [s] pieces of the lag's exponential input
-    MAX_PIECES: ClassVar[int] = 200      # at most this many pieces a segment (a long gap)
-    MAX_EVENTS: ClassVar[int] = 256      # inputs queued ahead of the readings at most
     BIAS_DRIFT: ClassVar[float] = 1e-3   # random-walk density of a burst's bias [m^2/s]
     END_LLR: ClassVar[float] = 6.0       # log-likelihood ratio that ends a burst
 
@@ -181,70 +195,37 @@ class TurnAwareKalman(RangeRateEstimator):
         self.restarts = 0          # numerical trouble: started afresh from a reading
         self.believed = 0          # readings taken as they are (a near target)
         self._believing = False
-        self.dropped_inputs = 0
         self._x = np.zeros(5)
         self._p = np.zeros((5, 5))
-        self._recent: deque[tuple] = deque(maxlen=64)   # (n, F, Q, x, P before, d)
+        self._recent: deque[Held] = deque(maxlen=64)
         self._n = 0
-        self._run: list[tuple[int, str, float, float]] = []   # (n, kind, nu, sum of llr)
+        self._run: list[StepReading] = []     # the candidate step in progress
         self._held_from: int | None = None
         self._held_t0 = 0.0                # time of the last reading before the held ones
         self._held_rate = 0.0              # and d'_hat then
         self._bias_since: float | None = None
-        # the turn-rate input: events (time, w0, command u, speed v, hold) from which on
-        # w(s) = w0 if hold else u + (w0 - u) exp(-(s - time) / turn_lag); g = v w
-        self._ev = _Event(0.0, 0.0, 0.0, 0.0, True)   # in force at the last sample
-        self._events: list[_Event] = []                # after the last sample, by time
+        self.input = TurnInputSchedule(self.turn_lag)   # the pursuer's own turning
         self._since_good: float | None = None
 
     # --- the pursuer's own motion ---------------------------------------------------------
 
-    def _event_at(self, t: float) -> _Event:
-        ev = self._ev
-        for e in self._events:
-            if e.t > t:
-                break
-            ev = e
-        return ev
-
-    def _w(self, ev: _Event, t: float) -> float:
-        """Return the turn rate [rad/s] that event ``ev`` gives at time t [s]."""
-        if ev.hold:
-            return ev.w0
-        if self.turn_lag == 0.0:
-            return ev.u
-        return ev.u + (ev.w0 - ev.u) * math.exp(-max(0.0, t - ev.t) / self.turn_lag)
-
-    def _input(self, ev: _Event) -> None:
-        if self._t is None or ev.t <= self._t:
-            self._ev = ev._replace(t=self._t if self._t is not None else ev.t)
-            self._events = [e for e in self._events if e.t > ev.t]
-        else:
-            self._events = [e for e in self._events if e.t <= ev.t] + \
-                [ev] + [e for e in self._events if e.t > ev.t]
-            if len(self._events) > self.MAX_EVENTS:    # inputs far ahead: keep the newest
-                self.dropped_inputs += len(self._events) - self.MAX_EVENTS
-                self._events = self._events[-self.MAX_EVENTS:]
-
     def set_ego(self, t: float, speed: float, turn_rate: float) -> None:
         """Take the pursuer's command (speed [m/s], turn rate [rad/s]) from time t [s]."""
         self.ego_motion.command(t, speed, turn_rate)
-        t, u = float(t), float(turn_rate)
-        if not self.ego_motion.has_odometry:
-            ev = self._event_at(t)
-            self._input(_Event(t, self._w(ev, t), u, float(speed), False))
-        elif self.turn_lag > 0.0:      # odometry gives w and v; the command where w goes
-            ev = self._event_at(t)
-            self._input(_Event(t, self._w(ev, t), u, ev.v, False))
+        self.input.command(float(t), float(speed), float(turn_rate),
+                           self.ego_motion.has_odometry, self._t)
+
+    @property
+    def dropped_inputs(self) -> int:
+        """Return how many queued inputs far ahead of the readings were dropped."""
+        return self.input.dropped
 
     def set_odometry(self, t: float, x: float, y: float, theta: float, v: float,
                      w: float) -> None:
         """Take the pursuer's odometry at time t [s]: its v and w drive the input from then on."""
         self.ego_motion.odometry(t, x, y, theta, v, w)
         if math.isfinite(v) and math.isfinite(w) and math.isfinite(t):
-            t = float(t)
-            ev = self._event_at(t)
-            self._input(_Event(t, float(w), ev.u, float(v), self.turn_lag == 0.0))
+            self.input.odometry(float(t), float(v), float(w), self._t)
 
     def set_noise_std(self, std: float) -> None:
         """Assume range noise of standard deviation ``std`` [m] from the next sample on."""
@@ -305,29 +286,9 @@ class TurnAwareKalman(RangeRateEstimator):
         if self._t is None:
             raise RuntimeError('predict() before the first sample')
         x = self._x.copy()
-        for tau, g in self._segments(t):
+        for tau, g in self.input.segments(self._t, t):
             x = _transition(g, tau) @ x
         return RangeEstimate(float(x[0]), float(x[1]))
-
-    def _segments(self, t: float) -> list[tuple[float, float]]:
-        """Return (duration, input g = v w) pieces from the last sample to t [s]."""
-        out: list[tuple[float, float]] = []
-        t0, ev = self._t, self._ev
-        bounds = [e for e in self._events if e.t < t] + [None]
-        for nxt in bounds:
-            t1 = t if nxt is None else max(t0, nxt.t)
-            if t1 > t0:
-                if ev.hold or self.turn_lag == 0.0:
-                    out.append((t1 - t0, ev.v * self._w(ev, t0)))
-                else:               # the lag's exponential in short constant pieces
-                    n = min(self.MAX_PIECES,
-                            max(1, math.ceil((t1 - t0) / self.LAG_PIECE - 1e-9)))
-                    h = (t1 - t0) / n
-                    out.extend((h, ev.v * self._w(ev, t0 + (k + 0.5) * h)) for k in range(n))
-                t0 = t1
-            if nxt is not None:
-                ev = nxt
-        return out
 
     # --- the filter -------------------------------------------------------------------------
 
@@ -348,7 +309,7 @@ class TurnAwareKalman(RangeRateEstimator):
 
     def _motion(self, t: float) -> tuple[np.ndarray, np.ndarray]:
         """Return (F, Q) from the last sample to t [s] along the known input; consume it."""
-        segments = self._segments(t)
+        segments = self.input.segments(self._t, t)
         if len(segments) == 1 and self._bias_since is None:    # the common case: cached
             (tau, g), = segments
             f_tot, q_tot = _transition(g, tau), _noise(g, tau, self._q_key)
@@ -360,9 +321,7 @@ class TurnAwareKalman(RangeRateEstimator):
                 q_tot = f @ q_tot @ f.T + _noise(g, tau, self._q_key)
                 if self._bias_since is not None:
                     q_tot[4, 4] += self.BIAS_DRIFT * tau
-        ev = self._event_at(t)            # an event at t itself holds from t on
-        self._ev = ev if ev.hold or self.turn_lag == 0.0 else ev._replace(t=t, w0=self._w(ev, t))
-        self._events = [e for e in self._events if e.t > t]
+        self.input.advance(t)
         return f_tot, q_tot
 
     def believe(self, t: float, d: float) -> RangeEstimate:
@@ -466,8 +425,8 @@ class TurnAwareKalman(RangeRateEstimator):
 
         ``change`` (n, jump, up): the level change that starts at reading n.
         """
-        held = [e for e in self._recent if e[0] >= self._held_from]
-        x, p = held[0][3].copy(), held[0][4].copy()
+        held = [e for e in self._recent if e.n >= self._held_from]
+        x, p = held[0].x_before.copy(), held[0].p_before.copy()
         for n, f, q, _, _, d in held:
             x, p = f @ x, f @ p @ f.T + q
             if change is not None and n == change[0]:
@@ -480,6 +439,58 @@ class TurnAwareKalman(RangeRateEstimator):
         self._x, self._p = x, p
         self._held_from = None
         self._recent.clear()
+
+    def _step_kind(self, nu: float, z: float, s: float, bias: float) -> tuple[str, float]:
+        """
+        Return which step the reading with innovation nu [m] (z sigma) may belong to.
+
+        ('up' | 'down' | 'end' | '', its log-likelihood ratio). Outside a burst a step
+        is beyond +-STEP_K sigma. During one its end is a sequential test of two
+        hypotheses: the log-likelihood ratio of d without the bias against d with it,
+        summed over the readings since the run began, stays positive and reaches
+        END_LLR (a single noisy reading does not break it).
+        """
+        if self._bias_since is None:
+            return ('up' if z > self.STEP_K else 'down' if z < -self.STEP_K else ''), 0.0
+        llr = (nu * nu - (nu + bias) ** 2) / (2.0 * s)
+        run = self._run
+        if run and run[-1].kind == 'end':
+            return ('end' if run[-1].llr + llr > 0.0 else ''), llr
+        return ('end' if llr > 0.0 else 'up' if z > self.STEP_K else ''), llr
+
+    def _detect_step(self, x: np.ndarray, p: np.ndarray, rate_before: float, t: float,
+                     nu: float, z: float, s: float) -> bool:
+        """
+        Run the step detector on the reading at t [s]; tell whether it dealt with it.
+
+        A step of the readings, which d itself cannot make: JUMP_SAMPLES innovations in
+        a row of one kind (:meth:`_step_kind`). While a candidate run lasts its readings
+        are held (the model coasts on (x, p), the prediction, so the filter does not
+        adapt to the step it tests for); then they are processed again as decided, or
+        as they are when the run breaks. ``rate_before``: d'_hat at the reading before.
+        """
+        run = self._run
+        kind, llr = self._step_kind(nu, z, s, x[4])
+        if kind and (not run or run[-1].kind == kind):
+            total = llr + (run[-1].llr if run else 0.0)
+            run.append(StepReading(self._n, kind, nu, total))
+            if self._held_from is None:
+                self._held_from = self._n
+                self._held_t0, self._held_rate = self._t, rate_before
+            if len(run) >= self.JUMP_SAMPLES and (kind != 'end' or total >= self.END_LLR):
+                start, jump = run[0].n, float(np.mean([e.nu for e in run]))
+                run.clear()
+                self._since_good = None
+                up = kind == 'up' and not self._could_move(jump, t)
+                self._replay(t, (start, jump, up))
+                return True
+            self._x, self._p = x, p     # coast on the model
+            return True
+        if run:                         # no step after all: use them as they are
+            run.clear()
+            self._replay(t, None)
+            return True
+        return False
 
     def _correct(self, dt: float, d: float) -> None:
         t = self._t + dt
@@ -498,11 +509,7 @@ class TurnAwareKalman(RangeRateEstimator):
         if self.noise.observe(nu, s):
             self.r = self.noise.variance      # the data shows another noise: use it
         self._n += 1
-        self._recent.append((self._n, f, q, x_post, p_post, d))
-        # a step of the readings, which d itself cannot make: JUMP_SAMPLES innovations in a
-        # row beyond +-STEP_K sigma (or, during a burst, closer to d than to d + bias).
-        # While a candidate run lasts its readings are held (the model coasts, so the filter
-        # does not adapt to the step it tests for); then they are processed as decided.
+        self._recent.append(Held(self._n, f, q, x_post, p_post, d))
         if self._believing:
             if abs(z) > self.jump_k:            # far from the model: the reading wins
                 self._rescue(p, nu)
@@ -510,40 +517,8 @@ class TurnAwareKalman(RangeRateEstimator):
             x, p = self._update(x, p, d, True)
             self._x, self._p = x, p
             return
-        if self.burst_detection:
-            run = self._run
-            llr = 0.0
-            if self._bias_since is not None:
-                # its end is a sequential test of two hypotheses: the log-likelihood ratio
-                # of d without the bias against d with it, summed over the readings since
-                # the run began, stays positive and reaches END_LLR (a single noisy reading
-                # does not break it)
-                llr = (nu * nu - (nu + x[4]) ** 2) / (2.0 * s)
-                if run and run[-1][1] == 'end':
-                    kind = 'end' if run[-1][3] + llr > 0.0 else ''
-                else:
-                    kind = 'end' if llr > 0.0 else 'up' if z > self.STEP_K else ''
-            else:
-                kind = 'up' if z > self.STEP_K else 'down' if z < -self.STEP_K else ''
-            if kind and (not run or run[-1][1] == kind):
-                total = llr + (run[-1][3] if run else 0.0)
-                run.append((self._n, kind, nu, total))
-                if self._held_from is None:
-                    self._held_from = self._n
-                    self._held_t0, self._held_rate = self._t, float(x_post[1])
-                if len(run) >= self.JUMP_SAMPLES and (kind != 'end' or total >= self.END_LLR):
-                    start, jump = run[0][0], float(np.mean([e[2] for e in run]))
-                    run.clear()
-                    self._since_good = None
-                    up = kind == 'up' and not self._could_move(jump, t)
-                    self._replay(t, (start, jump, up))
-                    return
-                self._x, self._p = x, p     # coast on the model
-                return
-            if run:                         # no step after all: use them as they are
-                run.clear()
-                self._replay(t, None)
-                return
+        if self.burst_detection and self._detect_step(x, p, float(x_post[1]), t, nu, z, s):
+            return
         use = abs(z) <= self.jump_k
         if use:
             self._since_good = None
