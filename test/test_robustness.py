@@ -141,18 +141,16 @@ def test_channel_faults_do_what_they_say():
         FaultConfig(latency=-1.0)
 
 
-SCENARIO = None
+@pytest.fixture(scope='module')
+def maneuver(config_dir):
+    """Return run(**changes): paper_maneuver.yaml simulated with scenario changes."""
+    base = scenario_from_file(config_dir / 'paper_maneuver.yaml')
 
-
-def _maneuver(**kw):
-    global SCENARIO
-    if SCENARIO is None:
-        from conftest import CONFIG
-        SCENARIO = scenario_from_file(CONFIG / 'paper_maneuver.yaml')
-    sc = SCENARIO
-    if 'sensor' in kw:
-        kw['sensor'] = dataclasses.replace(sc.sensor, **kw['sensor'])
-    return simulate(dataclasses.replace(sc, **kw))
+    def run(**kw):
+        if 'sensor' in kw:
+            kw['sensor'] = dataclasses.replace(base.sensor, **kw['sensor'])
+        return simulate(dataclasses.replace(base, **kw))
+    return run
 
 
 @pytest.mark.parametrize('name,kw,band', [
@@ -180,21 +178,21 @@ def _maneuver(**kw):
                             burst_probability=0.005, burst_duration=0.3)}, 0.45)
     for seed in range(3)
 ])
-def test_closed_loop_converges_under_faults(name, kw, band):
-    r = _maneuver(**kw)
+def test_closed_loop_converges_under_faults(maneuver, name, kw, band):
+    r = maneuver(**kw)
     assert np.all(np.isfinite(r.u)) and np.all(np.abs(r.u) <= 1.0)
     late = r.t >= 90.0
     assert np.abs(r.d[late] - 2.0).max() <= band, name
 
 
-def test_without_the_gate_outliers_break_a_range_only_filter():
-    r = _maneuver(sensor={'outlier_probability': 0.05, 'outlier_size': 5.0}, gate=None,
-                  estimator='kalman_cv', estimator_settings={'measurement_std': 0.01})
+def test_without_the_gate_outliers_break_a_range_only_filter(maneuver):
+    r = maneuver(sensor={'outlier_probability': 0.05, 'outlier_size': 5.0}, gate=None,
+                 estimator='kalman_cv', estimator_settings={'measurement_std': 0.01})
     assert np.abs(r.d[r.t >= 90.0] - 2.0).max() > 0.3
 
 
-def test_kalman_turn_rejects_outliers_itself_without_the_gate():
+def test_kalman_turn_rejects_outliers_itself_without_the_gate(maneuver):
     # its model predicts the range well enough to refuse a 5 m spike on its own
-    r = _maneuver(sensor={'outlier_probability': 0.05, 'outlier_size': 5.0}, gate=None)
+    r = maneuver(sensor={'outlier_probability': 0.05, 'outlier_size': 5.0}, gate=None)
     assert r.scenario.estimator == 'kalman_turn'
     assert np.abs(r.d[r.t >= 90.0] - 2.0).max() <= 0.10
