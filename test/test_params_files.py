@@ -101,3 +101,21 @@ def test_params_file_mistakes_name_the_closest_name(tmp_path, text, match):
     path.write_text(text)
     with pytest.raises(ParamsFileError, match=match):
         load_params_file(path)
+
+
+def test_the_pursuer_nodes_typed_settings_are_its_parameters():
+    # the node reads its own settings through PursuerShell's typed fields (#28 item 5)
+    import dataclasses
+    import typing
+    from rangeguide_ros.params.pursuer_config import PursuerShell
+    specs = {spec.name: spec for spec in PURSUER_PARAMS}
+    hints = typing.get_type_hints(PursuerShell)
+    for f in dataclasses.fields(PursuerShell):
+        assert f.name in specs, f.name
+        assert hints[f.name] is type(specs[f.name].default), f.name
+    values = resolve(PURSUER_PARAMS, {'ego_motion': 'odometry', 'range_timeout': 2.0,
+                                      'control_rate': 20})
+    shell = PursuerShell.from_params(values)
+    assert shell.uses_odometry and shell.range_timeout == 2.0
+    assert shell.control_rate == 20.0 and isinstance(shell.control_rate, float)
+    assert not PursuerShell.from_params(resolve(PURSUER_PARAMS, {})).uses_odometry

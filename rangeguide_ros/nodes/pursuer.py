@@ -68,7 +68,7 @@ from ..core.pursuer_step import PursuerStep, StepRules, WATCHDOG_PERIOD
 from ..core.safety import SafetyMonitor
 from ..core.theory import check, Report
 from ..params.param_spec import PURSUER_PARAMS
-from ..params.pursuer_config import PursuerConfig
+from ..params.pursuer_config import PursuerConfig, PursuerShell
 
 __all__ = ['PursuerNode', 'main']
 
@@ -86,6 +86,7 @@ class PursuerNode(Node):
         super().__init__('pursuer', **kwargs)
         self._params = declare_specs(self, PURSUER_PARAMS, read_only=START_UP_ONLY)
         self._frames = self._resolve_frames(self._params)
+        self._shell = PursuerShell.from_params(self._params)
         self.config = PursuerConfig.from_params(self._params)
         self._pending: tuple[PursuerConfig, StepRules] | None = None
         self._steady = Clock(clock_type=ClockType.STEADY_TIME)
@@ -97,7 +98,7 @@ class PursuerNode(Node):
         self.faults: dict[str, int] = {}    # exceptions caught in callbacks, by callback and kind
         self._ticks = 0
         self._refuse_looped_topics()
-        stamped = self._params['cmd_vel_stamped']
+        stamped = self._shell.cmd_vel_stamped
         self._cmd_pub = self.create_publisher(TwistStamped if stamped else Twist, 'cmd_vel', 10)
         self._state_pub = self.create_publisher(Vector3Stamped, 'guidance/state', 10)
         self._command_pub = self.create_publisher(TwistStamped, 'guidance/command', 10)
@@ -106,25 +107,25 @@ class PursuerNode(Node):
         self._diag_pub = self.create_publisher(DiagnosticArray, '/diagnostics', 1)
         self._range_sub = self.create_subscription(
             Range, 'range', self._guard('range', self._on_range),
-            qos_by_name(self._params['range_qos']),
+            qos_by_name(self._shell.range_qos),
             qos_overriding_options=QoSOverridingOptions.with_default_policies(),
             event_callbacks=SubscriptionEventCallbacks(
                 incompatible_qos=self._on_incompatible_qos))
         self.odometry_received = 0
         self._odom_topic = ''
-        if self._params['ego_motion'] == 'odometry':
+        if self._shell.uses_odometry:
             sub = self.create_subscription(Odometry, 'odom',
                                            self._guard('odometry', self._on_odom),
                                            qos_by_name('sensor_data'))
             self._odom_topic = sub.topic_name
         self._control_timer = None
-        self._set_control_rate(self._params['control_rate'])
+        self._set_control_rate(self._shell.control_rate)
         self.create_timer(1.0, self._guard('diagnostics', self._publish_diagnostics),
                           clock=self._steady)
         self.create_timer(WATCHDOG_PERIOD, self._guard('watchdog', self._watchdog),
                           clock=self._steady)
         self._jump_handle = None
-        self._watch_jumps(self._params['range_timeout'])
+        self._watch_jumps(self._shell.range_timeout)
         self._theory: Report | None = None
         self._warned: tuple = ()
         self._run_checker()
@@ -133,7 +134,7 @@ class PursuerNode(Node):
         self.get_logger().info(
             f'd0={law.d0} m, speed={law.speed} m/s, umax={law.max_turn_rate} rad/s, '
             f'gamma={law.gamma} 1/s, delta={law.delta} m (v*={law.v_star:.3f} m/s), '
-            f'estimator={self._params["estimator"]}')
+            f'estimator={self._shell.estimator}')
 
     # -- public state ----------------------------------------------------------------
     @property
@@ -159,7 +160,7 @@ class PursuerNode(Node):
     def _refuse_looped_topics(self) -> None:
         """Refuse remaps that make an input topic one the pursuer publishes (one line)."""
         outputs = {self.resolve_topic_name(t): t for t in PUBLISHED}
-        inputs = ['range'] + (['odom'] if self._params['ego_motion'] == 'odometry' else [])
+        inputs = ['range'] + (['odom'] if self._shell.uses_odometry else [])
         for topic in inputs:
             name = self.resolve_topic_name(topic)
             if name in outputs:
@@ -221,7 +222,7 @@ class PursuerNode(Node):
             now = self.get_clock().now()
             self._publish(self._step.safe_output(), now.to_msg())
         except Exception:  # noqa: B902 - the stop is best effort from here
-            self._cmd_pub.publish(Twist() if not self._params['cmd_vel_stamped']
+            self._cmd_pub.publish(Twist() if not self._shell.cmd_vel_stamped
                                   else TwistStamped())
 
     # -- the paper's conditions ---------------------------------------------------------
@@ -241,7 +242,8 @@ class PursuerNode(Node):
     # -- parameters -------------------------------------------------------------------
     def _validate(self, proposed: dict[str, Any]) -> None:
         """Build the configuration the proposal means (once); refuse it if it has none."""
-        noise = self._step.variance_std if proposed['range_noise_from_variance'] else None
+        from_variance = PursuerShell.from_params(proposed).range_noise_from_variance
+        noise = self._step.variance_std if from_variance else None
         self._pending = (PursuerConfig.from_params(proposed, noise_std=noise),
                          StepRules.from_params(proposed))
 
@@ -252,16 +254,17 @@ class PursuerNode(Node):
             self._fault('parameters', err)
 
     def _apply_checked(self, values: dict[str, Any]) -> None:
-        old, pending = self._params, self._pending
+        old, pending = self._shell, self._pending
         if pending is None:   # pragma: no cover - rclpy validates before it applies
             return
         self._params, (self.config, rules), self._pending = values, pending, None
+        self._shell = shell = PursuerShell.from_params(values)
         self._frames = self._resolve_frames(values)
         self._step.configure(self.config, rules)
-        if values['range_timeout'] != old['range_timeout']:
-            self._watch_jumps(values['range_timeout'])
-        if values['control_rate'] != old['control_rate']:
-            self._set_control_rate(values['control_rate'])
+        if shell.range_timeout != old.range_timeout:
+            self._watch_jumps(shell.range_timeout)
+        if shell.control_rate != old.control_rate:
+            self._set_control_rate(shell.control_rate)
         self._run_checker()
         self.get_logger().info('parameters updated')
 
@@ -422,7 +425,7 @@ class PursuerNode(Node):
         twist = Twist()
         twist.linear.x = out.speed
         twist.angular.z = out.turn_rate
-        stamped = self._params['cmd_vel_stamped']
+        stamped = self._shell.cmd_vel_stamped
         if not stamped:
             self._cmd_pub.publish(twist)
         command, state = listened(self._command_pub), listened(self._state_pub)
@@ -431,7 +434,7 @@ class PursuerNode(Node):
         cmd = TwistStamped(twist=twist)
         cmd.header.stamp = stamp
         cmd.header.frame_id = self._frames['frame_id']
-        if stamped and self._params['cmd_vel_stamp'] == 'now':
+        if stamped and self._shell.cmd_vel_stamp == 'now':
             now = TwistStamped(twist=twist)
             now.header.stamp = self.get_clock().now().to_msg()
             now.header.frame_id = cmd.header.frame_id
@@ -472,7 +475,7 @@ class PursuerNode(Node):
         ok = c.accepted and theory is not None and theory.holds and not self.timed_out
         if self.timed_out:
             status.level = DiagnosticStatus.ERROR
-            status.message = f'{self.unsafe_reason}: {self._params["timeout_action"]}'
+            status.message = f'{self.unsafe_reason}: {self._shell.timeout_action}'
         else:
             status.level = DiagnosticStatus.OK if ok else DiagnosticStatus.WARN
             status.message = ('tracking' if c.accepted else 'no accepted range yet') + (
@@ -485,14 +488,14 @@ class PursuerNode(Node):
             status.level = DiagnosticStatus.ERROR
             status.message += '; a range publisher offers incompatible QoS'
         step = self._step
-        odometry = self._params['ego_motion'] == 'odometry'
+        odometry = self._shell.uses_odometry
         if odometry and c.accepted and not step.odometry_accepted:
             status.level = max(status.level, DiagnosticStatus.WARN)
             status.message += ('; no odometry on odom: dead-reckoning the commands'
                                if not self.odometry_received else
                                '; every odometry sample refused: dead-reckoning the commands')
         age = step.odometry_age() if odometry else None
-        if age is not None and age > self._params['range_timeout']:
+        if age is not None and age > self._shell.range_timeout:
             status.level = max(status.level, DiagnosticStatus.WARN)
             status.message += f'; odometry {age:.2f} s behind the range: turn rate held'
         est = c.estimator
@@ -544,7 +547,7 @@ class PursuerNode(Node):
         stop = TwistStamped()
         stop.header.stamp = self.get_clock().now().to_msg()
         stop.header.frame_id = self._frames['frame_id']
-        self._cmd_pub.publish(stop if self._params['cmd_vel_stamped'] else stop.twist)
+        self._cmd_pub.publish(stop if self._shell.cmd_vel_stamped else stop.twist)
         # the process ends next: wait (briefly) until reliable subscribers have the stop,
         # or a busy machine can end the process before the last command is on its way
         self._cmd_pub.wait_for_all_acked(Duration(seconds=0.3))

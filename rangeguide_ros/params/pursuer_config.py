@@ -26,7 +26,7 @@ setting is checked in one place and means the same thing everywhere.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field, fields, replace
 from typing import Any, Mapping
 
 from ..core.controller import OutlierGate
@@ -36,7 +36,7 @@ from ..core.kinematics import UnicycleLimits
 from ..core.law import GuidanceLaw
 from ..core.theory import Bounds
 
-__all__ = ['MIN_CONTROL_RATE', 'PursuerConfig']
+__all__ = ['MIN_CONTROL_RATE', 'PursuerConfig', 'PursuerShell']
 
 MIN_CONTROL_RATE = 1.0     # [Hz] a fixed control rate below this leaves the robot uncommanded
 
@@ -119,3 +119,34 @@ class PursuerConfig:
     def with_noise_std(self, std: float) -> PursuerConfig:
         """Return this configuration assuming range noise ``std`` [m]."""
         return PursuerConfig.from_params(self.params, noise_std=std)
+
+
+@dataclass(frozen=True)
+class PursuerShell:
+    """
+    The pursuer node's own settings, typed: what its ROS shell does with topics and time.
+
+    The decisions' settings are :class:`PursuerConfig` and
+    :class:`~rangeguide_ros.core.pursuer_step.StepRules`; these are the rest the node
+    reads (each field is the pursuer parameter of the same name).
+    """
+
+    cmd_vel_stamped: bool           # publish cmd_vel as TwistStamped
+    cmd_vel_stamp: str              # 'reading' or 'now'
+    range_qos: str                  # 'sensor_data' or 'reliable'
+    ego_motion: str                 # 'commands' or 'odometry'
+    control_rate: float             # [Hz] 0: one command per accepted range
+    range_timeout: float            # [s] no accepted range this long: safe behaviour
+    range_noise_from_variance: bool  # take the noise from Range.variance
+    timeout_action: str             # 'stop' or 'circle'
+    estimator: str                  # the estimator's name (for the start-up line)
+
+    @classmethod
+    def from_params(cls, p: Mapping[str, Any]) -> PursuerShell:
+        """Return the shell settings of resolved pursuer parameter values."""
+        return cls(**{f.name: p[f.name] for f in fields(cls)})
+
+    @property
+    def uses_odometry(self) -> bool:
+        """Tell whether the pursuer's own motion comes from the odom topic."""
+        return self.ego_motion == 'odometry'
