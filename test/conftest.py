@@ -173,6 +173,33 @@ def ros_graph():
         rclpy.try_shutdown(context=context)
 
 
+class DdsPeer:
+    """
+    The tests' side of a ROS graph: one node on its own rclpy context and DDS domain.
+
+    ``node`` and ``executor`` (a SingleThreadedExecutor holding it); ``close()`` ends
+    both. Every test that talks to node processes over DDS makes its node here.
+    """
+
+    def __init__(self, name: str, domain: str) -> None:
+        """Start a context on DDS domain ``domain`` and a node ``name`` in it."""
+        import rclpy
+        from rclpy.executors import SingleThreadedExecutor
+        self.context = rclpy.Context()
+        rclpy.init(context=self.context, domain_id=int(domain))
+        self.node = rclpy.create_node(name, context=self.context)
+        self.executor = SingleThreadedExecutor(context=self.context)
+        self.executor.add_node(self.node)
+
+    def close(self) -> None:
+        """Destroy the node and shut its context down (twice is harmless)."""
+        import rclpy
+        if self.node is not None:
+            self.node.destroy_node()
+            self.node = None
+            rclpy.try_shutdown(context=self.context)
+
+
 class PursuerRig:
     """A ``pursuer`` process and a driver node in this one: range (and /clock) out, commands in."""
 
@@ -180,8 +207,6 @@ class PursuerRig:
         import subprocess
         from diagnostic_msgs.msg import DiagnosticArray
         from geometry_msgs.msg import Twist, Vector3Stamped
-        import rclpy
-        from rclpy.executors import SingleThreadedExecutor
         from rclpy.qos import QoSProfile, ReliabilityPolicy
         from rosgraph_msgs.msg import Clock
         from sensor_msgs.msg import Range
@@ -191,11 +216,8 @@ class PursuerRig:
             [str(executable('pursuer')), '--ros-args', '-p', 'range_timeout:=0.5', *args],
             env=node_env(self.domain), stdout=subprocess.PIPE, stderr=subprocess.PIPE,
             text=True)
-        self.context = rclpy.Context()
-        rclpy.init(context=self.context, domain_id=int(self.domain))
-        self.node = rclpy.create_node('driver', context=self.context)
-        self.ex = SingleThreadedExecutor(context=self.context)
-        self.ex.add_node(self.node)
+        self.peer = DdsPeer('driver', self.domain)
+        self.node, self.ex = self.peer.node, self.peer.executor
         self.cmds, self.states, self.diag = [], [], []
         self.node.create_subscription(Twist, 'cmd_vel', lambda m: self.cmds.append(
             (time.monotonic(), (m.linear.x, m.angular.z))), deep)
@@ -273,11 +295,8 @@ class PursuerRig:
 
     def shutdown(self):
         """End the driver node and its context (the process must be gone)."""
-        import rclpy
         if self.proc.poll() is None:
             self.proc.kill()
             self.proc.communicate()
-        if self.node is not None:
-            self.node.destroy_node()
-            self.node = None
-            rclpy.try_shutdown(context=self.context)
+        self.peer.close()
+        self.node = None

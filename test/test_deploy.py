@@ -24,14 +24,12 @@ import signal
 import subprocess
 import time
 
-from conftest import CONFIG, executable, isolate_dds, node_env, package_prefix, ROOT
+from conftest import CONFIG, DdsPeer, executable, isolate_dds, node_env, package_prefix, ROOT
 from geometry_msgs.msg import PointStamped, TwistStamped, Vector3Stamped
 from nav_msgs.msg import Odometry
 import pytest
 from rangeguide_ros.bag.storage import deserialize, read_bag, read_topics
 from rangeguide_ros.nodes.messages import frame, seconds_to_stamp
-import rclpy
-from rclpy.executors import SingleThreadedExecutor
 from rclpy.qos import qos_profile_sensor_data, QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import Range
 from visualization_msgs.msg import MarkerArray
@@ -39,15 +37,6 @@ from visualization_msgs.msg import MarkerArray
 DEEP = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE)
 LAYOUT = ROOT / 'foxglove' / 'layout.json'
 BAGS = ['paper_steady', 'paper_maneuver', 'noisy_uwb']
-
-
-def _graph(domain):
-    context = rclpy.Context()
-    rclpy.init(context=context, domain_id=int(domain))
-    node = rclpy.create_node('probe', context=context)
-    ex = SingleThreadedExecutor(context=context)
-    ex.add_node(node)
-    return context, node, ex
 
 
 def _stop(proc):
@@ -73,7 +62,8 @@ def test_the_robot_config_follows_a_best_effort_driver_with_twist_stamped():
                              str(CONFIG / 'robot.yaml'), '-r', '__ns:=/robot1'],
                             env=node_env(domain), stdout=subprocess.PIPE,
                             stderr=subprocess.PIPE, text=True)
-    context, node, ex = _graph(domain)
+    peer = DdsPeer('probe', domain)
+    node, ex = peer.node, peer.executor
     got = []
     node.create_subscription(TwistStamped, '/robot1/cmd_vel', got.append, DEEP)
     pub = node.create_publisher(Range, '/robot1/range', qos_profile_sensor_data)
@@ -95,8 +85,7 @@ def test_the_robot_config_follows_a_best_effort_driver_with_twist_stamped():
             ex.spin_once(timeout_sec=0.01)
     finally:
         err = _stop(proc)
-        node.destroy_node()
-        rclpy.try_shutdown(context=context)
+        peer.close()
     moving = [m for m in got if m.twist.linear.x == 0.3]
     assert len(moving) >= 10, err[-2000:]
     assert all(m.header.frame_id == 'robot1/base_link' for m in got)
@@ -110,7 +99,8 @@ def test_every_frame_of_a_namespaced_simulation_carries_the_namespace():
                              str(CONFIG / 'paper_maneuver.yaml'), '-r', '__ns:=/r1'],
                             env=node_env(domain),
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    context, node, ex = _graph(domain)
+    peer = DdsPeer('probe', domain)
+    node, ex = peer.node, peer.executor
     frames = {}
 
     def keep(topic, fields):
@@ -141,8 +131,7 @@ def test_every_frame_of_a_namespaced_simulation_carries_the_namespace():
             ex.spin_once(timeout_sec=0.02)
     finally:
         err = _stop(proc)
-        node.destroy_node()
-        rclpy.try_shutdown(context=context)
+        peer.close()
     seen = sorted({t for t, _ in frames})
     assert len(frames) == 12, ' '.join(seen) + err[-500:]
     for (topic, field), names in frames.items():

@@ -29,7 +29,7 @@ import subprocess
 import time
 import tracemalloc
 
-from conftest import CONFIG, executable, isolate_dds, node_env, read_until, ROOT
+from conftest import CONFIG, DdsPeer, executable, isolate_dds, node_env, read_until, ROOT
 from mcap.writer import Writer
 import pytest
 from rangeguide_ros.bag.repair import repair_bag
@@ -39,8 +39,6 @@ from rangeguide_ros.bag.storage import (BagError, deserialize, read_bag, read_me
 from rangeguide_ros.params.params_file import ParamsFileError
 from rangeguide_ros.params.safeyaml import load_yaml, YamlError
 from rangeguide_ros.params.scenario import load_params_file
-import rclpy
-from rclpy.executors import SingleThreadedExecutor
 from sensor_msgs.msg import Range
 import yaml
 
@@ -368,11 +366,8 @@ def test_recorder_on_a_full_disk_keeps_what_it_flushed_and_says_what_it_lost(tmp
                              '-p', 'topics:=[range]', '-p', 'flush_period:=0.2'],
                             env=node_env(DOMAIN), stdout=subprocess.PIPE,
                             stderr=subprocess.PIPE, text=True, preexec_fn=_limit_file_size)
-    context = rclpy.Context()
-    rclpy.init(context=context, domain_id=int(DOMAIN))
-    node = rclpy.create_node('filler', context=context)
-    ex = SingleThreadedExecutor(context=context)
-    ex.add_node(node)
+    peer = DdsPeer('filler', DOMAIN)
+    node, ex = peer.node, peer.executor
     pub = node.create_publisher(Range, 'range', 100)
     try:
         deadline = time.monotonic() + 60
@@ -393,8 +388,7 @@ def test_recorder_on_a_full_disk_keeps_what_it_flushed_and_says_what_it_lost(tmp
     finally:
         if proc.poll() is None:
             proc.kill()
-        node.destroy_node()
-        rclpy.try_shutdown(context=context)
+        peer.close()
     assert proc.returncode == 1, err[-2000:]
     assert 'Traceback' not in err
     errors = [line for line in err.splitlines() if 'write failed' in line]

@@ -29,13 +29,11 @@ import signal
 import subprocess
 import time
 
-from conftest import executable, isolate_dds, node_env
+from conftest import DdsPeer, executable, isolate_dds, node_env
 from geometry_msgs.msg import Twist
 import pytest
 from rangeguide_ros.bag.storage import read_bag
 from rangeguide_ros.nodes.messages import qos_by_name
-import rclpy
-from rclpy.executors import SingleThreadedExecutor
 from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import Range
 
@@ -61,11 +59,8 @@ def test_sustained_stream_commands_stay_bounded_and_recorder_writes_what_it_rece
     recorder = subprocess.Popen([str(EXE / 'recorder'), '--ros-args', '-p', f'path:={bag}',
                                  '-p', 'topics:=[range, cmd_vel]'], env=env,
                                 stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    context = rclpy.Context()
-    rclpy.init(context=context, domain_id=int(domain))
-    node = rclpy.create_node('load', context=context)
-    ex = SingleThreadedExecutor(context=context)
-    ex.add_node(node)
+    peer = DdsPeer('load', domain)
+    node, ex = peer.node, peer.executor
     replies = []
     node.create_subscription(Twist, 'cmd_vel', lambda m: replies.append(
         (m.linear.x, m.angular.z)), QoSProfile(history=HistoryPolicy.KEEP_LAST,
@@ -120,5 +115,4 @@ def test_sustained_stream_commands_stay_bounded_and_recorder_writes_what_it_rece
                     p.wait(timeout=10)
                 except subprocess.TimeoutExpired:
                     p.kill()
-        node.destroy_node()
-        rclpy.try_shutdown(context=context)
+        peer.close()

@@ -119,3 +119,17 @@ def test_the_pursuer_nodes_typed_settings_are_its_parameters():
     assert shell.uses_odometry and shell.range_timeout == 2.0
     assert shell.control_rate == 20.0 and isinstance(shell.control_rate, float)
     assert not PursuerShell.from_params(resolve(PURSUER_PARAMS, {})).uses_odometry
+
+
+def test_the_plant_nodes_typed_settings_are_its_parameters():
+    import dataclasses
+    import typing
+    from rangeguide_ros.params.param_spec import PLANT_PARAMS
+    from rangeguide_ros.params.scenario import PlantShell
+    specs = {spec.name: spec for spec in PLANT_PARAMS}
+    hints = typing.get_type_hints(PlantShell)
+    for f in dataclasses.fields(PlantShell):
+        name = f.metadata.get('parameter', f.name)
+        assert name in specs and hints[f.name] is type(specs[name].default), f.name
+    shell = PlantShell.from_params(resolve(PLANT_PARAMS, {'sensor.rate': 20, 'markers.d0': 3.0}))
+    assert shell.sensor_rate == 20.0 and shell.markers_d0 == 3.0 and shell.lockstep

@@ -19,7 +19,7 @@ import signal
 import subprocess
 import time
 
-from conftest import executable, isolate_dds, node_env, ROOT
+from conftest import DdsPeer, executable, isolate_dds, node_env, ROOT
 from geometry_msgs.msg import Vector3Stamped
 from mcap.reader import make_reader
 from mcap_ros2.decoder import DecoderFactory
@@ -27,7 +27,6 @@ import pytest
 from rangeguide_ros.bag.repair import repair_bag
 from rangeguide_ros.bag.storage import read_bag
 from rangeguide_ros.core.errors import UserError
-import rclpy
 from rclpy.qos import qos_profile_sensor_data
 from sensor_msgs.msg import Range
 import yaml
@@ -42,9 +41,8 @@ def _record(tmp_path: Path, offset: int, seconds: float, stop):
     """Publish /range (best effort) and /guidance/state at RATE into a recorder process."""
     domain = isolate_dds(offset)
     bag = tmp_path / 'bag'
-    context = rclpy.Context()
-    rclpy.init(context=context, domain_id=int(domain))
-    node = rclpy.create_node('source', context=context)
+    peer = DdsPeer('source', domain)
+    node = peer.node
     pub_r = node.create_publisher(Range, 'range', qos_profile_sensor_data)
     pub_s = node.create_publisher(Vector3Stamped, 'guidance/state', 10)
     proc = subprocess.Popen([str(EXE / 'recorder'), '--ros-args', '-p', f'path:={bag}', '-p',
@@ -73,8 +71,7 @@ def _record(tmp_path: Path, offset: int, seconds: float, stop):
     finally:
         if proc.poll() is None:
             proc.kill()
-        node.destroy_node()
-        rclpy.try_shutdown(context=context)
+        peer.close()
 
 
 def test_sigint_finishes_a_complete_bag_that_independent_readers_agree_on(tmp_path):

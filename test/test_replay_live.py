@@ -18,12 +18,10 @@ import signal
 import subprocess
 import time
 
-from conftest import CONFIG, executable, isolate_dds, node_env, ROOT
+from conftest import CONFIG, DdsPeer, executable, isolate_dds, node_env, ROOT
 from geometry_msgs.msg import TwistStamped
 import pytest
 from rangeguide_ros.bag.storage import deserialize, read_bag
-import rclpy
-from rclpy.executors import SingleThreadedExecutor
 from std_msgs.msg import Empty
 
 pytestmark = pytest.mark.slow  # node processes over DDS
@@ -50,11 +48,8 @@ def test_replayed_ranges_make_the_live_pursuer_repeat_the_recorded_commands():
         m = deserialize(data, msgtype)
         recorded[(m.header.stamp.sec, m.header.stamp.nanosec)] = (m.twist.linear.x,
                                                                   m.twist.angular.z)
-    context = rclpy.Context()
-    rclpy.init(context=context, domain_id=int(domain))
-    executor = SingleThreadedExecutor(context=context)
-    node = rclpy.create_node('checker', context=context)
-    executor.add_node(node)
+    peer = DdsPeer('checker', domain)
+    node, executor = peer.node, peer.executor
     live = {}
     heard = []
     echo = node.create_publisher(Empty, 'guidance/checked', 10)
@@ -98,5 +93,4 @@ def test_replayed_ranges_make_the_live_pursuer_repeat_the_recorded_commands():
             pursuer.wait(timeout=10)
         if replay is not None and replay.poll() is None:
             replay.kill()
-        node.destroy_node()
-        rclpy.try_shutdown(context=context)
+        peer.close()

@@ -24,14 +24,12 @@ import signal
 import subprocess
 import time
 
-from conftest import CONFIG, executable, isolate_dds, node_env
+from conftest import CONFIG, DdsPeer, executable, isolate_dds, node_env
 from geometry_msgs.msg import Twist
 from nav_msgs.msg import Odometry
 import numpy as np
 import pytest
 from rangeguide_ros.core.stamps import pair_by_stamp, to_seconds
-import rclpy
-from rclpy.executors import SingleThreadedExecutor
 from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import Range
 
@@ -54,8 +52,8 @@ HISTORY = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10_000,
 class Observer:
     """Records both odometries (paired by stamp), ranges and commands."""
 
-    def __init__(self, context):
-        self.node = rclpy.create_node('observer', context=context)
+    def __init__(self, node):
+        self.node = node
         self.pursuer, self.target, self.ranges, self.cmds = {}, {}, [], []
         key = lambda m: to_seconds(m.header.stamp.sec, m.header.stamp.nanosec)  # noqa: E731
         self.node.create_subscription(Odometry, 'pursuer/odom', lambda m: self.pursuer.__setitem__(
@@ -77,11 +75,8 @@ def run_trio(params: Path, offset: int, duration: float):
     steps = round(duration * RATE) + 1
     domain = isolate_dds(offset)
     env = node_env(domain)
-    context = rclpy.Context()
-    rclpy.init(context=context, domain_id=int(domain))
-    executor = SingleThreadedExecutor(context=context)
-    obs = Observer(context)
-    executor.add_node(obs.node)
+    peer = DdsPeer('observer', domain)
+    executor, obs = peer.executor, Observer(peer.node)
     args = ['--ros-args', '--params-file', str(params), '-p', 'use_sim_time:=true']
     # The observer reads range and pursuer/odom too: the plant waits for both readers, and
     # starts only after the observer has seen the other two nodes' publishers.
@@ -133,8 +128,7 @@ def run_trio(params: Path, offset: int, duration: float):
         for p in procs.values():
             if p.poll() is None:
                 p.kill()
-        obs.node.destroy_node()
-        rclpy.try_shutdown(context=context)
+        peer.close()
 
 
 @pytest.fixture(scope='session')

@@ -69,7 +69,7 @@ from ..core.sensor import RangeChannel
 from ..params.param_spec import PLANT_PARAMS
 from ..params.params_file import beside_params_file, params_files_in
 from ..params.scenario import (actuator_from_params, faults_from_params, odometry_from_params,
-                               sensor_from_params)
+                               PlantShell, sensor_from_params)
 
 __all__ = ['Phase', 'PlantNode', 'main']
 
@@ -94,15 +94,15 @@ class PlantNode(Node):
         p = declare_specs(self, PLANT_PARAMS, read_only=True)  # start-up only
         # a relative error trace is relative to the params file that names it
         p['sensor.trace'] = beside_params_file(p['sensor.trace'], params_files_in(sys.argv))
-        self._p = p
-        self._limits = UnicycleLimits(p['max_speed'], p['max_turn_rate'])
+        self._p = shell = PlantShell.from_params(p)
+        self._limits = UnicycleLimits(shell.max_speed, shell.max_turn_rate)
         self._sensor_cfg = sensor_from_params(p)
-        self._channel = RangeChannel(self._sensor_cfg, faults_from_params(p), seed=p['seed'])
+        self._channel = RangeChannel(self._sensor_cfg, faults_from_params(p), seed=shell.seed)
         self._ends: tuple[float, float, float, float] | None = None   # at the last sample
         self._pending = 0
-        self._state = UnicycleState(p['initial_x'], p['initial_y'], p['initial_theta'], 0.0)
+        self._state = UnicycleState(shell.initial_x, shell.initial_y, shell.initial_theta, 0.0)
         self._body = PursuerPlant(self._state, self._limits, actuator_from_params(p),
-                                  odometry_from_params(p), seed=p['seed'])
+                                  odometry_from_params(p), seed=shell.seed)
         self._wheel: list[OdometrySample] = []   # odometry samples not yet published
         self._wheel_started = False
         ns = self.get_namespace()
@@ -115,15 +115,15 @@ class PlantNode(Node):
         self._held: dict[tuple[int, int], UnicycleState] = {}   # lockstep: target by stamp
         self.finished = False
         self.started_at = math.nan      # steady time of the first lockstep step [s]
-        self._range_pub = self.create_publisher(Range, 'range', qos_by_name(p['range_qos']))
+        self._range_pub = self.create_publisher(Range, 'range', qos_by_name(shell.range_qos))
         self._odom_pub = self.create_publisher(Odometry, 'pursuer/odom', 10)
         self._wheel_pub = self.create_publisher(Odometry, 'pursuer/wheel_odom', 10)
         self._truth_pub = self.create_publisher(Vector3Stamped, 'truth', 10)
         self._marker_pub = self.create_publisher(MarkerArray, 'markers', 10)
-        stamped = p['cmd_vel_stamped']
+        stamped = shell.cmd_vel_stamped
         self.create_subscription(TwistStamped if stamped else Twist, 'cmd_vel', self._on_cmd, 10)
-        self._dt = 1.0 / p['sensor.rate']
-        self.lockstep = bool(self.get_parameter('use_sim_time').value) and p['lockstep']
+        self._dt = 1.0 / shell.sensor_rate
+        self.lockstep = bool(self.get_parameter('use_sim_time').value) and shell.lockstep
         # lockstep: target_sim's states by stamp, the next step's sent a step ahead (one
         # delivery a step); real time: the latest ground truth
         self._target_topic = AHEAD_TOPIC if self.lockstep else 'target/odom'
@@ -204,7 +204,7 @@ class PlantNode(Node):
         """Publish the true d and d', and (every markers.period) the markers."""
         if self._target is None:
             return
-        period = self._p['markers.period']
+        period = self._p.markers_period
         if (period > 0.0 and t >= self._last_markers + period - 1e-9
                 and listened(self._marker_pub)):
             self._last_markers = t
@@ -216,11 +216,11 @@ class PlantNode(Node):
         truth.header.stamp = stamp
         truth.header.frame_id = self.frames['world_frame']
         truth.vector.x, truth.vector.y = d, d_dot
-        truth.vector.z = d - self._p['markers.d0']
+        truth.vector.z = d - self._p.markers_d0
         self._truth_pub.publish(truth)
 
     def _markers(self, stamp: Any) -> MarkerArray:
-        world, d0, tgt = self.frames['world_frame'], self._p['markers.d0'], self._target
+        world, d0, tgt = self.frames['world_frame'], self._p.markers_d0, self._target
         out = MarkerArray()
         spheres = ((0, self._state, (0.1, 0.3, 1.0)), (1, tgt, (1.0, 0.2, 0.1)))
         for ident, state, (r, g, b) in spheres:
@@ -260,7 +260,7 @@ class PlantNode(Node):
         for measured_at, reading in self._channel.step(t, true_range, travel):
             # Range knows only ULTRASOUND and INFRARED; radio ranging is reported as INFRARED.
             msg = Range(radiation_type=Range.INFRARED,
-                        field_of_view=self._p['sensor.field_of_view'], min_range=c.min_range,
+                        field_of_view=self._p.field_of_view, min_range=c.min_range,
                         max_range=c.max_range, range=reading, variance=c.variance)
             msg.header.stamp = seconds_to_stamp(measured_at)
             msg.header.frame_id = self.frames['sensor_frame_id']
@@ -286,11 +286,11 @@ class PlantNode(Node):
         return stamp.sec, stamp.nanosec
 
     def _peers_ready(self) -> bool:
-        return (self.count_subscribers('range') >= self._p['min_range_subscribers']
+        return (self.count_subscribers('range') >= self._p.min_range_subscribers
                 and self.count_publishers('cmd_vel') > 0
                 and self.count_publishers(self._target_topic) > 0
-                and self.count_subscribers('pursuer/odom') >= self._p['min_odom_subscribers']
-                and (not self._p['wait_for_recorder'] or self.count_publishers(READY_TOPIC) > 0))
+                and self.count_subscribers('pursuer/odom') >= self._p.min_odom_subscribers
+                and (not self._p.wait_for_recorder or self.count_publishers(READY_TOPIC) > 0))
 
     def _try_start(self) -> None:
         # Discovery reports endpoints one by one: start once the graph has looked
@@ -305,11 +305,11 @@ class PlantNode(Node):
 
     def _begin_step(self) -> None:
         t = self._k * self._dt
-        if self._p['duration'] > 0.0 and t > self._p['duration'] + 1e-9:
+        if self._p.duration > 0.0 and t > self._p.duration + 1e-9:
             self._phase = Phase.FINISHED
             self.finished = True
             wall = self._steady.now().nanoseconds * 1e-9 - self.started_at
-            total = self._p['duration']
+            total = self._p.duration
             self.get_logger().info(
                 f'simulated {total} s in {self._k} steps and {wall:.2f} s of wall time from '
                 f'the first step: real-time factor {total / max(wall, 1e-9):.1f}')
@@ -361,7 +361,7 @@ class PlantNode(Node):
         wall0, k0 = self._progress_at
         self._progress_at = (wall, self._k)
         rtf = (self._k - k0) * self._dt / max(wall - wall0, 1e-9)
-        t, total = self._k * self._dt, self._p['duration']
+        t, total = self._k * self._dt, self._p.duration
         eta = f', ETA {(total - t) / rtf:.0f} s' if total > 0 and rtf > 0 else ''
         self.get_logger().info(f'simulated {t:.1f} s' + (f' of {total:g} s' if total else '')
                                + f', real-time factor {rtf:.1f}{eta}')

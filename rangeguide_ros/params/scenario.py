@@ -22,6 +22,7 @@ estimator, the target and the sensor identically.
 
 from __future__ import annotations
 
+from dataclasses import dataclass, field, fields
 import math
 from pathlib import Path
 from typing import Any, Mapping
@@ -41,7 +42,7 @@ from ..core.targets import make_target_model, read_script, TargetModel
 from ..core.theory import Bounds
 
 __all__ = [
-    'NODE_SPECS', 'bounds_from_params', 'ParamsFileError', 'actuator_from_params',
+    'NODE_SPECS', 'PlantShell', 'bounds_from_params', 'ParamsFileError', 'actuator_from_params',
     'faults_from_params',
     'odometry_from_params', 'load_params_file',
     'pursuer_config_of', 'scenario_from_file', 'scenario_from_params', 'sensor_from_params',
@@ -52,6 +53,45 @@ __all__ = [
 # every node of the package that takes parameters (monitor and replay take none)
 NODE_SPECS = {'pursuer': PURSUER_PARAMS, 'target_sim': TARGET_SIM_PARAMS, 'plant': PLANT_PARAMS,
               'recorder': RECORDER_PARAMS, 'monitor': (), 'replay': ()}
+
+
+def _named(parameter: str) -> Any:
+    """Declare a field read from the dotted parameter ``parameter``."""
+    return field(metadata={'parameter': parameter})
+
+
+@dataclass(frozen=True)
+class PlantShell:
+    """
+    The plant node's own settings, typed: its topics, pace and markers.
+
+    The simulated world itself (sensor, faults, actuator, odometry) is built by the
+    ``*_from_params`` functions below; each field here is the plant parameter of the
+    same name, or the dotted one it names.
+    """
+
+    initial_x: float                 # [m] pursuer start
+    initial_y: float                 # [m]
+    initial_theta: float             # [rad]
+    max_speed: float                 # [m/s] commands saturated to it
+    max_turn_rate: float             # [rad/s]
+    seed: int                        # of the sensor model and the odometry errors
+    duration: float                  # [s] simulated run length (0: until stopped)
+    sensor_rate: float = _named('sensor.rate')                  # [Hz]
+    field_of_view: float = _named('sensor.field_of_view')       # [rad] Range.field_of_view
+    range_qos: str                   # 'sensor_data' or 'reliable'
+    cmd_vel_stamped: bool            # expect cmd_vel as TwistStamped
+    lockstep: bool                   # with use_sim_time: clock master, lockstep
+    min_range_subscribers: int       # lockstep starts once range has these
+    min_odom_subscribers: int        # and pursuer/odom these
+    wait_for_recorder: bool          # and the recorder is ready
+    markers_d0: float = _named('markers.d0')                    # [m] 0: no circle
+    markers_period: float = _named('markers.period')            # [s]
+
+    @classmethod
+    def from_params(cls, p: Mapping[str, Any]) -> PlantShell:
+        """Return the shell settings of resolved plant parameter values."""
+        return cls(**{f.name: p[f.metadata.get('parameter', f.name)] for f in fields(cls)})
 
 
 def target_limits_from_params(p: Mapping[str, Any]) -> UnicycleLimits:
