@@ -138,7 +138,9 @@ def _matrix_case(case: Case) -> dict:
             **{f'{k}_{field}': getattr(m[k], field) for k in ESTIMATES
                for field in ('steady_rms', 'steady_max', 'settle_time', 'switches_per_second')},
             'failed': {bar: figures for bar, (ok, figures) in verdicts(r).items() if not ok},
-            'rates': {k: [b.estimate_rms, b.bound_rms, b.accel_std] for k, b in r.rates.items()}}
+            'rates': {k: [b.estimate_rms, b.bound_rms, b.accel_std] for k, b in r.rates.items()},
+            'turn_rates': {k: [b.estimate_rms, b.bound_rms, b.accel_std]
+                           for k, b in r.turn_rates.items()}}
 
 
 def matrix() -> list[dict]:
@@ -380,14 +382,19 @@ def _matrix_lines(rows: list[dict]) -> list[str]:
              'ahead) against the posterior Cramer-Rao bound of the same path '
              '(rangeguide_ros.core.bound: a target accelerating as hard at random, Singer '
              "model with the per-axis RMS acceleration a [m/s^2] of the run's target, tau "
-             '5 s; own pose known exactly). Where the target does not accelerate (steady, '
-             'straight: a ~ 0) the bound knows it and the estimators are not told.', '',
+             '5 s; own pose known exactly), and after it the ratio under a second prior, '
+             'turn (a unicycle whose speed and turn rate are random walks, densities matched '
+             "to the run's own changes over 5 s): it knows more of a smoothly turning target, "
+             'so its bound is lower and the ratio higher. Where the target does not '
+             'accelerate (steady, straight: a ~ 0) the bound knows it and the estimators are '
+             'not told.', '',
              '| case | floor RMS | kalman_cv RMS | default RMS | default max | '
              'kalman_cv / default | default / floor | settle kalman_cv | settle default | '
-             "default d' RMS / PCRB [m/s] | bars missed |",
+             "default d' RMS / PCRB [m/s]: Singer; turn | bars missed |",
              '|---|---|---|---|---|---|---|---|---|---|---|']
     for r in rows:
         rate = r.get('rates', {}).get('default')
+        turn = r.get('turn_rates', {}).get('default')
         lines.append(
             f'| {r["case"]} | {r["floor_steady_rms"]:.4f} | {r["kalman_cv_steady_rms"]:.4f} | '
             f'{r["default_steady_rms"]:.4f} | {r["default_steady_max"]:.4f} | '
@@ -395,7 +402,8 @@ def _matrix_lines(rows: list[dict]) -> list[str]:
             f'{r["default_steady_rms"] / r["floor_steady_rms"]:.2f}x | '
             f'{_fmt(r["kalman_cv_settle_time"])} | {_fmt(r["default_settle_time"])} | '
             + ('-' if rate is None else f'{rate[0]:.4f} / {rate[1]:.4f} = '
-               f'{rate[0] / rate[1]:.2f}x (a {rate[2]:.3f})') + ' | '
+               f'{rate[0] / rate[1]:.2f}x (a {rate[2]:.3f})'
+               + ('' if turn is None else f'; {turn[0] / turn[1]:.2f}x')) + ' | '
             + ('; '.join(f'{k}: {v}' for k, v in r['failed'].items()) or '-') + ' |')
     noisy = [r for r in rows if r['noisy']]
     ideal = [r for r in rows if not r['noisy']]
@@ -428,8 +436,8 @@ def _matrix_lines(rows: list[dict]) -> list[str]:
     return lines
 
 
-def _bound_ratio(row: dict, estimate: str = 'default') -> float:
-    rms, bound, _ = row['rates'][estimate]
+def _bound_ratio(row: dict, estimate: str = 'default', prior: str = 'rates') -> float:
+    rms, bound, _ = row[prior][estimate]
     return rms / bound
 
 
@@ -442,14 +450,17 @@ def _bound_lines(noisy: list[dict]) -> list[str]:
         return []
     turning = [r for r in noisy if r['rates']['default'][2] >= ACCELERATING]
     out = []
+    priors = [('rates', 'Singer')] + ([('turn_rates', 'turn')]
+                                      if all('turn_rates' in r for r in noisy) else [])
     for label, group in (('noisy', noisy), ('noisy, accelerating target', turning)):
         for estimate in ('default', 'kalman_cv'):
-            worst = max(group, key=lambda r: _bound_ratio(r, estimate))
-            best = min(group, key=lambda r: _bound_ratio(r, estimate))
-            out.append(f"| {estimate} d' RMS / PCRB, {label} (largest; smallest) | "
-                       f'{_bound_ratio(worst, estimate):.2f}x; '
-                       f'{_bound_ratio(best, estimate):.2f}x | '
-                       f'{worst["case"]}; {best["case"]} |')
+            for key, prior in priors:
+                worst = max(group, key=lambda r: _bound_ratio(r, estimate, key))
+                best = min(group, key=lambda r: _bound_ratio(r, estimate, key))
+                out.append(f"| {estimate} d' RMS / PCRB ({prior} prior), {label} "
+                           f'(largest; smallest) | {_bound_ratio(worst, estimate, key):.2f}x; '
+                           f'{_bound_ratio(best, estimate, key):.2f}x | '
+                           f'{worst["case"]}; {best["case"]} |')
     return out
 
 

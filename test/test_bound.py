@@ -19,7 +19,8 @@ import math
 
 import numpy as np
 import pytest
-from rangeguide_ros.core.bound import rate_bound, rate_bound_of, reading_information
+from rangeguide_ros.core.bound import (matched_turn_densities, rate_bound, rate_bound_of,
+                                       reading_information, turn_rate_bound)
 from rangeguide_ros.core.errors import ConfigError
 from rangeguide_ros.core.estimation import ESTIMATORS
 from rangeguide_ros.core.kinematics import range_and_rate, UnicycleState
@@ -115,6 +116,63 @@ def test_on_a_circling_path_the_bound_is_the_linearised_covariance():
         assert bound[k] == pytest.approx(math.sqrt(g @ p @ g), rel=1e-4)
 
 
+def test_the_turn_rate_prior_is_the_linearised_covariance_along_the_path():
+    # the second prior (#25 item 6): a unicycle target with random-walk speed and turn
+    # rate. Covariance form with F and Q by Van Loan's block exponential of the model
+    # linearised at each step's start, gradients by finite differences of range_and_rate
+    n, rate, sigma, q_v, q_w = 300, 20.0, 0.05, 1e-4, 2e-3
+    dt = 1.0 / rate
+    t = np.arange(n) * dt
+    pursuer = np.c_[2.0 * np.sin(0.25 * t), 2.0 - 2.0 * np.cos(0.25 * t), 0.25 * t,
+                    np.full(n, 0.5)]
+    heading = 0.3 + 0.1 * t
+    target = np.c_[-6.0 + np.cumsum(0.15 * np.cos(heading)) * dt,
+                   1.0 + np.cumsum(0.15 * np.sin(heading)) * dt, heading, np.full(n, 0.15)]
+    bound = turn_rate_bound(t, pursuer, target, information=1.0 / sigma ** 2,
+                            speed_density=q_v, turn_density=q_w, prior_position_std=3.0,
+                            prior_speed_std=0.3, prior_turn_std=0.5)
+    p = np.diag([9.0, 9.0, 0.09, math.pi ** 2, 0.25])
+    eps = 1e-6
+    for k in range(n):
+        if k:
+            v, th = target[k - 1, 3], target[k - 1, 2]
+            a = np.zeros((5, 5))
+            a[0, 2], a[0, 3], a[1, 2], a[1, 3], a[3, 4] = (math.cos(th), -v * math.sin(th),
+                                                           math.sin(th), v * math.cos(th), 1.0)
+            block = np.zeros((10, 10))
+            block[:5, :5], block[5:, 5:] = -a, a.T
+            block[:5, 5:] = np.diag([0.0, 0.0, q_v, 0.0, q_w])
+            e = _expm(block * dt)
+            f = e[5:, 5:].T
+            p = f @ p @ f.T + f @ e[:5, 5:]
+        state = [target[k, 0], target[k, 1], target[k, 3], target[k, 2]]
+
+        def rate_of(x, y, v, th):
+            return range_and_rate(UnicycleState(*pursuer[k]), UnicycleState(x, y, th, v))
+        d0, r0 = rate_of(*state)
+        h, g = np.zeros(5), np.zeros(5)
+        for i in range(4):
+            moved = list(state)
+            moved[i] += eps
+            d1, r1 = rate_of(*moved)
+            h[i], g[i] = (d1 - d0) / eps, (r1 - r0) / eps
+        gain = p @ h / (h @ p @ h + sigma ** 2)
+        p = p - np.outer(gain, h @ p)
+        assert bound[k] == pytest.approx(math.sqrt(g @ p @ g), rel=1e-4)
+    assert bound[-1] < 0.5 * bound[10]
+
+
+def test_the_turn_densities_are_matched_to_the_run():
+    t = np.arange(0.0, 100.0, 0.02)
+    w = 0.5 * np.sin(2 * math.pi * t / 30.0)            # the paper's manoeuvring target
+    heading = np.cumsum(w) * 0.02
+    target = np.c_[np.zeros_like(t), np.zeros_like(t), heading, np.full(t.size, 0.15)]
+    q_v, q_w = matched_turn_densities(t, target, horizon=5.0)
+    later = t + 5.0 <= t[-1]
+    want = np.mean((0.5 * np.sin(2 * math.pi * (t[later] + 5.0) / 30.0) - w[later]) ** 2) / 5.0
+    assert q_w == pytest.approx(want, rel=0.02) and q_v == 1e-8      # constant speed: floor
+
+
 def test_more_noise_or_a_harder_target_raise_the_bound():
     t, pursuer, target = _radial_path()
 
@@ -141,6 +199,10 @@ def test_no_estimator_beats_the_bound_on_the_noisy_table_i_case(config_dir):
         b = rate_bound_of(r)
         assert b.bound_rms > 0.0 and b.accel_std == pytest.approx(0.15 * 0.5 / 2, rel=0.05)
         assert b.estimate_rms >= b.bound_rms, (estimator, b)
+        # under the turn-rate prior too, which knows more of such a target: lower
+        turn = rate_bound_of(r, prior='turn')
+        assert turn.prior == 'turn' and 0.0 < turn.bound_rms < b.bound_rms
+        assert turn.estimate_rms == b.estimate_rms >= turn.bound_rms, (estimator, turn)
 
 
 def test_the_bound_needs_a_noisy_sensor_and_an_estimate(config_dir):

@@ -97,16 +97,17 @@ def test_the_readme_bound_figures_are_the_committed_bench_run():
     """The README's d' error against the PCRB: the Table I noisy case and the worst cases."""
     rows = json.loads((ROOT / 'bench' / 'results.json').read_text())['matrix']
     noisy = {r['case']: r['rates']['default'] for r in rows if r['noisy']}
+    turn = {r['case']: r['turn_rates']['default'] for r in rows if r['noisy']}
 
     def ratio(rate):
         return rate[0] / rate[1]
     accelerating = [ratio(v) for v in noisy.values() if v[2] >= 0.005]
-    still = [ratio(v) for v in noisy.values() if v[2] < 0.005]
+    table_i = 's0.05@20/sinusoidal/d0=2/table1/ideal'
     text = ' '.join((ROOT / 'README.md').read_text().split())
-    for phrase in (f"d' error {ratio(noisy['s0.05@20/sinusoidal/d0=2/table1/ideal']):.2f}x the "
-                   'posterior Cramer-Rao bound',
+    for phrase in (f"d' error {ratio(noisy[table_i]):.2f}x the posterior Cramer-Rao bound "
+                   'under a Singer prior',
                    f'worst {max(accelerating):.2f}x with an accelerating target',
-                   f'{max(still):.0f}x with a still one'):
+                   f'{ratio(turn[table_i]):.2f}x under a turn-rate prior'):
         assert phrase in text, phrase
 
 

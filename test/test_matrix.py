@@ -86,8 +86,8 @@ def test_the_default_estimator_clears_its_bars(name):
     assert bars, name
     failed = {bar: figures for bar, (ok, figures) in bars.items() if not ok}
     assert not failed, f'{name}: {failed}'
-    # the PCRB is a floor for every estimator on every noisy case
-    for estimate, rate in result.rates.items():
+    # the PCRB is a floor for every estimator on every noisy case, under either prior
+    for estimate, rate in [*result.rates.items(), *result.turn_rates.items()]:
         assert rate.estimate_rms >= rate.bound_rms, (name, estimate, rate)
     if name in NEAR_THE_BOUND:
         assert result.rates['default'].ratio <= 2.0, name

@@ -38,6 +38,14 @@ gradients are evaluated along the run's true trajectory (the expectation over
 target paths replaced by this one path). Readings: one per sensor sample, with
 the information of its noise (Gaussian or Student-t); biases and dropouts are
 left out, which again only lowers the bound.
+
+A bound depends on what it assumes of the target: its prior. A second one,
+:func:`turn_rate_bound`, takes the target as a unicycle whose speed and turn rate
+are random walks (the coordinated-turn model; densities matched to the run's own
+changes of speed and turn rate over ``horizon`` seconds) and linearises it along
+the true path. A target whose turn rate changes smoothly is more predictable under
+it than under Singer's, so this bound is lower: every ratio to a bound names its
+prior (:attr:`RateBound.prior`).
 """
 
 from __future__ import annotations
@@ -52,13 +60,15 @@ from .errors import ConfigError
 from .estimation import make_estimator
 from .simulator import SimResult
 
-__all__ = ['RateBound', 'matched_accel_std', 'rate_bound', 'rate_bound_of',
-           'reading_information', 'singer_step']
+__all__ = ['PRIORS', 'RateBound', 'matched_accel_std', 'matched_turn_densities', 'rate_bound',
+           'rate_bound_of', 'reading_information', 'singer_step', 'turn_rate_bound']
 
 # 5-point Gauss-Legendre on [0, 1]: the noise integral's integrand is smooth
 _GL_X, _GL_W = np.polynomial.legendre.leggauss(5)
 _GL_S, _GL_W = 0.5 * (_GL_X + 1.0), 0.5 * _GL_W
 ACCEL_FLOOR = 1e-4       # [m/s^2] least acceleration spread (a steady target)
+DENSITY_FLOOR = 1e-8     # least random-walk density of speed [m^2/s^3] and turn rate [1/s^3]
+PRIORS = ('singer', 'turn')   # the target priors of the bound: Singer's, the turn-rate walk
 
 
 def reading_information(noise_std: float, dof: float = math.inf) -> float:
@@ -133,18 +143,10 @@ def rate_bound(t: np.ndarray, pursuer: np.ndarray, target: np.ndarray, *,
     n = len(t)
     if n == 0:
         return np.zeros(0)
-    p2, p1 = pursuer[:, :2], target[:, :2]
-    r = p2 - p1
-    d = np.hypot(r[:, 0], r[:, 1])
-    if not np.all(d > 0.0):
-        raise ConfigError('the range must stay > 0 for the rate bound')
-    rh = r / d[:, None]
-    u = (pursuer[:, 3:4] * np.c_[np.cos(pursuer[:, 2]), np.sin(pursuer[:, 2])]
-         - target[:, 3:4] * np.c_[np.cos(target[:, 2]), np.sin(target[:, 2])])
-    rate = np.sum(rh * u, axis=1)
+    d, rh, _, _, grad_xy = _rate_gradients(pursuer, target)
     # state order: x, y, vx, vy, ax, ay; d' = r_hat . (v2 - v1) with r = p2 - p1
     grad = np.zeros((n, 6))
-    grad[:, :2] = -(u - rh * rate[:, None]) / d[:, None]
+    grad[:, :2] = grad_xy
     grad[:, 2:4] = -rh
     h = np.zeros((n, 6))
     h[:, :2] = -rh
@@ -175,13 +177,125 @@ def rate_bound(t: np.ndarray, pursuer: np.ndarray, target: np.ndarray, *,
     return out
 
 
+def _rate_gradients(pursuer: np.ndarray, target: np.ndarray
+                    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Return d, r_hat, relative velocity u, d' and the gradient of d' in the target's x, y."""
+    p2, p1 = pursuer[:, :2], target[:, :2]
+    r = p2 - p1
+    d = np.hypot(r[:, 0], r[:, 1])
+    if not np.all(d > 0.0):
+        raise ConfigError('the range must stay > 0 for the rate bound')
+    rh = r / d[:, None]
+    u = (pursuer[:, 3:4] * np.c_[np.cos(pursuer[:, 2]), np.sin(pursuer[:, 2])]
+         - target[:, 3:4] * np.c_[np.cos(target[:, 2]), np.sin(target[:, 2])])
+    rate = np.sum(rh * u, axis=1)
+    return d, rh, u, rate, -(u - rh * rate[:, None]) / d[:, None]
+
+
+def matched_turn_densities(t: np.ndarray, target: np.ndarray,
+                           horizon: float = 5.0) -> tuple[float, float]:
+    """
+    Return random-walk densities (speed [m^2/s^3], turn rate [1/s^3]) matched to a run.
+
+    A random walk of density q changes by q T in variance over T seconds: q is the
+    mean square change of the target's speed (turn rate) over ``horizon`` s of the
+    run, divided by it; at least :data:`DENSITY_FLOOR`.
+    """
+    horizon = positive('horizon', horizon)
+    w = np.gradient(np.unwrap(target[:, 2]), t)
+    v = target[:, 3]
+    later = np.searchsorted(t, t + horizon)
+    ok = later < len(t)
+    if not ok.any():
+        return DENSITY_FLOOR, DENSITY_FLOOR
+    dv, dw = v[later[ok]] - v[ok], w[later[ok]] - w[ok]
+    return (max(float(np.mean(dv * dv)) / horizon, DENSITY_FLOOR),
+            max(float(np.mean(dw * dw)) / horizon, DENSITY_FLOOR))
+
+
+def _turn_step(dt: float, v: float, theta: float, q_speed: float,
+               q_turn: float) -> tuple[np.ndarray, np.ndarray]:
+    """
+    Return (F, Q) of the target (x, y, v, theta, w) over dt [s], linearised at (v, theta).
+
+    x' = v cos(theta), y' = v sin(theta), theta' = w; v and w random walks. The
+    linearised A is nilpotent (A^3 = 0), so exp(A s) = I + A s + A^2 s^2 / 2 exactly
+    and the noise integral is a polynomial, exact by 5-point Gauss-Legendre.
+    """
+    c, s = math.cos(theta), math.sin(theta)
+    a = np.zeros((5, 5))
+    a[0, 2], a[0, 3], a[1, 2], a[1, 3], a[3, 4] = c, -v * s, s, v * c, 1.0
+    a2 = a @ a
+    eye = np.eye(5)
+    x, w = _GL_S * dt, _GL_W * dt
+    q = np.zeros((5, 5))
+    for col, density in ((2, q_speed), (4, q_turn)):   # where the noise enters exp(A x)
+        phi = eye[:, col:col + 1] + a[:, col:col + 1] * x + a2[:, col:col + 1] * (0.5 * x * x)
+        q += density * ((phi * w) @ phi.T)
+    return eye + a * dt + a2 * (0.5 * dt * dt), q
+
+
+def turn_rate_bound(t: np.ndarray, pursuer: np.ndarray, target: np.ndarray, *,
+                    information: float, speed_density: float, turn_density: float,
+                    prior_position_std: float | None = None, prior_speed_std: float = 1.0,
+                    prior_turn_std: float = 1.0) -> np.ndarray:
+    """
+    Return the PCRB on d' [m/s, a standard deviation] under the turn-rate prior.
+
+    The target (x, y, v, theta, w): a unicycle whose speed and turn rate are random
+    walks of densities ``speed_density`` [m^2/s^3] and ``turn_density`` [1/s^3]
+    (:func:`matched_turn_densities`), linearised along its true path. Arguments as
+    :func:`rate_bound`; its heading is unknown at first (prior standard deviation pi),
+    its turn rate known to ``prior_turn_std`` [rad/s].
+    """
+    positive('information', information)
+    q_speed = max(nonnegative('speed_density', speed_density), DENSITY_FLOOR)
+    q_turn = max(nonnegative('turn_density', turn_density), DENSITY_FLOOR)
+    n = len(t)
+    if n == 0:
+        return np.zeros(0)
+    d, rh, _, _, grad_xy = _rate_gradients(pursuer, target)
+    heading, speed = target[:, 2], target[:, 3]
+    c, s = np.cos(heading), np.sin(heading)
+    # d' = r_hat . (v2 - v (cos theta, sin theta)) with r = p2 - p1
+    grad = np.zeros((n, 5))
+    grad[:, :2] = grad_xy
+    grad[:, 2] = -(rh[:, 0] * c + rh[:, 1] * s)
+    grad[:, 3] = -speed * (-rh[:, 0] * s + rh[:, 1] * c)
+    h = np.zeros((n, 5))
+    h[:, :2] = -rh
+    pos = (float(d[0]) if prior_position_std is None
+           else positive('prior_position_std', prior_position_std))
+    j = np.diag(1.0 / np.array([pos, pos, positive('prior_speed_std', prior_speed_std),
+                                math.pi, positive('prior_turn_std', prior_turn_std)]) ** 2)
+    out = np.empty(n)
+    for k in range(n):
+        if k:
+            dt = float(t[k] - t[k - 1])
+            if not dt > 0.0:
+                raise ConfigError('reading times must increase')
+            f, q = _turn_step(dt, float(speed[k - 1]), float(heading[k - 1]), q_speed, q_turn)
+            j = np.linalg.inv(q + f @ np.linalg.inv(j) @ f.T)
+        j = j + information * np.outer(h[k], h[k])
+        j = 0.5 * (j + j.T)
+        out[k] = math.sqrt(max(float(grad[k] @ np.linalg.solve(j, grad[k])), 0.0))
+    return out
+
+
 class RateBound(NamedTuple):
-    """A run's d' error against the bound (RMS over the window) [m/s], and its target prior."""
+    """
+    A run's d' error against the bound (RMS over the window) [m/s], and its target prior.
+
+    ``prior``: 'singer' (``accel_std`` [m/s^2] per axis, correlation time
+    ``accel_time`` [s]) or 'turn' (``accel_std`` then holds the turn-rate density
+    [1/s^3], ``accel_time`` the matching horizon [s]).
+    """
 
     estimate_rms: float
     bound_rms: float
     accel_std: float
     accel_time: float
+    prior: str = 'singer'
 
     @property
     def ratio(self) -> float:
@@ -190,9 +304,12 @@ class RateBound(NamedTuple):
 
 
 def rate_bound_of(result: SimResult, *, accel_time: float = 5.0,
-                  window: float = 50.0) -> RateBound:
+                  window: float = 50.0, prior: str = 'singer') -> RateBound:
     """
     Return the d' error of a run's decisions and the PCRB, both over its last ``window`` s.
+
+    ``prior``: one of :data:`PRIORS`; ``accel_time`` is Singer's correlation time, or
+    the turn prior's matching horizon.
 
     The decisions' d' is compared with the true d' at the time it is for (one
     ``command_lead`` ahead on a lagging base: then it is a prediction, which the
@@ -208,9 +325,16 @@ def rate_bound_of(result: SimResult, *, accel_time: float = 5.0,
     ticks = t * sc.sensor.rate_hz
     rows = np.abs(ticks - np.round(ticks)) < 1e-6
     tr, pursuer, target = t[rows], result.pursuer[rows], result.target[rows]
-    accel = matched_accel_std(t, result.target)
-    bound = rate_bound(tr, pursuer, target, information=info, accel_std=accel,
-                       accel_time=accel_time)
+    if prior == 'singer':
+        accel = matched_accel_std(t, result.target)
+        bound = rate_bound(tr, pursuer, target, information=info, accel_std=accel,
+                           accel_time=accel_time)
+    elif prior == 'turn':
+        q_speed, accel = matched_turn_densities(t, result.target, accel_time)
+        bound = turn_rate_bound(tr, pursuer, target, information=info,
+                                speed_density=q_speed, turn_density=accel)
+    else:
+        raise ConfigError(f'prior must be one of {", ".join(PRIORS)}, got {prior!r}')
     lead = make_estimator(sc.estimator, **dict(sc.estimator_settings)).command_lead
     rate_then = np.interp(t + lead, t, result.true_rate())
     err = result.d_dot_hat - rate_then
@@ -218,4 +342,4 @@ def rate_bound_of(result: SimResult, *, accel_time: float = 5.0,
     used = late & np.isfinite(err) & (t + lead <= t[-1])
     tail = tr >= t[-1] - window
     return RateBound(float(np.sqrt(np.mean(err[used] ** 2))),
-                     float(np.sqrt(np.mean(bound[tail] ** 2))), accel, float(accel_time))
+                     float(np.sqrt(np.mean(bound[tail] ** 2))), accel, float(accel_time), prior)

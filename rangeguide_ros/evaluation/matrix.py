@@ -191,12 +191,14 @@ class CaseResult:
     """
     The metrics of one case's three runs (steady state over the last 50 s).
 
-    ``rates``: with a noisy sensor, each estimating run's d' error and its bound.
+    ``rates``: with a noisy sensor, each estimating run's d' error and its bound under
+    Singer's prior; ``turn_rates`` the same under the turn-rate prior.
     """
 
     case: Case
     metrics: Mapping[str, Metrics] = field(default_factory=dict)
     rates: Mapping[str, RateBound] = field(default_factory=dict)
+    turn_rates: Mapping[str, RateBound] = field(default_factory=dict)
 
     def rms(self, estimate: str) -> float:
         """Return the steady RMS of |d - d0| [m] of one run."""
@@ -210,7 +212,7 @@ class CaseResult:
 def run_case(case: Case, estimates: tuple[str, ...] = ESTIMATES,
              pursuer: Mapping[str, Any] | None = None) -> CaseResult:
     """Run a case (each of ``estimates``, ``pursuer`` parameters set); return its metrics."""
-    out, rates = {}, {}
+    out, rates, turn_rates = {}, {}, {}
     for estimate in estimates:
         scenario = scenario_from_params(params_of(case, estimate, pursuer))
         if estimate == 'floor':
@@ -220,7 +222,8 @@ def run_case(case: Case, estimates: tuple[str, ...] = ESTIMATES,
                                         r.u, band=0.05, window=50.0)
         if case.noisy and estimate != 'floor':
             rates[estimate] = rate_bound_of(r, window=50.0)
-    return CaseResult(case, out, rates)
+            turn_rates[estimate] = rate_bound_of(r, window=50.0, prior='turn')
+    return CaseResult(case, out, rates, turn_rates)
 
 
 def verdicts(result: CaseResult) -> dict[str, tuple[bool, str]]:

@@ -33,7 +33,7 @@ from typing import Sequence
 import numpy as np
 
 from ..app.cli import output_dir_problem, Parser, run_cli
-from ..core.bound import rate_bound_of, RateBound
+from ..core.bound import PRIORS, rate_bound_of, RateBound
 from ..core.estimation import ESTIMATORS
 from ..core.metrics import Metrics
 from ..core.simulator import SimResult, simulate
@@ -68,23 +68,25 @@ def run_file(path: Path, band: float, figures: Path | None,
     return result, metrics
 
 
-def _table(rows: list[tuple[str, Metrics, RateBound | None]]) -> str:
-    bounds = any(b is not None for _, _, b in rows)
+def _table(rows: list[tuple[str, Metrics, tuple[RateBound, ...]]]) -> str:
+    bounds = any(b for _, _, b in rows)
     head = (f'{"scenario":<22}{"settle[s]":>10}{"rms[m]":>9}{"max[m]":>9}'
             f'{"|psi_dot|":>10}{"switch/s":>9}')
     if bounds:
-        head += f'{"rate rms":>10}{"PCRB":>9}{"ratio":>7}'
+        head += f'{"rate rms":>10}{"Singer":>9}{"ratio":>7}{"turn":>9}{"ratio":>7}'
     lines = [head, '-' * len(head)]
     for name, m, b in rows:
         settle = 'never' if math.isinf(m.settle_time) else f'{m.settle_time:.2f}'
         line = (f'{name:<22}{settle:>10}{m.steady_rms:>9.4f}{m.steady_max:>9.4f}'
                 f'{m.mean_abs_psi_dot:>10.4f}{m.switches_per_second:>9.1f}')
-        if b is not None:
-            line += f'{b.estimate_rms:>10.4f}{b.bound_rms:>9.4f}{b.ratio:>7.2f}'
+        if b:
+            line += f'{b[0].estimate_rms:>10.4f}' + ''.join(
+                f'{x.bound_rms:>9.4f}{x.ratio:>7.2f}' for x in b)
         lines.append(line)
     if bounds:
-        lines.append("rate rms: d' error of the decisions [m/s]; PCRB: the bound for a target "
-                     'accelerating as hard at random (last 50 s)')
+        lines.append("rate rms: d' error of the decisions [m/s]; the PCRB and the ratio to it "
+                     'under two target priors (last 50 s): Singer (accelerating as hard at '
+                     'random) and turn (speed and turn rate random walks changing as much)')
     return '\n'.join(lines)
 
 
@@ -102,8 +104,8 @@ def main(argv: Sequence[str] | None = None) -> int:
                         help="also give the d' error and its posterior Cramer-Rao bound "
                              '(noisy sensors)')
     parser.add_argument('--accel-time', type=float, default=5.0,
-                        help="correlation time of the bound's target acceleration [s] "
-                             '(default 5)')
+                        help="correlation time of the bound's target acceleration, and "
+                             "the turn-rate prior's matching horizon [s] (default 5)")
     args = parser.parse_args(argv)
     if args.figures is not None and (problem := output_dir_problem('--figures', args.figures)):
         parser.error(problem)
@@ -116,13 +118,14 @@ def main(argv: Sequence[str] | None = None) -> int:
         rows = []
         for path in args.params:
             result, metrics = run_file(path, args.band, args.figures, args.estimator)
-            bound = (rate_bound_of(result, accel_time=args.accel_time) if args.rate_bound
-                     else None)
+            bound = (tuple(rate_bound_of(result, accel_time=args.accel_time, prior=prior)
+                           for prior in PRIORS) if args.rate_bound else ())
             rows.append((path.stem, metrics, bound))
         if args.json:
-            print(json.dumps({name: {**m.as_json_dict(), **({} if b is None else {
-                'rate_rms': b.estimate_rms, 'rate_bound': b.bound_rms,
-                'bound_accel_std': b.accel_std, 'bound_accel_time': b.accel_time})}
+            print(json.dumps({name: {**m.as_json_dict(), **({} if not b else {
+                'rate_rms': b[0].estimate_rms, 'rate_bound': b[0].bound_rms,
+                'bound_accel_std': b[0].accel_std, 'bound_accel_time': b[0].accel_time,
+                'rate_bound_turn': b[1].bound_rms, 'bound_turn_density': b[1].accel_std})}
                 for name, m, b in rows}, indent=2))
         else:
             print(_table(rows))
