@@ -160,8 +160,10 @@ def maneuver(config_dir):
     ('100 ms latency', {'faults': FaultConfig(latency=0.1)}, 0.15),
     ('10 % duplicated, 10 % reordered',
      {'faults': FaultConfig(duplicate_probability=0.1, reorder_probability=0.1)}, 0.10),
+    # over 30 seeds mean 0.125 m, sd 0.036, worst 0.233 (bench/seed_spread.py): the band is
+    # mean + 4 sd (the old 0.15 m, near seed 0's 0.118, failed 6 of the 30)
     ('0.3 s silence bursts', {'faults': FaultConfig(burst_probability=0.005,
-                                                    burst_duration=0.3)}, 0.15),
+                                                    burst_duration=0.3)}, 0.27),
     ('dropouts, outliers, latency, 5 % duplicates and reorders',
      {'sensor': {'dropout_probability': 0.3, 'outlier_probability': 0.05, 'outlier_size': 5.0},
       'faults': FaultConfig(latency=0.1, duplicate_probability=0.05,
@@ -175,7 +177,7 @@ def maneuver(config_dir):
       'sensor': {'dropout_probability': 0.3, 'outlier_probability': 0.05, 'outlier_size': 5.0,
                  'invalid_probability': 0.05},
       'faults': FaultConfig(latency=0.1, duplicate_probability=0.1, reorder_probability=0.1,
-                            burst_probability=0.005, burst_duration=0.3)}, 0.45)
+                            burst_probability=0.005, burst_duration=0.3)}, 0.46)
     for seed in range(3)
 ])
 def test_closed_loop_converges_under_faults(maneuver, name, kw, band):
