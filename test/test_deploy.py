@@ -80,8 +80,8 @@ def test_the_robot_config_follows_a_best_effort_driver_with_twist_stamped():
             end = time.monotonic() + 0.05
             while time.monotonic() < end:
                 ex.spin_once(timeout_sec=0.01)
-        end = time.monotonic() + 0.5
-        while time.monotonic() < end:
+        deadline = time.monotonic() + 30      # the answers, not a fixed drain
+        while sum(m.twist.linear.x == 0.3 for m in got) < 10 and time.monotonic() < deadline:
             ex.spin_once(timeout_sec=0.01)
     finally:
         err = _stop(proc)

@@ -305,5 +305,10 @@ def test_a_dask_cluster_that_loses_its_workers_stops_the_sweep_in_one_line(
     assert lost.value.results[3] is None
     ours = [line for line in capsys.readouterr().err.splitlines()
             if 'runs that finished' in line]
-    want = 'no workers for 2 s' if case == 'no workers' else 'kept killing the Dask workers'
-    assert len(ours) == 1 and want in ours[0], ours
+    # a run that kills its worker: 'kept killing' once the scheduler gives up on it; on a
+    # loaded machine the killed worker's restart can fail or outlast the 60 s, and then the
+    # no-workers rule ends the sweep first (seen once on a busy clean clone): the same
+    # one-line stop, for the reason the cluster gave first
+    want = (('no workers for 2 s',) if case == 'no workers'
+            else ('kept killing the Dask workers', 'no workers for 60 s'))
+    assert len(ours) == 1 and any(w in ours[0] for w in want), ours
