@@ -29,6 +29,10 @@ $(STAMP): requirements.txt
 	# byte-compiled when first imported, not all 160 packages' at install (--no-compile)
 	$(VENV)/bin/python -m pip install --quiet --no-deps --no-compile -r requirements.txt
 	$(VENV)/bin/python -m pip check
+	# byte-compile once, on both cores: where PYTHONDONTWRITEBYTECODE is set (as in CI's
+	# image) no import writes a .pyc, and every process the tests start would compile
+	# rclpy, numpy and dask again (0.5-2 s each)
+	$(VENV)/bin/python -m compileall -q -j 0 $(VENV)/lib > /dev/null
 	touch $@
 
 venv: $(STAMP)
@@ -37,6 +41,7 @@ build: $(STAMP)
 	source $(VENV)/bin/activate && colcon --log-base $(WS)/log build \
 	  --base-paths . --build-base $(WS)/build --install-base $(INSTALL) \
 	  --event-handlers console_direct- console_start_end-
+	$(VENV)/bin/python -m compileall -q -j 0 $(INSTALL)/rangeguide_ros/lib > /dev/null
 
 # The live trio (real rclpy + Fast DDS) in lockstep simulated time on the paper's
 # manoeuvring scenario, on its own DDS domain; then the offline figures.

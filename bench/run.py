@@ -46,7 +46,8 @@ from rangeguide_ros.core.optimal import shortest_time_to_circle
 from rangeguide_ros.core.sampled import predicted_band
 from rangeguide_ros.core.simulator import simulate
 from rangeguide_ros.core.theory import check
-from rangeguide_ros.evaluation.matrix import Case, CASES, ESTIMATES, run_case, verdicts
+from rangeguide_ros.evaluation.matrix import (Case, CASES, ESTIMATES, margins, run_case, SEED_SETS,
+                                              seeded)
 from rangeguide_ros.params.scenario import load_params_file, scenario_from_params
 from rangeguide_ros.tools.check import bounds_from_params
 from rangeguide_ros.tools.falsify import describe, run_search
@@ -131,22 +132,73 @@ def quality() -> list[dict]:
     return rows
 
 
-def _matrix_case(case: Case) -> dict:
-    r = run_case(case)
+METRICS = tuple(f'{k}_{field}' for k in ESTIMATES
+                for field in ('steady_rms', 'steady_max', 'settle_time', 'switches_per_second'))
+
+
+def _matrix_run(task: tuple[Case, int]) -> dict:
+    """One case on one seed set: its metrics, bar margins and d' bounds."""
+    case, offset = task
+    r = run_case(seeded(case, offset))
     m = r.metrics
-    return {'case': case.name, 'noisy': case.noisy, 'sigma': case.sigma,
+    return {'seed': r.case.seed,
             **{f'{k}_{field}': getattr(m[k], field) for k in ESTIMATES
                for field in ('steady_rms', 'steady_max', 'settle_time', 'switches_per_second')},
-            'failed': {bar: figures for bar, (ok, figures) in verdicts(r).items() if not ok},
+            'margins': {bar: [margin, figures] for bar, (margin, figures) in margins(r).items()},
             'rates': {k: [b.estimate_rms, b.bound_rms, b.accel_std] for k, b in r.rates.items()},
             'turn_rates': {k: [b.estimate_rms, b.bound_rms, b.accel_std]
                            for k, b in r.turn_rates.items()}}
 
 
+def _across_sets(case: Case, runs: list[dict]) -> dict:
+    """
+    One case over its seed sets: mean figures (the mean set), the worst set's, the bars.
+
+    A bar holds only if it holds on every set; a miss names its worst seed with that
+    run's figures, exact-d' floor and d' bound (Singer prior).
+    """
+    about = {'case': case.name, 'noisy': case.noisy, 'sigma': case.sigma}
+    row = {**about, 'seeds': [r['seed'] for r in runs], 'sets': [{**about, **r} for r in runs]}
+    row.update(_mean([{key: r[key] for key in METRICS} for r in runs]))
+    row.update({f'worst_{key}': max(r[key] for r in runs) for key in METRICS})
+    for prior in ('rates', 'turn_rates'):
+        row[prior] = {k: [float(np.mean([r[prior][k][i] for r in runs])) for i in range(3)]
+                      for k in runs[0][prior]}
+        row[f'worst_{prior}_ratio'] = {k: max(r[prior][k][0] / r[prior][k][1] for r in runs)
+                                       for k in runs[0][prior]}
+    row['margins'], row['failed'] = {}, {}
+    bars = dict.fromkeys(bar for r in runs for bar in r['margins'])   # a bar may apply on
+    for bar in bars:                                                 # some sets only
+        judged = [r for r in runs if bar in r['margins']]
+        worst = max(judged, key=lambda r: r['margins'][bar][0])
+        margin, figures = worst['margins'][bar]
+        row['margins'][bar] = margin
+        if margin > 1.0:
+            missed = sum(r['margins'][bar][0] > 1.0 for r in judged)
+            bound = worst['rates'].get('default')
+            row['failed'][bar] = (
+                f'{figures} (worst seed {worst["seed"]}, missed on {missed} of {len(judged)} '
+                f'sets; floor RMS {worst["floor_steady_rms"]:.4f}'
+                + ('' if bound is None else f", d' RMS {bound[0]:.4f} / PCRB {bound[1]:.4f}")
+                + ')')
+    return row
+
+
 def matrix() -> list[dict]:
-    """Run the scenario matrix: exact-d' floor, kalman_cv, the default per case (2 processes)."""
+    """
+    Run the scenario matrix on every seed set (exact-d' floor, kalman_cv, the default).
+
+    Two processes; one row per case over :data:`SEED_SETS`.
+    """
+    tasks = [(case, offset) for case in CASES for offset in SEED_SETS]
+    progress = Progress(len(tasks), 'bench: matrix runs (case x seed set)')
+    out = []
     with multiprocessing.get_context('spawn').Pool(2) as pool:
-        return pool.map(_matrix_case, CASES)
+        for run in pool.imap(_matrix_run, tasks):
+            out.append(run)
+            progress.step()
+    n = len(SEED_SETS)
+    return [_across_sets(case, out[i * n:(i + 1) * n]) for i, case in enumerate(CASES)]
 
 
 def _chatter_run(arg: tuple) -> dict:
@@ -366,15 +418,20 @@ def _fmt(v) -> str:
 
 
 def _matrix_lines(rows: list[dict]) -> list[str]:
+    n_sets = len(rows[0]['sets'])
     lines = ['', '## Scenario matrix', '',
              f'{len(rows)} cases of rangeguide_ros/evaluation/matrix.py (150 s, 250 s from 30 m; '
              'steady '
              "state: the last 50 s), each run three ways: floor = the loop fed the true d' "
              '(and the measured d) at the sensor rate; kalman_cv; default = kalman_turn '
              '(told the target bounds and the noise sigma; on lagged plants it reads the '
-             'drifting odometry and is told the turn lag). RMS / max of d - d0 [m]; settle '
-             'within 0.05 m [s]. Bars (rangeguide_ros.evaluation.matrix.verdicts): ideal sensor: '
-             'RMS '
+             'drifting odometry and is told the turn lag). Each case runs on '
+             f'{n_sets} seed sets (rangeguide_ros.evaluation.matrix.SEED_SETS: seed offsets '
+             f'{", ".join(str(r["seed"] - rows[0]["seeds"][0]) for r in rows[0]["sets"])}; '
+             'other sensor noise, fault and target draws); the table gives the mean over '
+             'the sets and the worst set. RMS / max of d - d0 [m]; settle '
+             'within 0.05 m [s]. Bars (rangeguide_ros.evaluation.matrix.verdicts), each '
+             'holding only if it holds on every set: ideal sensor: RMS '
              'within 10 % or 5 mm of kalman_cv and settle within 10 %; noisy: RMS 3x below '
              'kalman_cv, and within 2.5x of the floor for sigma <= 0.05 m; where the floor '
              "holds 0.05 m max, the default holds 0.15 m. Noisy rows: the d' RMS error of "
@@ -388,52 +445,69 @@ def _matrix_lines(rows: list[dict]) -> list[str]:
              'so its bound is lower and the ratio higher. Where the target does not '
              'accelerate (steady, straight: a ~ 0) the bound knows it and the estimators are '
              'not told.', '',
-             '| case | floor RMS | kalman_cv RMS | default RMS | default max | '
-             'kalman_cv / default | default / floor | settle kalman_cv | settle default | '
-             "default d' RMS / PCRB [m/s]: Singer; turn | bars missed |",
+             '| case | floor RMS | kalman_cv RMS | default RMS (mean; worst set) | '
+             'default max (mean; worst set) | kalman_cv / default | default / floor | '
+             'settle kalman_cv | settle default | '
+             "default d' RMS / PCRB [m/s]: Singer (mean set; worst set); turn | bars missed |",
              '|---|---|---|---|---|---|---|---|---|---|---|']
     for r in rows:
-        rate = r.get('rates', {}).get('default')
-        turn = r.get('turn_rates', {}).get('default')
+        rate = r['rates'].get('default')
+        turn = r['turn_rates'].get('default')
         lines.append(
             f'| {r["case"]} | {r["floor_steady_rms"]:.4f} | {r["kalman_cv_steady_rms"]:.4f} | '
-            f'{r["default_steady_rms"]:.4f} | {r["default_steady_max"]:.4f} | '
+            f'{r["default_steady_rms"]:.4f}; {r["worst_default_steady_rms"]:.4f} | '
+            f'{r["default_steady_max"]:.4f}; {r["worst_default_steady_max"]:.4f} | '
             f'{r["kalman_cv_steady_rms"] / r["default_steady_rms"]:.2f}x | '
             f'{r["default_steady_rms"] / r["floor_steady_rms"]:.2f}x | '
             f'{_fmt(r["kalman_cv_settle_time"])} | {_fmt(r["default_settle_time"])} | '
             + ('-' if rate is None else f'{rate[0]:.4f} / {rate[1]:.4f} = '
-               f'{rate[0] / rate[1]:.2f}x (a {rate[2]:.3f})'
+               f'{rate[0] / rate[1]:.2f}x; {r["worst_rates_ratio"]["default"]:.2f}x '
+               f'(a {rate[2]:.3f})'
                + ('' if turn is None else f'; {turn[0] / turn[1]:.2f}x')) + ' | '
             + ('; '.join(f'{k}: {v}' for k, v in r['failed'].items()) or '-') + ' |')
-    noisy = [r for r in rows if r['noisy']]
-    ideal = [r for r in rows if not r['noisy']]
+    runs = [run for r in rows for run in r['sets']]        # every case on every seed set
+    noisy = [r for r in runs if r['noisy']]
+    ideal = [r for r in runs if not r['noisy']]
 
     gain = min(noisy, key=lambda r: r['kalman_cv_steady_rms'] / r['default_steady_rms'])
     floor_ratio = max((r for r in noisy if r['sigma'] <= 0.05),
                       key=lambda r: r['default_steady_rms'] / r['floor_steady_rms'])
     ideal_ratio = max(ideal, key=lambda r: r['default_steady_rms'] / r['kalman_cv_steady_rms'])
-    lines += ['', 'Worst case of each column:', '',
-              '| column | worst | case |', '|---|---|---|']
+    lines += ['', f'Worst run of each column (every case on every seed set: {len(runs)} runs '
+              'of each estimate):', '',
+              '| column | worst | case (seed) |', '|---|---|---|']
     for key, label in (('floor_steady_rms', 'floor RMS'), ('kalman_cv_steady_rms',
                                                            'kalman_cv RMS'),
                        ('default_steady_rms', 'default RMS'),
                        ('default_steady_max', 'default max')):
-        r = max(rows, key=lambda x: x[key])
-        lines.append(f'| {label} [m] | {r[key]:.4f} | {r["case"]} |')
+        r = max(runs, key=lambda x: x[key])
+        lines.append(f'| {label} [m] | {r[key]:.4f} | {_named(r)} |')
     lines += [f'| kalman_cv / default, noisy (smallest gain) | '
               f'{gain["kalman_cv_steady_rms"] / gain["default_steady_rms"]:.2f}x | '
-              f'{gain["case"]} |',
+              f'{_named(gain)} |',
               f'| default / floor, sigma <= 0.05 m (largest) | '
               f'{floor_ratio["default_steady_rms"] / floor_ratio["floor_steady_rms"]:.2f}x | '
-              f'{floor_ratio["case"]} |',
+              f'{_named(floor_ratio)} |',
               f'| default / kalman_cv, ideal sensor (largest) | '
               f'{ideal_ratio["default_steady_rms"] / ideal_ratio["kalman_cv_steady_rms"]:.2f}x | '
-              f'{ideal_ratio["case"]} |']
+              f'{_named(ideal_ratio)} |']
     lines += _bound_lines(noisy)
     missed = [r for r in rows if r['failed']]
-    lines += ['', f'Cases missing a bar: {len(missed)} of {len(rows)}'
+    per_set = [sum(any(run['margins'][bar][0] > 1.0 for bar in run['margins'])
+                   for run in (r['sets'][k] for r in rows)) for k in range(n_sets)]
+    lines += ['', f'Cases missing a bar on at least one of the {n_sets} seed sets: '
+              f'{len(missed)} of {len(rows)} (on each set: '
+              f'{", ".join(str(k) for k in per_set)})'
               + (': ' + ', '.join(r['case'] for r in missed) if missed else '') + '.']
+    if missed:
+        lines += ['', '| case | bar | worst set |', '|---|---|---|']
+        lines += [f'| {r["case"]} | {bar} | {text} |' for r in missed
+                  for bar, text in r['failed'].items()]
     return lines
+
+
+def _named(run: dict) -> str:
+    return f'{run["case"]} ({run["seed"]})'
 
 
 def _bound_ratio(row: dict, estimate: str = 'default', prior: str = 'rates') -> float:
@@ -460,7 +534,7 @@ def _bound_lines(noisy: list[dict]) -> list[str]:
                 out.append(f"| {estimate} d' RMS / PCRB ({prior} prior), {label} "
                            f'(largest; smallest) | {_bound_ratio(worst, estimate, key):.2f}x; '
                            f'{_bound_ratio(best, estimate, key):.2f}x | '
-                           f'{worst["case"]}; {best["case"]} |')
+                           f'{_named(worst)}; {_named(best)} |')
     return out
 
 

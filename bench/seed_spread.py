@@ -17,10 +17,12 @@ The seed spread behind two test bands, so a band is a stated margin, not one fig
 
     python bench/seed_spread.py [--workers N] [--seeds N]
 
-- the fault rows of test_robustness (docs/reliability.md), each alone and all at once:
+- the fault rows of rangeguide_ros.evaluation.faults (test_robustness,
+  docs/reliability.md), each alone and all at once:
   paper_maneuver.yaml with the fault; the largest |d - d0| after 90 s per sensor seed.
 - the d' error of the default estimator against the PCRB on the four Table I
-  cases of test_matrix's NEAR_THE_BOUND, per case seed; kalman_cv's ratio beside it.
+  cases of rangeguide_ros.evaluation.matrix.NEAR_THE_BOUND, per case seed; kalman_cv's
+  ratio beside it.
 
 Prints mean, standard deviation and worst over the seeds, and mean + 4 sd (the
 robustness band) or mean + 3 sd (the bound ratio) of the widest case.
@@ -34,45 +36,18 @@ import dataclasses
 import numpy as np
 
 from rangeguide_ros.app.parallel import Runner
-from rangeguide_ros.core.sensor import FaultConfig
 from rangeguide_ros.core.simulator import simulate
-from rangeguide_ros.evaluation.matrix import CASES, run_case
+from rangeguide_ros.evaluation.faults import FAULT_ROWS, SETTLED_AFTER, with_fault
+from rangeguide_ros.evaluation.matrix import CASES, NEAR_THE_BOUND, run_case
 from rangeguide_ros.params.scenario import scenario_from_file
-
-NEAR_THE_BOUND = ('s0.05@20/sinusoidal/d0=2/table1/ideal',
-                  's0.02@50/sinusoidal/d0=2/table1/ideal',
-                  's0.1@50/sinusoidal/d0=2/table1/ideal', 'heavy/sinusoidal/d0=2/table1/ideal')
-
-
-# test_robustness's rows: (sensor changes, channel faults, the test's band [m])
-FAULTS = {
-    '30 % dropouts': ({'dropout_probability': 0.3}, FaultConfig(), 0.10),
-    '5 % outliers of +-5 m': ({'outlier_probability': 0.05, 'outlier_size': 5.0},
-                              FaultConfig(), 0.10),
-    '100 ms latency': ({}, FaultConfig(latency=0.1), 0.15),
-    '10 % duplicated, 10 % reordered': (
-        {}, FaultConfig(duplicate_probability=0.1, reorder_probability=0.1), 0.10),
-    '0.3 s silence bursts': ({}, FaultConfig(burst_probability=0.005, burst_duration=0.3),
-                             0.27),
-    'dropouts, outliers, latency, 5 % duplicates and reorders': (
-        {'dropout_probability': 0.3, 'outlier_probability': 0.05, 'outlier_size': 5.0},
-        FaultConfig(latency=0.1, duplicate_probability=0.05, reorder_probability=0.05), 0.15),
-    'every fault at once': (
-        {'dropout_probability': 0.3, 'outlier_probability': 0.05, 'outlier_size': 5.0,
-         'invalid_probability': 0.05},
-        FaultConfig(latency=0.1, duplicate_probability=0.1, reorder_probability=0.1,
-                    burst_probability=0.005, burst_duration=0.3), 0.46),
-}
 
 
 def fault_row(job: tuple[str, int]) -> float:
     """Return the largest |d - d0| [m] after 90 s of a fault row with a sensor seed."""
     name, seed = job
-    changes, faults, _ = FAULTS[name]
-    sc = scenario_from_file('config/paper_maneuver.yaml')
-    sensor = dataclasses.replace(sc.sensor, **changes)
-    r = simulate(dataclasses.replace(sc, sensor_seed=seed, sensor=sensor, faults=faults))
-    return float(np.abs(r.d[r.t >= 90.0] - 2.0).max())
+    sc = with_fault(scenario_from_file('config/paper_maneuver.yaml'), FAULT_ROWS[name], seed)
+    r = simulate(sc)
+    return float(np.abs(r.d[r.t >= SETTLED_AFTER] - 2.0).max())
 
 
 def bound_ratios(job: tuple[str, int]) -> tuple[float, float]:
@@ -98,15 +73,15 @@ def main() -> None:
     parser.add_argument('--seeds', type=int, default=30, help='fault seeds (ratio: a third)')
     args = parser.parse_args()
     ratio_seeds = max(args.seeds // 3, 2)
-    jobs = [('faults', (n, s)) for n in FAULTS for s in range(args.seeds)]
+    jobs = [('faults', (n, s)) for n in FAULT_ROWS for s in range(args.seeds)]
     jobs += [('ratio', (n, s)) for n in NEAR_THE_BOUND for s in range(ratio_seeds)]
     with Runner(args.workers) as runner:
         out = runner.run(_task, jobs)
-    for k, (name, (_, _, band)) in enumerate(FAULTS.items()):
+    for k, (name, row) in enumerate(FAULT_ROWS.items()):
         v = np.array(out[k * args.seeds:(k + 1) * args.seeds])
         print(f'{name}, {args.seeds} seeds, max |d - d0| after 90 s [m]: {_spread(v)}; '
-              f'mean + 4 sd {v.mean() + 4 * v.std(ddof=1):.3f} (test band {band:g})')
-    ratios = out[len(FAULTS) * args.seeds:]
+              f'mean + 4 sd {v.mean() + 4 * v.std(ddof=1):.3f} (test band {row.band:g})')
+    ratios = out[len(FAULT_ROWS) * args.seeds:]
     widest = 0.0
     for k, name in enumerate(NEAR_THE_BOUND):
         mine = ratios[k * ratio_seeds:(k + 1) * ratio_seeds]

@@ -20,9 +20,13 @@ the cases that miss a bar are listed; here a subset of 16 runs in simulated time
 with the bars of rangeguide_ros.evaluation.matrix.verdicts as assertions.
 """
 
+import math
+from types import SimpleNamespace
+
 import pytest
-from rangeguide_ros.evaluation.matrix import (CASES, params_of, PLANTS, run_case, SENSORS, STARTS,
-                                              TARGETS, verdicts)
+from rangeguide_ros.evaluation.matrix import (CaseResult, CASES, margins, NEAR_THE_BOUND,
+                                              params_of, PLANTS, run_case, SEED_SETS, seeded,
+                                              SENSORS, STARTS, TARGETS, verdicts)
 
 SUBSET = [
     'ideal50/sinusoidal/d0=2/table1/ideal',
@@ -43,12 +47,6 @@ SUBSET = [
     'ideal50/evasive/d0=2/table1/lag0.2',
 ]
 BY_NAME = {c.name: c for c in CASES}
-# the Table I target on the ideal plant with noise: the default's d' error within 2x the
-# PCRB there, kalman_cv's 3x or more. Over 10 seeds per case (bench/seed_spread.py) the
-# default's means are 1.34-1.46x, the worst 1.79x (heavy tails); the widest case's
-# mean + 3 sd is 1.95x. kalman_cv is at least 4.98x.
-NEAR_THE_BOUND = ('s0.05@20/sinusoidal/d0=2/table1/ideal', 's0.02@50/sinusoidal/d0=2/table1/ideal',
-                  's0.1@50/sinusoidal/d0=2/table1/ideal', 'heavy/sinusoidal/d0=2/table1/ideal')
 
 
 def test_the_matrix_covers_every_axis():
@@ -100,6 +98,43 @@ def test_the_default_estimator_clears_its_bars(name):
 def test_the_subset_covers_the_bound_cases():
     assert set(NEAR_THE_BOUND) <= set(SUBSET)
     assert 's0.05@20/sinusoidal/d0=2/table1/ideal' in SUBSET
+
+
+def _metrics(rms, settle=10.0, peak=0.1):
+    return SimpleNamespace(steady_rms=rms, settle_time=settle, steady_max=peak)
+
+
+def test_a_bar_holds_while_its_margin_is_at_most_one():
+    noisy = BY_NAME['s0.05@20/sinusoidal/d0=2/table1/ideal']
+    at_the_bar = CaseResult(noisy, {'default': _metrics(0.05), 'kalman_cv': _metrics(0.1501),
+                                    'floor': _metrics(0.0201, peak=0.04)})
+    m = margins(at_the_bar)
+    assert m['3x kalman_cv'][0] == pytest.approx(0.15 / 0.1501)
+    assert m['2.5x floor'][0] == pytest.approx(0.05 / 0.05025)
+    assert m['no divergence'][0] == pytest.approx(0.1 / 0.15)
+    assert all(ok for ok, _ in verdicts(at_the_bar).values())
+    beyond = CaseResult(noisy, {'default': _metrics(0.05), 'kalman_cv': _metrics(0.149),
+                                'floor': _metrics(0.019, peak=0.06)})
+    assert not verdicts(beyond)['3x kalman_cv'][0] and not verdicts(beyond)['2.5x floor'][0]
+    assert 'no divergence' not in margins(beyond)          # the floor itself beyond 0.05 m
+    ideal = BY_NAME['ideal50/sinusoidal/d0=2/table1/ideal']
+    never = CaseResult(ideal, {'default': _metrics(0.01, math.inf),
+                               'kalman_cv': _metrics(0.01, math.inf)})
+    assert verdicts(never)['settle vs kalman_cv'][0]         # neither settles: as allowed
+    late = CaseResult(ideal, {'default': _metrics(0.01, math.inf),
+                              'kalman_cv': _metrics(0.01, 30.0)})
+    assert margins(late)['settle vs kalman_cv'][0] == math.inf
+
+
+def test_every_seed_set_draws_its_own_seeds():
+    assert len(SEED_SETS) >= 5 and SEED_SETS[0] == 0
+    assert all(seeded(c, 0) == c for c in CASES)
+    seeds = [seeded(c, offset).seed for offset in SEED_SETS for c in CASES]
+    assert len(set(seeds)) == len(seeds)                     # no run shares another's draws
+    case = BY_NAME['s0.05@20/sinusoidal/d0=2/table1/ideal']
+    a, b = (params_of(seeded(case, k), 'default') for k in SEED_SETS[:2])
+    assert a['plant']['seed'] != b['plant']['seed']
+    assert a['target_sim']['seed'] != b['target_sim']['seed']
 
 
 def _with_layer(name, phi, ki):

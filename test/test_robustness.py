@@ -16,7 +16,8 @@
 Robustness of the core: bad readings, outlier gating, and closed loops under faults.
 
 The fault runs use the paper's manoeuvring scenario (config/paper_maneuver.yaml,
-the default kalman_turn, gate on) with the faults of the issue; each states its band.
+the default kalman_turn, gate on) with the rows of rangeguide_ros.evaluation.faults,
+each with its band.
 """
 
 import dataclasses
@@ -30,6 +31,7 @@ from rangeguide_ros.core.estimation import make_estimator
 from rangeguide_ros.core.law import GuidanceLaw
 from rangeguide_ros.core.sensor import FaultConfig, RangeChannel, RangeSensorConfig
 from rangeguide_ros.core.simulator import simulate
+from rangeguide_ros.evaluation.faults import FAULT_ROWS, SETTLED_AFTER, with_fault
 from rangeguide_ros.params.scenario import scenario_from_file
 
 LAW = GuidanceLaw(2.0, 0.5, 1.0, 0.3, 0.83)
@@ -153,38 +155,16 @@ def maneuver(config_dir):
     return run
 
 
-@pytest.mark.parametrize('name,kw,band', [
-    ('30 % dropouts', {'sensor': {'dropout_probability': 0.3}}, 0.10),
-    ('5 % outliers of +-5 m', {'sensor': {'outlier_probability': 0.05, 'outlier_size': 5.0}},
-     0.10),
-    ('100 ms latency', {'faults': FaultConfig(latency=0.1)}, 0.15),
-    ('10 % duplicated, 10 % reordered',
-     {'faults': FaultConfig(duplicate_probability=0.1, reorder_probability=0.1)}, 0.10),
-    # over 30 seeds mean 0.125 m, sd 0.036, worst 0.233 (bench/seed_spread.py): the band is
-    # mean + 4 sd (the old 0.15 m, near seed 0's 0.118, failed 6 of the 30)
-    ('0.3 s silence bursts', {'faults': FaultConfig(burst_probability=0.005,
-                                                    burst_duration=0.3)}, 0.27),
-    ('dropouts, outliers, latency, 5 % duplicates and reorders',
-     {'sensor': {'dropout_probability': 0.3, 'outlier_probability': 0.05, 'outlier_size': 5.0},
-      'faults': FaultConfig(latency=0.1, duplicate_probability=0.05,
-                            reorder_probability=0.05)}, 0.15),
-] + [
-    # every fault of the table at once, over three sensor seeds. The band is the seed
-    # spread's mean + 4 sd: over 30 seeds (bench/seed_spread.py) mean 0.172 m, sd 0.071 m,
-    # worst 0.402 m, so mean + 4 sd = 0.456 m
-    (f'every fault at once, seed {seed}',
-     {'sensor_seed': seed,
-      'sensor': {'dropout_probability': 0.3, 'outlier_probability': 0.05, 'outlier_size': 5.0,
-                 'invalid_probability': 0.05},
-      'faults': FaultConfig(latency=0.1, duplicate_probability=0.1, reorder_probability=0.1,
-                            burst_probability=0.005, burst_duration=0.3)}, 0.46)
-    for seed in range(3)
-])
-def test_closed_loop_converges_under_faults(maneuver, name, kw, band):
-    r = maneuver(**kw)
+@pytest.mark.parametrize('name,seed', [(name, None) for name in FAULT_ROWS
+                                       if name != 'every fault at once']
+                         + [('every fault at once', seed) for seed in range(3)])
+def test_closed_loop_converges_under_faults(config_dir, name, seed):
+    # the table and its bands: rangeguide_ros.evaluation.faults (bands from a seed spread)
+    row = FAULT_ROWS[name]
+    r = simulate(with_fault(scenario_from_file(config_dir / 'paper_maneuver.yaml'), row, seed))
     assert np.all(np.isfinite(r.u)) and np.all(np.abs(r.u) <= 1.0)
-    late = r.t >= 90.0
-    assert np.abs(r.d[late] - 2.0).max() <= band, name
+    late = r.t >= SETTLED_AFTER
+    assert np.abs(r.d[late] - 2.0).max() <= row.band, name
 
 
 def test_without_the_gate_outliers_break_a_range_only_filter(maneuver):

@@ -51,7 +51,7 @@ prior (:attr:`RateBound.prior`).
 from __future__ import annotations
 
 import math
-from typing import NamedTuple
+from typing import Callable, NamedTuple
 
 import numpy as np
 
@@ -155,22 +155,37 @@ def rate_bound(t: np.ndarray, pursuer: np.ndarray, target: np.ndarray, *,
     speed = positive('prior_speed_std', prior_speed_std)
     j = np.diag(1.0 / np.array([pos, pos, speed, speed, accel_std, accel_std]) ** 2)
     steps: dict[float, tuple[np.ndarray, np.ndarray]] = {}
-    out = np.empty(n)
-    for k in range(n):
+
+    def step(k: int) -> tuple[np.ndarray, np.ndarray]:
+        dt = round(float(t[k] - t[k - 1]), 9)
+        if dt not in steps:
+            f1, q1 = singer_step(dt, tau, accel_std)
+            f, q = np.zeros((6, 6)), np.zeros((6, 6))
+            for axis in (0, 1):
+                idx = [axis, axis + 2, axis + 4]
+                f[np.ix_(idx, idx)], q[np.ix_(idx, idx)] = f1, q1
+            steps[dt] = f, q
+        return steps[dt]
+    return _pcrb(t, j, h, grad, information, step)
+
+
+def _pcrb(t: np.ndarray, j: np.ndarray, h: np.ndarray, grad: np.ndarray, information: float,
+          step: Callable[[int], tuple[np.ndarray, np.ndarray]]) -> np.ndarray:
+    """
+    Run the information recursion of the PCRB (Tichavsky et al.); return d' bound per reading.
+
+    :param j: the prior information matrix of the state at the first reading.
+    :param h: (n, m) the range's gradient in the state at each reading.
+    :param grad: (n, m) d''s gradient in the state at each reading.
+    :param step: k -> (F, Q) of the target's motion from reading k - 1 to k.
+    """
+    out = np.empty(len(t))
+    for k in range(len(t)):
         if k:
-            dt = round(float(t[k] - t[k - 1]), 9)
-            if dt <= 0.0:
+            if not t[k] > t[k - 1]:
                 raise ConfigError('reading times must increase')
-            if dt not in steps:
-                f1, q1 = singer_step(dt, tau, accel_std)
-                f, q = np.zeros((6, 6)), np.zeros((6, 6))
-                for axis in (0, 1):
-                    idx = [axis, axis + 2, axis + 4]
-                    f[np.ix_(idx, idx)], q[np.ix_(idx, idx)] = f1, q1
-                steps[dt] = f, q
-            f, q = steps[dt]
-            cov = np.linalg.inv(j)
-            j = np.linalg.inv(q + f @ cov @ f.T)
+            f, q = step(k)
+            j = np.linalg.inv(q + f @ np.linalg.inv(j) @ f.T)
         j = j + information * np.outer(h[k], h[k])
         j = 0.5 * (j + j.T)
         out[k] = math.sqrt(max(float(grad[k] @ np.linalg.solve(j, grad[k])), 0.0))
@@ -268,18 +283,9 @@ def turn_rate_bound(t: np.ndarray, pursuer: np.ndarray, target: np.ndarray, *,
            else positive('prior_position_std', prior_position_std))
     j = np.diag(1.0 / np.array([pos, pos, positive('prior_speed_std', prior_speed_std),
                                 math.pi, positive('prior_turn_std', prior_turn_std)]) ** 2)
-    out = np.empty(n)
-    for k in range(n):
-        if k:
-            dt = float(t[k] - t[k - 1])
-            if not dt > 0.0:
-                raise ConfigError('reading times must increase')
-            f, q = _turn_step(dt, float(speed[k - 1]), float(heading[k - 1]), q_speed, q_turn)
-            j = np.linalg.inv(q + f @ np.linalg.inv(j) @ f.T)
-        j = j + information * np.outer(h[k], h[k])
-        j = 0.5 * (j + j.T)
-        out[k] = math.sqrt(max(float(grad[k] @ np.linalg.solve(j, grad[k])), 0.0))
-    return out
+    return _pcrb(t, j, h, grad, information,
+                 lambda k: _turn_step(float(t[k] - t[k - 1]), float(speed[k - 1]),
+                                      float(heading[k - 1]), q_speed, q_turn))
 
 
 class RateBound(NamedTuple):

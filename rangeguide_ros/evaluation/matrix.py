@@ -34,8 +34,11 @@ Every run is built from node parameters (:func:`params_of`), the same way the
 node trio builds it, and measured in simulated time. With a noisy sensor the d'
 error of each estimating run is set beside the posterior Cramer-Rao bound of
 its path (:mod:`~rangeguide_ros.core.bound`). :func:`verdicts` applies
-the bars of the default estimator; ``make bench`` writes the whole table and
-the tests run a subset.
+the bars of the default estimator (:func:`margins`: each figure over its
+limit). ``make bench`` runs the whole table on every seed set of
+:data:`SEED_SETS` (:func:`seeded`: other sensor, fault and target draws) and
+writes it, a bar holding only where it holds on the worst set; the tests run a
+subset.
 """
 
 from __future__ import annotations
@@ -50,7 +53,8 @@ from ..core.simulator import simulate
 from ..params.param_spec import PLANT_PARAMS, PURSUER_PARAMS, resolve, TARGET_SIM_PARAMS
 from ..params.scenario import scenario_from_params
 
-__all__ = ['CASES', 'Case', 'CaseResult', 'SENSORS', 'params_of', 'run_case', 'verdicts']
+__all__ = ['CASES', 'Case', 'CaseResult', 'NEAR_THE_BOUND', 'SEED_SETS', 'SENSORS', 'margins',
+           'params_of', 'run_case', 'seeded', 'verdicts']
 
 # sensor name -> plant parameters (sensor.*)
 SENSORS: dict[str, dict[str, Any]] = {
@@ -158,6 +162,13 @@ CASES: tuple[Case, ...] = tuple(_cases())
 
 ESTIMATES = ('floor', 'kalman_cv', 'default')
 
+# the Table I target on the ideal plant with noise, where the tests hold the default's d'
+# error within 2x the PCRB (Singer prior) and kalman_cv's at 3x or more. Over 10 seeds per
+# case (bench/seed_spread.py) the default's means are 1.34-1.46x, the worst 1.79x (heavy
+# tails); the widest case's mean + 3 sd is 1.95x. kalman_cv is at least 4.98x.
+NEAR_THE_BOUND = ('s0.05@20/sinusoidal/d0=2/table1/ideal', 's0.02@50/sinusoidal/d0=2/table1/ideal',
+                  's0.1@50/sinusoidal/d0=2/table1/ideal', 'heavy/sinusoidal/d0=2/table1/ideal')
+
 
 def params_of(case: Case, estimate: str,
               pursuer: Mapping[str, Any] | None = None) -> dict[str, dict[str, Any]]:
@@ -226,9 +237,11 @@ def run_case(case: Case, estimates: tuple[str, ...] = ESTIMATES,
     return CaseResult(case, out, rates, turn_rates)
 
 
-def verdicts(result: CaseResult) -> dict[str, tuple[bool, str]]:
+def margins(result: CaseResult) -> dict[str, tuple[float, str]]:
     """
-    Apply the default estimator's bars to one case; return {bar: (passed, figures)}.
+    Apply the default estimator's bars to one case; return {bar: (margin, figures)}.
+
+    The margin is the figure over its bar's limit: a bar holds while it is at most 1.
 
     - ideal sensor: steady RMS within 10 % (or 5 mm) of kalman_cv's, settle time within 10 %;
     - noisy sensor: steady RMS at least 3x below kalman_cv's, and for sigma <= 0.05 m
@@ -243,20 +256,43 @@ def verdicts(result: CaseResult) -> dict[str, tuple[bool, str]]:
     if 'kalman_cv' in m:
         k = m['kalman_cv']
         if c.noisy:
-            out['3x kalman_cv'] = (3.0 * d.steady_rms <= k.steady_rms,
+            out['3x kalman_cv'] = (_ratio(3.0 * d.steady_rms, k.steady_rms),
                                    f'{d.steady_rms:.4f} vs {k.steady_rms:.4f}')
         else:
-            out['rms vs kalman_cv'] = (d.steady_rms <= max(1.1 * k.steady_rms,
-                                                           k.steady_rms + 0.005),
+            out['rms vs kalman_cv'] = (_ratio(d.steady_rms, max(1.1 * k.steady_rms,
+                                                                k.steady_rms + 0.005)),
                                        f'{d.steady_rms:.4f} vs {k.steady_rms:.4f}')
-            out['settle vs kalman_cv'] = (d.settle_time <= 1.1 * k.settle_time,
+            out['settle vs kalman_cv'] = (_ratio(d.settle_time, 1.1 * k.settle_time),
                                           f'{d.settle_time:.2f} vs {k.settle_time:.2f} s')
     if 'floor' in m:
         f = m['floor']
         if c.noisy and c.sigma <= 0.05:
-            out['2.5x floor'] = (d.steady_rms <= 2.5 * f.steady_rms,
+            out['2.5x floor'] = (_ratio(d.steady_rms, 2.5 * f.steady_rms),
                                  f'{d.steady_rms:.4f} vs {f.steady_rms:.4f}')
         if f.steady_max <= 0.05:
-            out['no divergence'] = (d.steady_max <= 0.15,
+            out['no divergence'] = (_ratio(d.steady_max, 0.15),
                                     f'max {d.steady_max:.4f} (floor {f.steady_max:.4f})')
     return out
+
+
+def _ratio(value: float, limit: float) -> float:
+    """Return value / limit, 1 where both are infinite (never settled, as allowed), 0 / 0 = 0."""
+    if math.isinf(limit):
+        return 1.0 if math.isinf(value) else 0.0
+    if limit <= 0.0:
+        return 0.0 if value <= 0.0 else math.inf
+    return value / limit
+
+
+def verdicts(result: CaseResult) -> dict[str, tuple[bool, str]]:
+    """Apply the bars of :func:`margins`; return {bar: (passed, figures)}."""
+    return {bar: (margin <= 1.0, figures) for bar, (margin, figures) in margins(result).items()}
+
+
+SEED_SETS: tuple[int, ...] = (0, 100, 200, 300, 400)
+"""Seed offsets of the matrix's seed sets: a bar holds only if it holds on every set."""
+
+
+def seeded(case: Case, offset: int) -> Case:
+    """Return the case on the seed set ``offset`` (its sensor, faults and target draws)."""
+    return replace(case, seed=case.seed + offset)
