@@ -93,22 +93,36 @@ def test_the_readme_cost_figures_are_the_committed_bench_run():
         assert phrase in text, phrase
 
 
-def test_the_readme_bound_figures_are_the_committed_bench_run():
-    """The README's d' error against the PCRB: the Table I noisy case and the worst cases."""
+def test_the_readme_matrix_figures_are_the_committed_bench_run():
+    """The README's matrix figures: over every seed set, the Table I case, the d' bound."""
     rows = json.loads((ROOT / 'bench' / 'results.json').read_text())['matrix']
-    noisy = {r['case']: r['rates']['default'] for r in rows if r['noisy']}
-    turn = {r['case']: r['turn_rates']['default'] for r in rows if r['noisy']}
+    runs = [run for r in rows for run in r['sets']]
+    table_i = next(r for r in rows if r['case'] == 's0.05@20/sinusoidal/d0=2/table1/ideal')
 
     def ratio(rate):
         return rate[0] / rate[1]
-    accelerating = [ratio(v) for v in noisy.values() if v[2] >= 0.005]
-    table_i = 's0.05@20/sinusoidal/d0=2/table1/ideal'
+    accelerating = [ratio(r['rates']['default']) for r in runs
+                    if r['noisy'] and r['rates']['default'][2] >= 0.005]
+    worst = max(runs, key=lambda r: r['default_steady_rms'])
     text = ' '.join((ROOT / 'README.md').read_text().split())
-    for phrase in (f"d' error {ratio(noisy[table_i]):.2f}x the posterior Cramer-Rao bound "
-                   'under a Singer prior',
-                   f'worst {max(accelerating):.2f}x with an accelerating target',
-                   f'{ratio(turn[table_i]):.2f}x under a turn-rate prior'):
+    for phrase in (f'each on {len(table_i["sets"])} seed sets',
+                   f'the worst steady RMS of |d - d0| is {worst["default_steady_rms"]:.3f} m',
+                   f'range-only Kalman filter: {worst["kalman_cv_steady_rms"]:.3f} m',
+                   f'holds {table_i["default_steady_rms"]:.3f} m on the mean set, '
+                   f'{table_i["worst_default_steady_rms"]:.3f} m on the worst',
+                   f'(range-only: {table_i["kalman_cv_steady_rms"]:.3f} m)',
+                   f"d' error {ratio(table_i['rates']['default']):.2f}x the posterior "
+                   'Cramer-Rao bound under a Singer prior',
+                   f'(worst set {table_i["worst_rates_ratio"]["default"]:.2f}x; '
+                   f'worst {max(accelerating):.2f}x with an accelerating target)',
+                   f'{ratio(table_i["turn_rates"]["default"]):.2f}x under a turn-rate prior',
+                   f'{sum(1 for r in rows if r["failed"])} cases miss a bar on some set'):
         assert phrase in text, phrase
+    # a bar holds only where it holds on every set
+    for r in rows:
+        missed = {bar for run in r['sets'] for bar, (margin, _) in run['margins'].items()
+                  if margin > 1.0}
+        assert set(r['failed']) == missed, r['case']
 
 
 def test_the_testing_page_names_every_test_file():
