@@ -25,8 +25,8 @@ $(STAMP): requirements.txt
 	  sys.exit(0 if (3, 10) <= v <= (3, 12) else "need Python 3.10-3.12 (ROS 2 Jazzy wheels), found %d.%d" % v)'
 	$(PYTHON) -m venv $(VENV)
 	$(VENV)/bin/python -m pip install --quiet --upgrade pip
-	# a complete pinned set: no resolution (--no-deps, then pip check); modules are
-	# byte-compiled when first imported, not all 160 packages' at install (--no-compile)
+	# a complete pinned set: no resolution (--no-deps, then pip check); pip does not
+	# byte-compile (--no-compile: one file at a time), compileall below does, on both cores
 	$(VENV)/bin/python -m pip install --quiet --no-deps --no-compile -r requirements.txt
 	$(VENV)/bin/python -m pip check
 	# byte-compile once, on both cores: where PYTHONDONTWRITEBYTECODE is set (as in CI's
