@@ -361,7 +361,7 @@ class TurnAwareKalman(RangeRateEstimator):
         ph = p[:, 0] + p[:, 4]
         gain = ph / s
         x = x + gain * nu
-        p = p - np.outer(gain, ph)
+        p = p - gain[:, None] * ph[None, :]        # np.outer, without its wrapper
         x[3] = max(-1.0, min(1.0, x[3]))
         return x, 0.5 * (p + p.T)
 
@@ -529,8 +529,8 @@ class TurnAwareKalman(RangeRateEstimator):
                 self._rescue(p, nu)
                 self._since_good, use = None, True
         x, p = self._update(x, p, d, use)
-        if not (np.all(np.isfinite(x)) and p[0, 0] > 0.0 and p[1, 1] > 0.0
-                and np.all(np.isfinite(p))):
+        if not (np.isfinite(x).all() and p[0, 0] > 0.0 and p[1, 1] > 0.0
+                and np.isfinite(p).all()):
             self._restart(d)
             return
         self._x, self._p = x, p
