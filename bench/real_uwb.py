@@ -27,7 +27,8 @@ the last 50 s: ``raw`` (the default, uncalibrated), ``calibrated``, ``exact``
 against), ``gaussian`` (white noise of the calibrated spread) and ``model``
 (the correlated model with the figures ``calibrate`` gave). Prints one line per
 kind: median and worst RMS, streams within 0.05 m, the nearest approach and the
-largest growth of the range.
+largest growth of the range; and the calibrated runs' d' error against the PCRB
+of white noise and of the measured correlated error.
 """
 
 import argparse
@@ -40,6 +41,7 @@ import tempfile
 
 import numpy as np
 from rangeguide_ros.app.parallel import Runner
+from rangeguide_ros.core.bound import matched_accel_std, rate_bound
 from rangeguide_ros.core.calibration import calibrate
 from rangeguide_ros.core.simulator import simulate
 from rangeguide_ros.params.scenario import scenario_from_file
@@ -59,14 +61,35 @@ def _load():
 
 
 def run_one(job):
-    """Simulate one (name, plant, pursuer, exact) job; return name, (rms, nearest, growth)."""
-    name, plant, pursuer, exact = job
+    """
+    Simulate one (name, plant, pursuer, exact, errors) job; return name and figures.
+
+    The figures: (rms, nearest, growth), and with ``errors`` (the calibration's white
+    std, correlated std and correlation time) the d' RMS error over the last 50 s with
+    two PCRBs of the same path (Singer prior): white noise of the calibrated spread,
+    and the white part with the correlated one as a Gauss-Markov error.
+    """
+    name, plant, pursuer, exact, errors = job
     sc = scenario_from_file(CONFIG, {'plant': plant, 'pursuer': pursuer})
     r = simulate(replace(sc, exact_rate=True) if exact else sc)
     late = r.t >= r.t[-1] - 50.0
     d0 = sc.law.d0
-    return name, (float(np.sqrt(np.mean((r.d[late] - d0) ** 2))), float(r.d.min()),
-                  float(r.d.max() - r.d[0]))
+    out = (float(np.sqrt(np.mean((r.d[late] - d0) ** 2))), float(r.d.min()),
+           float(r.d.max() - r.d[0]))
+    if errors is None:
+        return name, out
+    ticks = r.t * sc.sensor.rate_hz
+    rows = np.abs(ticks - np.round(ticks)) < 1e-6
+    tr, args = r.t[rows], (r.pursuer[rows], r.target[rows])
+    accel = matched_accel_std(r.t, r.target)
+    white = rate_bound(tr, *args, information=1.0 / errors['std'] ** 2, accel_std=accel)
+    corr = rate_bound(tr, *args, information=1.0 / errors['white'] ** 2, accel_std=accel,
+                      error_std=errors['correlated'], error_time=errors['time'])
+    tail = tr >= tr[-1] - 50.0
+    err = r.d_dot_hat - r.true_rate()
+    return name, out + (float(np.sqrt(np.nanmean(err[late] ** 2))),
+                        float(np.sqrt(np.mean(white[tail] ** 2))),
+                        float(np.sqrt(np.mean(corr[tail] ** 2))))
 
 
 def jobs(folder):
@@ -100,11 +123,15 @@ def jobs(folder):
                      'sensor.correlation_length': max(cal.correlation_length, 1e-3),
                      'sensor.spike_probability': cal.spike_rate,
                      'sensor.spike_max': max(cal.spike_max, 0.2)}
-            out += [(f'{stream} raw', trace, {}, False),
-                    (f'{stream} calibrated', trace, told, False),
-                    (f'{stream} exact', trace, told, True),
-                    (f'{stream} gaussian', {**sensor, 'sensor.noise_std': cal.std}, told, False),
-                    (f'{stream} model', model, told, False)]
+            errors = {'std': max(cal.calibrated_std, 1e-3), 'white': max(cal.white_std, 1e-3),
+                      'correlated': max(cal.correlated_std, 1e-3),
+                      'time': max(cal.correlation_time, 0.05)}
+            out += [(f'{stream} raw', trace, {}, False, None),
+                    (f'{stream} calibrated', trace, told, False, errors),
+                    (f'{stream} exact', trace, told, True, None),
+                    (f'{stream} gaussian', {**sensor, 'sensor.noise_std': cal.std}, told, False,
+                     None),
+                    (f'{stream} model', model, told, False, None)]
     return out
 
 
@@ -119,10 +146,12 @@ def main():
             results = runner.run(run_one, jobs(Path(folder)))
     if args.out is not None:
         args.out.write_text(json.dumps(results))
-    by = {}
-    for name, (rms, near, growth) in results:
+    by, rates = {}, []
+    for name, (rms, near, growth, *rate) in results:
         stream, kind = name.split()
         by.setdefault(kind, {})[stream] = (rms, near, growth)
+        if rate:
+            rates.append(rate)
     for kind in KINDS:
         a = np.array(list(by[kind].values()))
         print(f'{kind:10s} {len(a)} streams: median RMS {np.median(a[:, 0]):.4f} m, worst '
@@ -133,6 +162,12 @@ def main():
     print(f'model / real (calibrated), per stream: median {np.median(ratio):.3f}, '
           f'{(np.abs(ratio - 1.0) <= 0.25).sum()} of {ratio.size} within 25 %')
     print(f'calibrated / exact floor: median {np.median(floor):.2f}, worst {floor.max():.2f}')
+    e, white, corr = np.array(rates).T
+    print(f"calibrated d' RMS error: median {np.median(e):.4f} m/s; PCRB (Singer) with white "
+          f'noise of the calibrated spread {np.median(white):.4f} (ratio median '
+          f'{np.median(e / white):.2f}), with the correlated error {np.median(corr):.4f} '
+          f'(ratio median {np.median(e / corr):.2f}, smallest {np.min(e / corr):.2f}, '
+          f'largest {np.max(e / corr):.2f})')
 
 
 if __name__ == '__main__':

@@ -182,6 +182,27 @@ def test_more_noise_or_a_harder_target_raise_the_bound():
     assert last(400.0, 0.01) < last(400.0, 0.03)
 
 
+def test_a_correlated_reading_error_raises_the_bound_and_is_white_when_it_forgets_fast():
+    t, pursuer, target = _radial_path()
+
+    def last(**error):
+        return rate_bound(t, pursuer, target, information=1 / 0.03 ** 2, accel_std=0.03,
+                          **error)[-1]
+    white = last()
+    assert last(error_std=0.0, error_time=2.0) == white            # no error: the same
+    corr = [last(error_std=s, error_time=1.5) for s in (0.01, 0.03, 0.06)]
+    assert white < corr[0] < corr[1] < corr[2]
+    # an error forgotten between readings (time constant 1e-4 s, readings 0.05 s apart)
+    # is white: the bound of white noise with both variances
+    both = rate_bound(t, pursuer, target, information=1 / (0.03 ** 2 + 0.04 ** 2),
+                      accel_std=0.03)[-1]
+    assert last(error_std=0.04, error_time=1e-4) == pytest.approx(both, rel=1e-6)
+    with pytest.raises(ConfigError):
+        last(error_std=-0.01)
+    with pytest.raises(ConfigError):
+        last(error_std=0.01, error_time=0.0)
+
+
 def test_reading_information_of_gaussian_and_student_t_noise():
     assert reading_information(0.05) == pytest.approx(400.0)
     # Student-t, 3 degrees of freedom, the same standard deviation: (4 * 3) / (6 * 1) = 2x

@@ -122,9 +122,15 @@ def matched_accel_std(t: np.ndarray, target: np.ndarray) -> float:
 def rate_bound(t: np.ndarray, pursuer: np.ndarray, target: np.ndarray, *,
                information: float, accel_std: float, accel_time: float = 5.0,
                prior_position_std: float | None = None,
-               prior_speed_std: float = 1.0) -> np.ndarray:
+               prior_speed_std: float = 1.0, error_std: float = 0.0,
+               error_time: float = 1.0) -> np.ndarray:
     """
     Return the PCRB on d' [m/s, a standard deviation] after each reading.
+
+    With ``error_std`` > 0 the readings also carry a correlated error, a Gauss-Markov
+    process of that stationary standard deviation [m] and time constant
+    ``error_time`` [s] (as ``calibrate`` measures it; a seventh state), and
+    ``information`` is then that of the white part alone.
 
     :param t: reading times [s], increasing.
     :param pursuer: (n, 4) the pursuer's true x, y, theta, v at those times.
@@ -140,30 +146,40 @@ def rate_bound(t: np.ndarray, pursuer: np.ndarray, target: np.ndarray, *,
     positive('information', information)
     accel_std = max(nonnegative('accel_std', accel_std), ACCEL_FLOOR)
     tau = positive('accel_time', accel_time)
+    error = nonnegative('error_std', error_std)
+    error_tau = positive('error_time', error_time)
     n = len(t)
     if n == 0:
         return np.zeros(0)
+    m = 7 if error > 0.0 else 6
     d, rh, _, _, grad_xy = _rate_gradients(pursuer, target)
-    # state order: x, y, vx, vy, ax, ay; d' = r_hat . (v2 - v1) with r = p2 - p1
-    grad = np.zeros((n, 6))
+    # state order: x, y, vx, vy, ax, ay (, e); d' = r_hat . (v2 - v1) with r = p2 - p1
+    grad = np.zeros((n, m))
     grad[:, :2] = grad_xy
     grad[:, 2:4] = -rh
-    h = np.zeros((n, 6))
+    h = np.zeros((n, m))
     h[:, :2] = -rh
     pos = (float(d[0]) if prior_position_std is None
            else positive('prior_position_std', prior_position_std))
     speed = positive('prior_speed_std', prior_speed_std)
-    j = np.diag(1.0 / np.array([pos, pos, speed, speed, accel_std, accel_std]) ** 2)
+    prior = [pos, pos, speed, speed, accel_std, accel_std]
+    if error > 0.0:
+        h[:, 6] = 1.0                       # the reading is the range plus the error
+        prior.append(error)
+    j = np.diag(1.0 / np.array(prior) ** 2)
     steps: dict[float, tuple[np.ndarray, np.ndarray]] = {}
 
     def step(k: int) -> tuple[np.ndarray, np.ndarray]:
         dt = round(float(t[k] - t[k - 1]), 9)
         if dt not in steps:
             f1, q1 = singer_step(dt, tau, accel_std)
-            f, q = np.zeros((6, 6)), np.zeros((6, 6))
+            f, q = np.zeros((m, m)), np.zeros((m, m))
             for axis in (0, 1):
                 idx = [axis, axis + 2, axis + 4]
                 f[np.ix_(idx, idx)], q[np.ix_(idx, idx)] = f1, q1
+            if error > 0.0:
+                rho = math.exp(-dt / error_tau)
+                f[6, 6], q[6, 6] = rho, error * error * (1.0 - rho * rho)
             steps[dt] = f, q
         return steps[dt]
     return _pcrb(t, j, h, grad, information, step)
