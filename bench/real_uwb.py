@@ -41,7 +41,7 @@ import tempfile
 
 import numpy as np
 from rangeguide_ros.app.parallel import Runner
-from rangeguide_ros.core.bound import matched_accel_std, rate_bound
+from rangeguide_ros.core.bound import matched_accel_std, rate_bound, reading_samples
 from rangeguide_ros.core.calibration import calibrate
 from rangeguide_ros.core.simulator import simulate
 from rangeguide_ros.params.scenario import scenario_from_file
@@ -78,9 +78,7 @@ def run_one(job):
            float(r.d.max() - r.d[0]))
     if errors is None:
         return name, out
-    ticks = r.t * sc.sensor.rate_hz
-    rows = np.abs(ticks - np.round(ticks)) < 1e-6
-    tr, args = r.t[rows], (r.pursuer[rows], r.target[rows])
+    tr, *args = reading_samples(r)
     accel = matched_accel_std(r.t, r.target)
     white = rate_bound(tr, *args, information=1.0 / errors['std'] ** 2, accel_std=accel)
     corr = rate_bound(tr, *args, information=1.0 / errors['white'] ** 2, accel_std=accel,

@@ -132,8 +132,8 @@ def quality() -> list[dict]:
     return rows
 
 
-METRICS = tuple(f'{k}_{field}' for k in ESTIMATES
-                for field in ('steady_rms', 'steady_max', 'settle_time', 'switches_per_second'))
+FIELDS = ('steady_rms', 'steady_max', 'settle_time', 'switches_per_second')
+METRICS = tuple(f'{k}_{field}' for k in ESTIMATES for field in FIELDS)
 
 
 def _matrix_run(task: tuple[Case, int]) -> dict:
@@ -142,8 +142,7 @@ def _matrix_run(task: tuple[Case, int]) -> dict:
     r = run_case(seeded(case, offset))
     m = r.metrics
     return {'seed': r.case.seed,
-            **{f'{k}_{field}': getattr(m[k], field) for k in ESTIMATES
-               for field in ('steady_rms', 'steady_max', 'settle_time', 'switches_per_second')},
+            **{f'{k}_{field}': getattr(m[k], field) for k in ESTIMATES for field in FIELDS},
             'margins': {bar: [margin, figures] for bar, (margin, figures) in margins(r).items()},
             'rates': {k: [b.estimate_rms, b.bound_rms, b.accel_std] for k, b in r.rates.items()},
             'turn_rates': {k: [b.estimate_rms, b.bound_rms, b.accel_std]

@@ -61,7 +61,8 @@ from .estimation import make_estimator
 from .simulator import SimResult
 
 __all__ = ['PRIORS', 'RateBound', 'matched_accel_std', 'matched_turn_densities', 'rate_bound',
-           'rate_bound_of', 'reading_information', 'singer_step', 'turn_rate_bound']
+           'rate_bound_of', 'reading_information', 'reading_samples', 'singer_step',
+           'turn_rate_bound']
 
 # 5-point Gauss-Legendre on [0, 1]: the noise integral's integrand is smooth
 _GL_X, _GL_W = np.polynomial.legendre.leggauss(5)
@@ -325,6 +326,13 @@ class RateBound(NamedTuple):
         return self.estimate_rms / self.bound_rms
 
 
+def reading_samples(result: SimResult) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Return a run's sensor sample times [s] with both true states there (the bound's path)."""
+    ticks = result.t * result.scenario.sensor.rate_hz
+    rows = np.abs(ticks - np.round(ticks)) < 1e-6
+    return result.t[rows], result.pursuer[rows], result.target[rows]
+
+
 def rate_bound_of(result: SimResult, *, accel_time: float = 5.0,
                   window: float = 50.0, prior: str = 'singer') -> RateBound:
     """
@@ -344,9 +352,7 @@ def rate_bound_of(result: SimResult, *, accel_time: float = 5.0,
         raise ConfigError('the rate bound needs a noisy sensor (sensor.noise_std > 0)')
     info = reading_information(sc.sensor.noise_std, sc.sensor.noise_dof)
     t = result.t
-    ticks = t * sc.sensor.rate_hz
-    rows = np.abs(ticks - np.round(ticks)) < 1e-6
-    tr, pursuer, target = t[rows], result.pursuer[rows], result.target[rows]
+    tr, pursuer, target = reading_samples(result)
     if prior == 'singer':
         accel = matched_accel_std(t, result.target)
         bound = rate_bound(tr, pursuer, target, information=info, accel_std=accel,
