@@ -167,7 +167,6 @@ def rate_bound(t: np.ndarray, pursuer: np.ndarray, target: np.ndarray, *,
     if error > 0.0:
         h[:, 6] = 1.0                       # the reading is the range plus the error
         prior.append(error)
-    j = np.diag(1.0 / np.array(prior) ** 2)
     steps: dict[float, tuple[np.ndarray, np.ndarray]] = {}
 
     def step(k: int) -> tuple[np.ndarray, np.ndarray]:
@@ -183,29 +182,39 @@ def rate_bound(t: np.ndarray, pursuer: np.ndarray, target: np.ndarray, *,
                 f[6, 6], q[6, 6] = rho, error * error * (1.0 - rho * rho)
             steps[dt] = f, q
         return steps[dt]
-    return _pcrb(t, j, h, grad, information, step)
+    return _pcrb(t, np.diag(np.array(prior) ** 2), h, grad, information, step)
 
 
-def _pcrb(t: np.ndarray, j: np.ndarray, h: np.ndarray, grad: np.ndarray, information: float,
+def _pcrb(t: np.ndarray, prior: np.ndarray, h: np.ndarray, grad: np.ndarray,
+          information: float,
           step: Callable[[int], tuple[np.ndarray, np.ndarray]]) -> np.ndarray:
     """
-    Run the information recursion of the PCRB (Tichavsky et al.); return d' bound per reading.
+    Run the PCRB recursion (Tichavsky et al.); return the d' bound per reading.
 
-    :param j: the prior information matrix of the state at the first reading.
+    In covariance form, P = J^-1: P <- F P F^T + Q between readings, and a reading's
+    information I h h^T enters by the matrix inversion lemma,
+    P <- P - I (P h)(P h)^T / (1 + I h^T P h): the information recursion of the
+    module docstring without inverting a matrix (and valid for a singular Q).
+
+    :param prior: the prior covariance of the state at the first reading (J_0^-1).
     :param h: (n, m) the range's gradient in the state at each reading.
     :param grad: (n, m) d''s gradient in the state at each reading.
     :param step: k -> (F, Q) of the target's motion from reading k - 1 to k.
     """
+    if len(t) > 1 and not np.all(np.diff(t) > 0.0):
+        raise ConfigError('reading times must increase')
     out = np.empty(len(t))
+    p = prior
     for k in range(len(t)):
         if k:
-            if not t[k] > t[k - 1]:
-                raise ConfigError('reading times must increase')
             f, q = step(k)
-            j = np.linalg.inv(q + f @ np.linalg.inv(j) @ f.T)
-        j = j + information * np.outer(h[k], h[k])
-        j = 0.5 * (j + j.T)
-        out[k] = math.sqrt(max(float(grad[k] @ np.linalg.solve(j, grad[k])), 0.0))
+            p = f @ p @ f.T + q
+        hk = h[k]
+        ph = p @ hk
+        p = p - (information / (1.0 + information * float(hk @ ph))) * (ph[:, None] * ph)
+        p = 0.5 * (p + p.T)
+        g = grad[k]
+        out[k] = math.sqrt(max(float(g @ p @ g), 0.0))
     return out
 
 
@@ -245,26 +254,30 @@ def matched_turn_densities(t: np.ndarray, target: np.ndarray,
             max(float(np.mean(dw * dw)) / horizon, DENSITY_FLOOR))
 
 
-def _turn_step(dt: float, v: float, theta: float, q_speed: float,
-               q_turn: float) -> tuple[np.ndarray, np.ndarray]:
+def _turn_steps(dt: np.ndarray, v: np.ndarray, theta: np.ndarray, q_speed: float,
+                q_turn: float) -> tuple[np.ndarray, np.ndarray]:
     """
-    Return (F, Q) of the target (x, y, v, theta, w) over dt [s], linearised at (v, theta).
+    Return (F, Q), each (n, 5, 5), of the target (x, y, v, theta, w) over each dt [s].
 
-    x' = v cos(theta), y' = v sin(theta), theta' = w; v and w random walks. The
-    linearised A is nilpotent (A^3 = 0), so exp(A s) = I + A s + A^2 s^2 / 2 exactly
-    and the noise integral is a polynomial, exact by 5-point Gauss-Legendre.
+    x' = v cos(theta), y' = v sin(theta), theta' = w; v and w random walks; each
+    step linearised at its own (v, theta). The linearised A is nilpotent (A^3 = 0),
+    so exp(A s) = I + A s + A^2 s^2 / 2 exactly and the noise integral is a
+    polynomial, exact by 5-point Gauss-Legendre.
     """
-    c, s = math.cos(theta), math.sin(theta)
-    a = np.zeros((5, 5))
-    a[0, 2], a[0, 3], a[1, 2], a[1, 3], a[3, 4] = c, -v * s, s, v * c, 1.0
+    n = len(dt)
+    c, s = np.cos(theta), np.sin(theta)
+    a = np.zeros((n, 5, 5))
+    a[:, 0, 2], a[:, 0, 3], a[:, 1, 2], a[:, 1, 3], a[:, 3, 4] = c, -v * s, s, v * c, 1.0
     a2 = a @ a
     eye = np.eye(5)
-    x, w = _GL_S * dt, _GL_W * dt
-    q = np.zeros((5, 5))
-    for col, density in ((2, q_speed), (4, q_turn)):   # where the noise enters exp(A x)
-        phi = eye[:, col:col + 1] + a[:, col:col + 1] * x + a2[:, col:col + 1] * (0.5 * x * x)
-        q += density * ((phi * w) @ phi.T)
-    return eye + a * dt + a2 * (0.5 * dt * dt), q
+    dt3 = dt[:, None, None]
+    q = np.zeros((n, 5, 5))
+    for x, w in zip(_GL_S, _GL_W):          # nodes and weights on [0, 1], scaled by dt
+        xs = x * dt[:, None]
+        for col, density in ((2, q_speed), (4, q_turn)):   # where the noise enters exp(A x)
+            phi = eye[col] + a[:, :, col] * xs + a2[:, :, col] * (0.5 * xs * xs)
+            q += (density * w) * dt3 * (phi[:, :, None] * phi[:, None, :])
+    return eye + a * dt3 + a2 * (0.5 * dt3 * dt3), q
 
 
 def turn_rate_bound(t: np.ndarray, pursuer: np.ndarray, target: np.ndarray, *,
@@ -298,11 +311,10 @@ def turn_rate_bound(t: np.ndarray, pursuer: np.ndarray, target: np.ndarray, *,
     h[:, :2] = -rh
     pos = (float(d[0]) if prior_position_std is None
            else positive('prior_position_std', prior_position_std))
-    j = np.diag(1.0 / np.array([pos, pos, positive('prior_speed_std', prior_speed_std),
-                                math.pi, positive('prior_turn_std', prior_turn_std)]) ** 2)
-    return _pcrb(t, j, h, grad, information,
-                 lambda k: _turn_step(float(t[k] - t[k - 1]), float(speed[k - 1]),
-                                      float(heading[k - 1]), q_speed, q_turn))
+    prior = np.diag(np.array([pos, pos, positive('prior_speed_std', prior_speed_std),
+                              math.pi, positive('prior_turn_std', prior_turn_std)]) ** 2)
+    f, q = _turn_steps(np.diff(t), speed[:-1], heading[:-1], q_speed, q_turn)
+    return _pcrb(t, prior, h, grad, information, lambda k: (f[k - 1], q[k - 1]))
 
 
 class RateBound(NamedTuple):

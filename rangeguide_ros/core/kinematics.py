@@ -176,17 +176,19 @@ def _arc_arrays(x: np.ndarray, y: np.ndarray, theta: np.ndarray, v: np.ndarray,
     sinc = np.where(small, 1.0 - half * half / 6.0,
                     np.sin(half) / np.where(small, 1.0, half))
     disp = v * (t * sinc * np.exp(1j * half))
-    if np.any(a != 0.0):
-        term = np.ones_like(phi, dtype=complex)
-        total = np.zeros_like(phi, dtype=complex)
+    ramp = np.flatnonzero(a != 0.0)          # the I1 term only where it is not 0
+    if ramp.size:
+        phi_r, t_r, u_r = phi[ramp], t[ramp], u[ramp]
+        term = np.ones_like(phi_r, dtype=complex)
+        total = np.zeros_like(phi_r, dtype=complex)
         for k in range(16):
             total += term / (k + 2)
-            term *= 1j * phi / (k + 1)
-        series = np.abs(phi) < 0.5
-        iu = 1j * np.where(series, 1.0, u)
-        e = np.exp(1j * phi)
-        closed = t * e / iu - (e - 1.0) / (iu * iu)
-        disp = disp + a * np.where(series, t * t * total, closed)
+            term *= 1j * phi_r / (k + 1)
+        series = np.abs(phi_r) < 0.5
+        iu = 1j * np.where(series, 1.0, u_r)
+        e = np.exp(1j * phi_r)
+        closed = t_r * e / iu - (e - 1.0) / (iu * iu)
+        disp[ramp] += a[ramp] * np.where(series, t_r * t_r * total, closed)
     disp = disp * np.exp(1j * theta)
     return x + disp.real, y + disp.imag, theta + phi
 

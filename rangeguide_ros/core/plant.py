@@ -153,6 +153,7 @@ class PursuerPlant:
         self.turn_rate = 0.0
         self._odom = UnicycleState(0.0, 0.0, 0.0, start.v)
         self._rng = np.random.default_rng(seed + 104729)
+        self._normals: list[float] = []    # its draws, in blocks (the same sequence)
         self._next_odom = 0.0
 
     def _measure(self, t: float, v: float, w: float, h: float) -> OdometrySample | None:
@@ -160,7 +161,9 @@ class PursuerPlant:
         o = self.odometry
         if not o.enabled:
             return None
-        nv, nw = self._rng.standard_normal(2)
+        if not self._normals:
+            self._normals = self._rng.standard_normal(2 * 1024).tolist()[::-1]
+        nv, nw = self._normals.pop(), self._normals.pop()
         v_m = v * (1.0 + o.scale_error) + o.speed_noise * nv
         w_m = w + o.gyro_bias + o.turn_noise * nw
         self._odom = step(self._odom, v_m, w_m, h, _FREE)

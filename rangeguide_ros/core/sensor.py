@@ -302,6 +302,7 @@ class RangeChannel:
         self.sensor = RangeSensor(sensor, seed)
         self.faults = faults or FaultConfig()
         self._rng = np.random.default_rng(seed + 7919)
+        self._draws: list[float] = []     # its uniforms, drawn in blocks (the same sequence)
         self._queue: list[tuple[float, float]] = []
         self._held: tuple[float, float] | None = None
         self._silent_until = -math.inf
@@ -310,7 +311,10 @@ class RangeChannel:
              travel: float = 0.0) -> list[tuple[float, float]]:
         """Sample at time t [s] (both ends moved ``travel`` [m]); return what arrives at t."""
         f = self.faults
-        u_burst, u_dup, u_reorder = self._rng.random(3)
+        if not self._draws:
+            self._draws = self._rng.random(3 * 1024).tolist()[::-1]
+        draws = self._draws
+        u_burst, u_dup, u_reorder = draws.pop(), draws.pop(), draws.pop()
         reading = self.sensor.measure(true_range, t, travel)
         if t < self._silent_until:
             reading = None
@@ -319,8 +323,11 @@ class RangeChannel:
             reading = None
         if reading is not None:
             self._queue.append((t, reading))
-        due = [m for m in self._queue if m[0] + f.latency <= t + 1e-9]
-        self._queue = [m for m in self._queue if m[0] + f.latency > t + 1e-9]
+        if f.latency == 0.0:            # nothing waits: every reading is due at once
+            due, self._queue = self._queue, []
+        else:
+            due = [m for m in self._queue if m[0] + f.latency <= t + 1e-9]
+            self._queue = [m for m in self._queue if m[0] + f.latency > t + 1e-9]
         out: list[tuple[float, float]] = []
         for msg in due:
             if self._held is None and u_reorder < f.reorder_probability:

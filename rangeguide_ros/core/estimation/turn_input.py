@@ -82,8 +82,11 @@ class TurnInputSchedule:
             self.current = ev._replace(t=last if last is not None else ev.t)
             self.ahead = [e for e in self.ahead if e.t > ev.t]
         else:
-            self.ahead = [e for e in self.ahead if e.t <= ev.t] + \
-                [ev] + [e for e in self.ahead if e.t > ev.t]
+            if not self.ahead or self.ahead[-1].t <= ev.t:     # the usual case: the latest
+                self.ahead = self.ahead + [ev]
+            else:
+                self.ahead = [e for e in self.ahead if e.t <= ev.t] + \
+                    [ev] + [e for e in self.ahead if e.t > ev.t]
             if len(self.ahead) > self.MAX_EVENTS:    # inputs far ahead: keep the newest
                 self.dropped += len(self.ahead) - self.MAX_EVENTS
                 self.ahead = self.ahead[-self.MAX_EVENTS:]

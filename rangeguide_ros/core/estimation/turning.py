@@ -285,9 +285,10 @@ class TurnAwareKalman(RangeRateEstimator):
         """Extrapolate along the known input to time t [s]."""
         if self._t is None:
             raise RuntimeError('predict() before the first sample')
-        x = self._x.copy()
-        for tau, g in self.input.segments(self._t, t):
-            x = _transition(g, tau) @ x
+        x = self._x
+        if t > self._t:                  # else: no time to extrapolate over
+            for tau, g in self.input.segments(self._t, t):
+                x = _transition(g, tau) @ x
         return RangeEstimate(float(x[0]), float(x[1]))
 
     # --- the filter -------------------------------------------------------------------------
