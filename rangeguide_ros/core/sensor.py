@@ -196,7 +196,7 @@ class RangeSensor:
     def _bias(self) -> float:
         """Return the non-line-of-sight bias of this sample [m] (0 outside a burst)."""
         c = self.config
-        u_start, u_bias, u_len = self._extra.random(3)
+        u_start, u_bias, u_len = self._extra.random(3).tolist()
         if self._burst_left == 0 and u_start < c.nlos_rate / c.rate_hz:
             self._burst_bias = c.nlos_bias * (0.5 + u_bias)
             self._burst_left = max(1, round(c.nlos_duration * (0.5 + u_len) * c.rate_hz))
@@ -221,7 +221,7 @@ class RangeSensor:
                 * self._real.standard_normal()
             error += self._gm
         if c.spike_probability > 0.0:
-            u_spike, u_size = self._real.random(2)
+            u_spike, u_size = self._real.random(2).tolist()
             if u_spike < c.spike_probability:
                 error += SPIKE_LEAST + u_size * (c.spike_max - SPIKE_LEAST)
         return error
@@ -235,7 +235,7 @@ class RangeSensor:
         since the last sample (the Gauss-Markov part and a trace use them).
         """
         c = self.config
-        u_drop, u_invalid, u_outlier, u_sign = self._rng.random(4)
+        u_drop, u_invalid, u_outlier, u_sign = self._rng.random(4).tolist()
         noise = self._rng.standard_normal() * c.noise_std
         if self._heavy:     # Student-t of the same standard deviation
             nu = c.noise_dof

@@ -79,7 +79,8 @@ class TurnInputSchedule:
     def add(self, ev: TurnEvent, last: float | None) -> None:
         """Take an event; ``last``: time [s] of the last reading (None: none yet)."""
         if last is None or ev.t <= last:
-            self.current = ev._replace(t=last if last is not None else ev.t)
+            start = last if last is not None else ev.t
+            self.current = TurnEvent(start, ev.w0, ev.u, ev.v, ev.hold)
             self.ahead = [e for e in self.ahead if e.t > ev.t]
         else:
             if not self.ahead or self.ahead[-1].t <= ev.t:     # the usual case: the latest
