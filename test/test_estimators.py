@@ -160,6 +160,27 @@ def test_kalman_turn_takes_the_turn_rate_from_odometry_over_commands():
     assert by_odometry < 0.8 * by_commands and told_the_lag <= by_odometry
 
 
+@pytest.mark.parametrize('tau,g,decay,lag', [
+    (0.05, 0.3, -0.4, 0.1), (0.1, -0.5, 1.0, 0.2), (0.02, 0.1, 0.5, 0.01), (0.05, 0.2, 0.3, 10.0)])
+def test_a_lagging_turn_moves_the_filter_as_many_short_constant_pieces(tau, g, decay, lag):
+    # the exact transition and noise of an input g + decay exp(-s / lag) against the
+    # composition of 2000 constant pieces (midpoint values): equal to the pieces' own
+    # error, O(h^2); with no decay the constant piece's own matrices
+    from rangeguide_ros.core.estimation.turning import _lag_motion, _noise, _transition
+    q = (0.0, 1e-3, 0.01, 0.03, 0.0)
+    f_exact, q_exact = _lag_motion(tau, g, decay, lag, q)
+    f_sum, q_sum, n = np.eye(5), np.zeros((5, 5)), 2000
+    for k in range(n):
+        gk = g + decay * math.exp(-(k + 0.5) * tau / n / lag)
+        f = _transition(gk, tau / n)
+        f_sum, q_sum = f @ f_sum, f @ q_sum @ f.T + _noise(gk, tau / n, q)
+    assert np.abs(f_exact - f_sum).max() <= 1e-8 * np.abs(f_sum).max()
+    assert np.abs(q_exact - q_sum).max() <= 1e-8 * np.abs(q_sum).max()
+    f0, q0 = _lag_motion(tau, g, 0.0, lag, q)
+    assert np.abs(f0 - _transition(g, tau)).max() <= 1e-15
+    assert np.abs(q0 - _noise(g, tau, q)).max() <= 1e-12 * np.abs(q0).max()
+
+
 def test_kalman_turn_rides_out_a_non_line_of_sight_burst():
     rng = np.random.default_rng(5)
     outs = {}

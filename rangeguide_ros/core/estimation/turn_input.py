@@ -20,7 +20,8 @@ commands and odometry arrive as events (:class:`TurnEvent`), some ahead of the
 readings; :class:`TurnInputSchedule` keeps the one in force at the last reading and
 those after it, and cuts the time from the last reading to the next into pieces of
 constant g (:meth:`TurnInputSchedule.segments`). With a turn lag the turn rate goes
-from w0 to the command u as ``u + (w0 - u) exp(-(s - t) / lag)``, in short pieces.
+from w0 to the command u as ``u + (w0 - u) exp(-(s - t) / lag)``: such a piece carries
+the exponential itself, which the filter integrates exactly.
 """
 
 from __future__ import annotations
@@ -48,8 +49,6 @@ class TurnInputSchedule:
     :param turn_lag: time constant of the base's turn rate [s] (0: instant).
     """
 
-    LAG_PIECE: ClassVar[float] = 0.01    # [s] pieces of the lag's exponential input
-    MAX_PIECES: ClassVar[int] = 200      # at most this many pieces a segment (a long gap)
     MAX_EVENTS: ClassVar[int] = 256      # inputs queued ahead of the readings at most
 
     def __init__(self, turn_lag: float) -> None:
@@ -107,22 +106,26 @@ class TurnInputSchedule:
         ev = self.event_at(t)
         self.add(TurnEvent(t, w, ev.u, v, self.turn_lag == 0.0), last)
 
-    def segments(self, t0: float, t: float) -> list[tuple[float, float]]:
-        """Return (duration [s], input g = v w) pieces from the last reading t0 to t [s]."""
-        out: list[tuple[float, float]] = []
+    def segments(self, t0: float, t: float) -> list[tuple[float, float, float]]:
+        """
+        Return the input from the last reading t0 to t [s] as pieces (tau, g, decay).
+
+        Over a piece of tau [s] the input v w is ``g + decay * exp(-s / turn_lag)`` at
+        s [s] into it: constant (decay 0) when the turn rate is held or follows its
+        command at once, else the lag's approach to the command from the turn rate
+        at the piece's start.
+        """
+        out: list[tuple[float, float, float]] = []
         ev = self.current
         bounds = [e for e in self.ahead if e.t < t] + [None]
         for nxt in bounds:
             t1 = t if nxt is None else max(t0, nxt.t)
             if t1 > t0:
                 if ev.hold or self.turn_lag == 0.0:
-                    out.append((t1 - t0, ev.v * self.turn_rate(ev, t0)))
-                else:               # the lag's exponential in short constant pieces
-                    n = min(self.MAX_PIECES,
-                            max(1, math.ceil((t1 - t0) / self.LAG_PIECE - 1e-9)))
-                    h = (t1 - t0) / n
-                    out.extend((h, ev.v * self.turn_rate(ev, t0 + (k + 0.5) * h))
-                               for k in range(n))
+                    out.append((t1 - t0, ev.v * self.turn_rate(ev, t0), 0.0))
+                else:
+                    left = (ev.w0 - ev.u) * math.exp(-max(0.0, t0 - ev.t) / self.turn_lag)
+                    out.append((t1 - t0, ev.v * ev.u, ev.v * left))
                 t0 = t1
             if nxt is not None:
                 ev = nxt

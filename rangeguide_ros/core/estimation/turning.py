@@ -73,6 +73,10 @@ __all__ = ['Held', 'StepReading', 'TurnAwareKalman']
 # 3-point Gauss-Legendre on [0, 1]: exact for the degree-4 polynomials of the noise integral
 _GAUSS_S = np.array([0.5 - math.sqrt(0.15), 0.5, 0.5 + math.sqrt(0.15)])
 _GAUSS_W = np.array([5.0, 8.0, 5.0]) / 18.0
+# 5-point Gauss-Legendre on [0, 1], as floats: the lag's noise integrals
+_GL5_X, _GL5_WX = np.polynomial.legendre.leggauss(5)
+_GL5_S = tuple(float(v) for v in 0.5 * (_GL5_X + 1.0))
+_GL5_W = tuple(float(v) for v in 0.5 * _GL5_WX)
 
 
 @lru_cache(maxsize=512)
@@ -98,6 +102,75 @@ def _noise(g: float, tau: float, q: tuple[float, ...]) -> np.ndarray:
         out += w * (f @ f.T)
     out.flags.writeable = False
     return out
+
+
+def _decayed(y: float) -> float:
+    """Return y - 1 + exp(-y) (>= 0), without its cancellation for small y."""
+    if y < 1e-2:
+        return y * y * (0.5 - y * (1.0 / 6.0 - y * (1.0 / 24.0 - y / 120.0)))
+    return y + math.expm1(-y)
+
+
+def _lag_integrals(tau: float, g: float, decay: float, lag: float,
+                   x: float) -> tuple[float, float]:
+    """
+    Return G1 = int_x^tau g and G2 = int_x^tau (tau - r) g(r) dr for g = g + decay exp(-r / lag).
+
+    In closed form: what the input adds to d' and d from time x [s] of the piece to its end.
+    """
+    h = tau - x
+    e = math.exp(-x / lag)
+    y = h / lag
+    return (g * h - decay * lag * e * math.expm1(-y),
+            0.5 * g * h * h + decay * lag * lag * e * _decayed(y))
+
+
+def _lag_transition(tau: float, g: float, decay: float, lag: float) -> np.ndarray:
+    """Return the exact F over tau [s] of an input g + decay exp(-s / lag) (a lagging turn)."""
+    big1, big2 = _lag_integrals(tau, g, decay, lag, 0.0)
+    return np.array([[1.0, tau, 0.5 * tau * tau, big2, 0.0],
+                     [0.0, 1.0, tau, big1, 0.0],
+                     [0.0, 0.0, 1.0, 0.0, 0.0],
+                     [0.0, 0.0, 0.0, 1.0, 0.0],
+                     [0.0, 0.0, 0.0, 0.0, 1.0]])
+
+
+def _lag_motion(tau: float, g: float, decay: float, lag: float,
+                q: tuple[float, ...]) -> tuple[np.ndarray, np.ndarray]:
+    """
+    Return (F, Q) over tau [s] of an input g + decay exp(-s / lag) (a lagging turn).
+
+    F is exact (:func:`_lag_transition`). In Q the white parts of d'' and b are
+    polynomials in tau; the coupling noise enters through (G2, G1)
+    (:func:`_lag_integrals`), whose integrals over the piece come from 5-point
+    Gauss-Legendre on pieces no longer than the lag (the integrand is an
+    exponential polynomial: converged to rounding).
+    """
+    n = min(64, max(1, math.ceil(tau / lag)))
+    width = tau / n
+    i1 = i2 = i11 = i12 = i22 = 0.0
+    for k in range(n):
+        for node, weight in zip(_GL5_S, _GL5_W):
+            a, b = _lag_integrals(tau, g, decay, lag, (k + node) * width)
+            w = weight * width
+            i1 += w * a
+            i2 += w * b
+            i11 += w * a * a
+            i12 += w * a * b
+            i22 += w * b * b
+    _, qa, qb, qc, _ = q
+    t2, t3 = tau * tau, tau * tau * tau
+    out = np.zeros((5, 5))
+    out[0, 0] = qa * t3 / 3.0 + qb * t3 * t2 / 20.0 + qc * i22
+    out[0, 1] = out[1, 0] = qa * t2 / 2.0 + qb * t2 * t2 / 8.0 + qc * i12
+    out[1, 1] = qa * tau + qb * t3 / 3.0 + qc * i11
+    out[0, 2] = out[2, 0] = qb * t3 / 6.0
+    out[1, 2] = out[2, 1] = qb * t2 / 2.0
+    out[2, 2] = qb * tau
+    out[0, 3] = out[3, 0] = qc * i2
+    out[1, 3] = out[3, 1] = qc * i1
+    out[3, 3] = qc * tau
+    return _lag_transition(tau, g, decay, lag), out
 
 
 class Held(NamedTuple):
@@ -287,8 +360,10 @@ class TurnAwareKalman(RangeRateEstimator):
             raise RuntimeError('predict() before the first sample')
         x = self._x
         if t > self._t:                  # else: no time to extrapolate over
-            for tau, g in self.input.segments(self._t, t):
-                x = _transition(g, tau) @ x
+            for tau, g, decay in self.input.segments(self._t, t):
+                f = _transition(g, tau) if decay == 0.0 else \
+                    _lag_transition(tau, g, decay, self.turn_lag)
+                x = f @ x
         return RangeEstimate(float(x[0]), float(x[1]))
 
     # --- the filter -------------------------------------------------------------------------
@@ -311,19 +386,25 @@ class TurnAwareKalman(RangeRateEstimator):
     def _motion(self, t: float) -> tuple[np.ndarray, np.ndarray]:
         """Return (F, Q) from the last sample to t [s] along the known input; consume it."""
         segments = self.input.segments(self._t, t)
-        if len(segments) == 1 and self._bias_since is None:    # the common case: cached
-            (tau, g), = segments
-            f_tot, q_tot = _transition(g, tau), _noise(g, tau, self._q_key)
+        if len(segments) == 1 and self._bias_since is None:    # the common case
+            (tau, g, decay), = segments
+            f_tot, q_tot = self._piece(tau, g, decay)
         else:
             f_tot, q_tot = np.eye(5), np.zeros((5, 5))
-            for tau, g in segments:
-                f = _transition(g, tau)
+            for tau, g, decay in segments:
+                f, q = self._piece(tau, g, decay)
                 f_tot = f @ f_tot
-                q_tot = f @ q_tot @ f.T + _noise(g, tau, self._q_key)
+                q_tot = f @ q_tot @ f.T + q
                 if self._bias_since is not None:
                     q_tot[4, 4] += self.BIAS_DRIFT * tau
         self.input.advance(t)
         return f_tot, q_tot
+
+    def _piece(self, tau: float, g: float, decay: float) -> tuple[np.ndarray, np.ndarray]:
+        """Return (F, Q) of one input piece: cached when constant, else the lag's exact."""
+        if decay == 0.0:
+            return _transition(g, tau), _noise(g, tau, self._q_key)
+        return _lag_motion(tau, g, decay, self.turn_lag, self._q_key)
 
     def believe(self, t: float, d: float) -> RangeEstimate:
         """
