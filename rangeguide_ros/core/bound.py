@@ -208,13 +208,13 @@ def _pcrb(t: np.ndarray, prior: np.ndarray, h: np.ndarray, grad: np.ndarray,
     for k in range(len(t)):
         if k:
             f, q = step(k)
-            p = f @ p @ f.T + q
+            p = np.dot(np.dot(f, p), f.T) + q
         hk = h[k]
-        ph = p @ hk
-        p = p - (information / (1.0 + information * float(hk @ ph))) * (ph[:, None] * ph)
+        ph = np.dot(p, hk)
+        p = p - (information / (1.0 + information * float(np.dot(hk, ph)))) * (ph[:, None] * ph)
         p = 0.5 * (p + p.T)
         g = grad[k]
-        out[k] = math.sqrt(max(float(g @ p @ g), 0.0))
+        out[k] = math.sqrt(max(float(np.dot(np.dot(g, p), g)), 0.0))
     return out
 
 

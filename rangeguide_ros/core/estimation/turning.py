@@ -363,7 +363,7 @@ class TurnAwareKalman(RangeRateEstimator):
             for tau, g, decay in self.input.segments(self._t, t):
                 f = _transition(g, tau) if decay == 0.0 else \
                     _lag_transition(tau, g, decay, self.turn_lag)
-                x = f @ x
+                x = np.dot(f, x)
         return RangeEstimate(float(x[0]), float(x[1]))
 
     # --- the filter -------------------------------------------------------------------------
@@ -393,8 +393,8 @@ class TurnAwareKalman(RangeRateEstimator):
             f_tot, q_tot = np.eye(5), np.zeros((5, 5))
             for tau, g, decay in segments:
                 f, q = self._piece(tau, g, decay)
-                f_tot = f @ f_tot
-                q_tot = f @ q_tot @ f.T + q
+                f_tot = np.dot(f, f_tot)
+                q_tot = np.dot(np.dot(f, q_tot), f.T) + q
                 if self._bias_since is not None:
                     q_tot[4, 4] += self.BIAS_DRIFT * tau
         self.input.advance(t)
@@ -510,7 +510,7 @@ class TurnAwareKalman(RangeRateEstimator):
         held = [e for e in self._recent if e.n >= self._held_from]
         x, p = held[0].x_before.copy(), held[0].p_before.copy()
         for n, f, q, _, _, d in held:
-            x, p = f @ x, f @ p @ f.T + q
+            x, p = np.dot(f, x), np.dot(np.dot(f, p), f.T) + q
             if change is not None and n == change[0]:
                 self._explain(x, p, t, change[1], change[2])
             if self._bias_since is None:    # no burst: the bias stays exactly 0
@@ -578,7 +578,8 @@ class TurnAwareKalman(RangeRateEstimator):
         t = self._t + dt
         f, q = self._motion(t)
         x_post, p_post = self._x, self._p
-        x, p = f @ x_post, f @ p_post @ f.T + q
+        # np.dot: the same BLAS products as @, without its ufunc overhead on 5 x 5 arrays
+        x, p = np.dot(f, x_post), np.dot(np.dot(f, p_post), f.T) + q
         if self._bias_since is not None and t - self._bias_since > self.bias_timeout:
             x[0] += x[4]                  # too long for a burst: the offset is real
             self._set_bias(x, p, t, None)
