@@ -79,15 +79,24 @@ _GL5_S = tuple(float(v) for v in 0.5 * (_GL5_X + 1.0))
 _GL5_W = tuple(float(v) for v in 0.5 * _GL5_WX)
 
 
+def _input_transition(tau: float, g1: float, g2: float) -> np.ndarray:
+    """
+    Return F over tau [s] for d'' = b + g c, b' = c' = 0, bias' = 0, given g's integrals.
+
+    ``g1`` = int_0^tau g and ``g2`` = int_0^tau (tau - s) g(s) ds: what c adds to d'
+    and to d over the piece (for a constant g, g tau and g tau^2 / 2).
+    """
+    return np.array([[1.0, tau, 0.5 * tau * tau, g2, 0.0],
+                     [0.0, 1.0, tau, g1, 0.0],
+                     [0.0, 0.0, 1.0, 0.0, 0.0],
+                     [0.0, 0.0, 0.0, 1.0, 0.0],
+                     [0.0, 0.0, 0.0, 0.0, 1.0]])
+
+
 @lru_cache(maxsize=512)
 def _transition(g: float, tau: float) -> np.ndarray:
-    """Return exp(A tau) for d' = d', d'' = b + g c, b' = c' = 0, bias' = 0 (A nilpotent)."""
-    h = 0.5 * tau * tau
-    out = np.array([[1.0, tau, h, g * h, 0.0],
-                    [0.0, 1.0, tau, g * tau, 0.0],
-                    [0.0, 0.0, 1.0, 0.0, 0.0],
-                    [0.0, 0.0, 0.0, 1.0, 0.0],
-                    [0.0, 0.0, 0.0, 0.0, 1.0]])
+    """Return exp(A tau) for a constant input g (A nilpotent: :func:`_input_transition`)."""
+    out = _input_transition(tau, g * tau, g * (0.5 * tau * tau))
     out.flags.writeable = False          # cached: shared by every caller
     return out
 
@@ -127,12 +136,7 @@ def _lag_integrals(tau: float, g: float, decay: float, lag: float,
 
 def _lag_transition(tau: float, g: float, decay: float, lag: float) -> np.ndarray:
     """Return the exact F over tau [s] of an input g + decay exp(-s / lag) (a lagging turn)."""
-    big1, big2 = _lag_integrals(tau, g, decay, lag, 0.0)
-    return np.array([[1.0, tau, 0.5 * tau * tau, big2, 0.0],
-                     [0.0, 1.0, tau, big1, 0.0],
-                     [0.0, 0.0, 1.0, 0.0, 0.0],
-                     [0.0, 0.0, 0.0, 1.0, 0.0],
-                     [0.0, 0.0, 0.0, 0.0, 1.0]])
+    return _input_transition(tau, *_lag_integrals(tau, g, decay, lag, 0.0))
 
 
 def _lag_motion(tau: float, g: float, decay: float, lag: float,
