@@ -113,7 +113,16 @@ def test_check_on_the_fast_target_fails_the_sampled_loop_at_50_hz_not_at_200(cap
     assert fast['sampled']['simulated_band'] < s['simulated_band'] / 2
 
 
-def test_check_on_the_paper_steady_file_holds_both_verdicts(capsys):
+def test_check_on_the_paper_steady_file_holds_both_verdicts(capsys, monkeypatch):
+    # the second check takes the first one's simulations (the same file: the same
+    # deterministic runs) and judges them against its own tolerance
+    from rangeguide_ros.core import sampled
+    first, runs = [], sampled.simulated_band
+
+    def once(*args, **kwargs):
+        first.append(runs(*args, **kwargs) if not first else first[0])
+        return first[-1]
+    monkeypatch.setattr(sampled, 'simulated_band', once)
     assert check_cli.main([str(CONFIG / 'paper_steady.yaml')]) == 0
     out = capsys.readouterr().out
     assert 'Corollary 3.1' in out and 'holds on the tested adversaries.' in out
@@ -122,6 +131,7 @@ def test_check_on_the_paper_steady_file_holds_both_verdicts(capsys):
     assert 'does NOT hold' in capsys.readouterr().out
     with pytest.raises(SystemExit, match='2'):
         check_cli.main([str(CONFIG / 'paper_steady.yaml'), '--band', '-1'])
+    assert len(first) == 2 and first[0] is first[1]
 
 
 # -- falsify -------------------------------------------------------------------------------
@@ -154,7 +164,7 @@ def _short(space, duration=60.0):
 
 
 def test_every_candidate_stays_within_the_declared_bounds():
-    space = _space('paper_maneuver.yaml')
+    space = _short(_space('paper_maneuver.yaml'))
     rng = np.random.default_rng(4)
     for family in FAMILIES:
         c = Candidate(family, tuple(rng.uniform(0, 1, 19)), 7)
@@ -296,14 +306,16 @@ def test_a_dask_cluster_gives_the_single_process_results():
     from rangeguide_ros.tools.montecarlo import EVIDENCE_SETS, evidence
     b = EVIDENCE_SETS['fast_pursuer_d0_4']
     space = _short(_space('paper_steady.yaml'), 30.0)
-    alone = evidence('x', b, 4, seed=2, falsify_runs=2)
+    # the evidence's batch chunks and a search, each on the cluster (the evidence's own
+    # search is the same cross_entropy through the same runner: not run twice)
+    alone = evidence('x', b, 4, seed=2, falsify_runs=0)
     here = cross_entropy(space, lambda c: [evaluate(space, x) for x in c], population=2,
                          generations=2, seed=1)
     with LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
                       dashboard_address=None) as cluster:
         with Runner(scheduler=cluster.scheduler_address) as runner:
             assert runner.where.startswith('Dask')
-            spread = evidence('x', b, 4, seed=2, falsify_runs=2, runner=runner)
+            spread = evidence('x', b, 4, seed=2, falsify_runs=0, runner=runner)
             there = cross_entropy(space, lambda c: runner.run(evaluate, c, space),
                                   population=2, generations=2, seed=1)
     assert spread == alone and here.evaluated == there.evaluated

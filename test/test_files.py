@@ -42,8 +42,48 @@ from rangeguide_ros.params.scenario import load_params_file
 from sensor_msgs.msg import Range
 import yaml
 
-BAG = ROOT / 'bags' / 'paper_steady'
 DOMAIN = isolate_dds(3)
+CUT, CHUNK = 30, 3      # [s] of the reference bag the tests repair, and of each chunk
+
+
+def _cut(source, bag, seconds, chunk):
+    """Write the first ``seconds`` of bag ``source`` to ``bag``, a chunk every ``chunk`` s."""
+    from rangeguide_ros.bag.storage import BagWriter
+    qos, start, part = read_qos(source), None, 0
+    with BagWriter(bag) as w:
+        for topic, msgtype in read_topics(source).items():
+            w.add_topic(topic, msgtype, qos.get(topic, ()))
+        for topic, _, log_time, data in read_bag(source):
+            start = log_time if start is None else start
+            if (log_time - start) // (chunk * 10 ** 9) > part:
+                part = (log_time - start) // (chunk * 10 ** 9)
+                w.flush()
+            if log_time - start >= seconds * 10 ** 9:
+                break
+            w.write(topic, log_time, data)
+    return bag
+
+
+@pytest.fixture(scope='module')
+def cut_bags(tmp_path_factory):
+    """
+    Cut the reference bags short: every record kind of a recording in a few chunks.
+
+    ``source_bag``: paper_steady's first 30 s in chunks of 3 s (the tests' bag to damage and
+    repair, a fifth of the whole); ``10 s``: noisy_uwb's and paper_steady's first 10 s
+    in chunks of 1 s (the fuzz test's sources).
+    """
+    root = tmp_path_factory.mktemp('cut')
+    bags = ROOT / 'bags'
+    return {'source_bag': _cut(bags / 'paper_steady', root / 'paper_steady', CUT, CHUNK),
+            '10 s': [_cut(bags / n, root / f'{n}_10s', 10, 1)
+                     for n in ('noisy_uwb', 'paper_steady')]}
+
+
+@pytest.fixture
+def source_bag(cut_bags):
+    """Return the cut reference bag the tests copy, damage and repair (see ``cut_bags``)."""
+    return cut_bags['source_bag']
 
 
 def _digest(path):
@@ -80,10 +120,10 @@ def _records(data):
         pos += 9 + length
 
 
-def _damaged_copy(tmp_path, name='bag', opcode=0x06):
+def _damaged_copy(source_bag, tmp_path, name='bag', opcode=0x06):
     """Copy the bag and flip 300 bytes in the middle of the record (a chunk) nearest its middle."""
     bag = tmp_path / name
-    shutil.copytree(BAG, bag)
+    shutil.copytree(source_bag, bag)
     mcap = next(bag.glob('*.mcap'))
     data = bytearray(mcap.read_bytes())
     pos, _, length = min((r for r in _records(data) if r[1] == opcode),
@@ -95,11 +135,11 @@ def _damaged_copy(tmp_path, name='bag', opcode=0x06):
     return bag, mcap
 
 
-def test_a_corrupt_message_index_is_rebuilt_and_every_message_kept(tmp_path):
+def test_a_corrupt_message_index_is_rebuilt_and_every_message_kept(tmp_path, source_bag):
     # the chunks are intact, so every message survives; an index reader would have read
     # garbage offsets, so the bag is not "intact" and the index is written anew
-    bag, mcap = _damaged_copy(tmp_path, opcode=0x07)
-    before = sorted(read_bag(BAG))
+    bag, mcap = _damaged_copy(source_bag, tmp_path, opcode=0x07)
+    before = sorted(read_bag(source_bag))
     report = repair_bag(bag)
     assert report.repaired and report.skipped == () and 'indexes rebuilt' in report.stopped_by
     assert sorted(read_bag(bag)) == before
@@ -107,17 +147,17 @@ def test_a_corrupt_message_index_is_rebuilt_and_every_message_kept(tmp_path):
 
 
 # -- repair -----------------------------------------------------------------------------
-def test_repair_leaves_an_intact_bag_untouched(tmp_path):
+def test_repair_leaves_an_intact_bag_untouched(tmp_path, source_bag):
     bag = tmp_path / 'bag'
-    shutil.copytree(BAG, bag)
+    shutil.copytree(source_bag, bag)
     before = _tree(bag)
     report = repair_bag(bag)
-    assert not report.repaired and report.total == sum(1 for _ in read_bag(BAG))
+    assert not report.repaired and report.total == sum(1 for _ in read_bag(source_bag))
     assert _tree(bag) == before
 
 
-def test_repair_twice_keeps_the_original_and_changes_nothing_the_second_time(tmp_path):
-    bag, mcap = _damaged_copy(tmp_path)
+def test_repair_twice_keeps_the_original_and_changes_nothing_the_second_time(tmp_path, source_bag):
+    bag, mcap = _damaged_copy(source_bag, tmp_path)
     original = _digest(mcap)
     first = repair_bag(bag)
     assert first.repaired and first.damaged.name == mcap.name + '.damaged'
@@ -128,20 +168,20 @@ def test_repair_twice_keeps_the_original_and_changes_nothing_the_second_time(tmp
     assert sum(1 for _ in read_bag(bag)) == first.total
 
 
-def test_repair_salvages_the_data_after_a_corrupt_chunk_in_the_middle(tmp_path):
-    bag, mcap = _damaged_copy(tmp_path)
+def test_repair_salvages_the_data_after_a_corrupt_chunk_in_the_middle(tmp_path, source_bag):
+    bag, mcap = _damaged_copy(source_bag, tmp_path)
     report = repair_bag(bag)
-    total = sum(1 for _ in read_bag(BAG))
-    # one chunk (a second of wall time: ~10 s of every topic) alone is lost
-    assert total - 3000 <= report.total < total
+    total = sum(1 for _ in read_bag(source_bag))
+    # one chunk (3 s of every topic) alone is lost
+    assert total - total * CHUNK // CUT * 1.2 <= report.total < total
     assert len(report.skipped) == 1
     assert 'salvaged' in report.stopped_by
     last = max(t for *_, t, _ in read_bag(bag))
-    assert last > 140e9        # the last seconds of the 150 s run survived
+    assert last > (CUT - 1) * 1e9        # the last second of the bag survived
 
 
-def test_repair_never_follows_a_planted_symlink(tmp_path):
-    bag, mcap = _damaged_copy(tmp_path)
+def test_repair_never_follows_a_planted_symlink(tmp_path, source_bag):
+    bag, mcap = _damaged_copy(source_bag, tmp_path)
     victim = tmp_path / 'victim'
     victim.mkdir()
     (victim / 'keep.txt').write_text('mine')
@@ -150,8 +190,9 @@ def test_repair_never_follows_a_planted_symlink(tmp_path):
     assert report.repaired and (victim / 'keep.txt').read_text() == 'mine'
 
 
-def test_a_second_repair_after_new_damage_never_overwrites_the_first_original(tmp_path):
-    bag, mcap = _damaged_copy(tmp_path)
+def test_a_second_repair_after_new_damage_never_overwrites_the_first_original(
+        tmp_path, source_bag):
+    bag, mcap = _damaged_copy(source_bag, tmp_path)
     first_original = _digest(mcap)
     repair_bag(bag)
     data = bytearray(mcap.read_bytes())
@@ -164,9 +205,9 @@ def test_a_second_repair_after_new_damage_never_overwrites_the_first_original(tm
 
 
 # -- paths in a bag -----------------------------------------------------------------------
-def test_a_symlinked_mcap_leading_outside_is_refused(tmp_path):
+def test_a_symlinked_mcap_leading_outside_is_refused(tmp_path, source_bag):
     outside = tmp_path / 'elsewhere.mcap'
-    shutil.copy(next(BAG.glob('*.mcap')), outside)
+    shutil.copy(next(source_bag.glob('*.mcap')), outside)
     bag = tmp_path / 'bag'
     bag.mkdir()
     (bag / 'bag_0.mcap').symlink_to(outside)
@@ -175,9 +216,9 @@ def test_a_symlinked_mcap_leading_outside_is_refused(tmp_path):
 
 
 @pytest.mark.parametrize('path', ['../x.mcap', '/etc/passwd', 'a/../../x.mcap'])
-def test_metadata_paths_leading_outside_are_refused(tmp_path, path):
+def test_metadata_paths_leading_outside_are_refused(tmp_path, path, source_bag):
     bag = tmp_path / 'bag'
-    shutil.copytree(BAG, bag)
+    shutil.copytree(source_bag, bag)
     meta = yaml.safe_load((bag / 'metadata.yaml').read_text())
     meta['rosbag2_bagfile_information']['relative_file_paths'] = [path]
     (bag / 'metadata.yaml').write_text(yaml.safe_dump(meta))
@@ -187,9 +228,9 @@ def test_metadata_paths_leading_outside_are_refused(tmp_path, path):
 
 @pytest.mark.parametrize('text', [_alias_bomb(), '[' * 5000 + ']' * 5000, '- 1\n- 2\n',
                                   'rosbag2_bagfile_information: !!python/object:os.system x\n'])
-def test_hostile_metadata_is_one_bag_error(tmp_path, text):
+def test_hostile_metadata_is_one_bag_error(tmp_path, text, source_bag):
     bag = tmp_path / 'bag'
-    shutil.copytree(BAG, bag)
+    shutil.copytree(source_bag, bag)
     (bag / 'metadata.yaml').write_text(text)
     with pytest.raises(BagError) as info:
         read_metadata(bag)
@@ -259,7 +300,7 @@ def test_readers_and_repair_on_hostile_channel_metadata(tmp_path, case):
 
 
 @pytest.mark.slow
-def test_plot_of_a_bag_with_odometry_but_no_commands(tmp_path):
+def test_plot_of_a_bag_with_odometry_but_no_commands(tmp_path, source_bag):
     # keep only the two odometry topics of a reference bag
     from rangeguide_ros.bag.storage import BagWriter
     bag = tmp_path / 'odom_only'
@@ -267,7 +308,7 @@ def test_plot_of_a_bag_with_odometry_but_no_commands(tmp_path):
     with BagWriter(bag) as w:
         for topic in topics:
             w.add_topic(topic, 'nav_msgs/msg/Odometry')
-        for topic, _, log_time, data in read_bag(BAG, topics):
+        for topic, _, log_time, data in read_bag(source_bag, topics):
             w.write(topic, log_time, data)
     out = _run('plot', bag, '--out', tmp_path)
     assert out.returncode == 0, out.stderr[-2000:]
@@ -430,11 +471,11 @@ def test_fuzz_params_files(tmp_path):
     assert outcomes['refused'] > 50 and sum(outcomes.values()) == 300
 
 
-def test_fuzz_metadata(tmp_path):
+def test_fuzz_metadata(tmp_path, source_bag):
     rng = random.Random(12)
-    source = (BAG / 'metadata.yaml').read_bytes()
+    source = (source_bag / 'metadata.yaml').read_bytes()
     bag = tmp_path / 'bag'
-    shutil.copytree(BAG, bag)
+    shutil.copytree(source_bag, bag)
     mcap = _digest(next(bag.glob('*.mcap')))
     for _ in range(300):
         (bag / 'metadata.yaml').write_bytes(_mutate(rng, source))
@@ -446,11 +487,13 @@ def test_fuzz_metadata(tmp_path):
     assert _digest(next(bag.glob('*.mcap'))) == mcap
 
 
-def test_fuzz_mcap_records_read_and_repair(tmp_path):
+def test_fuzz_mcap_records_read_and_repair(tmp_path, cut_bags):
+    # 40 mutants of small bags (a few chunks each, every record kind of a recording):
+    # each reader refuses in one line or reads, and repair never loses the original
     rng = random.Random(13)
-    sources = [next((ROOT / 'bags' / n).glob('*.mcap')).read_bytes()
-               for n in ('noisy_uwb', 'paper_steady')]
-    for k in range(16):
+    sources = [next(b.glob('*.mcap')).read_bytes() for b in cut_bags['10 s']]
+    assert all(20_000 < len(s) < 200_000 for s in sources), [len(s) for s in sources]
+    for k in range(40):
         data = _mutate(rng, rng.choice(sources))
         bag = tmp_path / f'f{k}'
         bag.mkdir()

@@ -164,14 +164,15 @@ def test_a_bag_without_commands_needs_against(tmp_path, capsys):
 
 @pytest.mark.slow
 def test_live_regression_into_a_running_pursuer(capsys):
+    # the noisy bag (20 Hz, 3001 ranges): the default filter's gate and burst detector live
     domain = isolate_dds(37)
     env = node_env(domain)
     pursuer = subprocess.Popen([str(executable('pursuer')), '--ros-args', '--params-file',
-                                str(CONFIG / 'paper_maneuver.yaml'), '-p', 'range_timeout:=60.0'],
+                                str(CONFIG / 'noisy_uwb.yaml'), '-p', 'range_timeout:=60.0'],
                                env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
                                text=True)
     try:                                  # regress --live waits for the pursuer itself
-        out = subprocess.run([str(executable('regress')), str(BAGS / 'paper_maneuver'),
+        out = subprocess.run([str(executable('regress')), str(BAGS / 'noisy_uwb'),
                               '--live', '--json'], env=env, capture_output=True, text=True,
                              timeout=300)
     finally:
@@ -180,7 +181,7 @@ def test_live_regression_into_a_running_pursuer(capsys):
     assert out.returncode == 0, out.stdout[-1500:] + out.stderr[-1500:]
     import json
     report = json.loads(out.stdout)[0]
-    assert report['matched'] == report['compared'] >= 7490
+    assert report['matched'] == report['compared'] == len(read_run(BAGS / 'noisy_uwb').ranges)
     with capsys.disabled():
         print(f'\nregress --live: {report["matched"]} of {report["compared"]} commands')
 

@@ -31,21 +31,25 @@ EXE = executable('')
 
 def test_replayed_ranges_make_the_live_pursuer_repeat_the_recorded_commands():
     """
-    Every recorded command comes back from a live pursuer fed the bag's ranges.
+    Every recorded command of the first 75 s comes back from a live pursuer fed the ranges.
 
     Lossless on a loaded machine by construction: the checker echoes each command
     it hears on ``guidance/checked`` and the replay awaits that echo, so neither the
     pursuer nor the checker ever has more than one message in flight; the replay
     publishes ``/clock`` and the pursuer runs on it (as with ``ros2 bag play
     --clock``), so a replay stalled by the load is a paused simulation, not a
-    silence the steady-clock watchdog would act on.
+    silence the steady-clock watchdog would act on. The first 75 s of the 150 s bag
+    (``--duration``): the approach, the entry into the sliding mode (about 51 s) and
+    24 s on it; the whole bag is regressed offline (test_reference_bags.py).
     """
     domain = isolate_dds(30)
     env = node_env(domain)
     bag = ROOT / 'bags' / 'paper_maneuver'
-    recorded = {}
+    recorded, window = {}, 75.01       # [s]: off the 50 Hz grid, no tie at its edge
     for _, msgtype, _, data in read_bag(bag, ['/guidance/command']):
         m = deserialize(data, msgtype)
+        if m.header.stamp.sec + m.header.stamp.nanosec * 1e-9 > window:
+            break
         recorded[(m.header.stamp.sec, m.header.stamp.nanosec)] = (m.twist.linear.x,
                                                                   m.twist.angular.z)
     peer = DdsPeer('checker', domain)
@@ -71,6 +75,7 @@ def test_replayed_ranges_make_the_live_pursuer_repeat_the_recorded_commands():
             executor.spin_once(timeout_sec=0.05)
         replay = subprocess.Popen([str(EXE / 'replay'), str(bag), '--topics', '/range',
                                    '--clock', '--rate', '0', '--wait-for-subscribers', '1',
+                                   '--duration', str(window),
                                    '--await-reply', 'guidance/checked'], env=env,
                                   stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
         deadline = time.monotonic() + 180

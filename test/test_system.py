@@ -134,9 +134,10 @@ def run_trio(params: Path, offset: int, duration: float):
 @pytest.fixture(scope='session')
 def maneuver_runs():
     # the paper's manoeuvre converges by 55 s (offline: |d - d0| <= 0.023 m from then on):
-    # 80 s hold the band from 60 s on; the second run, for determinism, is the first 30 s
+    # 80 s hold the band from 60 s on; the second run, for determinism, is the first 12 s
+    # (the approach at full speed, the first turns: 601 steps of every topic)
     return [run_trio(CONFIG / 'paper_maneuver.yaml', offset, duration)
-            for offset, duration in ((11, 80.0), (12, 30.0))]
+            for offset, duration in ((11, 80.0), (12, 12.0))]
 
 
 def test_steady_target_over_dds():
@@ -156,10 +157,10 @@ def test_maneuvering_target_over_dds(maneuver_runs):
 
 @SHARED
 def test_two_runs_are_identical(maneuver_runs):
-    # the same file, seeds and lockstep clock: the 30 s run is the 80 s run's beginning,
+    # the same file, seeds and lockstep clock: the 12 s run is the 80 s run's beginning,
     # every range and every command of it
     (a, *_, na), (b, *_, nb) = maneuver_runs
-    assert len(a.ranges) == na == 4001 and len(b.ranges) == nb == 1501
+    assert len(a.ranges) == na == 4001 and len(b.ranges) == nb == 601
     assert a.ranges[:nb] == b.ranges
     assert a.cmds[:nb] == b.cmds[:nb]
 

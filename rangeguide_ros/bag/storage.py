@@ -38,11 +38,10 @@ from mcap.records import Channel, Schema
 from mcap.stream_reader import CRCValidationError, StreamReader
 from mcap.writer import CompressionType, IndexType, Writer
 from rosbags.typesys import get_typestore, Stores
-import yaml
 import zstandard
 
 from ..core.errors import UserError
-from ..params.safeyaml import load_yaml, load_yaml_file, YamlError
+from ..params.safeyaml import dump_yaml, load_yaml, load_yaml_file, YamlError
 
 __all__ = ['BagError', 'BagWriteError', 'BagWriter', 'READ_ERRORS', 'TopicInfo', 'TYPESTORE',
            'check_msgtype', 'deserialize', 'parse_qos', 'read_bag', 'read_metadata', 'read_qos',
@@ -85,7 +84,7 @@ class TopicInfo:
 
 
 def _qos_yaml(profiles: Sequence[Mapping[str, Any]]) -> str:
-    return yaml.safe_dump(list(profiles), default_flow_style=False, sort_keys=False).strip() \
+    return dump_yaml(list(profiles), default_flow_style=False, sort_keys=False).strip() \
         if profiles else ''
 
 
@@ -329,7 +328,7 @@ def write_metadata(bag: Path, mcap_name: str, topics: Sequence[TopicInfo], start
     }
     path = bag / 'metadata.yaml'
     tmp = path.with_suffix('.yaml.tmp')
-    tmp.write_text(yaml.safe_dump({'rosbag2_bagfile_information': info}, sort_keys=False))
+    tmp.write_text(dump_yaml({'rosbag2_bagfile_information': info}, sort_keys=False))
     tmp.replace(path)
     return path
 

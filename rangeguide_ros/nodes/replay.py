@@ -20,6 +20,9 @@ recorded (raw CDR) with each topic's recorded QoS reliability and durability,
 paced by their log times divided by ``--rate``; ``--clock`` publishes
 ``/clock`` from the log times (a recorded ``/clock`` topic is replayed as is).
 
+``--duration S`` replays only the first S seconds of log time (as ``ros2 bag play
+--playback-duration``).
+
 ``--await-reply TOPIC`` makes the replay lossless whatever the machine's load:
 after each message it waits (up to ``--reply-timeout`` seconds) for one message
 on TOPIC (the pursuer answers every range with one command), so at most one
@@ -94,7 +97,8 @@ def _reply_counter(node: Node, topic: str, timeout: float) -> list[int]:
 def replay_bag(node: Node, bag: Path, *, rate: float = 1.0, topics: Sequence[str] | None = None,
                clock: bool = False, wait_for_subscribers: int = 0,
                qos_by_topic: dict[str, list[dict]] | None = None,
-               await_reply: str | None = None, reply_timeout: float = 5.0) -> int:
+               await_reply: str | None = None, reply_timeout: float = 5.0,
+               duration: float | None = None) -> int:
     """
     Publish the bag's messages from ``node``; return how many were published.
 
@@ -105,6 +109,7 @@ def replay_bag(node: Node, bag: Path, *, rate: float = 1.0, topics: Sequence[str
         subscribers on every replayed topic.
     :param await_reply: after each message wait for one message on this topic.
     :param reply_timeout: longest wait for a reply [s]; a missing one is logged.
+    :param duration: replay only messages within this many seconds of the first [s].
     """
     available = read_topics(bag)
     chosen = list(available) if topics is None else [t for t in topics if t in available]
@@ -127,6 +132,8 @@ def replay_bag(node: Node, bag: Path, *, rate: float = 1.0, topics: Sequence[str
     for topic, _, log_time, data in read_bag(bag, chosen):
         if first is None:
             first, start_wall = log_time, time.monotonic()
+        if duration is not None and (log_time - first) * 1e-9 > duration:
+            break
         if rate > 0:
             delay = start_wall + (log_time - first) * 1e-9 / rate - time.monotonic()
             if delay > LONG_GAP:
@@ -162,11 +169,15 @@ def main(args: list[str] | None = None) -> int:
     parser.add_argument('--await-reply', metavar='TOPIC',
                         help='after each message, wait for one message on TOPIC (lossless)')
     parser.add_argument('--reply-timeout', type=float, default=5.0, metavar='S')
+    parser.add_argument('--duration', type=float, metavar='S',
+                        help='replay only the first S seconds of log time')
     options = parser.parse_args(remove_ros_args(argv)[1:])
     if not options.rate >= 0:
         parser.error('--rate must be >= 0')
     if not options.reply_timeout > 0:
         parser.error('--reply-timeout must be > 0')
+    if options.duration is not None and not options.duration > 0:
+        parser.error('--duration must be > 0')
     for sig in STOP_SIGNALS:
         signal.signal(sig, _interrupt)
     rclpy.init(args=argv, signal_handler_options=SignalHandlerOptions.NO)
@@ -175,7 +186,7 @@ def main(args: list[str] | None = None) -> int:
         n = replay_bag(node, options.bag, rate=options.rate, topics=options.topics,
                        clock=options.clock, wait_for_subscribers=options.wait_for_subscribers,
                        qos_by_topic=read_qos(options.bag), await_reply=options.await_reply,
-                       reply_timeout=options.reply_timeout)
+                       reply_timeout=options.reply_timeout, duration=options.duration)
         node.get_logger().info(f'published {n} messages from {options.bag}')
         time.sleep(0.5)  # let reliable writers deliver the tail before the node goes
         return 0

@@ -36,7 +36,7 @@ import yaml
 
 from ..core.errors import UserError
 
-__all__ = ['YamlError', 'load_yaml', 'load_yaml_file']
+__all__ = ['YamlError', 'dump_yaml', 'load_yaml', 'load_yaml_file']
 
 MAX_BYTES = 1_000_000
 MAX_DEPTH = 64
@@ -99,6 +99,16 @@ def _count(tree: Any, max_nodes: int) -> None:
             stack.extend(node.values())
         elif isinstance(node, (list, tuple, set)):
             stack.extend(node)
+
+
+# libyaml's emitter where PyYAML has it: the same text, about 4x faster (a recorder
+# rewrites metadata.yaml at every flush)
+_DUMPER = getattr(yaml, 'CSafeDumper', yaml.SafeDumper)
+
+
+def dump_yaml(tree: Any, **options: Any) -> str:
+    """Return ``tree`` as YAML text, as ``yaml.safe_dump`` writes it (``options`` alike)."""
+    return yaml.dump(tree, Dumper=_DUMPER, **options)
 
 
 def load_yaml(text: str | bytes, *, max_bytes: int = MAX_BYTES, max_depth: int = MAX_DEPTH,

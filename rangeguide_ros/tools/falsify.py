@@ -56,7 +56,7 @@ from ..core.pursuer_step import StepRules
 from ..core.rates import escapable, RUNAWAY_MARGIN
 from ..core.simulator import simulate
 from ..core.targets import TARGET_MODELS, write_script
-from ..params.safeyaml import load_yaml_file
+from ..params.safeyaml import dump_yaml, load_yaml_file
 from ..params.scenario import (bounds_from_params, load_params_file, scenario_from_file,
                                scenario_from_params)
 
@@ -127,7 +127,6 @@ def write_case(params_path: Path, space: SearchSpace, c: Candidate, out: Path) -
     bounds the ones the pursuer declares; the start poses and the sensor seed are
     the candidate's. Everything else is the user's file.
     """
-    import yaml
     out.mkdir(parents=True, exist_ok=True)
     stem = f'{params_path.stem}_worst'
     run = simulate(scenario_of(space, c))
@@ -152,7 +151,7 @@ def write_case(params_path: Path, space: SearchSpace, c: Candidate, out: Path) -
     path = out / f'{stem}.yaml'
     header = (f'# Worst case falsify found for {params_path}: target {c.family} within the '
               f'declared bounds,\n# replayed from {table.name}. Run: simulate {path}\n')
-    path.write_text(header + yaml.safe_dump(tree, sort_keys=False))
+    path.write_text(header + dump_yaml(tree, sort_keys=False))
     return path
 
 

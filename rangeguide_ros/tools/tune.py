@@ -48,6 +48,7 @@ from ..core.falsify import quick_worst, search_space
 from ..core.metrics import settle_time
 from ..core.simulator import Scenario, simulate
 from ..core.theory import Bounds, check, Report
+from ..params.safeyaml import dump_yaml
 from ..params.scenario import bounds_from_params, load_params_file, scenario_from_params
 
 __all__ = ['MANEUVERS', 'Proposal', 'main', 'propose']
@@ -228,7 +229,7 @@ def main(argv: Sequence[str] | None = None) -> int:
             key = next((k for k in tree if str(k).rsplit('/', 1)[-1] == 'pursuer'), '/**/pursuer')
             section = tree.setdefault(key, {}).setdefault('ros__parameters', {})
             section['gamma'], section['delta'] = float(prop.gamma), float(prop.delta)
-            args.write.write_text(yaml.safe_dump(tree, sort_keys=False))
+            args.write.write_text(dump_yaml(tree, sort_keys=False))
             print(f'written: {args.write}')
         return 0
     return run_cli('tune', body)
