@@ -54,6 +54,8 @@ from rangeguide_ros.tools.falsify import describe, run_search
 import ros_layer   # bench/ is this script's directory
 
 ROOT, CONFIG, EXE = ros_layer.ROOT, ros_layer.CONFIG, ros_layer.EXE
+# the default's matrix figures before #25's fail-safe changes (set 0 of today's seeds)
+BEFORE_25 = ROOT / 'bench' / 'matrix_before_25.json'
 SEEDS = (0, 1, 2)
 VARIANTS = {   # name: (estimator, control rate [Hz] or 0 for per sample, boundary layer [m/s])
     'finite_difference': ('finite_difference', 0.0, 0.0),
@@ -491,6 +493,7 @@ def _matrix_lines(rows: list[dict]) -> list[str]:
               f'{ideal_ratio["default_steady_rms"] / ideal_ratio["kalman_cv_steady_rms"]:.2f}x | '
               f'{_named(ideal_ratio)} |']
     lines += _bound_lines(noisy)
+    lines += _against_lines(rows)
     missed = [r for r in rows if r['failed']]
     per_set = [sum(any(run['margins'][bar][0] > 1.0 for bar in run['margins'])
                    for run in (r['sets'][k] for r in rows)) for k in range(n_sets)]
@@ -502,6 +505,39 @@ def _matrix_lines(rows: list[dict]) -> list[str]:
         lines += ['', '| case | bar | worst set |', '|---|---|---|']
         lines += [f'| {r["case"]} | {bar} | {text} |' for r in missed
                   for bar, text in r['failed'].items()]
+    return lines
+
+
+def _against_lines(rows: list[dict], worse: float = 1.05) -> list[str]:
+    """Return the default against its figures before #25 (:data:`BEFORE_25`), per group."""
+    base = json.loads(BEFORE_25.read_text())
+    lines = ['', '### The default against the matrix before #25', '',
+             f'Source: {base["source"]}. Ratio now / before of the default\'s RMS and max of '
+             'd - d0 over the last 50 s: on set 0 (the same draws as before) and on the mean '
+             'of the seed sets (against the one set before); geometric mean over the group, '
+             f'its largest, and the cases more than {100 * (worse - 1):.0f} % worse.', '',
+             '| group | figure | cases | set 0: geometric mean; largest | mean of the sets: '
+             f'geometric mean; largest | more than {100 * (worse - 1):.0f} % worse (set 0; '
+             'mean of the sets) |', '|---|---|---|---|---|---|']
+    for noisy, group in ((False, 'ideal sensor'), (True, 'noisy sensor')):
+        for key in ('steady_rms', 'steady_max'):
+            ratios = []
+            for r in rows:
+                was = base['cases'].get(r['case'], {}).get(key)
+                if r['noisy'] != noisy or not was:
+                    continue
+                mean = sum(s[f'default_{key}'] for s in r['sets']) / len(r['sets'])
+                ratios.append((r['sets'][0][f'default_{key}'] / was, mean / was, r['case']))
+            geo = [math.exp(sum(math.log(x[k]) for x in ratios) / len(ratios)) for k in (0, 1)]
+            big = [max(x[k] for x in ratios) for k in (0, 1)]
+            over = [sum(x[k] > worse for x in ratios) for k in (0, 1)]
+            lines.append(f'| {group} | {key.replace("steady_", "")} | {len(ratios)} | '
+                         f'{geo[0]:.3f}; {big[0]:.3f} | {geo[1]:.3f}; {big[1]:.3f} | '
+                         f'{over[0]}; {over[1]} |')
+            named = [x for x in ratios if x[0] > worse]
+            if named:
+                lines[-1] = lines[-1][:-2] + ': ' + ', '.join(
+                    f'{c} {a:.2f}x' for a, _, c in sorted(named, reverse=True)) + ' |'
     return lines
 
 

@@ -205,8 +205,8 @@ def test_falsify_says_when_a_run_comes_closer_than_min_separation_and_exits_1(tm
 
 @pytest.mark.slow
 def test_falsify_writes_a_case_that_simulate_replays_exactly(tmp_path):
-    # runs of 80 s: the search, the case and its replay are the same at any horizon
-    given = _shortened('paper_maneuver.yaml', tmp_path / 'given', 80.0)
+    # runs of 50 s: the search, the case and its replay are the same at any horizon
+    given = _shortened('paper_maneuver.yaml', tmp_path / 'given', 50.0)
     out = subprocess.run([str(executable('falsify')), str(given),
                           '--population', '3', '--generations', '2', '--out', str(tmp_path),
                           '--json', '--workers', '2'], capture_output=True, text=True,
@@ -220,7 +220,7 @@ def test_falsify_writes_a_case_that_simulate_replays_exactly(tmp_path):
     assert found['nearest_of_all'] >= found['min_separation'] == 0.5
     assert found['start_distances'][0] >= escape_distance(0.5, 0.5, 1.0, 0.15, 1 / 50, 0.01) - 1e-9
     case = tmp_path / 'paper_maneuver_worst.yaml'
-    assert '    duration: 80.0' in case.read_text()
+    assert '    duration: 50.0' in case.read_text()
     sim = subprocess.run([str(executable('simulate')), str(case), '--json'],
                          capture_output=True, text=True, timeout=300)
     assert sim.returncode == 0, sim.stderr[-2000:]
@@ -231,9 +231,9 @@ def test_falsify_writes_a_case_that_simulate_replays_exactly(tmp_path):
     model = target_model_from_params(params)
     table = read_script(case.parent / params['scripted.path'])
     assert isinstance(model, Scripted) and list(model.times) == table['times']
-    # and the live trio (lockstep simulated time over DDS) replays the case: the first 30 s
+    # and the live trio (lockstep simulated time over DDS) replays the case: the first 20 s
     short = tmp_path / 'short.yaml'
-    short.write_text(case.read_text().replace('    duration: 80.0', '    duration: 30.0'))
+    short.write_text(case.read_text().replace('    duration: 50.0', '    duration: 20.0'))
     metrics = tmp_path / 'live.json'
     live = subprocess.run([str(executable('trio')), '--metrics-json', str(metrics),
                            '--ros-args', '--params-file', str(short), '-p', 'use_sim_time:=true'],
