@@ -104,6 +104,42 @@ def test_the_filter_widens_a_noise_told_too_small_and_never_narrows_below_it():
     assert told_large.noise_std == 0.5                   # no evidence narrows a told noise
 
 
+def test_large_innovations_from_a_wrong_model_are_not_taken_for_noise():
+    # innovations 4x the told std whose readings scatter only as told (a lag or drift the
+    # filter does not know) leave the noise alone; readings that scatter 4x widen it to that
+    from rangeguide_ros.core.estimation.consistency import NoiseMonitor
+    rng = np.random.default_rng(2)
+    told, times = 0.02, np.arange(400) * 0.05
+    path = 3.0 + 0.4 * np.sin(0.3 * times)               # a smooth range, 0.12 m/s at most
+    for scatter, widened in ((told, False), (4 * told, True)):
+        monitor = NoiseMonitor(told ** 2)
+        readings = path + scatter * rng.standard_normal(times.size)
+        for t, z in zip(times, readings):
+            monitor.observe(4 * told * rng.standard_normal(), told ** 2, t, z)
+        assert monitor.widened is widened, scatter
+        if widened:
+            assert 0.6 <= (monitor.variance / scatter ** 2) ** 0.5 <= 1.4, monitor.variance
+
+
+def test_a_lagged_base_with_drifting_odometry_keeps_its_told_noise(monkeypatch):
+    # a matrix case whose innovations outgrow the told 0.1 m (lag, drifting odometry): the
+    # noise check widened it there (RMS 0.1007 m against 0.0866 m with the noise kept)
+    from rangeguide_ros.core.estimation.consistency import NoiseMonitor
+    from rangeguide_ros.evaluation.matrix import CASES, run_case
+    decisions, observe = [], NoiseMonitor.observe
+
+    def recorded(self, *args):
+        changed = observe(self, *args)
+        if not self._nu2:                   # a window was just judged
+            decisions.append((self.shown, self.variance))
+        return changed
+    monkeypatch.setattr(NoiseMonitor, 'observe', recorded)
+    case = next(c for c in CASES if c.name == 's0.1@10/random/d0=2/table1/lag0.1')
+    result = run_case(case, ('default',))
+    assert len(decisions) >= 20 and all(v == 0.1 ** 2 for _, v in decisions)
+    assert result.metrics['default'].steady_rms <= 0.09
+
+
 def test_a_reading_below_the_minimum_separation_is_believed_whatever_the_gate_says():
     law = GuidanceLaw(2.0, 0.5, 1.0, 0.3, 0.83)
     gate = OutlierGate(max_range_rate=0.65, noise_std=0.05)

@@ -51,9 +51,9 @@ def _consistency(monkeypatch, scenario):
         correct(self, dt, d)
         posteriors.append((now[0], float(self._x[0]), float(self._x[1]), self._p[:2, :2].copy()))
 
-    def recorded_observe(self, nu, s):
+    def recorded_observe(self, nu, s, *args):
         innovations.append((now[0], nu * nu / s))
-        return observe(self, nu, s)
+        return observe(self, nu, s, *args)
     monkeypatch.setattr(TurnAwareKalman, '_correct', recorded_correct)
     monkeypatch.setattr(NoiseMonitor, 'observe', recorded_observe)
     r = simulate(scenario)

@@ -29,8 +29,18 @@ estimates the reading noise the data shows,
 where m_1 = 0.4549 is the median of a chi-square variable with one degree of
 freedom (the median, not the mean, so that spikes and the first readings of a
 burst do not count) and s - r is the part of the innovation variance that the
-state's own uncertainty contributes. When r_hat exceeds ``widen`` times the
-noise in use, the filter widens to r_hat; when a widened noise is ``widen``
+state's own uncertainty contributes. Innovations also grow when the model is
+wrong rather than the noise (an actuator lag, drifting odometry): so r_hat is
+checked against a second estimate that no model enters, the readings' own
+scatter about the chord of their neighbours,
+
+    r_diff = median(c_k^2 / (1 + w_a^2 + w_b^2)) / m_1,
+    c_k = z_k - (w_a z_(k-1) + w_b z_(k+1)),  w_a = (t_(k+1) - t_k) / (t_(k+1) - t_(k-1)),
+
+(w_b = 1 - w_a; each c_k has variance r (1 + w_a^2 + w_b^2) for white noise, plus
+d'' T^2 / 2 of the motion over a sensor period T: millimetres at 10 Hz and more).
+The data's noise is the smaller of the two. When it exceeds ``widen`` times the
+noise in use, the filter widens to it; when a widened noise is ``widen``
 times more than the data shows, it narrows back, **never below the told
 value** (a told noise is only ever raised on evidence). With 50 readings the
 median's own spread is about a third of r_hat, so ``widen`` = 2.5 in variance
@@ -68,6 +78,8 @@ class NoiseMonitor:
         self.shown = math.nan        # the variance the last full window showed
         self._nu2: deque[float] = deque(maxlen=self.window)
         self._state: deque[float] = deque(maxlen=self.window)
+        self._chord: deque[float] = deque(maxlen=self.window)   # scaled c_k^2
+        self._last: deque[tuple[float, float]] = deque(maxlen=2)   # (t, z) before
 
     @property
     def widened(self) -> bool:
@@ -80,23 +92,44 @@ class NoiseMonitor:
             self.told = self.variance = float(told)
         self._nu2.clear()
         self._state.clear()
+        self._chord.clear()
+        self._last.clear()
 
-    def observe(self, nu: float, s: float) -> bool:
+    def _scatter(self, t: float, z: float) -> None:
+        """Take reading z [m] at t [s]: the middle one of the last three gives a c_k^2."""
+        if len(self._last) == 2:
+            (t0, z0), (t1, z1) = self._last
+            span = t - t0
+            if t0 < t1 < t and math.isfinite(span):
+                wa, wb = (t - t1) / span, (t1 - t0) / span
+                c = z1 - (wa * z0 + wb * z)
+                self._chord.append(c * c / (1.0 + wa * wa + wb * wb))
+        self._last.append((t, z))
+
+    def observe(self, nu: float, s: float, t: float | None = None,
+                reading: float | None = None) -> bool:
         """
         Take one innovation nu [m] with its predicted variance s [m^2]; True if the noise changed.
 
-        Decisions come once per full window (windows do not overlap), so each rests
-        on readings filtered with the noise then in use.
+        ``t`` [s] and ``reading`` [m] (the reading itself) feed the model-free check
+        (the module docstring); without them r_hat alone decides. Decisions come once
+        per full window (windows do not overlap), so each rests on readings filtered
+        with the noise then in use.
         """
         if not (math.isfinite(nu) and math.isfinite(s) and s > 0.0):
             return False
+        if t is not None and reading is not None and math.isfinite(t) and math.isfinite(reading):
+            self._scatter(t, reading)
         self._nu2.append(nu * nu)
         self._state.append(max(0.0, s - self.variance))
         if len(self._nu2) < self.window:
             return False
         shown = (float(np.median(self._nu2)) / CHI2_1_MEDIAN - float(np.median(self._state)))
+        if len(self._chord) >= self.window // 2:
+            shown = min(shown, float(np.median(self._chord)) / CHI2_1_MEDIAN)
         self._nu2.clear()
         self._state.clear()
+        self._chord.clear()
         self.shown = shown
         new = self.variance
         if shown > self.widen * self.variance:

@@ -593,7 +593,7 @@ class TurnAwareKalman(RangeRateEstimator):
             self._restart(d)     # the arithmetic broke down (an absurd gap or input)
             return
         z = nu / math.sqrt(s)
-        if self.noise.observe(nu, s):
+        if self.noise.observe(nu, s, t, d):
             self.r = self.noise.variance      # the data shows another noise: use it
         self._n += 1
         self._recent.append(Held(self._n, f, q, x_post, p_post, d))
