@@ -187,6 +187,33 @@ def test_live_regression_into_a_running_pursuer(capsys):
 
 
 @pytest.mark.slow
+def test_a_trio_recording_with_silences_regresses_exactly_stops_included(tmp_path):
+    # the plant falls silent for 1 s at random (faults.burst_*), longer than range_timeout:
+    # the live pursuer's watchdog stops the robot in each silence; regress gets every
+    # command, the stops too (it placed a stop logged with the range after it behind
+    # that range, and differed: matched 643 of 644)
+    from rangeguide_ros.evaluation.regression import compare, replay
+    from rangeguide_ros.params.scenario import load_params_file, pursuer_config_of
+    bag = tmp_path / 'silent'
+    run = subprocess.run([str(executable('trio')), '--record', str(bag), '--topics',
+                          'range,guidance/command', '--ros-args',
+                          '--params-file', str(CONFIG / 'noisy_uwb.yaml'),
+                          '-p', 'use_sim_time:=true', '-p', 'duration:=40.0',
+                          '-p', 'faults.burst_probability:=0.01',
+                          '-p', 'faults.burst_duration:=1.0'],
+                         env=node_env(isolate_dds(16)), capture_output=True, text=True,
+                         timeout=300)
+    assert run.returncode == 0, run.stderr[-2000:]
+    recorded = read_run(bag)
+    stops = len(recorded.commands) - len(recorded.ranges)      # the watchdog's commands
+    assert stops >= 2
+    assert sum(v == 0.0 == u for *_, v, u in recorded.commands) >= stops
+    config = pursuer_config_of(load_params_file(CONFIG / 'noisy_uwb.yaml'))
+    result = compare(recorded, replay(recorded, config), tolerance=0.0)
+    assert result.ok and result.compared == len(recorded.commands), result.as_dict()
+
+
+@pytest.mark.slow
 def test_a_trio_recording_with_odometry_as_ego_motion_regresses_exactly(tmp_path):
     # lagged_uwb.yaml reads the plant's drifting wheel odometry (ego_motion: odometry):
     # regress said DIFFERS (69 of 1201) while it replayed the ranges alone (#29)

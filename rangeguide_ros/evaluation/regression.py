@@ -56,11 +56,38 @@ def _rules(config: PursuerConfig) -> StepRules:
     return StepRules(SafetyConfig(timeout=0.5))
 
 
+def _key(stamp: float) -> int:
+    """
+    Return a stamp's key [us]: the same for one stamp however it became a float.
+
+    A stamp of 1.8e9 s (the epoch) is a float with 0.24 us of resolution: ``sec +
+    nanosec 1e-9`` and ``ns 1e-9`` may differ in the last bit, and keys in ns would too.
+    """
+    return round(stamp * 1e6)
+
+
 def _watchdog_stamps(run: RecordedRun) -> list[tuple[int, float]]:
-    """Return (log time, stamp) of the recorded commands that answer no range: the watchdog's."""
-    answers = {stamp for _, stamp, _, _, _ in run.ranges}
-    return [(log, stamp) for log, stamp, _, _ in run.commands
-            if stamp is not None and stamp not in answers]
+    """
+    Return (log time, stamp) of the recorded commands that answer no range: the watchdog's.
+
+    Those are the commands of a stamp beyond one for each range of that stamp: in
+    lockstep simulated time the watchdog may run at a range's stamp before that range
+    arrives (its stop comes first, so the first commands of a stamp are taken).
+    """
+    answers: dict[int, int] = {}
+    for _, stamp, _, _, _ in run.ranges:
+        answers[_key(stamp)] = answers.get(_key(stamp), 0) + 1
+    seen: dict[int, int] = {}
+    for _, stamp, _, _ in run.commands:
+        if stamp is not None:
+            seen[_key(stamp)] = seen.get(_key(stamp), 0) + 1
+    surplus = {key: n - answers.get(key, 0) for key, n in seen.items()}
+    stops = []
+    for log, stamp, _, _ in run.commands:
+        if stamp is not None and surplus[_key(stamp)] > 0:
+            surplus[_key(stamp)] -= 1
+            stops.append((log, stamp))
+    return stops
 
 
 def replay(run: RecordedRun, config: PursuerConfig, *, odometry: bool | None = None
@@ -70,8 +97,13 @@ def replay(run: RecordedRun, config: PursuerConfig, *, odometry: bool | None = N
 
     The pursuer's step of ``config`` takes the ranges (arrival: their log time), the
     odometry when ``config`` reads it (``ego_motion: odometry``; ``odometry`` forces
-    it on or off) and the watchdog checks at the recorded stops' stamps, in log-time
+    it on or off) and the watchdog checks at the recorded stops' stamps, in time
     order (odometry before a range logged at the same time, as the plant sends them).
+    A range is placed at its log time (when it reached the pursuer, within transport
+    latency); a watchdog check at its stop's stamp (the pursuer's clock when it ran;
+    the log time if earlier): a stop logged after a range may have been made before it
+    (in lockstep simulated time a silence passes faster than the recorder's clock
+    follows; the live trio showed it), and at the same time as a range it comes first.
     A watchdog check's decision is the safe command while the rules say unsafe, else
     the held command marked ``accepted=False, reason='tracking'``.
     """
@@ -80,24 +112,24 @@ def replay(run: RecordedRun, config: PursuerConfig, *, odometry: bool | None = N
         odometry = config.params.get('ego_motion') == 'odometry'
     t0 = run.ranges[0][0] * 1e-9 if run.ranges else 0.0
     step = PursuerStep(config, _rules(config), t0)
-    events: list[tuple[int, int, int]] = [(log, 1, k) for k, (log, *_) in enumerate(run.ranges)]
+    events: list[tuple[int, int, int]] = [(log, 2, k) for k, (log, *_) in enumerate(run.ranges)]
     if odometry:
         events += [(log, 0, k) for k, (log, *_) in enumerate(run.odometry)]
     stops = _watchdog_stamps(run)
-    events += [(log, 2, k) for k, (log, _) in enumerate(stops)]
+    events += [(min(log, round(stamp * 1e9)), 1, k) for k, (log, stamp) in enumerate(stops)]
     events.sort()
     out: list[tuple[int, float, ControlOutput]] = []
     for log, kind, k in events:
         now = log * 1e-9
         if kind == 0:
             step.odometry(*run.odometry[k][1:])
-        elif kind == 1:
+        elif kind == 2:
             _, stamp, value, lo, hi = run.ranges[k]
             out.append((log, stamp, step.reading(stamp, value, min_range=lo, max_range=hi,
                                                  ros_now=now, steady_now=now)))
         else:
             stamp = stops[k][1]
-            step.watchdog(ros_now=stamp, steady_now=now)
+            step.watchdog(ros_now=stamp, steady_now=now)    # now: the check's time
             held = step.controller.last._replace(accepted=False, reason='tracking')
             out.append((log, stamp, step.safe_output() if step.timed_out else held))
     return out
@@ -154,11 +186,16 @@ def _pairs(run: RecordedRun, decisions: list[tuple[int, float, ControlOutput]]
     """Return the pairing used and (range index, recorded, new) for each paired range."""
     stamped = [c for c in run.commands if c[1] is not None]
     if stamped:
-        by_stamp = {}
-        for log, stamp, v, u in stamped:
-            by_stamp.setdefault(stamp, (v, u))     # the answer to the range: the first one
-        pairs = [(k, by_stamp[stamp], (out.speed, out.turn_rate))
-                 for k, (_, stamp, out) in enumerate(decisions) if stamp in by_stamp]
+        by_stamp: dict[int, list[tuple[float, float]]] = {}
+        for log, stamp, v, u in stamped:       # the commands of one stamp, in log order
+            by_stamp.setdefault(_key(stamp), []).append((v, u))
+        pairs, taken = [], {}
+        for k, (_, stamp, out) in enumerate(decisions):   # each with the next of its stamp
+            key = _key(stamp)
+            n = taken.get(key, 0)
+            if n < len(by_stamp.get(key, ())):
+                pairs.append((k, by_stamp[key][n], (out.speed, out.turn_rate)))
+                taken[key] = n + 1
         if len(pairs) >= 0.5 * len(decisions):
             return 'by stamp', pairs
     logs = [c[0] for c in run.commands]
