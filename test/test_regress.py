@@ -201,7 +201,7 @@ def test_a_trio_recording_with_silences_regresses_exactly_stops_included(tmp_pat
                           '-p', 'use_sim_time:=true', '-p', 'duration:=40.0',
                           '-p', 'faults.burst_probability:=0.01',
                           '-p', 'faults.burst_duration:=1.0'],
-                         env=node_env(isolate_dds(16)), capture_output=True, text=True,
+                         env=node_env(isolate_dds(27)), capture_output=True, text=True,
                          timeout=300)
     assert run.returncode == 0, run.stderr[-2000:]
     recorded = read_run(bag)
