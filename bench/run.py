@@ -670,7 +670,34 @@ def write(results: dict) -> None:
               '']
     lines += ros_layer.lines(results)
     lines += _theory_lines(results)
+    lines += _rates_lines()
     (ROOT / 'bench' / 'RESULTS.md').write_text('\n'.join(lines))
+
+
+RATES = ROOT / 'bench' / 'rates'    # montecarlo --out bench/rates/<name>: its rates.json
+
+
+def _rates_lines() -> list[str]:
+    """Return the committed failure-rate runs (``montecarlo PARAMS --out bench/rates/X``)."""
+    rows = [row for path in sorted(RATES.glob('*/rates.json'))
+            for row in json.loads(path.read_text())]
+    if not rows:
+        return []
+    lines = ['## Failure rates (montecarlo)', '',
+             "Runs drawn from each file's falsification space (target behaviour, start, "
+             'noise seed), judged by rangeguide_ros.core.rates; counts with the exact one-sided '
+             '95 % upper bound (Clopper-Pearson). Each run: `montecarlo PARAMS --runs N '
+             '--workers W --out bench/rates/NAME` (not part of `make bench`: hours at N = '
+             '10 000).', '',
+             '| params | runs | collisions | lost | runaways | nearest [m] | farthest [m] | '
+             'wall [s] | where |', '|---|---|---|---|---|---|---|---|---|']
+    for r in rows:
+        cells = [f'{r[k]["count"]} ({r[k]["upper95"]:.2g})'
+                 for k in ('collision', 'lost', 'runaway')]
+        lines.append(f'| {r["params"]} | {r["runs"]} | ' + ' | '.join(cells)
+                     + f' | {r["nearest"]:.3f} | {r["farthest"]:+.2f} | '
+                     f'{r.get("wall_s", math.nan):.0f} | {r.get("where", "?")} |')
+    return lines + ['']
 
 
 SECTIONS = (('cpu_per_update', cpu_per_update), ('simulator', simulator_speed),

@@ -15,6 +15,7 @@
 """Every CLI given a missing, empty or corrupt input prints one line and exits 2."""
 
 import os
+import struct
 import subprocess
 
 from conftest import executable, isolate_dds, node_env, ROOT
@@ -41,7 +42,16 @@ def _bad_bags(tmp_path):
     trunc = tmp_path / 'trunc'
     trunc.mkdir()
     src = next((ROOT / 'bags' / 'noisy_uwb').glob('*.mcap')).read_bytes()
-    (trunc / 'trunc_0.mcap').write_bytes(src[:len(src) // 3])
+    # a recorder killed while it wrote its last chunk: cut in the middle of that chunk
+    # (a third of the file lay inside the first chunk once the bag was recorded faster)
+    pos, chunks = 8, []
+    while pos + 9 <= len(src) and src[pos] != 0x0F:          # up to DataEnd
+        length = struct.unpack_from('<Q', src, pos + 1)[0]
+        chunks += [(pos, length)] if src[pos] == 0x06 else []
+        pos += 9 + length
+    assert len(chunks) >= 2, chunks
+    start, length = chunks[-1]
+    (trunc / 'trunc_0.mcap').write_bytes(src[:start + 9 + length // 2])
     return [tmp_path / 'missing', empty, junk, trunc]
 
 

@@ -111,3 +111,4 @@ def test_montecarlo_reports_rates_of_a_users_params_file(tmp_path):
     assert row['runs'] == 4 and row['runaway']['count'] == 0
     assert row['start_distances'][0] >= row['min_separation']
     assert row['falsifier']['runs'] == 2
+    assert row['where'] == 'this process' and row['wall_s'] > 0.0   # what bench/RESULTS shows

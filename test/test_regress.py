@@ -26,6 +26,7 @@ import subprocess
 import xml.etree.ElementTree as ET
 
 from conftest import CONFIG, executable, isolate_dds, node_env, ROOT
+import numpy as np
 import pytest
 from rangeguide_ros.bag.run import read_run
 from rangeguide_ros.bag.storage import BagError, read_bag, TYPESTORE
@@ -188,25 +189,28 @@ def test_live_regression_into_a_running_pursuer(capsys):
 
 @pytest.mark.slow
 def test_a_trio_recording_with_silences_regresses_exactly_stops_included(tmp_path):
-    # the plant falls silent for 1 s at random (faults.burst_*), longer than range_timeout:
-    # the live pursuer's watchdog stops the robot in each silence; regress gets every
-    # command, the stops too (it placed a stop logged with the range after it behind
-    # that range, and differed: matched 643 of 644)
+    # the plant falls silent for 8 s at random (faults.burst_*; 4 silences with the file's
+    # seed), far longer than range_timeout: the live pursuer's watchdog (a steady-clock
+    # check every 50 ms, so how many stops a silence gets depends on the machine) stops
+    # the robot; regress gets every command, the stops too (it placed a stop logged
+    # with the range after it behind that range, and differed: matched 643 of 644)
     from rangeguide_ros.evaluation.regression import compare, replay
     from rangeguide_ros.params.scenario import load_params_file, pursuer_config_of
     bag = tmp_path / 'silent'
     run = subprocess.run([str(executable('trio')), '--record', str(bag), '--topics',
                           'range,guidance/command', '--ros-args',
                           '--params-file', str(CONFIG / 'noisy_uwb.yaml'),
-                          '-p', 'use_sim_time:=true', '-p', 'duration:=40.0',
-                          '-p', 'faults.burst_probability:=0.01',
-                          '-p', 'faults.burst_duration:=1.0'],
+                          '-p', 'use_sim_time:=true', '-p', 'duration:=60.0',
+                          '-p', 'faults.burst_probability:=0.005',
+                          '-p', 'faults.burst_duration:=8.0'],
                          env=node_env(isolate_dds(27)), capture_output=True, text=True,
                          timeout=300)
     assert run.returncode == 0, run.stderr[-2000:]
     recorded = read_run(bag)
+    gaps = np.diff([stamp for _, stamp, *_ in recorded.ranges])
+    assert (gaps > 8.0).sum() == 4
     stops = len(recorded.commands) - len(recorded.ranges)      # the watchdog's commands
-    assert stops >= 2
+    assert stops >= 1
     assert sum(v == 0.0 == u for *_, v, u in recorded.commands) >= stops
     config = pursuer_config_of(load_params_file(CONFIG / 'noisy_uwb.yaml'))
     result = compare(recorded, replay(recorded, config), tolerance=0.0)

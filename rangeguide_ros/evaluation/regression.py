@@ -35,7 +35,7 @@ from bisect import bisect_left
 from dataclasses import dataclass
 import math
 from pathlib import Path
-from typing import Any
+from typing import Any, Callable
 
 import numpy as np
 
@@ -56,14 +56,26 @@ def _rules(config: PursuerConfig) -> StepRules:
     return StepRules(SafetyConfig(timeout=0.5))
 
 
-def _key(stamp: float) -> int:
-    """
-    Return a stamp's key [us]: the same for one stamp however it became a float.
+STAMP_TOLERANCE = 1e-6   # [s] two stamps this close are one message's stamp
 
-    A stamp of 1.8e9 s (the epoch) is a float with 0.24 us of resolution: ``sec +
-    nanosec 1e-9`` and ``ns 1e-9`` may differ in the last bit, and keys in ns would too.
+
+def _canonical(run: RecordedRun) -> Callable[[float], float]:
     """
-    return round(stamp * 1e6)
+    Return a map from a stamp to the range stamp it is (within :data:`STAMP_TOLERANCE`).
+
+    A stamp of 1.8e9 s (the epoch) is a float with 0.24 us of resolution, and ``sec +
+    nanosec 1e-9`` and ``ns 1e-9`` may differ in their last bits: a command answering
+    a range carries that range's stamp, but not always the same float. Stamps that
+    are no range's map to themselves.
+    """
+    stamps = sorted({stamp for _, stamp, _, _, _ in run.ranges})
+
+    def of(stamp: float) -> float:
+        i = bisect_left(stamps, stamp)
+        near = [stamps[j] for j in (i - 1, i) if 0 <= j < len(stamps)]
+        best = min(near, key=lambda x: abs(x - stamp), default=None)
+        return best if best is not None and abs(best - stamp) <= STAMP_TOLERANCE else stamp
+    return of
 
 
 def _watchdog_stamps(run: RecordedRun) -> list[tuple[int, float]]:
@@ -74,18 +86,19 @@ def _watchdog_stamps(run: RecordedRun) -> list[tuple[int, float]]:
     lockstep simulated time the watchdog may run at a range's stamp before that range
     arrives (its stop comes first, so the first commands of a stamp are taken).
     """
-    answers: dict[int, int] = {}
+    of = _canonical(run)
+    answers: dict[float, int] = {}
     for _, stamp, _, _, _ in run.ranges:
-        answers[_key(stamp)] = answers.get(_key(stamp), 0) + 1
-    seen: dict[int, int] = {}
+        answers[stamp] = answers.get(stamp, 0) + 1
+    seen: dict[float, int] = {}
     for _, stamp, _, _ in run.commands:
         if stamp is not None:
-            seen[_key(stamp)] = seen.get(_key(stamp), 0) + 1
+            seen[of(stamp)] = seen.get(of(stamp), 0) + 1
     surplus = {key: n - answers.get(key, 0) for key, n in seen.items()}
     stops = []
     for log, stamp, _, _ in run.commands:
-        if stamp is not None and surplus[_key(stamp)] > 0:
-            surplus[_key(stamp)] -= 1
+        if stamp is not None and surplus[of(stamp)] > 0:
+            surplus[of(stamp)] -= 1
             stops.append((log, stamp))
     return stops
 
@@ -186,12 +199,13 @@ def _pairs(run: RecordedRun, decisions: list[tuple[int, float, ControlOutput]]
     """Return the pairing used and (range index, recorded, new) for each paired range."""
     stamped = [c for c in run.commands if c[1] is not None]
     if stamped:
-        by_stamp: dict[int, list[tuple[float, float]]] = {}
+        of = _canonical(run)
+        by_stamp: dict[float, list[tuple[float, float]]] = {}
         for log, stamp, v, u in stamped:       # the commands of one stamp, in log order
-            by_stamp.setdefault(_key(stamp), []).append((v, u))
+            by_stamp.setdefault(of(stamp), []).append((v, u))
         pairs, taken = [], {}
         for k, (_, stamp, out) in enumerate(decisions):   # each with the next of its stamp
-            key = _key(stamp)
+            key = of(stamp)
             n = taken.get(key, 0)
             if n < len(by_stamp.get(key, ())):
                 pairs.append((k, by_stamp[key][n], (out.speed, out.turn_rate)))

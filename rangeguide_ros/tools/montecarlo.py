@@ -49,6 +49,7 @@ import json
 import math
 from pathlib import Path
 import sys
+import time
 from typing import Any, Sequence
 
 import numpy as np
@@ -298,6 +299,7 @@ def rates_of(path: Path, runs: int, runner: Runner, *, seed: int = 0,
     except UserError as err:
         raise ParamsFileError(f'{path}: {err}') from err
     space = escapable(space, bounds, limit)
+    started = time.monotonic()
     progress = Progress(runs, f'montecarlo {path.name} ({runner.where}): runs')
     verdicts: list[RunVerdict] = runner.run(run_verdict, rate_candidates(runs, seed), space,
                                             limit, progress=progress)
@@ -307,7 +309,8 @@ def rates_of(path: Path, runs: int, runner: Runner, *, seed: int = 0,
                            'worst_after_settle': max((v.worst_after_settle for v in verdicts
                                                       if math.isfinite(v.worst_after_settle)),
                                                      default=math.nan),
-                           'farthest': max(v.farthest for v in verdicts)}
+                           'farthest': max(v.farthest for v in verdicts),
+                           'where': runner.where, 'wall_s': time.monotonic() - started}
     for name in FAILURES:
         k = sum(getattr(v, name) for v in verdicts)
         row[name] = {'count': k, 'rate': k / runs,
