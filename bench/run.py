@@ -531,13 +531,11 @@ def _against_lines(rows: list[dict], worse: float = 1.05) -> list[str]:
             geo = [math.exp(sum(math.log(x[k]) for x in ratios) / len(ratios)) for k in (0, 1)]
             big = [max(x[k] for x in ratios) for k in (0, 1)]
             over = [sum(x[k] > worse for x in ratios) for k in (0, 1)]
+            named = ', '.join(f'{c} {a:.2f}x' for a, _, c in sorted(ratios, reverse=True)
+                              if a > worse)
             lines.append(f'| {group} | {key.replace("steady_", "")} | {len(ratios)} | '
                          f'{geo[0]:.3f}; {big[0]:.3f} | {geo[1]:.3f}; {big[1]:.3f} | '
-                         f'{over[0]}; {over[1]} |')
-            named = [x for x in ratios if x[0] > worse]
-            if named:
-                lines[-1] = lines[-1][:-2] + ': ' + ', '.join(
-                    f'{c} {a:.2f}x' for a, _, c in sorted(named, reverse=True)) + ' |'
+                         f'{over[0]}; {over[1]}' + (f': {named}' if named else '') + ' |')
     return lines
 
 

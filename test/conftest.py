@@ -106,6 +106,15 @@ def package_prefix() -> Path:
                             'workspace (colcon build; source install/setup.bash)')
 
 
+def mcap_records(data: bytes):
+    """Yield (offset, opcode, length) of the top-level records of an MCAP file's bytes."""
+    pos = 8
+    while pos + 9 <= len(data) - 8:
+        opcode, length = data[pos], int.from_bytes(data[pos + 1:pos + 9], 'little')
+        yield pos, opcode, length
+        pos += 9 + length
+
+
 def executable(name: str) -> Path:
     """Return the installed executable ``name`` (what ``ros2 run rangeguide_ros name`` runs)."""
     return package_prefix() / 'lib' / 'rangeguide_ros' / name

@@ -15,10 +15,9 @@
 """Every CLI given a missing, empty or corrupt input prints one line and exits 2."""
 
 import os
-import struct
 import subprocess
 
-from conftest import executable, isolate_dds, node_env, ROOT
+from conftest import executable, isolate_dds, mcap_records, node_env, ROOT
 import pytest
 
 pytestmark = pytest.mark.slow  # runs the installed executables
@@ -44,11 +43,7 @@ def _bad_bags(tmp_path):
     src = next((ROOT / 'bags' / 'noisy_uwb').glob('*.mcap')).read_bytes()
     # a recorder killed while it wrote its last chunk: cut in the middle of that chunk
     # (a third of the file lay inside the first chunk once the bag was recorded faster)
-    pos, chunks = 8, []
-    while pos + 9 <= len(src) and src[pos] != 0x0F:          # up to DataEnd
-        length = struct.unpack_from('<Q', src, pos + 1)[0]
-        chunks += [(pos, length)] if src[pos] == 0x06 else []
-        pos += 9 + length
+    chunks = [(pos, length) for pos, opcode, length in mcap_records(src) if opcode == 0x06]
     assert len(chunks) >= 2, chunks
     start, length = chunks[-1]
     (trunc / 'trunc_0.mcap').write_bytes(src[:start + 9 + length // 2])

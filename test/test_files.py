@@ -29,7 +29,8 @@ import subprocess
 import time
 import tracemalloc
 
-from conftest import CONFIG, DdsPeer, executable, isolate_dds, node_env, read_until, ROOT
+from conftest import (CONFIG, DdsPeer, executable, isolate_dds, mcap_records, node_env,
+                      read_until, ROOT)
 from mcap.writer import Writer
 import pytest
 from rangeguide_ros.bag.repair import repair_bag
@@ -111,22 +112,13 @@ def _alias_bomb():
     return '\n'.join(lines) + '\n'
 
 
-def _records(data):
-    """Yield (offset, opcode, length) of the top-level MCAP records."""
-    pos = 8
-    while pos + 9 <= len(data) - 8:
-        opcode, length = data[pos], int.from_bytes(data[pos + 1:pos + 9], 'little')
-        yield pos, opcode, length
-        pos += 9 + length
-
-
 def _damaged_copy(source_bag, tmp_path, name='bag', opcode=0x06):
     """Copy the bag and flip 300 bytes in the middle of the record (a chunk) nearest its middle."""
     bag = tmp_path / name
     shutil.copytree(source_bag, bag)
     mcap = next(bag.glob('*.mcap'))
     data = bytearray(mcap.read_bytes())
-    pos, _, length = min((r for r in _records(data) if r[1] == opcode),
+    pos, _, length = min((r for r in mcap_records(data) if r[1] == opcode),
                          key=lambda r: abs(r[0] - len(data) // 2))
     middle = pos + 9 + length // 2 - min(150, length // 2)
     span = min(300, length)

@@ -32,6 +32,7 @@ first command logged after it) and finds the first divergence. No ROS needed.
 from __future__ import annotations
 
 from bisect import bisect_left
+from collections import Counter
 from dataclasses import dataclass
 import math
 from pathlib import Path
@@ -87,18 +88,13 @@ def _watchdog_stamps(run: RecordedRun) -> list[tuple[int, float]]:
     arrives (its stop comes first, so the first commands of a stamp are taken).
     """
     of = _canonical(run)
-    answers: dict[float, int] = {}
-    for _, stamp, _, _, _ in run.ranges:
-        answers[stamp] = answers.get(stamp, 0) + 1
-    seen: dict[float, int] = {}
-    for _, stamp, _, _ in run.commands:
-        if stamp is not None:
-            seen[of(stamp)] = seen.get(of(stamp), 0) + 1
-    surplus = {key: n - answers.get(key, 0) for key, n in seen.items()}
+    keys = [None if stamp is None else of(stamp) for _, stamp, _, _ in run.commands]
+    surplus = Counter(k for k in keys if k is not None)
+    surplus.subtract(stamp for _, stamp, _, _, _ in run.ranges)
     stops = []
-    for log, stamp, _, _ in run.commands:
-        if stamp is not None and surplus[of(stamp)] > 0:
-            surplus[of(stamp)] -= 1
+    for (log, stamp, _, _), key in zip(run.commands, keys):
+        if key is not None and surplus[key] > 0:
+            surplus[key] -= 1
             stops.append((log, stamp))
     return stops
 
