@@ -192,6 +192,41 @@ def test_a_second_ctrl_c_ends_a_tool_and_its_workers_at_once():
     assert not alive
 
 
+def _sigint_state() -> tuple[bool, bool]:
+    """Return (blocked, ignored) for SIGINT in the calling thread."""
+    import threading
+    where = f'/proc/self/task/{threading.get_native_id()}/status'
+    fields = dict(line.split(':', 1) for line in open(where).read().splitlines())
+    bit = 1 << (signal.SIGINT - 1)
+    return (bool(int(fields['SigBlk'], 16) & bit), bool(int(fields['SigIgn'], 16) & bit))
+
+
+def _pool_thread_masks(_):
+    """Return (worker's SIGINT state, the parent's threads' SIGINT masks) from a worker."""
+    import os
+    parent = os.getppid()
+    masks = {}
+    for task in os.listdir(f'/proc/{parent}/task'):
+        status = open(f'/proc/{parent}/task/{task}/status').read()
+        blk = [line for line in status.splitlines() if line.startswith('SigBlk:')][0]
+        masks[int(task)] = bool(int(blk.split()[1], 16) & (1 << (signal.SIGINT - 1)))
+    return _sigint_state(), masks
+
+
+def test_ctrl_c_can_only_land_on_the_main_thread_of_a_pool_user():
+    # a Ctrl-C the kernel gave to a pool thread left the main thread asleep in shutdown's
+    # join: the second Ctrl-C of a double Ctrl-C did nothing about 1 time in 8 under load
+    import os
+    from rangeguide_ros.app.parallel import Runner
+    before = {int(task) for task in os.listdir('/proc/self/task')}
+    with Runner(2) as runner:
+        (worker, masks), _ = runner.run(_pool_thread_masks, [0, 1])
+    assert worker == (False, True)        # the workers: unblocked, ignored
+    assert masks[os.getpid()] is False and not _sigint_state()[0]    # the main thread
+    pool = {task: blocked for task, blocked in masks.items() if task not in before}
+    assert len(pool) >= 2 and all(pool.values()), pool      # manager and queue threads
+
+
 @pytest.mark.parametrize('signals', [1, 2])
 def test_a_stop_while_the_params_files_are_read_starts_nothing(monkeypatch, signals):
     # Ctrl-C while a large params file was read (before the handler) printed a traceback

@@ -123,6 +123,23 @@ class Runner:
         if useful > 1:
             self._pool = ProcessPoolExecutor(max_workers=useful, initializer=_ignore_sigint)
 
+    def _submit(self, call: Callable[[Any], Any], item: Any) -> Any:
+        """
+        Submit one run, the pool's threads and processes started with Ctrl-C blocked.
+
+        A thread inherits the signal mask of the thread that starts it: with Ctrl-C
+        blocked in the pool's manager and queue threads the kernel gives every Ctrl-C
+        to the main thread, so a wait of the main thread (``shutdown``'s join) is
+        interrupted and the handler runs. A Ctrl-C taken by a pool thread set Python's
+        flag but left the main thread asleep in that join: a second Ctrl-C did nothing
+        about 1 time in 8 beside load.
+        """
+        blocked = signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT})
+        try:
+            return self._pool.submit(call, item)
+        finally:
+            signal.pthread_sigmask(signal.SIG_SETMASK, blocked)
+
     def __enter__(self) -> 'Runner':
         """Use as a context manager: the pool or client closes at exit."""
         return self
@@ -172,7 +189,7 @@ class Runner:
             futures: dict[Any, int] = {}
             try:
                 for i in todo:          # a pool whose worker died while idle refuses here
-                    futures[self._pool.submit(call, items[i])] = i
+                    futures[self._submit(call, items[i])] = i
                 for f in as_completed(futures):
                     results[futures[f]] = f.result()
                     todo.remove(futures[f])
@@ -312,6 +329,7 @@ class Runner:
 def _ignore_sigint() -> None:
     """Leave Ctrl-C to the parent: it cancels the pool and prints what it has."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)
+    signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT})     # started with it blocked
 
 
 def add_arguments(parser: Any) -> None:
