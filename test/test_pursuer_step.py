@@ -64,6 +64,37 @@ def test_a_stale_estimate_restarts_at_the_reading_after_a_silence():
     assert step.clock_steps == 0
 
 
+@pytest.mark.parametrize('jump', [0.6, 0.95, -3.0, -40.0])
+def test_a_clock_jump_heard_before_or_after_the_first_reading_on_it_commands_the_same(jump):
+    # the ROS clock (/clock) and the range are two topics: the first reading on the new
+    # clock may come before the jump callback. Both orders must give the same commands
+    # (forward jumps up to max_future: a reading further ahead is refused as future)
+    runs = []
+    for heard_first in (True, False):
+        step = _step(estimator='kalman_turn', range_timeout=0.5)
+        _follow(step, 10.0, 60)
+        new = 10.0 + 59 / 20.0 + 1 / 20.0 + jump          # the next step, on the new clock
+        before = 10.0 + 59 / 20.0                           # the node's clock before it
+        if heard_first:
+            step.clock_jump(ros_now=new, steady_now=20.0)
+            first = step.reading(new, 3.2, ros_now=new, steady_now=20.0)
+        else:
+            first = step.reading(new, 3.2, ros_now=before, steady_now=20.0)
+            step.clock_jump(ros_now=new, steady_now=20.0)
+        rest = [step.reading(new + k / 20.0, 3.2 - 0.01 * k, ros_now=new + k / 20.0,
+                             steady_now=20.0 + k / 20.0) for k in range(1, 40)]
+        runs.append([(o.speed, o.turn_rate, o.d_hat, o.d_dot_hat) for o in [first] + rest])
+        assert step.safety.clock_jumps == 1 and not step.timed_out
+    assert runs[0] == runs[1]
+
+
+def test_a_clock_jump_long_after_the_last_restart_forgets_the_estimate():
+    step = _step(estimator='kalman_turn', range_timeout=0.5)
+    _follow(step, 10.0, 60)
+    step.clock_jump(ros_now=10.0 + 3.0 + 0.3, steady_now=20.0)   # within timeout, but
+    assert not step.controller.estimator.initialized             # no restart to match
+
+
 def test_an_exact_duplicate_is_refused_but_not_suspect():
     step = _step(range_timeout=5.0)
     for k in range(40):

@@ -21,6 +21,7 @@ ground truth, messages written out of order.
 """
 
 import random
+import re
 import signal
 import subprocess
 import xml.etree.ElementTree as ET
@@ -188,27 +189,37 @@ def test_live_regression_into_a_running_pursuer(capsys):
 
 
 @pytest.mark.slow
-def test_a_trio_recording_with_silences_regresses_exactly_stops_included(tmp_path):
+def test_a_trio_recording_with_silences_and_a_clock_jump_regresses_exactly_stops_included(
+        tmp_path):
     # the plant falls silent for 8 s at random (faults.burst_*; 4 silences with the file's
     # seed), far longer than range_timeout: the live pursuer's watchdog (a steady-clock
     # check every 50 ms, so how many stops a silence gets depends on the machine) stops
     # the robot; regress gets every command, the stops too (it placed a stop logged
-    # with the range after it behind that range, and differed: matched 643 of 644)
+    # with the range after it behind that range, and differed: matched 643 of 644).
+    # At 50 s the world runs 0.8 s without /clock (faults.clock_jump_*): the pursuer's
+    # clock jumps forward 0.85 s (0.9 from the /clock before if it missed the last), past
+    # range_timeout, so its jump callback restarts it; regress replays the recorded
+    # /clock's jump. The first reading on the new clock may be heard before the jump or
+    # after it: both give the same commands (PursuerStep.clock_jump)
     from rangeguide_ros.evaluation.regression import compare, replay
     from rangeguide_ros.params.scenario import load_params_file, pursuer_config_of
     bag = tmp_path / 'silent'
     run = subprocess.run([str(executable('trio')), '--record', str(bag), '--topics',
-                          'range,guidance/command', '--ros-args',
+                          'range,guidance/command,/clock', '--ros-args',
                           '--params-file', str(CONFIG / 'noisy_uwb.yaml'),
                           '-p', 'use_sim_time:=true', '-p', 'duration:=60.0',
                           '-p', 'faults.burst_probability:=0.005',
-                          '-p', 'faults.burst_duration:=8.0'],
+                          '-p', 'faults.burst_duration:=8.0',
+                          '-p', 'faults.clock_jump_at:=50.0', '-p', 'faults.clock_jump_by:=0.8'],
                          env=node_env(isolate_dds(27)), capture_output=True, text=True,
                          timeout=300)
     assert run.returncode == 0, run.stderr[-2000:]
+    assert re.search(r'ROS clock jumped by \+0\.(85|90)0 s', run.stderr), run.stderr[-3000:]
     recorded = read_run(bag)
     gaps = np.diff([stamp for _, stamp, *_ in recorded.ranges])
     assert (gaps > 8.0).sum() == 4
+    clock = np.array([t for _, t in recorded.clock])
+    assert (np.diff(clock) > 0.8).sum() == 1 and (np.diff(clock) > 0.06).sum() == 1
     stops = len(recorded.commands) - len(recorded.ranges)      # the watchdog's commands
     assert stops >= 1
     assert sum(v == 0.0 == u for *_, v, u in recorded.commands) >= stops

@@ -107,6 +107,29 @@ def test_rates_that_are_not_multiples_merge_cleanly():
     assert np.all(np.diff(r.t) > 1e-6)
 
 
+def test_a_clock_jump_is_a_stall_the_robot_drives_through_a_silence_is_a_stop():
+    # faults.clock_jump_*: the world runs 3 s with no /clock, reading or odometry (the
+    # pursuer's watchdog runs on steady time, which does not see it pass): the robot
+    # keeps its last command; silences of the same length stop it (the watchdog)
+    from rangeguide_ros.core.sensor import FaultConfig
+    sensor = RangeSensorConfig(rate_hz=20.0, noise_std=0.02)
+    jump = simulate(scenario(sensor=sensor, duration=60.0,
+                             faults=FaultConfig(clock_jump_at=30.0, clock_jump_by=3.0)))
+    silent = simulate(scenario(sensor=sensor, duration=60.0,
+                               faults=FaultConfig(burst_probability=0.02, burst_duration=3.0)))
+    during = (jump.t >= 30.0 - 1e-9) & (jump.t < 33.0 - 1e-9)
+    assert during.sum() == 60 and np.isnan(jump.z[during]).all()
+    assert np.isfinite(jump.z[~during]).sum() == np.isfinite(jump.z).sum() > 1000
+    assert (jump.pursuer[during, 3] > 0.4).all()            # driving on, at speed
+    assert np.unique(jump.u[during]).size == 1               # on its last command
+    after = jump.t >= 33.0 - 1e-9
+    assert np.isfinite(jump.d_hat[after]).all()              # the estimator started afresh
+    assert abs(jump.d[-1] - LAW.d0) < 0.2                    # and tracks on
+    assert (silent.pursuer[:, 3] == 0.0).any()               # silences: stopped
+    with pytest.raises(UserError, match='clock_jump_by'):
+        FaultConfig(clock_jump_by=-1.0)
+
+
 def test_metrics():
     t = np.linspace(0, 10, 101)
     err = np.where(t < 4.0, 1.0, 0.01)

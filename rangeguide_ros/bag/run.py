@@ -46,6 +46,7 @@ RANGE = 'sensor_msgs/msg/Range'
 TWIST = 'geometry_msgs/msg/Twist'
 TWIST_STAMPED = 'geometry_msgs/msg/TwistStamped'
 ODOMETRY = 'nav_msgs/msg/Odometry'
+CLOCK = 'rosgraph_msgs/msg/Clock'
 VECTOR = 'geometry_msgs/msg/Vector3Stamped'
 
 # The one default topic list: what the trio, sim.launch.py and the recorder write.
@@ -57,6 +58,7 @@ TOPICS = {
     'target_pose': '/target/odom',
     'state': '/guidance/state',             # d_hat, d'_hat, sigma
     'truth': '/truth',                      # the plant's true d' (y)
+    'clock': '/clock',                      # simulated time: regress replays its jumps
 }
 
 
@@ -74,8 +76,8 @@ class RecordedRun:
     plain ``Twist``, speed, turn rate); ``odometry``: the pursuer's own odometry on
     ``odom_topic`` as (log time, stamp, x, y, yaw, v, w); ``poses``: both robots'
     positions by stamp (``pursuer``, ``target``); ``states``: (stamp, d_hat, d'_hat,
-    sigma); ``rates``: (stamp, true d'). The series (:attr:`t`, :attr:`d`, ...) are
-    views of these.
+    sigma); ``rates``: (stamp, true d'); ``clock``: ``/clock`` as (log time, time [s]),
+    in the order recorded. The series (:attr:`t`, :attr:`d`, ...) are views of these.
     """
 
     bag: Path
@@ -91,6 +93,7 @@ class RecordedRun:
         default_factory=lambda: {'pursuer': {}, 'target': {}})
     states: list[tuple[float, float, float, float]] = field(default_factory=list)
     rates: list[tuple[float, float]] = field(default_factory=list)
+    clock: list[tuple[int, float]] = field(default_factory=list)
 
     def require_ranges(self) -> None:
         """
@@ -292,7 +295,8 @@ def read_run(bag: str | Path, *, range_topic: str | None = None,
     pose = {TOPICS['pursuer_pose']: 'pursuer', TOPICS['target_pose']: 'target'}
     pose = {t: who for t, who in pose.items() if topics.get(t) == ODOMETRY}
     vectors = {t for t in (TOPICS['state'], TOPICS['truth']) if topics.get(t) == VECTOR}
-    wanted = {t for t in (r_topic, c_topic, own) if t is not None} | set(pose) | vectors
+    clock = {TOPICS['clock']} if topics.get(TOPICS['clock']) == CLOCK else set()
+    wanted = {t for t in (r_topic, c_topic, own) if t is not None} | set(pose) | vectors | clock
     run = RecordedRun(bag, r_topic, c_topic, own)
     raw: list[tuple[int, bytes]] = []
     for topic, msgtype, log_time, data in source(wanted):
@@ -310,6 +314,8 @@ def read_run(bag: str | Path, *, range_topic: str | None = None,
             run.states.append((_stamp(msg), msg.vector.x, msg.vector.y, msg.vector.z))
         elif topic == TOPICS['truth']:
             run.rates.append((_stamp(msg), msg.vector.y))
+        elif topic in clock:
+            run.clock.append((log_time, to_seconds(msg.clock.sec, msg.clock.nanosec)))
         if topic == own or topic in pose:
             p = msg.pose.pose.position
             if topic == own:

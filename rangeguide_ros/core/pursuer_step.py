@@ -237,6 +237,7 @@ class PursuerStep:
         self._stale = False
         self._ticks = 0
         self._last_stamp: float | None = None   # of the last accepted reading
+        self._restarted_at: float | None = None  # stamp of the reading that last restarted
         self._last_value = math.nan
         self.odometry_refused: Counter[str] = Counter()
         self.odometry_accepted = 0
@@ -333,12 +334,14 @@ class PursuerStep:
         if gap > max(self.rules.stamp_step, timeout) or gap < -timeout:
             self.clock_steps += 1
             self.controller.restart()
+            self._restarted_at = stamp
             self.events.append(('warning', f'range stamps stepped by {gap:+.3f} s (the sender '
                                            'changed clocks): estimator restarted on the new '
                                            f'clock ({self.clock_steps} steps so far)'))
             return True
         if gap > timeout:
             self.controller.restart()     # stale: the readings after a silence start afresh
+            self._restarted_at = stamp
         return False
 
     def _noise_from(self, variance: float) -> bool:
@@ -382,9 +385,21 @@ class PursuerStep:
         return self._last_stamp - self._odometry_stamp
 
     def clock_jump(self, *, ros_now: float, steady_now: float) -> None:
-        """Forget the estimate and re-anchor the rules: the ROS clock jumped."""
-        self.controller.restart()
-        self._last_stamp = None
+        """
+        Forget the estimate and re-anchor the rules: the ROS clock jumped.
+
+        The first reading on the new clock may come before the jump is heard (two
+        topics, no order between them): when the last accepted reading already
+        started the estimator afresh and lies within ``range_timeout`` of the new
+        clock, the jump is in the estimate already and it is kept, so either order
+        gives the same commands (a forward jump beyond ``max_future`` excepted: a
+        reading that early is refused as a future stamp).
+        """
+        last = self._last_stamp
+        if not (last is not None and last == self._restarted_at
+                and abs(ros_now - last) <= self.rules.safety.timeout):
+            self.controller.restart()
+            self._last_stamp = None
         self.safety.jump(ros_now=ros_now, steady_now=steady_now)
 
     def watchdog(self, *, ros_now: float, steady_now: float, sim_time: bool = False,

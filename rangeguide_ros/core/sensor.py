@@ -271,6 +271,13 @@ class FaultConfig:
     :param burst_duration: length of a burst of silence [s].
     :param duplicate_probability: chance a reading is delivered twice.
     :param reorder_probability: chance a reading is held back and delivered after the next.
+    :param clock_jump_at: when the simulated clock jumps [s] (with ``clock_jump_by`` > 0).
+    :param clock_jump_by: from ``clock_jump_at`` the world runs this long [s] with no
+        ``/clock``, no reading and no odometry going out (a simulator that stalled its
+        clock, then caught up): the pursuer's ROS clock jumps forward by it (plus a
+        step) with nothing in between, and its steady clock does not see it pass;
+        both robots keep moving (the pursuer on its last command). 0: no jump.
+        The channel is not stepped meanwhile.
     """
 
     latency: float = 0.0
@@ -278,10 +285,12 @@ class FaultConfig:
     burst_duration: float = 0.0
     duplicate_probability: float = 0.0
     reorder_probability: float = 0.0
+    clock_jump_at: float = 0.0
+    clock_jump_by: float = 0.0
 
     def __post_init__(self) -> None:
         """Refuse settings without meaning."""
-        for name in ('latency', 'burst_duration'):
+        for name in ('latency', 'burst_duration', 'clock_jump_at', 'clock_jump_by'):
             nonnegative(name, getattr(self, name))
         for name in ('burst_probability', 'duplicate_probability', 'reorder_probability'):
             fraction(name, getattr(self, name))

@@ -226,6 +226,11 @@ def simulate(scenario: Scenario) -> SimResult:
     k_sensor = k_control = 0
     last_ends = (pursuer.x, pursuer.y, target.x, target.y)   # at the last sample
     rows: list[tuple] = []
+    faults = scenario.faults
+    stall = (faults.clock_jump_at, faults.clock_jump_at + faults.clock_jump_by) \
+        if faults.clock_jump_by > 0.0 else None
+    held_odometry: list[tuple] = []       # the robot's odometry while the clock stalls
+    lost = 0.0                            # steady time the pursuer did not see pass [s]
     t = 0.0
     while t <= scenario.duration + _TIME_TOL:
         t_control = math.inf if control_period is None else k_control * control_period
@@ -233,7 +238,20 @@ def simulate(scenario: Scenario) -> SimResult:
         if scenario.exact_rate:
             estimator.true_rate = range_and_rate(pursuer, target)[1]
         z = math.nan
-        if k_sensor * sensor_period <= t + _TIME_TOL:
+        stalled = stall is not None and stall[0] - _TIME_TOL <= t < stall[1] - _TIME_TOL
+        if stall is not None and not stalled and t >= stall[1] - _TIME_TOL:
+            # the first step after the stall: the pursuer's clock jumps, then its odometry
+            lost, stall = faults.clock_jump_by, None
+            pursuer_step.clock_jump(ros_now=t, steady_now=t - lost)
+            for sample in held_odometry:
+                pursuer_step.odometry(*sample)
+            held_odometry = []
+        if stalled:                       # nothing goes out: no reading, tick or watchdog
+            while k_sensor * sensor_period <= t + _TIME_TOL:
+                k_sensor += 1
+            while control_period is not None and k_control * control_period <= t + _TIME_TOL:
+                k_control += 1
+        elif k_sensor * sensor_period <= t + _TIME_TOL:
             k_sensor += 1
             ends = (pursuer.x, pursuer.y, target.x, target.y)
             travel = math.hypot(ends[0] - last_ends[0], ends[1] - last_ends[1]) \
@@ -242,15 +260,15 @@ def simulate(scenario: Scenario) -> SimResult:
             readings = channel.step(t, d, travel)
             for stamp, reading in readings:
                 before = controller.accepted
-                answer = pursuer_step.reading(stamp, reading, ros_now=t, steady_now=t)
+                answer = pursuer_step.reading(stamp, reading, ros_now=t, steady_now=t - lost)
                 if control_period is None:
                     out = answer
                 if controller.accepted > before:
                     z = reading
             if not readings:
-                safe = pursuer_step.watchdog(ros_now=t, steady_now=t)
+                safe = pursuer_step.watchdog(ros_now=t, steady_now=t - lost)
                 out = safe if safe is not None else out
-        if control_period is not None and t_control <= t + _TIME_TOL:
+        if not stalled and control_period is not None and t_control <= t + _TIME_TOL:
             k_control += 1
             tick = pursuer_step.control_tick(t)
             out = tick if tick is not None else pursuer_step.safe_output()
@@ -266,7 +284,10 @@ def simulate(scenario: Scenario) -> SimResult:
                      math.inf if control_period is None else k_control * control_period)
         dt = t_next - t
         for sample in plant.advance(t, dt, out.speed, u):
-            pursuer_step.odometry(*sample)
+            if stalled:
+                held_odometry.append(sample)
+            else:
+                pursuer_step.odometry(*sample)
         pursuer = plant.state
         target = step(target, speed_cmd, turn_cmd, dt, t_limits)
         t = t_next

@@ -24,7 +24,8 @@ params file) on what the node saw, in the recorded order (log time): the
 ranges with their stamps and log times (the node's arrival clock), the
 robot's odometry (with ``ego_motion: odometry``), and the watchdog checks at
 the stamps of the recorded commands that answer no range (the watchdog's
-stops: they are compared too). :func:`compare` pairs recorded and new commands
+stops: they are compared too), and the jumps of a recorded ``/clock``.
+:func:`compare` pairs recorded and new commands
 (by stamp when the commands carry the range's stamp, else each range with the
 first command logged after it) and finds the first divergence. No ROS needed.
 """
@@ -99,6 +100,24 @@ def _watchdog_stamps(run: RecordedRun) -> list[tuple[int, float]]:
     return stops
 
 
+def _clock_jumps(run: RecordedRun, forward: float) -> list[tuple[int, float]]:
+    """
+    Return (time [ns], new clock [s]) of the recorded ``/clock`` jumps the node reports.
+
+    As the pursuer's jump callback: any backward step, a forward one beyond
+    ``forward`` [s] (``range_timeout``). A forward jump is placed at the clock it
+    jumps to (the readings on the new clock come after it; the recorder may log the
+    ``/clock`` message itself before its own clock follows), a backward one at its
+    log time.
+    """
+    jumps, last = [], None
+    for log, now in run.clock:
+        if last is not None and (now < last or now - last > forward):
+            jumps.append((max(log, round(now * 1e9)) if now > last else log, now))
+        last = now
+    return jumps
+
+
 def replay(run: RecordedRun, config: PursuerConfig, *, odometry: bool | None = None
            ) -> list[tuple[int, float, ControlOutput]]:
     """
@@ -113,6 +132,8 @@ def replay(run: RecordedRun, config: PursuerConfig, *, odometry: bool | None = N
     the log time if earlier): a stop logged after a range may have been made before it
     (in lockstep simulated time a silence passes faster than the recorder's clock
     follows; the live trio showed it), and at the same time as a range it comes first.
+    A recorded ``/clock`` that jumps (:func:`_clock_jumps`) restarts the step as the
+    node's jump callback does, before anything else at its time.
     A watchdog check's decision is the safe command while the rules say unsafe, else
     the held command marked ``accepted=False, reason='tracking'``.
     """
@@ -121,18 +142,23 @@ def replay(run: RecordedRun, config: PursuerConfig, *, odometry: bool | None = N
         odometry = config.params.get('ego_motion') == 'odometry'
     t0 = run.ranges[0][0] * 1e-9 if run.ranges else 0.0
     step = PursuerStep(config, _rules(config), t0)
-    events: list[tuple[int, int, int]] = [(log, 2, k) for k, (log, *_) in enumerate(run.ranges)]
+    # kinds in the order of one lockstep step: /clock, odometry, watchdog stop, range
+    events: list[tuple[int, int, int]] = [(log, 3, k) for k, (log, *_) in enumerate(run.ranges)]
     if odometry:
-        events += [(log, 0, k) for k, (log, *_) in enumerate(run.odometry)]
+        events += [(log, 1, k) for k, (log, *_) in enumerate(run.odometry)]
     stops = _watchdog_stamps(run)
-    events += [(min(log, round(stamp * 1e9)), 1, k) for k, (log, stamp) in enumerate(stops)]
+    events += [(min(log, round(stamp * 1e9)), 2, k) for k, (log, stamp) in enumerate(stops)]
+    jumps = _clock_jumps(run, step.rules.safety.timeout)
+    events += [(at, 0, k) for k, (at, _) in enumerate(jumps)]
     events.sort()
     out: list[tuple[int, float, ControlOutput]] = []
     for log, kind, k in events:
         now = log * 1e-9
         if kind == 0:
+            step.clock_jump(ros_now=jumps[k][1], steady_now=now)
+        elif kind == 1:
             step.odometry(*run.odometry[k][1:])
-        elif kind == 2:
+        elif kind == 3:
             _, stamp, value, lo, hi = run.ranges[k]
             out.append((log, stamp, step.reading(stamp, value, min_range=lo, max_range=hi,
                                                  ros_now=now, steady_now=now)))

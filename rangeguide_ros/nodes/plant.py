@@ -128,6 +128,13 @@ class PlantNode(Node):
         # delivery a step); real time: the latest ground truth
         self._target_topic = AHEAD_TOPIC if self.lockstep else 'target/odom'
         self.create_subscription(Odometry, self._target_topic, self._on_target, 10, raw=True)
+        faults = self._channel.faults
+        # lockstep: the world runs clock_jump_by [s] from clock_jump_at with nothing sent
+        self._jump_at = faults.clock_jump_at if faults.clock_jump_by > 0.0 else None
+        if self._jump_at is not None and not self.lockstep:
+            self.get_logger().warning('faults.clock_jump_by: a simulated-time fault (lockstep, '
+                                      'use_sim_time); the real-time clock does not jump')
+            self._jump_at = None
         if self.lockstep:
             self._step_clock = LockstepClock(self)     # it publishes /clock: it need not hear it
             self._clock_pub = self.create_publisher(ClockMsg, '/clock', 10)
@@ -304,6 +311,8 @@ class PlantNode(Node):
             self._begin_step()
 
     def _begin_step(self) -> None:
+        if self._jump_at is not None and self._k * self._dt >= self._jump_at - 1e-9:
+            self._jump_clock()
         t = self._k * self._dt
         if self._p.duration > 0.0 and t > self._p.duration + 1e-9:
             self._phase = Phase.FINISHED
@@ -327,6 +336,25 @@ class PlantNode(Node):
             self._wait_or_advance()
         else:               # not sent ahead: target_sim answers with this step's state
             self._publish_odom(stamp)
+
+    def _jump_clock(self) -> None:
+        """
+        Run the world ``faults.clock_jump_by`` with nothing sent: /clock jumps over it.
+
+        Both robots move on (the pursuer on its last command; target_sim, stepped
+        by the next odometry's stamp, over the whole interval at once); the range
+        channel is not stepped; the robot's odometry samples go out after it.
+        """
+        self._jump_at = None
+        by = self._channel.faults.clock_jump_by
+        steps = max(1, round(by / self._dt))
+        before = (self._k - 1) * self._dt
+        for _ in range(steps):
+            self._move(self._k * self._dt, self._dt)
+            self._k += 1
+        self._held.clear()           # states sent ahead for a step that never came
+        self.get_logger().warning(f'faults.clock_jump_by: /clock jumps from {before:.3f} s '
+                                  f'to {self._k * self._dt:.3f} s (nothing sent between)')
 
     def _measure(self) -> None:
         """Publish this step's range reading(s) and the truth; count the answers due."""

@@ -250,6 +250,11 @@ PLANT_PARAMS: tuple[ParamSpec, ...] = (
     _P('faults.duplicate_probability', 0.0, 'chance a reading is sent twice', '', 0.0, 1.0),
     _P('faults.reorder_probability', 0.0, 'chance a reading is sent after the next', '',
        0.0, 1.0),
+    _P('faults.clock_jump_at', 0.0, 'when the simulated clock jumps (with '
+       'faults.clock_jump_by)', 's', 0.0, 1e6),
+    _P('faults.clock_jump_by', 0.0, 'the world runs this long without /clock, readings or '
+       'odometry: the ROS clock jumps forward by it (0: no jump; lockstep and simulate)', 's',
+       0.0, 3600.0),
     _P('lockstep', True, 'with use_sim_time: be the clock master and step in lockstep'),
     _P('min_range_subscribers', 1, 'lockstep starts once range has this many subscribers',
        '', 1, 100),

@@ -172,7 +172,9 @@ def faults_from_params(p: Mapping[str, Any]) -> FaultConfig:
                        burst_probability=p['faults.burst_probability'],
                        burst_duration=p['faults.burst_duration'],
                        duplicate_probability=p['faults.duplicate_probability'],
-                       reorder_probability=p['faults.reorder_probability'])
+                       reorder_probability=p['faults.reorder_probability'],
+                       clock_jump_at=p['faults.clock_jump_at'],
+                       clock_jump_by=p['faults.clock_jump_by'])
 
 
 # parameters that name a file: a relative name is relative to the params file that gives it
