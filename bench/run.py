@@ -692,7 +692,8 @@ def _rates_lines() -> list[str]:
     for r in rows:
         cells = [f'{r[k]["count"]} ({r[k]["upper95"]:.2g})'
                  for k in ('collision', 'lost', 'runaway')]
-        lines.append(f'| {r["params"]} | {r["runs"]} | ' + ' | '.join(cells)
+        runs = f'{r["runs"]} (interrupted)' if r.get('interrupted') else f'{r["runs"]}'
+        lines.append(f'| {r["params"]} | {runs} | ' + ' | '.join(cells)
                      + f' | {r["nearest"]:.3f} | {r["farthest"]:+.2f} | '
                      f'{r.get("wall_s", math.nan):.0f} | {r.get("where", "?")} |')
     return lines + ['']

@@ -112,3 +112,31 @@ def test_montecarlo_reports_rates_of_a_users_params_file(tmp_path):
     assert row['start_distances'][0] >= row['min_separation']
     assert row['falsifier']['runs'] == 2
     assert row['where'] == 'this process' and row['wall_s'] > 0.0   # what bench/RESULTS shows
+
+
+@pytest.mark.slow
+def test_montecarlo_stopped_by_ctrl_c_keeps_the_runs_that_finished(tmp_path):
+    # Ctrl-C during a file's runs dropped all of them: hours of a 10 000-run job lost
+    import signal
+    from conftest import read_until
+    proc = subprocess.Popen([str(executable('montecarlo')), str(CONFIG / 'paper_steady.yaml'),
+                             '--runs', '5000', '--falsify-runs', '0', '--out', str(tmp_path)],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+    try:
+        seen = read_until(proc, proc.stderr, 'runs: ')      # a progress line: some finished
+        assert 'runs: ' in seen, seen
+        proc.send_signal(signal.SIGINT)
+        out, err = proc.communicate(timeout=120)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    out, err = out.decode(), err.decode()
+    assert proc.returncode == 130 and 'Traceback' not in err, err[-2000:]
+    row, = json.loads((tmp_path / 'rates.json').read_text())
+    assert row['interrupted'] is True and 1 <= row['runs'] < 5000
+    from rangeguide_ros.core.rates import clopper_pearson_upper
+    for name in ('collision', 'lost', 'runaway'):      # over the runs that finished
+        k = row[name]['count']
+        assert row[name]['upper95'] == pytest.approx(clopper_pearson_upper(k, row['runs']))
+    assert 'of 5000 runs of' in err and '(interrupted)' in out
+    assert 'falsifier' not in row

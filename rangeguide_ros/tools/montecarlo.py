@@ -33,7 +33,9 @@
    exact one-sided 95 % upper bound (Clopper-Pearson); then the falsifier's
    worst cases of a short search (``--falsify-runs``), judged the same way and
    reported apart (a search, not a random draw). Exit code 1 if any run of a
-   file collides or runs away.
+   file collides or runs away. Ctrl-C keeps the runs that finished: the
+   interrupted file's rates are given over them (``interrupted: true``, no
+   falsifier), printed and written to ``--out``; exit 130.
 
 What it shows (1, 2): on these bounds, for an ideal sensor at 50 Hz with
 finite-difference d', no approved run and no adversary found fails. What it
@@ -55,7 +57,7 @@ from typing import Any, Sequence
 import numpy as np
 
 from ..app.cli import output_dir_problem, Parser, run_cli
-from ..app.parallel import add_arguments, Runner
+from ..app.parallel import add_arguments, Interrupted, Runner
 from ..app.progress import Progress
 from ..core.batch import POLICIES, simulate_batch
 from ..core.errors import UserError
@@ -286,9 +288,22 @@ def format_evidence(e: Evidence, band: float) -> str:
 FAILURES = ('collision', 'lost', 'runaway')
 
 
+class RatesInterrupted(KeyboardInterrupt):
+    """Ctrl-C during :func:`rates_of`: ``row`` holds the rates of the runs that finished."""
+
+    def __init__(self, row: dict[str, Any] | None) -> None:
+        """Keep the partial row (None: no run finished)."""
+        super().__init__()
+        self.row = row
+
+
 def rates_of(path: Path, runs: int, runner: Runner, *, seed: int = 0,
              falsify_runs: int = 16) -> dict[str, Any]:
-    """Return the failure rates of one params file (see the module docstring, 3)."""
+    """
+    Return the failure rates of one params file (see the module docstring, 3).
+
+    :raises RatesInterrupted: on Ctrl-C, with the rates of the runs that finished.
+    """
     from ..params.scenario import (bounds_from_params, load_params_file, ParamsFileError,
                                    scenario_from_params)
     params = load_params_file(path)
@@ -301,20 +316,14 @@ def rates_of(path: Path, runs: int, runner: Runner, *, seed: int = 0,
     space = escapable(space, bounds, limit)
     started = time.monotonic()
     progress = Progress(runs, f'montecarlo {path.name} ({runner.where}): runs')
-    verdicts: list[RunVerdict] = runner.run(run_verdict, rate_candidates(runs, seed), space,
-                                            limit, progress=progress)
-    row: dict[str, Any] = {'params': str(path), 'runs': runs, 'min_separation': limit,
-                           'start_distances': list(space.r_range),
-                           'nearest': min(v.nearest for v in verdicts),
-                           'worst_after_settle': max((v.worst_after_settle for v in verdicts
-                                                      if math.isfinite(v.worst_after_settle)),
-                                                     default=math.nan),
-                           'farthest': max(v.farthest for v in verdicts),
-                           'where': runner.where, 'wall_s': time.monotonic() - started}
-    for name in FAILURES:
-        k = sum(getattr(v, name) for v in verdicts)
-        row[name] = {'count': k, 'rate': k / runs,
-                     'upper95': clopper_pearson_upper(k, runs)}
+    try:
+        verdicts: list[RunVerdict] = runner.run(run_verdict, rate_candidates(runs, seed), space,
+                                                limit, progress=progress)
+    except Interrupted as stop:
+        done = [v for v in stop.results if v is not None]
+        raise RatesInterrupted(_rates_row(path, done, space, limit, runner, started)
+                               if done else None) from None
+    row = _rates_row(path, verdicts, space, limit, runner, started)
     if falsify_runs > 0:
         population = max(2, min(8, falsify_runs))        # the search needs two a generation
         found = cross_entropy(space, lambda b: runner.run(evaluate, b, space),
@@ -329,11 +338,31 @@ def rates_of(path: Path, runs: int, runner: Runner, *, seed: int = 0,
     return row
 
 
+def _rates_row(path: Path, verdicts: list[RunVerdict], space: Any, limit: float,
+               runner: Runner, started: float) -> dict[str, Any]:
+    """Return the rates over ``verdicts``, the runs that finished."""
+    runs = len(verdicts)
+    row: dict[str, Any] = {'params': str(path), 'runs': runs, 'min_separation': limit,
+                           'start_distances': list(space.r_range),
+                           'nearest': min(v.nearest for v in verdicts),
+                           'worst_after_settle': max((v.worst_after_settle for v in verdicts
+                                                      if math.isfinite(v.worst_after_settle)),
+                                                     default=math.nan),
+                           'farthest': max(v.farthest for v in verdicts),
+                           'where': runner.where, 'wall_s': time.monotonic() - started}
+    for name in FAILURES:
+        k = sum(getattr(v, name) for v in verdicts)
+        row[name] = {'count': k, 'rate': k / runs,
+                     'upper95': clopper_pearson_upper(k, runs)}
+    return row
+
+
 def format_rates(row: dict[str, Any]) -> str:
     """Return one file's failure rates in a few lines."""
     parts = [f'{name} {row[name]["count"]}/{row["runs"]} (95 % upper '
              f'{row[name]["upper95"]:.2g})' for name in FAILURES]
-    lines = [f'{row["params"]}: ' + ', '.join(parts),
+    cut = ' (interrupted)' if row.get('interrupted') else ''
+    lines = [f'{row["params"]}{cut}: ' + ', '.join(parts),
              f'  nearest {row["nearest"]:.3f} m (min_separation {row["min_separation"]:.3f} m),'
              f' worst |d - d0| after settling {row["worst_after_settle"]:.3f} m, farthest '
              f'{row["farthest"]:+.2f} m from the start; starts '
@@ -354,19 +383,31 @@ def _rates_main(args: Any) -> int:
         for path in args.params:
             try:
                 rows.append(rates_of(path, args.runs, runner, falsify_runs=args.falsify_runs))
-            except KeyboardInterrupt:
-                print(f'montecarlo: interrupted after {len(rows)} params files',
-                      file=sys.stderr)
+            except KeyboardInterrupt as stop:
+                partial = getattr(stop, 'row', None)
+                if partial is not None:
+                    partial['interrupted'] = True
+                    rows.append(partial)
+                whole = len(rows) - (partial is not None)
+                print(f'montecarlo: interrupted after {whole} params files'
+                      + (f' and {partial["runs"]} of {args.runs} runs of {path}'
+                         if partial is not None else ''), file=sys.stderr)
                 for row in rows:
                     print(format_rates(row))
+                _write_rates(args.out, rows)
                 return 130
             print(format_rates(rows[-1]), flush=True)
-    if args.out is not None:
-        args.out.mkdir(parents=True, exist_ok=True)
-        (args.out / 'rates.json').write_text(json.dumps(rows, indent=2))
+    _write_rates(args.out, rows)
     bad = [r for r in rows if r['collision']['count'] or r['runaway']['count']
            or (r.get('falsifier') and (r['falsifier']['collision'] or r['falsifier']['runaway']))]
     return 1 if bad else 0
+
+
+def _write_rates(out: Path | None, rows: list[dict[str, Any]]) -> None:
+    """Write the rows to ``out/rates.json`` (when asked and there are any)."""
+    if out is not None and rows:
+        out.mkdir(parents=True, exist_ok=True)
+        (out / 'rates.json').write_text(json.dumps(rows, indent=2))
 
 
 def main(argv: Sequence[str] | None = None) -> int:
