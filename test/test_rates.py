@@ -140,3 +140,17 @@ def test_montecarlo_stopped_by_ctrl_c_keeps_the_runs_that_finished(tmp_path):
         assert row[name]['upper95'] == pytest.approx(clopper_pearson_upper(k, row['runs']))
     assert 'of 5000 runs of' in err and '(interrupted)' in out
     assert 'falsifier' not in row
+
+
+def test_montecarlo_stopped_in_its_falsifier_search_keeps_every_run(monkeypatch):
+    # all N runs finished, then Ctrl-C in the short search after them lost the N runs too
+    from rangeguide_ros.app.parallel import Runner
+    from rangeguide_ros.tools import montecarlo
+
+    def stopped(*args, **kwargs):
+        raise KeyboardInterrupt
+    monkeypatch.setattr(montecarlo, 'cross_entropy', stopped)
+    with Runner(1) as runner:
+        with pytest.raises(montecarlo.RatesInterrupted) as stop:
+            montecarlo.rates_of(CONFIG / 'paper_steady.yaml', 2, runner, falsify_runs=2)
+    assert stop.value.row['runs'] == 2 and 'falsifier' not in stop.value.row

@@ -326,11 +326,14 @@ def rates_of(path: Path, runs: int, runner: Runner, *, seed: int = 0,
     row = _rates_row(path, verdicts, space, limit, runner, started)
     if falsify_runs > 0:
         population = max(2, min(8, falsify_runs))        # the search needs two a generation
-        found = cross_entropy(space, lambda b: runner.run(evaluate, b, space),
-                              population=population,
-                              generations=max(falsify_runs // population, 1), seed=seed)
-        worst = sorted(found.evaluated, key=lambda co: -co[1].value)[:8]
-        judged = runner.run(run_verdict, [c for c, _ in worst], space, limit)
+        try:
+            found = cross_entropy(space, lambda b: runner.run(evaluate, b, space),
+                                  population=population,
+                                  generations=max(falsify_runs // population, 1), seed=seed)
+            worst = sorted(found.evaluated, key=lambda co: -co[1].value)[:8]
+            judged = runner.run(run_verdict, [c for c, _ in worst], space, limit)
+        except KeyboardInterrupt:          # the runs are whole: keep them, without the search
+            raise RatesInterrupted(row) from None
         row['falsifier'] = {'runs': len(judged),
                             **{name: sum(getattr(v, name) for v in judged)
                                for name in FAILURES},
