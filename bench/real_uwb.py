@@ -25,7 +25,8 @@ on the other half gives the pursuer's ``range_offset``, ``range_scale`` and
 the last 50 s: ``raw`` (the default, uncalibrated), ``calibrated``, ``exact``
 (calibrated, the exact d' fed to the law: the floor the estimator is measured
 against), ``gaussian`` (white noise of the calibrated spread) and ``model``
-(the correlated model with the figures ``calibrate`` gave). Prints one line per
+(the correlated model with the figures ``calibrate`` gave), and ``agile`` with its
+floor ``agile_exact`` (calibrated, :data:`AGILE` gains). Prints one line per
 kind: median and worst RMS, streams within 0.05 m, the nearest approach and the
 largest growth of the range; and the calibrated runs' d' error against the PCRB
 of white noise and of the measured correlated error.
@@ -48,7 +49,10 @@ from rangeguide_ros.params.scenario import scenario_from_file
 
 ROOT = Path(__file__).resolve().parents[1]
 CONFIG = ROOT / 'config' / 'noisy_uwb.yaml'
-KINDS = ('raw', 'calibrated', 'exact', 'gaussian', 'model')
+KINDS = ('raw', 'calibrated', 'exact', 'gaussian', 'model', 'agile', 'agile_exact')
+# gains for correlated errors (docs/estimation.md): a steeper chi at the same v* = 0.249 m/s,
+# a filter that lets d'' move more
+AGILE = {'gamma': 1.0, 'delta': 0.249, 'turn.accel_noise': 0.01}
 
 
 def _load():
@@ -129,7 +133,9 @@ def jobs(folder):
                     (f'{stream} exact', trace, told, True, None),
                     (f'{stream} gaussian', {**sensor, 'sensor.noise_std': cal.std}, told, False,
                      None),
-                    (f'{stream} model', model, told, False, None)]
+                    (f'{stream} model', model, told, False, None),
+                    (f'{stream} agile', trace, {**told, **AGILE}, False, None),
+                    (f'{stream} agile_exact', trace, {**told, **AGILE}, True, None)]
     return out
 
 
@@ -160,6 +166,8 @@ def main():
     print(f'model / real (calibrated), per stream: median {np.median(ratio):.3f}, '
           f'{(np.abs(ratio - 1.0) <= 0.25).sum()} of {ratio.size} within 25 %')
     print(f'calibrated / exact floor: median {np.median(floor):.2f}, worst {floor.max():.2f}')
+    agile = np.array([by['agile'][s][0] / by['agile_exact'][s][0] for s in by['agile']])
+    print(f'agile / its exact floor: median {np.median(agile):.2f}, worst {agile.max():.2f}')
     e, white, corr = np.array(rates).T
     print(f"calibrated d' RMS error: median {np.median(e):.4f} m/s; PCRB (Singer) with white "
           f'noise of the calibrated spread {np.median(white):.4f} (ratio median '
