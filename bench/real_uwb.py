@@ -26,7 +26,8 @@ the last 50 s: ``raw`` (the default, uncalibrated), ``calibrated``, ``exact``
 (calibrated, the exact d' fed to the law: the floor the estimator is measured
 against), ``gaussian`` (white noise of the calibrated spread) and ``model``
 (the correlated model with the figures ``calibrate`` gave), and ``agile`` with its
-floor ``agile_exact`` (calibrated, :data:`AGILE` gains). Prints one line per
+floor ``agile_exact`` (calibrated, :data:`AGILE` gains; and both gains on the synthetic
+sensor of ``noisy_uwb.yaml``, seeds 0-9). Prints one line per
 kind: median and worst RMS, streams within 0.05 m, the nearest approach and the
 largest growth of the range; and the calibrated runs' d' error against the PCRB
 of white noise and of the measured correlated error.
@@ -139,6 +140,16 @@ def jobs(folder):
     return out
 
 
+def synthetic(job):
+    """Return the last-20-s RMS of |d - d0| of noisy_uwb.yaml (seed, gains) as it ships."""
+    seed, over = job
+    sc = scenario_from_file(CONFIG, {'plant': {'seed': seed}, 'target_sim': {'seed': seed},
+                                     'pursuer': over})
+    r = simulate(sc)
+    late = r.t >= r.t[-1] - 20.0
+    return float(np.sqrt(np.mean((r.d[late] - sc.law.d0) ** 2)))
+
+
 def main():
     """Run every stream and print the summary."""
     parser = argparse.ArgumentParser(description=__doc__.strip().splitlines()[0])
@@ -148,6 +159,7 @@ def main():
     with tempfile.TemporaryDirectory() as folder:
         with Runner(args.workers) as runner:
             results = runner.run(run_one, jobs(Path(folder)))
+            seeds = runner.run(synthetic, [(k, g) for g in ({}, AGILE) for k in range(10)])
     if args.out is not None:
         args.out.write_text(json.dumps(results))
     by, rates = {}, []
@@ -168,6 +180,11 @@ def main():
     print(f'calibrated / exact floor: median {np.median(floor):.2f}, worst {floor.max():.2f}')
     agile = np.array([by['agile'][s][0] / by['agile_exact'][s][0] for s in by['agile']])
     print(f'agile / its exact floor: median {np.median(agile):.2f}, worst {agile.max():.2f}')
+    shipped, steep = np.array(seeds[:10]), np.array(seeds[10:])
+    print(f'synthetic noisy_uwb.yaml, seeds 0-9, last-20-s RMS: shipped gains median '
+          f'{np.median(shipped):.4f} worst {shipped.max():.4f} m; AGILE median '
+          f'{np.median(steep):.4f} worst {steep.max():.4f} m, better on '
+          f'{(steep < shipped).sum()} of 10 seeds')
     e, white, corr = np.array(rates).T
     print(f"calibrated d' RMS error: median {np.median(e):.4f} m/s; PCRB (Singer) with white "
           f'noise of the calibrated spread {np.median(white):.4f} (ratio median '
