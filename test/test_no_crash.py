@@ -192,24 +192,21 @@ def test_a_second_ctrl_c_ends_a_tool_and_its_workers_at_once():
     assert not alive
 
 
-def _sigint_state() -> tuple[bool, bool]:
-    """Return (blocked, ignored) for SIGINT in the calling thread."""
+def _sigint_state(status: str | None = None) -> tuple[bool, bool]:
+    """Return (blocked, ignored) for SIGINT in a /proc status file (default: this thread)."""
     import threading
-    where = f'/proc/self/task/{threading.get_native_id()}/status'
+    where = status or f'/proc/self/task/{threading.get_native_id()}/status'
     fields = dict(line.split(':', 1) for line in open(where).read().splitlines())
     bit = 1 << (signal.SIGINT - 1)
     return (bool(int(fields['SigBlk'], 16) & bit), bool(int(fields['SigIgn'], 16) & bit))
 
 
 def _pool_thread_masks(_):
-    """Return (worker's SIGINT state, the parent's threads' SIGINT masks) from a worker."""
+    """Return (worker's SIGINT state, whether each parent thread blocks SIGINT) from a worker."""
     import os
     parent = os.getppid()
-    masks = {}
-    for task in os.listdir(f'/proc/{parent}/task'):
-        status = open(f'/proc/{parent}/task/{task}/status').read()
-        blk = [line for line in status.splitlines() if line.startswith('SigBlk:')][0]
-        masks[int(task)] = bool(int(blk.split()[1], 16) & (1 << (signal.SIGINT - 1)))
+    masks = {int(task): _sigint_state(f'/proc/{parent}/task/{task}/status')[0]
+             for task in os.listdir(f'/proc/{parent}/task')}
     return _sigint_state(), masks
 
 

@@ -387,7 +387,7 @@ def _rates_main(args: Any) -> int:
             try:
                 rows.append(rates_of(path, args.runs, runner, falsify_runs=args.falsify_runs))
             except KeyboardInterrupt as stop:
-                partial = getattr(stop, 'row', None)
+                partial = stop.row if isinstance(stop, RatesInterrupted) else None
                 if partial is not None:
                     partial['interrupted'] = True
                     rows.append(partial)
