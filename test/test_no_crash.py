@@ -150,8 +150,10 @@ def test_replay_says_it_waits_through_a_huge_log_time_gap_and_stops_on_sigterm(t
     assert 'stopped by a signal' in out
 
 
-def test_a_second_ctrl_c_ends_a_tool_and_its_workers_at_once():
-    # a double Ctrl-C on falsify / montecarlo / tune hung while the pool waited for its runs
+@pytest.mark.parametrize('stop, status', [(signal.SIGINT, 130), (signal.SIGTERM, 143)])
+def test_a_second_ctrl_c_ends_a_tool_and_its_workers_at_once(stop, status):
+    # a double Ctrl-C on falsify / montecarlo / tune hung while the pool waited for its runs;
+    # SIGTERM is a stop as Ctrl-C is (run_cli), twice too
     import subprocess
     import sys
     import psutil
@@ -168,46 +170,52 @@ def test_a_second_ctrl_c_ends_a_tool_and_its_workers_at_once():
             '            raise\n'
             '    return 0\n'
             'raise SystemExit(run_cli("tool", body))\n')
+    from conftest import read_until
     proc = subprocess.Popen([sys.executable, '-c', code], stdout=subprocess.PIPE,
-                            stderr=subprocess.PIPE, text=True,
+                            stderr=subprocess.PIPE,
                             preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
+    workers = []
     try:
-        assert proc.stdout.readline().strip() == 'started'
+        assert 'started' in read_until(proc, proc.stdout, 'started')
         parent = psutil.Process(proc.pid)
         deadline = time.monotonic() + 60
         while len(parent.children()) < 2 and time.monotonic() < deadline:
             time.sleep(0.05)              # both workers sleeping in their run
         workers = parent.children()
         assert len(workers) == 2
-        proc.send_signal(signal.SIGINT)   # the first: the pool waits for the running runs
-        assert proc.stdout.readline().strip() == 'interrupted'
+        proc.send_signal(stop)            # the first: the pool waits for the running runs
+        # (read_until: a tool killed outright leaves its workers holding the pipe)
+        assert 'interrupted' in read_until(proc, proc.stdout, 'interrupted')
         assert proc.poll() is None        # still waiting: the runs take 1000 s
-        proc.send_signal(signal.SIGINT)   # the second: now
+        proc.send_signal(stop)            # the second: now
         _, err = proc.communicate(timeout=60)
     finally:
-        if proc.poll() is None:
-            proc.kill()
-    assert proc.returncode == 130 and 'Traceback' not in err, err
+        for p in [proc, *workers]:
+            if p.poll() is None if p is proc else p.is_running():
+                p.kill()
+    err = err.decode()
+    assert proc.returncode == status and 'Traceback' not in err, err
     gone, alive = psutil.wait_procs(workers, timeout=30)
     assert not alive
 
 
-def _sigint_state(status: str | None = None) -> tuple[bool, bool]:
-    """Return (blocked, ignored) for SIGINT in a /proc status file (default: this thread)."""
+def _stop_state(status: str | None = None) -> dict[str, tuple[bool, bool]]:
+    """Return {signal: (blocked, ignored)} for SIGINT, SIGTERM from a /proc status file."""
     import threading
     where = status or f'/proc/self/task/{threading.get_native_id()}/status'
     fields = dict(line.split(':', 1) for line in open(where).read().splitlines())
-    bit = 1 << (signal.SIGINT - 1)
-    return (bool(int(fields['SigBlk'], 16) & bit), bool(int(fields['SigIgn'], 16) & bit))
+    return {sig.name: tuple(bool(int(fields[f], 16) & 1 << (sig - 1))
+                            for f in ('SigBlk', 'SigIgn'))
+            for sig in (signal.SIGINT, signal.SIGTERM)}
 
 
 def _pool_thread_masks(_):
-    """Return (worker's SIGINT state, whether each parent thread blocks SIGINT) from a worker."""
+    """Return (worker's stop states, each parent thread's) from a worker."""
     import os
     parent = os.getppid()
-    masks = {int(task): _sigint_state(f'/proc/{parent}/task/{task}/status')[0]
+    masks = {int(task): _stop_state(f'/proc/{parent}/task/{task}/status')
              for task in os.listdir(f'/proc/{parent}/task')}
-    return _sigint_state(), masks
+    return _stop_state(), masks
 
 
 def test_ctrl_c_can_only_land_on_the_main_thread_of_a_pool_user():
@@ -218,10 +226,13 @@ def test_ctrl_c_can_only_land_on_the_main_thread_of_a_pool_user():
     before = {int(task) for task in os.listdir('/proc/self/task')}
     with Runner(2) as runner:
         (worker, masks), _ = runner.run(_pool_thread_masks, [0, 1])
-    assert worker == (False, True)        # the workers: unblocked, ignored
-    assert masks[os.getpid()] is False and not _sigint_state()[0]    # the main thread
-    pool = {task: blocked for task, blocked in masks.items() if task not in before}
-    assert len(pool) >= 2 and all(pool.values()), pool      # manager and queue threads
+    # the workers: Ctrl-C ignored, SIGTERM at its default (the pool ends them with it)
+    assert worker == {'SIGINT': (False, True), 'SIGTERM': (False, False)}
+    # the main thread, after the runs (a worker's look at it can fall inside a submit)
+    assert not any(blocked for blocked, _ in _stop_state().values()), _stop_state()
+    pool = {task: state for task, state in masks.items() if task not in before}
+    assert len(pool) >= 2, pool                 # manager and queue threads
+    assert all(s[0] for state in pool.values() for s in state.values()), pool    # blocked
 
 
 @pytest.mark.parametrize('signals', [1, 2])

@@ -115,8 +115,10 @@ def test_montecarlo_reports_rates_of_a_users_params_file(tmp_path):
 
 
 @pytest.mark.slow
-def test_montecarlo_stopped_by_ctrl_c_keeps_the_runs_that_finished(tmp_path):
-    # Ctrl-C during a file's runs dropped all of them: hours of a 10 000-run job lost
+@pytest.mark.parametrize('stop, code', [('SIGINT', 130), ('SIGTERM', 143)])
+def test_montecarlo_stopped_by_ctrl_c_keeps_the_runs_that_finished(tmp_path, stop, code):
+    # Ctrl-C during a file's runs dropped all of them: hours of a 10 000-run job lost;
+    # SIGTERM (kill, or a job started in the background, which ignores Ctrl-C) killed it
     import signal
     from conftest import read_until
     proc = subprocess.Popen([str(executable('montecarlo')), str(CONFIG / 'paper_steady.yaml'),
@@ -125,13 +127,13 @@ def test_montecarlo_stopped_by_ctrl_c_keeps_the_runs_that_finished(tmp_path):
     try:
         seen = read_until(proc, proc.stderr, 'runs: ')      # a progress line: some finished
         assert 'runs: ' in seen, seen
-        proc.send_signal(signal.SIGINT)
+        proc.send_signal(getattr(signal, stop))
         out, err = proc.communicate(timeout=120)
     finally:
         if proc.poll() is None:
             proc.kill()
     out, err = out.decode(), err.decode()
-    assert proc.returncode == 130 and 'Traceback' not in err, err[-2000:]
+    assert proc.returncode == code and 'Traceback' not in err, err[-2000:]
     row, = json.loads((tmp_path / 'rates.json').read_text())
     assert row['interrupted'] is True and 1 <= row['runs'] < 5000
     from rangeguide_ros.core.rates import clopper_pearson_upper

@@ -19,12 +19,14 @@ from __future__ import annotations
 import argparse
 import os
 from pathlib import Path
+import signal
 import sys
-from typing import Callable, NoReturn
+import threading
+from typing import Any, Callable, NoReturn
 
 from ..core.errors import UserError
 
-__all__ = ['Parser', 'output_dir_problem', 'output_file_problem', 'run_cli']
+__all__ = ['Parser', 'Terminated', 'output_dir_problem', 'output_file_problem', 'run_cli']
 
 
 class Parser(argparse.ArgumentParser):
@@ -33,6 +35,10 @@ class Parser(argparse.ArgumentParser):
     def error(self, message: str) -> NoReturn:
         """Print one line and exit 2."""
         self.exit(2, f'{self.prog}: error: {message}\n')
+
+
+class Terminated(KeyboardInterrupt):
+    """A stop asked with SIGTERM (``kill``, a job scheduler): taken as a Ctrl-C is."""
 
 
 def output_file_problem(option: str, path: Path) -> str:
@@ -69,13 +75,29 @@ def run_cli(prog: str, body: Callable[[], int]) -> int:
     Run ``body``; turn a :class:`~rangeguide_ros.core.errors.UserError` into one line, exit 2.
 
     Only user mistakes (a bad file, value or path) take this path: any other
-    exception is a bug and keeps its traceback.
+    exception is a bug and keeps its traceback. SIGTERM, left at its default, stops
+    the tool as Ctrl-C does (:class:`Terminated`, a ``KeyboardInterrupt``): what
+    finished is kept, and the exit code is 143 instead of 130. A tool started in the
+    background by a shell ignores Ctrl-C; ``kill`` still stops it keeping its results.
     """
+    terms: list[int] = []
+
+    def terminate(signum: int, frame: Any) -> None:
+        terms.append(signum)
+        raise Terminated
+
+    taken = (threading.current_thread() is threading.main_thread()
+             and signal.getsignal(signal.SIGTERM) is signal.SIG_DFL)
+    if taken:
+        signal.signal(signal.SIGTERM, terminate)
     try:
-        return body()
+        code = body()
+        return 143 if code == 130 and terms else code     # the tool took the stop itself
     except UserError as err:
         print(f'{prog}: error: {err}', file=sys.stderr)
         return 2
+    except Terminated:
+        return 143
     except KeyboardInterrupt:
         return 130
     except BrokenPipeError:
@@ -83,3 +105,6 @@ def run_cli(prog: str, body: Callable[[], int]) -> int:
         # complaining about the closed pipe when it flushes stdout at exit
         os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
         return 0
+    finally:
+        if taken:
+            signal.signal(signal.SIGTERM, signal.SIG_DFL)

@@ -46,6 +46,7 @@ import sys
 import time
 from typing import Any, Callable, Sequence
 
+from .cli import Terminated
 from .progress import Progress
 from ..core.errors import UserError
 
@@ -55,6 +56,7 @@ __all__ = ['CONNECT_TIMEOUT', 'Interrupted', 'Runner', 'WORKER_WAIT', 'WorkersLo
 CONNECT_TIMEOUT = 10.0      # [s] to reach a Dask scheduler
 WORKER_WAIT = 60.0          # [s] a Dask cluster may have no workers before the runs stop
 POLL = 1.0                  # [s] between looks at a Dask cluster's workers
+STOPS = {signal.SIGINT, signal.SIGTERM}     # what the pool's threads and workers block
 
 
 class Interrupted(KeyboardInterrupt):
@@ -96,6 +98,7 @@ class Runner:
         self._pool: ProcessPoolExecutor | None = None
         self._client: Any = None
         self._sigint: Any = None        # the Ctrl-C handler to put back after a first Ctrl-C
+        self._sigterm: Any = None       # and the SIGTERM one (run_cli's)
         if scheduler:
             try:
                 from distributed import Client
@@ -121,20 +124,22 @@ class Runner:
                   f'4 per core)', file=sys.stderr)
             self.workers = useful
         if useful > 1:
-            self._pool = ProcessPoolExecutor(max_workers=useful, initializer=_ignore_sigint)
+            self._pool = ProcessPoolExecutor(max_workers=useful,
+                                             initializer=_leave_stops_to_parent)
 
     def _submit(self, call: Callable[[Any], Any], item: Any) -> Any:
         """
-        Submit one run, the pool's threads and processes started with Ctrl-C blocked.
+        Submit one run, the pool's threads and processes started with the stops blocked.
 
         A thread inherits the signal mask of the thread that starts it: with Ctrl-C
         blocked in the pool's manager and queue threads the kernel gives every Ctrl-C
         to the main thread, so a wait of the main thread (``shutdown``'s join) is
         interrupted and the handler runs. A Ctrl-C taken by a pool thread set Python's
         flag but left the main thread asleep in that join: a second Ctrl-C did nothing
-        about 1 time in 8 beside load.
+        about 1 time in 8 beside load. SIGTERM, a stop too (:func:`~.cli.run_cli`), is
+        blocked with it.
         """
-        blocked = signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT})
+        blocked = signal.pthread_sigmask(signal.SIG_BLOCK, STOPS)
         try:
             return self._pool.submit(call, item)
         finally:
@@ -210,7 +215,7 @@ class Runner:
                 print(f'a worker process died (killed? out of memory?): starting '
                       f'{self.workers} again for the {len(todo)} runs left', file=sys.stderr)
                 self._pool = ProcessPoolExecutor(max_workers=self.workers,
-                                                 initializer=_ignore_sigint)
+                                                 initializer=_leave_stops_to_parent)
 
     def _run_dask(self, call: Callable[[Any], Any], items: Sequence[Any], results: list[Any],
                   progress: Progress | None) -> None:
@@ -295,23 +300,31 @@ class Runner:
             if self._sigint is not None:
                 signal.signal(signal.SIGINT, self._sigint)
                 self._sigint = None
+            if self._sigterm is not None:
+                signal.signal(signal.SIGTERM, self._sigterm)
+                self._sigterm = None
 
     def _arm_second_interrupt(self) -> None:
         """
-        After a first Ctrl-C, make the next one end the worker processes at once.
+        After a first stop, make the next one end the worker processes at once.
 
-        The handler does it wherever the next Ctrl-C lands (not only inside
-        :meth:`close`), so the interpreter never waits at exit for runs in progress.
+        The handler does it wherever the next Ctrl-C (or SIGTERM, when
+        :func:`~.cli.run_cli` takes it) lands, not only inside :meth:`close`, so
+        the interpreter never waits at exit for runs in progress.
         """
         if self._sigint is not None:
             return
 
         def end_now(signum: int, frame: Any) -> None:
             self._end_workers(shutdown=False)   # the pool's own lock may be held here
+            if signum == signal.SIGTERM:
+                raise Terminated
             raise KeyboardInterrupt
 
         try:
             self._sigint = signal.signal(signal.SIGINT, end_now)
+            if callable(signal.getsignal(signal.SIGTERM)):      # a stop, not the default
+                self._sigterm = signal.signal(signal.SIGTERM, end_now)
         except ValueError:              # not the main thread: close() still handles it
             self._sigint = None
 
@@ -326,10 +339,16 @@ class Runner:
             pool.shutdown(wait=False, cancel_futures=True)
 
 
-def _ignore_sigint() -> None:
-    """Leave Ctrl-C to the parent: it cancels the pool and prints what it has."""
+def _leave_stops_to_parent() -> None:
+    """
+    Leave the stops to the parent: it cancels the pool and prints what it has.
+
+    A worker ignores Ctrl-C and takes SIGTERM at its default (the parent ends it with
+    one); both were blocked when it started (:meth:`Runner._submit`).
+    """
     signal.signal(signal.SIGINT, signal.SIG_IGN)
-    signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT})     # started with it blocked
+    signal.signal(signal.SIGTERM, signal.SIG_DFL)      # not run_cli's handler, inherited
+    signal.pthread_sigmask(signal.SIG_UNBLOCK, STOPS)
 
 
 def add_arguments(parser: Any) -> None:

@@ -33,7 +33,8 @@ also gives the nearest approach and the largest growth of the range over every
 run of the search, with the runs that came closer than the pursuer's
 ``min_separation`` or ran away (the range beyond its start plus 5 m). Exit 0;
 1 when a run came closer than ``min_separation`` or ran away; 2 for unusable
-input; 130 after Ctrl-C (the worst case so far is still printed and written).
+input; 130 after Ctrl-C, 143 after SIGTERM (the worst case so far is still printed
+and written).
 """
 
 from __future__ import annotations

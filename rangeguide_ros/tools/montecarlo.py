@@ -33,9 +33,9 @@
    exact one-sided 95 % upper bound (Clopper-Pearson); then the falsifier's
    worst cases of a short search (``--falsify-runs``), judged the same way and
    reported apart (a search, not a random draw). Exit code 1 if any run of a
-   file collides or runs away. Ctrl-C keeps the runs that finished: the
-   interrupted file's rates are given over them (``interrupted: true``, no
-   falsifier), printed and written to ``--out``; exit 130.
+   file collides or runs away. Ctrl-C (or SIGTERM) keeps the runs that finished:
+   the interrupted file's rates are given over them (``interrupted: true``, no
+   falsifier), printed and written to ``--out``; exit 130 (143 after SIGTERM).
 
 What it shows (1, 2): on these bounds, for an ideal sensor at 50 Hz with
 finite-difference d', no approved run and no adversary found fails. What it
