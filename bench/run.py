@@ -719,7 +719,9 @@ def main() -> None:
             raise SystemExit(f'bench: no section {", ".join(sorted(unknown))}')
         results = json.loads((ROOT / 'bench' / 'results.json').read_text())
         sections = tuple((n, f) for n, f in SECTIONS if n in names)
-        results['rerun_only'] = names
+        # every section rerun since the last full run, not only this time's
+        results['rerun_only'] = [n for n, _ in SECTIONS
+                                 if n in names or n in results.get('rerun_only', ())]
     progress = Progress(len(sections), 'bench: sections', every=0.0)
     for name, run in sections:
         print(f'bench: {name} ...', file=sys.stderr, flush=True)

@@ -123,7 +123,9 @@ def test_montecarlo_stopped_by_ctrl_c_keeps_the_runs_that_finished(tmp_path, sto
     from conftest import read_until
     proc = subprocess.Popen([str(executable('montecarlo')), str(CONFIG / 'paper_steady.yaml'),
                              '--runs', '5000', '--falsify-runs', '0', '--out', str(tmp_path)],
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                            # a suite run in the background passes SIGINT on ignored
+                            preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
     try:
         seen = read_until(proc, proc.stderr, 'runs: ')      # a progress line: some finished
         assert 'runs: ' in seen, seen

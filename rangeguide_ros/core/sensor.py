@@ -295,6 +295,13 @@ class FaultConfig:
         for name in ('burst_probability', 'duplicate_probability', 'reorder_probability'):
             fraction(name, getattr(self, name))
 
+    @property
+    def clock_stall(self) -> tuple[float, float] | None:
+        """Return the simulated time [s] the clock stalls over, (start, end), or None."""
+        if self.clock_jump_by <= 0.0:
+            return None
+        return (self.clock_jump_at, self.clock_jump_at + self.clock_jump_by)
+
 
 class RangeChannel:
     """

@@ -227,8 +227,7 @@ def simulate(scenario: Scenario) -> SimResult:
     last_ends = (pursuer.x, pursuer.y, target.x, target.y)   # at the last sample
     rows: list[tuple] = []
     faults = scenario.faults
-    stall = (faults.clock_jump_at, faults.clock_jump_at + faults.clock_jump_by) \
-        if faults.clock_jump_by > 0.0 else None
+    stall = faults.clock_stall
     held_odometry: list[tuple] = []       # the robot's odometry while the clock stalls
     lost = 0.0                            # steady time the pursuer did not see pass [s]
     t = 0.0

@@ -130,7 +130,8 @@ class PlantNode(Node):
         self.create_subscription(Odometry, self._target_topic, self._on_target, 10, raw=True)
         faults = self._channel.faults
         # lockstep: the world runs clock_jump_by [s] from clock_jump_at with nothing sent
-        self._jump_at = faults.clock_jump_at if faults.clock_jump_by > 0.0 else None
+        stall = faults.clock_stall
+        self._jump_at = None if stall is None else stall[0]
         if self._jump_at is not None and not self.lockstep:
             self.get_logger().warning('faults.clock_jump_by: a simulated-time fault (lockstep, '
                                       'use_sim_time); the real-time clock does not jump')
