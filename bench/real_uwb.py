@@ -26,11 +26,14 @@ the last 50 s: ``raw`` (the default, uncalibrated), ``calibrated``, ``exact``
 (calibrated, the exact d' fed to the law: the floor the estimator is measured
 against), ``gaussian`` (white noise of the calibrated spread) and ``model``
 (the correlated model with the figures ``calibrate`` gave), and ``agile`` with its
-floor ``agile_exact`` (calibrated, :data:`AGILE` gains; and both gains on the synthetic
+floor ``agile_exact`` (calibrated, :data:`AGILE` gains, those of
+``config/uwb_multipath.yaml``; and both gains on the synthetic
 sensor of ``noisy_uwb.yaml``, seeds 0-9). Prints one line per
 kind: median and worst RMS, streams within 0.05 m, the nearest approach and the
-largest growth of the range; and the calibrated runs' d' error against the PCRB
-of white noise and of the measured correlated error.
+largest growth of the range; ``config/uwb_multipath.yaml`` as it ships (the correlated
+model fitted to the run, seeds 0-47) beside the real streams with its gains; and the
+calibrated runs' d' error against the PCRB of white noise and of the measured
+correlated error.
 """
 
 import argparse
@@ -46,14 +49,16 @@ from rangeguide_ros.app.parallel import Runner
 from rangeguide_ros.core.bound import matched_accel_std, rate_bound, reading_samples
 from rangeguide_ros.core.calibration import calibrate
 from rangeguide_ros.core.simulator import simulate
-from rangeguide_ros.params.scenario import scenario_from_file
+from rangeguide_ros.params.scenario import load_params_file, scenario_from_file
 
 ROOT = Path(__file__).resolve().parents[1]
 CONFIG = ROOT / 'config' / 'noisy_uwb.yaml'
 KINDS = ('raw', 'calibrated', 'exact', 'gaussian', 'model', 'agile', 'agile_exact')
-# gains for correlated errors (docs/estimation.md): a steeper chi at the same v* = 0.249 m/s,
-# a filter that lets d'' move more
-AGILE = {'gamma': 1.0, 'delta': 0.249, 'turn.accel_noise': 0.01}
+# gains for correlated errors (docs/estimation.md), as config/uwb_multipath.yaml ships them:
+# a steeper chi at the same v* = 0.249 m/s, a filter that lets d'' move more
+MULTIPATH = ROOT / 'config' / 'uwb_multipath.yaml'
+AGILE = {name: load_params_file(MULTIPATH)['pursuer'][name]
+         for name in ('gamma', 'delta', 'turn.accel_noise')}
 
 
 def _load():
@@ -141,12 +146,20 @@ def jobs(folder):
 
 
 def synthetic(job):
-    """Return the last-20-s RMS of |d - d0| of noisy_uwb.yaml (seed, gains) as it ships."""
-    seed, over = job
-    sc = scenario_from_file(CONFIG, {'plant': {'seed': seed}, 'target_sim': {'seed': seed},
+    """Return the last-20-s RMS of |d - d0| of a params file (path, seed, gains)."""
+    config, seed, over = job
+    sc = scenario_from_file(config, {'plant': {'seed': seed}, 'target_sim': {'seed': seed},
                                      'pursuer': over})
     r = simulate(sc)
     late = r.t >= r.t[-1] - 20.0
+    return float(np.sqrt(np.mean((r.d[late] - sc.law.d0) ** 2)))
+
+
+def fitted(seed):
+    """Return the last-50-s RMS of |d - d0| of config/uwb_multipath.yaml at this seed."""
+    sc = scenario_from_file(MULTIPATH, {'plant': {'seed': seed}, 'target_sim': {'seed': seed}})
+    r = simulate(sc)
+    late = r.t >= r.t[-1] - 50.0
     return float(np.sqrt(np.mean((r.d[late] - sc.law.d0) ** 2)))
 
 
@@ -159,7 +172,9 @@ def main():
     with tempfile.TemporaryDirectory() as folder:
         with Runner(args.workers) as runner:
             results = runner.run(run_one, jobs(Path(folder)))
-            seeds = runner.run(synthetic, [(k, g) for g in ({}, AGILE) for k in range(10)])
+            seeds = runner.run(synthetic, [(CONFIG, k, g) for g in ({}, AGILE)
+                                           for k in range(10)])
+            model = np.array(runner.run(fitted, range(48)))
     if args.out is not None:
         args.out.write_text(json.dumps(results))
     by, rates = {}, []
@@ -185,6 +200,11 @@ def main():
           f'{np.median(shipped):.4f} worst {shipped.max():.4f} m; AGILE median '
           f'{np.median(steep):.4f} worst {steep.max():.4f} m, better on '
           f'{(steep < shipped).sum()} of 10 seeds')
+    real = np.array(list(by['agile'].values()))[:, 0]
+    print(f'config/uwb_multipath.yaml (the fitted model, AGILE gains), seeds 0-47, last 50 s: '
+          f'median {np.median(model):.4f} worst {model.max():.4f} m; the real streams with the '
+          f'same gains {np.median(real):.4f}, {real.max():.4f} m (median ratio '
+          f'{np.median(model) / np.median(real):.3f})')
     e, white, corr = np.array(rates).T
     print(f"calibrated d' RMS error: median {np.median(e):.4f} m/s; PCRB (Singer) with white "
           f'noise of the calibrated spread {np.median(white):.4f} (ratio median '

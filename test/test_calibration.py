@@ -177,6 +177,35 @@ def test_calibrate_on_the_shared_uwb_run_agrees_with_a_direct_computation(tmp_pa
     assert 'rate 100.0' in out.stdout and (tmp_path / 'cal.png').stat().st_size > 10_000
 
 
+def test_uwb_multipath_yaml_carries_the_model_calibrate_fits_to_the_shared_run(config_dir):
+    # config/uwb_multipath.yaml says its sensor is the shared run's, fitted: keep it so
+    sys.path.insert(0, str(DATA / 'uwb_lias'))
+    try:
+        from derive import load
+    finally:
+        sys.path.pop(0)
+    run = load()
+    fits = [calibrate(run['t'], run['reading'][:, j],
+                      np.where(run['truth_valid'], run['true_range'][:, j], np.nan),
+                      run['speed'][:, j]) for j in range(len(run['pairs']))]
+
+    def median(name):
+        return float(np.median([getattr(c, name) for c in fits]))
+
+    params = load_params_file(config_dir / 'uwb_multipath.yaml')
+    sensor, pursuer = params['plant'], params['pursuer']
+    assert sensor['sensor.noise_std'] == pytest.approx(median('white_std'), rel=0.10)
+    assert sensor['sensor.correlated_std'] == pytest.approx(median('correlated_std'), rel=0.10)
+    assert sensor['sensor.correlation_length'] == pytest.approx(median('correlation_length'),
+                                                                rel=0.10)
+    assert sensor['sensor.spike_max'] == pytest.approx(median('spike_max'), rel=0.10)
+    # spikes: more than calibrate's median share (a harsher draw), within the pairs' range
+    rates = [c.spike_rate for c in fits]
+    assert np.median(rates) <= sensor['sensor.spike_probability'] <= max(rates)
+    assert pursuer['range_noise_std'] == pytest.approx(median('calibrated_std'), rel=0.10)
+    assert sensor['sensor.bias'] == 0.0 and sensor['sensor.scale'] == 1.0     # calibrated
+
+
 @pytest.mark.slow
 @pytest.mark.parametrize('case', ['missing', 'no reference', 'not a number', 'one distance'])
 def test_calibrate_refuses_unusable_files_in_one_line(tmp_path, case):
