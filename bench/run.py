@@ -684,7 +684,9 @@ def _rates_lines() -> list[str]:
     lines = ['## Failure rates (montecarlo)', '',
              "Runs drawn from each file's falsification space (target behaviour, start, "
              'noise seed), judged by rangeguide_ros.core.rates; counts with the exact one-sided '
-             '95 % upper bound (Clopper-Pearson). Each run: `montecarlo PARAMS --runs N '
+             '95 % upper bound (Clopper-Pearson). Lost: beyond 1 m of d0 after settling '
+             '(|d - d0| <= 0.1 m for 10 s), or never settled; how many never settled is '
+             'given where the file records it. Each run: `montecarlo PARAMS --runs N '
              '--workers W --out bench/rates/NAME` (not part of `make bench`: hours at N = '
              '10 000).', '',
              '| params | runs | collisions | lost | runaways | nearest [m] | farthest [m] | '
@@ -692,6 +694,10 @@ def _rates_lines() -> list[str]:
     for r in rows:
         cells = [f'{r[k]["count"]} ({r[k]["upper95"]:.2g})'
                  for k in ('collision', 'lost', 'runaway')]
+        if r['lost']['count'] and 'never_settled' in r['lost']:
+            cells[1] += f'; {r["lost"]["never_settled"]} never settled'
+        elif r['lost']['count']:
+            cells[1] += '; not split'        # a file written before the split
         runs = f'{r["runs"]} (interrupted)' if r.get('interrupted') else f'{r["runs"]}'
         lines.append(f'| {r["params"]} | {runs} | ' + ' | '.join(cells)
                      + f' | {r["nearest"]:.3f} | {r["farthest"]:+.2f} | '

@@ -17,6 +17,7 @@
 import dataclasses
 import json
 import math
+from pathlib import Path
 import subprocess
 
 from conftest import CONFIG, executable
@@ -109,6 +110,7 @@ def test_montecarlo_reports_rates_of_a_users_params_file(tmp_path):
     assert 'collision 0/4 (95 % upper 0.53)' in run.stdout     # 1 - 0.05 ** (1 / 4)
     row, = json.loads((tmp_path / 'rates.json').read_text())
     assert row['runs'] == 4 and row['runaway']['count'] == 0
+    assert 0 <= row['lost']['never_settled'] <= row['lost']['count']
     assert row['start_distances'][0] >= row['min_separation']
     assert row['falsifier']['runs'] == 2
     assert row['where'] == 'this process' and row['wall_s'] > 0.0   # what bench/RESULTS shows
@@ -158,3 +160,26 @@ def test_montecarlo_stopped_in_its_falsifier_search_keeps_every_run(monkeypatch)
         with pytest.raises(montecarlo.RatesInterrupted) as stop:
             montecarlo.rates_of(CONFIG / 'paper_steady.yaml', 2, runner, falsify_runs=2)
     assert stop.value.row['runs'] == 2 and 'falsifier' not in stop.value.row
+
+
+def test_montecarlo_tells_the_lost_runs_that_never_settled_from_those_that_strayed():
+    # with a noisy sensor "lost" was mostly runs that never held 0.1 m for 10 s, read as
+    # runs that lost the target: the rates say which
+    from types import SimpleNamespace
+    from rangeguide_ros.core.rates import RunVerdict
+    from rangeguide_ros.tools.montecarlo import _rates_row, format_rates
+
+    def run(lost, settle, worst):
+        return RunVerdict(collision=False, lost=lost, runaway=False, nearest=1.5,
+                          settle_time=settle, worst_after_settle=worst, farthest=1.0)
+
+    verdicts = [run(True, math.inf, math.nan), run(True, 30.0, 1.4), run(False, 20.0, 0.3),
+                run(True, math.inf, math.nan)]
+    row = _rates_row(Path('x.yaml'), verdicts, SimpleNamespace(r_range=(2.0, 17.0)), 0.5,
+                     SimpleNamespace(where='this process'), 0.0)
+    assert row['lost']['count'] == 3 and row['lost']['never_settled'] == 2
+    assert row['worst_after_settle'] == 1.4
+    assert 'lost 3/4 (95 % upper 0.99; 2 never settled)' in format_rates(row)
+    clean = _rates_row(Path('x.yaml'), verdicts[2:3], SimpleNamespace(r_range=(2.0, 17.0)),
+                       0.5, SimpleNamespace(where='this process'), 0.0)
+    assert 'lost 0/1 (95 % upper 0.95)' in format_rates(clean)

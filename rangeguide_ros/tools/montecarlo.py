@@ -30,7 +30,8 @@
    behaviour, start and sensor seed within the bounds the pursuer declares),
    each judged for collision (closer than ``min_separation``), lost and runaway
    (:mod:`~rangeguide_ros.core.rates`), each rate with its count, N and the
-   exact one-sided 95 % upper bound (Clopper-Pearson); then the falsifier's
+   exact one-sided 95 % upper bound (Clopper-Pearson; of the lost runs, how many
+   never settled, ``never_settled``: with a noisy sensor most of them); then the falsifier's
    worst cases of a short search (``--falsify-runs``), judged the same way and
    reported apart (a search, not a random draw). Exit code 1 if any run of a
    file collides or runs away. Ctrl-C (or SIGTERM) keeps the runs that finished:
@@ -357,13 +358,24 @@ def _rates_row(path: Path, verdicts: list[RunVerdict], space: Any, limit: float,
         k = sum(getattr(v, name) for v in verdicts)
         row[name] = {'count': k, 'rate': k / runs,
                      'upper95': clopper_pearson_upper(k, runs)}
+    # of the lost runs, those that never settled (the rest strayed after settling)
+    row['lost']['never_settled'] = sum(v.lost and not math.isfinite(v.settle_time)
+                                       for v in verdicts)
     return row
+
+
+def _lost_split(lost: dict[str, Any]) -> str:
+    """Return '; N never settled' for a lost count that records it ('' for older files)."""
+    if 'never_settled' not in lost or not lost['count']:
+        return ''
+    return f'; {lost["never_settled"]} never settled'
 
 
 def format_rates(row: dict[str, Any]) -> str:
     """Return one file's failure rates in a few lines."""
     parts = [f'{name} {row[name]["count"]}/{row["runs"]} (95 % upper '
-             f'{row[name]["upper95"]:.2g})' for name in FAILURES]
+             f'{row[name]["upper95"]:.2g}{_lost_split(row[name]) if name == "lost" else ""})'
+             for name in FAILURES]
     cut = ' (interrupted)' if row.get('interrupted') else ''
     lines = [f'{row["params"]}{cut}: ' + ', '.join(parts),
              f'  nearest {row["nearest"]:.3f} m (min_separation {row["min_separation"]:.3f} m),'
