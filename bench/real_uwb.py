@@ -146,20 +146,12 @@ def jobs(folder):
 
 
 def synthetic(job):
-    """Return the last-20-s RMS of |d - d0| of a params file (path, seed, gains)."""
-    config, seed, over = job
+    """Return the RMS of |d - d0| over the last ``tail`` s of (params file, seed, gains, tail)."""
+    config, seed, over, tail = job
     sc = scenario_from_file(config, {'plant': {'seed': seed}, 'target_sim': {'seed': seed},
                                      'pursuer': over})
     r = simulate(sc)
-    late = r.t >= r.t[-1] - 20.0
-    return float(np.sqrt(np.mean((r.d[late] - sc.law.d0) ** 2)))
-
-
-def fitted(seed):
-    """Return the last-50-s RMS of |d - d0| of config/uwb_multipath.yaml at this seed."""
-    sc = scenario_from_file(MULTIPATH, {'plant': {'seed': seed}, 'target_sim': {'seed': seed}})
-    r = simulate(sc)
-    late = r.t >= r.t[-1] - 50.0
+    late = r.t >= r.t[-1] - tail
     return float(np.sqrt(np.mean((r.d[late] - sc.law.d0) ** 2)))
 
 
@@ -172,9 +164,10 @@ def main():
     with tempfile.TemporaryDirectory() as folder:
         with Runner(args.workers) as runner:
             results = runner.run(run_one, jobs(Path(folder)))
-            seeds = runner.run(synthetic, [(CONFIG, k, g) for g in ({}, AGILE)
+            seeds = runner.run(synthetic, [(CONFIG, k, g, 20.0) for g in ({}, AGILE)
                                            for k in range(10)])
-            model = np.array(runner.run(fitted, range(48)))
+            model = np.array(runner.run(synthetic, [(MULTIPATH, k, {}, 50.0)
+                                                    for k in range(48)]))
     if args.out is not None:
         args.out.write_text(json.dumps(results))
     by, rates = {}, []

@@ -51,6 +51,7 @@ from rangeguide_ros.evaluation.matrix import (Case, CASES, ESTIMATES, margins, r
 from rangeguide_ros.params.scenario import load_params_file, scenario_from_params
 from rangeguide_ros.tools.check import bounds_from_params
 from rangeguide_ros.tools.falsify import describe, run_search
+from rangeguide_ros.tools.montecarlo import lost_split
 import ros_layer   # bench/ is this script's directory
 
 ROOT, CONFIG, EXE = ros_layer.ROOT, ros_layer.CONFIG, ros_layer.EXE
@@ -694,10 +695,7 @@ def _rates_lines() -> list[str]:
     for r in rows:
         cells = [f'{r[k]["count"]} ({r[k]["upper95"]:.2g})'
                  for k in ('collision', 'lost', 'runaway')]
-        if r['lost']['count'] and 'never_settled' in r['lost']:
-            cells[1] += f'; {r["lost"]["never_settled"]} never settled'
-        elif r['lost']['count']:
-            cells[1] += '; not split'        # a file written before the split
+        cells[1] += lost_split(r['lost'])
         runs = f'{r["runs"]} (interrupted)' if r.get('interrupted') else f'{r["runs"]}'
         lines.append(f'| {r["params"]} | {runs} | ' + ' | '.join(cells)
                      + f' | {r["nearest"]:.3f} | {r["farthest"]:+.2f} | '

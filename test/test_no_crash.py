@@ -154,6 +154,7 @@ def test_replay_says_it_waits_through_a_huge_log_time_gap_and_stops_on_sigterm(t
 def test_a_second_ctrl_c_ends_a_tool_and_its_workers_at_once(stop, status):
     # a double Ctrl-C on falsify / montecarlo / tune hung while the pool waited for its runs;
     # SIGTERM is a stop as Ctrl-C is (run_cli), twice too
+    import contextlib
     import subprocess
     import sys
     import psutil
@@ -189,10 +190,14 @@ def test_a_second_ctrl_c_ends_a_tool_and_its_workers_at_once(stop, status):
         assert proc.poll() is None        # still waiting: the runs take 1000 s
         proc.send_signal(stop)            # the second: now
         _, err = proc.communicate(timeout=60)
+    except BaseException:
+        for worker in workers:          # a failed stop leaves no 1000-s sleepers behind
+            with contextlib.suppress(psutil.NoSuchProcess):
+                worker.kill()
+        raise
     finally:
-        for p in [proc, *workers]:
-            if p.poll() is None if p is proc else p.is_running():
-                p.kill()
+        if proc.poll() is None:
+            proc.kill()
     err = err.decode()
     assert proc.returncode == status and 'Traceback' not in err, err
     gone, alive = psutil.wait_procs(workers, timeout=30)

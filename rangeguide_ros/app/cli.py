@@ -26,7 +26,7 @@ from typing import Any, Callable, NoReturn
 
 from ..core.errors import UserError
 
-__all__ = ['Parser', 'Terminated', 'output_dir_problem', 'output_file_problem', 'run_cli']
+__all__ = ['Parser', 'output_dir_problem', 'output_file_problem', 'run_cli']
 
 
 class Parser(argparse.ArgumentParser):
@@ -35,10 +35,6 @@ class Parser(argparse.ArgumentParser):
     def error(self, message: str) -> NoReturn:
         """Print one line and exit 2."""
         self.exit(2, f'{self.prog}: error: {message}\n')
-
-
-class Terminated(KeyboardInterrupt):
-    """A stop asked with SIGTERM (``kill``, a job scheduler): taken as a Ctrl-C is."""
 
 
 def output_file_problem(option: str, path: Path) -> str:
@@ -76,15 +72,15 @@ def run_cli(prog: str, body: Callable[[], int]) -> int:
 
     Only user mistakes (a bad file, value or path) take this path: any other
     exception is a bug and keeps its traceback. SIGTERM, left at its default, stops
-    the tool as Ctrl-C does (:class:`Terminated`, a ``KeyboardInterrupt``): what
-    finished is kept, and the exit code is 143 instead of 130. A tool started in the
+    the tool as Ctrl-C does (a ``KeyboardInterrupt``): what finished is kept, and the
+    exit code is 143 instead of 130. A tool started in the
     background by a shell ignores Ctrl-C; ``kill`` still stops it keeping its results.
     """
-    terms: list[int] = []
+    terms: list[int] = []           # the SIGTERMs taken: a stop ends 143, not 130
 
     def terminate(signum: int, frame: Any) -> None:
         terms.append(signum)
-        raise Terminated
+        raise KeyboardInterrupt
 
     taken = (threading.current_thread() is threading.main_thread()
              and signal.getsignal(signal.SIGTERM) is signal.SIG_DFL)
@@ -96,10 +92,8 @@ def run_cli(prog: str, body: Callable[[], int]) -> int:
     except UserError as err:
         print(f'{prog}: error: {err}', file=sys.stderr)
         return 2
-    except Terminated:
-        return 143
     except KeyboardInterrupt:
-        return 130
+        return 143 if terms else 130
     except BrokenPipeError:
         # the reader went away (``| head``): stop quietly, and keep Python from
         # complaining about the closed pipe when it flushes stdout at exit

@@ -46,7 +46,6 @@ import sys
 import time
 from typing import Any, Callable, Sequence
 
-from .cli import Terminated
 from .progress import Progress
 from ..core.errors import UserError
 
@@ -317,8 +316,6 @@ class Runner:
 
         def end_now(signum: int, frame: Any) -> None:
             self._end_workers(shutdown=False)   # the pool's own lock may be held here
-            if signum == signal.SIGTERM:
-                raise Terminated
             raise KeyboardInterrupt
 
         try:

@@ -73,8 +73,8 @@ from ..core.sensor import RangeSensorConfig
 from ..core.simulator import Scenario
 from ..core.theory import Bounds, check, condition7_lhs_of
 
-__all__ = ['EVIDENCE_SETS', 'Evidence', 'evidence', 'format_evidence', 'main', 'random_starts',
-           'region', 'region_figure', 'scenario_of_bounds']
+__all__ = ['EVIDENCE_SETS', 'Evidence', 'evidence', 'format_evidence', 'lost_split', 'main',
+           'random_starts', 'region', 'region_figure', 'scenario_of_bounds']
 
 # Table I speeds and turn rates with d0 raised so that Theorem 3.1 applies, and two
 # sets with other speeds: a faster pursuer, and a target at 40 % of the pursuer's speed.
@@ -364,17 +364,23 @@ def _rates_row(path: Path, verdicts: list[RunVerdict], space: Any, limit: float,
     return row
 
 
-def _lost_split(lost: dict[str, Any]) -> str:
-    """Return '; N never settled' for a lost count that records it ('' for older files)."""
-    if 'never_settled' not in lost or not lost['count']:
+def lost_split(lost: dict[str, Any]) -> str:
+    """
+    Return '; N never settled' for a rates row's lost count ('' for none lost).
+
+    A row written before the split does not record it: '; not split'.
+    """
+    if not lost['count']:
         return ''
+    if 'never_settled' not in lost:
+        return '; not split'
     return f'; {lost["never_settled"]} never settled'
 
 
 def format_rates(row: dict[str, Any]) -> str:
     """Return one file's failure rates in a few lines."""
     parts = [f'{name} {row[name]["count"]}/{row["runs"]} (95 % upper '
-             f'{row[name]["upper95"]:.2g}{_lost_split(row[name]) if name == "lost" else ""})'
+             f'{row[name]["upper95"]:.2g}{lost_split(row[name]) if name == "lost" else ""})'
              for name in FAILURES]
     cut = ' (interrupted)' if row.get('interrupted') else ''
     lines = [f'{row["params"]}{cut}: ' + ', '.join(parts),
