@@ -45,6 +45,7 @@ setup(
     name=PACKAGE,
     version='0.1.0',
     packages=find_packages(exclude=['test', 'test.*']),
+    package_data={PACKAGE: ['py.typed']},      # PEP 561: the package's annotations are checked
     data_files=[
         ('share/ament_index/resource_index/packages', [f'resource/{PACKAGE}']),
         (f'share/{PACKAGE}', ['package.xml']),
@@ -56,7 +57,7 @@ setup(
         (f'share/{PACKAGE}/bags', sorted(p for p in glob('bags/*') if Path(p).is_file())),
     ],
     install_requires=['setuptools'],
-    zip_safe=True,
+    zip_safe=False,       # PEP 561: a type checker reads py.typed from the installed tree
     maintainer='rangeguide_ros developers',
     maintainer_email='rangeguide@example.com',
     description='Range-only sliding-mode target following (Matveev, Teimoori, Savkin 2009).',

@@ -34,3 +34,15 @@ def test_pep257():
     from ament_pep257.main import main
     rc = main(argv=PATHS)
     assert rc == 0, 'Found code style errors / warnings'
+
+
+# the type checker holds the line on the pure core and the parameter layer (setup.cfg [mypy])
+TYPED = [str(ROOT / 'rangeguide_ros' / d) for d in ('core', 'params')]
+
+
+@pytest.mark.linter
+def test_mypy():
+    from mypy import api
+    out, err, rc = api.run(['--config-file', str(ROOT / 'setup.cfg'), '--no-incremental',
+                            *TYPED])
+    assert rc == 0, out + err

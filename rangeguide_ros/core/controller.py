@@ -153,10 +153,11 @@ class GuidanceController:
     def _is_outlier(self, t: float, value: float) -> bool:
         """Gate the reading; True if it is refused (it may instead restart the estimator)."""
         gate, est = self.gate, self.estimator
-        if gate is None or not est.initialized:
+        last = est.last_time         # None: not initialised
+        if gate is None or last is None:
             return False
         noise = est.noise_std        # what the data showed, when the estimator knows
-        if abs(value - est.predict_reading(t)) <= gate.width(t - est.last_time, noise):
+        if abs(value - est.predict_reading(t)) <= gate.width(t - last, noise):
             self._suspects.clear()
             return False
         if self._suspects:
@@ -271,6 +272,7 @@ class GuidanceController:
 
     def on_tick(self, t: float) -> ControlOutput:
         """Decide at time ``t`` [s] between readings, from the estimator's prediction."""
-        if self.estimator.initialized:
-            self._last = self._decide(max(t, self.estimator.last_time))
+        last = self.estimator.last_time      # None: not initialised
+        if last is not None:
+            self._last = self._decide(max(t, last))
         return self._last

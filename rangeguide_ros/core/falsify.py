@@ -176,6 +176,7 @@ def scenario_of(space: SearchSpace, c: Candidate) -> Scenario:
     lim = space.limits
     a = x[START:START + ADVERSARY]
     speed_fraction = float(a[2])
+    settings: dict[str, Any]
     if c.family == 'piecewise':
         seg = x[START + ADVERSARY:]
         step = space.base.duration / SEGMENTS
@@ -283,7 +284,9 @@ def cross_entropy(space: SearchSpace,
         if g == 0:
             batch = list(first[:population])
         else:
-            batch = _around(rng, result.best[0], population // 2, local)
+            best = result.best
+            assert best is not None, 'the first generation found a best case'
+            batch = _around(rng, best[0], population // 2, local)
         batch += _draw(rng, population - len(batch), probs, mean, std)
         for c, o in zip(batch, evaluate_many(batch)):
             result.evaluated.append((c, o))

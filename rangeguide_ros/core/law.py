@@ -35,7 +35,7 @@ once) and give the same numbers either way: there is one law.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import TypeVar
+from typing import Any, cast, overload, TypeVar
 
 import numpy as np
 
@@ -46,7 +46,20 @@ __all__ = ['GuidanceLaw', 'chi', 'sliding_variable', 'turn_rate_command']
 X = TypeVar('X', float, np.ndarray)
 
 
-def chi(r: X, gamma: float | np.ndarray, delta: float | np.ndarray) -> X:
+Gain = float | np.ndarray
+
+
+@overload
+def chi(r: float, gamma: float, delta: float) -> float:
+    ...
+
+
+@overload
+def chi(r: np.ndarray, gamma: Gain, delta: Gain) -> np.ndarray:
+    ...
+
+
+def chi(r: float | np.ndarray, gamma: Gain, delta: Gain) -> float | np.ndarray:
     """
     Evaluate the saturated linear function of equation (3) at r.
 
@@ -55,15 +68,28 @@ def chi(r: X, gamma: float | np.ndarray, delta: float | np.ndarray) -> X:
     :param delta: half-width of the linear band [m], > 0.
     :return: chi(r) = gamma * sat_delta(r) [m/s], bounded by v_star = gamma * delta.
     """
-    if isinstance(r, np.ndarray):
+    if isinstance(r, np.ndarray) or isinstance(gamma, np.ndarray) \
+            or isinstance(delta, np.ndarray):
         return gamma * np.clip(r, -delta, delta)
     return gamma * min(max(r, -delta), delta)
 
 
-def sliding_variable(d: X, d_dot: X, d0: float | np.ndarray,
-                     gamma: float | np.ndarray, delta: float | np.ndarray) -> X:
+@overload
+def sliding_variable(d: float, d_dot: float, d0: float, gamma: float,
+                     delta: float) -> float:
+    ...
+
+
+@overload
+def sliding_variable(d: np.ndarray, d_dot: np.ndarray, d0: Gain, gamma: Gain,
+                     delta: Gain) -> np.ndarray:
+    ...
+
+
+def sliding_variable(d: float | np.ndarray, d_dot: float | np.ndarray, d0: Gain,
+                     gamma: Gain, delta: Gain) -> float | np.ndarray:
     """Return sigma = d' + chi(d - d0) [m/s] (floats or arrays)."""
-    return d_dot + chi(d - d0, gamma, delta)
+    return d_dot + chi(cast(Any, d - d0), gamma, delta)
 
 
 def turn_rate_command(sigma: X, max_turn_rate: float, boundary_layer: float = 0.0) -> X:

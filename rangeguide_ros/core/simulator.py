@@ -200,7 +200,8 @@ def simulate(scenario: Scenario) -> SimResult:
     law = scenario.law
     p_limits = scenario.pursuer_limits
     t_limits = scenario.target_limits
-    estimator = (_ExactRate() if scenario.exact_rate
+    exact = _ExactRate() if scenario.exact_rate else None
+    estimator = (exact if exact is not None
                  else make_estimator(scenario.estimator, **dict(scenario.estimator_settings)))
     model = make_target_model(scenario.target_model, t_limits, seed=scenario.target_seed,
                               **dict(scenario.target_settings))
@@ -234,8 +235,8 @@ def simulate(scenario: Scenario) -> SimResult:
     while t <= scenario.duration + _TIME_TOL:
         t_control = math.inf if control_period is None else k_control * control_period
         d = _range(pursuer, target)
-        if scenario.exact_rate:
-            estimator.true_rate = range_and_rate(pursuer, target)[1]
+        if exact is not None:
+            exact.true_rate = range_and_rate(pursuer, target)[1]
         z = math.nan
         stalled = stall is not None and stall[0] - _TIME_TOL <= t < stall[1] - _TIME_TOL
         if stall is not None and not stalled and t >= stall[1] - _TIME_TOL:

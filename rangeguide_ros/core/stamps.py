@@ -17,13 +17,13 @@
 from __future__ import annotations
 
 import math
-from typing import Hashable, Mapping, Sequence, TypeVar
+from typing import Mapping, Sequence, TypeVar
 
 import numpy as np
 
 __all__ = ['from_seconds', 'pair_by_stamp', 'to_seconds']
 
-K = TypeVar('K', bound=Hashable)
+K = TypeVar('K', bound=float)
 
 
 def from_seconds(t: float) -> tuple[int, int]:

@@ -65,13 +65,15 @@ class ParamSpec:
             value = float(value)
         if type(value) is not kind:
             raise ConfigError(f'{self.name} must be {kind.__name__}, got {value!r}')
-        if kind is list and not all(isinstance(v, str) and v for v in value):
+        if isinstance(value, list) and not all(isinstance(v, str) and v for v in value):
             raise ConfigError(f'{self.name} must be a list of non-empty strings, got {value!r}')
-        if kind is float and not math.isfinite(value):
+        if isinstance(value, float) and not math.isfinite(value):
             raise ConfigError(f'{self.name} must be finite, got {value!r}')
-        if self.low is not None and value < self.low:
+        if not isinstance(value, (int, float)):     # str, list: no bounds
+            pass
+        elif self.low is not None and value < self.low:
             raise ConfigError(f'{self.name} must be >= {self.low} {self.unit}, got {value!r}')
-        if self.high is not None and value > self.high:
+        elif self.high is not None and value > self.high:
             raise ConfigError(f'{self.name} must be <= {self.high} {self.unit}, got {value!r}')
         if self.choices and value not in self.choices:
             raise ConfigError(

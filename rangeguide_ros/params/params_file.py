@@ -64,7 +64,10 @@ def check_ros_parameter(name: str, value: Any) -> None:
         if not isinstance(value, bool):
             raise ParamsFileError(f'{name} must be bool, got {value!r}')
         return
-    policy = _QOS.match(name).group(3)
+    match = _QOS.match(name)
+    if match is None:       # pragma: no cover - called only for names _QOS matched
+        raise ParamsFileError(f'{name} is not a QoS override')
+    policy = match.group(3)
     if policy == 'depth':
         if isinstance(value, bool) or not isinstance(value, int) or value < 0:
             raise ParamsFileError(f'{name} must be an integer >= 0, got {value!r}')

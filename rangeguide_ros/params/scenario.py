@@ -55,9 +55,9 @@ NODE_SPECS = {'pursuer': PURSUER_PARAMS, 'target_sim': TARGET_SIM_PARAMS, 'plant
               'recorder': RECORDER_PARAMS, 'monitor': (), 'replay': ()}
 
 
-def _named(parameter: str) -> Any:
-    """Declare a field read from the dotted parameter ``parameter``."""
-    return field(metadata={'parameter': parameter})
+def _read_from(parameter: str) -> dict[str, str]:
+    """Return a field's metadata: it is read from the dotted parameter ``parameter``."""
+    return {'parameter': parameter}
 
 
 @dataclass(frozen=True)
@@ -77,16 +77,16 @@ class PlantShell:
     max_turn_rate: float             # [rad/s]
     seed: int                        # of the sensor model and the odometry errors
     duration: float                  # [s] simulated run length (0: until stopped)
-    sensor_rate: float = _named('sensor.rate')                  # [Hz]
-    field_of_view: float = _named('sensor.field_of_view')       # [rad] Range.field_of_view
+    sensor_rate: float = field(metadata=_read_from('sensor.rate'))  # [Hz]
+    field_of_view: float = field(metadata=_read_from('sensor.field_of_view'))  # [rad]
     range_qos: str                   # 'sensor_data' or 'reliable'
     cmd_vel_stamped: bool            # expect cmd_vel as TwistStamped
     lockstep: bool                   # with use_sim_time: clock master, lockstep
     min_range_subscribers: int       # lockstep starts once range has these
     min_odom_subscribers: int        # and pursuer/odom these
     wait_for_recorder: bool          # and the recorder is ready
-    markers_d0: float = _named('markers.d0')                    # [m] 0: no circle
-    markers_period: float = _named('markers.period')            # [s]
+    markers_d0: float = field(metadata=_read_from('markers.d0'))  # [m] 0: no circle
+    markers_period: float = field(metadata=_read_from('markers.period'))  # [s]
 
     @classmethod
     def from_params(cls, p: Mapping[str, Any]) -> PlantShell:

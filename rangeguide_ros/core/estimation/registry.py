@@ -22,7 +22,7 @@ new estimator is registered here and nowhere else.
 
 from __future__ import annotations
 
-from typing import Any, Callable
+from typing import Any
 
 from .base import RangeRateEstimator
 from .scalar import ConstantVelocityKalman, FiniteDifference, LevantDifferentiator
@@ -31,7 +31,7 @@ from ..factory import build
 
 __all__ = ['ESTIMATORS', 'make_estimator']
 
-ESTIMATORS: dict[str, Callable[..., RangeRateEstimator]] = {
+ESTIMATORS: dict[str, type[RangeRateEstimator]] = {
     cls.name: cls for cls in (TurnAwareKalman, FiniteDifference, ConstantVelocityKalman,
                               LevantDifferentiator)
 }

@@ -389,7 +389,9 @@ class TurnAwareKalman(RangeRateEstimator):
 
     def _motion(self, t: float) -> tuple[np.ndarray, np.ndarray]:
         """Return (F, Q) from the last sample to t [s] along the known input; consume it."""
-        segments = self.input.segments(self._t, t)
+        last = self._t
+        assert last is not None, '_motion() before the first sample'
+        segments = self.input.segments(last, t)
         if len(segments) == 1 and self._bias_since is None:    # the common case
             (tau, g, decay), = segments
             f_tot, q_tot = self._piece(tau, g, decay)
@@ -511,7 +513,9 @@ class TurnAwareKalman(RangeRateEstimator):
 
         ``change`` (n, jump, up): the level change that starts at reading n.
         """
-        held = [e for e in self._recent if e.n >= self._held_from]
+        first = self._held_from
+        assert first is not None, '_replay() with nothing held'
+        held = [e for e in self._recent if e.n >= first]
         x, p = held[0].x_before.copy(), held[0].p_before.copy()
         for n, f, q, _, _, d in held:
             x, p = np.dot(f, x), np.dot(np.dot(f, p), f.T) + q
@@ -562,7 +566,7 @@ class TurnAwareKalman(RangeRateEstimator):
             run.append(StepReading(self._n, kind, nu, total))
             if self._held_from is None:
                 self._held_from = self._n
-                self._held_t0, self._held_rate = self._t, rate_before
+                self._held_t0, self._held_rate = self._last_time(), rate_before
             if len(run) >= self.JUMP_SAMPLES and (kind != 'end' or total >= self.END_LLR):
                 start, jump = run[0].n, float(np.mean([e.nu for e in run]))
                 run.clear()
@@ -578,8 +582,14 @@ class TurnAwareKalman(RangeRateEstimator):
             return True
         return False
 
+    def _last_time(self) -> float:
+        """Return the time of the last sample [s] (called only once there is one)."""
+        last = self._t
+        assert last is not None, 'no sample yet'
+        return last
+
     def _correct(self, dt: float, d: float) -> None:
-        t = self._t + dt
+        t = self._last_time() + dt
         f, q = self._motion(t)
         x_post, p_post = self._x, self._p
         # np.dot: the same BLAS products as @, without its ufunc overhead on 5 x 5 arrays
