@@ -46,9 +46,9 @@ import tempfile
 
 import numpy as np
 from rangeguide_ros.app.parallel import Runner
-from rangeguide_ros.core.bound import matched_accel_std, rate_bound, reading_samples
-from rangeguide_ros.core.calibration import calibrate
-from rangeguide_ros.core.simulator import simulate
+from rangeguide_ros.core.analysis.pcrb import matched_accel_std, rate_bound, reading_samples
+from rangeguide_ros.core.world.calibration import calibrate
+from rangeguide_ros.core.world.simulator import simulate
 from rangeguide_ros.params.scenario import load_params_file, scenario_from_file
 
 ROOT = Path(__file__).resolve().parents[1]

@@ -36,16 +36,16 @@ import numpy as np
 
 from rangeguide_ros.app.parallel import Runner
 from rangeguide_ros.app.progress import Progress
-from rangeguide_ros.core.batch import simulate_batch
-from rangeguide_ros.core.controller import GuidanceController
+from rangeguide_ros.core.analysis.falsify import search_space
+from rangeguide_ros.core.analysis.optimal import shortest_time_to_circle
+from rangeguide_ros.core.analysis.sampled import predicted_band
+from rangeguide_ros.core.analysis.theory import check
 from rangeguide_ros.core.estimation import make_estimator
-from rangeguide_ros.core.falsify import search_space
-from rangeguide_ros.core.law import GuidanceLaw
+from rangeguide_ros.core.guidance.controller import GuidanceController
+from rangeguide_ros.core.guidance.law import GuidanceLaw
 from rangeguide_ros.core.metrics import compute_metrics
-from rangeguide_ros.core.optimal import shortest_time_to_circle
-from rangeguide_ros.core.sampled import predicted_band
-from rangeguide_ros.core.simulator import simulate
-from rangeguide_ros.core.theory import check
+from rangeguide_ros.core.world.batch import simulate_batch
+from rangeguide_ros.core.world.simulator import simulate
 from rangeguide_ros.evaluation.matrix import (Case, CASES, ESTIMATES, margins, run_case, SEED_SETS,
                                               seeded)
 from rangeguide_ros.params.scenario import load_params_file, scenario_from_params
@@ -439,7 +439,7 @@ def _matrix_lines(rows: list[dict]) -> list[str]:
              "holds 0.05 m max, the default holds 0.15 m. Noisy rows: the d' RMS error of "
              "the default's decisions over the last 50 s (on lagged plants predicted one lag "
              'ahead) against the posterior Cramer-Rao bound of the same path '
-             '(rangeguide_ros.core.bound: a target accelerating as hard at random, Singer '
+             '(rangeguide_ros.core.analysis.pcrb: a target accelerating as hard at random, Singer '
              "model with the per-axis RMS acceleration a [m/s^2] of the run's target, tau "
              '5 s; own pose known exactly), and after it the ratio under a second prior, '
              'turn (a unicycle whose speed and turn rate are random walks, densities matched '
@@ -684,7 +684,8 @@ def _rates_lines() -> list[str]:
         return []
     lines = ['## Failure rates (montecarlo)', '',
              "Runs drawn from each file's falsification space (target behaviour, start, "
-             'noise seed), judged by rangeguide_ros.core.rates; counts with the exact one-sided '
+             'noise seed), judged by rangeguide_ros.core.analysis.rates; counts with the exact '
+             'one-sided '
              '95 % upper bound (Clopper-Pearson). Lost: beyond 1 m of d0 after settling '
              '(|d - d0| <= 0.1 m for 10 s), or never settled; how many never settled is '
              'given where the file records it. Each run: `montecarlo PARAMS --runs N '

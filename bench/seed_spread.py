@@ -36,7 +36,7 @@ import dataclasses
 import numpy as np
 
 from rangeguide_ros.app.parallel import Runner
-from rangeguide_ros.core.simulator import simulate
+from rangeguide_ros.core.world.simulator import simulate
 from rangeguide_ros.evaluation.faults import FAULT_ROWS, SETTLED_AFTER, with_fault
 from rangeguide_ros.evaluation.matrix import CASES, NEAR_THE_BOUND, run_case
 from rangeguide_ros.params.scenario import scenario_from_file

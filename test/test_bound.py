@@ -19,12 +19,12 @@ import math
 
 import numpy as np
 import pytest
-from rangeguide_ros.core.bound import (matched_turn_densities, rate_bound, rate_bound_of,
-                                       reading_information, turn_rate_bound)
+from rangeguide_ros.core.analysis.pcrb import (matched_turn_densities, rate_bound, rate_bound_of,
+                                               reading_information, turn_rate_bound)
 from rangeguide_ros.core.errors import ConfigError
 from rangeguide_ros.core.estimation import ESTIMATORS
 from rangeguide_ros.core.kinematics import range_and_rate, UnicycleState
-from rangeguide_ros.core.simulator import simulate
+from rangeguide_ros.core.world.simulator import simulate
 from rangeguide_ros.params.scenario import scenario_from_file
 from rangeguide_ros.tools.simulate import main as simulate_main
 

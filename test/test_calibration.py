@@ -27,12 +27,12 @@ import sys
 from conftest import executable
 import numpy as np
 import pytest
-from rangeguide_ros.core.calibration import calibrate
 from rangeguide_ros.core.errors import ConfigError
-from rangeguide_ros.core.pursuer_step import CONTACT, StepRules
-from rangeguide_ros.core.safety import SafetyConfig
-from rangeguide_ros.core.sensor import RangeSensor, RangeSensorConfig
-from rangeguide_ros.core.simulator import simulate
+from rangeguide_ros.core.guidance.safety import SafetyConfig
+from rangeguide_ros.core.guidance.step import CONTACT, StepRules
+from rangeguide_ros.core.world.calibration import calibrate
+from rangeguide_ros.core.world.sensor import RangeSensor, RangeSensorConfig
+from rangeguide_ros.core.world.simulator import simulate
 from rangeguide_ros.params.scenario import load_params_file, scenario_from_file
 
 DATA = Path(__file__).parent / 'data'

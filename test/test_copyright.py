@@ -122,7 +122,7 @@ def test_every_python_file_carries_the_notice():
 
 def test_the_header_check_refuses_a_missing_or_cut_notice():
     notice = _notice()
-    good = (ROOT / 'rangeguide_ros' / 'core' / 'law.py').read_text(encoding='utf-8')
+    good = (ROOT / 'rangeguide_ros' / 'core' / 'guidance' / 'law.py').read_text(encoding='utf-8')
     assert header_problem(good, notice) == ''
     assert header_problem('#!/usr/bin/env python3\n' + good, notice) == ''
     assert header_problem('"""No notice."""\n', notice) == 'could not find copyright notice'

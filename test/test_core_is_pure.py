@@ -36,11 +36,11 @@ names = [m.name for m in pkgutil.walk_packages(rangeguide_ros.__path__, 'rangegu
          if not m.name.startswith('rangeguide_ros.nodes')]
 for name in names:
     importlib.import_module(name)
-assert {'rangeguide_ros.core.estimation.turning', 'rangeguide_ros.core.plant',
-        'rangeguide_ros.evaluation.matrix', 'rangeguide_ros.core.theory',
+assert {'rangeguide_ros.core.estimation.turning', 'rangeguide_ros.core.world.robot',
+        'rangeguide_ros.evaluation.matrix', 'rangeguide_ros.core.analysis.theory',
         'rangeguide_ros.tools.montecarlo', 'rangeguide_ros.bag.storage'} <= set(names), names
 print(len(names), 'modules')
-from rangeguide_ros.core.simulator import simulate
+from rangeguide_ros.core.world.simulator import simulate
 from rangeguide_ros.params.scenario import scenario_from_file
 import dataclasses
 sc = dataclasses.replace(scenario_from_file(sys.argv[1]), duration=5.0)

@@ -93,7 +93,7 @@ def test_make_estimator_errors_are_clear():
 def _noisy_steady(estimator, control_rate=None, seed=0):
     """Return the steady-state RMS on Table I's steady scenario with the noisy_uwb sensor."""
     import dataclasses
-    from rangeguide_ros.core.simulator import simulate
+    from rangeguide_ros.core.world.simulator import simulate
     from rangeguide_ros.params.scenario import load_params_file, scenario_from_params
     from conftest import CONFIG
     p = load_params_file(CONFIG / 'noisy_uwb.yaml')

@@ -25,12 +25,12 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from rangeguide_ros.core.controller import GuidanceController, OutlierGate
 from rangeguide_ros.core.errors import ConfigError
 from rangeguide_ros.core.estimation import make_estimator
-from rangeguide_ros.core.law import GuidanceLaw
-from rangeguide_ros.core.pursuer_step import min_separation_of, PursuerStep, StepRules
-from rangeguide_ros.core.simulator import simulate
+from rangeguide_ros.core.guidance.controller import GuidanceController, OutlierGate
+from rangeguide_ros.core.guidance.law import GuidanceLaw
+from rangeguide_ros.core.guidance.step import min_separation_of, PursuerStep, StepRules
+from rangeguide_ros.core.world.simulator import simulate
 from rangeguide_ros.params.param_spec import PURSUER_PARAMS, resolve
 from rangeguide_ros.params.pursuer_config import PursuerConfig
 from rangeguide_ros.params.scenario import scenario_from_file

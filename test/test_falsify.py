@@ -25,16 +25,16 @@ import time
 from conftest import CONFIG, executable, isolate_dds, node_env
 import numpy as np
 import pytest
+from rangeguide_ros.core.analysis.falsify import (Candidate, cross_entropy, evaluate, FAMILIES,
+                                                  least_start_distance, search_space)
+from rangeguide_ros.core.analysis.rates import escape_distance
+from rangeguide_ros.core.analysis.sampled import sampling_band
+from rangeguide_ros.core.analysis.theory import Bounds, check
 from rangeguide_ros.core.errors import ConfigError
-from rangeguide_ros.core.falsify import (Candidate, cross_entropy, evaluate, FAMILIES,
-                                         least_start_distance, search_space)
 from rangeguide_ros.core.kinematics import UnicycleLimits, UnicycleState
-from rangeguide_ros.core.rates import escape_distance
-from rangeguide_ros.core.sampled import sampling_band
-from rangeguide_ros.core.simulator import simulate
-from rangeguide_ros.core.targets import (make_target_model, read_script, run_length, Scripted,
-                                         write_script)
-from rangeguide_ros.core.theory import Bounds, check
+from rangeguide_ros.core.world.simulator import simulate
+from rangeguide_ros.core.world.targets import (make_target_model, read_script, run_length,
+                                               Scripted, write_script)
 from rangeguide_ros.params.scenario import (load_params_file, scenario_from_file,
                                             scenario_from_params, target_model_from_params)
 from rangeguide_ros.tools import check as check_cli
@@ -116,7 +116,7 @@ def test_check_on_the_fast_target_fails_the_sampled_loop_at_50_hz_not_at_200(cap
 def test_check_on_the_paper_steady_file_holds_both_verdicts(capsys, monkeypatch):
     # the second check takes the first one's simulations (the same file: the same
     # deterministic runs) and judges them against its own tolerance
-    from rangeguide_ros.core import sampled
+    from rangeguide_ros.core.analysis import sampled
     first, runs = [], sampled.simulated_band
 
     def once(*args, **kwargs):
@@ -168,7 +168,7 @@ def test_every_candidate_stays_within_the_declared_bounds():
     rng = np.random.default_rng(4)
     for family in FAMILIES:
         c = Candidate(family, tuple(rng.uniform(0, 1, 19)), 7)
-        from rangeguide_ros.core.falsify import scenario_of
+        from rangeguide_ros.core.analysis.falsify import scenario_of
         r = simulate(scenario_of(space, c))
         speed = np.abs(np.diff(np.unwrap(r.target[:, 2]))) / np.diff(r.t)
         assert r.target[:, 3].max() <= 0.15 + 1e-12 and speed.max() <= 0.5 + 1e-9

@@ -36,7 +36,7 @@ import numpy as np
 import pytest
 from rangeguide_ros.core.estimation.consistency import NoiseMonitor
 from rangeguide_ros.core.estimation.turning import TurnAwareKalman
-from rangeguide_ros.core.simulator import simulate
+from rangeguide_ros.core.world.simulator import simulate
 from rangeguide_ros.params.scenario import scenario_from_file
 from rangeguide_ros.tools.simulate import true_range_rate
 

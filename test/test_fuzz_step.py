@@ -29,7 +29,7 @@ import os
 
 import numpy as np
 import pytest
-from rangeguide_ros.core.pursuer_step import PursuerStep, StepRules
+from rangeguide_ros.core.guidance.step import PursuerStep, StepRules
 from rangeguide_ros.params.param_spec import PURSUER_PARAMS, resolve
 from rangeguide_ros.params.pursuer_config import PursuerConfig
 

@@ -18,7 +18,7 @@ import math
 
 import pytest
 from rangeguide_ros.core.errors import UserError
-from rangeguide_ros.core.law import chi, GuidanceLaw, sliding_variable, turn_rate_command
+from rangeguide_ros.core.guidance.law import chi, GuidanceLaw, sliding_variable, turn_rate_command
 
 
 def test_chi_is_linear_inside_band_and_saturates_at_v_star():

@@ -17,7 +17,7 @@
 import math
 
 import pytest
-from rangeguide_ros.core.optimal import shortest_time_to_circle
+from rangeguide_ros.core.analysis.optimal import shortest_time_to_circle
 
 
 def test_already_inside_the_circle_takes_no_time():

@@ -25,7 +25,7 @@ import pytest
 
 from rangeguide_ros.core.estimation import ESTIMATORS as SHIPPED
 from rangeguide_ros.core.metrics import circulation_rate, compute_metrics
-from rangeguide_ros.core.simulator import simulate
+from rangeguide_ros.core.world.simulator import simulate
 from rangeguide_ros.params.scenario import scenario_from_file
 
 # every estimator the package ships (the registry), the default kalman_turn first

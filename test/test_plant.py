@@ -12,14 +12,14 @@
 # See the License for the specific language governing permissions and
 # limitations under the License.
 
-"""The realistic pursuer body (core/plant.py): lagging drives, bounded rates, drifting odometry."""
+"""The pursuer robot (core/world/robot.py): lagging drives, bounded rates, drifting odometry."""
 
 import math
 
 import pytest
 from rangeguide_ros.core.errors import UserError
 from rangeguide_ros.core.kinematics import step, UnicycleLimits, UnicycleState
-from rangeguide_ros.core.plant import ActuatorConfig, OdometryConfig, PursuerPlant
+from rangeguide_ros.core.world.robot import ActuatorConfig, OdometryConfig, PursuerPlant
 
 LIM = UnicycleLimits(0.5, 1.0)
 START = UnicycleState(0.0, 0.0, 0.0, 0.5)

@@ -17,8 +17,8 @@
 import math
 
 import pytest
-from rangeguide_ros.core.pursuer_step import PursuerStep, StepRules
-from rangeguide_ros.core.safety import SafetyConfig
+from rangeguide_ros.core.guidance.safety import SafetyConfig
+from rangeguide_ros.core.guidance.step import PursuerStep, StepRules
 from rangeguide_ros.params.param_spec import PURSUER_PARAMS, resolve
 from rangeguide_ros.params.pursuer_config import PursuerConfig
 

@@ -12,7 +12,7 @@
 # See the License for the specific language governing permissions and
 # limitations under the License.
 
-"""Failure rates with confidence (core/rates.py, ``montecarlo PARAMS...``)."""
+"""Failure rates with confidence (core/analysis/rates.py, ``montecarlo PARAMS...``)."""
 
 import dataclasses
 import json
@@ -23,9 +23,9 @@ import subprocess
 from conftest import CONFIG, executable
 import numpy as np
 import pytest
-from rangeguide_ros.core.rates import (clopper_pearson_upper, detection_time, escape_distance,
-                                       judge_run)
-from rangeguide_ros.core.simulator import simulate
+from rangeguide_ros.core.analysis.rates import (clopper_pearson_upper, detection_time,
+                                                escape_distance, judge_run)
+from rangeguide_ros.core.world.simulator import simulate
 from rangeguide_ros.params.scenario import scenario_from_file
 
 
@@ -140,7 +140,7 @@ def test_montecarlo_stopped_by_ctrl_c_keeps_the_runs_that_finished(tmp_path, sto
     assert proc.returncode == code and 'Traceback' not in err, err[-2000:]
     row, = json.loads((tmp_path / 'rates.json').read_text())
     assert row['interrupted'] is True and 1 <= row['runs'] < 5000
-    from rangeguide_ros.core.rates import clopper_pearson_upper
+    from rangeguide_ros.core.analysis.rates import clopper_pearson_upper
     for name in ('collision', 'lost', 'runaway'):      # over the runs that finished
         k = row[name]['count']
         assert row[name]['upper95'] == pytest.approx(clopper_pearson_upper(k, row['runs']))
@@ -166,7 +166,7 @@ def test_montecarlo_tells_the_lost_runs_that_never_settled_from_those_that_stray
     # with a noisy sensor "lost" was mostly runs that never held 0.1 m for 10 s, read as
     # runs that lost the target: the rates say which
     from types import SimpleNamespace
-    from rangeguide_ros.core.rates import RunVerdict
+    from rangeguide_ros.core.analysis.rates import RunVerdict
     from rangeguide_ros.tools.montecarlo import _rates_row, format_rates
 
     def run(lost, settle, worst):

@@ -25,12 +25,12 @@ import math
 
 import numpy as np
 import pytest
-from rangeguide_ros.core.controller import GuidanceController, OutlierGate
 from rangeguide_ros.core.errors import UserError
 from rangeguide_ros.core.estimation import make_estimator
-from rangeguide_ros.core.law import GuidanceLaw
-from rangeguide_ros.core.sensor import FaultConfig, RangeChannel, RangeSensorConfig
-from rangeguide_ros.core.simulator import simulate
+from rangeguide_ros.core.guidance.controller import GuidanceController, OutlierGate
+from rangeguide_ros.core.guidance.law import GuidanceLaw
+from rangeguide_ros.core.world.sensor import FaultConfig, RangeChannel, RangeSensorConfig
+from rangeguide_ros.core.world.simulator import simulate
 from rangeguide_ros.evaluation.faults import FAULT_ROWS, SETTLED_AFTER, with_fault
 from rangeguide_ros.params.scenario import scenario_from_file
 

@@ -12,16 +12,16 @@
 # See the License for the specific language governing permissions and
 # limitations under the License.
 
-"""The safety rules (core/safety.py) on a scripted timeline, and REP 117 limits."""
+"""The safety rules (core/guidance/safety.py) on a scripted timeline, and REP 117 limits."""
 
 import math
 
 import pytest
-from rangeguide_ros.core.controller import GuidanceController
 from rangeguide_ros.core.errors import UserError
 from rangeguide_ros.core.estimation import make_estimator
-from rangeguide_ros.core.law import GuidanceLaw
-from rangeguide_ros.core.safety import SafetyConfig, SafetyMonitor
+from rangeguide_ros.core.guidance.controller import GuidanceController
+from rangeguide_ros.core.guidance.law import GuidanceLaw
+from rangeguide_ros.core.guidance.safety import SafetyConfig, SafetyMonitor
 
 T = 0.5
 

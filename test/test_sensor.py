@@ -19,7 +19,7 @@ import math
 import numpy as np
 import pytest
 from rangeguide_ros.core.errors import UserError
-from rangeguide_ros.core.sensor import RangeSensor, RangeSensorConfig
+from rangeguide_ros.core.world.sensor import RangeSensor, RangeSensorConfig
 
 
 def test_ideal_sensor_returns_truth():
@@ -95,7 +95,7 @@ def test_nlos_bursts_add_a_positive_bias_for_their_length():
 
 @pytest.mark.parametrize('seed', range(3))
 def test_the_correlated_error_is_gauss_markov_over_the_distance_travelled(seed):
-    from rangeguide_ros.core.calibration import gauss_markov_fit
+    from rangeguide_ros.core.world.calibration import gauss_markov_fit
     s = RangeSensor(RangeSensorConfig(correlated_std=0.05, correlation_length=0.7), seed)
     step = 0.01                                    # [m] travelled between samples
     e = np.array([s.measure(5.0, travel=step) - 5.0 for _ in range(100_000)])
@@ -118,7 +118,7 @@ def test_standing_still_the_correlated_error_stays_and_spikes_go_up():
 
 
 def test_a_trace_replays_its_errors_by_time_or_travel_and_wraps(tmp_path):
-    from rangeguide_ros.core.sensor import ErrorTrace, read_trace
+    from rangeguide_ros.core.world.sensor import ErrorTrace, read_trace
     path = tmp_path / 'trace.csv'
     path.write_text('t,travel,error\n0,0,0.1\n1,0.5,\n2,1.0,0.3\n')
     trace = read_trace(str(path))
@@ -140,7 +140,7 @@ def test_a_trace_replays_its_errors_by_time_or_travel_and_wraps(tmp_path):
 
 
 def test_a_params_file_names_its_trace_relative_to_itself(tmp_path, config_dir):
-    from rangeguide_ros.core.simulator import simulate
+    from rangeguide_ros.core.world.simulator import simulate
     from rangeguide_ros.params.scenario import scenario_from_file
     folder = tmp_path / 'case'
     folder.mkdir()

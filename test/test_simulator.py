@@ -19,15 +19,15 @@ import math
 
 import numpy as np
 import pytest
-from rangeguide_ros.core.batch import simulate_batch
 from rangeguide_ros.core.errors import UserError
 from rangeguide_ros.core.estimation import make_estimator
+from rangeguide_ros.core.guidance.law import GuidanceLaw
 from rangeguide_ros.core.kinematics import UnicycleLimits, UnicycleState
-from rangeguide_ros.core.law import GuidanceLaw
 from rangeguide_ros.core.metrics import compute_metrics, settle_time
-from rangeguide_ros.core.sensor import RangeSensorConfig
-from rangeguide_ros.core.simulator import Scenario, simulate
-from rangeguide_ros.core.targets import TARGET_MODELS
+from rangeguide_ros.core.world.batch import simulate_batch
+from rangeguide_ros.core.world.sensor import RangeSensorConfig
+from rangeguide_ros.core.world.simulator import Scenario, simulate
+from rangeguide_ros.core.world.targets import TARGET_MODELS
 
 LAW = GuidanceLaw(d0=2.0, speed=0.5, max_turn_rate=1.0, gamma=0.3, delta=0.83)
 TARGET = UnicycleLimits(0.15, 0.5, 0.05)
@@ -111,7 +111,7 @@ def test_a_clock_jump_is_a_stall_the_robot_drives_through_a_silence_is_a_stop():
     # faults.clock_jump_*: the world runs 3 s with no /clock, reading or odometry (the
     # pursuer's watchdog runs on steady time, which does not see it pass): the robot
     # keeps its last command; silences of the same length stop it (the watchdog)
-    from rangeguide_ros.core.sensor import FaultConfig
+    from rangeguide_ros.core.world.sensor import FaultConfig
     sensor = RangeSensorConfig(rate_hz=20.0, noise_std=0.02)
     jump = simulate(scenario(sensor=sensor, duration=60.0,
                              faults=FaultConfig(clock_jump_at=30.0, clock_jump_by=3.0)))
@@ -161,7 +161,7 @@ def test_batch_simulator_runs_the_same_loop_as_the_scalar_one(policy):
     # the same law along the same arcs and must agree to rounding, against a steady target
     # ('random' at vmax_1 = 0) and against each closed-loop adversary, which reacts to
     # the pursuer
-    from rangeguide_ros.core.batch import POLICIES
+    from rangeguide_ros.core.world.batch import POLICIES
     steady = policy == 'random'
     limits = UnicycleLimits(0.0, 0.0, 0.0) if steady else UnicycleLimits(0.15, 0.5, 0.0)
     start = (-9.0, 3.0, 0.0, 0.0) if steady else (-9.0, 3.0, 1.0, 0.15)

@@ -16,7 +16,7 @@
 The package's structure: no tool imports another tool, no node holds a decision rule.
 
 The pursuer's decisions (stamps, gate, estimator, law, safety rules, watchdog) live
-in core/pursuer_step.py, which the node, the simulator and regress share; a node
+in core/guidance/step.py, which the node, the simulator and regress share; a node
 only turns messages and parameters into calls of it.
 """
 
@@ -66,7 +66,7 @@ def test_the_pursuer_node_holds_no_decision_rule():
                  'on_tick', 'verdict', 'restart', 'set_estimator', 'set_noise_std'):
         assert rule not in calls, f'nodes/pursuer.py calls {rule}: a rule outside the step'
     modules = {module for _, module, _ in _imports(path)}
-    for core in ('core.law', 'core.estimation', 'core.estimation.turning'):
+    for core in ('guidance.law', 'core.estimation', 'core.estimation.turning'):
         assert not any(m.endswith(core) for m in modules), f'nodes/pursuer.py imports {core}'
     assert {'reading', 'watchdog', 'control_tick', 'odometry', 'clock_jump',
             'configure'} <= calls
@@ -86,3 +86,67 @@ def test_recorded_runs_are_read_in_one_place():
                     for level, m, _ in _imports(p))]
     for tool in ('tools/bagtools.py', 'tools/regress.py', 'tools/refbags.py', 'testing.py'):
         assert tool in users, f'{tool} does not read runs through bag/run.py'
+
+
+LAYERS = ('foundation', 'estimation', 'guidance', 'world', 'analysis')   # core, by concern
+
+
+def _layer(path):
+    rel = path.relative_to(PACKAGE / 'core')
+    return LAYERS.index(rel.parts[0]) if len(rel.parts) > 1 else 0
+
+
+def _core_target(path, level, module):
+    """Return the core module file an import of ``path`` names (None outside core)."""
+    base = path.parent
+    for _ in range(level - 1):
+        base = base.parent
+    target = base.joinpath(*module.split('.')) if module else base
+    if not target.resolve().is_relative_to((PACKAGE / 'core').resolve()):
+        return None
+    module_file = target.with_suffix('.py')
+    return module_file if module_file.exists() else target / '__init__.py'
+
+
+CORE = sorted((PACKAGE / 'core').rglob('*.py'))
+
+
+@pytest.mark.parametrize('path', CORE, ids=lambda p: p.relative_to(PACKAGE).as_posix())
+def test_core_imports_never_run_up_its_layers(path):
+    mine = _layer(path)
+    for level, module, _ in _imports(path):
+        assert level or not module.startswith('rangeguide_ros'), \
+            f'{path.name}: core modules import each other relatively ({module})'
+        target = _core_target(path, level, module) if level else None
+        if target is not None and target != PACKAGE / 'core' / '__init__.py':
+            theirs = _layer(target)
+            assert theirs <= mine, (f'{path.relative_to(PACKAGE)} ({LAYERS[mine]}) imports '
+                                    f'{target.relative_to(PACKAGE)} ({LAYERS[theirs]})')
+
+
+def test_core_has_no_import_circle():
+    graph = {}
+    for path in CORE:
+        graph[path] = {t for level, module, _ in _imports(path) if level
+                       for t in [_core_target(path, level, module)] if t is not None and t != path}
+    state = {}
+
+    def visit(node, trail):
+        state[node] = 1
+        for nxt in graph.get(node, ()):
+            assert state.get(nxt) != 1, 'import circle: ' + ' -> '.join(
+                p.relative_to(PACKAGE).as_posix() for p in trail + [nxt])
+            if nxt not in state:
+                visit(nxt, trail + [nxt])
+        state[node] = 2
+    for node in graph:
+        if node not in state:
+            visit(node, [node])
+
+
+def test_one_module_name_means_one_thing():
+    # a tool's module is named after its executable (tools/falsify.py runs core's falsify)
+    names = [p.stem for p in PACKAGE.rglob('*.py')
+             if p.stem != '__init__' and p.parent.name != 'tools']
+    doubled = sorted({n for n in names if names.count(n) > 1})
+    assert doubled == [], f'module names used twice: {doubled}'

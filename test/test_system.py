@@ -180,7 +180,7 @@ def test_a_lagged_base_with_drifting_odometry_live(tmp_path):
     # wheel odometry (remapped to its odom) and holds the band the offline loop holds; the
     # first 100 s of its 150 (offline, the last 50 s of them hold 0.056 m, of 150 s 0.051)
     import dataclasses
-    from rangeguide_ros.core.simulator import simulate
+    from rangeguide_ros.core.world.simulator import simulate
     from rangeguide_ros.params.scenario import scenario_from_file
     from rangeguide_ros.tools.simulate import metrics_of
     domain = isolate_dds(13)

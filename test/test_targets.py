@@ -19,7 +19,7 @@ import math
 import pytest
 from rangeguide_ros.core.errors import UserError
 from rangeguide_ros.core.kinematics import step, UnicycleLimits, UnicycleState
-from rangeguide_ros.core.targets import make_target_model, TARGET_MODELS
+from rangeguide_ros.core.world.targets import make_target_model, TARGET_MODELS
 
 LIMITS = UnicycleLimits(0.15, 0.5, 0.05)
 

@@ -21,8 +21,9 @@ import math
 from conftest import CONFIG
 import numpy as np
 import pytest
+from rangeguide_ros.core.analysis.theory import (Bounds, check, condition7_lhs, lambda_interval,
+                                                 omega)
 from rangeguide_ros.core.errors import UserError
-from rangeguide_ros.core.theory import Bounds, check, condition7_lhs, lambda_interval, omega
 from rangeguide_ros.params.scenario import load_params_file
 from rangeguide_ros.tools import check as check_cli
 from rangeguide_ros.tools.montecarlo import evidence, EVIDENCE_SETS, region

@@ -19,8 +19,8 @@ from __future__ import annotations
 import math
 from typing import Any
 
-from ..core.sampled import SampledVerdict
-from ..core.theory import Report
+from ..core.analysis.sampled import SampledVerdict
+from ..core.analysis.theory import Report
 
 __all__ = ['format_report', 'format_sampled', 'report_dict', 'sampled_dict']
 

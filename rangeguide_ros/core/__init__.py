@@ -13,7 +13,14 @@
 # limitations under the License.
 
 """
-Pure guidance core: law, estimators, kinematics, targets, sensor, simulator, metrics.
+Pure guidance core: plain Python and numpy, nothing imports rclpy.
 
-Nothing in this package imports rclpy; it is plain Python and numpy.
+By concern, each layer importing only those before it (test_structure.py):
+
+1. the foundation, here: ``errors``, ``validate`` (argument checks), ``factory``,
+   ``kinematics``, ``stamps``, ``tables`` (numeric CSV), ``metrics``;
+2. ``estimation/``: the range-rate estimators;
+3. ``guidance/``: law, controller, safety rules, the pursuer's decisions;
+4. ``world/``: targets, sensor, robot, calibration, simulators;
+5. ``analysis/``: theory, sampled band, PCRB, falsification, rates, optimal rate.
 """

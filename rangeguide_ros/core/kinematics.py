@@ -35,8 +35,8 @@ from typing import Any
 
 import numpy as np
 
-from .checks import nonnegative
 from .errors import ConfigError
+from .validate import nonnegative
 
 __all__ = ['UnicycleLimits', 'UnicycleState', 'range_and_rate', 'relative_to', 'step',
            'step_arrays', 'wrap_angle', 'yaw_of']

@@ -27,8 +27,8 @@ from __future__ import annotations
 import dataclasses
 from typing import Any, Mapping, NamedTuple
 
-from ..core.sensor import FaultConfig
-from ..core.simulator import Scenario
+from ..core.world.sensor import FaultConfig
+from ..core.world.simulator import Scenario
 
 __all__ = ['FAULT_ROWS', 'FaultRow', 'SETTLED_AFTER', 'with_fault']
 

@@ -33,7 +33,7 @@ case with
 Every run is built from node parameters (:func:`params_of`), the same way the
 node trio builds it, and measured in simulated time. With a noisy sensor the d'
 error of each estimating run is set beside the posterior Cramer-Rao bound of
-its path (:mod:`~rangeguide_ros.core.bound`). :func:`verdicts` applies
+its path (:mod:`~rangeguide_ros.core.analysis.pcrb`). :func:`verdicts` applies
 the bars of the default estimator (:func:`margins`: each figure over its
 limit). ``make bench`` runs the whole table on every seed set of
 :data:`SEED_SETS` (:func:`seeded`: other sensor, fault and target draws) and
@@ -47,9 +47,9 @@ from dataclasses import dataclass, field, replace
 import math
 from typing import Any, Mapping
 
-from ..core.bound import rate_bound_of, RateBound
+from ..core.analysis.pcrb import rate_bound_of, RateBound
 from ..core.metrics import compute_metrics, Metrics
-from ..core.simulator import simulate
+from ..core.world.simulator import simulate
 from ..params.param_spec import PLANT_PARAMS, PURSUER_PARAMS, resolve, TARGET_SIM_PARAMS
 from ..params.scenario import scenario_from_params
 

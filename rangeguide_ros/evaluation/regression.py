@@ -19,7 +19,7 @@ Bag-replay regression for anyone's recordings: what the pursuer would command no
 the range stream, the recorded commands (``cmd_vel`` as ``Twist`` or
 ``TwistStamped``, or ``guidance/command``), the pursuer's odometry and, where the
 bag has both odometries, the ground-truth range. :func:`replay` runs the pursuer's own step
-(:class:`~rangeguide_ros.core.pursuer_step.PursuerStep`, with the rules of the
+(:class:`~rangeguide_ros.core.guidance.step.PursuerStep`, with the rules of the
 params file) on what the node saw, in the recorded order (log time): the
 ranges with their stamps and log times (the node's arrival clock), the
 robot's odometry (with ``ego_motion: odometry``), and the watchdog checks at
@@ -43,9 +43,9 @@ import numpy as np
 
 from ..bag.run import RecordedRun
 from ..bag.storage import BagError
-from ..core.controller import ControlOutput
-from ..core.pursuer_step import PursuerStep, StepRules
-from ..core.safety import SafetyConfig
+from ..core.guidance.controller import ControlOutput
+from ..core.guidance.safety import SafetyConfig
+from ..core.guidance.step import PursuerStep, StepRules
 from ..params.pursuer_config import PursuerConfig
 
 __all__ = ['Comparison', 'Divergence', 'compare', 'replay', 'what_if']

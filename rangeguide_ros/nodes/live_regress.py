@@ -35,7 +35,7 @@ from sensor_msgs.msg import Range
 
 from ..bag.run import RecordedRun
 from ..bag.storage import BagError
-from ..core.controller import ControlOutput
+from ..core.guidance.controller import ControlOutput
 from ..core.stamps import to_seconds
 
 __all__ = ['live_decisions']

@@ -17,7 +17,7 @@
 
 Integrates the unicycle from ``cmd_vel`` (saturated to ``max_speed`` and
 ``max_turn_rate``, last command held; ``actuator.*`` add first-order lag and
-rate bounds, :mod:`rangeguide_ros.core.plant`), computes the true range to the
+rate bounds, :mod:`rangeguide_ros.core.world.robot`), computes the true range to the
 latest ``target/odom`` and publishes ``range`` through the core sensor model,
 plus ground truth on ``pursuer/odom`` (in ``world_frame``), the pursuer's own
 odometry on ``pursuer/wheel_odom`` (in ``odom_frame``, REP 105: its start pose
@@ -64,8 +64,8 @@ from .runtime import LockstepClock, run_nodes
 from .target_sim import AHEAD_TOPIC
 from .wire import planar_odometry
 from ..core.kinematics import range_and_rate, UnicycleLimits, UnicycleState
-from ..core.plant import OdometrySample, PursuerPlant
-from ..core.sensor import RangeChannel
+from ..core.world.robot import OdometrySample, PursuerPlant
+from ..core.world.sensor import RangeChannel
 from ..params.param_spec import PLANT_PARAMS
 from ..params.params_file import beside_params_file, params_files_in
 from ..params.scenario import (actuator_from_params, faults_from_params, odometry_from_params,

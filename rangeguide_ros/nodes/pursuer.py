@@ -35,7 +35,7 @@ estimator has an idea of the target's side (``kalman_turn``), up to 10 times a
 second ``guidance/target_estimate`` (``PointStamped`` in ``frame_id``: a sketch
 for display, see the estimator).
 
-Safety (:mod:`rangeguide_ros.core.safety`): a watchdog on the **steady** clock
+Safety (:mod:`rangeguide_ros.core.guidance.safety`): a watchdog on the **steady** clock
 publishes ``timeout_action`` whenever the estimate may not drive the robot —
 no reading accepted for ``range_timeout`` (silence, every reading refused, no
 ``/clock``), more publishers on ``range`` than ``range_publishers``, or a
@@ -62,11 +62,11 @@ from sensor_msgs.msg import Range
 from .messages import frame, listened, qos_by_name, qos_summary, stamp_to_seconds, yaw_of
 from .ros_params import declare_specs, watch_parameters
 from .runtime import run_nodes
-from ..core.controller import ControlOutput, GuidanceController
+from ..core.analysis.theory import check, Report
 from ..core.errors import UserError
-from ..core.pursuer_step import PursuerStep, StepRules, WATCHDOG_PERIOD
-from ..core.safety import SafetyMonitor
-from ..core.theory import check, Report
+from ..core.guidance.controller import ControlOutput, GuidanceController
+from ..core.guidance.safety import SafetyMonitor
+from ..core.guidance.step import PursuerStep, StepRules, WATCHDOG_PERIOD
 from ..params.param_spec import PURSUER_PARAMS
 from ..params.pursuer_config import PursuerConfig, PursuerShell
 

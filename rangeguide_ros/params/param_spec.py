@@ -30,10 +30,10 @@ from dataclasses import dataclass
 import math
 from typing import Any, Iterable, Mapping
 
-from ..core.checks import POSITIVE
 from ..core.errors import ConfigError
 from ..core.estimation import ESTIMATORS
-from ..core.targets import TARGET_MODELS
+from ..core.validate import POSITIVE
+from ..core.world.targets import TARGET_MODELS
 
 __all__ = ['ESTIMATOR_PARAMS', 'PLANT_PARAMS', 'PURSUER_PARAMS', 'ParamSpec', 'RECORDER_PARAMS',
            'TARGET_SIM_PARAMS', 'flatten', 'resolve']

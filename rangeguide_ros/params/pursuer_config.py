@@ -18,7 +18,7 @@ The pursuer's configuration, built once from its parameters and handed on.
 :class:`PursuerConfig` is the single mapping from the pursuer's parameter
 values (see :data:`~rangeguide_ros.params.param_spec.PURSUER_PARAMS`) to core objects:
 the guidance law, the estimator (name, settings and a factory), the outlier
-gate, the range noise, and the theory's :class:`~rangeguide_ros.core.theory.Bounds`.
+gate, the range noise, and the theory's :class:`~rangeguide_ros.core.analysis.theory.Bounds`.
 The pursuer node, the offline simulator (:mod:`rangeguide_ros.params.scenario`),
 ``check`` and ``tune`` all build it with :meth:`PursuerConfig.from_params`, so a
 setting is checked in one place and means the same thing everywhere.
@@ -29,12 +29,12 @@ from __future__ import annotations
 from dataclasses import dataclass, field, fields, replace
 from typing import Any, Mapping
 
-from ..core.controller import OutlierGate
+from ..core.analysis.theory import Bounds
 from ..core.errors import ConfigError
 from ..core.estimation import ESTIMATORS, make_estimator, RangeRateEstimator
+from ..core.guidance.controller import OutlierGate
+from ..core.guidance.law import GuidanceLaw
 from ..core.kinematics import UnicycleLimits
-from ..core.law import GuidanceLaw
-from ..core.theory import Bounds
 
 __all__ = ['MIN_CONTROL_RATE', 'PursuerConfig', 'PursuerShell']
 
@@ -127,7 +127,7 @@ class PursuerShell:
     The pursuer node's own settings, typed: what its ROS shell does with topics and time.
 
     The decisions' settings are :class:`PursuerConfig` and
-    :class:`~rangeguide_ros.core.pursuer_step.StepRules`; these are the rest the node
+    :class:`~rangeguide_ros.core.guidance.step.StepRules`; these are the rest the node
     reads (each field is the pursuer parameter of the same name).
     """
 

@@ -27,19 +27,18 @@ import math
 from pathlib import Path
 from typing import Any, Mapping
 
-from .param_spec import (PLANT_PARAMS, PURSUER_PARAMS, RECORDER_PARAMS, resolve,
-                         TARGET_SIM_PARAMS)
+from .param_spec import PLANT_PARAMS, PURSUER_PARAMS, RECORDER_PARAMS, resolve, TARGET_SIM_PARAMS
 from .params_file import (check_ros_parameter, closest, is_ros_parameter, ParamsFileError,
                           read_sections, section_node)
 from .pursuer_config import PursuerConfig
+from ..core.analysis.theory import Bounds
 from ..core.errors import ConfigError, UserError
+from ..core.guidance.step import StepRules
 from ..core.kinematics import UnicycleLimits, UnicycleState
-from ..core.plant import ActuatorConfig, OdometryConfig
-from ..core.pursuer_step import StepRules
-from ..core.sensor import FaultConfig, RangeSensorConfig, read_trace
-from ..core.simulator import Scenario
-from ..core.targets import make_target_model, read_script, TargetModel
-from ..core.theory import Bounds
+from ..core.world.robot import ActuatorConfig, OdometryConfig
+from ..core.world.sensor import FaultConfig, RangeSensorConfig, read_trace
+from ..core.world.simulator import Scenario
+from ..core.world.targets import make_target_model, read_script, TargetModel
 
 __all__ = [
     'NODE_SPECS', 'PlantShell', 'bounds_from_params', 'ParamsFileError', 'actuator_from_params',

@@ -22,7 +22,7 @@ measure at static distances, motion capture, both robots' poses; empty where
 unknown), and optionally ``speed`` (the moving end's speed [m/s], for the
 correlation length in distance travelled). Other columns are ignored.
 
-Prints the fit (:func:`~rangeguide_ros.core.calibration.calibrate`: offset,
+Prints the fit (:func:`~rangeguide_ros.core.world.calibration.calibrate`: offset,
 scale, white and correlated noise with its correlation time and length, spikes,
 the sensor's rate and stamp jitter); ``--write PATH`` writes a params-file
 snippet the pursuer takes (``range_offset``, ``range_scale``,
@@ -41,9 +41,9 @@ from typing import Sequence
 import numpy as np
 
 from ..app.cli import output_file_problem, Parser, run_cli
-from ..core.calibration import autocovariance, calibrate, Calibration
 from ..core.errors import UserError
 from ..core.tables import read_columns
+from ..core.world.calibration import autocovariance, calibrate, Calibration
 
 COLUMNS = ('t', 'range', 'reference')
 OPTIONAL = ('speed',)

@@ -20,7 +20,7 @@ target bounds ``target.*``) of a ROS 2 params file; the initial distance comes
 from ``--d-init`` or from the plant's and target_sim's initial positions.
 
 Two verdicts. The paper's: Theorem 3.1's conditions, for continuous time and
-exact d'. The sampled loop's (:mod:`rangeguide_ros.core.sampled`): the steady
+exact d'. The sampled loop's (:mod:`rangeguide_ros.core.analysis.sampled`): the steady
 band of |d - d0| for the file's sensor rate, noise, latency, estimator and
 plant — the larger of the derived sampling band T A / (2 gamma) and the worst
 of the *tested* adversaries (the falsifier's fixed set at the declared bounds,
@@ -40,8 +40,8 @@ from typing import Sequence
 
 from ..app.cli import Parser, run_cli
 from ..app.reports import format_report, format_sampled, report_dict, sampled_dict
-from ..core.sampled import predicted_band
-from ..core.theory import check
+from ..core.analysis.sampled import predicted_band
+from ..core.analysis.theory import check
 from ..params.scenario import bounds_from_params, load_params_file, scenario_from_params
 
 __all__ = ['bounds_from_params', 'format_report', 'format_sampled', 'main', 'report_dict',

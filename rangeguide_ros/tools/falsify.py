@@ -22,10 +22,10 @@ rate and noise, latency, actuator lag, as ``simulate`` runs it — over target
 manoeuvres within the pursuer's declared ``target.*`` bounds (piecewise
 commands and the closed-loop adversaries mimic, evasive, cut_inside), start
 poses (meeting condition (6) when the theorem applies, and never nearer than
-the escape distance of :func:`~rangeguide_ros.core.rates.escape_distance`, from
+the escape distance of :func:`~rangeguide_ros.core.analysis.rates.escape_distance`, from
 which no constant-speed range-only pursuer can promise ``min_separation``) and
 sensor noise seeds,
-with the cross-entropy method (:mod:`rangeguide_ros.core.falsify`). The worst
+with the cross-entropy method (:mod:`rangeguide_ros.core.analysis.falsify`). The worst
 case is written as a params file plus the target's command table
 (``--out DIR``): ``simulate`` and the live trio replay it exactly, so a
 counterexample becomes a regression case. Whatever the objective, the report
@@ -49,14 +49,14 @@ from typing import Any, Sequence
 from ..app.cli import output_dir_problem, Parser, run_cli
 from ..app.parallel import add_arguments, Interrupted, Runner
 from ..app.progress import Progress
+from ..core.analysis.falsify import (Candidate, case_tables, cross_entropy, evaluate, OBJECTIVES,
+                                     Outcome, outcome_of, scenario_of, search_space, SearchResult,
+                                     SearchSpace)
+from ..core.analysis.rates import escapable, RUNAWAY_MARGIN
 from ..core.errors import UserError
-from ..core.falsify import (Candidate, case_tables, cross_entropy, evaluate, OBJECTIVES,
-                            Outcome, outcome_of, scenario_of, search_space, SearchResult,
-                            SearchSpace)
-from ..core.pursuer_step import StepRules
-from ..core.rates import escapable, RUNAWAY_MARGIN
-from ..core.simulator import simulate
-from ..core.targets import TARGET_MODELS, write_script
+from ..core.guidance.step import StepRules
+from ..core.world.simulator import simulate
+from ..core.world.targets import TARGET_MODELS, write_script
 from ..params.safeyaml import dump_yaml, load_yaml_file
 from ..params.scenario import (bounds_from_params, load_params_file, scenario_from_file,
                                scenario_from_params)

@@ -29,7 +29,7 @@
    file, ``--runs`` runs drawn uniformly from its falsification space (target
    behaviour, start and sensor seed within the bounds the pursuer declares),
    each judged for collision (closer than ``min_separation``), lost and runaway
-   (:mod:`~rangeguide_ros.core.rates`), each rate with its count, N and the
+   (:mod:`~rangeguide_ros.core.analysis.rates`), each rate with its count, N and the
    exact one-sided 95 % upper bound (Clopper-Pearson; of the lost runs, how many
    never settled, ``never_settled``: with a noisy sensor most of them); then the falsifier's
    worst cases of a short search (``--falsify-runs``), judged the same way and
@@ -60,18 +60,18 @@ import numpy as np
 from ..app.cli import output_dir_problem, Parser, run_cli
 from ..app.parallel import add_arguments, Interrupted, Runner
 from ..app.progress import Progress
-from ..core.batch import POLICIES, simulate_batch
+from ..core.analysis.falsify import (cross_entropy, evaluate, least_start_distance, quick_worst,
+                                     search_space)
+from ..core.analysis.rates import (clopper_pearson_upper, escapable, rate_candidates, run_verdict,
+                                   RunVerdict)
+from ..core.analysis.theory import Bounds, check, condition7_lhs_of
 from ..core.errors import UserError
-from ..core.falsify import (cross_entropy, evaluate, least_start_distance, quick_worst,
-                            search_space)
+from ..core.guidance.law import GuidanceLaw
+from ..core.guidance.step import StepRules
 from ..core.kinematics import UnicycleLimits, UnicycleState
-from ..core.law import GuidanceLaw
-from ..core.pursuer_step import StepRules
-from ..core.rates import (clopper_pearson_upper, escapable, rate_candidates,
-                          run_verdict, RunVerdict)
-from ..core.sensor import RangeSensorConfig
-from ..core.simulator import Scenario
-from ..core.theory import Bounds, check, condition7_lhs_of
+from ..core.world.batch import POLICIES, simulate_batch
+from ..core.world.sensor import RangeSensorConfig
+from ..core.world.simulator import Scenario
 
 __all__ = ['EVIDENCE_SETS', 'Evidence', 'evidence', 'format_evidence', 'lost_split', 'main',
            'random_starts', 'region', 'region_figure', 'scenario_of_bounds']

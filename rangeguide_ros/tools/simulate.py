@@ -18,7 +18,7 @@
 Prints a metrics table (or JSON) and, with ``--figures DIR``, writes one PNG per
 file like the paper's Fig. 1-3. With ``--rate-bound`` it also gives the d' error
 of the decisions over the last 50 s and the posterior Cramer-Rao bound of the
-run's path (:mod:`~rangeguide_ros.core.bound`; noisy sensors only). Exit code 0
+run's path (:mod:`~rangeguide_ros.core.analysis.pcrb`; noisy sensors only). Exit code 0
 on success, 2 for unusable input.
 """
 
@@ -33,10 +33,10 @@ from typing import Sequence
 import numpy as np
 
 from ..app.cli import output_dir_problem, Parser, run_cli
-from ..core.bound import PRIORS, rate_bound_of, RateBound
+from ..core.analysis.pcrb import PRIORS, rate_bound_of, RateBound
 from ..core.estimation import ESTIMATORS
 from ..core.metrics import Metrics
-from ..core.simulator import SimResult, simulate
+from ..core.world.simulator import SimResult, simulate
 from ..params.scenario import scenario_from_file
 
 __all__ = ['main', 'metrics_of', 'run_file', 'true_range_rate']

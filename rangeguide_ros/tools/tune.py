@@ -44,10 +44,10 @@ from ..app.cli import output_file_problem, Parser, run_cli
 from ..app.parallel import add_arguments, Runner
 from ..app.progress import Progress
 from ..app.reports import format_report
-from ..core.falsify import quick_worst, search_space
+from ..core.analysis.falsify import quick_worst, search_space
+from ..core.analysis.theory import Bounds, check, Report
 from ..core.metrics import settle_time
-from ..core.simulator import Scenario, simulate
-from ..core.theory import Bounds, check, Report
+from ..core.world.simulator import Scenario, simulate
 from ..params.safeyaml import dump_yaml
 from ..params.scenario import bounds_from_params, load_params_file, scenario_from_params
 

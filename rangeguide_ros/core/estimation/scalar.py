@@ -25,7 +25,7 @@ import math
 from typing import ClassVar
 
 from .base import RangeEstimate, RangeRateEstimator, Setting
-from ..checks import POSITIVE, positive
+from ..validate import POSITIVE, positive
 
 __all__ = ['ConstantVelocityKalman', 'FiniteDifference', 'LevantDifferentiator']
 

@@ -65,8 +65,8 @@ from .base import RangeEstimate, RangeRateEstimator, Setting
 from .consistency import NoiseMonitor
 from .ego import EgoMotion
 from .turn_input import TurnInputSchedule
-from ..checks import nonnegative, POSITIVE, positive
 from ..errors import ConfigError
+from ..validate import nonnegative, POSITIVE, positive
 
 __all__ = ['Held', 'StepReading', 'TurnAwareKalman']
 

@@ -30,10 +30,10 @@ from typing import Any, Callable, Sequence
 
 import numpy as np
 
-from .checks import fraction
-from .errors import ConfigError
-from .factory import build
-from .kinematics import UnicycleLimits, UnicycleState, wrap_angle
+from ..errors import ConfigError
+from ..factory import build
+from ..kinematics import UnicycleLimits, UnicycleState, wrap_angle
+from ..validate import fraction
 
 __all__ = [
     'ADVERSARIES', 'SCRIPT_HEADER', 'TARGET_MODELS', 'ConstantTurn', 'CutInside', 'Evasive',

@@ -28,8 +28,8 @@ from dataclasses import dataclass
 import math
 from typing import NamedTuple
 
-from .estimation import RangeRateEstimator
 from .law import GuidanceLaw, turn_rate_command
+from ..estimation import RangeRateEstimator
 
 __all__ = ['ControlOutput', 'GuidanceController', 'OutlierGate', 'reading_problem']
 

@@ -42,7 +42,7 @@ import math
 
 import numpy as np
 
-from .errors import ConfigError
+from ..errors import ConfigError
 
 __all__ = ['Calibration', 'SPIKE_K', 'SPIKE_MIN', 'autocovariance', 'calibrate',
            'gauss_markov_fit']

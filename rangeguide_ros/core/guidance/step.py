@@ -51,9 +51,9 @@ The rules, in order, for a reading:
    the last accepted one also starts the estimator afresh (its estimate is
    stale): decided at the reading, so the same recording always gives the
    same commands, whenever a watchdog happened to run;
-5. :class:`~rangeguide_ros.core.controller.GuidanceController` judges it
+5. :class:`~rangeguide_ros.core.guidance.controller.GuidanceController` judges it
    (REP 117 limits, stamp order, gate) and decides;
-6. :class:`~rangeguide_ros.core.safety.SafetyMonitor` gives its verdict;
+6. :class:`~rangeguide_ros.core.guidance.safety.SafetyMonitor` gives its verdict;
    while unsafe the answer is the safe command (stop, or circle);
 7. with ``noise_from_variance`` a valid reading's ``Range.variance`` (a std
    in [1e-6, 100] m) is assumed while it is judged and kept only if the
@@ -78,12 +78,12 @@ from dataclasses import dataclass, replace
 import math
 from typing import Any, Mapping, Protocol
 
-from .checks import positive
 from .controller import ControlOutput, GuidanceController, OutlierGate, reading_problem
-from .errors import ConfigError
-from .estimation import RangeRateEstimator
 from .law import GuidanceLaw
 from .safety import SafetyConfig, SafetyMonitor
+from ..errors import ConfigError
+from ..estimation import RangeRateEstimator
+from ..validate import positive
 
 __all__ = ['PursuerStep', 'StepConfig', 'StepRules', 'WATCHDOG_PERIOD', 'SAFE_REPEAT',
            'min_separation_of']

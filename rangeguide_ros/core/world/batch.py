@@ -24,7 +24,8 @@ as the scalar models of the same names with gain :data:`ADVERSARY_GAIN`. The
 sensor is ideal and sampled every step; d' is estimated by the two-point
 difference (the ``finite_difference`` estimator: with an ideal sensor the best
 estimate). The law is
-:mod:`~rangeguide_ros.core.law` and the motion :func:`~rangeguide_ros.core.kinematics.step_arrays`,
+:mod:`~rangeguide_ros.core.guidance.law` and the motion
+:func:`~rangeguide_ros.core.kinematics.step_arrays`,
 the same exact arcs (and speed ramps) as the scalar simulator.
 """
 
@@ -34,8 +35,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .kinematics import step_arrays, UnicycleLimits, wrap_angle
-from .law import sliding_variable, turn_rate_command
+from ..guidance.law import sliding_variable, turn_rate_command
+from ..kinematics import step_arrays, UnicycleLimits, wrap_angle
 
 __all__ = ['ADVERSARY_GAIN', 'BatchResult', 'POLICIES', 'simulate_batch']
 

@@ -36,9 +36,9 @@ from typing import NamedTuple
 
 import numpy as np
 
-from .checks import nonnegative, positive
-from .errors import ConfigError
-from .kinematics import step, UnicycleLimits, UnicycleState
+from ..errors import ConfigError
+from ..kinematics import step, UnicycleLimits, UnicycleState
+from ..validate import nonnegative, positive
 
 __all__ = ['ActuatorConfig', 'OdometryConfig', 'OdometrySample', 'PursuerPlant']
 

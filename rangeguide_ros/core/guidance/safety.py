@@ -57,8 +57,8 @@ from dataclasses import dataclass
 import math
 from typing import Callable, NamedTuple
 
-from .checks import positive
-from .errors import ConfigError
+from ..errors import ConfigError
+from ..validate import positive
 
 __all__ = ['SafetyConfig', 'SafetyMonitor', 'Verdict']
 

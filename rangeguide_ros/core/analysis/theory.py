@@ -32,7 +32,7 @@ from typing import Any
 
 import numpy as np
 
-from .checks import nonnegative, positive
+from ..validate import nonnegative, positive
 
 __all__ = ['Bounds', 'Condition', 'Report', 'check', 'condition7_lhs', 'condition7_lhs_of',
            'd_init_bound', 'lambda_interval', 'omega']

@@ -38,9 +38,9 @@ import math
 
 import numpy as np
 
-from .checks import fraction, nonnegative, positive
-from .errors import ConfigError
-from .tables import read_columns
+from ..errors import ConfigError
+from ..tables import read_columns
+from ..validate import fraction, nonnegative, positive
 
 __all__ = ['ErrorTrace', 'FaultConfig', 'RangeChannel', 'RangeSensor', 'RangeSensorConfig',
            'SPIKE_LEAST', 'TRACE_INDEXES', 'read_trace']

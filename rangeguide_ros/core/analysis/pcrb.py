@@ -55,10 +55,10 @@ from typing import Callable, NamedTuple
 
 import numpy as np
 
-from .checks import nonnegative, positive
-from .errors import ConfigError
-from .estimation import make_estimator
-from .simulator import SimResult
+from ..errors import ConfigError
+from ..estimation import make_estimator
+from ..validate import nonnegative, positive
+from ..world.simulator import SimResult
 
 __all__ = ['PRIORS', 'RateBound', 'matched_accel_std', 'matched_turn_densities', 'rate_bound',
            'rate_bound_of', 'reading_information', 'reading_samples', 'singer_step',

@@ -19,7 +19,7 @@ The loop runs on a merged timeline of sensor samples (``sensor.rate_hz``) and,
 optionally, control ticks (``control_rate_hz``; ``None`` issues one command per
 accepted sample, like the pursuer node). Between events both robots move
 exactly along their arcs with held commands. The pursuer's decisions are the
-node's own (:class:`~rangeguide_ros.core.pursuer_step.PursuerStep`: stamps,
+node's own (:class:`~rangeguide_ros.core.guidance.step.PursuerStep`: stamps,
 gate, estimator, law, safety rules), its watchdog checked at every sensor
 sample time (also when no reading arrives), with the simulated time as both
 its ROS and its steady time. It sees only the range readings: never a
@@ -36,17 +36,17 @@ from typing import Any, Mapping
 
 import numpy as np
 
-from .controller import OutlierGate
-from .errors import ConfigError
-from .estimation import make_estimator, RangeEstimate, RangeRateEstimator
-from .kinematics import range_and_rate, step, UnicycleLimits, UnicycleState
-from .law import GuidanceLaw
-from .metrics import compute_metrics, Metrics
-from .plant import ActuatorConfig, OdometryConfig, PursuerPlant
-from .pursuer_step import PursuerStep, StepRules
-from .safety import SafetyConfig
+from .robot import ActuatorConfig, OdometryConfig, PursuerPlant
 from .sensor import FaultConfig, RangeChannel, RangeSensorConfig
 from .targets import make_target_model
+from ..errors import ConfigError
+from ..estimation import make_estimator, RangeEstimate, RangeRateEstimator
+from ..guidance.controller import OutlierGate
+from ..guidance.law import GuidanceLaw
+from ..guidance.safety import SafetyConfig
+from ..guidance.step import PursuerStep, StepRules
+from ..kinematics import range_and_rate, step, UnicycleLimits, UnicycleState
+from ..metrics import compute_metrics, Metrics
 
 __all__ = ['Scenario', 'SimResult', 'simulate']
 
@@ -62,7 +62,8 @@ class Scenario:
     :param pursuer_start: pursuer's initial pose; its speed is set to ``law.speed``.
     :param target_start: target's initial pose and speed.
     :param target_limits: target's bounds vmax_1, umax_1, amax_1.
-    :param target_model: name of a model in :data:`~rangeguide_ros.core.targets.TARGET_MODELS`.
+    :param target_model: name of a model in
+        :data:`~rangeguide_ros.core.world.targets.TARGET_MODELS`.
     :param target_settings: keyword settings of that model.
     :param estimator: name of an estimator in
         :data:`~rangeguide_ros.core.estimation.ESTIMATORS`.

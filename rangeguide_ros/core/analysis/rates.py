@@ -15,7 +15,7 @@
 """
 How often does the closed loop fail? Failure rates over random runs, with confidence.
 
-A run (:class:`~rangeguide_ros.core.simulator.SimResult`) is judged by
+A run (:class:`~rangeguide_ros.core.world.simulator.SimResult`) is judged by
 :func:`judge_run` for three failures:
 
 * **collision**: the true range falls below the pursuer's ``min_separation``;
@@ -27,7 +27,7 @@ A run (:class:`~rangeguide_ros.core.simulator.SimResult`) is judged by
 :func:`clopper_pearson_upper` gives the exact one-sided binomial upper bound of
 a rate seen k times in n runs (Clopper-Pearson): with k = 0 and n = 10 000 the
 95 % bound is 3.0e-4. :func:`rate_candidates` draws runs uniformly from a
-params file's falsification space (:mod:`~rangeguide_ros.core.falsify`: target
+params file's falsification space (:mod:`~rangeguide_ros.core.analysis.falsify`: target
 behaviour, start and sensor seed within the declared bounds), from start
 distances of at least :func:`escape_distance`.
 
@@ -56,8 +56,8 @@ import math
 import numpy as np
 
 from .falsify import Candidate, DIM, FAMILIES, scenario_of, SearchSpace
-from .simulator import SimResult, simulate
 from .theory import Bounds
+from ..world.simulator import SimResult, simulate
 
 __all__ = ['RUNAWAY_MARGIN', 'RunVerdict', 'clopper_pearson_upper', 'detection_time',
            'escapable', 'escape_distance', 'judge_run', 'rate_candidates', 'run_verdict']

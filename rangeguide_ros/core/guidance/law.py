@@ -39,7 +39,7 @@ from typing import Any, cast, overload, TypeVar
 
 import numpy as np
 
-from .checks import nonnegative, positive
+from ..validate import nonnegative, positive
 
 __all__ = ['GuidanceLaw', 'chi', 'sliding_variable', 'turn_rate_command']
 
@@ -128,7 +128,7 @@ class GuidanceLaw:
     :param layer_integral: k_i [1/s] of the conditional integrator inside the boundary
         layer (u = umax sat((sigma + k_i I) / phi), I' = sigma while inside): it removes
         the steady offset sat() leaves where circling needs u != 0. 0: none. The
-        controller keeps I (:class:`~rangeguide_ros.core.controller.GuidanceController`).
+        controller keeps I (:class:`~rangeguide_ros.core.guidance.controller.GuidanceController`).
     """
 
     d0: float

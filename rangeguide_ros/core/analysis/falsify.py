@@ -57,10 +57,10 @@ from typing import Any, Callable, Iterable, Sequence
 
 import numpy as np
 
-from .kinematics import UnicycleLimits, UnicycleState
-from .simulator import Scenario, SimResult, simulate
-from .targets import ADVERSARIES, run_length
 from .theory import Bounds, check
+from ..kinematics import UnicycleLimits, UnicycleState
+from ..world.simulator import Scenario, SimResult, simulate
+from ..world.targets import ADVERSARIES, run_length
 
 __all__ = ['DIM', 'FAMILIES', 'OBJECTIVES', 'SEGMENTS', 'Candidate', 'Outcome', 'SearchResult',
            'quick_worst', 'SearchSpace', 'case_tables', 'cross_entropy', 'evaluate',

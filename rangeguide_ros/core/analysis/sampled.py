@@ -47,9 +47,9 @@ from typing import Any
 
 import numpy as np
 
-from .kinematics import UnicycleLimits, UnicycleState
-from .simulator import Scenario, simulate
 from .theory import Bounds
+from ..kinematics import UnicycleLimits, UnicycleState
+from ..world.simulator import Scenario, simulate
 
 __all__ = ['CHECK_TARGETS', 'SampledVerdict', 'predicted_band', 'sampling_band',
            'simulated_band']

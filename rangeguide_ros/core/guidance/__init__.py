@@ -1,0 +1,22 @@
+# Copyright 2026 The rangeguide_ros developers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+The pursuer's guidance: law, controller, safety rules and the one decision machine.
+
+The law (2)-(3), the controller around the estimator, the safety rules, the rules
+around them (``step``) and the machine over recorded events (``machine``, ``events``).
+It imports the foundation (``core``) and ``estimation``; nothing of ``world`` or
+``analysis``.
+"""
