@@ -35,6 +35,7 @@
   <test_depend>ament_pep257</test_depend>
   <test_depend>python3-psutil</test_depend>
   <test_depend>python3-pytest</test_depend>
+  <test_depend>python3-mypy</test_depend>
   <test_depend>python3-catkin-pkg-modules</test_depend>
   <test_depend>mcap-ros2-support</test_depend>
 

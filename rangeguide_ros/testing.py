@@ -34,8 +34,8 @@ from __future__ import annotations
 from pathlib import Path
 
 from .bag.run import read_run
-from .evaluation.regression import compare, Comparison, replay
-from .params.scenario import load_params_file, pursuer_config_of
+from .evaluation.regression import compare, Comparison, replay, Replayable
+from .params.scenario import load_params_file
 
 __all__ = ['assert_bag_reproduces']
 
@@ -51,11 +51,11 @@ def assert_bag_reproduces(bag: str | Path, params: str | Path, *,
     :raises AssertionError: with the first divergence, if fewer commands match.
     """
     run = read_run(bag, range_topic=range_topic, command_topic=command_topic)
-    config = pursuer_config_of(load_params_file(params))
+    config = Replayable.of_sections(load_params_file(params))
     result = compare(run, replay(run, config), tolerance=tolerance)
     if not (result.compared > 0 and result.matched >= min_fraction * result.compared):
         detail = result.first.describe() if result.first is not None else ''
         raise AssertionError(f'{bag}: {result.matched} of {result.compared} recorded commands '
-                             f'reproduced within {tolerance:g} (paired {result.pairing}); '
-                             f'{detail}')
+                             f'reproduced within {tolerance:g} (replayed from '
+                             f'{result.source}; paired {result.pairing}); {detail}')
     return result

@@ -29,10 +29,10 @@ from rangeguide_ros.core.errors import ConfigError
 from rangeguide_ros.core.estimation import make_estimator
 from rangeguide_ros.core.guidance.controller import GuidanceController, OutlierGate
 from rangeguide_ros.core.guidance.law import GuidanceLaw
-from rangeguide_ros.core.guidance.step import min_separation_of, PursuerStep, StepRules
+from rangeguide_ros.core.guidance.step import PursuerStep
 from rangeguide_ros.core.world.simulator import simulate
 from rangeguide_ros.params.param_spec import PURSUER_PARAMS, resolve
-from rangeguide_ros.params.pursuer_config import PursuerConfig
+from rangeguide_ros.params.pursuer_config import min_separation_of, PursuerConfig, step_rules_of
 from rangeguide_ros.params.scenario import scenario_from_file
 
 DATA = Path(__file__).parent / 'data'
@@ -47,7 +47,7 @@ def test_the_5_hz_near_collision_holds_the_minimum_separation(tmp_path, monkeypa
     monkeypatch.chdir(tmp_path)        # the case names its table relative to itself
     case = DATA / 'near_collision_5hz.yaml'
     r = simulate(scenario_from_file(case))
-    limit = StepRules.from_params(resolve(PURSUER_PARAMS, {})).min_separation
+    limit = step_rules_of(resolve(PURSUER_PARAMS, {})).min_separation
     assert limit == 0.5
     assert r.d[r.t > 5.0].min() >= limit                     # it was 0.254 m
     assert np.abs(r.d[r.t >= 100.0] - 2.0).max() <= 0.5      # and it does not lose it (1.75)
@@ -159,7 +159,7 @@ def test_a_reading_below_the_minimum_separation_is_believed_whatever_the_gate_sa
 
 def test_the_step_believes_and_reports_a_near_reading():
     p = resolve(PURSUER_PARAMS, {'range_noise_std': 0.05})
-    step = PursuerStep(PursuerConfig.from_params(p), StepRules.from_params(p), 0.0)
+    step = PursuerStep(PursuerConfig.from_params(p), step_rules_of(p), 0.0)
     for k in range(40):
         step.reading(k * 0.05, 2.0, ros_now=k * 0.05, steady_now=k * 0.05)
     out = step.reading(2.0, 0.45, ros_now=2.0, steady_now=2.0)
@@ -194,4 +194,4 @@ def test_the_minimum_separation_is_checked_against_d0():
     assert min_separation_of({**p, 'min_separation': 0.3}) == 0.3
     with pytest.raises(ConfigError, match='must be below d0'):
         min_separation_of({**p, 'min_separation': 2.0})
-    assert math.isfinite(StepRules.from_params(p).min_separation)
+    assert math.isfinite(step_rules_of(p).min_separation)

@@ -29,9 +29,9 @@ import os
 
 import numpy as np
 import pytest
-from rangeguide_ros.core.guidance.step import PursuerStep, StepRules
+from rangeguide_ros.core.guidance.step import PursuerStep
 from rangeguide_ros.params.param_spec import PURSUER_PARAMS, resolve
-from rangeguide_ros.params.pursuer_config import PursuerConfig
+from rangeguide_ros.params.pursuer_config import PursuerConfig, step_rules_of
 
 WEIRD = [math.nan, math.inf, -math.inf, 0.0, -1.0, 1e300, 1e-300, 5e-324]
 
@@ -47,7 +47,7 @@ def _draw(rng, scale):
 def _fuzz(seed, n, params):
     rng = np.random.default_rng(seed)
     p = resolve(PURSUER_PARAMS, params)
-    step = PursuerStep(PursuerConfig.from_params(p), StepRules.from_params(p), 0.0)
+    step = PursuerStep(PursuerConfig.from_params(p), step_rules_of(p), 0.0)
     law = step.controller.law
     stamp, now = 100.0, 1e4
     outs = 0

@@ -33,7 +33,7 @@ PROVIDERS = {
     'psutil': 'python3-psutil',
     'ament_flake8': 'ament_flake8', 'ament_pep257': 'ament_pep257',
     'ament_copyright': 'ament_copyright',
-    'launch': 'launch', 'launch_ros': 'launch_ros',
+    'launch': 'launch', 'launch_ros': 'launch_ros', 'mypy': 'python3-mypy',
 }
 # Imported, with no rosdep key in rosdistro: the README's native route pip-installs them
 # (distributed only for --scheduler; it is imported only then).

@@ -103,22 +103,26 @@ def test_params_file_mistakes_name_the_closest_name(tmp_path, text, match):
         load_params_file(path)
 
 
-def test_the_pursuer_nodes_typed_settings_are_its_parameters():
-    # the node reads its own settings through PursuerShell's typed fields (#28 item 5)
+def test_the_pursuer_nodes_settings_tree_has_one_home_per_parameter():
+    # the node reads its I/O settings through PursuerIO's typed fields, the decisions
+    # and rules through the tree's other branches: each parameter lands in one place
     import dataclasses
     import typing
-    from rangeguide_ros.params.pursuer_config import PursuerShell
+    from rangeguide_ros.params.pursuer_config import PursuerIO, PursuerSettings
     specs = {spec.name: spec for spec in PURSUER_PARAMS}
-    hints = typing.get_type_hints(PursuerShell)
-    for f in dataclasses.fields(PursuerShell):
+    hints = typing.get_type_hints(PursuerIO)
+    for f in dataclasses.fields(PursuerIO):
         assert f.name in specs, f.name
         assert hints[f.name] is type(specs[f.name].default), f.name
     values = resolve(PURSUER_PARAMS, {'ego_motion': 'odometry', 'range_timeout': 2.0,
                                       'control_rate': 20})
-    shell = PursuerShell.from_params(values)
-    assert shell.uses_odometry and shell.range_timeout == 2.0
-    assert shell.control_rate == 20.0 and isinstance(shell.control_rate, float)
-    assert not PursuerShell.from_params(resolve(PURSUER_PARAMS, {})).uses_odometry
+    tree = PursuerSettings.from_params(values)
+    assert tree.io.uses_odometry and tree.rules.safety.timeout == 2.0
+    assert tree.control_rate == 20.0 and isinstance(tree.control_rate, float)
+    assert all(not hasattr(tree.io, name) for name in ('range_timeout', 'control_rate',
+                                                       'timeout_action', 'estimator'))
+    assert not PursuerSettings.from_params(resolve(PURSUER_PARAMS, {})).io.uses_odometry
+    assert PursuerSettings.from_params(values) == tree       # equal values, equal trees
 
 
 def test_the_plant_nodes_typed_settings_are_its_parameters():

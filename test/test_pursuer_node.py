@@ -83,8 +83,8 @@ def test_with_odometry_it_subscribes_its_own_odom_and_takes_the_turn_rate(graph)
     msg.twist.twist.linear.x, msg.twist.twist.angular.z = 0.5, 0.8
     msg.pose.pose.orientation.z, msg.pose.pose.orientation.w = math.sin(0.25), math.cos(0.25)
     pub.publish(msg)
-    assert spin_until(lambda: node.odometry_received == 1)
-    ego = node.controller.estimator.ego_motion
+    assert spin_until(lambda: node.machine.odometry_received == 1)
+    ego = node.machine.controller.estimator.ego_motion
     assert ego.has_odometry
     pose = ego.at(3.0)
     assert (pose.v, pose.w) == (0.5, 0.8) and pose.theta == pytest.approx(0.5)
@@ -119,7 +119,7 @@ def test_rejected_readings_hold_the_command(graph):
         pub.publish(_range(t, value))
         assert spin_until(lambda: len(got) == n)
     assert all(m.angular.z == 1.0 and math.isfinite(m.linear.x) for m in got)
-    c = node.controller
+    c = node.machine.controller
     assert c.accepted == 1 and sum(c.rejected.values()) == 6
 
 
@@ -157,7 +157,7 @@ def test_invalid_values_are_refused_and_config_kept(graph, name, value, reason):
     assert not result.successful
     assert reason in result.reason
     assert node.get_parameter(name).value == before
-    assert node.controller.law.gamma == 0.3
+    assert node.machine.controller.law.gamma == 0.3
 
 
 def test_run_time_change_takes_effect_on_next_message(graph):
@@ -171,7 +171,7 @@ def test_run_time_change_takes_effect_on_next_message(graph):
     assert spin_until(lambda: len(got) == 2)
     assert got[1].angular.z == -1.0
     assert node.set_parameters([Parameter('estimator', value='levant')])[0].successful
-    assert node.controller.estimator.name == 'levant'
+    assert node.machine.controller.estimator.name == 'levant'
     assert node.set_parameters([Parameter('speed', value=0.3)])[0].successful
     pub.publish(_range(1.04, 2.0))
     assert spin_until(lambda: len(got) == 3)
@@ -188,7 +188,7 @@ def test_a_run_time_calibration_applies_to_the_next_reading(graph):
     pub.publish(_range(1.02, 2.0))                   # calibrated: 1.5 m, 0.5 m too close
     assert spin_until(lambda: len(got) == 2)
     assert got[1].angular.z == -1.0
-    assert node.step.controller.estimator.last_time == 1.02
+    assert node.machine.step.controller.estimator.last_time == 1.02
 
 
 def test_bad_start_up_parameter_is_refused(graph):
@@ -202,14 +202,14 @@ def test_checker_runs_on_start_and_on_change_and_reports_in_diagnostics(graph):
     diags = []
     probe.create_subscription(DiagnosticArray, '/diagnostics', diags.append, 10)
     node = make()          # defaults: Table I manoeuvring bounds, d0 = 2 m: (5) fails
-    assert not node.theory.holds
+    assert not node.machine.theory.holds
     assert spin_until(lambda: len(diags) >= 1, limit=150)
     status = diags[-1].status[0]
     values = {kv.key: kv.value for kv in status.values}
     assert 'convergence not guaranteed' in status.message
     assert float(values['margin (5)']) < 0
     assert node.set_parameters([Parameter('d0', value=7.0)])[0].successful
-    assert node.theory.holds and node.theory.theorem == 'Theorem 3.1'
+    assert node.machine.theory.holds and node.machine.theory.theorem == 'Theorem 3.1'
 
 
 def test_watchdog_stops_the_robot_on_silence_and_resumes_cleanly(graph):
@@ -222,14 +222,14 @@ def test_watchdog_stops_the_robot_on_silence_and_resumes_cleanly(graph):
         pub.publish(_range(1.0 + 0.05 * k, 12.0 - 0.01 * k))
         assert spin_until(lambda: len(got) == k + 1)
     assert got[-1].linear.x == 0.5
-    assert spin_until(lambda: node.timed_out, limit=100)        # silence > 0.3 s
+    assert spin_until(lambda: node.machine.timed_out, limit=100)        # silence > 0.3 s
     n = len(got)
     assert spin_until(lambda: len(got) >= n + 2)
     assert (got[-1].linear.x, got[-1].angular.z) == (0.0, 0.0)   # stop
-    assert node.timeouts == 1
+    assert node.machine.step.timeouts == 1
     pub.publish(_range(5.0, 11.0))                               # range returns
     assert spin_until(lambda: any(s.header.stamp.sec == 5 for s in states))
-    assert not node.timed_out
+    assert not node.machine.timed_out
     fresh = next(s for s in states if s.header.stamp.sec == 5)
     assert fresh.vector.x == pytest.approx(11.0) and fresh.vector.y == 0.0   # re-initialised
     assert spin_until(lambda: got[-1].linear.x == 0.5)
@@ -242,7 +242,7 @@ def test_circle_as_the_safe_behaviour(graph):
                               [Parameter('range_timeout', value=0.2),
                                Parameter('timeout_action', value='circle')], Twist)
     pub.publish(_range(1.0, 12.0))
-    assert spin_until(lambda: node.timed_out, limit=100)
+    assert spin_until(lambda: node.machine.timed_out, limit=100)
     assert spin_until(lambda: got and (got[-1].linear.x, got[-1].angular.z) == (0.5, 1.0))
 
 
@@ -259,13 +259,13 @@ def test_future_stamps_and_foreign_frames(graph):
     future.header.frame_id = 'uwb'
     pub.publish(future)
     assert spin_until(lambda: len(got) == 2)
-    assert got[1].angular.z == got[0].angular.z and node.future_stamps == 1
+    assert got[1].angular.z == got[0].angular.z and node.machine.step.future_stamps == 1
     for k in range(2):      # one at a time: a backlog would be answered once
         other = _range(now + 0.05 * (k + 1), 12.0)
         other.header.frame_id = 'sonar'
         pub.publish(other)
         assert spin_until(lambda: len(got) == 3 + k)
-    assert node.frame_mismatches == 2 and node.controller.accepted == 3
+    assert node.machine.frame_mismatches == 2 and node.machine.controller.accepted == 3
 
 
 def test_topics_follow_the_namespace(graph):
@@ -306,12 +306,12 @@ def test_in_real_time_a_backlog_is_judged_whole_and_answered_from_its_newest(gra
     burst[10] = _range(now + 3600.0, 5.0)
     for msg in burst:
         pub.publish(msg)
-    assert spin_until(lambda: node.received == 31, limit=500)
+    assert spin_until(lambda: node.machine.step.received == 31, limit=500)
     spin_until(lambda: False, limit=10)
     answered = len(commands) - 1
-    assert 1 <= answered < 30 and node.stale_dropped == 30 - answered
+    assert 1 <= answered < 30 and node.machine.stale_dropped == 30 - answered
     # every reading was judged: 29 folded into the estimate, the future one refused
-    assert node.controller.accepted == 1 + 29 and node.future_stamps == 1
+    assert node.machine.controller.accepted == 1 + 29 and node.machine.step.future_stamps == 1
     # the last command answers the newest reading of the burst
     assert commands[-1].header.stamp == burst[-1].header.stamp
 
@@ -320,22 +320,22 @@ def test_run_time_range_timeout_rebuilds_every_value_derived_from_it(graph):
     # the clock-jump threshold was built once at start-up and kept 0.5 s (#28)
     make, probe, spin_until = graph
     node = make(timeout=0.5)
-    assert node.jump_threshold == 0.5 and node.safety.config.timeout == 0.5
-    assert node.step.rules.safety.timeout == 0.5
+    assert node.machine.jump_threshold == 0.5 and node.machine.safety.config.timeout == 0.5
+    assert node.machine.step.rules.safety.timeout == 0.5
     assert node.set_parameters([Parameter('range_timeout', value=2.0)])[0].successful
-    assert node.jump_threshold == 2.0
-    assert node.safety.config.timeout == 2.0 and node.step.rules.safety.timeout == 2.0
+    assert node.machine.jump_threshold == 2.0
+    assert node.machine.safety.config.timeout == 2.0
+    assert node.machine.step.rules.safety.timeout == 2.0
     assert node.set_parameters([Parameter('max_future', value=0.3)])[0].successful
-    assert node.step.rules.max_future == 0.3
+    assert node.machine.step.rules.max_future == 0.3
     assert node.set_parameters([Parameter('timeout_action', value='circle')])[0].successful
-    assert node.step.safe_output().turn_rate == node.controller.law.max_turn_rate
+    assert node.machine.step.safe_output().turn_rate == node.machine.controller.law.max_turn_rate
 
 
 def test_the_node_and_the_core_step_give_the_same_commands_stops_included(graph):
     # the same input through the live node and through regress's replay of the core step
-    from rangeguide_ros.params.pursuer_config import PursuerConfig
     from rangeguide_ros.bag.run import RecordedRun
-    from rangeguide_ros.evaluation.regression import compare, replay
+    from rangeguide_ros.evaluation.regression import compare, replay, Replayable
     make, probe, spin_until = graph
     node, pub, _ = _connect(make, probe, spin_until,
                             [Parameter('range_timeout', value=0.3)])
@@ -357,7 +357,7 @@ def test_the_node_and_the_core_step_give_the_same_commands_stops_included(graph)
         assert spin_until(lambda: len(got) > n)
     for k in range(30):
         send(k, base + 0.05 * k)
-    assert spin_until(lambda: node.timed_out, limit=200)          # silence: stops
+    assert spin_until(lambda: node.machine.timed_out, limit=200)          # silence: stops
     n = len(got)
     assert spin_until(lambda: len(got) >= n + 2)
     for k in range(30, 60):
@@ -368,7 +368,7 @@ def test_the_node_and_the_core_step_give_the_same_commands_stops_included(graph)
     assert sum(c[2] == 0.0 for c in commands) >= 2                 # the stops were recorded
     run = RecordedRun(bag=None, range_topic='/range', command_topic='/guidance/command',
                       ranges=ranges, commands=commands)
-    config = PursuerConfig.from_params(node._params)
+    config = Replayable.of_pursuer(node._params)
     result = compare(run, replay(run, config), tolerance=0.0)
     assert result.ok, result.first and result.first.describe()
     assert result.compared == len(commands)
@@ -389,18 +389,19 @@ def test_an_exception_in_a_callback_stops_the_robot_and_is_reported_not_fatal(gr
     node, pub, got = _connect(make, probe, spin_until)
     pub.publish(_range(1.0, 5.0))
     assert spin_until(lambda: len(got) == 1) and got[-1].linear.x == 0.5
-    real = node.step.reading
-    node.step.reading = lambda *a, **k: 1 / 0          # a bug meets an input
+    real = node.machine.step.reading
+    node.machine.step.reading = lambda *a, **k: 1 / 0          # a bug meets an input
     pub.publish(_range(1.05, 5.0))
     assert spin_until(lambda: len(got) == 2)
     assert (got[-1].linear.x, got[-1].angular.z) == (0.0, 0.0)        # the safe command
-    assert node.timed_out and 'internal fault in the range callback' in node.unsafe_reason
-    assert node.faults == {'range: ZeroDivisionError': 1}
+    assert node.machine.timed_out
+    assert 'internal fault in the range callback' in node.machine.step.unsafe_reason
+    assert node.machine.faults == {'range: ZeroDivisionError': 1}
     status, values = _diagnostics(probe, spin_until, node)
     assert status.level == DiagnosticStatus.ERROR and 'ZeroDivisionError' in status.message
-    node.step.reading = real                            # the input is sane again
+    node.machine.step.reading = real                            # the input is sane again
     pub.publish(_range(1.1, 5.0))
-    assert spin_until(lambda: not node.timed_out and got[-1].linear.x == 0.5)
+    assert spin_until(lambda: not node.machine.timed_out and got[-1].linear.x == 0.5)
 
 
 def test_a_range_driver_stamping_since_boot_then_stepping_to_wall_time_is_followed(graph):
@@ -427,8 +428,8 @@ def test_a_range_driver_stamping_since_boot_then_stepping_to_wall_time_is_follow
         pub.publish(reading)
         assert spin_until(lambda: len(got) == k + 1)
     assert all(math.isfinite(m.angular.z) for m in got)
-    assert node.step.clock_steps == 1 and node.controller.accepted >= 110
-    assert not node.faults
+    assert node.machine.step.clock_steps == 1 and node.machine.controller.accepted >= 110
+    assert not node.machine.faults
 
 
 def test_raising_range_timeout_after_the_range_died_never_resumes_driving_blind(graph):
@@ -440,13 +441,13 @@ def test_raising_range_timeout_after_the_range_died_never_resumes_driving_blind(
     for k in range(5):
         pub.publish(_range(now + 0.05 * k - 0.2, 5.0))
         spin_until(lambda: False, limit=3)
-    assert spin_until(lambda: node.timed_out, limit=300)
+    assert spin_until(lambda: node.machine.timed_out, limit=300)
     assert spin_until(lambda: got and got[-1].linear.x == 0.0)   # the stop has arrived
     assert node.set_parameters([Parameter('range_timeout', value=30.0)])[0].successful
     n = len(got)
     spin_until(lambda: False, limit=60)                # 1.2 s of control ticks, no range
     assert len(got) > n and all(m.linear.x == 0.0 for m in got[n:])
-    assert node.timed_out
+    assert node.machine.timed_out
 
 
 @pytest.mark.parametrize('rate', [1e-11, 1e-6, 0.5])
@@ -471,10 +472,10 @@ def test_refused_and_absurd_odometry_is_reported_not_used(graph):
         msg.header.stamp.nanosec = int(round((t - int(t)) * 1e9))
         msg.twist.twist.linear.x, msg.twist.twist.angular.z = 0.5, w
         odom.publish(msg)
-    assert spin_until(lambda: node.odometry_received == 3)
-    refused = node.step.odometry_refused
+    assert spin_until(lambda: node.machine.odometry_received == 3)
+    refused = node.machine.step.odometry_refused
     assert refused == {'odometry_invalid': 1, 'odometry_absurd': 1, 'odometry_clock': 1}
-    assert node.step.odometry_accepted == 0
+    assert node.machine.step.odometry_accepted == 0
     status, values = _diagnostics(probe, spin_until, node)
     assert status.level == DiagnosticStatus.WARN and 'odometry refused' in status.message
 
@@ -488,7 +489,7 @@ def test_a_noise_told_too_small_is_a_warning_with_both_values(graph):
     for k in range(150):
         pub.publish(_range(1.0 + 0.05 * k, 5.0 + 0.05 * rng.standard_normal()))
         assert spin_until(lambda: len(got) == k + 1)
-    est = node.controller.estimator
+    est = node.machine.controller.estimator
     assert est.told_noise_std == 0.01 and est.noise_std > 0.03
     status, values = _diagnostics(probe, spin_until, node)
     assert status.level == DiagnosticStatus.WARN
@@ -544,11 +545,11 @@ def test_every_numeric_parameter_at_and_just_inside_its_bounds_keeps_the_node_sa
             tried += 1
             refused += not result.successful      # refused with a reason: the node goes on
             assert result.successful or result.reason, (spec.name, value)
-            before = node.received
+            before = node.machine.step.received
             pub.publish(_range(node.get_clock().now().nanoseconds * 1e-9, 5.0))
-            assert spin_until(lambda: node.received > before), (spec.name, value)
+            assert spin_until(lambda: node.machine.step.received > before), (spec.name, value)
             spin_until(lambda: False, limit=2)    # the watchdog and any timer get a turn
-            assert not node.faults, (spec.name, value, node.faults)
+            assert not node.machine.faults, (spec.name, value, node.machine.faults)
             if got:
                 speed, turn = got[-1].linear.x, got[-1].angular.z
                 assert math.isfinite(speed) and math.isfinite(turn), (spec.name, value)
@@ -605,10 +606,10 @@ def test_the_node_survives_fuzzed_readings(graph, seed, params):
     make, probe, spin_until = graph
     node = make(params)
     sent = []
-    node._cmd_pub.publish = sent.append            # what the base would get
+    node.outputs.cmd_vel.publish = sent.append            # what the base would get
     rng = np.random.default_rng(seed)
     t = node.get_clock().now().nanoseconds * 1e-9
-    odometry = node._odom_topic != ''
+    odometry = node.settings.io.uses_odometry
     for k in range(READINGS_PER_SEED):
         t += 0.02 if rng.random() < 0.95 else float(10.0 ** rng.uniform(-9, 4)) * (
             1 if rng.random() < 0.8 else -1)
@@ -622,11 +623,11 @@ def test_the_node_survives_fuzzed_readings(graph, seed, params):
                 node._on_control_tick()
         if k % 5000 == 0:
             node._publish_diagnostics()
-    law = node.config.law
+    law = node.settings.decisions.law
     ticks = node._control_timer is not None        # commands at the ticks, not per reading
     assert len(sent) > READINGS_PER_SEED // (200 if ticks else 10)
     for cmd in sent:
         assert math.isfinite(cmd.linear.x) and math.isfinite(cmd.angular.z)
         assert abs(cmd.angular.z) <= law.max_turn_rate + 1e-9
         assert 0.0 <= cmd.linear.x <= law.speed + 1e-9
-    assert not node.faults
+    assert not node.machine.faults

@@ -20,12 +20,12 @@ import pytest
 from rangeguide_ros.core.guidance.safety import SafetyConfig
 from rangeguide_ros.core.guidance.step import PursuerStep, StepRules
 from rangeguide_ros.params.param_spec import PURSUER_PARAMS, resolve
-from rangeguide_ros.params.pursuer_config import PursuerConfig
+from rangeguide_ros.params.pursuer_config import PursuerConfig, step_rules_of
 
 
 def _step(**params):
     p = resolve(PURSUER_PARAMS, params)
-    return PursuerStep(PursuerConfig.from_params(p), StepRules.from_params(p), 0.0)
+    return PursuerStep(PursuerConfig.from_params(p), step_rules_of(p), 0.0)
 
 
 def _follow(step, t0, n, *, d=3.0, rate=20.0, clock=None):
@@ -120,14 +120,14 @@ def test_a_refused_reading_never_changes_the_noise():
 
 def test_configure_keeps_the_estimate_for_the_noise_and_restarts_for_a_setting():
     p = resolve(PURSUER_PARAMS, {})
-    step = PursuerStep(PursuerConfig.from_params(p), StepRules.from_params(p), 0.0)
+    step = PursuerStep(PursuerConfig.from_params(p), step_rules_of(p), 0.0)
     _follow(step, 1.0, 20)
     est = step.controller.estimator
     assert not step.configure(PursuerConfig.from_params({**p, 'range_noise_std': 0.2}),
-                              StepRules.from_params(p))
+                              step_rules_of(p))
     assert step.controller.estimator is est and est.initialized and step.noise_std == 0.2
     assert step.configure(PursuerConfig.from_params({**p, 'turn.accel_noise': 0.5}),
-                          StepRules.from_params(p))
+                          step_rules_of(p))
     assert not step.controller.estimator.initialized
 
 

@@ -201,8 +201,8 @@ def test_a_trio_recording_with_silences_and_a_clock_jump_regresses_exactly_stops
     # range_timeout, so its jump callback restarts it; regress replays the recorded
     # /clock's jump. The first reading on the new clock may be heard before the jump or
     # after it: both give the same commands (PursuerStep.clock_jump)
-    from rangeguide_ros.evaluation.regression import compare, replay
-    from rangeguide_ros.params.scenario import load_params_file, pursuer_config_of
+    from rangeguide_ros.evaluation.regression import compare, replay, Replayable
+    from rangeguide_ros.params.scenario import load_params_file
     bag = tmp_path / 'silent'
     run = subprocess.run([str(executable('trio')), '--record', str(bag), '--topics',
                           'range,guidance/command,/clock', '--ros-args',
@@ -223,7 +223,7 @@ def test_a_trio_recording_with_silences_and_a_clock_jump_regresses_exactly_stops
     stops = len(recorded.commands) - len(recorded.ranges)      # the watchdog's commands
     assert stops >= 1
     assert sum(v == 0.0 == u for *_, v, u in recorded.commands) >= stops
-    config = pursuer_config_of(load_params_file(CONFIG / 'noisy_uwb.yaml'))
+    config = Replayable.of_sections(load_params_file(CONFIG / 'noisy_uwb.yaml'))
     result = compare(recorded, replay(recorded, config), tolerance=0.0)
     assert result.ok and result.compared == len(recorded.commands), result.as_dict()
 
@@ -232,8 +232,8 @@ def test_a_trio_recording_with_silences_and_a_clock_jump_regresses_exactly_stops
 def test_a_trio_recording_with_odometry_as_ego_motion_regresses_exactly(tmp_path):
     # lagged_uwb.yaml reads the plant's drifting wheel odometry (ego_motion: odometry):
     # regress said DIFFERS (69 of 1201) while it replayed the ranges alone (#29)
-    from rangeguide_ros.evaluation.regression import compare, replay
-    from rangeguide_ros.params.scenario import load_params_file, pursuer_config_of
+    from rangeguide_ros.evaluation.regression import compare, replay, Replayable
+    from rangeguide_ros.params.scenario import load_params_file
     domain = isolate_dds(6)
     bag = tmp_path / 'lagged'
     run = subprocess.run([str(executable('trio')), '--record', str(bag), '--topics',
@@ -244,7 +244,7 @@ def test_a_trio_recording_with_odometry_as_ego_motion_regresses_exactly(tmp_path
     assert run.returncode == 0, run.stderr[-2000:]
     recorded = read_run(bag)
     assert recorded.odom_topic == '/pursuer/wheel_odom' and recorded.odometry
-    config = pursuer_config_of(load_params_file(CONFIG / 'lagged_uwb.yaml'))
+    config = Replayable.of_sections(load_params_file(CONFIG / 'lagged_uwb.yaml'))
     result = compare(recorded, replay(recorded, config))
     assert result.ok and result.compared == len(recorded.ranges), result.as_dict()
     blind = compare(recorded, replay(recorded, config, odometry=False))

@@ -58,18 +58,28 @@ def test_the_root_holds_only_the_wings_and_the_user_helper():
     assert loose == ['testing.py']
 
 
+def _attributes(path):
+    tree = ast.parse(path.read_text(encoding='utf-8'))
+    return {node.attr for node in ast.walk(tree) if isinstance(node, ast.Attribute)}
+
+
 def test_the_pursuer_node_holds_no_decision_rule():
+    # every decision is the machine's: the node turns messages into its events and its
+    # actions into messages; it never drives the step, the controller or the safety rules
     path = PACKAGE / 'nodes' / 'pursuer.py'
+    assert len(path.read_text(encoding='utf-8').splitlines()) <= 300
     calls = set(_calls(path))
-    # the decisions are the step's: the node never builds or drives them itself
-    for rule in ('GuidanceController', 'SafetyMonitor', 'make_estimator', 'on_range',
-                 'on_tick', 'verdict', 'restart', 'set_estimator', 'set_noise_std'):
-        assert rule not in calls, f'nodes/pursuer.py calls {rule}: a rule outside the step'
-    modules = {module for _, module, _ in _imports(path)}
-    for core in ('guidance.law', 'core.estimation', 'core.estimation.turning'):
-        assert not any(m.endswith(core) for m in modules), f'nodes/pursuer.py imports {core}'
-    assert {'reading', 'watchdog', 'control_tick', 'odometry', 'clock_jump',
-            'configure'} <= calls
+    for rule in ('GuidanceController', 'SafetyMonitor', 'PursuerStep', 'make_estimator',
+                 'on_range', 'on_tick', 'verdict', 'restart', 'set_estimator', 'set_noise_std',
+                 'reading', 'watchdog', 'control_tick', 'odometry', 'clock_jump', 'configure',
+                 'fault', 'check', 'safe_output', 'take_events'):
+        assert rule not in calls, f'nodes/pursuer.py calls {rule}: a rule outside the machine'
+    for state in ('step', 'safety', 'timed_out', 'rules', 'first_range', 'accepted'):
+        assert state not in _attributes(path), f'nodes/pursuer.py reads the machine state {state}'
+    core = {module.split('core.', 1)[1] for level, module, _ in _imports(path)
+            if 'core.' in module}
+    assert core <= {'errors', 'guidance.events', 'guidance.machine', 'guidance.step'}, core
+    assert 'handle' in calls and 'PursuerMachine' in calls
 
 
 def test_recorded_runs_are_read_in_one_place():

@@ -48,6 +48,7 @@ TWIST_STAMPED = 'geometry_msgs/msg/TwistStamped'
 ODOMETRY = 'nav_msgs/msg/Odometry'
 CLOCK = 'rosgraph_msgs/msg/Clock'
 VECTOR = 'geometry_msgs/msg/Vector3Stamped'
+STRING = 'std_msgs/msg/String'
 
 # The one default topic list: what the trio, sim.launch.py and the recorder write.
 TOPICS = {
@@ -59,6 +60,7 @@ TOPICS = {
     'state': '/guidance/state',             # d_hat, d'_hat, sigma
     'truth': '/truth',                      # the plant's true d' (y)
     'clock': '/clock',                      # simulated time: regress replays its jumps
+    'events': '/guidance/events',           # what the pursuer's machine consumed
 }
 
 
@@ -77,7 +79,8 @@ class RecordedRun:
     ``odom_topic`` as (log time, stamp, x, y, yaw, v, w); ``poses``: both robots'
     positions by stamp (``pursuer``, ``target``); ``states``: (stamp, d_hat, d'_hat,
     sigma); ``rates``: (stamp, true d'); ``clock``: ``/clock`` as (log time, time [s]),
-    in the order recorded. The series (:attr:`t`, :attr:`d`, ...) are views of these.
+    in the order recorded; ``events``: the pursuer's recorded events as (log time, text).
+    The series (:attr:`t`, :attr:`d`, ...) are views of these.
     """
 
     bag: Path
@@ -94,6 +97,7 @@ class RecordedRun:
     states: list[tuple[float, float, float, float]] = field(default_factory=list)
     rates: list[tuple[float, float]] = field(default_factory=list)
     clock: list[tuple[int, float]] = field(default_factory=list)
+    events: list[tuple[int, str]] = field(default_factory=list)
 
     def require_ranges(self) -> None:
         """
@@ -296,7 +300,9 @@ def read_run(bag: str | Path, *, range_topic: str | None = None,
     pose = {t: who for t, who in pose.items() if topics.get(t) == ODOMETRY}
     vectors = {t for t in (TOPICS['state'], TOPICS['truth']) if topics.get(t) == VECTOR}
     clock = {TOPICS['clock']} if topics.get(TOPICS['clock']) == CLOCK else set()
-    wanted = {t for t in (r_topic, c_topic, own) if t is not None} | set(pose) | vectors | clock
+    events = {TOPICS['events']} if topics.get(TOPICS['events']) == STRING else set()
+    wanted = ({t for t in (r_topic, c_topic, own) if t is not None} | set(pose) | vectors | clock
+              | events)
     run = RecordedRun(bag, r_topic, c_topic, own)
     raw: list[tuple[int, bytes]] = []
     for topic, msgtype, log_time, data in source(wanted):
@@ -316,6 +322,8 @@ def read_run(bag: str | Path, *, range_topic: str | None = None,
             run.rates.append((_stamp(msg), msg.vector.y))
         elif topic in clock:
             run.clock.append((log_time, to_seconds(msg.clock.sec, msg.clock.nanosec)))
+        elif topic in events:
+            run.events.append((log_time, str(msg.data)))
         if topic == own or topic in pose:
             p = msg.pose.pose.position
             if topic == own:

@@ -15,62 +15,109 @@
 """
 Bag-replay regression for anyone's recordings: what the pursuer would command now.
 
-:func:`~rangeguide_ros.bag.run.read_run` (the one bag reader) gives the run:
-the range stream, the recorded commands (``cmd_vel`` as ``Twist`` or
-``TwistStamped``, or ``guidance/command``), the pursuer's odometry and, where the
-bag has both odometries, the ground-truth range. :func:`replay` runs the pursuer's own step
-(:class:`~rangeguide_ros.core.guidance.step.PursuerStep`, with the rules of the
-params file) on what the node saw, in the recorded order (log time): the
-ranges with their stamps and log times (the node's arrival clock), the
-robot's odometry (with ``ego_motion: odometry``), and the watchdog checks at
-the stamps of the recorded commands that answer no range (the watchdog's
-stops: they are compared too), and the jumps of a recorded ``/clock``.
-:func:`compare` pairs recorded and new commands
-(by stamp when the commands carry the range's stamp, else each range with the
-first command logged after it) and finds the first divergence. No ROS needed.
+:func:`~rangeguide_ros.bag.run.read_run` (the one bag reader) gives the run.
+:func:`replay` feeds it to the pursuer's own machine
+(:class:`~rangeguide_ros.core.guidance.machine.PursuerMachine`) with the settings
+of a params file, two ways:
+
+* **recorded events** (a bag with the pursuer's ``guidance/events``, which the
+  recorder, ``make bags`` and ``sim.launch.py record:=`` record by default): the
+  very events the node's machine consumed, from its start (readings with their
+  arrival times and backlogs, odometry, control and watchdog ticks, clock jumps
+  as the node saw them, run-time parameter changes, stop at exit) go through
+  the same machine: the same commands, bit for bit, stops included, unless the
+  settings or the code changed. A parameter change replays as the recorded
+  values over the params file's.
+* **without them** (another recorder, ``ros2 bag record`` of some topics, an older
+  bag): the ranges, the robot's odometry (with ``ego_motion: odometry``), the
+  watchdog checks at the stamps of the recorded commands that answer no range,
+  and the jumps of a recorded ``/clock``, in time order, arriving at their
+  **stamps** when the bag is in simulated time (lockstep: a reading reaches the
+  pursuer at its own stamp, whatever the recorder's clock said) and at their
+  **log times** in real time (the recorder's clock: within transport latency of
+  the pursuer's, and a few milliseconds can flip a sliding-mode command, so such
+  a verdict is approximate). The verdict says which was used.
+
+:func:`compare` pairs recorded and new commands (by stamp when the commands carry
+one, else in order) and finds the first divergence. No ROS needed.
 """
 
 from __future__ import annotations
 
 from bisect import bisect_left
 from collections import Counter
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 import math
 from pathlib import Path
-from typing import Any, Callable
+from statistics import median
+from typing import Any, Callable, Mapping
 
 import numpy as np
 
 from ..bag.run import RecordedRun
 from ..bag.storage import BagError
+from ..core.errors import UserError
 from ..core.guidance.controller import ControlOutput
-from ..core.guidance.safety import SafetyConfig
-from ..core.guidance.step import PursuerStep, StepRules
-from ..params.pursuer_config import PursuerConfig
+from ..core.guidance.events import (Command, decode, Event, EventFormatError, Reconfigure,
+                                    Start)
+from ..core.guidance.machine import counts_as_clock_jump, PursuerMachine
+from ..params.pursuer_config import PursuerSettings
+from ..params.scenario import pursuer_settings_of
 
-__all__ = ['Comparison', 'Divergence', 'compare', 'replay', 'what_if']
-
-
-def _rules(config: PursuerConfig) -> StepRules:
-    """Return the step rules of ``config``'s parameters (the node's defaults without them)."""
-    if config.params:
-        return StepRules.from_params(config.params)
-    return StepRules(SafetyConfig(timeout=0.5))
-
+__all__ = ['Comparison', 'Divergence', 'Replay', 'Replayable', 'compare', 'replay', 'what_if']
 
 STAMP_TOLERANCE = 1e-6   # [s] two stamps this close are one message's stamp
+EVENTS = 'recorded events'
 
 
-def _canonical(run: RecordedRun) -> Callable[[float], float]:
+@dataclass(frozen=True)
+class Replayable:
     """
-    Return a map from a stamp to the range stamp it is (within :data:`STAMP_TOLERANCE`).
+    What a recording is replayed with: the pursuer's parameters and their settings.
+
+    ``settings`` are the tree without recorded events (with
+    ``range_noise_from_variance``, the noise of the plant's sensor, which such a bag
+    does not carry); with events the tree is built from ``pursuer`` as the node did.
+    """
+
+    pursuer: Mapping[str, Any]
+    settings: PursuerSettings
+
+    @classmethod
+    def of_sections(cls, params: Mapping[str, Mapping[str, Any]]) -> Replayable:
+        """Return it of resolved params-file sections (``load_params_file``)."""
+        return cls(dict(params['pursuer']), pursuer_settings_of(params))
+
+    @classmethod
+    def of_pursuer(cls, pursuer: Mapping[str, Any]) -> Replayable:
+        """Return it of resolved pursuer parameters alone."""
+        return cls(dict(pursuer), PursuerSettings.from_params(pursuer))
+
+
+@dataclass
+class Replay:
+    """
+    The replayed decisions: (log time [ns], stamp [s], decision), and how they were made.
+
+    ``source`` is :data:`EVENTS` or what the fallback used; ``notes`` what the reader
+    should know (events missing, a change the params file refuses).
+    """
+
+    decisions: list[tuple[int, float, ControlOutput]]
+    source: str
+    notes: list[str] = field(default_factory=list)
+    events: bool = False
+
+
+def _canonical(stamps_of: list[float]) -> Callable[[float], float]:
+    """
+    Return a map from a stamp to the one of ``stamps_of`` it is (within 1 us), else itself.
 
     A stamp of 1.8e9 s (the epoch) is a float with 0.24 us of resolution, and ``sec +
     nanosec 1e-9`` and ``ns 1e-9`` may differ in their last bits: a command answering
-    a range carries that range's stamp, but not always the same float. Stamps that
-    are no range's map to themselves.
+    a range carries that range's stamp, but not always the same float.
     """
-    stamps = sorted({stamp for _, stamp, _, _, _ in run.ranges})
+    stamps = sorted(set(stamps_of))
 
     def of(stamp: float) -> float:
         i = bisect_left(stamps, stamp)
@@ -80,6 +127,52 @@ def _canonical(run: RecordedRun) -> Callable[[float], float]:
     return of
 
 
+# -- with the recorded events ------------------------------------------------------------
+
+def _recorded_events(run: RecordedRun) -> tuple[list[tuple[int, Event]], list[str]]:
+    """Return (log time, event) from the machine's start, in order, or [] and why not."""
+    decoded: dict[int, tuple[int, Event]] = {}
+    try:
+        for log, text in run.events:
+            n, event = decode(text)
+            decoded.setdefault(n, (log, event))
+    except EventFormatError as err:
+        raise BagError(f'{run.bag}: {err}') from None
+    if not decoded:
+        return [], []
+    numbers = sorted(decoded)
+    if numbers[0] != 0 or not isinstance(decoded[0][1], Start):
+        return [], [f"the recorded events begin at #{numbers[0]}, not at the pursuer's start"]
+    if numbers[-1] != len(numbers) - 1:
+        missing = len(numbers) and numbers[-1] + 1 - len(numbers)
+        return [], [f'{missing} of {numbers[-1] + 1} recorded events are missing']
+    return [decoded[n] for n in numbers], []
+
+
+def _replay_events(events: list[tuple[int, Event]], config: Replayable) -> Replay:
+    start = events[0][1]
+    assert isinstance(start, Start)
+    params = dict(config.pursuer)
+    machine = PursuerMachine(PursuerSettings.from_params(params), start)
+    decisions: list[tuple[int, float, ControlOutput]] = []
+    notes: list[str] = []
+    for log, event in events[1:]:
+        if isinstance(event, Reconfigure):
+            params.update(event.changed)
+            try:
+                settings = PursuerSettings.from_params(params)
+            except UserError as err:
+                raise BagError(f'the run-time change {dict(event.changed)} refused over the '
+                               f'params file: {err}') from None
+            event = Reconfigure(event.changed, event.ros_now, event.steady_now, settings)
+        for action in machine.handle(event):
+            if isinstance(action, Command):
+                decisions.append((log, action.stamp, action.output))
+    return Replay(decisions, EVENTS, notes, events=True)
+
+
+# -- without them ------------------------------------------------------------------------
+
 def _watchdog_stamps(run: RecordedRun) -> list[tuple[int, float]]:
     """
     Return (log time, stamp) of the recorded commands that answer no range: the watchdog's.
@@ -88,7 +181,7 @@ def _watchdog_stamps(run: RecordedRun) -> list[tuple[int, float]]:
     lockstep simulated time the watchdog may run at a range's stamp before that range
     arrives (its stop comes first, so the first commands of a stamp are taken).
     """
-    of = _canonical(run)
+    of = _canonical([stamp for _, stamp, _, _, _ in run.ranges])
     keys = [None if stamp is None else of(stamp) for _, stamp, _, _ in run.commands]
     surplus = Counter(k for k in keys if k is not None)
     surplus.subtract(stamp for _, stamp, _, _, _ in run.ranges)
@@ -104,56 +197,47 @@ def _clock_jumps(run: RecordedRun, forward: float) -> list[tuple[int, float]]:
     """
     Return (time [ns], new clock [s]) of the recorded ``/clock`` jumps the node reports.
 
-    As the pursuer's jump callback: any backward step, a forward one beyond
-    ``forward`` [s] (``range_timeout``). A forward jump is placed at the clock it
-    jumps to (the readings on the new clock come after it; the recorder may log the
-    ``/clock`` message itself before its own clock follows), a backward one at its
-    log time.
+    As the pursuer's jump callback (:func:`counts_as_clock_jump`). A forward jump is
+    placed at the clock it jumps to (the readings on the new clock come after it; the
+    recorder may log the ``/clock`` message itself before its own clock follows), a
+    backward one at its log time.
     """
     jumps, last = [], None
     for log, now in run.clock:
-        if last is not None and (now < last or now - last > forward):
+        if last is not None and counts_as_clock_jump(now - last, forward):
             jumps.append((max(log, round(now * 1e9)) if now > last else log, now))
         last = now
     return jumps
 
 
-def replay(run: RecordedRun, config: PursuerConfig, *, odometry: bool | None = None
-           ) -> list[tuple[int, float, ControlOutput]]:
-    """
-    Return (log time, stamp, decision) for every range and recorded watchdog stop.
+def _simulated_time(run: RecordedRun) -> bool:
+    """Tell whether the bag was recorded in simulated time (a /clock, or stamps from 0)."""
+    if run.clock:
+        return True
+    stamps = [stamp for _, stamp, _, _, _ in run.ranges]
+    return bool(stamps) and median(stamps) < 1e8      # years of seconds: a wall clock's epoch
 
-    The pursuer's step of ``config`` takes the ranges (arrival: their log time), the
-    odometry when ``config`` reads it (``ego_motion: odometry``; ``odometry`` forces
-    it on or off) and the watchdog checks at the recorded stops' stamps, in time
-    order (odometry before a range logged at the same time, as the plant sends them).
-    A range is placed at its log time (when it reached the pursuer, within transport
-    latency); a watchdog check at its stop's stamp (the pursuer's clock when it ran;
-    the log time if earlier): a stop logged after a range may have been made before it
-    (in lockstep simulated time a silence passes faster than the recorder's clock
-    follows; the live trio showed it), and at the same time as a range it comes first.
-    A recorded ``/clock`` that jumps (:func:`_clock_jumps`) restarts the step as the
-    node's jump callback does, before anything else at its time.
-    A watchdog check's decision is the safe command while the rules say unsafe, else
-    the held command marked ``accepted=False, reason='tracking'``.
-    """
-    run.require_ranges()
-    if odometry is None:
-        odometry = config.params.get('ego_motion') == 'odometry'
+
+def _replay_inferred(run: RecordedRun, settings: PursuerSettings, odometry: bool) -> Replay:
+    simulated = _simulated_time(run)
     t0 = run.ranges[0][0] * 1e-9 if run.ranges else 0.0
-    step = PursuerStep(config, _rules(config), t0)
+    machine = PursuerMachine(settings, Start(t0, t0))
+    step = machine.step
     # kinds in the order of one lockstep step: /clock, odometry, watchdog stop, range
-    events: list[tuple[int, int, int]] = [(log, 3, k) for k, (log, *_) in enumerate(run.ranges)]
+    arrive = [round(stamp * 1e9) if simulated else log for log, stamp, *_ in run.ranges]
+    events: list[tuple[int, int, int]] = [(at, 3, k) for k, at in enumerate(arrive)]
     if odometry:
-        events += [(log, 1, k) for k, (log, *_) in enumerate(run.odometry)]
+        events += [(round(o[1] * 1e9) if simulated else o[0], 1, k)
+                   for k, o in enumerate(run.odometry)]
     stops = _watchdog_stamps(run)
     events += [(min(log, round(stamp * 1e9)), 2, k) for k, (log, stamp) in enumerate(stops)]
     jumps = _clock_jumps(run, step.rules.safety.timeout)
     events += [(at, 0, k) for k, (at, _) in enumerate(jumps)]
     events.sort()
     out: list[tuple[int, float, ControlOutput]] = []
-    for log, kind, k in events:
-        now = log * 1e-9
+    for at, kind, k in events:
+        now = at * 1e-9
+        log = run.ranges[k][0] if kind == 3 else at
         if kind == 0:
             step.clock_jump(ros_now=jumps[k][1], steady_now=now)
         elif kind == 1:
@@ -167,7 +251,29 @@ def replay(run: RecordedRun, config: PursuerConfig, *, odometry: bool | None = N
             step.watchdog(ros_now=stamp, steady_now=now)    # now: the check's time
             held = step.controller.last._replace(accepted=False, reason='tracking')
             out.append((log, stamp, step.safe_output() if step.timed_out else held))
-    return out
+    source = ('no recorded events: arrival at the range stamps (simulated time)' if simulated
+              else "no recorded events: arrival at the recorder's log times (real time: "
+              'approximate)')
+    return Replay(out, source)
+
+
+def replay(run: RecordedRun, config: Replayable, *, odometry: bool | None = None) -> Replay:
+    """
+    Return the decisions the pursuer of ``config`` takes on ``run`` (see the module).
+
+    :param odometry: without recorded events, feed the robot's odometry (default: when
+        ``ego_motion: odometry``).
+    :raises BagError: one line, for a bag without ranges or with unreadable events.
+    """
+    events, notes = _recorded_events(run)
+    if events:
+        return _replay_events(events, config)
+    run.require_ranges()
+    if odometry is None:
+        odometry = config.settings.io.uses_odometry
+    result = _replay_inferred(run, config.settings, odometry)
+    result.notes = notes + result.notes
+    return result
 
 
 @dataclass(frozen=True)
@@ -183,9 +289,14 @@ class Divergence:
     def describe(self) -> str:
         """Return the divergence in one line."""
         around = ', '.join(f'{t:.3f} s: {r:.4f} m' for t, r in self.ranges_around)
-        return (f'first divergence at stamp {self.stamp:.3f} s (log {self.log_time:.3f} s): '
-                f'recorded (v {self.recorded[0]:.4g}, u {self.recorded[1]:.4g}), now '
-                f'(v {self.new[0]:.4g}, u {self.new[1]:.4g}); ranges around it: {around}')
+        rec, new = self.recorded, self.new
+        digits = 4
+        while digits < 17 and (f'{rec[0]:.{digits}g}', f'{rec[1]:.{digits}g}') == (
+                f'{new[0]:.{digits}g}', f'{new[1]:.{digits}g}'):
+            digits += 1          # as many digits as it takes to see the difference
+        return (f'first divergence at stamp {self.stamp:.6f} s (log {self.log_time:.3f} s): '
+                f'recorded (v {rec[0]:.{digits}g}, u {rec[1]:.{digits}g}), now '
+                f'(v {new[0]:.{digits}g}, u {new[1]:.{digits}g}); ranges around it: {around}')
 
 
 @dataclass(frozen=True)
@@ -199,6 +310,10 @@ class Comparison:
     largest: float
     tolerance: float
     first: Divergence | None
+    source: str = EVENTS
+    unreplayed: int = 0      # recorded commands the replay never gave (differences)
+    unrecorded: int = 0      # replayed commands the bag does not hold (recorder not yet on)
+    notes: tuple[str, ...] = ()
 
     @property
     def ok(self) -> bool:
@@ -213,27 +328,38 @@ class Comparison:
             'ranges_around': [list(x) for x in self.first.ranges_around]}
         return {'bag': str(self.bag), 'pairing': self.pairing, 'compared': self.compared,
                 'matched': self.matched, 'largest_difference': self.largest,
-                'tolerance': self.tolerance, 'ok': self.ok, 'first_divergence': first}
+                'tolerance': self.tolerance, 'ok': self.ok, 'first_divergence': first,
+                'source': self.source, 'recorded_not_replayed': self.unreplayed,
+                'replayed_not_recorded': self.unrecorded, 'notes': list(self.notes)}
 
 
-def _pairs(run: RecordedRun, decisions: list[tuple[int, float, ControlOutput]]
-           ) -> tuple[str, list[tuple[int, tuple[float, float], tuple[float, float]]]]:
-    """Return the pairing used and (range index, recorded, new) for each paired range."""
+def _pairs(run: RecordedRun, decisions: list[tuple[int, float, ControlOutput]], *,
+           strict: bool) -> tuple[str, list[tuple[int, tuple[float, float], tuple[float, float]]],
+                                  int]:
+    """
+    Return the pairing, (decision index, recorded, new) of each pair, and the recorded left.
+
+    ``strict`` (recorded events): each recorded command must be one of the replay's;
+    the ones left count as differences.
+    """
     stamped = [c for c in run.commands if c[1] is not None]
     if stamped:
-        of = _canonical(run)
+        of = _canonical([stamp for _, stamp, _ in decisions])
         by_stamp: dict[float, list[tuple[float, float]]] = {}
         for log, stamp, v, u in stamped:       # the commands of one stamp, in log order
             by_stamp.setdefault(of(stamp), []).append((v, u))
-        pairs, taken = [], {}
+        pairs, taken = [], Counter[float]()
         for k, (_, stamp, out) in enumerate(decisions):   # each with the next of its stamp
-            key = of(stamp)
-            n = taken.get(key, 0)
-            if n < len(by_stamp.get(key, ())):
-                pairs.append((k, by_stamp[key][n], (out.speed, out.turn_rate)))
-                taken[key] = n + 1
-        if len(pairs) >= 0.5 * len(decisions):
-            return 'by stamp', pairs
+            n = taken[stamp]
+            if n < len(by_stamp.get(stamp, ())):
+                pairs.append((k, by_stamp[stamp][n], (out.speed, out.turn_rate)))
+                taken[stamp] = n + 1
+        if strict or len(pairs) >= 0.5 * len(decisions):
+            return 'by stamp', pairs, len(stamped) - len(pairs)
+    if strict:
+        pairs = [(k, c[2:], (out.speed, out.turn_rate))
+                 for k, (c, (_, _, out)) in enumerate(zip(run.commands, decisions))]
+        return 'in order', pairs, max(0, len(run.commands) - len(decisions))
     logs = [c[0] for c in run.commands]
     pairs = []
     for k, (log, _, out) in enumerate(decisions):
@@ -241,11 +367,10 @@ def _pairs(run: RecordedRun, decisions: list[tuple[int, float, ControlOutput]]
         nxt = decisions[k + 1][0] if k + 1 < len(decisions) else math.inf
         if j < len(logs) and logs[j] < nxt:
             pairs.append((k, run.commands[j][2:], (out.speed, out.turn_rate)))
-    return 'by order (each range with the first command logged after it)', pairs
+    return 'by order (each range with the first command logged after it)', pairs, 0
 
 
-def compare(run: RecordedRun, decisions: list[tuple[int, float, ControlOutput]], *,
-            tolerance: float = 0.0) -> Comparison:
+def compare(run: RecordedRun, replayed: Replay, *, tolerance: float = 0.0) -> Comparison:
     """
     Compare the recorded commands with the replayed decisions.
 
@@ -254,7 +379,8 @@ def compare(run: RecordedRun, decisions: list[tuple[int, float, ControlOutput]],
     if run.command_topic is None or not run.commands:
         raise BagError(f'{run.bag}: no recorded commands to compare with (use --against to '
                        'compare two configurations instead)')
-    pairing, pairs = _pairs(run, decisions)
+    decisions = replayed.decisions
+    pairing, pairs, left = _pairs(run, decisions, strict=replayed.events)
     matched, largest, first = 0, 0.0, None
     for k, rec, new in pairs:
         diff = max(abs(rec[0] - new[0]), abs(rec[1] - new[1]))
@@ -262,13 +388,15 @@ def compare(run: RecordedRun, decisions: list[tuple[int, float, ControlOutput]],
         if diff <= tolerance:
             matched += 1
         elif first is None:
-            lo, hi = max(0, k - 2), min(len(run.ranges), k + 3)
-            first = Divergence(decisions[k][1], decisions[k][0] * 1e-9, rec, new,
-                               tuple((r[1], r[2]) for r in run.ranges[lo:hi]))
-    return Comparison(run.bag, pairing, len(pairs), matched, largest, tolerance, first)
+            stamp = decisions[k][1]
+            near = sorted(run.ranges, key=lambda r: abs(r[1] - stamp))[:5]
+            first = Divergence(stamp, decisions[k][0] * 1e-9, rec, new,
+                               tuple((r[1], r[2]) for r in sorted(near, key=lambda r: r[1])))
+    return Comparison(run.bag, pairing, len(pairs) + left, matched, largest, tolerance, first,
+                      replayed.source, left, len(decisions) - len(pairs), tuple(replayed.notes))
 
 
-def what_if(run: RecordedRun, configs: dict[str, PursuerConfig]) -> dict[str, dict[str, Any]]:
+def what_if(run: RecordedRun, configs: dict[str, Replayable]) -> dict[str, dict[str, Any]]:
     """
     Replay the same ranges through several configurations; summarise each.
 
@@ -279,7 +407,7 @@ def what_if(run: RecordedRun, configs: dict[str, PursuerConfig]) -> dict[str, di
     out = {}
     span = max((run.ranges[-1][1] - run.ranges[0][1]), 1e-9)
     for name, config in configs.items():
-        decisions = replay(run, config)
+        decisions = replay(run, config).decisions
         u = np.array([d.turn_rate for _, _, d in decisions])
         signs = np.sign(u[np.isfinite(u)])
         signs = signs[signs != 0]
@@ -288,7 +416,8 @@ def what_if(run: RecordedRun, configs: dict[str, PursuerConfig]) -> dict[str, di
         ok = np.isfinite(d_hat)
         summary = {'decisions': decisions, 't': t, 'u': u, 'd_hat': d_hat,
                    'switches_per_second': float(np.count_nonzero(np.diff(signs))) / span,
-                   'believed_rms': float(np.sqrt(np.mean((d_hat[ok] - config.law.d0) ** 2)))
+                   'believed_rms': float(np.sqrt(np.mean(
+                       (d_hat[ok] - config.settings.decisions.law.d0) ** 2)))
                    if ok.any() else math.nan, 'estimate_rms': None}
         if run.truth is not None and ok.any():
             truth = np.interp(t[ok], *run.truth)

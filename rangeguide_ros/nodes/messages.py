@@ -17,6 +17,7 @@
 from __future__ import annotations
 
 import math
+from typing import Any
 
 from builtin_interfaces.msg import Time
 from nav_msgs.msg import Odometry
@@ -26,7 +27,8 @@ from rclpy.qos import qos_profile_sensor_data, QoSProfile, ReliabilityPolicy
 from ..core.kinematics import UnicycleState, yaw_of
 from ..core.stamps import from_seconds, to_seconds
 
-__all__ = ['frame', 'listened', 'odometry', 'qos_by_name', 'qos_summary', 'state_from_odometry',
+__all__ = ['frame', 'listened', 'odometry', 'qos_by_name', 'qos_summary', 'queued',
+           'state_from_odometry',
            'stamp_to_seconds', 'seconds_to_stamp', 'yaw_of']
 
 
@@ -103,3 +105,16 @@ def frame(namespace: str, name: str) -> str:
         return name.lstrip('/')
     ns = namespace.strip('/')
     return f'{ns}/{name}' if ns else name
+
+
+def queued(subscription: Any, msg_type: type, limit: int) -> list[Any]:
+    """Take up to ``limit`` messages already queued on ``subscription``, oldest first."""
+    taken_all: list[Any] = []
+    handle = subscription.handle
+    while len(taken_all) < limit:
+        with handle:
+            taken = handle.take_message(msg_type, False)
+        if taken is None:
+            break
+        taken_all.append(taken[0])
+    return taken_all

@@ -16,7 +16,8 @@
 ``recorder``: writes topics to a rosbag2 directory (MCAP storage, CDR, version 9).
 
 Each topic in ``topics`` is subscribed as soon as a publisher reveals its type,
-with the publishers' reliability, and its messages are written raw (CDR bytes
+with the publishers' reliability (and durability: transient local when every
+publisher offers it, so a latched history arrives too), and its messages are written raw (CDR bytes
 as received) with the node clock as log time, together with the publishers'
 offered QoS and the type hash. Chunks are flushed (and fsynced) every
 ``flush_period`` of steady (wall) time, so a SIGKILL or power loss takes at most
@@ -132,10 +133,16 @@ class RecorderNode(Node):
                 self.get_logger().warning(f'{topic}: not recorded ({err})')
                 continue
             best_effort = any(q.reliability == ReliabilityPolicy.BEST_EFFORT for q in offered)
-            qos = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000,
+            # as rosbag2: transient local when every publisher keeps its history (the
+            # pursuer's guidance/events: the recording then holds them from its start),
+            # deep enough for the whole history to arrive at once
+            latched = all(q.durability == DurabilityPolicy.TRANSIENT_LOCAL for q in offered)
+            qos = QoSProfile(history=HistoryPolicy.KEEP_LAST,
+                             depth=max([1000] + [q.depth for q in offered] if latched else [1000]),
                              reliability=(ReliabilityPolicy.BEST_EFFORT if best_effort
                                           else ReliabilityPolicy.RELIABLE),
-                             durability=DurabilityPolicy.VOLATILE)
+                             durability=(DurabilityPolicy.TRANSIENT_LOCAL if latched
+                                         else DurabilityPolicy.VOLATILE))
             self._subs.append(self.create_subscription(
                 cls, topic, lambda data, t=topic: self._on_message(t, data), qos, raw=True))
             self._pending.discard(topic)

@@ -53,8 +53,8 @@ from rclpy.utilities import remove_ros_args
 from ..core.errors import UserError
 from ..params.params_file import closest, params_files_in, read_sections, section_node
 
-__all__ = ['EXECUTORS', 'LockstepClock', 'make_executor', 'preflight', 'run_nodes',
-           'WAKE_PERIOD', 'warn_unknown_parameters']
+__all__ = ['EXECUTORS', 'LockstepClock', 'fault_text', 'guard', 'make_executor', 'preflight',
+           'run_nodes', 'WAKE_PERIOD', 'warn_unknown_parameters']
 
 WAKE_PERIOD = 0.1  # [s] of wall time between guaranteed returns to Python
 EXECUTORS: dict[str, Callable[[], Executor]] = {'events': EventsExecutor,
@@ -73,6 +73,32 @@ def executor_name() -> str:
 def make_executor(name: str | None = None) -> Executor:
     """Create executor ``name`` (default: what ``RANGEGUIDE_EXECUTOR`` selects), after init."""
     return EXECUTORS[executor_name() if name is None else name]()
+
+
+def fault_text(err: BaseException) -> str:
+    """Return an exception's first line, at most 200 characters ('' if it has none)."""
+    return str(err).splitlines()[0][:200] if str(err) else ''
+
+
+def guard(name: str, callback: Callable[..., None],
+          fault: Callable[[str, Exception], None]) -> Callable[..., None]:
+    """
+    Return ``callback`` made fail-safe: nothing it raises ends the node.
+
+    An exception goes to ``fault(name, err)`` (the node's safe reaction: the pursuer
+    stops the robot and counts it) and the next call runs as usual. Should the
+    reaction itself raise, that is logged to stderr once more and dropped.
+    """
+    def call(*args: Any) -> None:
+        try:
+            callback(*args)
+        except Exception as err:  # noqa: B902 - a callback must never end the node
+            try:
+                fault(name, err)
+            except Exception as again:  # noqa: B902 - the reaction is best effort
+                print(f'{name}: fault while handling a fault: {type(again).__name__}: '
+                      f'{fault_text(again)}', file=sys.stderr)
+    return call
 
 
 class LockstepClock:

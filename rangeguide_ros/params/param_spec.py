@@ -282,7 +282,7 @@ PLANT_PARAMS: tuple[ParamSpec, ...] = (
 RECORDER_PARAMS: tuple[ParamSpec, ...] = (
     _P('path', 'bag', 'bag directory to create (must not exist)'),
     _P('topics', ['range', 'cmd_vel', 'pursuer/odom', 'target/odom', 'guidance/state',
-                  'guidance/command', '/diagnostics', '/clock'],
+                  'guidance/command', 'guidance/events', '/diagnostics', '/clock'],
        'topics to record (relative names resolve in the node namespace)'),
     _P('flush_period', 1.0, 'steady (wall) time between chunk flushes + fsync', 's',
        0.05, 60.0),

@@ -34,7 +34,9 @@ from .safeyaml import load_yaml_file, YamlError
 from ..core.errors import UserError
 
 __all__ = ['ParamsFileError', 'beside_params_file', 'check_ros_parameter', 'closest',
-           'is_ros_parameter', 'params_files_in', 'read_sections', 'section_node']
+           'is_ros_parameter', 'lockstep_planned', 'lockstep_rate_problem', 'params_files_in',
+           'read_sections',
+           'section_node']
 
 # The parameters rclpy itself declares on every node, beside a node's own.
 _ROS_BOOL = ('use_sim_time', 'start_type_description_service')
@@ -141,3 +143,32 @@ def params_files_in(args: Iterable[str]) -> list[str]:
         elif ros and arg == '--params-file' and i + 1 < len(args):
             files.append(args[i + 1])
     return files
+
+
+def lockstep_rate_problem(control_rate: float, use_sim_time: bool,
+                          args: Iterable[str]) -> str:
+    """
+    Return why a pursuer with ``control_rate`` cannot run here ('' if it can).
+
+    The lockstep plant (a ``plant`` section of a params file in ``args``, under
+    ``use_sim_time``) steps the simulated clock only when each range is answered: a
+    pursuer commanding at a fixed rate instead would hold it for ever.
+    """
+    if control_rate > 0.0 and use_sim_time and lockstep_planned(args):
+        return ('control_rate > 0 in lockstep simulated time: the plant steps the clock on '
+                'each answered range and the control timer waits for that clock; set '
+                'control_rate: 0 for simulated time, or drop use_sim_time')
+    return ''
+
+
+def lockstep_planned(args: Iterable[str]) -> bool:
+    """Tell whether a params file of ``args`` starts a lockstep plant (a ``plant`` section)."""
+    for path in params_files_in(args):
+        try:
+            sections = read_sections(path)
+        except ParamsFileError:
+            continue              # said by the reader that refused it
+        for key, params in sections.items():
+            if section_node(key) == 'plant' and params.get('lockstep', True) is not False:
+                return True
+    return False

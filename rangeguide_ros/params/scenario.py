@@ -30,10 +30,9 @@ from typing import Any, Mapping
 from .param_spec import PLANT_PARAMS, PURSUER_PARAMS, RECORDER_PARAMS, resolve, TARGET_SIM_PARAMS
 from .params_file import (check_ros_parameter, closest, is_ros_parameter, ParamsFileError,
                           read_sections, section_node)
-from .pursuer_config import PursuerConfig
+from .pursuer_config import PursuerConfig, PursuerSettings, step_rules_of
 from ..core.analysis.theory import Bounds
 from ..core.errors import ConfigError, UserError
-from ..core.guidance.step import StepRules
 from ..core.kinematics import UnicycleLimits, UnicycleState
 from ..core.world.robot import ActuatorConfig, OdometryConfig
 from ..core.world.sensor import FaultConfig, RangeSensorConfig, read_trace
@@ -44,7 +43,8 @@ __all__ = [
     'NODE_SPECS', 'PlantShell', 'bounds_from_params', 'ParamsFileError', 'actuator_from_params',
     'faults_from_params',
     'odometry_from_params', 'load_params_file',
-    'pursuer_config_of', 'scenario_from_file', 'scenario_from_params', 'sensor_from_params',
+    'pursuer_config_of', 'pursuer_settings_of', 'scenario_from_file', 'scenario_from_params',
+    'sensor_from_params',
     'target_limits_from_params', 'target_model_from_params', 'target_settings',
     'target_start_from_params',
 ]
@@ -245,9 +245,9 @@ def load_params_file(path: str | Path, overrides: Mapping[str, Mapping[str, Any]
     return result
 
 
-def pursuer_config_of(params: Mapping[str, Mapping[str, Any]]) -> PursuerConfig:
+def pursuer_settings_of(params: Mapping[str, Mapping[str, Any]]) -> PursuerSettings:
     """
-    Return the pursuer's configuration as the live trio would build it.
+    Return the pursuer's settings tree as the live trio would build it.
 
     With ``range_noise_from_variance`` the pursuer takes the noise from the plant's
     ``Range.variance`` (sensor.noise_std squared) when it is > 0.
@@ -257,7 +257,12 @@ def pursuer_config_of(params: Mapping[str, Mapping[str, Any]]) -> PursuerConfig:
     if pursuer['range_noise_from_variance'] and plant is not None \
             and plant['sensor.noise_std'] > 0.0:
         noise = plant['sensor.noise_std']
-    return PursuerConfig.from_params(pursuer, noise_std=noise)
+    return PursuerSettings.from_params(pursuer, noise_std=noise)
+
+
+def pursuer_config_of(params: Mapping[str, Mapping[str, Any]]) -> PursuerConfig:
+    """Return the decisions of :func:`pursuer_settings_of` (law, estimator, gate, noise)."""
+    return pursuer_settings_of(params).decisions
 
 
 def scenario_from_params(params: Mapping[str, Mapping[str, Any]]) -> Scenario:
@@ -290,7 +295,7 @@ def scenario_from_params(params: Mapping[str, Mapping[str, Any]]) -> Scenario:
         gate=config.gate,
         actuator=actuator_from_params(plant),
         odometry=odometry_from_params(plant, enabled=pursuer['ego_motion'] == 'odometry'),
-        rules=StepRules.from_params(pursuer),
+        rules=step_rules_of(pursuer),
     )
 
 

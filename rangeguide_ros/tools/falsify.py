@@ -54,10 +54,10 @@ from ..core.analysis.falsify import (Candidate, case_tables, cross_entropy, eval
                                      SearchSpace)
 from ..core.analysis.rates import escapable, RUNAWAY_MARGIN
 from ..core.errors import UserError
-from ..core.guidance.step import StepRules
 from ..core.world.simulator import simulate
 from ..core.world.targets import TARGET_MODELS, write_script
 from ..params.safeyaml import dump_yaml, load_yaml_file
+from ..params.pursuer_config import min_separation_of
 from ..params.scenario import (bounds_from_params, load_params_file, scenario_from_file,
                                scenario_from_params)
 
@@ -231,7 +231,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     def body() -> int:
         params = load_params_file(args.params)
         bounds = bounds_from_params(params)
-        limit = StepRules.from_params(params['pursuer']).min_separation
+        limit = min_separation_of(params['pursuer'])
         space = escapable(search_space(scenario_from_params(params), bounds,
                                        objective=args.objective, band=args.band), bounds, limit)
         with Runner(args.workers, args.scheduler) as runner:

@@ -67,7 +67,6 @@ from ..core.analysis.rates import (clopper_pearson_upper, escapable, rate_candid
 from ..core.analysis.theory import Bounds, check, condition7_lhs_of
 from ..core.errors import UserError
 from ..core.guidance.law import GuidanceLaw
-from ..core.guidance.step import StepRules
 from ..core.kinematics import UnicycleLimits, UnicycleState
 from ..core.world.batch import POLICIES, simulate_batch
 from ..core.world.sensor import RangeSensorConfig
@@ -305,13 +304,14 @@ def rates_of(path: Path, runs: int, runner: Runner, *, seed: int = 0,
 
     :raises RatesInterrupted: on Ctrl-C, with the rates of the runs that finished.
     """
+    from ..params.pursuer_config import min_separation_of
     from ..params.scenario import (bounds_from_params, load_params_file, ParamsFileError,
                                    scenario_from_params)
     params = load_params_file(path)
     try:
         bounds = bounds_from_params(params)
         space = search_space(scenario_from_params(params), bounds)
-        limit = StepRules.from_params(params['pursuer']).min_separation
+        limit = min_separation_of(params['pursuer'])
     except UserError as err:
         raise ParamsFileError(f'{path}: {err}') from err
     space = escapable(space, bounds, limit)

@@ -40,9 +40,8 @@ from xml.sax.saxutils import escape, quoteattr
 from ..app.cli import output_dir_problem, output_file_problem, Parser, run_cli
 from ..bag.run import read_run
 from ..core.errors import UserError
-from ..evaluation.regression import compare, Comparison, replay, what_if
-from ..params.pursuer_config import PursuerConfig
-from ..params.scenario import load_params_file, pursuer_config_of
+from ..evaluation.regression import compare, Comparison, Replay, replay, Replayable, what_if
+from ..params.scenario import load_params_file
 
 __all__ = ['main', 'params_for', 'write_junit']
 
@@ -61,8 +60,8 @@ def params_for(bag: Path, params: Path | None) -> Path:
     return path
 
 
-def _config(path: Path) -> PursuerConfig:
-    return pursuer_config_of(load_params_file(path))
+def _config(path: Path) -> Replayable:
+    return Replayable.of_sections(load_params_file(path))
 
 
 def write_junit(path: Path, results: list[Comparison]) -> None:
@@ -156,9 +155,10 @@ def main(argv: Sequence[str] | None = None) -> int:
                 decisions, missing = live_decisions(run)
                 if missing:
                     print(f'regress: {bag}: {missing} ranges got no answer', file=sys.stderr)
+                replayed = Replay(decisions, 'a running pursuer (--live)')
             else:
-                decisions = replay(run, _config(params_for(bag, args.params)))
-            results.append(compare(run, decisions, tolerance=args.tolerance))
+                replayed = replay(run, _config(params_for(bag, args.params)))
+            results.append(compare(run, replayed, tolerance=args.tolerance))
         if args.junit is not None:
             write_junit(args.junit, results)
         if args.json:
@@ -167,8 +167,15 @@ def main(argv: Sequence[str] | None = None) -> int:
             for r in results:
                 verdict = 'ok' if r.ok else 'DIFFERS'
                 print(f'{r.bag}: {verdict}: {r.matched} of {r.compared} commands within '
-                      f'{r.tolerance:g} (paired {r.pairing}); largest difference '
-                      f'{r.largest:.4g}')
+                      f'{r.tolerance:g} (replayed from {r.source}; paired {r.pairing}); '
+                      f'largest difference {r.largest:.4g}')
+                if r.unreplayed:
+                    print(f'  {r.unreplayed} recorded commands the replay never gave')
+                if r.unrecorded:
+                    print(f'  {r.unrecorded} replayed commands not in the bag (recorder not '
+                          'subscribed yet, or gone)')
+                for note in r.notes:
+                    print(f'  note: {note}')
                 if r.first is not None:
                     print(f'  {r.first.describe()}')
         return 0 if all(r.ok for r in results) else 1
@@ -187,7 +194,8 @@ def _what_if(bags: list[Path], args: Any) -> int:
     (name_a, a), (name_b, b) = summaries.items()
     differ = sum((x.speed, x.turn_rate) != (y.speed, y.turn_rate)
                  for (_, _, x), (_, _, y) in zip(a['decisions'], b['decisions']))
-    path = _figure(args.out, bag, summaries, configs[name_a].law.d0, run.truth)
+    path = _figure(args.out, bag, summaries, configs[name_a].settings.decisions.law.d0,
+                   run.truth)
     rows = {name: {k: s[k] for k in ('switches_per_second', 'believed_rms', 'estimate_rms')}
             for name, s in summaries.items()}
     if args.json:

@@ -119,6 +119,10 @@ class RangeRateEstimator(ABC):
         """Return how far ahead [s] a decision should look: the base's lag it models (0)."""
         return 0.0
 
+    def counters(self) -> dict[str, int]:
+        """Return the estimator's own event counters for diagnostics (none here)."""
+        return {}
+
     def relative_position(self) -> tuple[float, float] | None:
         """
         Return where the estimator believes the target is, in the pursuer's body frame [m].

@@ -382,6 +382,11 @@ class TurnAwareKalman(RangeRateEstimator):
         self._held_from = None
         self._bias_since = None
 
+    def counters(self) -> dict[str, int]:
+        """Return readings rejected, rescues, restarts and readings believed as they came."""
+        return {'rejected': self.rejected, 'rescues': self.rescues, 'restarts': self.restarts,
+                'believed': self.believed}
+
     @property
     def bias(self) -> float:
         """Return the range bias [m] of a non-line-of-sight burst in progress (0: none)."""

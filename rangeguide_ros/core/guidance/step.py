@@ -85,43 +85,39 @@ from ..errors import ConfigError
 from ..estimation import RangeRateEstimator
 from ..validate import positive
 
-__all__ = ['PursuerStep', 'StepConfig', 'StepRules', 'WATCHDOG_PERIOD', 'SAFE_REPEAT',
-           'min_separation_of']
+__all__ = ['MIN_CONTROL_RATE', 'PursuerStep', 'StepConfig', 'StepRules', 'WATCHDOG_PERIOD',
+           'SAFE_REPEAT']
 
 WATCHDOG_PERIOD = 0.05   # [s] of steady time between safety checks
 SAFE_REPEAT = 2          # the safe command goes out every SAFE_REPEAT checks (10 Hz)
 SUSPECT = ('stale_stamp', 'outlier')   # refusals that a second source or a spoofer causes
 TIMEOUT_ACTIONS = ('stop', 'circle')
 CONTACT = 1e-3           # [m] the least calibrated range (a reading below the offset)
-
-
-def min_separation_of(p: Mapping[str, Any]) -> float:
-    """
-    Return the minimum separation [m] of pursuer parameters (``min_separation``, or automatic).
-
-    Automatic (0): d0/4, or the pursuer's turn radius speed/max_turn_rate when that is
-    larger (at constant speed, the distance a full-rate turn needs to head away), at
-    most d0/2.
-
-    :raises ConfigError: if it is not below d0.
-    """
-    d0, given = float(p['d0']), float(p['min_separation'])
-    if given == 0.0:
-        return min(0.5 * d0, max(0.25 * d0, float(p['speed']) / float(p['max_turn_rate'])))
-    if not given < d0:
-        raise ConfigError(f'min_separation ({given:g} m) must be below d0 ({d0:g} m): the '
-                          'pursuer would refuse to follow at the distance it is asked to keep')
-    return given
+MIN_CONTROL_RATE = 1.0   # [Hz] a fixed control rate below this leaves the robot uncommanded
 
 
 class StepConfig(Protocol):
     """What the step needs of a configuration (the package's ``PursuerConfig`` is one)."""
 
-    law: GuidanceLaw
-    estimator: str
-    estimator_settings: Mapping[str, Any]
-    gate: OutlierGate | None
-    noise_std: float
+    @property
+    def law(self) -> GuidanceLaw:
+        """Return the guidance law."""
+
+    @property
+    def estimator(self) -> str:
+        """Return the estimator's name."""
+
+    @property
+    def estimator_settings(self) -> Mapping[str, Any]:
+        """Return its keyword settings."""
+
+    @property
+    def gate(self) -> OutlierGate | None:
+        """Return the outlier gate, or None when it is off."""
+
+    @property
+    def noise_std(self) -> float:
+        """Return the range noise [m] assumed."""
 
     def make_estimator(self) -> RangeRateEstimator:
         """Return a fresh estimator of this configuration."""
@@ -150,6 +146,8 @@ class StepRules:
         the estimator's burst detector says, and reported [m] (0: no such rule).
     :param range_offset: calibration: the sensor's constant offset [m].
     :param range_scale: calibration: the sensor's scale (reading = scale * d + offset).
+    :param control_rate: 0: one command per callback of readings (from the newest);
+        else commands at this rate [Hz] from the prediction.
     """
 
     safety: SafetyConfig
@@ -161,6 +159,7 @@ class StepRules:
     min_separation: float = 0.0
     range_offset: float = 0.0
     range_scale: float = 1.0
+    control_rate: float = 0.0
 
     def __post_init__(self) -> None:
         """Refuse rules without meaning."""
@@ -177,6 +176,9 @@ class StepRules:
         if not math.isfinite(self.range_offset):
             raise ConfigError(f'range_offset must be finite, got {self.range_offset!r}')
         positive('range_scale', self.range_scale)
+        if self.control_rate != 0.0 and not MIN_CONTROL_RATE <= self.control_rate < math.inf:
+            raise ConfigError(f'control_rate must be 0 (one command per range) or at least '
+                              f'{MIN_CONTROL_RATE:g} Hz, got {self.control_rate:g}')
 
     def calibrate(self, value: float, min_range: float | None,
                   max_range: float | None) -> tuple[float, float | None, float | None]:
@@ -191,22 +193,6 @@ class StepRules:
                 or reading_problem(value, min_range, max_range):
             return value, min_range, max_range
         return max((value - self.range_offset) / self.range_scale, CONTACT), None, None
-
-    @classmethod
-    def from_params(cls, p: Mapping[str, Any]) -> StepRules:
-        """
-        Return the rules from resolved pursuer parameters.
-
-        :raises ConfigError: for a ``min_separation`` not below ``d0``.
-        """
-        return cls(SafetyConfig(timeout=float(p['range_timeout']),
-                                max_publishers=int(p['range_publishers'])),
-                   timeout_action=str(p['timeout_action']),
-                   max_future=float(p['max_future']),
-                   noise_from_variance=bool(p['range_noise_from_variance']),
-                   min_separation=min_separation_of(p),
-                   range_offset=float(p['range_offset']),
-                   range_scale=float(p['range_scale']))
 
 
 class PursuerStep:

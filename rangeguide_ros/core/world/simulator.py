@@ -18,33 +18,38 @@ Closed-loop simulation of the range-only pursuer against a target model.
 The loop runs on a merged timeline of sensor samples (``sensor.rate_hz``) and,
 optionally, control ticks (``control_rate_hz``; ``None`` issues one command per
 accepted sample, like the pursuer node). Between events both robots move
-exactly along their arcs with held commands. The pursuer's decisions are the
-node's own (:class:`~rangeguide_ros.core.guidance.step.PursuerStep`: stamps,
-gate, estimator, law, safety rules), its watchdog checked at every sensor
-sample time (also when no reading arrives), with the simulated time as both
-its ROS and its steady time. It sees only the range readings: never a
+exactly along their arcs with held commands. The pursuer is the node's own
+machine (:class:`~rangeguide_ros.core.guidance.machine.PursuerMachine`: stamps,
+gate, estimator, law, safety rules), fed the node's events: each reading as
+one callback, the odometry, the control ticks, the clock jump of a stalled
+simulation, and a watchdog check at every sensor sample time when no reading
+arrives. Its ROS and steady clocks are the simulated time (less what a stall
+hid from the steady one), as a real-time node whose clocks run with the world
+(``sim_time`` false). It sees only the range readings: never a
 position. Everything random is seeded from the scenario's seeds, so a
 scenario gives the same arrays bit for bit.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 import math
-from types import SimpleNamespace
-from typing import Any, Mapping
+from typing import Any, Callable, Mapping, Sequence
 
 import numpy as np
 
-from .robot import ActuatorConfig, OdometryConfig, PursuerPlant
+from .robot import ActuatorConfig, OdometryConfig, OdometrySample, PursuerPlant
 from .sensor import FaultConfig, RangeChannel, RangeSensorConfig
 from .targets import make_target_model
 from ..errors import ConfigError
 from ..estimation import make_estimator, RangeEstimate, RangeRateEstimator
-from ..guidance.controller import OutlierGate
+from ..guidance.controller import ControlOutput, OutlierGate
+from ..guidance.events import (Action, ClockJump, Command, ControlTick, Odometry, Reading,
+                               Readings, Start, WatchdogTick)
 from ..guidance.law import GuidanceLaw
+from ..guidance.machine import PursuerMachine
 from ..guidance.safety import SafetyConfig
-from ..guidance.step import PursuerStep, StepRules
+from ..guidance.step import StepRules
 from ..kinematics import range_and_rate, step, UnicycleLimits, UnicycleState
 from ..metrics import compute_metrics, Metrics
 
@@ -196,6 +201,45 @@ class _ExactRate(RangeRateEstimator):
         self._d = d
 
 
+@dataclass(frozen=True)
+class _Decisions:
+    """A scenario's law, estimator, gate and noise: what the machine's step takes."""
+
+    law: GuidanceLaw
+    estimator: str
+    estimator_settings: Mapping[str, Any]
+    gate: OutlierGate | None
+    noise_std: float
+    factory: Callable[[], RangeRateEstimator]
+
+    def make_estimator(self) -> RangeRateEstimator:
+        return self.factory()
+
+
+@dataclass(frozen=True)
+class _Settings:
+    """A scenario's settings tree (no run-time change: the noise stays)."""
+
+    decisions: _Decisions
+    rules: StepRules
+
+    def with_noise_std(self, std: float) -> _Settings:
+        return self
+
+
+def _command(actions: Sequence[Action]) -> ControlOutput | None:
+    """Return the last command among ``actions`` (None if there is none)."""
+    for action in reversed(actions):
+        if isinstance(action, Command):
+            return action.output
+    return None
+
+
+def _reading(stamp: float, value: float, t: float, steady: float) -> Readings:
+    """Return one reading as one callback of the node (no REP 117 limits, no variance)."""
+    return Readings((Reading(stamp, value, None, None, 0.0, '', t, steady),), False)
+
+
 def simulate(scenario: Scenario) -> SimResult:
     """Run the closed loop for ``scenario.duration`` seconds and return its series."""
     law = scenario.law
@@ -213,15 +257,17 @@ def simulate(scenario: Scenario) -> SimResult:
     pursuer = plant.state
     target = scenario.target_start
 
-    noise = scenario.told_noise_std
-    pursuer_step = PursuerStep(SimpleNamespace(
-        law=law, estimator=scenario.estimator, estimator_settings=scenario.estimator_settings,
-        gate=scenario.gate, noise_std=noise, make_estimator=lambda: estimator),
-        scenario.rules, 0.0)
+    rate = scenario.control_rate_hz
+    settings = _Settings(
+        _Decisions(law, scenario.estimator, scenario.estimator_settings, scenario.gate,
+                   scenario.told_noise_std, lambda: estimator),
+        replace(scenario.rules, control_rate=0.0 if rate is None else rate))
+    machine = PursuerMachine(settings, Start(0.0, 0.0))
+    pursuer_step = machine.step
     controller = pursuer_step.controller
     first = plant.first_odometry(0.0)
     if first is not None:
-        pursuer_step.odometry(*first)
+        machine.handle(Odometry(*first, 0.0, 0.0))
     out = controller.last
     sensor_period = 1.0 / scenario.sensor.rate_hz
     control_period = None if scenario.control_rate_hz is None else 1.0 / scenario.control_rate_hz
@@ -230,7 +276,7 @@ def simulate(scenario: Scenario) -> SimResult:
     rows: list[tuple] = []
     faults = scenario.faults
     stall = faults.clock_stall
-    held_odometry: list[tuple] = []       # the robot's odometry while the clock stalls
+    held_odometry: list[OdometrySample] = []       # the robot's odometry while the clock stalls
     lost = 0.0                            # steady time the pursuer did not see pass [s]
     t = 0.0
     while t <= scenario.duration + _TIME_TOL:
@@ -243,9 +289,9 @@ def simulate(scenario: Scenario) -> SimResult:
         if stall is not None and not stalled and t >= stall[1] - _TIME_TOL:
             # the first step after the stall: the pursuer's clock jumps, then its odometry
             lost, stall = faults.clock_jump_by, None
-            pursuer_step.clock_jump(ros_now=t, steady_now=t - lost)
+            machine.handle(ClockJump(t, t - lost, lost))
             for sample in held_odometry:
-                pursuer_step.odometry(*sample)
+                machine.handle(Odometry(*sample, t, t - lost))
             held_odometry = []
         if stalled:                       # nothing goes out: no reading, tick or watchdog
             while k_sensor * sensor_period <= t + _TIME_TOL:
@@ -261,17 +307,14 @@ def simulate(scenario: Scenario) -> SimResult:
             readings = channel.step(t, d, travel)
             for stamp, reading in readings:
                 before = controller.accepted
-                answer = pursuer_step.reading(stamp, reading, ros_now=t, steady_now=t - lost)
-                if control_period is None:
-                    out = answer
+                out = _command(machine.handle(_reading(stamp, reading, t, t - lost))) or out
                 if controller.accepted > before:
                     z = reading
             if not readings:
-                safe = pursuer_step.watchdog(ros_now=t, steady_now=t - lost)
-                out = safe if safe is not None else out
+                out = _command(machine.handle(WatchdogTick(t, t - lost, False, None))) or out
         if not stalled and control_period is not None and t_control <= t + _TIME_TOL:
             k_control += 1
-            tick = pursuer_step.control_tick(t)
+            tick = _command(machine.handle(ControlTick(t, t - lost)))
             out = tick if tick is not None else pursuer_step.safe_output()
         if pursuer_step.timed_out:
             out = pursuer_step.safe_output()
@@ -288,7 +331,7 @@ def simulate(scenario: Scenario) -> SimResult:
             if stalled:
                 held_odometry.append(sample)
             else:
-                pursuer_step.odometry(*sample)
+                machine.handle(Odometry(*sample, sample[0], sample[0] - lost))
         pursuer = plant.state
         target = step(target, speed_cmd, turn_cmd, dt, t_limits)
         t = t_next
