@@ -33,6 +33,7 @@ SHARE = package_prefix() / 'share' / 'rangeguide_ros'
 LIB = package_prefix() / 'lib' / 'rangeguide_ros'
 # the topics each node subscribes or publishes by a relative name (what a remap can rename)
 TOPICS = {'pursuer': {'range', 'cmd_vel', 'odom', 'guidance/state', 'guidance/command',
+                      'guidance/events',
                       'guidance/target_estimate'},
           'plant': {'range', 'cmd_vel', 'target/odom', 'lockstep/target_next', 'pursuer/odom',
                     'pursuer/wheel_odom', 'truth', 'markers'},

@@ -16,6 +16,7 @@
 
 import math
 import os
+from pathlib import Path
 
 from conftest import isolate_dds
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
@@ -631,3 +632,55 @@ def test_the_node_survives_fuzzed_readings(graph, seed, params):
         assert abs(cmd.angular.z) <= law.max_turn_rate + 1e-9
         assert 0.0 <= cmd.linear.x <= law.speed + 1e-9
     assert not node.machine.faults
+
+
+def test_one_event_list_through_the_node_gives_what_the_driver_and_regress_give(graph):
+    # the scripted run of test_replay_events (backlogs, odometry, a silence the watchdog
+    # stops, a clock jump, a fault) goes through the node's own entry and a run-time
+    # set_parameters; what the node recorded on guidance/events, replayed by simulate's
+    # driver and by regress, gives the commands it sent on cmd_vel and its health
+    from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+    from rangeguide_ros.core.guidance.events import decode, Reconfigure
+    from rangeguide_ros.evaluation.regression import compare, replay, Replayable
+    from rangeguide_ros.bag.run import RecordedRun
+    from std_msgs.msg import String
+    from test_replay_events import drive, event_list
+    make, probe, spin_until = graph
+    node = make(timeout=0.5)
+    got, recorded = [], []
+    probe.create_subscription(Twist, 'cmd_vel', got.append, 10000)
+    probe.create_subscription(String, 'guidance/events', lambda m: recorded.append(m.data),
+                              QoSProfile(depth=10000, reliability=ReliabilityPolicy.RELIABLE,
+                                         durability=DurabilityPolicy.TRANSIENT_LOCAL))
+    assert spin_until(lambda: node.count_subscribers('cmd_vel') > 0 and recorded)
+    for event in event_list(node.machine.start)[:-1]:       # the node's exit is its own
+        if isinstance(event, Reconfigure):
+            node.set_parameters([Parameter('gamma', value=event.changed['gamma'])])
+        else:
+            node._run(event)
+    for timer in list(node.timers):         # nothing more: the node stands where the list ends
+        node.destroy_timer(timer)
+    sent = node.outputs.events
+    # spin_once takes one message at a time: a limit for each message and some more
+    assert spin_until(lambda: len(recorded) >= sent, limit=3 * sent), (len(recorded), sent)
+    events = [decode(text) for text in recorded]
+    assert [n for n, _ in events] == list(range(len(events)))
+    start, rest = events[0][1], [e for _, e in events[1:]]
+    assert sum(isinstance(e, Reconfigure) and e.changed == {'gamma': 0.45} for e in rest) == 1
+    machine, commands = drive(start.params, start, rest)
+    assert sum(c.why == 'watchdog' for c in commands) >= 2
+    assert spin_until(lambda: len(got) >= len(commands), limit=3 * len(commands))
+    assert [(m.linear.x, m.angular.z) for m in got] == [
+        (c.output.speed, c.output.turn_rate) for c in commands]
+    run = RecordedRun(Path('node'), '/range', '/cmd_vel',
+                      events=list(enumerate(recorded)),
+                      commands=[(k, None, m.linear.x, m.angular.z) for k, m in enumerate(got)])
+    replayed = replay(run, Replayable.of_pursuer(start.params))
+    result = compare(run, replayed)
+    assert result.ok and result.compared == len(got), result.as_dict()
+    later = start.steady_now + 60.0
+    health = node.machine.health(later)
+    for other in (machine, replayed.machine):
+        theirs = other.health(later)
+        assert (theirs.level, theirs.message) == (health.level, health.message)
+        assert {k: v for k, v in theirs.values.items() if health.values.get(k) != v} == {}

@@ -205,7 +205,7 @@ def test_a_trio_recording_with_silences_and_a_clock_jump_regresses_exactly_stops
     from rangeguide_ros.params.scenario import load_params_file
     bag = tmp_path / 'silent'
     run = subprocess.run([str(executable('trio')), '--record', str(bag), '--topics',
-                          'range,guidance/command,/clock', '--ros-args',
+                          'range,guidance/command,/clock,guidance/events', '--ros-args',
                           '--params-file', str(CONFIG / 'noisy_uwb.yaml'),
                           '-p', 'use_sim_time:=true', '-p', 'duration:=60.0',
                           '-p', 'faults.burst_probability:=0.005',
@@ -223,9 +223,20 @@ def test_a_trio_recording_with_silences_and_a_clock_jump_regresses_exactly_stops
     stops = len(recorded.commands) - len(recorded.ranges)      # the watchdog's commands
     assert stops >= 1
     assert sum(v == 0.0 == u for *_, v, u in recorded.commands) >= stops
-    config = Replayable.of_sections(load_params_file(CONFIG / 'noisy_uwb.yaml'))
+    sections = load_params_file(CONFIG / 'noisy_uwb.yaml')
+    config = Replayable.of_sections(sections)
+    # the events the pursuer recorded (the jump as it saw it, every watchdog check)
     result = compare(recorded, replay(recorded, config), tolerance=0.0)
     assert result.ok and result.compared == len(recorded.commands), result.as_dict()
+    assert result.source == 'recorded events'
+    faster = {**sections, 'pursuer': {**sections['pursuer'],
+                                      'gamma': 1.1 * sections['pursuer']['gamma']}}
+    assert not compare(recorded, replay(recorded, Replayable.of_sections(faster))).ok
+    # and without them, from the ranges, the stops' stamps and the recorded /clock
+    recorded.events = []
+    result = compare(recorded, replay(recorded, config), tolerance=0.0)
+    assert result.ok and result.compared == len(recorded.commands), result.as_dict()
+    assert 'simulated time' in result.source
 
 
 @pytest.mark.slow

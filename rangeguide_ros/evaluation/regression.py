@@ -61,10 +61,12 @@ from ..core.guidance.controller import ControlOutput
 from ..core.guidance.events import (Command, decode, Event, EventFormatError, Reconfigure,
                                     Start)
 from ..core.guidance.machine import counts_as_clock_jump, PursuerMachine
-from ..params.pursuer_config import PursuerSettings
+from ..params.param_spec import PURSUER_PARAMS, resolve
+from ..params.pursuer_config import convergence, PursuerSettings
 from ..params.scenario import pursuer_settings_of
 
-__all__ = ['Comparison', 'Divergence', 'Replay', 'Replayable', 'compare', 'replay', 'what_if']
+__all__ = ['Comparison', 'Divergence', 'Replay', 'Replayable', 'compare', 'recorded_parameters',
+           'replay', 'what_if']
 
 STAMP_TOLERANCE = 1e-6   # [s] two stamps this close are one message's stamp
 EVENTS = 'recorded events'
@@ -107,6 +109,7 @@ class Replay:
     source: str
     notes: list[str] = field(default_factory=list)
     events: bool = False
+    machine: PursuerMachine | None = None      # as it stands after the replay
 
 
 def _canonical(stamps_of: list[float]) -> Callable[[float], float]:
@@ -149,13 +152,36 @@ def _recorded_events(run: RecordedRun) -> tuple[list[tuple[int, Event]], list[st
     return [decoded[n] for n in numbers], []
 
 
+def recorded_parameters(run: RecordedRun) -> dict[str, Any] | None:
+    """
+    Return the parameter values the recorded pursuer started with (None: not recorded).
+
+    :raises BagError: one line, for recorded values the pursuer's parameters refuse.
+    """
+    events, _ = _recorded_events(run)
+    if not events:
+        return None
+    start = events[0][1]
+    assert isinstance(start, Start)
+    try:
+        return resolve(PURSUER_PARAMS, start.params)
+    except UserError as err:
+        raise BagError(f'{run.bag}: the recorded start parameters: {err}') from None
+
+
 def _replay_events(events: list[tuple[int, Event]], config: Replayable) -> Replay:
     start = events[0][1]
     assert isinstance(start, Start)
     params = dict(config.pursuer)
-    machine = PursuerMachine(PursuerSettings.from_params(params), start)
+    machine = PursuerMachine(PursuerSettings.from_params(params), start, check=convergence)
     decisions: list[tuple[int, float, ControlOutput]] = []
     notes: list[str] = []
+    differ = sorted(k for k in set(start.params) | set(params)
+                    if k in start.params and start.params[k] != params.get(k))
+    if differ:
+        notes.append('the pursuer started with other values of ' + ', '.join(
+            f'{k} ({start.params[k]!r}, here {params.get(k)!r})' for k in differ[:8])
+            + (f' and {len(differ) - 8} more' if len(differ) > 8 else ''))
     for log, event in events[1:]:
         if isinstance(event, Reconfigure):
             params.update(event.changed)
@@ -168,7 +194,7 @@ def _replay_events(events: list[tuple[int, Event]], config: Replayable) -> Repla
         for action in machine.handle(event):
             if isinstance(action, Command):
                 decisions.append((log, action.stamp, action.output))
-    return Replay(decisions, EVENTS, notes, events=True)
+    return Replay(decisions, EVENTS, notes, events=True, machine=machine)
 
 
 # -- without them ------------------------------------------------------------------------
@@ -254,7 +280,7 @@ def _replay_inferred(run: RecordedRun, settings: PursuerSettings, odometry: bool
     source = ('no recorded events: arrival at the range stamps (simulated time)' if simulated
               else "no recorded events: arrival at the recorder's log times (real time: "
               'approximate)')
-    return Replay(out, source)
+    return Replay(out, source, machine=machine)
 
 
 def replay(run: RecordedRun, config: Replayable, *, odometry: bool | None = None) -> Replay:
@@ -290,6 +316,9 @@ class Divergence:
         """Return the divergence in one line."""
         around = ', '.join(f'{t:.3f} s: {r:.4f} m' for t, r in self.ranges_around)
         rec, new = self.recorded, self.new
+        if math.isnan(rec[0]):
+            return (f'first divergence at stamp {self.stamp:.6f} s: a command (v {new[0]:.4g}, '
+                    f'u {new[1]:.4g}) the recording lacks')
         digits = 4
         while digits < 17 and (f'{rec[0]:.{digits}g}', f'{rec[1]:.{digits}g}') == (
                 f'{new[0]:.{digits}g}', f'{new[1]:.{digits}g}'):
@@ -312,7 +341,8 @@ class Comparison:
     first: Divergence | None
     source: str = EVENTS
     unreplayed: int = 0      # recorded commands the replay never gave (differences)
-    unrecorded: int = 0      # replayed commands the bag does not hold (recorder not yet on)
+    new: int = 0             # replayed commands inside the recorded span it lacks (differences)
+    unrecorded: int = 0      # replayed commands outside it (recorder not yet on, or gone)
     notes: tuple[str, ...] = ()
 
     @property
@@ -330,7 +360,8 @@ class Comparison:
                 'matched': self.matched, 'largest_difference': self.largest,
                 'tolerance': self.tolerance, 'ok': self.ok, 'first_divergence': first,
                 'source': self.source, 'recorded_not_replayed': self.unreplayed,
-                'replayed_not_recorded': self.unrecorded, 'notes': list(self.notes)}
+                'replayed_not_recorded': self.new, 'replayed_outside_the_recording':
+                self.unrecorded, 'notes': list(self.notes)}
 
 
 def _pairs(run: RecordedRun, decisions: list[tuple[int, float, ControlOutput]], *,
@@ -339,8 +370,9 @@ def _pairs(run: RecordedRun, decisions: list[tuple[int, float, ControlOutput]], 
     """
     Return the pairing, (decision index, recorded, new) of each pair, and the recorded left.
 
-    ``strict`` (recorded events): each recorded command must be one of the replay's;
-    the ones left count as differences.
+    ``strict`` (recorded events): each recorded command must be one of the replay's
+    (the ones left count as differences), and so must each replayed one within the
+    recorded commands' span of stamps (:func:`compare` counts those).
     """
     stamped = [c for c in run.commands if c[1] is not None]
     if stamped:
@@ -381,9 +413,19 @@ def compare(run: RecordedRun, replayed: Replay, *, tolerance: float = 0.0) -> Co
                        'compare two configurations instead)')
     decisions = replayed.decisions
     pairing, pairs, left = _pairs(run, decisions, strict=replayed.events)
+    extra: list[tuple[int, tuple[float, float], tuple[float, float]]] = []
+    stamps = [c[1] for c in run.commands if c[1] is not None]
+    if replayed.events and stamps:
+        # a replayed command inside the recorded span that the recording lacks: a new one
+        lo, hi = min(stamps) - STAMP_TOLERANCE, max(stamps) + STAMP_TOLERANCE
+        paired = {k for k, _, _ in pairs}
+        extra = [(k, (math.nan, math.nan), (out.speed, out.turn_rate))
+                 for k, (_, stamp, out) in enumerate(decisions)
+                 if k not in paired and lo <= stamp <= hi]
     matched, largest, first = 0, 0.0, None
-    for k, rec, new in pairs:
+    for k, rec, new in sorted(pairs + extra):
         diff = max(abs(rec[0] - new[0]), abs(rec[1] - new[1]))
+        diff = math.inf if math.isnan(diff) else diff     # a command the recording lacks
         largest = max(largest, diff)
         if diff <= tolerance:
             matched += 1
@@ -392,8 +434,9 @@ def compare(run: RecordedRun, replayed: Replay, *, tolerance: float = 0.0) -> Co
             near = sorted(run.ranges, key=lambda r: abs(r[1] - stamp))[:5]
             first = Divergence(stamp, decisions[k][0] * 1e-9, rec, new,
                                tuple((r[1], r[2]) for r in sorted(near, key=lambda r: r[1])))
-    return Comparison(run.bag, pairing, len(pairs) + left, matched, largest, tolerance, first,
-                      replayed.source, left, len(decisions) - len(pairs), tuple(replayed.notes))
+    return Comparison(run.bag, pairing, len(pairs) + left + len(extra), matched, largest,
+                      tolerance, first, replayed.source, left, len(extra),
+                      len(decisions) - len(pairs) - len(extra), tuple(replayed.notes))
 
 
 def what_if(run: RecordedRun, configs: dict[str, Replayable]) -> dict[str, dict[str, Any]]:

@@ -86,11 +86,11 @@ class PursuerNode(Node):
         io = self.settings.io
         self.outputs = GuidanceOutputs(self, io.cmd_vel_stamped, lambda: self.machine.controller
                                        .estimator.relative_position())
-        ros, steady = self._now()
-        self.machine = PursuerMachine(self.settings, Start(ros, steady), check=convergence,
+        start = Start(*self._now(), params=self._params)
+        self.machine = PursuerMachine(self.settings, start, check=convergence,
                                       expected_frame=self._frames['expected_frame_id'],
                                       odometry_topic=self.resolve_topic_name('odom'))
-        self._run(Start(ros, steady))
+        self._run(start)
         self._range_sub = self.create_subscription(
             Range, 'range', self._guard('range', self._on_range), qos_by_name(io.range_qos),
             qos_overriding_options=QoSOverridingOptions.with_default_policies(),

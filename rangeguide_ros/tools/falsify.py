@@ -56,8 +56,8 @@ from ..core.analysis.rates import escapable, RUNAWAY_MARGIN
 from ..core.errors import UserError
 from ..core.world.simulator import simulate
 from ..core.world.targets import TARGET_MODELS, write_script
-from ..params.safeyaml import dump_yaml, load_yaml_file
 from ..params.pursuer_config import min_separation_of
+from ..params.safeyaml import dump_yaml, load_yaml_file
 from ..params.scenario import (bounds_from_params, load_params_file, scenario_from_file,
                                scenario_from_params)
 

@@ -23,8 +23,12 @@ Each bag's range stream (``--range-topic``, default: the only sensor_msgs/Range
 topic) goes through the controller of the params file in the recorded order
 and stamps, and the new commands are compared with the recorded ones
 (``--command-topic``: ``cmd_vel`` as Twist or TwistStamped, or
-``guidance/command``). Without ``--params`` a bag's note ``BAG.json`` (the
-reference bags have one) names its params file. Exit code 0: every bag within
+``guidance/command``). A bag with the pursuer's recorded events
+(``guidance/events``) replays exactly what the node consumed; without them the
+ranges are replayed at their stamps (simulated time) or log times (real time)
+and the verdict says so. Without ``--params`` a bag's note ``BAG.json`` (the
+reference bags have one) names its params file, else the parameters the
+recorded pursuer started with are used. Exit code 0: every bag within
 ``--tolerance``; 1: some bag is not; 2: unusable input.
 """
 
@@ -38,9 +42,10 @@ from typing import Any, Sequence
 from xml.sax.saxutils import escape, quoteattr
 
 from ..app.cli import output_dir_problem, output_file_problem, Parser, run_cli
-from ..bag.run import read_run
+from ..bag.run import read_run, RecordedRun
 from ..core.errors import UserError
-from ..evaluation.regression import compare, Comparison, Replay, replay, Replayable, what_if
+from ..evaluation.regression import (compare, Comparison, recorded_parameters, Replay, replay,
+                                     Replayable, what_if)
 from ..params.scenario import load_params_file
 
 __all__ = ['main', 'params_for', 'write_junit']
@@ -62,6 +67,19 @@ def params_for(bag: Path, params: Path | None) -> Path:
 
 def _config(path: Path) -> Replayable:
     return Replayable.of_sections(load_params_file(path))
+
+
+def _replayable(bag: Path, run: RecordedRun, params: Path | None) -> Replayable:
+    """Return ``--params``, the bag's note's file, or the values the pursuer started with."""
+    try:
+        return _config(params_for(bag, params))
+    except UserError:
+        recorded = recorded_parameters(run)
+        if recorded is None:
+            raise
+        print(f'regress: {bag}: no --params: replaying with the parameters the recorded '
+              'pursuer started with', file=sys.stderr)
+        return Replayable.of_pursuer(recorded)
 
 
 def write_junit(path: Path, results: list[Comparison]) -> None:
@@ -157,7 +175,7 @@ def main(argv: Sequence[str] | None = None) -> int:
                     print(f'regress: {bag}: {missing} ranges got no answer', file=sys.stderr)
                 replayed = Replay(decisions, 'a running pursuer (--live)')
             else:
-                replayed = replay(run, _config(params_for(bag, args.params)))
+                replayed = replay(run, _replayable(bag, run, args.params))
             results.append(compare(run, replayed, tolerance=args.tolerance))
         if args.junit is not None:
             write_junit(args.junit, results)
@@ -171,9 +189,11 @@ def main(argv: Sequence[str] | None = None) -> int:
                       f'largest difference {r.largest:.4g}')
                 if r.unreplayed:
                     print(f'  {r.unreplayed} recorded commands the replay never gave')
+                if r.new:
+                    print(f'  {r.new} replayed commands the recording lacks')
                 if r.unrecorded:
-                    print(f'  {r.unrecorded} replayed commands not in the bag (recorder not '
-                          'subscribed yet, or gone)')
+                    print(f'  {r.unrecorded} replayed commands before or after the recorded '
+                          'ones (the recorder not subscribed yet, or gone)')
                 for note in r.notes:
                     print(f'  note: {note}')
                 if r.first is not None:

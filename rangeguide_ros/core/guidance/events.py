@@ -19,7 +19,8 @@ Every input that can shape a command is one typed **event** with the times at
 which the pursuer saw it (``ros_now``: its ROS clock, which is ``/clock`` in
 simulated time; ``steady_now``: its steady clock), all in seconds:
 
-* :class:`Start`: the machine was made (the silence is counted from here);
+* :class:`Start`: the machine was made (the silence is counted from here), with
+  the parameter values it was made with;
 * :class:`Readings`: one callback's range readings, oldest first (in real time a
   reading and the backlog that queued behind it; in simulated time one reading),
   each a :class:`Reading` with its own arrival times;
@@ -92,10 +93,11 @@ class Readings:
 
 @dataclass(frozen=True, slots=True)
 class Start:
-    """The machine was made at these times."""
+    """The machine was made at these times, with these parameter values (recorded once)."""
 
     ros_now: float
     steady_now: float
+    params: Mapping[str, Any] = field(default_factory=dict, compare=False)
 
 
 @dataclass(frozen=True, slots=True)
@@ -243,7 +245,7 @@ def encode(n: int, event: Event) -> str:
         rows = [[getattr(r, f) for f in _READING] for r in event.readings]
         body: list[Any] = [n, 'readings', event.sim_time, rows]
     elif isinstance(event, Start):
-        body = [n, 'start', FORMAT, event.ros_now, event.steady_now]
+        body = [n, 'start', FORMAT, event.ros_now, event.steady_now, dict(event.params)]
     elif isinstance(event, Reconfigure):
         body = [n, 'reconfigure', dict(event.changed), event.ros_now, event.steady_now]
     else:
@@ -268,10 +270,12 @@ def decode(text: str) -> tuple[int, Event]:
             readings = tuple(_reading(row) for row in rows)
             return n, Readings(readings, bool(sim_time))
         if kind == 'start':
-            version, ros_now, steady_now = rest
+            version, ros_now, steady_now, params = rest
             if version != FORMAT:
                 raise ValueError(f'format {version!r}, this machine reads {FORMAT}')
-            return n, Start(_float(ros_now), _float(steady_now))
+            if not isinstance(params, dict):
+                raise TypeError('start: params is not an object')
+            return n, Start(_float(ros_now), _float(steady_now), params)
         cls, names = _FIELDS[kind]
         if len(rest) != len(names):
             raise ValueError(f'{kind} has {len(rest)} fields, not {len(names)}')

@@ -144,6 +144,7 @@ class PursuerMachine:
                  odometry_topic: str = 'odom') -> None:
         """Make the machine at ``start``; its first actions come with the first event."""
         self.settings = settings
+        self.start = start
         self.step = PursuerStep(settings.decisions, settings.rules, start.steady_now)
         self.expected_frame = expected_frame
         self.odometry_topic = odometry_topic
@@ -200,7 +201,8 @@ class PursuerMachine:
         elif isinstance(event, Odometry):
             self._odometry(event)
         elif isinstance(event, ControlTick):
-            tick = self.step.control_tick(event.ros_now)
+            tick = (self.step.control_tick(event.ros_now) if self.step.rules.control_rate > 0.0
+                    else None)          # a tick of a rate no longer set commands nothing
             if tick is not None:
                 self._out.append(Command(tick, event.ros_now, 'tick'))
         elif isinstance(event, ClockJump):
