@@ -649,10 +649,11 @@ def test_one_event_list_through_the_node_gives_what_the_driver_and_regress_give(
     node = make(timeout=0.5)
     got, recorded = [], []
     probe.create_subscription(Twist, 'cmd_vel', got.append, 10000)
-    probe.create_subscription(String, 'guidance/events', lambda m: recorded.append(m.data),
+    probe.create_subscription(String, 'guidance/events',
+                              lambda m: recorded.extend(m.data.splitlines()),
                               QoSProfile(depth=10000, reliability=ReliabilityPolicy.RELIABLE,
                                          durability=DurabilityPolicy.TRANSIENT_LOCAL))
-    assert spin_until(lambda: node.count_subscribers('cmd_vel') > 0 and recorded)
+    assert spin_until(lambda: node.count_subscribers('cmd_vel') > 0 and recorded, limit=600)
     for event in event_list(node.machine.start)[:-1]:       # the node's exit is its own
         if isinstance(event, Reconfigure):
             node.set_parameters([Parameter('gamma', value=event.changed['gamma'])])
@@ -660,6 +661,7 @@ def test_one_event_list_through_the_node_gives_what_the_driver_and_regress_give(
             node._run(event)
     for timer in list(node.timers):         # nothing more: the node stands where the list ends
         node.destroy_timer(timer)
+    node.outputs.flush()                    # what the next watchdog check would have sent
     sent = node.outputs.events
     # spin_once takes one message at a time: a limit for each message and some more
     assert spin_until(lambda: len(recorded) >= sent, limit=3 * sent), (len(recorded), sent)
@@ -684,3 +686,29 @@ def test_one_event_list_through_the_node_gives_what_the_driver_and_regress_give(
         theirs = other.health(later)
         assert (theirs.level, theirs.message) == (health.level, health.message)
         assert {k: v for k, v in theirs.values.items() if health.values.get(k) != v} == {}
+
+
+def test_the_settings_tree_is_the_nodes_parameters_before_and_after_a_change(graph):
+    # as generate_parameter_library's test_params_consistency: the typed tree the node
+    # and its machine hold is the one its parameters build, also after set_parameters
+    from rangeguide_ros.params.param_spec import PURSUER_PARAMS
+    from rangeguide_ros.params.pursuer_config import PursuerSettings
+    make, probe, spin_until = graph
+    node = make()
+
+    def tree():
+        return PursuerSettings.from_params(
+            {spec.name: node.get_parameter(spec.name).value for spec in PURSUER_PARAMS})
+    assert node.settings == tree() == node.machine.settings
+    results = node.set_parameters([Parameter('gamma', value=0.42),
+                                   Parameter('range_timeout', value=1.5),
+                                   Parameter('control_rate', value=10.0),
+                                   Parameter('timeout_action', value='circle')])
+    assert all(r.successful for r in results)
+    assert node.settings == tree() == node.machine.settings
+    s = node.settings
+    assert (s.decisions.law.gamma, s.rules.safety.timeout, s.control_rate,
+            s.rules.timeout_action) == (0.42, 1.5, 10.0, 'circle')
+    assert node.machine.jump_threshold == 1.5
+    refused = node.set_parameters([Parameter('control_rate', value=0.5)])   # below 1 Hz
+    assert not refused[0].successful and node.settings == tree()

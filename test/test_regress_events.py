@@ -186,3 +186,15 @@ def test_the_bag_sim_launch_records_regresses_exactly_under_the_real_launch(
     assert same.compared == len(read_run(tmp_path / 'run1').ranges) == 7501
     # the same bag without the events: no false alarm (arrival at the stamps)
     assert blind.ok and 'simulated time' in blind.source, blind.as_dict()
+
+
+def test_lockstep_with_a_fixed_control_rate_is_refused_at_start_in_one_line():
+    # it held the simulated clock for ever ("waiting for cmd_vel" every 2 s)
+    run = subprocess.run([str(executable('trio')), '--ros-args',
+                          '--params-file', str(CONFIG / 'paper_maneuver.yaml'),
+                          '-p', 'use_sim_time:=true', '-p', 'control_rate:=25.0'],
+                         env=node_env(isolate_dds(33)), capture_output=True, text=True,
+                         timeout=60)
+    assert run.returncode == 2
+    lines = [line for line in run.stderr.splitlines() if line.strip()]
+    assert len(lines) == 1 and 'set control_rate: 0 for simulated time' in lines[0], lines

@@ -49,7 +49,7 @@ from typing import Any, Mapping
 
 from ..core.analysis.pcrb import rate_bound_of, RateBound
 from ..core.metrics import compute_metrics, Metrics
-from ..core.world.simulator import simulate
+from ..core.world.simulator import DEFAULT_DURATION, simulate
 from ..params.param_spec import PLANT_PARAMS, PURSUER_PARAMS, resolve, TARGET_SIM_PARAMS
 from ..params.scenario import scenario_from_params
 
@@ -114,7 +114,7 @@ class Case:
     d0: float = 2.0
     start: str = 'table1'
     plant: str = 'ideal'
-    duration: float = 150.0
+    duration: float = DEFAULT_DURATION
     seed: int = 0
 
     @property
@@ -145,7 +145,8 @@ def _cases() -> list[Case]:
               for target in ('sinusoidal', 'evasive', 'random')
               for s in ('ideal50', 's0.05@20')]
     # D: other starts
-    cases += [Case(s, 'sinusoidal', 2.0, start, duration=250.0 if start == 'far' else 150.0)
+    cases += [Case(s, 'sinusoidal', 2.0, start,
+                   duration=250.0 if start == 'far' else DEFAULT_DURATION)
               for start in ('behind', 'side', 'inside', 'far', 'away')
               for s in ('ideal50', 's0.05@20')]
     cases += [Case(s, 'evasive', 3.0, start) for start in ('inside', 'away')

@@ -58,8 +58,8 @@ from ..bag.run import RecordedRun
 from ..bag.storage import BagError
 from ..core.errors import UserError
 from ..core.guidance.controller import ControlOutput
-from ..core.guidance.events import (Command, decode, Event, EventFormatError, Reconfigure,
-                                    Start)
+from ..core.guidance.events import (Command, decode, Event, EventFormatError, Readings,
+                                    Reconfigure, Start)
 from ..core.guidance.machine import counts_as_clock_jump, PursuerMachine
 from ..params.param_spec import PURSUER_PARAMS, resolve
 from ..params.pursuer_config import convergence, PursuerSettings
@@ -110,6 +110,7 @@ class Replay:
     notes: list[str] = field(default_factory=list)
     events: bool = False
     machine: PursuerMachine | None = None      # as it stands after the replay
+    until: float = math.inf      # the last recorded event's time [s]: no command after it
 
 
 def _canonical(stamps_of: list[float]) -> Callable[[float], float]:
@@ -137,8 +138,9 @@ def _recorded_events(run: RecordedRun) -> tuple[list[tuple[int, Event]], list[st
     decoded: dict[int, tuple[int, Event]] = {}
     try:
         for log, text in run.events:
-            n, event = decode(text)
-            decoded.setdefault(n, (log, event))
+            for line in text.splitlines():     # one message holds one or more events
+                n, event = decode(line)
+                decoded.setdefault(n, (log, event))
     except EventFormatError as err:
         raise BagError(f'{run.bag}: {err}') from None
     if not decoded:
@@ -194,7 +196,11 @@ def _replay_events(events: list[tuple[int, Event]], config: Replayable) -> Repla
         for action in machine.handle(event):
             if isinstance(action, Command):
                 decisions.append((log, action.stamp, action.output))
-    return Replay(decisions, EVENTS, notes, events=True, machine=machine)
+    last = events[-1][1]
+    until = (max(max(r.stamp, r.ros_now) for r in last.readings)
+             if isinstance(last, Readings) and last.readings
+             else getattr(last, 'ros_now', math.inf))
+    return Replay(decisions, EVENTS, notes, events=True, machine=machine, until=until)
 
 
 # -- without them ------------------------------------------------------------------------
@@ -365,14 +371,15 @@ class Comparison:
 
 
 def _pairs(run: RecordedRun, decisions: list[tuple[int, float, ControlOutput]], *,
-           strict: bool) -> tuple[str, list[tuple[int, tuple[float, float], tuple[float, float]]],
-                                  int]:
+           strict: bool, until: float = math.inf
+           ) -> tuple[str, list[tuple[int, tuple[float, float], tuple[float, float]]], int]:
     """
     Return the pairing, (decision index, recorded, new) of each pair, and the recorded left.
 
-    ``strict`` (recorded events): each recorded command must be one of the replay's
-    (the ones left count as differences), and so must each replayed one within the
-    recorded commands' span of stamps (:func:`compare` counts those).
+    ``strict`` (recorded events): each recorded command stamped up to ``until`` (the
+    last recorded event) must be one of the replay's (the ones left count as
+    differences), and so must each replayed one within the recorded commands' span
+    of stamps (:func:`compare` counts those).
     """
     stamped = [c for c in run.commands if c[1] is not None]
     if stamped:
@@ -387,7 +394,9 @@ def _pairs(run: RecordedRun, decisions: list[tuple[int, float, ControlOutput]], 
                 pairs.append((k, by_stamp[stamp][n], (out.speed, out.turn_rate)))
                 taken[stamp] = n + 1
         if strict or len(pairs) >= 0.5 * len(decisions):
-            return 'by stamp', pairs, len(stamped) - len(pairs)
+            left = sum(max(0, len(cmds) - taken[key]) for key, cmds in by_stamp.items()
+                       if key <= until + STAMP_TOLERANCE)
+            return 'by stamp', pairs, left
     if strict:
         pairs = [(k, c[2:], (out.speed, out.turn_rate))
                  for k, (c, (_, _, out)) in enumerate(zip(run.commands, decisions))]
@@ -412,7 +421,7 @@ def compare(run: RecordedRun, replayed: Replay, *, tolerance: float = 0.0) -> Co
         raise BagError(f'{run.bag}: no recorded commands to compare with (use --against to '
                        'compare two configurations instead)')
     decisions = replayed.decisions
-    pairing, pairs, left = _pairs(run, decisions, strict=replayed.events)
+    pairing, pairs, left = _pairs(run, decisions, strict=replayed.events, until=replayed.until)
     extra: list[tuple[int, tuple[float, float], tuple[float, float]]] = []
     stamps = [c[1] for c in run.commands if c[1] is not None]
     if replayed.events and stamps:

@@ -19,9 +19,10 @@ The pursuer's outputs: its machine's actions as ROS messages.
 :class:`~rangeguide_ros.core.guidance.events.Command` into ``cmd_vel`` (first,
 as cheaply as possible) and the beliefs behind it (``guidance/state``,
 ``guidance/command``, ``guidance/target_estimate`` at most 10 Hz of stamps;
-built only when someone listens), an event into its recorded form on
-``guidance/events`` and a :class:`~rangeguide_ros.core.guidance.machine.Health`
-into ``/diagnostics``.
+built only when someone listens), events into their recorded form on
+``guidance/events`` (one line each, sent together at each watchdog check: one
+message per event would cost the pursuer a fifth more CPU per range) and a
+:class:`~rangeguide_ros.core.guidance.machine.Health` into ``/diagnostics``.
 """
 
 from __future__ import annotations
@@ -42,7 +43,8 @@ __all__ = ['EVENTS_HISTORY', 'GuidanceOutputs', 'PUBLISHED']
 
 PUBLISHED = ('cmd_vel', 'guidance/state', 'guidance/command', 'guidance/target_estimate',
              'guidance/events', '/diagnostics')
-EVENTS_HISTORY = 10000   # events kept for a late subscriber (~140 s at 50 Hz)
+EVENTS_HISTORY = 10000   # messages of events kept for a late subscriber (~500 s)
+EVENTS_BATCH = 1000      # events in one message at most (else one per watchdog check)
 EVENTS_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=EVENTS_HISTORY,
                         reliability=ReliabilityPolicy.RELIABLE,
                         durability=DurabilityPolicy.TRANSIENT_LOCAL)
@@ -71,11 +73,20 @@ class GuidanceOutputs:
         self._diagnostics = node.create_publisher(DiagnosticArray, '/diagnostics', 1)
         self._last_belief = -float('inf')
         self.events = 0       # events recorded so far (the next one's number)
+        self._batch: list[str] = []
 
     def event(self, event: Event) -> None:
-        """Publish ``event`` in its recorded form, numbered."""
-        self._events.publish(String(data=encode(self.events, event)))
+        """Record ``event`` in its recorded form, numbered (sent with the next flush)."""
+        self._batch.append(encode(self.events, event))
         self.events += 1
+        if len(self._batch) >= EVENTS_BATCH:
+            self.flush()
+
+    def flush(self) -> None:
+        """Publish the events recorded since the last flush, one line each, in one message."""
+        if self._batch:
+            self._events.publish(String(data='\n'.join(self._batch)))
+            self._batch = []
 
     def command(self, command: Command, stamp: Any, frame_id: str, stamp_now: bool) -> None:
         """

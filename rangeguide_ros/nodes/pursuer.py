@@ -24,7 +24,7 @@ with ``cmd_vel_stamped``), what it believed (``guidance/state``:
 estimator has an idea of the target's side), ``/diagnostics``, and every event
 it consumed on ``guidance/events`` (``std_msgs/String`` in the recorded form of
 :mod:`~rangeguide_ros.core.guidance.events`; transient local, the last
-:data:`EVENTS_HISTORY` kept for a recorder that subscribes late), so that
+:data:`EVENTS_HISTORY` messages kept for a recorder that subscribes late), so that
 ``regress`` replays a recording through the same machine, stops included.
 
 Every decision (the readings a command answers, a backlog from its newest, the
@@ -253,6 +253,7 @@ class PursuerNode(Node):
                  else None)
         self._run(WatchdogTick(now.nanoseconds * 1e-9, self._steady.now().nanoseconds * 1e-9,
                                self.get_clock().ros_time_is_active, count), now.to_msg())
+        self.outputs.flush()
 
     def _on_control_tick(self) -> None:
         now = self.get_clock().now()
@@ -269,6 +270,7 @@ class PursuerNode(Node):
     def on_exit(self) -> None:
         """Publish a zero command so the robot stops when the node ends; give it 0.3 s to land."""
         self._run(Exit(*self._now()), self.get_clock().now().to_msg())
+        self.outputs.flush()
         # the process ends next: wait (briefly) until reliable subscribers have the stop,
         # or a busy machine can end the process before the last command is on its way
         self.outputs.cmd_vel.wait_for_all_acked(Duration(seconds=0.3))

@@ -32,7 +32,9 @@ from typing import Any, Iterable, Mapping
 
 from ..core.errors import ConfigError
 from ..core.estimation import ESTIMATORS
+from ..core.guidance.safety import SafetyConfig
 from ..core.validate import POSITIVE
+from ..core.world.simulator import DEFAULT_DURATION
 from ..core.world.targets import TARGET_MODELS
 
 __all__ = ['ESTIMATOR_PARAMS', 'PLANT_PARAMS', 'PURSUER_PARAMS', 'ParamSpec', 'RECORDER_PARAMS',
@@ -131,8 +133,8 @@ PURSUER_PARAMS: tuple[ParamSpec, ...] = (
        'name gets the namespace, /name is taken as is)'),
     _P('expected_frame_id', '', 'frame_id the range must carry; others are used but warned '
        'about once (empty: any)'),
-    _P('range_timeout', 0.5, 'no accepted range for this long (steady clock; in simulated '
-       'time also the simulated clock): safe behaviour', 's', 0.1, 60.0),
+    _P('range_timeout', SafetyConfig().timeout, 'no accepted range for this long (steady '
+       'clock; in simulated time also the simulated clock): safe behaviour', 's', 0.1, 60.0),
     _P('range_publishers', 1, 'publishers expected on range; more: safe behaviour (spoofing)',
        '', 1, 100),
     _P('timeout_action', 'stop', 'safe behaviour on timeout: stop, or circle (speed, +umax)',
@@ -192,7 +194,7 @@ PLANT_PARAMS: tuple[ParamSpec, ...] = (
     _P('max_speed', 0.5, 'pursuer speed bound; commands are saturated to it', 'm/s', 0.0, 100.0),
     _P('max_turn_rate', 1.0, 'pursuer turn-rate bound; commands are saturated', 'rad/s',
        0.0, 100.0),
-    _P('duration', 150.0, 'simulated run length; 0 runs until stopped', 's', 0.0, 1e7),
+    _P('duration', DEFAULT_DURATION, 'simulated run length; 0 runs until stopped', 's', 0.0, 1e7),
     _P('seed', 0, 'seed of the sensor model', '', 0, 2 ** 31 - 1),
     _P('sensor.rate', 50.0, 'range sample rate', 'Hz', _POS, 1e4),
     _P('sensor.noise_std', 0.0, 'Gaussian range noise sigma', 'm', 0.0, 100.0),

@@ -36,7 +36,7 @@ from ..core.errors import ConfigError, UserError
 from ..core.kinematics import UnicycleLimits, UnicycleState
 from ..core.world.robot import ActuatorConfig, OdometryConfig
 from ..core.world.sensor import FaultConfig, RangeSensorConfig, read_trace
-from ..core.world.simulator import Scenario
+from ..core.world.simulator import DEFAULT_DURATION, Scenario
 from ..core.world.targets import make_target_model, read_script, TargetModel
 
 __all__ = [
@@ -274,7 +274,7 @@ def scenario_from_params(params: Mapping[str, Mapping[str, Any]]) -> Scenario:
     pursuer, target, plant = params['pursuer'], params['target_sim'], params['plant']
     config = pursuer_config_of(params)
     rate = pursuer['control_rate']
-    duration = plant['duration'] if plant['duration'] > 0.0 else 150.0
+    duration = plant['duration'] if plant['duration'] > 0.0 else DEFAULT_DURATION
     return Scenario(
         law=config.law,
         pursuer_start=UnicycleState(plant['initial_x'], plant['initial_y'],

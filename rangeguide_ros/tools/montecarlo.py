@@ -70,7 +70,7 @@ from ..core.guidance.law import GuidanceLaw
 from ..core.kinematics import UnicycleLimits, UnicycleState
 from ..core.world.batch import POLICIES, simulate_batch
 from ..core.world.sensor import RangeSensorConfig
-from ..core.world.simulator import Scenario
+from ..core.world.simulator import DEFAULT_DURATION, Scenario
 
 __all__ = ['EVIDENCE_SETS', 'Evidence', 'evidence', 'format_evidence', 'lost_split', 'main',
            'random_starts', 'region', 'region_figure', 'scenario_of_bounds']
@@ -157,7 +157,7 @@ def _join(parts: list[dict[str, np.ndarray]]) -> dict[str, np.ndarray]:
     return {k: np.concatenate([p[k] for p in parts]) for k in parts[0]}
 
 
-def scenario_of_bounds(b: Bounds, duration: float = 150.0) -> Scenario:
+def scenario_of_bounds(b: Bounds, duration: float = DEFAULT_DURATION) -> Scenario:
     """Return the scalar scenario of a parameter set: ideal 50 Hz sensor, finite differences."""
     return Scenario(law=GuidanceLaw(b.d0, b.vmax2, b.umax2, b.gamma, b.delta),
                     pursuer_start=UnicycleState(0.0, 0.0, 0.0),
@@ -254,7 +254,8 @@ def region_figure(b: Bounds, reg: dict[str, np.ndarray], d_init: float = 14.0) -
                 for lam, style in styles]
     ax.legend(handles=handles, loc='upper right', fontsize=8, framealpha=0.9)
     ax.set(xlabel='v* [m/s]', ylabel='gamma [1/s]',
-           title=f'Convergence region: d0 = {b.d0:g} m, d(0) = {d_init:g} m, 150 s runs')
+           title=f'Convergence region: d0 = {b.d0:g} m, d(0) = {d_init:g} m, '
+                 f'{DEFAULT_DURATION:g} s runs')
     fig.tight_layout()
     return fig
 

@@ -38,7 +38,6 @@ import sys
 from typing import Any, Sequence
 
 import numpy as np
-import yaml
 
 from ..app.cli import output_file_problem, Parser, run_cli
 from ..app.parallel import add_arguments, Runner
@@ -48,7 +47,7 @@ from ..core.analysis.falsify import quick_worst, search_space
 from ..core.analysis.theory import Bounds, check, Report
 from ..core.metrics import settle_time
 from ..core.world.simulator import Scenario, simulate
-from ..params.safeyaml import dump_yaml
+from ..params.safeyaml import dump_yaml, load_yaml_file
 from ..params.scenario import bounds_from_params, load_params_file, scenario_from_params
 
 __all__ = ['MANEUVERS', 'Proposal', 'main', 'propose']
@@ -225,7 +224,7 @@ def main(argv: Sequence[str] | None = None) -> int:
                       f'({prop.falsified_target}), within the {args.band:g} m band')
             print(format_report(prop.report))
         if args.write:
-            tree = yaml.safe_load(args.params.read_text())
+            tree = load_yaml_file(args.params)      # the size-limited reader, as for every input
             key = next((k for k in tree if str(k).rsplit('/', 1)[-1] == 'pursuer'), '/**/pursuer')
             section = tree.setdefault(key, {}).setdefault('ros__parameters', {})
             section['gamma'], section['delta'] = float(prop.gamma), float(prop.delta)

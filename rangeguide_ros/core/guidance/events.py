@@ -37,9 +37,10 @@ simulated time; ``steady_now``: its steady clock), all in seconds:
 The machine returns **actions**: :class:`Command` (what to send, and why) and
 :class:`Log` (a :class:`Level` and a line).
 
-**The recorded form** (topic ``guidance/events``, ``std_msgs/String``): one
-message per event, a JSON array ``[n, kind, ...fields]`` with ``n`` the event's
-number from 0 (so a replay knows whether it has them all) and floats written as
+**The recorded form** (topic ``guidance/events``, ``std_msgs/String``): one line
+per event (a message holds one or more), a JSON array ``[n, kind, ...fields]``
+with ``n`` the event's number from 0 (so a replay knows whether it has them all)
+and floats written as
 Python's ``repr`` writes them (they read back bit for bit; NaN and +-Infinity as
 ``NaN``, ``Infinity``, ``-Infinity``). :func:`encode` and :func:`decode` are the
 one definition; ``docs/recording.md`` lists the fields.

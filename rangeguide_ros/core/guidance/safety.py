@@ -68,7 +68,8 @@ class SafetyConfig:
     """
     Limits of the safety rules.
 
-    :param timeout: longest time without an accepted reading [s].
+    :param timeout: longest time without an accepted reading [s] (its one default, also
+        ``range_timeout``'s).
     :param max_publishers: publishers on ``range`` that are expected (>= 1).
     :param window: steady time over which refusals are counted [s].
     :param refuse_fraction: refused share of the readings in ``window`` that marks
@@ -76,7 +77,7 @@ class SafetyConfig:
     :param min_refusals: refusals in ``window`` needed before the share counts.
     """
 
-    timeout: float
+    timeout: float = 0.5
     max_publishers: int = 1
     window: float = 1.0
     refuse_fraction: float = 0.4

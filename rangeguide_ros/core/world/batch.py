@@ -35,6 +35,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .simulator import DEFAULT_DURATION
 from ..guidance.law import sliding_variable, turn_rate_command
 from ..kinematics import step_arrays, UnicycleLimits, wrap_angle
 
@@ -56,7 +57,7 @@ class BatchResult:
 
 def simulate_batch(*, gamma: np.ndarray, delta: np.ndarray, d0: np.ndarray, vmax2: float,
                    umax2: float, vmax1: float, umax1: float, amax1: float,
-                   pursuer0: np.ndarray, target0: np.ndarray, duration: float = 150.0,
+                   pursuer0: np.ndarray, target0: np.ndarray, duration: float = DEFAULT_DURATION,
                    rate: float = 50.0, band: float = 0.1, window: float = 30.0,
                    hold: tuple[float, float] = (2.0, 10.0), seed: int = 0,
                    policy: np.ndarray | int = 0) -> BatchResult:

@@ -53,9 +53,10 @@ from ..guidance.step import StepRules
 from ..kinematics import range_and_rate, step, UnicycleLimits, UnicycleState
 from ..metrics import compute_metrics, Metrics
 
-__all__ = ['Scenario', 'SimResult', 'simulate']
+__all__ = ['DEFAULT_DURATION', 'Scenario', 'SimResult', 'simulate']
 
 _TIME_TOL = 1e-9  # events closer than this [s] are simultaneous
+DEFAULT_DURATION = 150.0   # [s] of a run (the paper's figures; every tool's default)
 
 
 @dataclass(frozen=True)
@@ -100,7 +101,7 @@ class Scenario:
     estimator_settings: Mapping[str, Any] = field(default_factory=dict)
     sensor: RangeSensorConfig = field(default_factory=RangeSensorConfig)
     control_rate_hz: float | None = None
-    duration: float = 150.0
+    duration: float = DEFAULT_DURATION
     sensor_seed: int = 0
     target_seed: int = 0
     pursuer_bounds: UnicycleLimits | None = None
@@ -109,7 +110,7 @@ class Scenario:
     exact_rate: bool = False
     actuator: ActuatorConfig = field(default_factory=ActuatorConfig)
     odometry: OdometryConfig = field(default_factory=OdometryConfig)
-    rules: StepRules = field(default_factory=lambda: StepRules(SafetyConfig(timeout=0.5)))
+    rules: StepRules = field(default_factory=lambda: StepRules(SafetyConfig()))
 
     def __post_init__(self) -> None:
         """Refuse a duration or control rate without meaning."""
