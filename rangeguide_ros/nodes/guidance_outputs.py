@@ -73,19 +73,23 @@ class GuidanceOutputs:
         self._diagnostics = node.create_publisher(DiagnosticArray, '/diagnostics', 1)
         self._last_belief = -float('inf')
         self.events = 0       # events recorded so far (the next one's number)
-        self._batch: list[str] = []
+        self._batch: list[tuple[int, Event]] = []
 
     def event(self, event: Event) -> None:
-        """Record ``event`` in its recorded form, numbered (sent with the next flush)."""
-        self._batch.append(encode(self.events, event))
+        """Record ``event``, numbered; it is encoded and sent with the next flush."""
+        self._batch.append((self.events, event))
         self.events += 1
         if len(self._batch) >= EVENTS_BATCH:
             self.flush()
 
     def flush(self) -> None:
-        """Publish the events recorded since the last flush, one line each, in one message."""
+        """
+        Publish the events recorded since the last flush, one line each, in one message.
+
+        Encoding here, not at each event, keeps it off the path from a range to its command.
+        """
         if self._batch:
-            self._events.publish(String(data='\n'.join(self._batch)))
+            self._events.publish(String(data='\n'.join(encode(n, e) for n, e in self._batch)))
             self._batch = []
 
     def command(self, command: Command, stamp: Any, frame_id: str, stamp_now: bool) -> None:
