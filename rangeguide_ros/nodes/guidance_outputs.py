@@ -43,7 +43,9 @@ __all__ = ['EVENTS_HISTORY', 'GuidanceOutputs', 'PUBLISHED']
 
 PUBLISHED = ('cmd_vel', 'guidance/state', 'guidance/command', 'guidance/target_estimate',
              'guidance/events', '/diagnostics')
-EVENTS_HISTORY = 10000   # messages of events kept for a late subscriber (~500 s)
+# messages of events kept for a late subscriber: a minute of watchdog periods (at 1 kHz of
+# ranges about 10 MB; a recorder subscribes within seconds of the pursuer's start)
+EVENTS_HISTORY = 1200
 EVENTS_BATCH = 1000      # events in one message at most (else one per watchdog check)
 EVENTS_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=EVENTS_HISTORY,
                         reliability=ReliabilityPolicy.RELIABLE,
