@@ -206,3 +206,14 @@ def test_a_recording_missing_its_first_events_falls_back_and_says_so():
     replayed = replay(run, Replayable.of_pursuer(PARAMS))
     assert not replayed.events and 'log times' in replayed.source
     assert replayed.notes == ["the recorded events begin at #5, not at the pursuer's start"]
+
+
+def test_a_namespaced_pursuers_events_are_found_beside_its_range():
+    from rangeguide_ros.bag.run import _events_topic
+    string = 'std_msgs/msg/String'
+    two = {'/r1/guidance/events': string, '/r2/guidance/events': string}
+    assert _events_topic({'/guidance/events': string}, '/range') == {'/guidance/events'}
+    assert _events_topic(two, '/r2/range') == {'/r2/guidance/events'}
+    assert _events_topic(two, '/uwb') == set()              # two, none beside: none taken
+    assert _events_topic({'/r1/guidance/events': string}, '/uwb') == {'/r1/guidance/events'}
+    assert _events_topic({'/guidance/events': 'std_msgs/msg/Int32'}, '/range') == set()

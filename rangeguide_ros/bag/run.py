@@ -273,6 +273,22 @@ def _pick(kind: str, chosen: str | None, topics: dict[str, str], types: Sequence
                    f'--{kind.replace(" ", "-")}-topic')
 
 
+def _events_topic(topics: dict[str, str], range_topic: str | None) -> set[str]:
+    """
+    Return the pursuer's recorded events topic: beside the range topic, else the only one.
+
+    A namespaced pursuer (``/robot1/range``) records ``/robot1/guidance/events``.
+    """
+    name = TOPICS['events']
+    found = sorted(t for t, ty in topics.items()
+                   if ty == STRING and (t == name or t.endswith(name)))
+    if range_topic is not None and range_topic.endswith('/range'):
+        beside = range_topic[:-len('/range')] + name
+        if beside in found:
+            return {beside}
+    return set(found) if len(found) == 1 else set()
+
+
 def read_run(bag: str | Path, *, range_topic: str | None = None,
              command_topic: str | None = None, odom_topic: str | None = None) -> RecordedRun:
     """
@@ -300,7 +316,7 @@ def read_run(bag: str | Path, *, range_topic: str | None = None,
     pose = {t: who for t, who in pose.items() if topics.get(t) == ODOMETRY}
     vectors = {t for t in (TOPICS['state'], TOPICS['truth']) if topics.get(t) == VECTOR}
     clock = {TOPICS['clock']} if topics.get(TOPICS['clock']) == CLOCK else set()
-    events = {TOPICS['events']} if topics.get(TOPICS['events']) == STRING else set()
+    events = _events_topic(topics, r_topic)
     wanted = ({t for t in (r_topic, c_topic, own) if t is not None} | set(pose) | vectors | clock
               | events)
     run = RecordedRun(bag, r_topic, c_topic, own)
