@@ -17,6 +17,7 @@
 import math
 
 import pytest
+from rangeguide_ros.core.guidance.events import Level
 from rangeguide_ros.core.guidance.safety import SafetyConfig
 from rangeguide_ros.core.guidance.step import PursuerStep, StepRules
 from rangeguide_ros.params.param_spec import PURSUER_PARAMS, resolve
@@ -50,7 +51,7 @@ def test_a_sender_clock_step_restarts_the_estimator_and_it_follows_on(step_by):
     assert all(o.accepted and math.isfinite(o.turn_rate) for o in after)
     assert step.controller.estimator.last_time == pytest.approx(start + 39 / 20.0)
     assert not step.timed_out                  # one step is no spoofer
-    assert step.take_events()[0][0] == 'warning'
+    assert step.take_events()[0][0] == Level.WARN
 
 
 def test_a_stale_estimate_restarts_at_the_reading_after_a_silence():

@@ -221,9 +221,7 @@ class PursuerMachine:
         return out
 
     def _logs(self) -> None:
-        for level, text in self.step.take_events():
-            self._out.append(Log(Level.ERROR if level == 'error' else
-                                 Level.WARN if level == 'warning' else Level.INFO, text))
+        self._out += [Log(level, text) for level, text in self.step.take_events()]
 
     def _readings(self, event: Readings) -> None:
         step, out = self.step, None

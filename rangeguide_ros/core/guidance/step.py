@@ -68,7 +68,8 @@ each kind reported. :meth:`PursuerStep.odometry_age` tells how old the last
 accepted sample is against the ranges (diagnostics warn past ``range_timeout``).
 
 Log-worthy events (entering and leaving the safe behaviour, clock steps) are
-queued in :attr:`PursuerStep.events` as (level, text) for the caller to log.
+queued in :attr:`PursuerStep.events` as (:class:`~rangeguide_ros.core.guidance.events.Level`,
+text) for the caller to log.
 """
 
 from __future__ import annotations
@@ -79,6 +80,7 @@ import math
 from typing import Any, Mapping, Protocol
 
 from .controller import ControlOutput, GuidanceController, OutlierGate, reading_problem
+from .events import Level
 from .law import GuidanceLaw
 from .safety import SafetyConfig, SafetyMonitor
 from ..errors import ConfigError
@@ -228,7 +230,7 @@ class PursuerStep:
         self.odometry_refused: Counter[str] = Counter()
         self.odometry_accepted = 0
         self._odometry_stamp: float | None = None
-        self.events: list[tuple[str, str]] = []
+        self.events: list[tuple[Level, str]] = []
 
     # -- configuration -------------------------------------------------------------
     def configure(self, config: StepConfig, rules: StepRules) -> bool:
@@ -321,9 +323,9 @@ class PursuerStep:
             self.clock_steps += 1
             self.controller.restart()
             self._restarted_at = stamp
-            self.events.append(('warning', f'range stamps stepped by {gap:+.3f} s (the sender '
-                                           'changed clocks): estimator restarted on the new '
-                                           f'clock ({self.clock_steps} steps so far)'))
+            self.events.append((Level.WARN, f'range stamps stepped by {gap:+.3f} s (the sender '
+                                            'changed clocks): estimator restarted on the new '
+                                            f'clock ({self.clock_steps} steps so far)'))
             return True
         if gap > timeout:
             self.controller.restart()     # stale: the readings after a silence start afresh
@@ -355,9 +357,9 @@ class PursuerStep:
         if why:
             self.odometry_refused[why] += 1
             if self.odometry_refused[why] == 1:
-                self.events.append(('warning', f'{why.replace("_", " ")}: sample refused '
-                                               f'(stamp {t:.3f} s, v {v!r}, w {w!r}; last '
-                                               f'range stamp {last}); counted in diagnostics'))
+                self.events.append((Level.WARN, f'{why.replace("_", " ")}: sample refused '
+                                                f'(stamp {t:.3f} s, v {v!r}, w {w!r}; last '
+                                                f'range stamp {last}); counted in diagnostics'))
             return False
         self.odometry_accepted += 1
         self._odometry_stamp = t
@@ -430,8 +432,8 @@ class PursuerStep:
         self.unsafe_reason = reason
         self._entered_at = self.controller.accepted
         self.controller.restart()
-        self.events.append(('error', f'{reason}: {self.rules.timeout_action} until a reading '
-                                     'is accepted again'))
+        self.events.append((Level.ERROR, f'{reason}: {self.rules.timeout_action} until a '
+                                         'reading is accepted again'))
 
     def _judge(self, steady: float, ros_now: float) -> None:
         """
@@ -452,13 +454,13 @@ class PursuerStep:
             self.timed_out = True
             self.timeouts += 1
             self._entered_at = self.controller.accepted
-            self.events.append(('error', f'{reason}: {self.rules.timeout_action} until it '
-                                         'clears'))
+            self.events.append((Level.ERROR, f'{reason}: {self.rules.timeout_action} until it '
+                                             'clears'))
         elif not reason and self.timed_out:
             if self.controller.accepted <= self._entered_at:
                 return          # cleared, but no fresh reading yet: stay safe
             self.timed_out = False
-            self.events.append(('info', 'range is back: tracking resumed'))
+            self.events.append((Level.INFO, 'range is back: tracking resumed'))
         self.unsafe_reason = reason
 
     def safe_output(self) -> ControlOutput:
@@ -469,7 +471,7 @@ class PursuerStep:
         return ControlOutput(False, 'timeout', nan, nan, nan, law.speed if circle else 0.0,
                              law.max_turn_rate if circle else 0.0)
 
-    def take_events(self) -> list[tuple[str, str]]:
+    def take_events(self) -> list[tuple[Level, str]]:
         """Return and forget the queued (level, text) events."""
         events, self.events = self.events, []
         return events
