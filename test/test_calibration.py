@@ -219,3 +219,20 @@ def test_calibrate_refuses_unusable_files_in_one_line(tmp_path, case):
     out = _tool(path)
     assert out.returncode == 2 and 'Traceback' not in out.stderr, out.stderr
     assert out.stderr.count('\n') == 1, out.stderr
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize('option', ['--write', '--figure'])
+def test_calibrate_never_writes_over_its_input(tmp_path, option):
+    # `calibrate X.csv --write X.csv` replaced the recording by the 6-line snippet (#43)
+    path = tmp_path / 'ref.csv'
+    path.write_text('t,range,reference\n' + ''.join(
+        f'{i / 20},{2.0 + 0.1 * (i % 30) + 0.01 * (i % 7)},{2.0 + 0.1 * (i % 30)}\n'
+        for i in range(400)))
+    before = path.read_bytes()
+    (tmp_path / 'link.csv').symlink_to(path)
+    for target in (path, tmp_path / 'link.csv', tmp_path / '.' / 'ref.csv'):
+        out = _tool(path, option, target)
+        assert out.returncode == 2 and out.stderr.count('\n') == 1, out.stderr
+        assert 'is the input' in out.stderr
+        assert path.read_bytes() == before

@@ -22,7 +22,7 @@ from pathlib import Path
 import signal
 import sys
 import threading
-from typing import Any, Callable, NoReturn
+from typing import Any, Callable, NoReturn, Sequence
 
 from ..core.errors import UserError
 
@@ -37,13 +37,23 @@ class Parser(argparse.ArgumentParser):
         self.exit(2, f'{self.prog}: error: {message}\n')
 
 
-def output_file_problem(option: str, path: Path) -> str:
+def output_file_problem(option: str, path: Path, inputs: Sequence[Path] = ()) -> str:
     """
     Return why ``path`` cannot take a file the tool writes at the end ('' when it can).
 
-    Checked before the work starts, so a bad path costs one line, not the result.
+    Checked before the work starts, so a bad path costs one line, not the result; an
+    output that is one of the tool's ``inputs`` (the same file by any name) is refused:
+    writing it would replace the user's data.
     """
     folder = path.parent            # Path('x').parent is Path('.')
+    for given in inputs:
+        try:
+            same = (os.path.samefile(path, given) if path.exists() and given.exists()
+                    else path.resolve() == given.resolve())
+        except (OSError, RuntimeError):      # RuntimeError: a symlink loop (Python < 3.13)
+            same = False
+        if same:
+            return f'{option} {path}: is the input {given}; name another file'
     if path.is_dir():
         return f'{option} {path}: is a folder; name a file'
     if not folder.is_dir():

@@ -116,7 +116,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument('--figure', type=Path, metavar='PATH', help='draw a PNG')
     args = parser.parse_args(argv)
     for option, path in (('--write', args.write), ('--figure', args.figure)):
-        if path is not None and (problem := output_file_problem(option, path)):
+        if path is not None and (problem := output_file_problem(option, path, (args.csv,))):
             parser.error(problem)
 
     def body() -> int:
