@@ -236,3 +236,15 @@ def test_calibrate_never_writes_over_its_input(tmp_path, option):
         assert out.returncode == 2 and out.stderr.count('\n') == 1, out.stderr
         assert 'is the input' in out.stderr
         assert path.read_bytes() == before
+
+
+def test_a_csv_with_a_byte_order_mark_and_crlf_reads_as_any_other(tmp_path):
+    # Excel's "CSV UTF-8" starts with a BOM: "no column t in the header ['\ufefft', ...]" (#43)
+    from rangeguide_ros.core.tables import read_columns
+    text = 't,range,reference\r\n0,2.1,2.0\r\n0.05,2.2,2.1\r\n'
+    plain, marked = tmp_path / 'plain.csv', tmp_path / 'marked.csv'
+    plain.write_bytes(text.replace('\r\n', '\n').encode())
+    marked.write_bytes(b'\xef\xbb\xbf' + text.encode())
+    a = read_columns(plain, ('t', 'range', 'reference'))
+    b = read_columns(marked, ('t', 'range', 'reference'))
+    assert a.keys() == b.keys() and all(np.array_equal(a[k], b[k]) for k in a)

@@ -47,7 +47,11 @@ def _bad_bags(tmp_path):
     assert len(chunks) >= 2, chunks
     start, length = chunks[-1]
     (trunc / 'trunc_0.mcap').write_bytes(src[:start + 9 + length // 2])
-    return [tmp_path / 'missing', empty, junk, trunc]
+    # symbolic link loops: a RuntimeError traceback, and "no such bag" for the folder (#43)
+    (tmp_path / 'loop.mcap').symlink_to(tmp_path / 'loop.mcap')
+    (tmp_path / 'loopdir').symlink_to(tmp_path / 'loopdir')
+    return [tmp_path / 'missing', empty, junk, trunc, tmp_path / 'loop.mcap',
+            tmp_path / 'loopdir']
 
 
 @pytest.mark.parametrize('tool', ['plot', 'metrics', 'replay', 'repair', 'regress'])
@@ -60,6 +64,8 @@ def test_bag_tools_refuse_bad_bags_in_one_line(tmp_path, tool):
                if tool == 'regress' else _run(tool, bag))
         assert out.returncode == 2, (tool, bag.name, out.stderr)
         assert 'Traceback' not in out.stderr and out.stderr.count('\n') == 1, out.stderr
+        if bag.name.startswith('loop'):
+            assert 'cannot be followed' in out.stderr, (tool, out.stderr)
 
 
 @pytest.mark.parametrize('tool', ['plot', 'metrics', 'replay', 'repair', 'simulate', 'trio',

@@ -217,3 +217,15 @@ def test_a_namespaced_pursuers_events_are_found_beside_its_range():
     assert _events_topic(two, '/uwb') == set()              # two, none beside: none taken
     assert _events_topic({'/r1/guidance/events': string}, '/uwb') == {'/r1/guidance/events'}
     assert _events_topic({'/guidance/events': 'std_msgs/msg/Int32'}, '/range') == set()
+
+
+def test_pairing_by_stamp_of_a_run_that_never_stepped_is_empty():
+    # trio signalled before its first step: its exit report raised "cannot reshape
+    # array of size 0" in pair_by_stamp (#43)
+    from rangeguide_ros.core.stamps import pair_by_stamp
+    keys, a, b = pair_by_stamp({}, {})
+    assert keys == [] and a.shape == b.shape == (0, 0)
+    keys, a, b = pair_by_stamp({1.0: (1.0, 2.0)}, {})
+    assert keys == [] and a.shape == b.shape == (0, 2)
+    keys, a, b = pair_by_stamp({1.0: (1.0, 2.0), 2.0: (3.0, 4.0)}, {2.0: (5.0, 6.0)})
+    assert keys == [2.0] and a.tolist() == [[3.0, 4.0]] and b.tolist() == [[5.0, 6.0]]

@@ -35,7 +35,8 @@ from typing import Any, Iterator, Sequence
 
 import numpy as np
 
-from .storage import BagError, check_msgtype, deserialize, read_bag, read_metadata, read_topics
+from .storage import (BagError, check_msgtype, deserialize, followed, read_bag, read_metadata,
+                      read_topics)
 from ..core.kinematics import yaw_of
 from ..core.metrics import compute_metrics, Metrics
 from ..core.stamps import pair_by_stamp, to_seconds
@@ -301,6 +302,7 @@ def read_run(bag: str | Path, *, range_topic: str | None = None,
     bag = Path(bag)
     if not bag.exists() and not bag.is_symlink():
         raise BagError(f'{bag}: no such bag')
+    followed(bag)               # a link loop: one line, not "no such bag" or a traceback
     if _is_sqlite(bag):
         topics, source = _sqlite(bag)
     else:

@@ -44,7 +44,7 @@ from ..core.errors import UserError
 from ..params.safeyaml import dump_yaml, load_yaml, load_yaml_file, YamlError
 
 __all__ = ['BagError', 'BagWriteError', 'BagWriter', 'READ_ERRORS', 'TopicInfo', 'TYPESTORE',
-           'check_msgtype', 'deserialize', 'parse_qos', 'read_bag', 'read_metadata', 'read_qos',
+           'check_msgtype', 'deserialize', 'followed', 'parse_qos', 'read_bag', 'read_metadata', 'read_qos',
            'read_topics', 'write_metadata']
 
 TYPESTORE = get_typestore(Stores.ROS2_JAZZY)
@@ -333,10 +333,24 @@ def write_metadata(bag: Path, mcap_name: str, topics: Sequence[TopicInfo], start
     return path
 
 
+def followed(path: Path) -> Path:
+    """
+    Return ``path`` with its symbolic links followed.
+
+    :raises BagError: one line, for a link loop (``x.mcap -> x.mcap``) or one that
+        cannot be followed (Python raises ``RuntimeError`` or ``OSError`` there).
+    """
+    try:
+        return path.resolve()
+    except (RuntimeError, OSError) as err:
+        raise BagError(f'{path}: a symbolic link that cannot be followed (a loop?): '
+                       f'{type(err).__name__}') from None
+
+
 def _inside(bag: Path, path: Path) -> Path:
     """Return ``path`` if it is a regular file that stays inside ``bag``, else refuse."""
-    root = bag.resolve()
-    real = path.resolve()
+    root = followed(bag)
+    real = followed(path)
     if real != root and root not in real.parents:
         raise BagError(f'{path}: leads outside the bag directory {bag} (refused)')
     if not real.is_file():
@@ -371,6 +385,7 @@ def _mcap_file(bag: Path) -> Path:
     Every path must stay inside the bag directory (no ``..``, no absolute path, no
     symlink leading out).
     """
+    followed(bag)               # a link loop is said as one, not as "no such bag"
     if bag.suffix == '.mcap' and (bag.is_file() or bag.is_symlink()):
         return _inside(bag.parent, bag)
     if not bag.is_dir():

@@ -48,7 +48,9 @@ def pair_by_stamp(a: Mapping[K, Sequence[float]], b: Mapping[K, Sequence[float]]
     :return: (sorted common stamps, a's values (n, k), b's values (n, k)).
     """
     keys = sorted(set(a) & set(b))
-    width = len(next(iter(a.values()))) if a else 0
+    width = len(next(iter(a.values()))) if a else len(next(iter(b.values()))) if b else 0
+    if not keys:            # nothing in common (a run stopped before its first step)
+        return keys, np.zeros((0, width)), np.zeros((0, width))
     pa = np.array([a[k] for k in keys], dtype=float).reshape(-1, width)
     pb = np.array([b[k] for k in keys], dtype=float).reshape(-1, width)
     return keys, pa, pb

@@ -38,7 +38,8 @@ def read_columns(path: str | Path, required: Sequence[str],
     :raises ConfigError: one line, for a file that is missing, unreadable or malformed.
     """
     try:
-        with open(path, newline='', encoding='utf-8') as f:
+        # utf-8-sig: a byte-order mark (Excel's 'CSV UTF-8') is not part of the header
+        with open(path, newline='', encoding='utf-8-sig') as f:
             rows = list(csv.reader(f))
     except (OSError, UnicodeDecodeError, csv.Error) as err:
         raise ConfigError(f'cannot read {path}: {err}') from None

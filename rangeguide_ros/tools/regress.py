@@ -43,6 +43,7 @@ from xml.sax.saxutils import escape, quoteattr
 
 from ..app.cli import output_dir_problem, output_file_problem, Parser, run_cli
 from ..bag.run import read_run, RecordedRun
+from ..bag.storage import followed
 from ..core.errors import UserError
 from ..evaluation.regression import (compare, Comparison, recorded_parameters, Replay, replay,
                                      Replayable, what_if)
@@ -127,6 +128,8 @@ def _figure(out: Path, bag: Path, summaries: dict[str, dict[str, Any]], d0: floa
 
 def _bags(paths: Sequence[Path]) -> list[Path]:
     """Return the bag directories among the arguments (``bags/*`` also gives notes)."""
+    for p in paths:
+        followed(p)                   # a link loop: one line of its own
     bags = [p for p in paths if p.is_dir()]
     for p in paths:
         if not p.exists():
