@@ -44,7 +44,8 @@ from ..core.errors import UserError
 from ..params.safeyaml import dump_yaml, load_yaml, load_yaml_file, YamlError
 
 __all__ = ['BagError', 'BagWriteError', 'BagWriter', 'READ_ERRORS', 'TopicInfo', 'TYPESTORE',
-           'check_msgtype', 'deserialize', 'followed', 'parse_qos', 'read_bag', 'read_metadata', 'read_qos',
+           'check_msgtype', 'deserialize', 'followed', 'parse_qos', 'read_bag', 'read_metadata',
+           'read_qos',
            'read_topics', 'write_metadata']
 
 TYPESTORE = get_typestore(Stores.ROS2_JAZZY)
