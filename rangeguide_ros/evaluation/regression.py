@@ -58,8 +58,8 @@ from ..bag.run import RecordedRun
 from ..bag.storage import BagError
 from ..core.errors import UserError
 from ..core.guidance.controller import ControlOutput
-from ..core.guidance.events import (Command, decode, Event, EventFormatError, Readings,
-                                    Reconfigure, Start)
+from ..core.guidance.events import (Command, decode, Event, EventFormatError, Reconfigure,
+                                    Start)
 from ..core.guidance.machine import counts_as_clock_jump, PursuerMachine
 from ..params.param_spec import PURSUER_PARAMS, resolve
 from ..params.pursuer_config import convergence, PursuerSettings
@@ -69,6 +69,10 @@ __all__ = ['Comparison', 'Divergence', 'Replay', 'Replayable', 'compare', 'recor
            'replay', 'what_if']
 
 STAMP_TOLERANCE = 1e-6   # [s] two stamps this close are one message's stamp
+# [ns] the pursuer sends its events once per watchdog period (50 ms), after the commands
+# they made: a recording that stops may hold commands of the last periods without their
+# events. Recorded commands logged this long before the last events message on have none.
+EVENTS_TAIL = 200_000_000
 EVENTS = 'recorded events'
 
 
@@ -110,7 +114,7 @@ class Replay:
     notes: list[str] = field(default_factory=list)
     events: bool = False
     machine: PursuerMachine | None = None      # as it stands after the replay
-    until: float = math.inf      # the last recorded event's time [s]: no command after it
+    until: float = math.inf      # [ns] log time up to which every command has its events
 
 
 def _canonical(stamps_of: list[float]) -> Callable[[float], float]:
@@ -196,10 +200,7 @@ def _replay_events(events: list[tuple[int, Event]], config: Replayable) -> Repla
         for action in machine.handle(event):
             if isinstance(action, Command):
                 decisions.append((log, action.stamp, action.output))
-    last = events[-1][1]
-    until = (max(max(r.stamp, r.ros_now) for r in last.readings)
-             if isinstance(last, Readings) and last.readings
-             else getattr(last, 'ros_now', math.inf))
+    until = max(log for log, _ in events) - EVENTS_TAIL
     return Replay(decisions, EVENTS, notes, events=True, machine=machine, until=until)
 
 
@@ -372,35 +373,38 @@ class Comparison:
 
 def _pairs(run: RecordedRun, decisions: list[tuple[int, float, ControlOutput]], *,
            strict: bool, until: float = math.inf
-           ) -> tuple[str, list[tuple[int, tuple[float, float], tuple[float, float]]], int]:
+           ) -> tuple[str, list[tuple[int, tuple[float, float], tuple[float, float]]], int, int]:
     """
-    Return the pairing, (decision index, recorded, new) of each pair, and the recorded left.
+    Return the pairing, the pairs and the recorded commands left (counted, and not).
 
-    ``strict`` (recorded events): each recorded command stamped up to ``until`` (the
-    last recorded event) must be one of the replay's (the ones left count as
-    differences), and so must each replayed one within the recorded commands' span
-    of stamps (:func:`compare` counts those).
+    The pairs are (decision index, recorded, new); of the recorded commands left, those
+    logged after ``until`` do not count.
+
+    ``strict`` (recorded events): each recorded command logged up to ``until`` [ns] (the
+    events' end, see :data:`EVENTS_TAIL`) must be one of the replay's (the ones left
+    count as differences), and so must each replayed one within the recorded commands'
+    span of stamps (:func:`compare` counts those).
     """
     stamped = [c for c in run.commands if c[1] is not None]
     if stamped:
         of = _canonical([stamp for _, stamp, _ in decisions])
-        by_stamp: dict[float, list[tuple[float, float]]] = {}
+        by_stamp: dict[float, list[tuple[int, float, float]]] = {}
         for log, stamp, v, u in stamped:       # the commands of one stamp, in log order
-            by_stamp.setdefault(of(stamp), []).append((v, u))
+            by_stamp.setdefault(of(stamp), []).append((log, v, u))
         pairs, taken = [], Counter[float]()
         for k, (_, stamp, out) in enumerate(decisions):   # each with the next of its stamp
             n = taken[stamp]
             if n < len(by_stamp.get(stamp, ())):
-                pairs.append((k, by_stamp[stamp][n], (out.speed, out.turn_rate)))
+                pairs.append((k, by_stamp[stamp][n][1:], (out.speed, out.turn_rate)))
                 taken[stamp] = n + 1
         if strict or len(pairs) >= 0.5 * len(decisions):
-            left = sum(max(0, len(cmds) - taken[key]) for key, cmds in by_stamp.items()
-                       if key <= until + STAMP_TOLERANCE)
-            return 'by stamp', pairs, left
+            logs = [log for key, cmds in by_stamp.items() for log, _, _ in cmds[taken[key]:]]
+            left = sum(log <= until for log in logs)
+            return 'by stamp', pairs, left, len(logs) - left
     if strict:
         pairs = [(k, c[2:], (out.speed, out.turn_rate))
                  for k, (c, (_, _, out)) in enumerate(zip(run.commands, decisions))]
-        return 'in order', pairs, max(0, len(run.commands) - len(decisions))
+        return 'in order', pairs, max(0, len(run.commands) - len(decisions)), 0
     logs = [c[0] for c in run.commands]
     pairs = []
     for k, (log, _, out) in enumerate(decisions):
@@ -408,7 +412,7 @@ def _pairs(run: RecordedRun, decisions: list[tuple[int, float, ControlOutput]], 
         nxt = decisions[k + 1][0] if k + 1 < len(decisions) else math.inf
         if j < len(logs) and logs[j] < nxt:
             pairs.append((k, run.commands[j][2:], (out.speed, out.turn_rate)))
-    return 'by order (each range with the first command logged after it)', pairs, 0
+    return 'by order (each range with the first command logged after it)', pairs, 0, 0
 
 
 def compare(run: RecordedRun, replayed: Replay, *, tolerance: float = 0.0) -> Comparison:
@@ -421,7 +425,10 @@ def compare(run: RecordedRun, replayed: Replay, *, tolerance: float = 0.0) -> Co
         raise BagError(f'{run.bag}: no recorded commands to compare with (use --against to '
                        'compare two configurations instead)')
     decisions = replayed.decisions
-    pairing, pairs, left = _pairs(run, decisions, strict=replayed.events, until=replayed.until)
+    pairing, pairs, left, tail = _pairs(run, decisions, strict=replayed.events,
+                                        until=replayed.until)
+    notes = replayed.notes + ([f'{tail} recorded commands logged after the last recorded '
+                               'events (the recorder stopped first) not compared'] if tail else [])
     extra: list[tuple[int, tuple[float, float], tuple[float, float]]] = []
     stamps = [c[1] for c in run.commands if c[1] is not None]
     if replayed.events and stamps:
@@ -445,7 +452,7 @@ def compare(run: RecordedRun, replayed: Replay, *, tolerance: float = 0.0) -> Co
                                tuple((r[1], r[2]) for r in sorted(near, key=lambda r: r[1])))
     return Comparison(run.bag, pairing, len(pairs) + left + len(extra), matched, largest,
                       tolerance, first, replayed.source, left, len(extra),
-                      len(decisions) - len(pairs) - len(extra), tuple(replayed.notes))
+                      len(decisions) - len(pairs) - len(extra), tuple(notes))
 
 
 def what_if(run: RecordedRun, configs: dict[str, Replayable]) -> dict[str, dict[str, Any]]:
