@@ -227,7 +227,9 @@ def test_a_trio_recording_with_silences_and_a_clock_jump_regresses_exactly_stops
     config = Replayable.of_sections(sections)
     # the events the pursuer recorded (the jump as it saw it, every watchdog check)
     result = compare(recorded, replay(recorded, config), tolerance=0.0)
-    assert result.ok and result.compared == len(recorded.commands), result.as_dict()
+    # the last commands may outrun the last events into the bag (the end of the run)
+    assert result.ok and result.compared + result.tail == len(recorded.commands)
+    assert result.tail <= 3, result.as_dict()
     assert result.source == 'recorded events'
     faster = {**sections, 'pursuer': {**sections['pursuer'],
                                       'gamma': 1.1 * sections['pursuer']['gamma']}}

@@ -132,7 +132,7 @@ def test_a_lockstep_trio_with_odometry_as_ego_motion_regresses_exactly(tmp_path)
     assert run.returncode == 0, run.stderr[-2000:]
     same, other, blind = _verdicts(bag, CONFIG / 'lagged_uwb.yaml')
     _assert_exact(same, other)
-    assert same.compared == len(read_run(bag).ranges)
+    assert same.compared + same.tail == len(read_run(bag).ranges) and same.tail <= 3
     # the default topics hold no wheel odometry: without the events the replay is blind
     assert not blind.ok and 'simulated time' in blind.source
 
@@ -183,7 +183,8 @@ def test_the_bag_sim_launch_records_regresses_exactly_under_the_real_launch(
     assert out.returncode == 0, (out.stdout + out.stderr)[-3000:]
     same, other, blind = _verdicts(tmp_path / 'run1', CONFIG / 'paper_maneuver.yaml')
     _assert_exact(same, other)
-    assert same.compared == len(read_run(tmp_path / 'run1').ranges) == 7501
+    assert same.compared + same.tail == len(read_run(tmp_path / 'run1').ranges) == 7501
+    assert same.tail <= 3
     # the same bag without the events: no false alarm (arrival at the stamps)
     assert blind.ok and 'simulated time' in blind.source, blind.as_dict()
 

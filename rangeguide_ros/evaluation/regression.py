@@ -351,6 +351,7 @@ class Comparison:
     new: int = 0             # replayed commands inside the recorded span it lacks (differences)
     unrecorded: int = 0      # replayed commands outside it (recorder not yet on, or gone)
     notes: tuple[str, ...] = ()
+    tail: int = 0            # recorded commands after the last recorded events: not compared
 
     @property
     def ok(self) -> bool:
@@ -368,7 +369,8 @@ class Comparison:
                 'tolerance': self.tolerance, 'ok': self.ok, 'first_divergence': first,
                 'source': self.source, 'recorded_not_replayed': self.unreplayed,
                 'replayed_not_recorded': self.new, 'replayed_outside_the_recording':
-                self.unrecorded, 'notes': list(self.notes)}
+                self.unrecorded, 'recorded_after_the_events': self.tail,
+                'notes': list(self.notes)}
 
 
 def _pairs(run: RecordedRun, decisions: list[tuple[int, float, ControlOutput]], *,
@@ -452,7 +454,7 @@ def compare(run: RecordedRun, replayed: Replay, *, tolerance: float = 0.0) -> Co
                                tuple((r[1], r[2]) for r in sorted(near, key=lambda r: r[1])))
     return Comparison(run.bag, pairing, len(pairs) + left + len(extra), matched, largest,
                       tolerance, first, replayed.source, left, len(extra),
-                      len(decisions) - len(pairs) - len(extra), tuple(notes))
+                      len(decisions) - len(pairs) - len(extra), tuple(notes), tail)
 
 
 def what_if(run: RecordedRun, configs: dict[str, Replayable]) -> dict[str, dict[str, Any]]:
