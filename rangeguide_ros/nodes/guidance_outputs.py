@@ -104,6 +104,11 @@ class GuidanceOutputs:
         twist = Twist()
         twist.linear.x = out.speed
         twist.angular.z = out.turn_rate
+        if command.why == 'exit':         # the last stop: cmd_vel only, beliefs are over
+            sent = TwistStamped(twist=twist)
+            sent.header.stamp, sent.header.frame_id = stamp, frame_id
+            self.cmd_vel.publish(sent if self.stamped else twist)
+            return
         if not self.stamped:
             self.cmd_vel.publish(twist)
         state, beliefs = listened(self._state), listened(self._belief)
