@@ -153,7 +153,7 @@ def _recorded_events(run: RecordedRun) -> tuple[list[tuple[int, Event]], list[st
     if numbers[0] != 0 or not isinstance(decoded[0][1], Start):
         return [], [f"the recorded events begin at #{numbers[0]}, not at the pursuer's start"]
     if numbers[-1] != len(numbers) - 1:
-        missing = len(numbers) and numbers[-1] + 1 - len(numbers)
+        missing = numbers[-1] + 1 - len(numbers)
         return [], [f'{missing} of {numbers[-1] + 1} recorded events are missing']
     return [decoded[n] for n in numbers], []
 

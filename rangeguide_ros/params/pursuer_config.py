@@ -226,10 +226,6 @@ class PursuerSettings:
         """Return this tree assuming range noise ``std`` [m]."""
         return replace(self, decisions=self.decisions.with_noise_std(std))
 
-    def with_gains(self, gamma: float, delta: float) -> PursuerSettings:
-        """Return this tree with other gains gamma [1/s] and delta [m]."""
-        return replace(self, decisions=self.decisions.with_gains(gamma, delta))
-
 
 def convergence(settings: PursuerSettings, d_init: float | None) -> Report:
     """Return the paper's conditions for ``settings`` and d(0) (the machine's check)."""

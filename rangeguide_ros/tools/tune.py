@@ -182,10 +182,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         parser.error(f'--band must be a finite distance > 0 [m], got {args.band}')
     if args.d_init is not None and not (math.isfinite(args.d_init) and args.d_init > 0.0):
         parser.error(f'--d-init must be a finite distance > 0 [m], got {args.d_init}')
-    if args.write is not None and args.write.resolve() == args.params.resolve():
-        parser.error('--write names the params file itself: write the proposal to another '
-                     'file (it would lose the comments)')
-    if args.write is not None and (problem := output_file_problem('--write', args.write)):
+    if args.write is not None and (problem := output_file_problem('--write', args.write,
+                                                                  (args.params,))):
         parser.error(problem)
 
     def body() -> int:
