@@ -212,10 +212,10 @@ class DdsPeer:
 class PursuerRig:
     """A ``pursuer`` process and a driver node in this one: range (and /clock) out, commands in."""
 
-    def __init__(self, offset, args=(), range_qos=None):
+    def __init__(self, offset, args=(), range_qos=None, stamped=False):
         import subprocess
         from diagnostic_msgs.msg import DiagnosticArray
-        from geometry_msgs.msg import Twist, Vector3Stamped
+        from geometry_msgs.msg import Twist, TwistStamped, Vector3Stamped
         from rclpy.qos import QoSProfile, ReliabilityPolicy
         from rosgraph_msgs.msg import Clock
         from sensor_msgs.msg import Range
@@ -228,8 +228,12 @@ class PursuerRig:
         self.peer = DdsPeer('driver', self.domain)
         self.node, self.ex = self.peer.node, self.peer.executor
         self.cmds, self.states, self.diag = [], [], []
-        self.node.create_subscription(Twist, 'cmd_vel', lambda m: self.cmds.append(
-            (time.monotonic(), (m.linear.x, m.angular.z))), deep)
+        if stamped:        # a TwistStamped pursuer (cmd_vel_stamped, robot.yaml)
+            self.node.create_subscription(TwistStamped, 'cmd_vel', lambda m: self.cmds.append(
+                (time.monotonic(), (m.twist.linear.x, m.twist.angular.z))), deep)
+        else:
+            self.node.create_subscription(Twist, 'cmd_vel', lambda m: self.cmds.append(
+                (time.monotonic(), (m.linear.x, m.angular.z))), deep)
         self.node.create_subscription(Vector3Stamped, 'guidance/state', self.states.append, deep)
         self.node.create_subscription(DiagnosticArray, '/diagnostics', self.diag.append, deep)
         self.range_pub = self.node.create_publisher(Range, 'range', range_qos or 10)

@@ -92,6 +92,9 @@ class RangeRateEstimator(ABC):
         Pose x, y [m], theta [rad] in the odom frame; speed v [m/s], turn rate w [rad/s].
         """
 
+    def lose_odometry(self) -> None:
+        """Take the pursuer's own commands from the last reading on: no odometry (no-op here)."""
+
     def set_noise_std(self, std: float) -> None:
         """Assume range noise of standard deviation ``std`` [m] from now on (ignored here)."""
 

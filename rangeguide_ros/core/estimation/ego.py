@@ -99,6 +99,28 @@ class EgoMotion:
                                              float(w))))
         return switched
 
+    @property
+    def last_command(self) -> tuple[float, float]:
+        """Return the last command held: speed [m/s], turn rate [rad/s]."""
+        return self._cmd
+
+    def lose_odometry(self, t: float | None) -> None:
+        """
+        Go back to the held commands from time t [s]: the odometry stopped or is refused.
+
+        The pose at t (the last sample carried along its arc) is where the commands
+        start from; the next odometry sample switches back.
+        """
+        if self.source != 'odometry':
+            return
+        if t is None:
+            self._pose = None
+        else:
+            pose = self.at(t)
+            self._pose, self._t = pose._replace(v=self._cmd[0], w=self._cmd[1]), t
+        self.source = 'commands'
+        self._odom.clear()
+
     def at(self, t: float) -> EgoPose:
         """Return the pose at time t [s] (extrapolated along the last arc when needed)."""
         if self.source == 'odometry':

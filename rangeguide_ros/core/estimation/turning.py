@@ -292,6 +292,21 @@ class TurnAwareKalman(RangeRateEstimator):
         self.input.command(float(t), float(speed), float(turn_rate),
                            self.ego_motion.has_odometry, self._t)
 
+    def lose_odometry(self) -> None:
+        """
+        Take the pursuer's own commands from the last reading on: its odometry stopped.
+
+        The turn rate goes from the last measured one to the last command (with the
+        lag, if one is set) instead of holding the last measured one.
+        """
+        if not self.ego_motion.has_odometry:
+            return
+        t = self._t
+        self.ego_motion.lose_odometry(t)
+        if t is not None:
+            speed, u = self.ego_motion.last_command
+            self.input.command(float(t), speed, u, False, t)
+
     @property
     def dropped_inputs(self) -> int:
         """Return how many queued inputs far ahead of the readings were dropped."""

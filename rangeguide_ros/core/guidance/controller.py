@@ -270,6 +270,10 @@ class GuidanceController:
         """Pass the pursuer's own odometry (odom frame, time t [s]) to the estimator."""
         self.estimator.set_odometry(t, x, y, theta, v, w)
 
+    def on_odometry_lost(self) -> None:
+        """Tell the estimator to dead-reckon the commands: the odometry stopped or is refused."""
+        self.estimator.lose_odometry()
+
     def on_tick(self, t: float) -> ControlOutput:
         """Decide at time ``t`` [s] between readings, from the estimator's prediction."""
         last = self.estimator.last_time      # None: not initialised

@@ -35,8 +35,15 @@ law, safety) it decides:
   node registers with rclpy);
 * **reconfiguration**: new settings from the next event on, the noise taken from
   ``Range.variance`` kept across a change;
+* **an overdue watchdog**: when the range has been silent beyond ``range_timeout``
+  and no watchdog check came for :data:`OVERDUE` seconds (an executor busy with
+  parameter sets or an odometry flood), any other event runs the check first, so the
+  stop cannot be starved while anything reaches the machine;
 * **the paper's conditions**: checked at start, when d(0) is known and on a
-  change, warned once per distinct set of failures;
+  change, warned once per distinct set of failures (ever, not per change);
+* **log lines**: at most one per cause every
+  :data:`~rangeguide_ros.core.guidance.log_limit.WINDOW` seconds, then its count
+  (:class:`~rangeguide_ros.core.guidance.log_limit.LogLimiter`);
 * **health**: :meth:`PursuerMachine.health`, the verdict ``/diagnostics`` shows.
 """
 
@@ -50,13 +57,15 @@ from .controller import ControlOutput, GuidanceController
 from .events import (Action, ClockJump, Command, ControlTick, Event, Exit, Fault,
                      IncompatibleQos, Level, Log, Odometry, Readings, Reconfigure, Start,
                      WatchdogTick)
+from .log_limit import LogLimiter
 from .safety import SafetyMonitor
-from .step import PursuerStep, StepConfig, StepRules
+from .step import PursuerStep, StepConfig, StepRules, WATCHDOG_PERIOD
 
-__all__ = ['ConvergenceCheck', 'GRAPH_EVERY', 'Health', 'MachineSettings', 'PursuerMachine',
-           'counts_as_clock_jump']
+__all__ = ['ConvergenceCheck', 'GRAPH_EVERY', 'Health', 'MachineSettings', 'OVERDUE',
+           'PursuerMachine', 'counts_as_clock_jump']
 
 GRAPH_EVERY = 5     # watchdog checks per count of the range publishers (4 a second)
+OVERDUE = 2.0 * WATCHDOG_PERIOD   # [s] without a watchdog check: the next event runs one
 
 
 class MachineSettings(Protocol):
@@ -150,7 +159,11 @@ class PursuerMachine:
         self.odometry_topic = odometry_topic
         self._check = check
         self.theory: ReportLike | None = None
-        self._warned: tuple = ()
+        self._warned: set[tuple] = set()
+        self.logs = LogLimiter()
+        self._checked_at = start.steady_now       # the last watchdog check or readings [s]
+        self._sim_time = False
+        self.overdue_checks = 0
         self.stale_dropped = 0
         self.frame_mismatches = 0
         self.incompatible_qos = 0
@@ -194,6 +207,9 @@ class PursuerMachine:
     # -- events -------------------------------------------------------------------------
     def handle(self, event: Event) -> list[Action]:
         """Take one event; return the actions it means (and any queued before), in order."""
+        now = _steady_of(event, self._checked_at)
+        if not isinstance(event, (Readings, WatchdogTick, Start)):
+            self._overdue(event, now)
         if isinstance(event, Readings):
             self._readings(event)
         elif isinstance(event, WatchdogTick):
@@ -218,13 +234,32 @@ class PursuerMachine:
         elif not isinstance(event, Start):
             raise TypeError(f'not a pursuer event: {event!r}')
         out, self._out = self._out, []
-        return out
+        return self._limited(out, now)
+
+    def _limited(self, actions: list[Action], now: float) -> list[Action]:
+        """Pass the commands, and the log lines the limiter lets through (counts first)."""
+        kept: list[Action] = [Log(Level(level), text) for level, text in self.logs.due(now)]
+        for a in actions:
+            if not isinstance(a, Log) or self.logs.admit(a.level, a.text, now):
+                kept.append(a)
+        return kept
+
+    def _overdue(self, event: Event, now: float) -> None:
+        """Run the watchdog check a starved timer did not (see the module docstring)."""
+        step = self.step
+        if (step.timed_out or now - self._checked_at < OVERDUE
+                or not step.silent_beyond_timeout(now)):
+            return
+        self.overdue_checks += 1
+        self._watchdog(WatchdogTick(getattr(event, 'ros_now'), now, self._sim_time, None))
 
     def _logs(self) -> None:
         self._out += [Log(level, text) for level, text in self.step.take_events()]
 
     def _readings(self, event: Readings) -> None:
         step, out = self.step, None
+        if event.readings:
+            self._checked_at = event.readings[-1].steady_now
         for r in event.readings:
             if self.expected_frame and r.frame_id != self.expected_frame:
                 self.frame_mismatches += 1
@@ -248,6 +283,7 @@ class PursuerMachine:
 
     def _watchdog(self, event: WatchdogTick) -> None:
         self._ticks += 1
+        self._checked_at, self._sim_time = event.steady_now, event.sim_time
         out = self.step.watchdog(ros_now=event.ros_now, steady_now=event.steady_now,
                                  sim_time=event.sim_time, publishers=event.publishers)
         self._logs()
@@ -313,13 +349,13 @@ class PursuerMachine:
             return
         self.theory = report = self._check(self.settings, self.step.first_range)
         failed = tuple((c.name, round(c.margin, 6)) for c in report.conditions if not c.holds)
-        if failed and failed != self._warned:
+        if failed and failed not in self._warned:
+            self._warned.add(failed)
             self._out.append(Log(Level.WARN, (
                 'convergence not guaranteed (the node keeps running; the conditions are '
                 'sufficient, not necessary): ' + ', '.join(
                     f'{c.name} margin {c.margin:.3g}' for c in report.conditions
                     if not c.holds) + '. ' + report.summary)))
-        self._warned = failed
 
     # -- health -------------------------------------------------------------------------
     def health(self, steady_now: float, *, odometry: bool = False) -> Health:
@@ -349,8 +385,8 @@ class PursuerMachine:
                              'every odometry sample refused: dead-reckoning the commands'))
         age = step.odometry_age() if odometry else None
         if age is not None and age > rules.safety.timeout:
-            problems.append((Level.WARN, f'odometry {age:.2f} s behind the range: turn rate '
-                                         'held'))
+            problems.append((Level.WARN, f'odometry {age:.2f} s behind the range: '
+                                         'dead-reckoning the commands'))
         est = c.estimator
         told, used = est.told_noise_std, est.noise_std
         if told is not None and used is not None and used > told:
@@ -382,7 +418,10 @@ class PursuerMachine:
         if odometry:
             values['odometry_received'] = self.odometry_received
             values['odometry_accepted'] = step.odometry_accepted
+            values['odometry_fallbacks'] = step.odometry_fallbacks
             values.update({f'rejected_{k}': v for k, v in sorted(step.odometry_refused.items())})
+        values['overdue_checks'] = self.overdue_checks
+        values['log_lines_held'] = self.logs.suppressed
         values['min_separation'] = step.rules.min_separation
         values['too_close_readings'] = safety.too_close_count
         if used is not None:
@@ -393,6 +432,13 @@ class PursuerMachine:
             values.update({f'margin {cond.name}': f'{cond.margin:.4g}'
                            for cond in theory.conditions})
         return {k: str(v) for k, v in values.items()}
+
+
+def _steady_of(event: Event, otherwise: float) -> float:
+    """Return the steady time [s] of an event (its newest reading's; else ``otherwise``)."""
+    if isinstance(event, Readings):
+        return event.readings[-1].steady_now if event.readings else otherwise
+    return float(getattr(event, 'steady_now'))
 
 
 def replay_events(machine: PursuerMachine, events: Sequence[Event]) -> list[Action]:

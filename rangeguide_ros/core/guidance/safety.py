@@ -187,6 +187,12 @@ class SafetyMonitor:
         while self._recent and self._recent[0][0] < steady_now - self.config.window:
             self._suspects -= self._recent.popleft()[1]
 
+    def silent_for(self, steady_now: float) -> float:
+        """Return how long [s] no reading was accepted (0 before the first one arrived)."""
+        if self._receive_steady == -math.inf:
+            return 0.0
+        return steady_now - self._accept_steady
+
     def verdict(self, *, steady_now: float, ros_now: float,
                 refused: str | Callable[[], str] = '') -> Verdict:
         """

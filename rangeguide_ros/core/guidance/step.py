@@ -230,6 +230,8 @@ class PursuerStep:
         self.odometry_refused: Counter[str] = Counter()
         self.odometry_accepted = 0
         self._odometry_stamp: float | None = None
+        self._odometry_live = False      # the estimator takes its turning from odometry
+        self.odometry_fallbacks = 0      # times it went back to the commands
         self.events: list[tuple[Level, str]] = []
 
     # -- configuration -------------------------------------------------------------
@@ -277,6 +279,8 @@ class PursuerStep:
         accepted_before = c.accepted
         future = not stamp <= ros_now + rules.max_future     # NaN stamps are future too
         stepped = False
+        if not future:
+            self._odometry_stale(stamp)
         if stamp == self._last_stamp and value == self._last_value:
             out = c.refuse('duplicate')
         elif future and math.isfinite(stamp):
@@ -311,6 +315,18 @@ class PursuerStep:
                        suspect=suspect)
         self._judge(steady_now, ros_now)
         return self.safe_output() if self.timed_out else out
+
+    def _odometry_stale(self, stamp: float) -> None:
+        """Fall back to the commands when the odometry lags this reading beyond the timeout."""
+        last = self._odometry_stamp
+        if not self._odometry_live or last is None or not stamp - last > self.rules.safety.timeout:
+            return
+        self._odometry_live = False
+        self.odometry_fallbacks += 1
+        self.controller.on_odometry_lost()
+        self.events.append((Level.WARN, f'odometry {stamp - last:.2f} s behind the range (stopped '
+                                        'or refused): the estimator dead-reckons the commands '
+                                        'until it is back'))
 
     def _before(self, stamp: float) -> bool:
         """Restart the estimator on a clock step or a stale estimate; True for a step."""
@@ -363,6 +379,10 @@ class PursuerStep:
             return False
         self.odometry_accepted += 1
         self._odometry_stamp = t
+        if not self._odometry_live and self.odometry_fallbacks:
+            self.events.append((Level.INFO, 'odometry is back: the estimator takes its turning '
+                                            'from it again'))
+        self._odometry_live = True
         self.controller.on_odometry(t, x, y, theta, v, w)
         return True
 
@@ -409,6 +429,10 @@ class PursuerStep:
         if self.timed_out and (not was or self._ticks % SAFE_REPEAT == 0):
             return self.safe_output()
         return None
+
+    def silent_beyond_timeout(self, steady_now: float) -> bool:
+        """Tell whether no reading was accepted for longer than ``range_timeout``."""
+        return self.safety.silent_for(steady_now) > self.rules.safety.timeout
 
     def control_tick(self, ros_now: float) -> ControlOutput | None:
         """Return the fixed-rate command from the prediction (None while unsafe)."""

@@ -40,7 +40,11 @@ from ..errors import ConfigError
 from ..kinematics import step, UnicycleLimits, UnicycleState
 from ..validate import nonnegative, positive
 
-__all__ = ['ActuatorConfig', 'OdometryConfig', 'OdometrySample', 'PursuerPlant']
+__all__ = ['ActuatorConfig', 'ODOMETRY_FAULTS', 'OdometryConfig', 'OdometrySample', 'PursuerPlant',
+           'YEAR_2100', 'faulty_sample']
+
+ODOMETRY_FAULTS = ('none', 'stop', 'nan_pose', 'hour_old', 'stamp_zero', 'year_2100')
+YEAR_2100 = 4102444800.0     # [s] 2100-01-01 in the epoch: a stamp that far ahead
 
 
 @dataclass(frozen=True)
@@ -89,6 +93,9 @@ class OdometryConfig:
     :param gyro_bias: constant error of the measured turn rate [rad/s].
     :param speed_noise: white noise on the measured speed, per sample [m/s].
     :param turn_noise: white noise on the measured turn rate, per sample [rad/s].
+    :param fault: what goes wrong from ``fault_at`` on (:data:`ODOMETRY_FAULTS`): the
+        samples stop, or come with a NaN pose, stamped an hour old, at 0, or in 2100.
+    :param fault_at: when the fault begins [s].
     """
 
     enabled: bool = False
@@ -97,10 +104,15 @@ class OdometryConfig:
     gyro_bias: float = 0.0
     speed_noise: float = 0.0
     turn_noise: float = 0.0
+    fault: str = 'none'
+    fault_at: float = math.inf
 
     def __post_init__(self) -> None:
         """Refuse settings without meaning."""
         positive('rate_hz', self.rate_hz)
+        if self.fault not in ODOMETRY_FAULTS:
+            raise ConfigError(f'odometry fault must be one of {", ".join(ODOMETRY_FAULTS)}, '
+                              f'got {self.fault!r}')
         if not (math.isfinite(self.scale_error) and abs(self.scale_error) < 0.5):
             raise ConfigError(f'scale_error must lie in (-0.5, 0.5), got {self.scale_error!r}')
         if not math.isfinite(self.gyro_bias):
@@ -118,6 +130,21 @@ class OdometrySample(NamedTuple):
     theta: float
     v: float
     w: float
+
+
+def faulty_sample(sample: OdometrySample, fault: str) -> OdometrySample | None:
+    """Return what a faulty odometry sends instead of ``sample`` (None: nothing)."""
+    if fault == 'stop':
+        return None
+    if fault == 'nan_pose':
+        return sample._replace(x=math.nan, y=math.nan)
+    if fault == 'hour_old':
+        return sample._replace(t=sample.t - 3600.0)
+    if fault == 'stamp_zero':
+        return sample._replace(t=0.0)
+    if fault == 'year_2100':
+        return sample._replace(t=sample.t + YEAR_2100)
+    return sample
 
 
 _FREE = UnicycleLimits(max_speed=1e9, max_turn_rate=1e9)
@@ -171,7 +198,8 @@ class PursuerPlant:
             return None
         self._next_odom += 1.0 / o.rate_hz
         od = self._odom
-        return OdometrySample(t, od.x, od.y, od.theta, v_m, w_m)
+        sample = OdometrySample(t, od.x, od.y, od.theta, v_m, w_m)
+        return sample if t < o.fault_at else faulty_sample(sample, o.fault)
 
     def first_odometry(self, t: float) -> OdometrySample | None:
         """Return the odometry sample at the start time t [s] (None when disabled)."""

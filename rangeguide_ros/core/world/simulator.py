@@ -331,8 +331,9 @@ def simulate(scenario: Scenario) -> SimResult:
         for sample in plant.advance(t, dt, out.speed, u):
             if stalled:
                 held_odometry.append(sample)
-            else:
-                machine.handle(Odometry(*sample, sample[0], sample[0] - lost))
+            else:     # it arrives when it was taken (a faulty stamp is no arrival time)
+                at = min(sample[0], t + dt)
+                machine.handle(Odometry(*sample, at, at - lost))
         pursuer = plant.state
         target = step(target, speed_cmd, turn_cmd, dt, t_limits)
         t = t_next
