@@ -55,7 +55,7 @@ from .messages import frame, qos_by_name, qos_summary, queued, stamp_to_seconds,
 from .ros_params import declare_specs, watch_parameters
 from .runtime import fault_text, guard, run_nodes
 from ..core.errors import UserError
-from ..core.guidance.events import (ClockJump, Command, ControlTick, Event, Exit, Fault,
+from ..core.guidance.events import (ClockJump, Command, ControlTick, Event, Exit, Fault, Graph,
                                     IncompatibleQos, Level, Log, Odometry, Reading, Readings,
                                     Reconfigure, Start, WatchdogTick)
 from ..core.guidance.machine import PursuerMachine
@@ -106,6 +106,7 @@ class PursuerNode(Node):
         self.create_timer(WATCHDOG_PERIOD, self._guard('watchdog', self._watchdog),
                           clock=self._steady)
         self._jump_handle: Any = None
+        self._graph_seen = (1, 1)
         self._watch_jumps()
         watch_parameters(self, PURSUER_PARAMS, self._params, self._validate, self._apply)
         law = self.settings.decisions.law
@@ -249,11 +250,22 @@ class PursuerNode(Node):
     def _watchdog(self) -> None:
         """Steady-clock safety check (the machine asks for a count of range publishers)."""
         now = self.get_clock().now()
-        count = (self.count_publishers(self._range_sub.topic_name) if self.machine.graph_due
-                 else None)
+        count = None
+        if self.machine.graph_due:
+            count = self.count_publishers(self._range_sub.topic_name)
+            self._report_graph()
         self._run(WatchdogTick(now.nanoseconds * 1e-9, self._steady.now().nanoseconds * 1e-9,
                                self.get_clock().ros_time_is_active, count), now.to_msg())
         self.outputs.flush()
+
+    def _report_graph(self) -> None:
+        """Tell the machine when the publishers on cmd_vel or the nodes of this name change."""
+        me = (self.get_name(), self.get_namespace())
+        seen = (self.count_publishers(self.outputs.cmd_vel.topic_name),
+                sum(n == me for n in self.get_node_names_and_namespaces()))
+        if seen != self._graph_seen:
+            self._graph_seen = seen
+            self._run(Graph(*seen, *self._now()))
 
     def _on_control_tick(self) -> None:
         now = self.get_clock().now()

@@ -29,6 +29,8 @@ simulated time; ``steady_now``: its steady clock), all in seconds:
 * :class:`ControlTick`: the fixed-rate control timer fired (``control_rate`` > 0);
 * :class:`WatchdogTick`: the steady-clock safety check, with the publishers
   counted on the range topic when the machine asked for a count;
+* :class:`Graph`: what the ROS graph shows of the pursuer's output (publishers on
+  its ``cmd_vel``, nodes of its own name), sent when it changes;
 * :class:`Reconfigure`: parameters changed at run time (the changed values);
 * :class:`Fault`: a callback raised (a bug: the robot stops);
 * :class:`IncompatibleQos`: a range publisher offers QoS the subscription refuses;
@@ -56,7 +58,7 @@ from typing import Any, Mapping, Union
 from .controller import ControlOutput
 
 __all__ = ['Action', 'ClockJump', 'Command', 'ControlTick', 'Event', 'EventFormatError', 'Exit',
-           'FORMAT', 'Fault', 'IncompatibleQos', 'Level', 'Log', 'Odometry', 'Reading',
+           'FORMAT', 'Fault', 'Graph', 'IncompatibleQos', 'Level', 'Log', 'Odometry', 'Reading',
            'Readings', 'Reconfigure', 'Start', 'WatchdogTick', 'decode', 'encode']
 
 FORMAT = 1       # the recorded form's version (the Start event carries it)
@@ -182,6 +184,16 @@ class IncompatibleQos:
 
 
 @dataclass(frozen=True, slots=True)
+class Graph:
+    """Publishers on the pursuer's ``cmd_vel`` and nodes of its name (itself included)."""
+
+    cmd_vel_publishers: int
+    same_name: int
+    ros_now: float
+    steady_now: float
+
+
+@dataclass(frozen=True, slots=True)
 class Exit:
     """The node ends."""
 
@@ -190,7 +202,7 @@ class Exit:
 
 
 Event = Union[Start, Readings, Odometry, ClockJump, ControlTick, WatchdogTick, Reconfigure,
-              Fault, IncompatibleQos, Exit]
+              Fault, IncompatibleQos, Graph, Exit]
 
 
 @dataclass(frozen=True, slots=True)
@@ -233,6 +245,7 @@ _FIELDS: dict[str, tuple[type, tuple[str, ...]]] = {
     'fault': (Fault, ('callback', 'kind', 'text', 'ros_now', 'steady_now')),
     'incompatible_qos': (IncompatibleQos, ('topic', 'policy', 'offered', 'requested',
                                            'ros_now', 'steady_now')),
+    'graph': (Graph, ('cmd_vel_publishers', 'same_name', 'ros_now', 'steady_now')),
     'exit': (Exit, ('ros_now', 'steady_now')),
 }
 _KIND = {cls: kind for kind, (cls, _) in _FIELDS.items()}

@@ -54,7 +54,7 @@ from dataclasses import dataclass
 from typing import Any, Callable, Protocol, Sequence
 
 from .controller import ControlOutput, GuidanceController
-from .events import (Action, ClockJump, Command, ControlTick, Event, Exit, Fault,
+from .events import (Action, ClockJump, Command, ControlTick, Event, Exit, Fault, Graph,
                      IncompatibleQos, Level, Log, Odometry, Readings, Reconfigure, Start,
                      WatchdogTick)
 from .log_limit import LogLimiter
@@ -167,6 +167,7 @@ class PursuerMachine:
         self.stale_dropped = 0
         self.frame_mismatches = 0
         self.incompatible_qos = 0
+        self.graph: Graph | None = None     # the last report of the graph (None: all alone)
         self.odometry_received = 0
         self.faults: Counter[str] = Counter()
         self._ticks = 0
@@ -229,6 +230,8 @@ class PursuerMachine:
             self._fault(event)
         elif isinstance(event, IncompatibleQos):
             self._incompatible(event)
+        elif isinstance(event, Graph):
+            self._graph(event)
         elif isinstance(event, Exit):
             self._out.append(Command(self._stop(), event.ros_now, 'exit'))
         elif not isinstance(event, Start):
@@ -338,6 +341,25 @@ class PursuerMachine:
                 '(best effort accepts every publisher) or '
                 'qos_overrides./range.subscription.reliability:=best_effort')))
 
+    def _graph(self, event: Graph) -> None:
+        self.graph = event
+        problem = self.graph_problem
+        if problem:
+            self._out.append(Log(Level.ERROR, f'{problem}: their commands interleave on one '
+                                              'base; end the other one (the pursuer keeps '
+                                              'running, reported in diagnostics)'))
+
+    @property
+    def graph_problem(self) -> str:
+        """Return what is wrong with the graph around the pursuer ('' nothing)."""
+        g = self.graph
+        if g is None:
+            return ''
+        parts = ([f'{g.same_name} nodes named as this pursuer'] if g.same_name > 1 else []) + (
+            [f'{g.cmd_vel_publishers} publishers on its cmd_vel']
+            if g.cmd_vel_publishers > 1 else [])
+        return ' and '.join(parts)
+
     def _stop(self) -> ControlOutput:
         last = self.controller.last
         return last._replace(accepted=False, reason='exit', speed=0.0, turn_rate=0.0)
@@ -379,6 +401,8 @@ class PursuerMachine:
                 f'{k} x{v}' for k, v in sorted(self.faults.items()))))
         if self.incompatible_qos:
             problems.append((Level.ERROR, 'a range publisher offers incompatible QoS'))
+        if self.graph_problem:
+            problems.append((Level.ERROR, self.graph_problem))
         if odometry and c.accepted and not step.odometry_accepted:
             problems.append((Level.WARN, 'no odometry on odom: dead-reckoning the commands'
                              if not self.odometry_received else
@@ -413,6 +437,7 @@ class PursuerMachine:
             'outlier_recoveries': c.recoveries, 'clock_jumps': safety.clock_jumps,
             'stamp_steps': step.clock_steps, 'range_publishers': safety.publishers,
             'incompatible_qos_events': self.incompatible_qos,
+            'cmd_vel_publishers': 1 if self.graph is None else self.graph.cmd_vel_publishers,
             **{f'rejected_{k}': v for k, v in sorted(c.rejected.items())},
             'turn_rate': c.last.turn_rate, 'd_hat': c.last.d_hat}
         if odometry:

@@ -1,0 +1,123 @@
+# Copyright 2026 The rangeguide_ros developers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+Hostile round two (#43) on a real-time pursuer process (``config/robot.yaml``).
+
+A client setting valid parameters at 300 Hz, then the range dies: the stop still
+goes out (stamped by the pursuer within ``range_timeout`` and a margin; the machine's
+overdue check is what makes it, test_hostile_machine.py has the exact bound), every
+request is answered and the log stays a few lines. A second pursuer of the same name
+(a launch started twice) is reported by both, in the log and in diagnostics.
+"""
+
+import subprocess
+import sys
+import threading
+import time
+
+from conftest import CONFIG, executable, node_env, PursuerRig
+import pytest
+
+STORM = """
+import sys, time
+import rclpy
+from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue
+from rcl_interfaces.srv import SetParameters
+rate, seconds = float(sys.argv[1]), float(sys.argv[2])
+rclpy.init()
+node = rclpy.create_node('storm')
+client = node.create_client(SetParameters, '/pursuer/set_parameters')
+assert client.wait_for_service(60)
+answered = []
+sent, start = 0, time.monotonic()
+while time.monotonic() - start < seconds:
+    value = ParameterValue(type=ParameterType.PARAMETER_DOUBLE,
+                           double_value=0.3 + 0.001 * (sent % 2))
+    request = SetParameters.Request(parameters=[Parameter(name='gamma', value=value)])
+    client.call_async(request).add_done_callback(
+        lambda f: answered.append(f.result().results[0].successful))
+    sent += 1
+    end = start + sent / rate
+    while time.monotonic() < end:
+        rclpy.spin_once(node, timeout_sec=max(0.0, end - time.monotonic()))
+end = time.monotonic() + 60
+while len(answered) < sent and time.monotonic() < end:
+    rclpy.spin_once(node, timeout_sec=0.05)
+print(sent, len(answered), all(answered), flush=True)
+"""
+
+
+def _drain(proc):
+    """Read a process's standard error as it comes (a full pipe would block its logging)."""
+    lines = []
+    threading.Thread(target=lambda: lines.extend(proc.stderr), daemon=True).start()
+    return lines
+
+
+@pytest.mark.slow
+def test_a_parameter_storm_then_a_dead_range_still_stops_and_logs_a_few_lines():
+    from geometry_msgs.msg import TwistStamped
+    rig = PursuerRig(8, args=['--params-file', str(CONFIG / 'robot.yaml')], stamped=True)
+    lines = _drain(rig.proc)
+    try:
+        rig.stream(2.0, lambda k: time.time(), rate=50)
+        storm = subprocess.Popen([sys.executable, '-c', STORM, '300', '8'],
+                                 env=node_env(rig.domain), stdout=subprocess.PIPE, text=True)
+        rig.stream(3.0, lambda k: time.time(), rate=50)
+        last = time.time()              # the stamp of the last range sent
+        rig.cmds.clear()
+        stamps = []
+        rig.node.create_subscription(TwistStamped, 'cmd_vel', lambda m: stamps.append(
+            (m.header.stamp.sec + 1e-9 * m.header.stamp.nanosec, m.twist.linear.x)), 10_000)
+        while storm.poll() is None and not any(v == 0.0 for _, v in stamps):
+            rig.spin(0.05)
+        stop = next((s for s, v in stamps if v == 0.0), None)
+        assert stop is not None, 'no stop while the storm went on'
+        # the pursuer's own stamp: range_timeout 0.5 s, the overdue check 0.1 s, a margin
+        assert stop - last <= 0.5 + 0.1 + 0.4, stop - last
+        sent, answered, ok = storm.communicate(timeout=120)[0].split()
+        assert sent == answered and ok == 'True'
+    finally:
+        rig.close()
+    assert len(lines) <= 12, ''.join(lines[:20])      # was 2 lines per set (#43)
+
+
+@pytest.mark.slow
+def test_a_second_pursuer_of_the_same_name_is_reported_by_both():
+    rig = PursuerRig(9)
+    lines = _drain(rig.proc)
+    second = subprocess.Popen([str(executable('pursuer'))], env=node_env(rig.domain),
+                              stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    second_lines = _drain(second)
+    try:
+        deadline = time.monotonic() + 60
+
+        def reported():
+            status, values = rig.diag_values()
+            return (status is not None and status.level == b'\x02'
+                    and '2 nodes named as this pursuer' in status.message
+                    and values.get('cmd_vel_publishers') == '2')
+        while not reported() and time.monotonic() < deadline:
+            rig.spin(0.1)
+        assert reported(), rig.diag_values()
+        while time.monotonic() < deadline and not any('nodes named' in x for x in second_lines):
+            rig.spin(0.1)
+    finally:
+        second.terminate()
+        second.wait(30)
+        rig.close()
+    for log in (lines, second_lines):
+        said = [x for x in log if '2 nodes named as this pursuer' in x]
+        assert len(said) == 1 and 'ERROR' in said[0], ''.join(log)
