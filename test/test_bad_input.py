@@ -150,10 +150,13 @@ def test_arguments_without_ros_args_are_reported():
 
 
 @pytest.mark.parametrize('exe', ['pursuer', 'target_sim', 'plant', 'recorder', 'trio'])
-@pytest.mark.parametrize('case', ['missing', 'malformed', 'alias bomb'])
+@pytest.mark.parametrize('case', ['missing', 'malformed', 'alias bomb', '90000 names'])
 def test_every_node_refuses_an_unusable_params_file_in_one_line(tmp_path, exe, case):
     path = tmp_path / 'p.yaml'
-    if case == 'malformed':
+    if case == '90000 names':          # #43: rcl and PyYAML took 42 s before the first line
+        path.write_text(f'/**/{exe}:\n  ros__parameters:\n    junk: {{'
+                        + ', '.join(f'k{i:x}: 1' for i in range(90_000)) + '}\n')
+    elif case == 'malformed':
         path.write_text('pursuer: {ros__parameters: [1, 2\n')
     elif case == 'alias bomb':
         lines = ['a0: &a0 [x, x, x, x, x, x, x, x, x, x]']

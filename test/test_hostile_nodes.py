@@ -58,6 +58,45 @@ while len(answered) < sent and time.monotonic() < end:
 print(sent, len(answered), all(answered), flush=True)
 """
 
+FLOOD = """
+import sys, time
+import rclpy
+from nav_msgs.msg import Odometry
+from rangeguide_ros.nodes.messages import seconds_to_stamp
+rclpy.init()
+node = rclpy.create_node('flood')
+pub = node.create_publisher(Odometry, 'odom', 10)
+rate, seconds, ahead = (float(a) for a in sys.argv[1:4])
+start, sent = time.monotonic(), 0
+while time.monotonic() - start < seconds:
+    msg = Odometry()
+    msg.header.stamp = seconds_to_stamp(time.time() + ahead)
+    msg.pose.pose.orientation.w, msg.twist.twist.linear.x = 1.0, 0.3
+    pub.publish(msg)
+    sent += 1
+    while time.monotonic() < start + sent / rate:
+        pass
+"""
+
+
+def _stamped_commands(rig):
+    """Subscribe the stamped cmd_vel; return the list of (stamp [s], speed) it fills."""
+    from geometry_msgs.msg import TwistStamped
+    stamps = []
+    rig.node.create_subscription(TwistStamped, 'cmd_vel', lambda m: stamps.append(
+        (m.header.stamp.sec + 1e-9 * m.header.stamp.nanosec, m.twist.linear.x)), 10_000)
+    return stamps
+
+
+def _wait_for_stop(rig, stamps, busy):
+    """Spin until a stop arrives (or ``busy`` ends); return its stamp."""
+    while busy.poll() is None and not any(v == 0.0 for _, v in stamps):
+        rig.spin(0.05)
+    rig.spin(0.2)
+    stop = next((s for s, v in stamps if v == 0.0), None)
+    assert stop is not None, 'no stop while the storm went on'
+    return stop
+
 
 def _drain(proc):
     """Read a process's standard error as it comes (a full pipe would block its logging)."""
@@ -68,7 +107,6 @@ def _drain(proc):
 
 @pytest.mark.slow
 def test_a_parameter_storm_then_a_dead_range_still_stops_and_logs_a_few_lines():
-    from geometry_msgs.msg import TwistStamped
     rig = PursuerRig(8, args=['--params-file', str(CONFIG / 'robot.yaml')], stamped=True)
     lines = _drain(rig.proc)
     try:
@@ -77,14 +115,8 @@ def test_a_parameter_storm_then_a_dead_range_still_stops_and_logs_a_few_lines():
                                  env=node_env(rig.domain), stdout=subprocess.PIPE, text=True)
         rig.stream(3.0, lambda k: time.time(), rate=50)
         last = time.time()              # the stamp of the last range sent
-        rig.cmds.clear()
-        stamps = []
-        rig.node.create_subscription(TwistStamped, 'cmd_vel', lambda m: stamps.append(
-            (m.header.stamp.sec + 1e-9 * m.header.stamp.nanosec, m.twist.linear.x)), 10_000)
-        while storm.poll() is None and not any(v == 0.0 for _, v in stamps):
-            rig.spin(0.05)
-        stop = next((s for s, v in stamps if v == 0.0), None)
-        assert stop is not None, 'no stop while the storm went on'
+        stamps = _stamped_commands(rig)
+        stop = _wait_for_stop(rig, stamps, storm)
         # the pursuer's own stamp: range_timeout 0.5 s, the overdue check 0.1 s, a margin
         assert stop - last <= 0.5 + 0.1 + 0.4, stop - last
         sent, answered, ok = storm.communicate(timeout=120)[0].split()
@@ -92,6 +124,31 @@ def test_a_parameter_storm_then_a_dead_range_still_stops_and_logs_a_few_lines():
     finally:
         rig.close()
     assert len(lines) <= 12, ''.join(lines[:20])      # was 2 lines per set (#43)
+
+
+@pytest.mark.slow
+def test_odometry_an_hour_ahead_at_1khz_is_refused_without_delaying_commands_or_the_stop():
+    rig = PursuerRig(8, args=['--params-file', str(CONFIG / 'robot.yaml')], stamped=True)
+    lines = _drain(rig.proc)
+    try:
+        rig.stream(2.0, lambda k: time.time(), rate=50)
+        flood = subprocess.Popen([sys.executable, '-c', FLOOD, '1000', '8', '3600'],
+                                 env=node_env(rig.domain))
+        stamps = _stamped_commands(rig)
+        rig.stream(3.0, lambda k: time.time(), rate=50)
+        last = time.time()
+        moving = [s for s, v in stamps if v > 0.0]
+        stop = _wait_for_stop(rig, stamps, flood)
+        # each command answers its reading; the stop is the machine's, within the margin
+        assert len(moving) >= 50 and stop - last <= 0.5 + 0.1 + 0.4, (len(moving), stop - last)
+        flood.wait(60)
+        _, values = rig.diag_values()
+        assert int(values['rejected_odometry_clock']) > 1000
+        assert values['odometry_accepted'] == '0'
+    finally:
+        rig.close()
+    refused = [x for x in lines if 'odometry clock' in x]
+    assert len(refused) <= 2, ''.join(lines)          # once, then a count line
 
 
 @pytest.mark.slow

@@ -360,3 +360,33 @@ def test_a_dask_cluster_that_loses_its_workers_stops_the_sweep_in_one_line(
     want = (('no workers for 2 s',) if case == 'no workers'
             else ('kept killing the Dask workers', 'no workers for 60 s'))
     assert len(ours) == 1 and any(w in ours[0] for w in want), ours
+
+
+EARLY = [[signal.SIGINT], [signal.SIGINT, signal.SIGINT], [signal.SIGTERM], [signal.SIGHUP],
+         [signal.SIGQUIT]]
+
+
+@pytest.mark.parametrize('sigs', EARLY, ids=['+'.join(s.name for s in sigs) for sigs in EARLY])
+def test_a_trio_stopped_as_its_recording_starts_closes_its_bag(sigs, tmp_path):
+    # #43: a stop before the first step crashed the exit report and left no metadata.yaml
+    import subprocess
+    from conftest import CONFIG, executable, isolate_dds, node_env, read_until
+    from rangeguide_ros.bag.run import read_run
+    bag = tmp_path / 'early'
+    proc = subprocess.Popen([str(executable('trio')), '--record', str(bag), '--ros-args',
+                             '--params-file', str(CONFIG / 'noisy_uwb.yaml'),
+                             '-p', 'use_sim_time:=true'], env=node_env(isolate_dds(7)),
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+    try:
+        read_until(proc, proc.stderr, 'recording ')
+        for sig in sigs:
+            proc.send_signal(sig)
+        _, err = proc.communicate(timeout=60)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.communicate()
+    text = err.decode(errors='replace')
+    assert proc.returncode == 0 and 'Traceback' not in text, text[-2000:]
+    assert (bag / 'metadata.yaml').exists(), text[-2000:]
+    read_run(bag)                       # a bag every tool reads, however short

@@ -66,7 +66,8 @@ class MonitorNode(Node):
         keys, p, q = pair_by_stamp(self._pursuer, self._target)
         t = np.array([to_seconds(*k) for k in keys])
         u = np.array([self._u.get(k, np.nan) for k in keys])
-        return {'t': t, 'pursuer_xy': p, 'target_xy': q, 'd': np.hypot(*(p - q).T), 'u': u}
+        d = np.hypot(*(p - q).T) if len(keys) else np.empty(0)    # stopped before a sample
+        return {'t': t, 'pursuer_xy': p, 'target_xy': q, 'd': d, 'u': u}
 
     def metrics(self, d0: float, band: float) -> Metrics | None:
         """Return the run's metrics, or None with fewer than two samples."""

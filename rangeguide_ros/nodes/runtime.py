@@ -199,6 +199,17 @@ def warn_unknown_parameters(node: Node, sections: Sections) -> None:
                     f'{MAX_UNKNOWN_WARNINGS} named above (all ignored)')
 
 
+def _report(before_exit: Callable[[], None], prog: str) -> int:
+    """Run the exit report; a failure is one line and exit 1, and the nodes still close."""
+    try:
+        before_exit()
+    except Exception as err:  # noqa: B902 - the bag's metadata must still be written
+        print(f'{prog}: error: the exit report failed ({fault_text(err)}); the nodes close '
+              'anyway', file=sys.stderr)
+        return 1
+    return 0
+
+
 def run_nodes(factories: Sequence[Callable[[], Node]], args: list[str] | None = None,
               until: Callable[[], bool] | None = None,
               before_exit: Callable[[], None] | None = None, *, own_args: bool = False) -> int:
@@ -263,7 +274,7 @@ def run_nodes(factories: Sequence[Callable[[], Node]], args: list[str] | None = 
     finally:
         _StopRequest.ignore()
         if before_exit is not None and code == 0:
-            before_exit()
+            code = _report(before_exit, prog)
         for node in reversed(nodes):
             on_exit = getattr(node, 'on_exit', None)
             if on_exit is not None:

@@ -46,6 +46,8 @@ _QOS_VALUES = {'history': ('keep_last', 'keep_all', 'system_default'),
                'reliability': ('reliable', 'best_effort', 'system_default'),
                'durability': ('volatile', 'transient_local', 'system_default')}
 
+MAX_ENTRIES = 10_000     # keys and list items of one params file, at most (safeyaml)
+
 
 class ParamsFileError(UserError):
     """A params file that cannot be used; the message is one line for the user."""
@@ -91,7 +93,7 @@ def read_sections(path: str | Path) -> dict[str, dict[str, Any]]:
     """
     path = Path(path)
     try:
-        tree = load_yaml_file(path)
+        tree = load_yaml_file(path, max_entries=MAX_ENTRIES)
     except YamlError as err:
         raise ParamsFileError(str(err)) from None
     if not isinstance(tree, Mapping):

@@ -24,7 +24,11 @@ bounded time and memory:
   Python's recursion limit);
 * a document whose tree, with every alias expanded, has more than
   ``max_nodes`` nodes (an "alias bomb": a kilobyte that expands to billions);
-* tags other than the plain YAML ones (``!!python/...`` is never constructed).
+* tags other than the plain YAML ones (``!!python/...`` is never constructed);
+* with ``max_entries``, a text that may hold more entries (mapping keys and list
+  items: its ``:``, ``,`` and ``-`` characters, counted before parsing, an upper
+  bound) than that: a params file of 90 000 names took PyYAML 20 s and rcl 15 s
+  more before a node could start.
 """
 
 from __future__ import annotations
@@ -112,7 +116,7 @@ def dump_yaml(tree: Any, **options: Any) -> str:
 
 
 def load_yaml(text: str | bytes, *, max_bytes: int = MAX_BYTES, max_depth: int = MAX_DEPTH,
-              max_nodes: int = MAX_NODES) -> Any:
+              max_nodes: int = MAX_NODES, max_entries: int | None = None) -> Any:
     """
     Parse one YAML document within the limits of the module docstring.
 
@@ -120,6 +124,12 @@ def load_yaml(text: str | bytes, *, max_bytes: int = MAX_BYTES, max_depth: int =
     """
     if len(text) > max_bytes:
         raise YamlError(f'larger than {max_bytes} bytes')
+    if max_entries is not None:
+        raw = text.encode() if isinstance(text, str) else text
+        entries = raw.count(b':') + raw.count(b',') + raw.count(b'-')
+        if entries > max_entries:
+            raise YamlError(f'up to {entries} entries (its \':\', \',\' and \'-\' counted), '
+                            f'more than {max_entries}: rcl would take minutes to read it')
     _flow_depth(text, max_depth)
     try:
         tree = yaml.load(text, Loader=_limited_loader(max_depth))   # noqa: S506 (SafeLoader)
