@@ -128,7 +128,7 @@ def load_yaml(text: str | bytes, *, max_bytes: int = MAX_BYTES, max_depth: int =
         raw = text.encode() if isinstance(text, str) else text
         entries = raw.count(b':') + raw.count(b',') + raw.count(b'-')
         if entries > max_entries:
-            raise YamlError(f'up to {entries} entries (its \':\', \',\' and \'-\' counted), '
+            raise YamlError(f'up to {entries} entries (its colons, commas and dashes counted), '
                             f'more than {max_entries}: rcl would take minutes to read it')
     _flow_depth(text, max_depth)
     try:
