@@ -20,6 +20,7 @@ Headless (matplotlib's Agg backend); nothing here needs a display or ROS.
 
 from __future__ import annotations
 
+import io
 from pathlib import Path
 from typing import Any
 
@@ -30,7 +31,21 @@ from matplotlib.figure import Figure  # noqa: E402  (backend must be chosen firs
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-__all__ = ['plot_run', 'run_figure']
+from ..core.files import make_folder, write_atomic  # noqa: E402
+
+__all__ = ['plot_run', 'run_figure', 'save_figure']
+
+
+def save_figure(fig: Figure, path: str | Path) -> Path:
+    """Write ``fig`` as a PNG in one step (:func:`~rangeguide_ros.core.files.write_atomic`)."""
+    path = Path(path)
+    buffer = io.BytesIO()
+    try:
+        fig.savefig(buffer, format='png', dpi=90)
+    finally:
+        plt.close(fig)
+    write_atomic(path, buffer.getvalue())
+    return path
 
 
 def plot_run(path: str | Path, **series: Any) -> Path:
@@ -41,11 +56,8 @@ def plot_run(path: str | Path, **series: Any) -> Path:
     :return: the path written.
     """
     path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig = run_figure(**series)
-    fig.savefig(path, dpi=90)
-    plt.close(fig)
-    return path
+    make_folder(path.parent)
+    return save_figure(run_figure(**series), path)
 
 
 def run_figure(*, title: str, t: np.ndarray, pursuer_xy: np.ndarray, target_xy: np.ndarray,

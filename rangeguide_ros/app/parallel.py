@@ -43,6 +43,7 @@ import functools
 import os
 import signal
 import sys
+import threading
 import time
 from typing import Any, Callable, Sequence
 
@@ -81,6 +82,32 @@ class WorkersLost(Interrupted):
         return f'{self.reason}; stopping with the {done} of {len(self.results)} runs that finished'
 
 
+def _connect(client: Callable[..., Any], scheduler: str) -> Any:
+    """
+    Connect to a Dask scheduler within :data:`CONNECT_TIMEOUT` (and a grace of 5 s).
+
+    Dask's own timeout covers reaching the address, not a listener that accepts and
+    never answers: the connection is made in a daemon thread and given up on.
+    """
+    done: list[Any] = []
+    failed: list[BaseException] = []
+
+    def attempt() -> None:
+        try:
+            done.append(client(scheduler, timeout=CONNECT_TIMEOUT))
+        except BaseException as err:  # noqa: B902 - handed to the caller
+            failed.append(err)
+    thread = threading.Thread(target=attempt, name='dask-connect', daemon=True)
+    thread.start()
+    thread.join(CONNECT_TIMEOUT + 5.0)
+    if failed:
+        raise failed[0]
+    if not done:
+        raise TimeoutError(f'no answer within {CONNECT_TIMEOUT + 5.0:.0f} s (is it a Dask '
+                           'scheduler?)')
+    return done[0]
+
+
 class Runner:
     """
     Run batches of independent calls; results in input order.
@@ -105,7 +132,7 @@ class Runner:
                 raise UserError('--scheduler needs dask.distributed: pip install '
                                 'distributed') from None
             try:
-                self._client = Client(scheduler, timeout=CONNECT_TIMEOUT)
+                self._client = _connect(Client, scheduler)
             except (OSError, TimeoutError) as err:
                 raise UserError(f'cannot reach the Dask scheduler at {scheduler}: '
                                 f'{err}') from None

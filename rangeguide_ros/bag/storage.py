@@ -40,6 +40,7 @@ from mcap.writer import CompressionType, IndexType, Writer
 from rosbags.typesys import get_typestore, Stores
 import zstandard
 
+from .schemas import Converter, SchemaError, to_jazzy
 from ..core.errors import UserError
 from ..params.safeyaml import dump_yaml, load_yaml, load_yaml_file, YamlError
 
@@ -219,6 +220,13 @@ class BagWriter:
                            'the bag is kept as of its last flush')
             self._finish_at_last_flush()
             raise BagWriteError(self.failed) from None
+        except BaseException:
+            # interrupted inside a write (a signal's KeyboardInterrupt): the writer's state
+            # is unknown, so the bag ends at its last flush, as after a failed write
+            self.failed = (f'{self.mcap_path}: interrupted inside a write; the bag is kept '
+                           'as of its last flush')
+            self._finish_at_last_flush()
+            raise
 
     def _finish_at_last_flush(self) -> None:
         offset, counts, start, end = self._flushed
@@ -416,15 +424,35 @@ def read_bag(bag: str | Path,
     :raises BagError: one line, for a missing, empty, truncated or corrupt bag.
     """
     path = _mcap_file(Path(bag))
+    converters: dict[int, Converter | None] = {}    # by schema id: another distribution's
     try:
         with open(path, 'rb') as f:
             reader = make_reader(f)
             for schema, channel, message in reader.iter_messages(topics=topics,
                                                                  log_time_order=True):
-                yield channel.topic, schema.name, message.log_time, message.data
+                if schema.id not in converters:
+                    converters[schema.id] = _converter(path, schema)
+                convert, data = converters[schema.id], message.data
+                if convert is not None:
+                    try:
+                        data = convert(data)
+                    except Exception as err:  # noqa: B902 - the bag's schema decides
+                        raise BagError(f'{path}: corrupt {schema.name} message for the schema '
+                                       f'it carries ({type(err).__name__}: {err})') from None
+                yield channel.topic, schema.name, message.log_time, data
     except READ_ERRORS as err:
         raise BagError(f'{path}: unreadable MCAP ({type(err).__name__}: {err}); '
                        f'try the repair command') from err
+
+
+def _converter(path: Path, schema: Schema) -> Converter | None:
+    """Return the conversion of a schema of another distribution to Jazzy (None: Jazzy's)."""
+    if schema.encoding != 'ros2msg' or schema.name not in TYPESTORE.fielddefs:
+        return None           # refused by name where it is read (check_msgtype)
+    try:
+        return to_jazzy(schema.name, schema.data.decode('utf-8', errors='replace'), TYPESTORE)
+    except SchemaError as err:
+        raise BagError(f'{path}: {err}') from None
 
 
 def _channels(bag: str | Path) -> list[tuple[Any, str]]:

@@ -43,6 +43,7 @@ from .recorder import RecorderNode
 from .runtime import preflight, run_nodes
 from .target_sim import TargetSimNode
 from ..app.cli import output_file_problem, Parser
+from ..core.files import write_atomic
 
 __all__ = ['main']
 
@@ -64,7 +65,7 @@ def _report(nodes: dict[str, Node], wall: float, metrics_json: Path | None) -> N
         log.info(f'simulated {m.duration:.1f} s in {wall:.1f} s of wall time: '
                  f'real-time factor {m.duration / wall:.1f}')
     if metrics_json is not None:
-        metrics_json.write_text(json.dumps(m.as_json_dict(), indent=2) + '\n')
+        write_atomic(metrics_json, json.dumps(m.as_json_dict(), indent=2) + '\n')
 
 
 def main(args: list[str] | None = None) -> int:

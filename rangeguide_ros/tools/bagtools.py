@@ -31,7 +31,7 @@ from typing import Sequence
 
 import numpy as np
 
-from ..app.cli import Parser, run_cli
+from ..app.cli import output_dir_problem, Parser, run_cli
 from ..bag.repair import repair_bag
 from ..bag.run import read_run
 from ..core.errors import UserError
@@ -84,6 +84,8 @@ def main_plot(argv: Sequence[str] | None = None) -> int:
     parser = _parser('plot', "Figures like the paper's Fig. 1-3 from a recorded run.")
     parser.add_argument('--out', type=Path, default=Path('.'), help='output directory')
     args = parser.parse_args(argv)
+    if problem := output_dir_problem('--out', args.out):
+        parser.error(problem)     # before the bag is read, not after
 
     def body() -> int:
         d0 = _d0(args)
@@ -93,16 +95,17 @@ def main_plot(argv: Sequence[str] | None = None) -> int:
         has_cmd = run.cmd_t.size > 0 and run.cmd_t.size == run.est_t.size
         truth = (np.interp(run.t, run.truth_t, run.truth_d_dot)
                  if run.truth_t.size > 1 else None)
-        from ..app.figures import plot_run   # matplotlib is imported for a figure only
-        path = plot_run(args.out / f'{args.bag.name}.png', title=f'{args.bag.name} (recorded)',
-                        t=run.t, pursuer_xy=run.pursuer_xy, target_xy=run.target_xy, d=run.d,
-                        d0=d0, band=args.band, u=run.cmd_u if run.cmd_t.size else None,
-                        d_dot=truth, d_dot_hat=run.d_dot_hat if has_cmd else None,
-                        t_estimate=run.cmd_t if run.cmd_t.size else None)
         settle = 'never' if math.isinf(m.settle_time) else f'{m.settle_time:.2f} s'
+        path = args.out / f'{args.bag.name}.png'
         print(f'{args.bag.name}: settle(+-{m.band} m) {settle}, steady RMS {m.steady_rms:.4f} m, '
               f'max {m.steady_max:.4f} m, mean |psi_dot| {m.mean_abs_psi_dot:.4f} rad/s, '
-              f'{m.switches_per_second:.1f} switches/s -> {path}')
+              f'{m.switches_per_second:.1f} switches/s -> {path}', flush=True)
+        from ..app.figures import plot_run   # matplotlib is imported for a figure only
+        plot_run(path, title=f'{args.bag.name} (recorded)',
+                 t=run.t, pursuer_xy=run.pursuer_xy, target_xy=run.target_xy, d=run.d,
+                 d0=d0, band=args.band, u=run.cmd_u if run.cmd_t.size else None,
+                 d_dot=truth, d_dot_hat=run.d_dot_hat if has_cmd else None,
+                 t_estimate=run.cmd_t if run.cmd_t.size else None)
         return 0
     return run_cli('plot', body)
 

@@ -42,6 +42,7 @@ import numpy as np
 
 from ..app.cli import output_file_problem, Parser, run_cli
 from ..core.errors import UserError
+from ..core.files import write_atomic
 from ..core.tables import read_columns
 from ..core.world.calibration import autocovariance, calibrate, Calibration
 
@@ -82,7 +83,7 @@ def snippet(c: Calibration, source: str) -> str:
 
 def draw(path: Path, data: dict[str, np.ndarray], c: Calibration) -> None:
     """Draw the residual against the reference and its autocovariance with the model."""
-    from ..app.figures import plt
+    from ..app.figures import plt, save_figure
     z, ref = data['range'], data['reference']
     r = z - (c.scale * ref + c.offset)
     fig, (left, right) = plt.subplots(1, 2, figsize=(10, 4))
@@ -102,8 +103,7 @@ def draw(path: Path, data: dict[str, np.ndarray], c: Calibration) -> None:
     right.set(xlabel='lag [s]', ylabel='autocovariance [m^2]')
     right.legend()
     fig.tight_layout()
-    fig.savefig(path, dpi=90)
-    plt.close(fig)
+    save_figure(fig, path)
 
 
 def main(argv: Sequence[str] | None = None) -> int:
@@ -127,7 +127,7 @@ def main(argv: Sequence[str] | None = None) -> int:
             raise UserError(f'{args.csv}: {err}') from None
         print(format_calibration(result, str(args.csv)))
         if args.write is not None:
-            args.write.write_text(snippet(result, args.csv.name), encoding='utf-8')
+            write_atomic(args.write, snippet(result, args.csv.name))
             print(f'written: {args.write}')
         if args.figure is not None:
             draw(args.figure, data, result)

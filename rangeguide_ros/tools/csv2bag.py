@@ -40,7 +40,10 @@ import numpy as np
 from ..app.cli import output_dir_problem, Parser, run_cli
 from ..bag.storage import BagWriter, TYPESTORE
 from ..core.errors import UserError
+from ..core.files import new_folder
 from ..core.tables import read_columns
+
+MAX_STAMP = 2 ** 31 - 1     # [s] builtin_interfaces/Time.sec is an int32
 
 RANGE_TYPE = 'sensor_msgs/msg/Range'
 INFRARED = 1          # Range.INFRARED: REP 117 knows no radio ranging (as the plant sends)
@@ -99,10 +102,15 @@ def main(argv: Sequence[str] | None = None) -> int:
             raise UserError(f'{args.csv}: no rows')
         if not (np.all(np.isfinite(t)) and np.all(np.diff(t) > 0.0) and t[0] >= 0.0):
             raise UserError(f'{args.csv}: column t must be finite, >= 0 and increasing')
+        if t[-1] > MAX_STAMP:
+            raise UserError(f'{args.csv}: column t reaches {t[-1]:.6g} s, beyond what a ROS '
+                            f'stamp holds ({MAX_STAMP} s, the year 2038): milliseconds? '
+                            'divide by 1000 (nanoseconds: by 1e9)')
         variance = np.where(np.isfinite(variance), variance, 0.0)
-        n = write_range_bag(args.bag, t, z, variance, topic=args.topic,
-                            frame_id=args.frame_id, min_range=args.min_range,
-                            max_range=args.max_range)
+        with new_folder(args.bag) as bag:      # a failure or a stop leaves no half bag
+            n = write_range_bag(bag, t, z, variance, topic=args.topic,
+                                frame_id=args.frame_id, min_range=args.min_range,
+                                max_range=args.max_range)
         print(f'written: {args.bag} ({n} readings on {args.topic}, {t.size - n} rows without '
               f'one, {t[-1] - t[0]:.3f} s)')
         return 0

@@ -54,6 +54,7 @@ from ..core.analysis.falsify import (Candidate, case_tables, cross_entropy, eval
                                      SearchSpace)
 from ..core.analysis.rates import escapable, RUNAWAY_MARGIN
 from ..core.errors import UserError
+from ..core.files import make_folder, write_atomic
 from ..core.world.simulator import simulate
 from ..core.world.targets import TARGET_MODELS, write_script
 from ..params.pursuer_config import min_separation_of
@@ -128,7 +129,7 @@ def write_case(params_path: Path, space: SearchSpace, c: Candidate, out: Path) -
     bounds the ones the pursuer declares; the start poses and the sensor seed are
     the candidate's. Everything else is the user's file.
     """
-    out.mkdir(parents=True, exist_ok=True)
+    make_folder(out)
     stem = f'{params_path.stem}_worst'
     run = simulate(scenario_of(space, c))
     table = out / f'{stem}.csv'
@@ -152,7 +153,7 @@ def write_case(params_path: Path, space: SearchSpace, c: Candidate, out: Path) -
     path = out / f'{stem}.yaml'
     header = (f'# Worst case falsify found for {params_path}: target {c.family} within the '
               f'declared bounds,\n# replayed from {table.name}. Run: simulate {path}\n')
-    path.write_text(header + dump_yaml(tree, sort_keys=False))
+    write_atomic(path, header + dump_yaml(tree, sort_keys=False))
     return path
 
 
@@ -176,12 +177,11 @@ def _report(space: SearchSpace, result: SearchResult, params_path: Path,
                  'nearest_of_all': nearest, 'farthest_growth_of_all': farthest,
                  'closer_than_min_separation': closer, 'runaways': runaways,
                  'start_distances': list(space.r_range)})
-    if out is not None:
-        path = write_case(params_path, space, c, out)
-        again = outcome_of(space, simulate(scenario_from_file(path))).value
-        info.update({'written': str(path), 'replayed_value': again})
-    if as_json:
-        print(json.dumps(info, indent=2))
+    if as_json:         # the result is printed whether or not the case can be written
+        try:
+            _write(params_path, space, c, out, info)
+        finally:
+            print(json.dumps(info, indent=2))
         return bool(closer or runaways)
     unit = 's' if space.objective == 'settle' else 'm'
     what = {'final': 'largest |d - d0| over the last 50 s', 'settle': 'settling time',
@@ -198,9 +198,25 @@ def _report(space: SearchSpace, result: SearchResult, params_path: Path,
           f'({closer} closer than min_separation {min_separation:g} m), largest growth of '
           f'the range {farthest:.3f} m ({runaways} beyond {RUNAWAY_MARGIN:g} m: runaway)')
     if out is not None:
+        sys.stdout.flush()
+        _write(params_path, space, c, out, info)
         print(f'  written: {info["written"]} (simulate gives {info["replayed_value"]:.6f} '
               f'{unit})')
     return bool(closer or runaways)
+
+
+def _write(params_path: Path, space: SearchSpace, c: Candidate, out: Path | None,
+           info: dict[str, Any]) -> None:
+    """Write the worst case to ``out`` (if given) and note it in ``info`` (or why not)."""
+    if out is None:
+        return
+    try:
+        path = write_case(params_path, space, c, out)
+    except UserError as err:
+        info['write_error'] = str(err)
+        raise
+    again = outcome_of(space, simulate(scenario_from_file(path))).value
+    info.update({'written': str(path), 'replayed_value': again})
 
 
 def main(argv: Sequence[str] | None = None) -> int:

@@ -66,6 +66,7 @@ from ..core.analysis.rates import (clopper_pearson_upper, escapable, rate_candid
                                    RunVerdict)
 from ..core.analysis.theory import Bounds, check, condition7_lhs_of
 from ..core.errors import UserError
+from ..core.files import make_folder, write_atomic
 from ..core.guidance.law import GuidanceLaw
 from ..core.kinematics import UnicycleLimits, UnicycleState
 from ..core.world.batch import POLICIES, simulate_batch
@@ -261,12 +262,10 @@ def region_figure(b: Bounds, reg: dict[str, np.ndarray], d_init: float = 14.0) -
 
 
 def _figure(b: Bounds, reg: dict[str, np.ndarray], path: Path) -> Path:
-    import matplotlib.pyplot as plt
+    from ..app.figures import save_figure
     fig = region_figure(b, reg)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=90)
-    plt.close(fig)
-    return path
+    make_folder(path.parent)
+    return save_figure(fig, path)
 
 
 def format_evidence(e: Evidence, band: float) -> str:
@@ -428,8 +427,8 @@ def _rates_main(args: Any) -> int:
 def _write_rates(out: Path | None, rows: list[dict[str, Any]]) -> None:
     """Write the rows to ``out/rates.json`` (when asked and there are any)."""
     if out is not None and rows:
-        out.mkdir(parents=True, exist_ok=True)
-        (out / 'rates.json').write_text(json.dumps(rows, indent=2))
+        make_folder(out)
+        write_atomic(out / 'rates.json', json.dumps(rows, indent=2))
 
 
 def main(argv: Sequence[str] | None = None) -> int:
@@ -475,8 +474,8 @@ def main(argv: Sequence[str] | None = None) -> int:
             reg = region(b, cells=args.cells)
             progress.step()
             print(f'figure: {_figure(b, reg, args.out / "region.png")}')
-            (args.out / 'evidence.json').write_text(json.dumps([e.__dict__ for e in rows],
-                                                               indent=2))
+            write_atomic(args.out / 'evidence.json',
+                         json.dumps([e.__dict__ for e in rows], indent=2))
         failed = [e.name for e in rows if e.converged_approved != e.approved
                   or (e.falsified_target and e.falsified_worst > band)]
         return 1 if failed else 0

@@ -45,6 +45,7 @@ from ..app.cli import output_dir_problem, output_file_problem, Parser, run_cli
 from ..bag.run import read_run, RecordedRun
 from ..bag.storage import followed
 from ..core.errors import UserError
+from ..core.files import make_folder, write_atomic
 from ..evaluation.regression import (compare, Comparison, recorded_parameters, Replay, replay,
                                      Replayable, what_if)
 from ..params.scenario import load_params_file
@@ -97,16 +98,14 @@ def write_junit(path: Path, results: list[Comparison]) -> None:
                          f'    <failure message={quoteattr(text)}>{escape(text)}</failure>\n'
                          '  </testcase>')
     failures = sum(not r.ok for r in results)
-    path.write_text('<?xml version="1.0" encoding="utf-8"?>\n'
-                    f'<testsuite name="regress" tests="{len(results)}" failures="{failures}">\n'
-                    + '\n'.join(cases) + '\n</testsuite>\n', encoding='utf-8')
+    write_atomic(path, '<?xml version="1.0" encoding="utf-8"?>\n'
+                 f'<testsuite name="regress" tests="{len(results)}" failures="{failures}">\n'
+                 + '\n'.join(cases) + '\n</testsuite>\n')
 
 
 def _figure(out: Path, bag: Path, summaries: dict[str, dict[str, Any]], d0: float,
             truth: Any) -> Path:
-    import matplotlib
-    matplotlib.use('Agg')
-    import matplotlib.pyplot as plt
+    from ..app.figures import plt, save_figure
     fig, (ax_u, ax_d) = plt.subplots(1, 2, figsize=(12, 4.4))
     for name, s in summaries.items():
         ax_u.step(s['t'], s['u'], where='post', lw=0.7, label=name)
@@ -119,11 +118,8 @@ def _figure(out: Path, bag: Path, summaries: dict[str, dict[str, Any]], d0: floa
         ax.legend(loc='best', fontsize=8)
     fig.suptitle(f'{bag.name}: what if')
     fig.tight_layout()
-    out.mkdir(parents=True, exist_ok=True)
-    path = out / f'{bag.name}_whatif.png'
-    fig.savefig(path, dpi=90)
-    plt.close(fig)
-    return path
+    make_folder(out)
+    return save_figure(fig, out / f'{bag.name}_whatif.png')
 
 
 def _bags(paths: Sequence[Path]) -> list[Path]:

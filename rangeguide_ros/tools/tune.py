@@ -45,6 +45,7 @@ from ..app.progress import Progress
 from ..app.reports import format_report
 from ..core.analysis.falsify import quick_worst, search_space
 from ..core.analysis.theory import Bounds, check, Report
+from ..core.files import write_atomic
 from ..core.metrics import settle_time
 from ..core.world.simulator import Scenario, simulate
 from ..params.safeyaml import dump_yaml, load_yaml_file
@@ -226,7 +227,7 @@ def main(argv: Sequence[str] | None = None) -> int:
             key = next((k for k in tree if str(k).rsplit('/', 1)[-1] == 'pursuer'), '/**/pursuer')
             section = tree.setdefault(key, {}).setdefault('ros__parameters', {})
             section['gamma'], section['delta'] = float(prop.gamma), float(prop.delta)
-            args.write.write_text(dump_yaml(tree, sort_keys=False))
+            write_atomic(args.write, dump_yaml(tree, sort_keys=False))
             print(f'written: {args.write}')
         return 0
     return run_cli('tune', body)

@@ -32,6 +32,7 @@ import numpy as np
 
 from ..errors import ConfigError
 from ..factory import build
+from ..files import write_atomic
 from ..kinematics import UnicycleLimits, UnicycleState, wrap_angle
 from ..validate import fraction
 
@@ -325,7 +326,7 @@ def write_script(path: str | Path, times: Sequence[float], speeds: Sequence[floa
                  turn_rates: Sequence[float]) -> None:
     """Write a command table that :func:`read_script` reads back bit for bit (repr floats)."""
     rows = [SCRIPT_HEADER] + [f'{t!r},{v!r},{u!r}' for t, v, u in zip(times, speeds, turn_rates)]
-    Path(path).write_text('\n'.join(rows) + '\n')
+    write_atomic(path, '\n'.join(rows) + '\n')
 
 
 def run_length(times: Sequence[float], speeds: Sequence[float],
