@@ -16,7 +16,7 @@ BIN := $(INSTALL)/rangeguide_ros/lib/rangeguide_ros
 RUN := source $(VENV)/bin/activate && source $(INSTALL)/setup.bash &&
 OUT ?= out
 
-.PHONY: all venv build demo test check lint clean bags bench docs
+.PHONY: all venv build demo test check lint clean bags bench soak docs
 
 all: test
 
@@ -93,3 +93,8 @@ bags: build
 # Benchmarks (not tests): writes bench/results.json and bench/RESULTS.md.
 bench: build
 	$(RUN) python bench/run.py
+
+# 15 minutes of a real-time pursuer and recorder at 50 Hz: RSS and CPU per message,
+# the first five minutes against the last five (bench/soak.json).
+soak: build
+	$(RUN) python bench/soak.py

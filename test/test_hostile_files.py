@@ -247,3 +247,12 @@ def test_a_writer_interrupted_inside_a_write_keeps_the_bag_as_of_its_last_flush(
     monkeypatch.undo()
     claimed = read_metadata(bag)['message_count']
     assert sum(1 for _ in read_bag(bag)) == claimed <= written
+
+
+def test_regress_shows_a_difference_with_the_digits_it_takes():
+    # "recorded (v 0.5, u 0.585), now (v 0.5, u 0.585)" said nothing (#43)
+    from rangeguide_ros.evaluation.regression import Divergence
+    d = Divergence(stamp=12.5, log_time=12.6, recorded=(0.5, 0.5850000000000001),
+                   new=(0.5, 0.585), ranges_around=((12.5, 2.0),))
+    text = d.describe()
+    assert 'recorded (v 0.5, u 0.5850000000000001), now (v 0.5, u 0.585)' in text, text
