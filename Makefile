@@ -45,7 +45,8 @@ build: $(STAMP)
 
 # The live trio (real rclpy + Fast DDS) in lockstep simulated time on the paper's
 # manoeuvring scenario, on its own DDS domain; then the offline figures.
-DEMO_DOMAIN ?= 42
+# the demo's DDS domain: ROS_DOMAIN_ID when it is set, else 42
+DEMO_DOMAIN ?= $(or $(ROS_DOMAIN_ID),42)
 demo: build
 	rm -rf $(OUT)/paper_maneuver_live && mkdir -p $(OUT)
 	$(RUN) ROS_DOMAIN_ID=$(DEMO_DOMAIN) ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST \

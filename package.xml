@@ -26,9 +26,12 @@
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
   <exec_depend>python3-matplotlib</exec_depend>
-  <!-- keys checked against ros/rosdistro rosdep/python.yaml: rosbags is python3-rosbags-pip.
-       The mcap and zstandard Python packages have no rosdep key: pip install them (README). -->
+  <!-- keys checked against ros/rosdistro rosdep/python.yaml: rosbags is python3-rosbags-pip;
+       mcap (the recorder and every bag tool read and write MCAP at run time) comes with
+       mcap-ros2-support, the key that pip-installs it. zstandard has no rosdep key: pip
+       install it (README). -->
   <exec_depend>python3-rosbags-pip</exec_depend>
+  <exec_depend>mcap-ros2-support</exec_depend>
 
   <test_depend>ament_copyright</test_depend>
   <test_depend>ament_flake8</test_depend>
@@ -37,7 +40,6 @@
   <test_depend>python3-pytest</test_depend>
   <test_depend>python3-mypy</test_depend>
   <test_depend>python3-catkin-pkg-modules</test_depend>
-  <test_depend>mcap-ros2-support</test_depend>
 
   <export>
     <build_type>ament_python</build_type>

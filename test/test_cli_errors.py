@@ -83,3 +83,21 @@ def test_repair_mends_a_truncated_copy(tmp_path):
     assert out.returncode == 0, out.stderr
     assert 'kept' in out.stdout
     assert _run('metrics', trunc, '--band', '0.1').returncode == 0
+
+
+def _executables():
+    import ast
+    tree = ast.parse((ROOT / 'setup.py').read_text())
+    table = next(n.value for n in ast.walk(tree) if isinstance(n, ast.Assign)
+                 and getattr(n.targets[0], 'id', '') == 'EXECUTABLES')
+    return sorted(k.value for k in table.keys)
+
+
+@pytest.mark.parametrize('exe', _executables())
+def test_every_executable_prints_help_and_does_nothing_else(tmp_path, exe):
+    # `recorder --help` recorded into ./bag/ and `pursuer --help` started the pursuer (#42)
+    out = subprocess.run([str(executable(exe)), '--help'], env=node_env(DOMAIN), cwd=tmp_path,
+                         capture_output=True, text=True, timeout=30)
+    assert out.returncode == 0 and out.stdout.startswith('usage: '), out.stdout + out.stderr
+    assert exe in out.stdout.splitlines()[0] and 'Traceback' not in out.stderr
+    assert list(tmp_path.iterdir()) == []           # no bag, no figure, nothing

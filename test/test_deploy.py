@@ -173,9 +173,11 @@ def test_the_layout_is_installed_and_names_only_what_the_bags_hold():
     layout = json.loads(LAYOUT.read_text())
     panels = {key.split('!')[0] for key in layout['configById']}
     assert panels == {'3D', 'Plot'}
-    # Foxglove and Lichtblick read a panel's title from this key (not 'title')
+    # Foxglove reads a panel's title from foxglovePanelTitle (not 'title'), Lichtblick from
+    # lichtblickPanelTitle: it showed "Plot" and "3D" (#42)
     for key, config in layout['configById'].items():
         assert config.get('foxglovePanelTitle') and 'title' not in config, key
+        assert config.get('lichtblickPanelTitle') == config['foxglovePanelTitle'], key
     # the 3D panel draws markers (both robots and the d0 circle), not nav_msgs/Odometry
     assert set(layout['configById']['3D!scene']['topics']) == {'/markers'}
     paths = _paths(layout)

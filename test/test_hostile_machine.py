@@ -151,3 +151,13 @@ def odometry_runs(config_dir):
 def test_odometry_that_stops_or_is_refused_falls_back_to_the_commands(odometry_runs, fault):
     # held, the last measured turn rate steered the estimate 1.42x off on this run (#43)
     assert odometry_runs[fault] <= 1.1 * odometry_runs['never'], odometry_runs
+
+
+def test_the_papers_verdict_is_shown_in_health_but_holds_no_warn_level():
+    # robot.yaml fails (5) for ever: /diagnostics stayed WARN, "fine" and "degraded" alike (#42)
+    machine = _machine()
+    assert not machine.theory.holds
+    _tracked(machine, seconds=1.0)
+    health = machine.health(1.0)
+    assert health.level == Level.INFO and "the paper's conditions fail" in health.message
+    assert health.values['conditions'].endswith(' fail')

@@ -29,6 +29,7 @@ import pytest
 PROVIDERS = {
     'numpy': 'python3-numpy', 'yaml': 'python3-yaml', 'matplotlib': 'python3-matplotlib',
     'rosbags': 'python3-rosbags-pip', 'mcap_ros2': 'mcap-ros2-support',
+    'mcap': 'mcap-ros2-support',      # mcap-ros2-support requires mcap
     'catkin_pkg': 'python3-catkin-pkg-modules', 'pytest': 'python3-pytest',
     'psutil': 'python3-psutil',
     'ament_flake8': 'ament_flake8', 'ament_pep257': 'ament_pep257',
@@ -37,8 +38,9 @@ PROVIDERS = {
 }
 # Imported, with no rosdep key in rosdistro: the README's native route pip-installs them
 # (distributed only for --scheduler; it is imported only then).
-UNKEYED = {'mcap', 'zstandard', 'distributed'}
-WITH = {'dask': 'distributed'}      # installed as a requirement of an unkeyed package
+UNKEYED = {'zstandard', 'distributed'}
+# installed as a requirement of another package (dask of the unkeyed distributed)
+WITH = {'dask': 'distributed', 'mcap': 'mcap-ros2-support'}
 
 
 # runs colcon (one install space for the module, on one worker) and the installed executables

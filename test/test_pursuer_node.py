@@ -207,7 +207,7 @@ def test_checker_runs_on_start_and_on_change_and_reports_in_diagnostics(graph):
     assert spin_until(lambda: len(diags) >= 1, limit=150)
     status = diags[-1].status[0]
     values = {kv.key: kv.value for kv in status.values}
-    assert 'convergence not guaranteed' in status.message
+    assert "the paper's conditions fail" in status.message
     assert float(values['margin (5)']) < 0
     assert node.set_parameters([Parameter('d0', value=7.0)])[0].successful
     assert node.machine.theory.holds and node.machine.theory.theorem == 'Theorem 3.1'

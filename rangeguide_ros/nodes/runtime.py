@@ -51,6 +51,7 @@ from rclpy.time import Time
 from rclpy.utilities import remove_ros_args
 
 from ..core.errors import UserError
+from ..params.param_spec import help_text
 from ..params.params_file import closest, params_files_in, read_sections, section_node
 
 __all__ = ['EXECUTORS', 'LockstepClock', 'fault_text', 'guard', 'make_executor', 'preflight',
@@ -230,6 +231,11 @@ def run_nodes(factories: Sequence[Callable[[], Node]], args: list[str] | None = 
     """
     prog = Path(sys.argv[0]).name
     argv = list(sys.argv if args is None else args)
+    if not own_args and {'-h', '--help'} & set(argv[1:argv.index('--ros-args')]
+                                               if '--ros-args' in argv else argv[1:]):
+        summary = (getattr(factories[0], '__doc__', None) or prog).strip().splitlines()[0]
+        print(help_text(prog, summary))        # and nothing else: no node, no file
+        return 0
     stop = _StopRequest()
     stop.install()          # before the params files are read: a stop there is no traceback
     try:

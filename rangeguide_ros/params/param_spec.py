@@ -37,8 +37,8 @@ from ..core.validate import POSITIVE
 from ..core.world.simulator import DEFAULT_DURATION
 from ..core.world.targets import TARGET_MODELS
 
-__all__ = ['ESTIMATOR_PARAMS', 'PLANT_PARAMS', 'PURSUER_PARAMS', 'ParamSpec', 'RECORDER_PARAMS',
-           'TARGET_SIM_PARAMS', 'flatten', 'resolve']
+__all__ = ['ESTIMATOR_PARAMS', 'NODE_PARAMS', 'PLANT_PARAMS', 'PURSUER_PARAMS', 'ParamSpec',
+           'RECORDER_PARAMS', 'TARGET_SIM_PARAMS', 'flatten', 'help_text', 'resolve']
 
 Value = bool | int | float | str | list
 
@@ -319,3 +319,18 @@ def resolve(specs: Iterable[ParamSpec], overrides: Mapping[str, Any]) -> dict[st
     for name, value in overrides.items():
         values[name] = table[name].check(value)
     return values
+
+
+# every node's parameters, by node name (docs/parameters.md and ``--help`` list them)
+NODE_PARAMS: dict[str, tuple[ParamSpec, ...]] = {
+    'pursuer': PURSUER_PARAMS, 'target_sim': TARGET_SIM_PARAMS, 'plant': PLANT_PARAMS,
+    'recorder': RECORDER_PARAMS}
+
+
+def help_text(node: str, summary: str) -> str:
+    """Return a node executable's ``--help``: usage, ``summary``, its parameters."""
+    rows = [f'  {s.name} ({s.default!r}{" " + s.unit if s.unit else ""}): {s.description}'
+            for s in NODE_PARAMS.get(node, ())]
+    return '\n'.join([f'usage: {node} [--ros-args [-p NAME:=VALUE] [--params-file FILE] '
+                      '[-r FROM:=TO] ...]', '', summary, '',
+                      'parameters (default; docs/parameters.md has their ranges):', *rows, ''])

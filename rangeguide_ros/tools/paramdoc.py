@@ -25,13 +25,11 @@ from pathlib import Path
 import sys
 from typing import Iterable, Sequence
 
-from ..params.param_spec import (ParamSpec, PLANT_PARAMS, PURSUER_PARAMS, RECORDER_PARAMS,
-                                 TARGET_SIM_PARAMS)
+from ..params.param_spec import NODE_PARAMS, ParamSpec
 
 __all__ = ['main', 'render']
 
-NODES = (('pursuer', PURSUER_PARAMS), ('target_sim', TARGET_SIM_PARAMS),
-         ('plant', PLANT_PARAMS), ('recorder', RECORDER_PARAMS))
+NODES = tuple(NODE_PARAMS.items())
 
 
 def _range(spec: ParamSpec) -> str:

@@ -392,10 +392,13 @@ class PursuerMachine:
         if step.timed_out:
             level, message = Level.ERROR, f'{step.unsafe_reason}: {rules.timeout_action}'
         else:
-            ok = c.accepted and (theory is None or theory.holds)
-            level = Level.INFO if ok else Level.WARN
+            # the paper's verdict is shown, not a level: its conditions are sufficient, not
+            # necessary, and a setting that fails them fails for ever (robot.yaml's (5)), so
+            # a monitor could not tell "fine" from "degraded"; WARN/ERROR are for changes
+            level = Level.INFO if c.accepted else Level.WARN
             message = ('tracking' if c.accepted else 'no accepted range yet') + (
-                '' if theory is None or theory.holds else '; convergence not guaranteed')
+                '' if theory is None or theory.holds else
+                "; the paper's conditions fail (sufficient, not necessary: see the margins)")
         if self.faults:
             problems.append((Level.ERROR, 'internal faults: ' + ', '.join(
                 f'{k} x{v}' for k, v in sorted(self.faults.items()))))
