@@ -123,6 +123,27 @@ def test_calibrate_recovers_a_synthetic_sensor_within_10_percent(seed):
     assert c.spike_up == 1.0 and c.spike_max <= 3.0 + 0.3
 
 
+def _white(seed):
+    """#42's case: 20 Hz i.i.d. errors (0.04 m), offset, scale, spikes, gaps, a speed column."""
+    rng = np.random.default_rng(seed)
+    n = 20 * 600
+    t = np.arange(n) / 20.0
+    ref = 3.0 + 2.0 * np.sin(t / 40.0)
+    z = 1.012 * ref + 0.15 + rng.standard_normal(n) * 0.04
+    z[rng.random(n) < 0.0025] += 1.2              # spikes
+    z[np.arange(n) % 97 == 0] = math.nan          # one row in 97 without a reading
+    return t, z, ref, np.full(n, 0.3)
+
+
+@pytest.mark.parametrize('seed', range(20))
+def test_white_noise_is_called_white_not_correlated(seed):
+    # seed 3 was "white 0.0000 m + correlated 0.0401 m, time constant 0.000 s" (#42)
+    c = calibrate(*_white(seed))
+    assert c.white_std == pytest.approx(0.04, rel=0.1)
+    assert c.correlated_std < 0.01 and c.correlation_time == 0.0
+    assert c.offset == pytest.approx(0.15, abs=0.01) and c.scale == pytest.approx(1.012, abs=2e-3)
+
+
 def test_calibrate_refuses_data_without_meaning_in_one_line():
     t = np.arange(100) / 10.0
     with pytest.raises(ConfigError, match='increasing'):

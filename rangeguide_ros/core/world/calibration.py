@@ -110,20 +110,29 @@ def gauss_markov_fit(e: np.ndarray, max_lag: int) -> tuple[float, float, float]:
     """
     Return (white std, correlated std, rho per sample) of a zero-mean residual ``e``.
 
-    ``e`` may hold NaN (left out pairwise). With no correlation found (``C(1) <= 0``)
-    the correlated part is 0 and rho 0.
+    ``e`` may hold NaN (left out pairwise). The residual is white (correlated part 0,
+    rho 0) unless its lag-1 autocorrelation stands out of what white noise shows
+    (more than 3 / sqrt(n): a white residual's lag-1 value has standard deviation
+    1 / sqrt(n)) and the fitted time constant exceeds one sample: a decay within one
+    period is no correlation a filter could use (before, white noise with one
+    negative lag-2 value was fitted as all correlated, time constant 0).
     """
     c = [autocovariance(e, 0), autocovariance(e, 1)]
-    if not (c[1] > 0.0):
-        return math.sqrt(max(c[0], 0.0)), 0.0, 0.0
+    n = int(np.isfinite(e).sum())
+    white = (math.sqrt(max(c[0], 0.0)), 0.0, 0.0)
+    if not (c[0] > 0.0 and c[1] > 3.0 * c[0] / math.sqrt(max(n, 1))):
+        return white
     floor = c[1] * math.exp(-1.0)
     while len(c) <= max_lag and c[-1] > floor:   # lags 1..len(c)-2 stay above C(1)/e^2
         c.append(autocovariance(e, len(c)))
-    last = len(c) - 1 if c[-1] > floor else len(c) - 2
-    lags = np.arange(1, max(last, 2) + 1)
-    logs = np.log(np.clip(np.asarray(c)[lags], 1e-300, None))
+    lags = np.array([k for k in range(1, len(c)) if c[k] > 0.0 and (k == 1 or c[k] > floor)])
+    if lags.size < 2:
+        return white                    # it fell below C(1)/e within one lag: no time constant
+    logs = np.log(np.asarray(c)[lags])
     slope, intercept = np.polyfit(lags, logs, 1)
     rho = min(math.exp(slope), 1.0 - 1e-9)
+    if not rho > math.exp(-1.0):        # a time constant below the sample period: white
+        return white
     var_c = min(math.exp(intercept), c[0])
     return math.sqrt(max(c[0] - var_c, 0.0)), math.sqrt(var_c), rho
 
