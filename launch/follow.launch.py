@@ -20,8 +20,12 @@ Follow a target on a robot: the pursuer alone, with its params file, namespace a
 
 The arguments: ``params_file`` (default: the installed ``config/robot.yaml``),
 ``namespace``, ``range_topic``, ``cmd_vel_topic``, ``odom_topic`` (remaps of the
-pursuer's relative topics), ``cmd_vel_stamped`` and ``use_sim_time`` (``true`` or
-``false``; launch refuses any other value with a message naming the argument).
+pursuer's relative topics), ``cmd_vel_stamped``, ``use_sim_time`` and ``autostart``
+(``true`` or ``false``; launch refuses any other value with a message naming the
+argument). ``autostart:=true`` (the default) lets the managed pursuer configure and
+activate itself; under a lifecycle manager (nav2's ``lifecycle_manager``, or
+``ros2 lifecycle set``) give ``autostart:=false``: it then waits inactive, sending
+nothing, until activated, and a deactivation sends one stop.
 Runs on a native Jazzy install (launch and launch_ros are not on PyPI).
 """
 
@@ -56,6 +60,9 @@ def generate_launch_description() -> LaunchDescription:
                               description='TwistStamped (diff_drive_controller) or Twist'),
         DeclareLaunchArgument('use_sim_time', default_value='false', choices=BOOL,
                               description='follow /clock instead of the system clock'),
+        DeclareLaunchArgument('autostart', default_value='true', choices=BOOL,
+                              description='the pursuer activates itself (false: it waits for '
+                              'a lifecycle manager)'),
         Node(
             package='rangeguide_ros', executable='pursuer', name='pursuer',
             namespace=LaunchConfiguration('namespace'), output='screen',
@@ -64,6 +71,7 @@ def generate_launch_description() -> LaunchDescription:
                                                   value_type=bool),
                 'use_sim_time': ParameterValue(LaunchConfiguration('use_sim_time'),
                                                value_type=bool),
+                'autostart': ParameterValue(LaunchConfiguration('autostart'), value_type=bool),
             }],
             remappings=[('range', LaunchConfiguration('range_topic')),
                         ('cmd_vel', LaunchConfiguration('cmd_vel_topic')),

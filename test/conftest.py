@@ -18,6 +18,8 @@ import math
 import os
 from pathlib import Path
 import signal
+import subprocess
+import sys
 import time
 
 import pytest
@@ -313,3 +315,41 @@ class PursuerRig:
             self.proc.communicate()
         self.peer.close()
         self.node = None
+
+
+def _launch_path():
+    """Return a PYTHONPATH that imports the real launch (native, or the shared snapshot)."""
+    try:
+        import launch_ros  # noqa: F401 - a native Jazzy install
+        return ''
+    except ImportError:
+        pass
+    vendor = Path(os.environ.get('RANGEGUIDE_LAUNCH_VENDOR',
+                                 ROOT.parent / 'shared' / 'vendor' / 'ros2_launch'))
+    if not (vendor / 'setup.sh').is_file():
+        pytest.skip('the real ROS 2 launch is neither installed (native Jazzy) nor at '
+                    f'{vendor} (set RANGEGUIDE_LAUNCH_VENDOR to the shared snapshot)')
+    return vendor
+
+
+@pytest.fixture(scope='session')
+def launch_pythonpath(tmp_path_factory):
+    """Return the PYTHONPATH entries that import the real launch (set up once)."""
+    vendor = _launch_path()
+    if vendor == '':
+        return ''
+    target = tmp_path_factory.mktemp('ros2_launch')
+    out = subprocess.run(['bash', str(vendor / 'setup.sh'), str(target), sys.executable],
+                         capture_output=True, text=True, timeout=600)
+    if out.returncode != 0:
+        pytest.skip(f'the shared launch snapshot did not set up: {out.stderr.strip()[-300:]}')
+    return Path(out.stdout.strip().splitlines()[-1]).read_text().strip()
+
+
+LAUNCH = """
+import sys
+from ros2launch.api import get_share_file_path_from_package, launch_a_launch_file
+path = get_share_file_path_from_package(package_name='rangeguide_ros', file_name='sim.launch.py')
+sys.exit(launch_a_launch_file(launch_file_path=path, launch_file_arguments=sys.argv[1:],
+                              noninteractive=True))
+"""

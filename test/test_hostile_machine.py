@@ -27,11 +27,11 @@ from dataclasses import replace
 
 import numpy as np
 import pytest
-from rangeguide_ros.core.guidance.events import (ClockJump, Command, Level, Log, Odometry,
-                                                 Reading, Readings, Reconfigure, Start,
-                                                 WatchdogTick)
+from rangeguide_ros.core.guidance.events import (ClockJump, Command, Graph, Level, Log,
+                                                 Odometry, Reading, Readings, Reconfigure,
+                                                 Start, WatchdogTick)
 from rangeguide_ros.core.guidance.log_limit import cause_of, LogLimiter, WINDOW
-from rangeguide_ros.core.guidance.machine import OVERDUE, PursuerMachine
+from rangeguide_ros.core.guidance.machine import GRAPH_CONFIRM, OVERDUE, PursuerMachine
 from rangeguide_ros.core.world.robot import ODOMETRY_FAULTS
 from rangeguide_ros.core.world.simulator import simulate
 from rangeguide_ros.params.param_spec import PURSUER_PARAMS, resolve
@@ -161,3 +161,22 @@ def test_the_papers_verdict_is_shown_in_health_but_holds_no_warn_level():
     health = machine.health(1.0)
     assert health.level == Level.INFO and "the paper's conditions fail" in health.message
     assert health.values['conditions'].endswith(' fail')
+
+
+def test_a_second_pursuer_is_reported_once_it_has_lasted_not_a_ghost_of_one():
+    machine = _machine(range_timeout=60.0)
+    last = _tracked(machine, seconds=1.0)
+    logs = machine.handle(Graph(2, 2, last, last))        # a node that just ended, or not
+    ghost = machine.handle(Graph(1, 1, last + 0.5, last + 0.5))   # gone: a ghost
+    assert not [a for a in logs + ghost if isinstance(a, Log)]
+    assert machine.health(last + 1.0).level == Level.INFO
+    logs = machine.handle(Graph(2, 2, last + 1.0, last + 1.0))
+    t, said = last + 1.0, []
+    while t < last + 1.0 + GRAPH_CONFIRM + 1.0:
+        t += 0.05
+        said += [a for a in machine.handle(WatchdogTick(t, t, False, None)) if isinstance(a, Log)]
+    assert [a.level for a in said if 'nodes named' in a.text] == [Level.ERROR]   # once
+    health = machine.health(t)
+    assert health.level == Level.ERROR and '2 publishers on its cmd_vel' in health.message
+    machine.handle(Graph(1, 1, t, t))
+    assert machine.health(t).level == Level.INFO

@@ -145,10 +145,15 @@ def test_the_simulation_launch_records_like_make_bags_and_ends_with_the_plant():
     assert ast.unparse(next(a.value for a in ast.walk(tree) if isinstance(a, ast.Assign)
                             and getattr(a.targets[0], 'id', None) == 'recording')) \
         == "NotEqualsSubstitution(record, '')"
-    # the launch ends when the plant process exits
+    # the launch ends when any node's process exits: the plant's 0 ends the run, any other
+    # exit fails it (test_launch_system.py runs both under the real launch)
     handler, = _calls(tree, 'OnProcessExit')
-    assert ast.unparse(_kw(handler, 'target_action')) == 'plant'
-    assert 'EmitEvent(event=Shutdown(' in ast.unparse(_kw(handler, 'on_exit'))
+    assert ast.unparse(_kw(handler, 'target_action')) == 'node'
+    assert ast.unparse(_kw(handler, 'on_exit')) == '_ended(name)'
+    ended = next(f for f in ast.walk(tree) if isinstance(f, ast.FunctionDef)
+                 and f.name == '_ended')
+    assert "if name == 'plant' and event.returncode == 0" in ast.unparse(ended)
+    assert 'EmitEvent(event=Shutdown(' in ast.unparse(ended)
     # make bags records what the launch records: each reference params file's section
     makefile = (ROOT / 'Makefile').read_text()
     bags = makefile.split('\nbags:', 1)[1].split('\n\n', 1)[0]

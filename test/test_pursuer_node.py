@@ -493,7 +493,7 @@ def test_a_noise_told_too_small_is_a_warning_with_both_values(graph):
     est = node.machine.controller.estimator
     assert est.told_noise_std == 0.01 and est.noise_std > 0.03
     status, values = _diagnostics(probe, spin_until, node)
-    assert status.level == DiagnosticStatus.WARN
+    assert status.level == DiagnosticStatus.WARN, status.message
     assert 'range noise told 0.01 m, the readings show' in status.message
 
 
@@ -712,3 +712,63 @@ def test_the_settings_tree_is_the_nodes_parameters_before_and_after_a_change(gra
     assert node.machine.jump_threshold == 1.5
     refused = node.set_parameters([Parameter('control_rate', value=0.5)])   # below 1 Hz
     assert not refused[0].successful and node.settings == tree()
+
+
+def test_the_managed_pursuer_moves_only_when_active_through_its_lifecycle_services(graph):
+    # #42: nav2 and ros2_control users bring nodes up with a lifecycle manager
+    from lifecycle_msgs.msg import State, Transition
+    from lifecycle_msgs.srv import ChangeState, GetState
+    make, probe, spin_until = graph
+    node, pub, got = _connect(make, probe, spin_until, [Parameter('autostart', value=False)])
+    change = probe.create_client(ChangeState, 'pursuer/change_state')
+    get = probe.create_client(GetState, 'pursuer/get_state')
+    assert spin_until(lambda: change.service_is_ready() and get.service_is_ready())
+
+    def call(client, request):
+        future = client.call_async(request)
+        assert spin_until(future.done)
+        return future.result()
+
+    def state():
+        return call(get, GetState.Request()).current_state.id
+
+    def transition(tid):
+        assert call(change, ChangeState.Request(transition=Transition(id=tid))).success
+
+    def send(k, n=5, answered=False):
+        for i in range(n):          # one at a time: a backlog is answered by one command
+            before = len(got)
+            pub.publish(_range(100.0 + k + 0.05 * i, 5.0 + 0.01 * i))
+            if answered:
+                assert spin_until(lambda: len(got) == before + 1)
+            else:
+                spin_until(lambda: False, limit=5)
+
+    assert state() == State.PRIMARY_STATE_UNCONFIGURED
+    send(0)
+    assert got == []                                   # unconfigured: nothing at all
+    transition(Transition.TRANSITION_CONFIGURE)
+    assert state() == State.PRIMARY_STATE_INACTIVE
+    send(1)
+    assert got == []                                   # inactive: nothing either
+    transition(Transition.TRANSITION_ACTIVATE)
+    assert state() == State.PRIMARY_STATE_ACTIVE
+    send(2, answered=True)                             # active: one command per range
+    assert len(got) == 5
+    assert all(m.linear.x > 0.0 for m in got)
+    transition(Transition.TRANSITION_DEACTIVATE)
+    assert spin_until(lambda: len(got) == 6)
+    assert (got[-1].linear.x, got[-1].angular.z) == (0.0, 0.0)   # one stop at once
+    send(3)
+    assert len(got) == 6 and state() == State.PRIMARY_STATE_INACTIVE   # and nothing more
+    transition(Transition.TRANSITION_ACTIVATE)
+    send(4, answered=True)                             # afresh: follows again
+    assert len(got) == 11 and node.machine.active
+
+
+def test_the_pursuer_is_active_by_default(graph):
+    from lifecycle_msgs.msg import State
+    make, probe, spin_until = graph
+    node = make()
+    assert node.machine.active
+    assert node._state_machine.current_state[0] == State.PRIMARY_STATE_ACTIVE

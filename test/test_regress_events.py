@@ -23,13 +23,11 @@ the replay runs the same machine: 0 differences, and with gamma 10 % larger each
 recording DIFFERS. A real-time run ends when the test has counted its ranges.
 """
 
-import os
-from pathlib import Path
 import signal
 import subprocess
 import sys
 
-from conftest import CONFIG, DdsPeer, executable, isolate_dds, node_env, ROOT
+from conftest import CONFIG, DdsPeer, executable, isolate_dds, LAUNCH, node_env
 import pytest
 from rangeguide_ros.bag.run import read_run
 from rangeguide_ros.evaluation.regression import compare, replay, Replayable
@@ -135,43 +133,6 @@ def test_a_lockstep_trio_with_odometry_as_ego_motion_regresses_exactly(tmp_path)
     assert same.compared + same.tail == len(read_run(bag).ranges) and same.tail <= 3
     # the default topics hold no wheel odometry: without the events the replay is blind
     assert not blind.ok and 'simulated time' in blind.source
-
-
-def _launch_path():
-    """Return a PYTHONPATH that imports the real launch (native, or the shared snapshot)."""
-    try:
-        import launch_ros  # noqa: F401 - a native Jazzy install
-        return ''
-    except ImportError:
-        pass
-    vendor = Path(os.environ.get('RANGEGUIDE_LAUNCH_VENDOR',
-                                 ROOT.parent / 'shared' / 'vendor' / 'ros2_launch'))
-    if not (vendor / 'setup.sh').is_file():
-        pytest.skip('the real ROS 2 launch is neither installed (native Jazzy) nor at '
-                    f'{vendor} (set RANGEGUIDE_LAUNCH_VENDOR to the shared snapshot)')
-    return vendor
-
-
-@pytest.fixture(scope='module')
-def launch_pythonpath(tmp_path_factory):
-    vendor = _launch_path()
-    if vendor == '':
-        return ''
-    target = tmp_path_factory.mktemp('ros2_launch')
-    out = subprocess.run(['bash', str(vendor / 'setup.sh'), str(target), sys.executable],
-                         capture_output=True, text=True, timeout=600)
-    if out.returncode != 0:
-        pytest.skip(f'the shared launch snapshot did not set up: {out.stderr.strip()[-300:]}')
-    return Path(out.stdout.strip().splitlines()[-1]).read_text().strip()
-
-
-LAUNCH = """
-import sys
-from ros2launch.api import get_share_file_path_from_package, launch_a_launch_file
-path = get_share_file_path_from_package(package_name='rangeguide_ros', file_name='sim.launch.py')
-sys.exit(launch_a_launch_file(launch_file_path=path, launch_file_arguments=sys.argv[1:],
-                              noninteractive=True))
-"""
 
 
 def test_the_bag_sim_launch_records_regresses_exactly_under_the_real_launch(

@@ -36,7 +36,7 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 from std_msgs.msg import String
 
 from .messages import listened, stamp_to_seconds
-from ..core.guidance.events import Command, encode, Event
+from ..core.guidance.events import Command, encode, Event, Level, Log
 from ..core.guidance.machine import Health
 
 __all__ = ['EVENTS_HISTORY', 'GuidanceOutputs', 'PUBLISHED']
@@ -76,6 +76,17 @@ class GuidanceOutputs:
         self._last_belief = -float('inf')
         self.events = 0       # events recorded so far (the next one's number)
         self._batch: list[tuple[int, Event]] = []
+
+    def log(self, action: Log) -> None:
+        """Write a log line of the machine's at its level."""
+        log = self._node.get_logger()
+        # rclpy refuses one call site logging at several severities: one site each
+        if action.level == Level.ERROR:
+            log.error(action.text)
+        elif action.level == Level.WARN:
+            log.warning(action.text)
+        else:
+            log.info(action.text)
 
     def event(self, event: Event) -> None:
         """Record ``event``, numbered; it is encoded and sent with the next flush."""

@@ -35,43 +35,47 @@ events and its actions into messages. Timers: the watchdog on the **steady**
 clock every :data:`~rangeguide_ros.core.guidance.step.WATCHDOG_PERIOD`,
 diagnostics once a second (steady), control ticks on the node clock. On exit
 a zero command.
+
+A **managed** (lifecycle) node: with ``autostart`` (the default) it configures and
+activates itself; with ``autostart:=false`` it waits, inactive and sending nothing,
+for ``configure`` and ``activate`` (a lifecycle manager, ``ros2 lifecycle set``).
+``deactivate`` sends one stop; the machine takes nothing else until activated again.
 """
 
 from __future__ import annotations
 
-import sys
 from typing import Any
 
 from nav_msgs.msg import Odometry as OdometryMsg
 from rclpy.clock import Clock, ClockType, JumpThreshold, TimeJump
 from rclpy.duration import Duration
 from rclpy.event_handler import QoSRequestedIncompatibleQoSInfo, SubscriptionEventCallbacks
-from rclpy.node import Node
+from rclpy.lifecycle import LifecycleNode, LifecycleState, TransitionCallbackReturn
 from rclpy.qos_overriding_options import QoSOverridingOptions
 from sensor_msgs.msg import Range
 
-from .guidance_outputs import EVENTS_HISTORY, GuidanceOutputs, PUBLISHED
-from .messages import frame, qos_by_name, qos_summary, queued, stamp_to_seconds, yaw_of
+from .guidance_outputs import EVENTS_HISTORY, GuidanceOutputs
+from .messages import qos_by_name, qos_summary, queued, stamp_to_seconds, yaw_of
+from .pursuer_setup import frames_of, refuse_lockstep_rate, refuse_looped_topics
 from .ros_params import declare_specs, watch_parameters
 from .runtime import fault_text, guard, run_nodes
-from ..core.errors import UserError
 from ..core.guidance.events import (ClockJump, Command, ControlTick, Event, Exit, Fault, Graph,
-                                    IncompatibleQos, Level, Log, Odometry, Reading, Readings,
+                                    IncompatibleQos, Lifecycle, Odometry, Reading, Readings,
                                     Reconfigure, Start, WatchdogTick)
 from ..core.guidance.machine import PursuerMachine
 from ..core.guidance.step import WATCHDOG_PERIOD
 from ..params.param_spec import PURSUER_PARAMS
-from ..params.params_file import lockstep_rate_problem
 from ..params.pursuer_config import convergence, PursuerSettings
 
 __all__ = ['EVENTS_HISTORY', 'PursuerNode', 'main']
 
 MAX_BATCH = 1000         # readings answered at once at most (a bound on one callback's work)
-START_UP_ONLY = ('cmd_vel_stamped', 'range_qos', 'ego_motion')   # they shape the topics
+START_UP_ONLY = ('cmd_vel_stamped', 'range_qos', 'ego_motion', 'autostart')  # shape the node
+OK = TransitionCallbackReturn.SUCCESS
 
 
-class PursuerNode(Node):
-    """Range in, turn-rate command out: :class:`PursuerMachine` on ROS topics."""
+class PursuerNode(LifecycleNode):
+    """Range in, turn-rate command out: :class:`PursuerMachine` on ROS topics (managed)."""
 
     def __init__(self, **kwargs: Any) -> None:
         """Declare parameters, build the machine, create the topics."""
@@ -80,9 +84,9 @@ class PursuerNode(Node):
         self.settings = PursuerSettings.from_params(self._params)
         self._pending: PursuerSettings | None = None
         self._steady = Clock(clock_type=ClockType.STEADY_TIME)
-        self._frames = self._resolve_frames(self.settings)
-        self._refuse_looped_topics()
-        self._refuse_lockstep_rate()
+        self._frames = frames_of(self, self.settings)
+        refuse_looped_topics(self, self.settings)
+        refuse_lockstep_rate(self, self.settings)
         io = self.settings.io
         self.outputs = GuidanceOutputs(self, io.cmd_vel_stamped, lambda: self.machine.controller
                                        .estimator.relative_position())
@@ -113,25 +117,37 @@ class PursuerNode(Node):
         self.get_logger().info(
             f'd0={law.d0} m, speed={law.speed} m/s, umax={law.max_turn_rate} rad/s, '
             f'gamma={law.gamma} 1/s, delta={law.delta} m (v*={law.v_star:.3f} m/s), '
-            f'estimator={self.settings.decisions.estimator}')
+            f'estimator={self.settings.decisions.estimator}'
+            + ('' if io.autostart else '; inactive until activated (autostart false)'))
+        if io.autostart:
+            self.trigger_configure()
+            self.trigger_activate()
 
-    # -- start-up refusals --------------------------------------------------------------
-    def _refuse_looped_topics(self) -> None:
-        """Refuse remaps that make an input topic one the pursuer publishes (one line)."""
-        outputs = {self.resolve_topic_name(t): t for t in PUBLISHED}
-        inputs = ['range'] + (['odom'] if self.settings.io.uses_odometry else [])
-        for topic in inputs:
-            name = self.resolve_topic_name(topic)
-            if name in outputs:
-                raise UserError(f'{topic} resolves to {name}, the topic the pursuer publishes '
-                                f'{outputs[name]} on: remap {topic} to its own topic')
+    # -- the lifecycle: the machine decides what each transition means ------------------
+    def on_configure(self, state: LifecycleState) -> TransitionCallbackReturn:
+        """Nothing to build: the settings were checked when they were declared or set."""
+        return OK
 
-    def _refuse_lockstep_rate(self) -> None:
-        """Refuse a fixed control rate beside a lockstep plant: its clock would never move."""
-        problem = lockstep_rate_problem(self.settings.control_rate,
-                                        bool(self.get_parameter('use_sim_time').value), sys.argv)
-        if problem:
-            raise UserError(problem)
+    def on_activate(self, state: LifecycleState) -> TransitionCallbackReturn:
+        """Arm the machine (afresh), then the lifecycle's own activation."""
+        self._run(Lifecycle('activate', *self._now()))
+        return super().on_activate(state)
+
+    def on_deactivate(self, state: LifecycleState) -> TransitionCallbackReturn:
+        """One stop, then nothing until activated."""
+        self._run(Lifecycle('deactivate', *self._now()))
+        self.outputs.flush()
+        return super().on_deactivate(state)
+
+    def on_cleanup(self, state: LifecycleState) -> TransitionCallbackReturn:
+        """Back to unconfigured: the machine is inactive already."""
+        return OK
+
+    def on_shutdown(self, state: LifecycleState) -> TransitionCallbackReturn:
+        """Stop if active (the machine's deactivation)."""
+        self._run(Lifecycle('deactivate', *self._now()))
+        self.outputs.flush()
+        return OK
 
     # -- the machine --------------------------------------------------------------------
     def _now(self) -> tuple[float, float]:
@@ -146,17 +162,7 @@ class PursuerNode(Node):
                                      else stamp, self._frames['frame_id'],
                                      self.settings.io.cmd_vel_stamp == 'now')
             else:
-                self._log(action)
-
-    def _log(self, action: Log) -> None:
-        log = self.get_logger()
-        # rclpy refuses one call site logging at several severities: one site each
-        if action.level == Level.ERROR:
-            log.error(action.text)
-        elif action.level == Level.WARN:
-            log.warning(action.text)
-        else:
-            log.info(action.text)
+                self.outputs.log(action)
 
     def _guard(self, name: str, callback: Any) -> Any:
         return guard(name, callback, self._fault)
@@ -183,7 +189,7 @@ class PursuerNode(Node):
         old = self.settings
         changed = {k: v for k, v in values.items() if self._params.get(k) != v}
         self._params, self.settings = values, pending
-        self._frames = self._resolve_frames(pending)
+        self._frames = frames_of(self, pending)
         self.machine.expected_frame = self._frames['expected_frame_id']
         self._run(Reconfigure(changed, *self._now(), settings=pending))
         if self.machine.jump_threshold != self._jump_at:
@@ -200,11 +206,6 @@ class PursuerNode(Node):
             JumpThreshold(min_forward=Duration(seconds=self._jump_at),
                           min_backward=Duration(nanoseconds=-1), on_clock_change=True),
             post_callback=self._guard('clock jump', self._on_clock_jump))
-
-    def _resolve_frames(self, settings: PursuerSettings) -> dict[str, str]:
-        io = settings.io
-        return {'frame_id': frame(self.get_namespace(), io.frame_id),
-                'expected_frame_id': frame(self.get_namespace(), io.expected_frame_id)}
 
     def _set_control_rate(self, rate: float) -> None:
         if self._control_timer is not None:

@@ -123,6 +123,9 @@ PURSUER_PARAMS: tuple[ParamSpec, ...] = (
     _P('control_rate', 0.0, 'fixed control rate; 0 sends one command per accepted range '
        '(else at least 1 Hz)', 'Hz', 0.0, 1e3),
     _P('cmd_vel_stamped', False, 'publish cmd_vel as TwistStamped (diff_drive_controller)'),
+    _P('autostart', True, 'configure and activate the managed (lifecycle) node at start; '
+       'false: inactive, sending nothing, until a lifecycle manager or ros2 lifecycle set '
+       'activates it'),
     _P('cmd_vel_stamp', 'reading', "stamp of a TwistStamped cmd_vel: the range reading's "
        "stamp, or now (node clock), so a base controller's cmd_vel_timeout measures the "
        "command's own age; guidance/command keeps the reading's stamp",

@@ -180,6 +180,7 @@ class PursuerIO:
     ego_motion: str                 # 'commands' or 'odometry'
     frame_id: str                   # of the stamped commands and beliefs
     expected_frame_id: str          # readings in another frame are counted ('' none)
+    autostart: bool                 # configure and activate the managed node at start
 
     @classmethod
     def from_params(cls, p: Mapping[str, Any]) -> PursuerIO:

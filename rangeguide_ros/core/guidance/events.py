@@ -32,6 +32,7 @@ simulated time; ``steady_now``: its steady clock), all in seconds:
 * :class:`Graph`: what the ROS graph shows of the pursuer's output (publishers on
   its ``cmd_vel``, nodes of its own name), sent when it changes;
 * :class:`Reconfigure`: parameters changed at run time (the changed values);
+* :class:`Lifecycle`: the managed node was activated or deactivated;
 * :class:`Fault`: a callback raised (a bug: the robot stops);
 * :class:`IncompatibleQos`: a range publisher offers QoS the subscription refuses;
 * :class:`Exit`: the node ends (one stop).
@@ -58,8 +59,8 @@ from typing import Any, Mapping, Union
 from .controller import ControlOutput
 
 __all__ = ['Action', 'ClockJump', 'Command', 'ControlTick', 'Event', 'EventFormatError', 'Exit',
-           'FORMAT', 'Fault', 'Graph', 'IncompatibleQos', 'Level', 'Log', 'Odometry', 'Reading',
-           'Readings', 'Reconfigure', 'Start', 'WatchdogTick', 'decode', 'encode']
+           'FORMAT', 'Fault', 'Graph', 'IncompatibleQos', 'Level', 'Lifecycle', 'Log', 'Odometry',
+           'Reading', 'Readings', 'Reconfigure', 'Start', 'WatchdogTick', 'decode', 'encode']
 
 FORMAT = 1       # the recorded form's version (the Start event carries it)
 
@@ -194,6 +195,15 @@ class Graph:
 
 
 @dataclass(frozen=True, slots=True)
+class Lifecycle:
+    """A lifecycle transition of the managed pursuer: ``activate`` or ``deactivate``."""
+
+    transition: str
+    ros_now: float
+    steady_now: float
+
+
+@dataclass(frozen=True, slots=True)
 class Exit:
     """The node ends."""
 
@@ -202,7 +212,7 @@ class Exit:
 
 
 Event = Union[Start, Readings, Odometry, ClockJump, ControlTick, WatchdogTick, Reconfigure,
-              Fault, IncompatibleQos, Graph, Exit]
+              Fault, IncompatibleQos, Graph, Lifecycle, Exit]
 
 
 @dataclass(frozen=True, slots=True)
@@ -246,6 +256,7 @@ _FIELDS: dict[str, tuple[type, tuple[str, ...]]] = {
     'incompatible_qos': (IncompatibleQos, ('topic', 'policy', 'offered', 'requested',
                                            'ros_now', 'steady_now')),
     'graph': (Graph, ('cmd_vel_publishers', 'same_name', 'ros_now', 'steady_now')),
+    'lifecycle': (Lifecycle, ('transition', 'ros_now', 'steady_now')),
     'exit': (Exit, ('ros_now', 'steady_now')),
 }
 _KIND = {cls: kind for kind, (cls, _) in _FIELDS.items()}

@@ -44,6 +44,10 @@ law, safety) it decides:
 * **log lines**: at most one per cause every
   :data:`~rangeguide_ros.core.guidance.log_limit.WINDOW` seconds, then its count
   (:class:`~rangeguide_ros.core.guidance.log_limit.LogLimiter`);
+* **the lifecycle**: made active unless its start parameters say ``autostart: false``;
+  inactive it takes no event but :class:`Lifecycle` (and changes of parameters) and
+  sends nothing; ``deactivate`` sends one stop, ``activate`` starts afresh (a new
+  estimate, the silence counted from then);
 * **health**: :meth:`PursuerMachine.health`, the verdict ``/diagnostics`` shows.
 """
 
@@ -55,16 +59,19 @@ from typing import Any, Callable, Protocol, Sequence
 
 from .controller import ControlOutput, GuidanceController
 from .events import (Action, ClockJump, Command, ControlTick, Event, Exit, Fault, Graph,
-                     IncompatibleQos, Level, Log, Odometry, Readings, Reconfigure, Start,
-                     WatchdogTick)
+                     IncompatibleQos, Level, Lifecycle, Log, Odometry, Readings, Reconfigure,
+                     Start, WatchdogTick)
 from .log_limit import LogLimiter
 from .safety import SafetyMonitor
 from .step import PursuerStep, StepConfig, StepRules, WATCHDOG_PERIOD
 
-__all__ = ['ConvergenceCheck', 'GRAPH_EVERY', 'Health', 'MachineSettings', 'OVERDUE',
-           'PursuerMachine', 'counts_as_clock_jump']
+__all__ = ['ConvergenceCheck', 'GRAPH_CONFIRM', 'GRAPH_EVERY', 'Health', 'MachineSettings',
+           'OVERDUE', 'PursuerMachine', 'counts_as_clock_jump']
 
 GRAPH_EVERY = 5     # watchdog checks per count of the range publishers (4 a second)
+# [s] a second pursuer must stay this long to be reported (a node that just ended can
+# linger in discovery for a moment)
+GRAPH_CONFIRM = 2.0
 OVERDUE = 2.0 * WATCHDOG_PERIOD   # [s] without a watchdog check: the next event runs one
 
 
@@ -154,6 +161,7 @@ class PursuerMachine:
         """Make the machine at ``start``; its first actions come with the first event."""
         self.settings = settings
         self.start = start
+        self.active = bool(start.params.get('autostart', True))
         self.step = PursuerStep(settings.decisions, settings.rules, start.steady_now)
         self.expected_frame = expected_frame
         self.odometry_topic = odometry_topic
@@ -168,6 +176,7 @@ class PursuerMachine:
         self.frame_mismatches = 0
         self.incompatible_qos = 0
         self.graph: Graph | None = None     # the last report of the graph (None: all alone)
+        self._graph_confirmed = False       # its problem has lasted GRAPH_CONFIRM
         self.odometry_received = 0
         self.faults: Counter[str] = Counter()
         self._ticks = 0
@@ -209,9 +218,21 @@ class PursuerMachine:
     def handle(self, event: Event) -> list[Action]:
         """Take one event; return the actions it means (and any queued before), in order."""
         now = _steady_of(event, self._checked_at)
-        if not isinstance(event, (Readings, WatchdogTick, Start)):
+        if isinstance(event, Lifecycle):
+            self._lifecycle(event)
+        elif not self.active:
+            if isinstance(event, Reconfigure):   # the settings an activation starts with
+                self._reconfigure(event)
+            elif not isinstance(event, (Start, Readings, WatchdogTick, Odometry, ControlTick,
+                                        ClockJump, Graph, Fault, IncompatibleQos, Exit)):
+                raise TypeError(f'not a pursuer event: {event!r}')
+            out, self._out = self._out, []
+            return self._limited(out, now)          # inactive: nothing else is taken
+        elif not isinstance(event, (Readings, WatchdogTick, Start)):
             self._overdue(event, now)
-        if isinstance(event, Readings):
+        if isinstance(event, Lifecycle):
+            pass
+        elif isinstance(event, Readings):
             self._readings(event)
         elif isinstance(event, WatchdogTick):
             self._watchdog(event)
@@ -287,6 +308,7 @@ class PursuerMachine:
     def _watchdog(self, event: WatchdogTick) -> None:
         self._ticks += 1
         self._checked_at, self._sim_time = event.steady_now, event.sim_time
+        self._confirm_graph(event.steady_now)
         out = self.step.watchdog(ros_now=event.ros_now, steady_now=event.steady_now,
                                  sim_time=event.sim_time, publishers=event.publishers)
         self._logs()
@@ -341,18 +363,43 @@ class PursuerMachine:
                 '(best effort accepts every publisher) or '
                 'qos_overrides./range.subscription.reliability:=best_effort')))
 
+    def _lifecycle(self, event: Lifecycle) -> None:
+        if event.transition == 'activate' and not self.active:
+            s = self.settings
+            self.step = PursuerStep(s.decisions, s.rules, event.steady_now)   # afresh
+            self._checked_at = event.steady_now
+            self.active = True
+            self._out.append(Log(Level.INFO, 'activated: following the range'))
+        elif event.transition == 'deactivate' and self.active:
+            self.active = False
+            self._out.append(Command(self._stop('deactivate'), event.ros_now, 'deactivate'))
+            self._out.append(Log(Level.INFO, 'deactivated: one stop sent, nothing more until '
+                                             'activated'))
+        elif event.transition not in ('activate', 'deactivate'):
+            raise ValueError(f'not a lifecycle transition: {event.transition!r}')
+
     def _graph(self, event: Graph) -> None:
-        self.graph = event
-        problem = self.graph_problem
-        if problem:
-            self._out.append(Log(Level.ERROR, f'{problem}: their commands interleave on one '
-                                              'base; end the other one (the pursuer keeps '
-                                              'running, reported in diagnostics)'))
+        self.graph, self._graph_confirmed = event, False
+        self._confirm_graph(event.steady_now)
+
+    def _confirm_graph(self, steady_now: float) -> None:
+        """Report a problem of the graph once it has lasted :data:`GRAPH_CONFIRM`."""
+        g = self.graph
+        if (g is None or self._graph_confirmed or steady_now - g.steady_now < GRAPH_CONFIRM
+                or not self._graph_text(g)):
+            return
+        self._graph_confirmed = True
+        self._out.append(Log(Level.ERROR, f'{self._graph_text(g)}: their commands interleave '
+                                          'on one base; end the other one (the pursuer keeps '
+                                          'running, reported in diagnostics)'))
 
     @property
     def graph_problem(self) -> str:
-        """Return what is wrong with the graph around the pursuer ('' nothing)."""
-        g = self.graph
+        """Return what is wrong with the graph around the pursuer ('' nothing), once confirmed."""
+        return self._graph_text(self.graph) if self._graph_confirmed else ''
+
+    @staticmethod
+    def _graph_text(g: Graph | None) -> str:
         if g is None:
             return ''
         parts = ([f'{g.same_name} nodes named as this pursuer'] if g.same_name > 1 else []) + (
@@ -360,9 +407,9 @@ class PursuerMachine:
             if g.cmd_vel_publishers > 1 else [])
         return ' and '.join(parts)
 
-    def _stop(self) -> ControlOutput:
+    def _stop(self, reason: str = 'exit') -> ControlOutput:
         last = self.controller.last
-        return last._replace(accepted=False, reason='exit', speed=0.0, turn_rate=0.0)
+        return last._replace(accepted=False, reason=reason, speed=0.0, turn_rate=0.0)
 
     # -- the paper's conditions ---------------------------------------------------------
     def _run_checker(self) -> None:
@@ -389,6 +436,9 @@ class PursuerMachine:
         step, c, theory = self.step, self.controller, self.theory
         rules = step.rules
         problems: list[tuple[Level, str]] = []
+        if not self.active:
+            return Health(Level.INFO, 'inactive (lifecycle): sends no command until activated',
+                          self._values(odometry, c.estimator.noise_std))
         if step.timed_out:
             level, message = Level.ERROR, f'{step.unsafe_reason}: {rules.timeout_action}'
         else:
