@@ -36,26 +36,35 @@ def _series(n=500):
 
 
 def test_run_figure_reads_at_a_glance():
-    fig = run_figure(title='case', **_series())
+    fig = run_figure(title='case', verdict='settles within +-0.05 m: 12.00 s', **_series())
     try:
         axes = fig.axes
-        assert [a.get_title() for a in axes] == [
+        assert [a.get_title() for a in axes][:5] == [
             'trajectories', 'range to target', 'range error (band scale)',
-            'turn-rate command (last 10 s)', 'range rate: estimate vs truth']
-        assert [a.get_xlabel() for a in axes] == ['x [m]'] + ['t [s]'] * 4
-        assert [a.get_ylabel() for a in axes][1:] == ['range [m]', 'd - d0 [m]', 'u [rad/s]',
-                                                      "d' [m/s]"]
+            'turn-rate command: mean over each second', 'range rate: estimate vs truth']
+        assert [a.get_xlabel() for a in axes][:5] == ['x [m]'] + ['t [s]'] * 4
+        assert [a.get_ylabel() for a in axes][1:5] == ['range [m]', 'd - d0 [m]',
+                                                       'mean u [rad/s]', "d' [m/s]"]
+        # a grid a laptop shows whole (#42: five panels in one 2070 x 414 row)
+        width, height = fig.get_size_inches() * 90
+        assert width <= 1366 and height <= 768 and width / height < 2.5
         # the band is visible: the error axis spans a few bands, not the 0-13 m approach
         assert axes[2].get_ylim() == pytest.approx((-0.25, 0.25))
         band = list(axes[2].patches)
         assert band and 'band +-0.05 m' in [t.get_text() for t in axes[2].get_legend().texts]
-        t_u = axes[3].lines[0].get_xdata()
-        assert t_u.min() >= 40.0 - 1e-9                                # the last 10 s only
+        # the command as its mean over each second (raw, the sign law is a solid block)
+        s = _series()
+        starts, means = axes[3].lines[0].get_xdata(), axes[3].lines[0].get_ydata()
+        assert np.allclose(np.diff(starts), 1.0)
+        first = (s['t'] >= s['t'][0]) & (s['t'] < s['t'][0] + 1.0)
+        assert means[0] == pytest.approx(np.mean(s['u'][first]))
         # d'_hat against the true d' (not d_hat - d0): truth wide beneath, estimate on top
         truth, estimate = axes[4].lines
         assert truth.get_label() == "true d'" and estimate.get_label() == "d'_hat"
         assert truth.get_linewidth() > 2 * estimate.get_linewidth()
         assert truth.get_zorder() <= estimate.get_zorder()
+        # the verdict with its numbers on the figure
+        assert [t.get_text() for t in axes[5].texts] == ['settles within +-0.05 m: 12.00 s']
         assert fig._suptitle.get_text() == 'case'
     finally:
         plt.close(fig)
@@ -65,7 +74,7 @@ def test_run_figure_without_optional_series_has_three_panels(tmp_path):
     s = _series()
     del s['u'], s['d_dot'], s['d_dot_hat']
     fig = run_figure(title='bare', **s)
-    assert len(fig.axes) == 3
+    assert len([a for a in fig.axes if a.axison]) == 3
     plt.close(fig)
     path = plot_run(tmp_path / 'sub' / 'bare.png', title='bare', **s)
     assert path.read_bytes()[:8] == b'\x89PNG\r\n\x1a\n'

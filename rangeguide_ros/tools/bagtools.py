@@ -36,7 +36,7 @@ from ..bag.repair import repair_bag
 from ..bag.run import read_run
 from ..core.errors import UserError
 from ..core.metrics import Metrics
-from ..params.scenario import load_params_file
+from ..params.scenario import load_params_file, settling_band_of
 
 __all__ = ['main_metrics', 'main_plot', 'main_repair', 'metrics_of_bag']
 
@@ -47,15 +47,19 @@ def _parser(prog: str, doc: str) -> Parser:
     parser.add_argument('--d0', type=float, help='desired range [m] (default: from --params, '
                         'else 2.0)')
     parser.add_argument('--params', type=Path, help='params file the run used')
-    parser.add_argument('--band', type=float, default=0.05, help='settling band [m]')
+    parser.add_argument('--band', type=float, help='settling band [m] (default: the --params '
+                        "file's tolerance, 0.05 m ideal or 0.10 m noisy sensor; else 0.05)")
     return parser
 
 
 def _d0(args) -> float:
+    params = load_params_file(args.params) if args.params is not None else None
+    if args.band is None:
+        args.band = 0.05 if params is None else settling_band_of(params)
     if args.d0 is not None:
         d0 = args.d0
-    elif args.params is not None:
-        d0 = load_params_file(args.params)['pursuer']['d0']
+    elif params is not None:
+        d0 = params['pursuer']['d0']
     else:
         d0 = 2.0
     if not (math.isfinite(d0) and d0 > 0 and math.isfinite(args.band) and args.band > 0):
@@ -100,8 +104,8 @@ def main_plot(argv: Sequence[str] | None = None) -> int:
         print(f'{args.bag.name}: settle(+-{m.band} m) {settle}, steady RMS {m.steady_rms:.4f} m, '
               f'max {m.steady_max:.4f} m, mean |psi_dot| {m.mean_abs_psi_dot:.4f} rad/s, '
               f'{m.switches_per_second:.1f} switches/s -> {path}', flush=True)
-        from ..app.figures import plot_run   # matplotlib is imported for a figure only
-        plot_run(path, title=f'{args.bag.name} (recorded)',
+        from ..app.figures import plot_run, verdict_text   # matplotlib for a figure only
+        plot_run(path, title=f'{args.bag.name} (recorded)', verdict=verdict_text(m),
                  t=run.t, pursuer_xy=run.pursuer_xy, target_xy=run.target_xy, d=run.d,
                  d0=d0, band=args.band, u=run.cmd_u if run.cmd_t.size else None,
                  d_dot=truth, d_dot_hat=run.d_dot_hat if has_cmd else None,

@@ -27,7 +27,7 @@ import sys
 from typing import Sequence
 
 from ..bag.run import read_run
-from ..params.scenario import load_params_file
+from ..params.scenario import load_params_file, settling_band_of
 
 __all__ = ['main', 'write_note']
 
@@ -36,7 +36,7 @@ def write_note(bag: Path, params: Path, command: str) -> dict:
     """Compute the bag's metrics and write ``BAG.json`` and ``BAG.md``; return the record."""
     p = load_params_file(params)
     d0 = p['pursuer']['d0']
-    band = 0.05 if p['plant']['sensor.noise_std'] == 0.0 else 0.10  # as in the benchmarks
+    band = settling_band_of(p)     # as in the benchmarks
     m = read_run(bag).metrics(d0, band)
     size = sum(p.stat().st_size for p in bag.iterdir())
     record = {'bag': bag.name, 'params': str(params), 'command': command, 'd0': d0,

@@ -37,7 +37,7 @@ from ..core.analysis.pcrb import PRIORS, rate_bound_of, RateBound
 from ..core.estimation import ESTIMATORS
 from ..core.metrics import Metrics
 from ..core.world.simulator import SimResult, simulate
-from ..params.scenario import scenario_from_file
+from ..params.scenario import load_params_file, scenario_from_file, settling_band_of
 
 __all__ = ['main', 'metrics_of', 'run_file', 'true_range_rate']
 
@@ -52,16 +52,23 @@ def true_range_rate(result: SimResult) -> np.ndarray:
     return result.true_rate()
 
 
-def run_file(path: Path, band: float, figures: Path | None,
+def run_file(path: Path, band: float | None, figures: Path | None,
              estimator: str | None = None) -> tuple[SimResult, Metrics]:
-    """Simulate one params file (optionally with another estimator); write its figure."""
+    """
+    Simulate one params file (optionally with another estimator); write its figure.
+
+    :param band: the settling band [m] (None: the file's tolerance, ``settling_band_of``).
+    """
     scenario = scenario_from_file(path, None if estimator is None
                                   else {'pursuer': {'estimator': estimator}})
+    if band is None:
+        band = settling_band_of(load_params_file(path))
     result = simulate(scenario)
     metrics = metrics_of(result, band)
     if figures is not None:
-        from ..app.figures import plot_run   # matplotlib only when a figure is asked for
+        from ..app.figures import plot_run, verdict_text   # matplotlib only for a figure
         plot_run(figures / f'{path.stem}.png', title=f'{path.stem} (offline simulation)',
+                 verdict=verdict_text(metrics),
                  t=result.t, pursuer_xy=result.pursuer[:, :2], target_xy=result.target[:, :2],
                  d=result.d, d0=result.scenario.law.d0, band=band, u=result.u,
                  d_dot=true_range_rate(result), d_dot_hat=result.d_dot_hat)
@@ -94,8 +101,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the ``simulate`` executable."""
     parser = Parser(prog='simulate', description=__doc__.splitlines()[0])
     parser.add_argument('params', nargs='+', type=Path, help='ROS 2 params file(s)')
-    parser.add_argument('--band', type=float, default=0.05,
-                        help='settling band on |d - d0| [m] (default 0.05)')
+    parser.add_argument('--band', type=float,
+                        help="settling band on |d - d0| [m] (default: each file's tolerance, "
+                        '0.05 m with an ideal sensor, 0.10 m with a noisy one)')
     parser.add_argument('--figures', type=Path, help='write <params stem>.png here')
     parser.add_argument('--json', action='store_true', help='print metrics as JSON')
     parser.add_argument('--estimator', choices=tuple(ESTIMATORS),
@@ -109,7 +117,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     args = parser.parse_args(argv)
     if args.figures is not None and (problem := output_dir_problem('--figures', args.figures)):
         parser.error(problem)
-    if not (math.isfinite(args.band) and args.band > 0):
+    if args.band is not None and not (math.isfinite(args.band) and args.band > 0):
         parser.error(f'--band must be > 0, got {args.band}')
     if not (math.isfinite(args.accel_time) and args.accel_time > 0):
         parser.error(f'--accel-time must be > 0, got {args.accel_time}')
