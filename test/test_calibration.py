@@ -269,3 +269,21 @@ def test_a_csv_with_a_byte_order_mark_and_crlf_reads_as_any_other(tmp_path):
     a = read_columns(plain, ('t', 'range', 'reference'))
     b = read_columns(marked, ('t', 'range', 'reference'))
     assert a.keys() == b.keys() and all(np.array_equal(a[k], b[k]) for k in a)
+
+
+def test_the_residual_panel_is_scaled_to_the_residuals_with_the_spikes_marked():
+    # the +1.2 m spikes squeezed the residuals into a strip (#42)
+    from rangeguide_ros.app.figures import plt
+    from rangeguide_ros.tools.calibrate import residual_figure
+    t, z, ref, speed = _white(1)
+    c = calibrate(t, z, ref, speed)
+    fig = residual_figure({'range': z, 'reference': ref}, c)
+    try:
+        left = fig.axes[0]
+        low, high = left.get_ylim()
+        assert high == pytest.approx(6 * c.std) and low == pytest.approx(-6 * c.std)
+        residual, spikes = left.lines
+        assert spikes.get_marker() == '^' and len(spikes.get_xdata()) > 10
+        assert np.nanmax(np.abs(residual.get_ydata())) <= high
+    finally:
+        plt.close(fig)

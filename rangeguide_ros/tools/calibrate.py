@@ -36,7 +36,7 @@ from __future__ import annotations
 import math
 from pathlib import Path
 import sys
-from typing import Sequence
+from typing import Any, Sequence
 
 import numpy as np
 
@@ -82,12 +82,30 @@ def snippet(c: Calibration, source: str) -> str:
 
 
 def draw(path: Path, data: dict[str, np.ndarray], c: Calibration) -> None:
-    """Draw the residual against the reference and its autocovariance with the model."""
-    from ..app.figures import plt, save_figure
+    """Write :func:`residual_figure` as a PNG."""
+    from ..app.figures import save_figure
+    save_figure(residual_figure(data, c), path)
+
+
+def residual_figure(data: dict[str, np.ndarray], c: Calibration) -> Any:
+    """Return the residual against the reference and its autocovariance with the model."""
+    from ..app.figures import plt
     z, ref = data['range'], data['reference']
     r = z - (c.scale * ref + c.offset)
     fig, (left, right) = plt.subplots(1, 2, figsize=(10, 4))
-    left.plot(ref, r, '.', ms=1.5)
+    # the residuals on their own scale; the spikes marked at its edge, not squeezing it
+    scale = max(6.0 * c.std, 1e-3)
+    spikes = np.isfinite(r) & (np.abs(r) > scale)
+    left.plot(ref[~spikes], r[~spikes], '.', ms=1.5, label='residual')
+    for sign, marker in ((1.0, 'r^'), (-1.0, 'rv')):
+        these = spikes & (np.sign(r) == sign)
+        if these.any():
+            left.plot(ref[these], np.full(int(these.sum()), sign * scale * 0.97), marker, ms=4,
+                      label=f'{int(these.sum())} spikes {"above" if sign > 0 else "below"} '
+                            f'{sign * scale:+.2f} m (at the edge)')
+    if spikes.any():
+        left.legend(loc='lower right', fontsize=8)
+    left.set_ylim(-scale, scale)
     left.set(xlabel='reference [m]', ylabel='reading - fit [m]',
              title=f'offset {c.offset:+.3f} m, scale {c.scale:.4f}')
     e = np.where(np.abs(r) <= max(5.0 * c.std, 0.2), r, np.nan)
@@ -103,7 +121,7 @@ def draw(path: Path, data: dict[str, np.ndarray], c: Calibration) -> None:
     right.set(xlabel='lag [s]', ylabel='autocovariance [m^2]')
     right.legend()
     fig.tight_layout()
-    save_figure(fig, path)
+    return fig
 
 
 def main(argv: Sequence[str] | None = None) -> int:
