@@ -52,9 +52,9 @@ demo: build
 	$(RUN) ROS_DOMAIN_ID=$(DEMO_DOMAIN) ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST \
 	  $(BIN)/trio --record $(OUT)/paper_maneuver_live --ros-args \
 	  --params-file config/paper_maneuver.yaml -p use_sim_time:=true
-	$(RUN) $(BIN)/plot $(OUT)/paper_maneuver_live --params config/paper_maneuver.yaml --out $(OUT)
+	$(RUN) $(BIN)/plot $(OUT)/paper_maneuver_live --params config/paper_maneuver.yaml --out-dir $(OUT)
 	$(RUN) $(BIN)/simulate config/paper_steady.yaml config/paper_steady_fast.yaml \
-	  config/paper_maneuver.yaml --figures $(OUT)
+	  config/paper_maneuver.yaml --out-dir $(OUT)
 
 # Tests take their DDS domains from RANGEGUIDE_TEST_DOMAIN (base, 0-118) when it is set;
 # three xdist workers; a file sharing one run between its tests stays on one (docs/testing.md).

@@ -15,7 +15,7 @@
 """
 The closed loop on real UWB errors: the shared run's error streams in ``noisy_uwb.yaml``.
 
-    python bench/real_uwb.py [--workers N] [--out DIR]
+    python bench/real_uwb.py [--workers N] [--out-dir DIR]
 
 Each of the 24 tag-anchor pairs of ``test/data/uwb_lias`` gives two streams:
 one half of the run is replayed (``sensor.trace``, by time, wrapping over the
@@ -159,7 +159,7 @@ def main():
     """Run every stream and print the summary."""
     parser = argparse.ArgumentParser(description=__doc__.strip().splitlines()[0])
     parser.add_argument('--workers', type=int, default=1)
-    parser.add_argument('--out', type=Path, help='write every run as JSON here')
+    parser.add_argument('--out-dir', type=Path, help='write every run as JSON here')
     args = parser.parse_args()
     with tempfile.TemporaryDirectory() as folder:
         with Runner(args.workers) as runner:

@@ -673,11 +673,11 @@ def write(results: dict) -> None:
     (ROOT / 'bench' / 'RESULTS.md').write_text('\n'.join(lines))
 
 
-RATES = ROOT / 'bench' / 'rates'    # montecarlo --out bench/rates/<name>: its rates.json
+RATES = ROOT / 'bench' / 'rates'    # montecarlo --out-dir bench/rates/<name>: its rates.json
 
 
 def _rates_lines() -> list[str]:
-    """Return the committed failure-rate runs (``montecarlo PARAMS --out bench/rates/X``)."""
+    """Return the committed failure-rate runs (``montecarlo PARAMS --out-dir bench/rates/X``)."""
     rows = [row for path in sorted(RATES.glob('*/rates.json'))
             for row in json.loads(path.read_text())]
     if not rows:
@@ -689,7 +689,7 @@ def _rates_lines() -> list[str]:
              '95 % upper bound (Clopper-Pearson). Lost: beyond 1 m of d0 after settling '
              '(|d - d0| <= 0.1 m for 10 s), or never settled; how many never settled is '
              'given where the file records it. Each run: `montecarlo PARAMS --runs N '
-             '--workers W --out bench/rates/NAME` (not part of `make bench`: hours at N = '
+             '--workers W --out-dir bench/rates/NAME` (not part of `make bench`: hours at N = '
              '10 000).', '',
              '| params | runs | collisions | lost | runaways | nearest [m] | farthest [m] | '
              'wall [s] | where |', '|---|---|---|---|---|---|---|---|---|']

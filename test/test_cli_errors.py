@@ -101,3 +101,14 @@ def test_every_executable_prints_help_and_does_nothing_else(tmp_path, exe):
     assert out.returncode == 0 and out.stdout.startswith('usage: '), out.stdout + out.stderr
     assert exe in out.stdout.splitlines()[0] and 'Traceback' not in out.stderr
     assert list(tmp_path.iterdir()) == []           # no bag, no figure, nothing
+
+
+@pytest.mark.parametrize('exe', ['plot', 'falsify', 'montecarlo', 'regress', 'simulate'])
+def test_a_folder_flag_says_it_is_a_folder(tmp_path, exe):
+    # the output flags were spelled six ways; falsify's --out "write the worst case here"
+    # was a folder (#42): a folder is --out-dir, its old spelling still taken
+    out = subprocess.run([str(executable(exe)), '--help'], env=node_env(DOMAIN),
+                         capture_output=True, text=True, timeout=30)
+    text = ' '.join(out.stdout.split())
+    assert '--out-dir DIR' in text and 'folder to write' in text, out.stdout
+    assert '--out ' not in text and '--figures' not in text

@@ -85,9 +85,10 @@ def test_tune_refuses_arguments_without_meaning_in_one_line(args, tmp_path):
 
 
 # (tool, its arguments before the output option, the option, what the option names)
-OUTPUTS = [('falsify', ['PARAMS', '--population', '2', '--generations', '1'], '--out', 'dir'),
-           ('montecarlo', ['PARAMS', '--runs', '1', '--falsify-runs', '0'], '--out', 'dir'),
-           ('simulate', ['PARAMS'], '--figures', 'dir'),
+OUTPUTS = [('falsify', ['PARAMS', '--population', '2', '--generations', '1'], '--out-dir',
+            'dir'),
+           ('montecarlo', ['PARAMS', '--runs', '1', '--falsify-runs', '0'], '--out-dir', 'dir'),
+           ('simulate', ['PARAMS'], '--out-dir', 'dir'),
            ('regress', ['BAG', '--params', 'PARAMS'], '--junit', 'file'),
            ('tune', ['PARAMS', '--falsify-runs', '0'], '--write', 'file')]
 # what cannot take the output: a folder option (made when missing) refuses a file or a path

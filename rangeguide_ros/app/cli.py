@@ -26,7 +26,7 @@ from typing import Any, Callable, NoReturn, Sequence
 
 from ..core.errors import UserError
 
-__all__ = ['Parser', 'output_dir_problem', 'output_file_problem', 'run_cli']
+__all__ = ['Parser', 'add_out_dir', 'output_dir_problem', 'output_file_problem', 'run_cli']
 
 
 class Parser(argparse.ArgumentParser):
@@ -35,6 +35,21 @@ class Parser(argparse.ArgumentParser):
     def error(self, message: str) -> NoReturn:
         """Print one line and exit 2."""
         self.exit(2, f'{self.prog}: error: {message}\n')
+
+
+def add_out_dir(parser: argparse.ArgumentParser, what: str, *, old: str = '--out',
+                default: Path | None = None) -> None:
+    """
+    Add ``--out-dir DIR``: the folder a tool writes ``what`` into (``args.out``).
+
+    The convention of every tool: a flag that names a file writes that file
+    (``--write``, ``--figure``, ``--junit``, ``--metrics-json``), a flag that names a
+    folder says so (``--out-dir``). ``old`` is the spelling it had, still taken.
+    """
+    parser.add_argument('--out-dir', dest='out', type=Path, default=default, metavar='DIR',
+                        help=f'folder to write {what} into (made if missing)'
+                        + (f'; default {default}' if default is not None else ''))
+    parser.add_argument(old, dest='out', type=Path, default=default, help=argparse.SUPPRESS)
 
 
 def output_file_problem(option: str, path: Path, inputs: Sequence[Path] = ()) -> str:

@@ -31,7 +31,7 @@ from typing import Sequence
 
 import numpy as np
 
-from ..app.cli import output_dir_problem, Parser, run_cli
+from ..app.cli import add_out_dir, output_dir_problem, Parser, run_cli
 from ..bag.repair import repair_bag
 from ..bag.run import read_run
 from ..core.errors import UserError
@@ -86,9 +86,9 @@ def main_metrics(argv: Sequence[str] | None = None) -> int:
 def main_plot(argv: Sequence[str] | None = None) -> int:
     """Entry point of ``plot``."""
     parser = _parser('plot', "Figures like the paper's Fig. 1-3 from a recorded run.")
-    parser.add_argument('--out', type=Path, default=Path('.'), help='output directory')
+    add_out_dir(parser, 'BAG.png', default=Path('.'))
     args = parser.parse_args(argv)
-    if problem := output_dir_problem('--out', args.out):
+    if problem := output_dir_problem('--out-dir', args.out):
         parser.error(problem)     # before the bag is read, not after
 
     def body() -> int:

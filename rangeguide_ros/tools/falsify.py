@@ -46,7 +46,7 @@ import sys
 import time
 from typing import Any, Sequence
 
-from ..app.cli import output_dir_problem, Parser, run_cli
+from ..app.cli import add_out_dir, output_dir_problem, Parser, run_cli
 from ..app.parallel import add_arguments, Interrupted, Runner
 from ..app.progress import Progress
 from ..core.analysis.falsify import (Candidate, case_tables, cross_entropy, evaluate, OBJECTIVES,
@@ -231,11 +231,11 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument('--objective', choices=OBJECTIVES, default='final',
                         help='final |d - d0| (default), settling time, or nearest approach')
     parser.add_argument('--band', type=float, default=0.05, help='settling band [m] (0.05)')
-    parser.add_argument('--out', type=Path, help='write the worst case here')
+    add_out_dir(parser, 'the worst case (PARAMS_worst.yaml and its command table .csv)')
     parser.add_argument('--json', action='store_true', help='print JSON')
     add_arguments(parser)
     args = parser.parse_args(argv)
-    if args.out is not None and (problem := output_dir_problem('--out', args.out)):
+    if args.out is not None and (problem := output_dir_problem('--out-dir', args.out)):
         parser.error(problem)
     if args.population < 2 or args.generations < 1:
         parser.error('--population must be >= 2 and --generations >= 1')

@@ -57,7 +57,7 @@ from typing import Any, Sequence
 
 import numpy as np
 
-from ..app.cli import output_dir_problem, Parser, run_cli
+from ..app.cli import add_out_dir, output_dir_problem, Parser, run_cli
 from ..app.parallel import add_arguments, Interrupted, Runner
 from ..app.progress import Progress
 from ..core.analysis.falsify import (cross_entropy, evaluate, least_start_distance, quick_worst,
@@ -440,10 +440,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument('--cells', type=int, default=10, help='grid cells per axis')
     parser.add_argument('--falsify-runs', type=int, default=16,
                         help='falsifier runs per parameter set (0: none; else at least 2)')
-    parser.add_argument('--out', type=Path, help='write region.png and evidence.json here')
+    add_out_dir(parser, 'region.png and evidence.json (with PARAMS: rates.json)')
     add_arguments(parser)
     args = parser.parse_args(argv)
-    if args.out is not None and (problem := output_dir_problem('--out', args.out)):
+    if args.out is not None and (problem := output_dir_problem('--out-dir', args.out)):
         parser.error(problem)
     if args.runs < 1 or args.cells < 2 or args.falsify_runs < 0:
         parser.error('--runs must be >= 1, --cells >= 2 and --falsify-runs >= 0')

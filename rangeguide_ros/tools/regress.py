@@ -41,7 +41,7 @@ import sys
 from typing import Any, Sequence
 from xml.sax.saxutils import escape, quoteattr
 
-from ..app.cli import output_dir_problem, output_file_problem, Parser, run_cli
+from ..app.cli import add_out_dir, output_dir_problem, output_file_problem, Parser, run_cli
 from ..bag.run import read_run, RecordedRun
 from ..bag.storage import followed
 from ..core.errors import UserError
@@ -147,12 +147,12 @@ def main(argv: Sequence[str] | None = None) -> int:
                         help='largest accepted difference of speed or turn rate')
     parser.add_argument('--json', action='store_true', help='print JSON')
     parser.add_argument('--junit', type=Path, help='also write a JUnit XML report here')
-    parser.add_argument('--out', type=Path, default=Path('.'), help='what-if figure directory')
+    add_out_dir(parser, 'the what-if figure BAG_whatif.png', default=Path('.'))
     parser.add_argument('--live', action='store_true',
                         help='send the ranges to a running pursuer instead of the offline one')
     args = parser.parse_args(argv)
     for problem in (args.junit is not None and output_file_problem('--junit', args.junit),
-                    args.against is not None and output_dir_problem('--out', args.out)):
+                    args.against is not None and output_dir_problem('--out-dir', args.out)):
         if problem:
             parser.error(problem)
     if not (math.isfinite(args.tolerance) and args.tolerance >= 0):

@@ -32,7 +32,7 @@ from typing import Sequence
 
 import numpy as np
 
-from ..app.cli import output_dir_problem, Parser, run_cli
+from ..app.cli import add_out_dir, output_dir_problem, Parser, run_cli
 from ..core.analysis.pcrb import PRIORS, rate_bound_of, RateBound
 from ..core.estimation import ESTIMATORS
 from ..core.metrics import Metrics
@@ -104,7 +104,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument('--band', type=float,
                         help="settling band on |d - d0| [m] (default: each file's tolerance, "
                         '0.05 m with an ideal sensor, 0.10 m with a noisy one)')
-    parser.add_argument('--figures', type=Path, help='write <params stem>.png here')
+    add_out_dir(parser, 'a figure per params file (PARAMS stem.png)', old='--figures')
     parser.add_argument('--json', action='store_true', help='print metrics as JSON')
     parser.add_argument('--estimator', choices=tuple(ESTIMATORS),
                         help='override the pursuer estimator')
@@ -115,7 +115,7 @@ def main(argv: Sequence[str] | None = None) -> int:
                         help="correlation time of the bound's target acceleration, and "
                              "the turn-rate prior's matching horizon [s] (default 5)")
     args = parser.parse_args(argv)
-    if args.figures is not None and (problem := output_dir_problem('--figures', args.figures)):
+    if args.out is not None and (problem := output_dir_problem('--out-dir', args.out)):
         parser.error(problem)
     if args.band is not None and not (math.isfinite(args.band) and args.band > 0):
         parser.error(f'--band must be > 0, got {args.band}')
@@ -125,7 +125,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     def body() -> int:
         rows = []
         for path in args.params:
-            result, metrics = run_file(path, args.band, args.figures, args.estimator)
+            result, metrics = run_file(path, args.band, args.out, args.estimator)
             bound = (tuple(rate_bound_of(result, accel_time=args.accel_time, prior=prior)
                            for prior in PRIORS) if args.rate_bound else ())
             rows.append((path.stem, metrics, bound))
@@ -137,8 +137,8 @@ def main(argv: Sequence[str] | None = None) -> int:
                 for name, m, b in rows}, indent=2))
         else:
             print(_table(rows))
-            if args.figures is not None:
-                print(f'figures written to {args.figures}/')
+            if args.out is not None:
+                print(f'figures written to {args.out}/')
         return 0
     return run_cli('simulate', body)
 
