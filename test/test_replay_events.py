@@ -29,9 +29,9 @@ import pytest
 from rangeguide_ros.bag.run import RecordedRun
 from rangeguide_ros.bag.storage import BagError
 from rangeguide_ros.core.guidance.events import (ClockJump, ControlTick, decode,
-                                                 encode, EventFormatError, Exit, Fault,
-                                                 IncompatibleQos, Odometry, Reading, Readings,
-                                                 Reconfigure, Start, WatchdogTick)
+                                                 encode, EventFormatError, Exit, Fault, Graph,
+                                                 IncompatibleQos, Lifecycle, Odometry, Reading,
+                                                 Readings, Reconfigure, Start, WatchdogTick)
 from rangeguide_ros.core.guidance.machine import commands_of, PursuerMachine, replay_events
 from rangeguide_ros.evaluation.regression import compare, replay, Replayable
 from rangeguide_ros.params.param_spec import PURSUER_PARAMS, resolve
@@ -52,6 +52,8 @@ def _all_kinds():
         Reconfigure({'gamma': 0.4, 'timeout_action': 'circle'}, 1.0, 2.0),
         Fault('range', 'ZeroDivisionError', 'division by zero', 1.0, 2.0),
         IncompatibleQos('/range', 'RELIABILITY', 'best effort', 'reliable', 1.0, 2.0),
+        Graph(2, 1, 3.0, 4.0),
+        Lifecycle('deactivate', 5.0, 6.0),
         Exit(9.0, 9.5),
     ]
 
@@ -229,3 +231,28 @@ def test_pairing_by_stamp_of_a_run_that_never_stepped_is_empty():
     assert keys == [] and a.shape == b.shape == (0, 2)
     keys, a, b = pair_by_stamp({1.0: (1.0, 2.0), 2.0: (3.0, 4.0)}, {2.0: (5.0, 6.0)})
     assert keys == [2.0] and a.tolist() == [[3.0, 4.0]] and b.tolist() == [[5.0, 6.0]]
+
+
+def test_a_managed_run_replays_its_lifecycle_from_its_events():
+    # autostart false: nothing until activated, one stop at deactivation, afresh after
+    params = resolve(PURSUER_PARAMS, {'autostart': False, 'range_timeout': 5.0})
+    events = [Start(0.0, 0.0, params)]
+    for k in range(1, 301):
+        t = k * 0.05
+        if k == 100:
+            events.append(Lifecycle('activate', t, t))
+        if k == 200:
+            events.append(Lifecycle('deactivate', t, t))
+        events.append(Readings((Reading(t, 5.0 + 0.001 * k, 0.05, 100.0, 0.0, '', t, t),),
+                               False))
+        events.append(WatchdogTick(t, t, False, None))
+    recorded = [decode(encode(n, e))[1] for n, e in enumerate(events)]
+    runs = []
+    for stream in (events, recorded):
+        settings = PursuerSettings.from_params(stream[0].params)
+        machine = PursuerMachine(settings, stream[0], check=convergence)
+        runs.append(commands_of(replay_events(machine, stream[1:])))
+    assert runs[0] == runs[1]
+    why = [c.why for c in runs[0]]
+    assert why.count('reading') == 100 and why[-1] == 'deactivate'      # k = 100-199 only
+    assert all(c.stamp >= 5.0 for c in runs[0]) and runs[0][-1].output.speed == 0.0
