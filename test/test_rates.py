@@ -183,3 +183,15 @@ def test_montecarlo_tells_the_lost_runs_that_never_settled_from_those_that_stray
     clean = _rates_row(Path('x.yaml'), verdicts[2:3], SimpleNamespace(r_range=(2.0, 17.0)),
                        0.5, SimpleNamespace(where='this process'), 0.0)
     assert 'lost 0/1 (95 % upper 0.95)' in format_rates(clean)
+
+
+def test_montecarlo_seed_draws_other_runs_and_the_same_seed_the_same(capsys):
+    # montecarlo had no --seed: any rerun repeated the first N draws of the committed sweep
+    from rangeguide_ros.tools import montecarlo
+    rows = {}
+    for seed in (0, 7, 7):
+        assert montecarlo.main([str(CONFIG / 'paper_steady.yaml'), '--runs', '3',
+                                '--falsify-runs', '0', '--seed', str(seed)]) == 0
+        out = capsys.readouterr().out
+        rows.setdefault(seed, []).append(out.split('nearest')[1].split('\n')[0])
+    assert rows[7][0] == rows[7][1] and rows[0][0] != rows[7][0], rows

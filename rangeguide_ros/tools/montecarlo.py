@@ -325,6 +325,7 @@ def rates_of(path: Path, runs: int, runner: Runner, *, seed: int = 0,
         raise RatesInterrupted(_rates_row(path, done, space, limit, runner, started)
                                if done else None) from None
     row = _rates_row(path, verdicts, space, limit, runner, started)
+    row['seed'] = seed
     if falsify_runs > 0:
         population = max(2, min(8, falsify_runs))        # the search needs two a generation
         try:
@@ -403,7 +404,8 @@ def _rates_main(args: Any) -> int:
     with Runner(args.workers, args.scheduler) as runner:
         for path in args.params:
             try:
-                rows.append(rates_of(path, args.runs, runner, falsify_runs=args.falsify_runs))
+                rows.append(rates_of(path, args.runs, runner, seed=args.seed,
+                                     falsify_runs=args.falsify_runs))
             except KeyboardInterrupt as stop:
                 partial = stop.row if isinstance(stop, RatesInterrupted) else None
                 if partial is not None:
@@ -438,6 +440,8 @@ def main(argv: Sequence[str] | None = None) -> int:
                         help='params files: their failure rates (else the built-in evidence)')
     parser.add_argument('--runs', type=int, default=200, help='runs per parameter set (>= 1)')
     parser.add_argument('--cells', type=int, default=10, help='grid cells per axis')
+    parser.add_argument('--seed', type=int, default=0, help='seed of the draws (0): another '
+                        'seed draws other runs (a rerun with the same seed repeats them)')
     parser.add_argument('--falsify-runs', type=int, default=16,
                         help='falsifier runs per parameter set (0: none; else at least 2)')
     add_out_dir(parser, 'region.png and evidence.json (with PARAMS: rates.json)')
@@ -459,7 +463,7 @@ def main(argv: Sequence[str] | None = None) -> int:
             try:
                 for name, b in EVIDENCE_SETS.items():
                     rows.append(evidence(name, b, args.runs, runner=runner, band=band,
-                                         falsify_runs=args.falsify_runs))
+                                         seed=args.seed, falsify_runs=args.falsify_runs))
                     progress.step()
             except KeyboardInterrupt:
                 print(f'montecarlo: interrupted after {len(rows)} parameter sets',
@@ -471,7 +475,7 @@ def main(argv: Sequence[str] | None = None) -> int:
             print(format_evidence(e, band))
         if args.out is not None:
             b = EVIDENCE_SETS['maneuver_d0_7']
-            reg = region(b, cells=args.cells)
+            reg = region(b, cells=args.cells, seed=args.seed)
             progress.step()
             print(f'figure: {_figure(b, reg, args.out / "region.png")}')
             write_atomic(args.out / 'evidence.json',
