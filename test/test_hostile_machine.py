@@ -180,3 +180,19 @@ def test_a_second_pursuer_is_reported_once_it_has_lasted_not_a_ghost_of_one():
     assert health.level == Level.ERROR and '2 publishers on its cmd_vel' in health.message
     machine.handle(Graph(1, 1, t, t))
     assert machine.health(t).level == Level.INFO
+
+
+def test_the_conditions_are_checked_once_per_distinct_setting(monkeypatch):
+    # #43: every set re-ran the check; now once per distinct bounds
+    from rangeguide_ros.params import pursuer_config
+    calls = []
+    real = pursuer_config.check
+    monkeypatch.setattr(pursuer_config, 'check', lambda b: calls.append(b) or real(b))
+    pursuer_config._checked.cache_clear()
+    machine = _machine(gamma=0.3)
+    for k in range(200):
+        gamma = 0.3 + 0.001 * (k % 2)
+        machine.handle(Reconfigure({'gamma': gamma}, 1.0 + k, 1.0 + k,
+                                   settings=PursuerSettings.from_params(_params(gamma=gamma))))
+    assert len(calls) == 2 and machine.theory.bounds.gamma == pytest.approx(0.301)
+    pursuer_config._checked.cache_clear()

@@ -36,6 +36,7 @@ means the same thing everywhere. Nothing here keeps the raw parameter dict.
 from __future__ import annotations
 
 from dataclasses import dataclass, fields, replace
+from functools import lru_cache
 from typing import Any, Mapping
 
 from ..core.analysis.theory import Bounds, check, Report
@@ -229,8 +230,18 @@ class PursuerSettings:
 
 
 def convergence(settings: PursuerSettings, d_init: float | None) -> Report:
-    """Return the paper's conditions for ``settings`` and d(0) (the machine's check)."""
-    return check(settings.decisions.bounds(d_init))
+    """
+    Return the paper's conditions for ``settings`` and d(0) (the machine's check).
+
+    Checked once per distinct set of bounds: a client alternating two settings at 300 Hz
+    costs two checks, not one per set.
+    """
+    return _checked(settings.decisions.bounds(d_init))
+
+
+@lru_cache(maxsize=256)
+def _checked(bounds: Bounds) -> Report:
+    return check(bounds)
 
 
 def _typed(config: PursuerConfig, settings: PursuerSettings) -> tuple[StepConfig,
