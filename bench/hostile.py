@@ -84,21 +84,10 @@ def one_run(kind: str, domain: int) -> dict:
     driver = ros_layer.Driver(domain, stamped=True)
     driver.base_ns = time.time_ns()
     driver.wait_for_peer()
-    rate, sent, start = 50, 0, time.monotonic()
-
-    def stream(seconds: float) -> None:
-        nonlocal sent
-        end = time.monotonic() + seconds
-        while time.monotonic() < end:
-            due = int((time.monotonic() - start) * rate) + 1
-            while sent < due:
-                driver.pub.publish(driver.reading(sent, rate, 5.0 + 0.01 * math.sin(sent / 50)))
-                sent += 1
-            driver.ex.spin_once(timeout_sec=0.005)
-    stream(2.0)
+    sent = ros_layer._stream(driver, 50, 2.0, ros_layer.wavy)
     storm = subprocess.Popen([sys.executable, '-c', STORM if kind == 'parameters' else FLOOD,
                               '10'], env=ros_layer.env(domain))
-    stream(3.0)
+    ros_layer._stream(driver, 50, 3.0, ros_layer.wavy, first=sent)
     last = time.monotonic()
     driver.answers.clear()
     while time.monotonic() < last + 5.0 and not any(

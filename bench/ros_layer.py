@@ -25,6 +25,7 @@ thread of the process, in nanoseconds), not from the 10 ms ticks of
 from __future__ import annotations
 
 import glob
+import math
 import os
 from pathlib import Path
 import pstats
@@ -150,8 +151,18 @@ def _stop(proc: subprocess.Popen) -> None:
         proc.wait()
 
 
-def _stream(driver: Driver, rate: int, seconds: float, value, sent_at: list | None = None) -> int:
-    """Publish ``rate`` Hz for ``seconds``, each reading at its due time; return the count."""
+def wavy(i: int) -> float:
+    """Return reading ``i`` of a range near 5 m that moves slowly (the real-time benches')."""
+    return 5.0 + 0.01 * math.sin(i / 50)
+
+
+def _stream(driver: Driver, rate: int, seconds: float, value, sent_at: list | None = None,
+            first: int = 0) -> int:
+    """
+    Publish ``rate`` Hz for ``seconds``, each reading at its due time; return the count.
+
+    :param first: the number of the first reading (a stream that goes on from another).
+    """
     start = time.monotonic()
     i = 0
     while True:
@@ -160,7 +171,7 @@ def _stream(driver: Driver, rate: int, seconds: float, value, sent_at: list | No
             return i
         due = int(now * rate) + 1
         while i < due:
-            driver.pub.publish(driver.reading(i, rate, value(i)))
+            driver.pub.publish(driver.reading(first + i, rate, value(first + i)))
             if sent_at is not None:
                 sent_at.append(time.monotonic())
             i += 1

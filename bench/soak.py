@@ -28,7 +28,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import math
 from pathlib import Path
 import subprocess
 import sys
@@ -72,14 +71,9 @@ def soak(minutes: int = 15, rate: int = 50, domain: int = 95) -> dict:
             f'{n} {samples[-1][f"{n}_rss_kib"] / 1024:.1f} MiB' for n in procs), flush=True)
         if minute == minutes:
             break
-        until = start + 60.0 * (minute + 1)
-        while time.monotonic() < until:
-            due = int((time.monotonic() - start) * rate) + 1
-            while sent < due:
-                driver.pub.publish(driver.reading(sent, rate, 5.0 + 0.01 * math.sin(sent / 50)))
-                sent += 1
-            driver.ex.spin_once(timeout_sec=0.005)
-            driver.answers.clear()          # counted by the pursuer's own diagnostics
+        sent += ros_layer._stream(driver, rate, start + 60.0 * (minute + 1) - time.monotonic(),
+                                  ros_layer.wavy, first=sent)
+        driver.answers.clear()          # counted by the pursuer's own diagnostics
     diagnostics = dict(driver.diagnostics)
     driver.close()
     for p in procs.values():

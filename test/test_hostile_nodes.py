@@ -105,18 +105,32 @@ def _drain(proc):
     return lines
 
 
-@pytest.mark.slow
-def test_a_parameter_storm_then_a_dead_range_still_stops_and_logs_a_few_lines():
+def _storm_then_silence(script, *args):
+    """
+    Follow 50 Hz ranges 2 s, start ``script`` beside the pursuer, 3 s more, then silence.
+
+    Return the rig (closed on a failure here), its log lines, the storm's process, the
+    stamped commands, the last range's stamp and the stop's stamp.
+    """
     rig = PursuerRig(8, args=['--params-file', str(CONFIG / 'robot.yaml')], stamped=True)
     lines = _drain(rig.proc)
     try:
         rig.stream(2.0, lambda k: time.time(), rate=50)
-        storm = subprocess.Popen([sys.executable, '-c', STORM, '300', '8'],
+        storm = subprocess.Popen([sys.executable, '-c', script, *args],
                                  env=node_env(rig.domain), stdout=subprocess.PIPE, text=True)
+        stamps = _stamped_commands(rig)
         rig.stream(3.0, lambda k: time.time(), rate=50)
         last = time.time()              # the stamp of the last range sent
-        stamps = _stamped_commands(rig)
-        stop = _wait_for_stop(rig, stamps, storm)
+        return rig, lines, storm, stamps, last, _wait_for_stop(rig, stamps, storm)
+    except BaseException:
+        rig.close()
+        raise
+
+
+@pytest.mark.slow
+def test_a_parameter_storm_then_a_dead_range_still_stops_and_logs_a_few_lines():
+    rig, lines, storm, _, last, stop = _storm_then_silence(STORM, '300', '8')
+    try:
         # the pursuer's own stamp: range_timeout 0.5 s, the overdue check 0.1 s, a margin
         assert stop - last <= 0.5 + 0.1 + 0.4, stop - last
         sent, answered, ok = storm.communicate(timeout=120)[0].split()
@@ -130,20 +144,12 @@ def test_a_parameter_storm_then_a_dead_range_still_stops_and_logs_a_few_lines():
 
 @pytest.mark.slow
 def test_odometry_an_hour_ahead_at_1khz_is_refused_without_delaying_commands_or_the_stop():
-    rig = PursuerRig(8, args=['--params-file', str(CONFIG / 'robot.yaml')], stamped=True)
-    lines = _drain(rig.proc)
+    rig, lines, flood, stamps, last, stop = _storm_then_silence(FLOOD, '1000', '8', '3600')
     try:
-        rig.stream(2.0, lambda k: time.time(), rate=50)
-        flood = subprocess.Popen([sys.executable, '-c', FLOOD, '1000', '8', '3600'],
-                                 env=node_env(rig.domain))
-        stamps = _stamped_commands(rig)
-        rig.stream(3.0, lambda k: time.time(), rate=50)
-        last = time.time()
         moving = [s for s, v in stamps if v > 0.0]
-        stop = _wait_for_stop(rig, stamps, flood)
         # commands keep answering the readings; the stop is the machine's, within the margin
         assert len(moving) >= 10 and stop - last <= 0.5 + 0.1 + 0.4, (len(moving), stop - last)
-        flood.wait(60)
+        flood.communicate(timeout=60)
         _, values = rig.diag_values()
         # every sample that arrived was refused (how many arrive is best effort: load)
         assert int(values['rejected_odometry_clock']) >= 1, values

@@ -60,8 +60,7 @@ def write_atomic(path: str | Path, data: str | bytes) -> None:
     raw = data.encode('utf-8') if isinstance(data, str) else data
     tmp = None
     try:
-        fd, tmp = tempfile.mkstemp(prefix=f'.{path.name}.', suffix='.partial',
-                                   dir=path.parent if str(path.parent) else '.')
+        fd, tmp = tempfile.mkstemp(prefix=f'.{path.name}.', suffix='.partial', dir=path.parent)
         with os.fdopen(fd, 'wb') as f:
             f.write(raw)
             f.flush()
@@ -100,10 +99,10 @@ def new_folder(path: str | Path) -> Iterator[Path]:
     :raises UserError: one line, when ``path`` exists or the folder cannot be made.
     """
     path = Path(path)
-    parent = path.parent if str(path.parent) else Path('.')
     try:
-        parent.mkdir(parents=True, exist_ok=True)
-        work = Path(tempfile.mkdtemp(prefix=f'.{path.name}.', suffix='.partial', dir=parent))
+        path.parent.mkdir(parents=True, exist_ok=True)
+        work = Path(tempfile.mkdtemp(prefix=f'.{path.name}.', suffix='.partial',
+                                     dir=path.parent))
     except OSError as err:
         raise UserError(f'cannot make {path}: {_why(err)}') from None
     try:

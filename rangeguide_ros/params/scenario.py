@@ -44,7 +44,7 @@ __all__ = [
     'faults_from_params',
     'odometry_from_params', 'load_params_file',
     'pursuer_config_of', 'pursuer_settings_of', 'scenario_from_file', 'scenario_from_params',
-    'settling_band_of',
+    'settling_band', 'settling_band_of',
     'sensor_from_params',
     'target_limits_from_params', 'target_model_from_params', 'target_settings',
     'target_start_from_params',
@@ -314,9 +314,14 @@ def scenario_from_file(path: str | Path,
         raise ParamsFileError(f'{path}: {err}') from err
 
 
-def settling_band_of(params: Mapping[str, Mapping[str, Any]]) -> float:
+def settling_band(noise_std: float) -> float:
     """Return a run's tolerance on |d - d0| [m]: 0.05 with an ideal sensor, 0.10 with noise."""
-    return 0.05 if params.get('plant', {}).get('sensor.noise_std', 0.0) == 0.0 else 0.10
+    return 0.05 if noise_std == 0.0 else 0.10
+
+
+def settling_band_of(params: Mapping[str, Mapping[str, Any]]) -> float:
+    """Return :func:`settling_band` of a params file's simulated sensor."""
+    return settling_band(params.get('plant', {}).get('sensor.noise_std', 0.0))
 
 
 def bounds_from_params(params: Mapping[str, Mapping[str, Any]],

@@ -37,7 +37,7 @@ from ..core.analysis.pcrb import PRIORS, rate_bound_of, RateBound
 from ..core.estimation import ESTIMATORS
 from ..core.metrics import Metrics
 from ..core.world.simulator import SimResult, simulate
-from ..params.scenario import load_params_file, scenario_from_file, settling_band_of
+from ..params.scenario import scenario_from_file, settling_band
 
 __all__ = ['main', 'metrics_of', 'run_file', 'true_range_rate']
 
@@ -57,12 +57,12 @@ def run_file(path: Path, band: float | None, figures: Path | None,
     """
     Simulate one params file (optionally with another estimator); write its figure.
 
-    :param band: the settling band [m] (None: the file's tolerance, ``settling_band_of``).
+    :param band: the settling band [m] (None: the file's tolerance, ``settling_band``).
     """
     scenario = scenario_from_file(path, None if estimator is None
                                   else {'pursuer': {'estimator': estimator}})
     if band is None:
-        band = settling_band_of(load_params_file(path))
+        band = settling_band(scenario.sensor.noise_std)
     result = simulate(scenario)
     metrics = metrics_of(result, band)
     if figures is not None:

@@ -26,6 +26,7 @@ steady time, so a replay limits as the node did.
 from __future__ import annotations
 
 from dataclasses import dataclass
+import math
 import re
 
 __all__ = ['LogLimiter', 'WINDOW', 'cause_of']
@@ -60,6 +61,7 @@ class LogLimiter:
         self.window = window
         self._held: dict[str, _Held] = {}
         self.suppressed = 0           # lines held back in all, for diagnostics
+        self._next_due = math.inf     # the earliest end of a window with lines held back
 
     def admit(self, level: int, text: str, now: float, cause: str = '') -> bool:
         """Tell whether a line goes out now; else count it under its cause."""
@@ -71,14 +73,19 @@ class LogLimiter:
         held.count += 1
         held.level, held.text = max(held.level, level), text
         self.suppressed += 1
+        self._next_due = min(self._next_due, held.since + self.window)
         return False
 
     def due(self, now: float) -> list[tuple[int, str]]:
         """Return the count lines of the causes whose window ended by ``now`` [s]."""
+        if now < self._next_due:      # every event asks: nothing to do until a window ends
+            return []
         out = []
         for held in self._held.values():
             if held.count and now - held.since >= self.window:
                 out.append((held.level, f'{held.text} (x{held.count} more in the last '
                                         f'{now - held.since:.0f} s)'))
                 held.since, held.count = now, 0
+        self._next_due = min((h.since + self.window for h in self._held.values() if h.count),
+                             default=math.inf)
         return out

@@ -55,7 +55,7 @@ from __future__ import annotations
 
 from collections import Counter
 from dataclasses import dataclass
-from typing import Any, Callable, Protocol, Sequence
+from typing import Any, Callable, get_args, Protocol, Sequence
 
 from .controller import ControlOutput, GuidanceController
 from .events import (Action, ClockJump, Command, ControlTick, Event, Exit, Fault, Graph,
@@ -73,6 +73,7 @@ GRAPH_EVERY = 5     # watchdog checks per count of the range publishers (4 a sec
 # linger in discovery for a moment)
 GRAPH_CONFIRM = 2.0
 OVERDUE = 2.0 * WATCHDOG_PERIOD   # [s] without a watchdog check: the next event runs one
+EVENT_TYPES = get_args(Event)     # every kind of event the machine takes
 
 
 class MachineSettings(Protocol):
@@ -218,21 +219,23 @@ class PursuerMachine:
     def handle(self, event: Event) -> list[Action]:
         """Take one event; return the actions it means (and any queued before), in order."""
         now = _steady_of(event, self._checked_at)
+        if not isinstance(event, EVENT_TYPES):
+            raise TypeError(f'not a pursuer event: {event!r}')
         if isinstance(event, Lifecycle):
             self._lifecycle(event)
         elif not self.active:
             if isinstance(event, Reconfigure):   # the settings an activation starts with
-                self._reconfigure(event)
-            elif not isinstance(event, (Start, Readings, WatchdogTick, Odometry, ControlTick,
-                                        ClockJump, Graph, Fault, IncompatibleQos, Exit)):
-                raise TypeError(f'not a pursuer event: {event!r}')
-            out, self._out = self._out, []
-            return self._limited(out, now)          # inactive: nothing else is taken
-        elif not isinstance(event, (Readings, WatchdogTick, Start)):
-            self._overdue(event, now)
-        if isinstance(event, Lifecycle):
-            pass
-        elif isinstance(event, Readings):
+                self._reconfigure(event)       # inactive: nothing else is taken
+        else:
+            if not isinstance(event, (Readings, WatchdogTick, Start)):
+                self._overdue(event, now)
+            self._take(event)
+        out, self._out = self._out, []
+        return self._limited(out, now)
+
+    def _take(self, event: Event) -> None:
+        """Decide on one event of an active machine (its actions go to ``_out``)."""
+        if isinstance(event, Readings):
             self._readings(event)
         elif isinstance(event, WatchdogTick):
             self._watchdog(event)
@@ -255,10 +258,6 @@ class PursuerMachine:
             self._graph(event)
         elif isinstance(event, Exit):
             self._out.append(Command(self._stop(), event.ros_now, 'exit'))
-        elif not isinstance(event, Start):
-            raise TypeError(f'not a pursuer event: {event!r}')
-        out, self._out = self._out, []
-        return self._limited(out, now)
 
     def _limited(self, actions: list[Action], now: float) -> list[Action]:
         """Pass the commands, and the log lines the limiter lets through (counts first)."""
