@@ -144,8 +144,13 @@ def test_the_bag_sim_launch_records_regresses_exactly_under_the_real_launch(
     assert out.returncode == 0, (out.stdout + out.stderr)[-3000:]
     same, other, blind = _verdicts(tmp_path / 'run1', CONFIG / 'paper_maneuver.yaml')
     _assert_exact(same, other)
-    assert same.compared + same.tail == len(read_run(tmp_path / 'run1').ranges) == 7501
-    assert same.tail <= 3
+    run = read_run(tmp_path / 'run1')
+    assert len(run.ranges) == 7501 and same.tail <= 3
+    # a command for every range, and beyond them only stops: the watchdog's, when the
+    # launch ends the nodes more than range_timeout after the plant (seen in CI: one)
+    stops = sum(output.speed == 0.0 for _, _, output in replay(
+        run, Replayable.of_sections(load_params_file(CONFIG / 'paper_maneuver.yaml'))).decisions)
+    assert same.compared + same.tail == len(run.ranges) + stops and stops <= 2
     # the same bag without the events: no false alarm (arrival at the stamps)
     assert blind.ok and 'simulated time' in blind.source, blind.as_dict()
 

@@ -38,7 +38,9 @@ Ctrl-C.
 from __future__ import annotations
 
 from concurrent.futures import as_completed, CancelledError, ProcessPoolExecutor
+from concurrent.futures import process as process_module
 from concurrent.futures.process import BrokenProcessPool
+import contextlib
 import functools
 import os
 import signal
@@ -56,6 +58,7 @@ __all__ = ['CONNECT_TIMEOUT', 'Interrupted', 'Runner', 'WORKER_WAIT', 'WorkersLo
 CONNECT_TIMEOUT = 10.0      # [s] to reach a Dask scheduler
 WORKER_WAIT = 60.0          # [s] a Dask cluster may have no workers before the runs stop
 POLL = 1.0                  # [s] between looks at a Dask cluster's workers
+END_WAIT = 10.0             # [s] for the pool's manager thread after its workers are ended
 STOPS = {signal.SIGINT, signal.SIGTERM}     # what the pool's threads and workers block
 
 
@@ -125,6 +128,7 @@ class Runner:
         self._client: Any = None
         self._sigint: Any = None        # the Ctrl-C handler to put back after a first Ctrl-C
         self._sigterm: Any = None       # and the SIGTERM one (run_cli's)
+        self._silenced: threading.Thread | None = None      # the ended pool's manager
         if scheduler:
             try:
                 from distributed import Client
@@ -353,14 +357,47 @@ class Runner:
             self._sigint = None
 
     def _end_workers(self, shutdown: bool = True) -> None:
-        """Terminate the worker processes (and shut the pool down without waiting)."""
+        """
+        Terminate the worker processes (and shut the pool down without waiting for runs).
+
+        The pool's manager thread then tears the broken pool down, and in CPython 3.11
+        that races its queue's feeder thread now and then (both close one pipe: "Bad
+        file descriptor", 8 in 800 second stops beside load): its errors about the pool
+        ended here are not printed (:func:`_silence`). With ``shutdown`` that thread is
+        waited for (at most :data:`END_WAIT` s; it ends as soon as it sees its workers
+        gone), so the interpreter does not exit under it.
+        """
         pool = self._pool
         if pool is None:
             return
+        manager = getattr(pool, '_executor_manager_thread', None)
+        if manager is not None and manager is not self._silenced:
+            _silence(manager)
+            self._silenced = manager
         for proc in list((getattr(pool, '_processes', None) or {}).values()):
             proc.terminate()
         if shutdown:
             pool.shutdown(wait=False, cancel_futures=True)
+            if manager is not None:
+                deadline = time.monotonic() + END_WAIT
+                while manager.is_alive() and time.monotonic() < deadline:
+                    with contextlib.suppress(KeyboardInterrupt):    # a third stop: still ending
+                        manager.join(max(0.0, deadline - time.monotonic()))
+                # the interpreter's exit hook wakes every pool's manager through a pipe,
+                # unlocked: for a pool ended here it met a closed pipe now and then
+                # ("Bad file descriptor" at exit, 6 in 400 second stops): not this one
+                with contextlib.suppress(AttributeError, KeyError, TypeError):
+                    del process_module._threads_wakeups[manager]
+
+
+def _silence(thread: threading.Thread) -> None:
+    """Leave uncaught errors of ``thread`` (a pool's manager, its workers ended) unprinted."""
+    previous = threading.excepthook
+
+    def hook(args: Any) -> None:
+        if args.thread is not thread:
+            previous(args)
+    threading.excepthook = hook
 
 
 def _leave_stops_to_parent() -> None:
