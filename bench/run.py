@@ -686,9 +686,11 @@ def _rates_lines() -> list[str]:
              "Runs drawn from each file's falsification space (target behaviour, start, "
              'noise seed), judged by rangeguide_ros.core.analysis.rates; counts with the exact '
              'one-sided '
-             '95 % upper bound (Clopper-Pearson). Lost: beyond 1 m of d0 after settling '
-             '(|d - d0| <= 0.1 m for 10 s), or never settled; how many never settled is '
-             'given where the file records it. Each run: `montecarlo PARAMS --runs N '
+             '95 % upper bound (Clopper-Pearson). Lost: beyond 1 m of d0 in the last 50 s, '
+             "or never within the file's own tolerance (how many never came within it "
+             'beside the count); a row marked "earlier definition" counted runs beyond 1 m '
+             'after settling (|d - d0| <= 0.1 m for 10 s), or that never settled, and drew '
+             "no file's own target model. Each run: `montecarlo PARAMS --runs N "
              '--workers W --out-dir bench/rates/NAME` (not part of `make bench`: hours at N = '
              '10 000).', '',
              '| params | runs | collisions | lost | runaways | nearest [m] | farthest [m] | '

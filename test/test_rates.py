@@ -83,6 +83,54 @@ def test_a_run_is_judged_for_collision_loss_and_runaway():
     assert not v.lost and 29.0 < v.settle_time <= 30.0        # back within 0.1 m
 
 
+def test_lost_is_beyond_the_lost_band_at_the_end_or_never_within_the_tolerance():
+    # "lost" was "never 10 s in a row within 0.1 m, or beyond 1 m after that": a run
+    # tracking at the sensor's own error was lost, a settled run straying to 1 m was not
+    from rangeguide_ros.core.analysis.rates import Judgement
+    r = simulate(dataclasses.replace(scenario_from_file(CONFIG / 'paper_steady.yaml'),
+                                     duration=150.0))
+    t, d0 = r.t, r.scenario.law.d0
+    base = judge_run(r, 0.5)
+    assert not base.lost and base.within and base.tail_error < 0.1
+    # settled, then 1.5 m away and back before the last 50 s: no loss (it was one before)
+    early = dataclasses.replace(r, d=np.where((t > 60.0) & (t < 80.0), d0 + 1.5, r.d))
+    assert not judge_run(early, 0.5).lost
+    # 1.2 m away within the last 50 s: lost; 0.9 m: not
+    for offset, lost in ((1.2, True), (0.9, False)):
+        late = dataclasses.replace(r, d=np.where((t > 120.0) & (t < 125.0), d0 + offset, r.d))
+        v = judge_run(late, 0.5)
+        assert v.lost is lost and v.tail_error == pytest.approx(offset)
+    # tracking 0.15 m off from the start (never within 0.1 m): lost, never within; with
+    # a tolerance of 0.2 m (a file's own) the same run is settled and kept
+    off = dataclasses.replace(r, d=np.full_like(r.d, d0 + 0.15))
+    v = judge_run(off, 0.5)
+    assert v.lost and not v.within and v.settle_time == math.inf
+    wide = judge_run(off, 0.5, Judgement(tolerance=0.2))
+    assert not wide.lost and wide.within and wide.settle_time == 0.0
+    # a band the user sets: 0.9 m away at the end is lost beyond 0.5 m
+    late = dataclasses.replace(r, d=np.where(t > 140.0, d0 + 0.9, r.d))
+    assert judge_run(late, 0.5, Judgement(lost_band=0.5)).lost
+
+
+def test_the_rates_draw_the_files_own_target_model_beside_the_searched_families():
+    from rangeguide_ros.core.analysis.falsify import FILE_MODEL, scenario_of, search_space
+    from rangeguide_ros.core.analysis.rates import RATE_FAMILIES, rate_candidates
+    from rangeguide_ros.params.scenario import bounds_from_params, load_params_file
+    drawn = rate_candidates(400, 3)
+    counts = {f: sum(c.family == f for c in drawn) for f in RATE_FAMILIES}
+    assert FILE_MODEL in RATE_FAMILIES and all(40 <= k <= 140 for k in counts.values()), counts
+    params = load_params_file(CONFIG / 'noisy_uwb.yaml')
+    base = scenario_from_file(CONFIG / 'noisy_uwb.yaml')
+    space = search_space(base, bounds_from_params(params))
+    own = next(c for c in drawn if c.family == FILE_MODEL)
+    s = scenario_of(space, own)
+    assert s.target_model == 'sinusoidal' == base.target_model
+    assert dict(s.target_settings) == dict(base.target_settings)
+    assert s.target_start.v == pytest.approx(0.15) and s.sensor_seed == own.seed
+    r = math.hypot(s.target_start.x, s.target_start.y)
+    assert space.r_range[0] <= r <= space.r_range[1]
+
+
 def test_the_least_start_distance_is_the_half_turn_and_the_targets_closing():
     assert escape_distance(0.5, 0.5, 1.0, 0.15) == pytest.approx(0.5 + 1.0 + 0.15 * math.pi)
     assert escape_distance(0.5, 0.5, 1.0, 0.15, 0.2) == pytest.approx(
@@ -110,7 +158,9 @@ def test_montecarlo_reports_rates_of_a_users_params_file(tmp_path):
     assert 'collision 0/4 (95 % upper 0.53)' in run.stdout     # 1 - 0.05 ** (1 / 4)
     row, = json.loads((tmp_path / 'rates.json').read_text())
     assert row['runs'] == 4 and row['runaway']['count'] == 0
-    assert 0 <= row['lost']['never_settled'] <= row['lost']['count']
+    assert 0 <= row['lost']['never_within'] <= row['lost']['count']
+    assert row['lost']['tolerance'] == 0.05          # paper_steady: an ideal sensor
+    assert row['settle_time']['settled'] + row['settle_time']['never'] == 4
     assert row['start_distances'][0] >= row['min_separation']
     assert row['falsifier']['runs'] == 2
     assert row['where'] == 'this process' and row['wall_s'] > 0.0   # what bench/RESULTS shows
@@ -162,27 +212,39 @@ def test_montecarlo_stopped_in_its_falsifier_search_keeps_every_run(monkeypatch)
     assert stop.value.row['runs'] == 2 and 'falsifier' not in stop.value.row
 
 
-def test_montecarlo_tells_the_lost_runs_that_never_settled_from_those_that_strayed():
-    # with a noisy sensor "lost" was mostly runs that never held 0.1 m for 10 s, read as
-    # runs that lost the target: the rates say which
+def test_montecarlo_says_what_lost_means_and_gives_the_settling_times():
+    # the rates said "lost" without saying of what, and no settling time at all
     from types import SimpleNamespace
-    from rangeguide_ros.core.analysis.rates import RunVerdict
-    from rangeguide_ros.tools.montecarlo import _rates_row, format_rates
+    from rangeguide_ros.core.analysis.rates import Judgement, RunVerdict
+    from rangeguide_ros.tools.montecarlo import _rates_row, format_rates, lost_split
 
-    def run(lost, settle, worst):
+    def run(lost, settle, worst, within=True):
         return RunVerdict(collision=False, lost=lost, runaway=False, nearest=1.5,
-                          settle_time=settle, worst_after_settle=worst, farthest=1.0)
+                          settle_time=settle, worst_after_settle=worst, farthest=1.0,
+                          tail_error=0.1, within=within)
 
-    verdicts = [run(True, math.inf, math.nan), run(True, 30.0, 1.4), run(False, 20.0, 0.3),
-                run(True, math.inf, math.nan)]
+    verdicts = [run(True, math.inf, math.nan, False), run(True, 30.0, 1.4),
+                run(False, 20.0, 0.3), run(False, math.inf, math.nan), run(False, 40.0, 0.2)]
     row = _rates_row(Path('x.yaml'), verdicts, SimpleNamespace(r_range=(2.0, 17.0)), 0.5,
-                     SimpleNamespace(where='this process'), 0.0)
-    assert row['lost']['count'] == 3 and row['lost']['never_settled'] == 2
-    assert row['worst_after_settle'] == 1.4
-    assert 'lost 3/4 (95 % upper 0.99; 2 never settled)' in format_rates(row)
+                     SimpleNamespace(where='this process'), 0.0, Judgement(tolerance=0.05))
+    assert row['lost']['count'] == 2 and row['lost']['never_within'] == 1
+    assert row['lost']['tolerance'] == 0.05 and row['lost']['band'] == 1.0
+    assert row['settle_time']['settled'] == 3 and row['settle_time']['never'] == 2
+    assert row['settle_time']['p50'] == 30.0 and row['settle_time']['max'] == 40.0
+    text = format_rates(row)
+    assert f'lost 2/5 (95 % upper {clopper_pearson_upper(2, 5):.2g}; 1 never within 0.05 m)' \
+        in text
+    assert 'lost: |d - d0| > 1 m in the last 50 s, or never within 0.05 m' in text
+    assert 'settling (10 s within the tolerance): 3 of 5 runs, p50 30.0 s' in text
     clean = _rates_row(Path('x.yaml'), verdicts[2:3], SimpleNamespace(r_range=(2.0, 17.0)),
                        0.5, SimpleNamespace(where='this process'), 0.0)
     assert 'lost 0/1 (95 % upper 0.95)' in format_rates(clean)
+    # rows under the earlier definitions (bench/rates) say which they are
+    assert lost_split({'count': 5, 'never_settled': 4}) == \
+        '; 4 never settled (earlier definition)'
+    assert lost_split({'count': 0, 'never_settled': 0}) == ' (earlier definition)'
+    assert lost_split({'count': 2}) == '; not split (earlier definition)'
+    assert lost_split({'count': 0}) == ' (earlier definition)'
 
 
 def test_montecarlo_seed_draws_other_runs_and_the_same_seed_the_same(capsys):

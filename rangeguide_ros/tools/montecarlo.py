@@ -27,11 +27,15 @@
 
 3. ``montecarlo PARAMS...``: failure rates of the user's own loops. Per params
    file, ``--runs`` runs drawn uniformly from its falsification space (target
-   behaviour, start and sensor seed within the bounds the pursuer declares),
-   each judged for collision (closer than ``min_separation``), lost and runaway
-   (:mod:`~rangeguide_ros.core.analysis.rates`), each rate with its count, N and the
-   exact one-sided 95 % upper bound (Clopper-Pearson; of the lost runs, how many
-   never settled, ``never_settled``: with a noisy sensor most of them); then the falsifier's
+   behaviour: the falsifier's manoeuvres and adversaries and the file's own
+   target model; start and sensor seed within the bounds the pursuer declares),
+   each judged for collision (closer than ``min_separation``), lost (beyond
+   ``--lost-band``, 1 m, of d0 in the last 50 s, or never within ``--tolerance``,
+   the file's own) and runaway (:mod:`~rangeguide_ros.core.analysis.rates`), each
+   rate with its count, N and the exact one-sided 95 % upper bound
+   (Clopper-Pearson; of the lost runs, how many never came within the tolerance,
+   ``never_within``), and the settling times' distribution (``settle_time``:
+   quantiles, how many never settled); then the falsifier's
    worst cases of a short search (``--falsify-runs``), judged the same way and
    reported apart (a search, not a random draw). Exit code 1 if any run of a
    file collides or runs away. Ctrl-C (or SIGTERM) keeps the runs that finished:
@@ -62,8 +66,8 @@ from ..app.parallel import add_arguments, Interrupted, Runner
 from ..app.progress import Progress
 from ..core.analysis.falsify import (cross_entropy, evaluate, least_start_distance, quick_worst,
                                      search_space)
-from ..core.analysis.rates import (clopper_pearson_upper, escapable, rate_candidates, run_verdict,
-                                   RunVerdict)
+from ..core.analysis.rates import (clopper_pearson_upper, escapable, Judgement, LOST_BAND,
+                                   rate_candidates, run_verdict, RunVerdict)
 from ..core.analysis.theory import Bounds, check, condition7_lhs_of
 from ..core.errors import UserError
 from ..core.files import make_folder, write_atomic
@@ -74,7 +78,8 @@ from ..core.world.sensor import RangeSensorConfig
 from ..core.world.simulator import DEFAULT_DURATION, Scenario
 
 __all__ = ['EVIDENCE_SETS', 'Evidence', 'evidence', 'format_evidence', 'lost_split', 'main',
-           'random_starts', 'region', 'region_figure', 'scenario_of_bounds']
+           'random_starts', 'region', 'region_figure', 'scenario_of_bounds',
+           'settle_distribution']
 
 # Table I speeds and turn rates with d0 raised so that Theorem 3.1 applies, and two
 # sets with other speeds: a faster pursuer, and a target at 40 % of the pursuer's speed.
@@ -298,15 +303,17 @@ class RatesInterrupted(KeyboardInterrupt):
 
 
 def rates_of(path: Path, runs: int, runner: Runner, *, seed: int = 0,
-             falsify_runs: int = 16) -> dict[str, Any]:
+             falsify_runs: int = 16, tolerance: float | None = None,
+             lost_band: float = LOST_BAND) -> dict[str, Any]:
     """
     Return the failure rates of one params file (see the module docstring, 3).
 
+    :param tolerance: on |d - d0| [m]; default the file's own (``settling_band_of``).
     :raises RatesInterrupted: on Ctrl-C, with the rates of the runs that finished.
     """
     from ..params.pursuer_config import min_separation_of
     from ..params.scenario import (bounds_from_params, load_params_file, ParamsFileError,
-                                   scenario_from_params)
+                                   scenario_from_params, settling_band_of)
     params = load_params_file(path)
     try:
         bounds = bounds_from_params(params)
@@ -315,25 +322,31 @@ def rates_of(path: Path, runs: int, runner: Runner, *, seed: int = 0,
     except UserError as err:
         raise ParamsFileError(f'{path}: {err}') from err
     space = escapable(space, bounds, limit)
+    judgement = Judgement(settling_band_of(params) if tolerance is None else tolerance,
+                          lost_band)
     started = time.monotonic()
     progress = Progress(runs, f'montecarlo {path.name} ({runner.where}): runs')
     try:
         verdicts: list[RunVerdict] = runner.run(run_verdict, rate_candidates(runs, seed), space,
-                                                limit, progress=progress)
+                                                limit, judgement, progress=progress)
     except Interrupted as stop:
         done = [v for v in stop.results if v is not None]
-        raise RatesInterrupted(_rates_row(path, done, space, limit, runner, started)
-                               if done else None) from None
-    row = _rates_row(path, verdicts, space, limit, runner, started)
+        raise RatesInterrupted(_rates_row(path, done, space, limit, runner, started,
+                                          judgement) if done else None) from None
+    row = _rates_row(path, verdicts, space, limit, runner, started, judgement)
     row['seed'] = seed
     if falsify_runs > 0:
         population = max(2, min(8, falsify_runs))        # the search needs two a generation
+        generations = max(falsify_runs // population, 1)
+        search = Progress(population * generations + min(8, population * generations),
+                          f'montecarlo {path.name}: falsifier runs')
         try:
-            found = cross_entropy(space, lambda b: runner.run(evaluate, b, space),
-                                  population=population,
-                                  generations=max(falsify_runs // population, 1), seed=seed)
+            found = cross_entropy(space, lambda b: runner.run(evaluate, b, space,
+                                                              progress=search),
+                                  population=population, generations=generations, seed=seed)
             worst = sorted(found.evaluated, key=lambda co: -co[1].value)[:8]
-            judged = runner.run(run_verdict, [c for c, _ in worst], space, limit)
+            judged = runner.run(run_verdict, [c for c, _ in worst], space, limit, judgement,
+                                progress=search)
         except KeyboardInterrupt:          # the runs are whole: keep them, without the search
             raise RatesInterrupted(row) from None
         row['falsifier'] = {'runs': len(judged),
@@ -344,7 +357,8 @@ def rates_of(path: Path, runs: int, runner: Runner, *, seed: int = 0,
 
 
 def _rates_row(path: Path, verdicts: list[RunVerdict], space: Any, limit: float,
-               runner: Runner, started: float) -> dict[str, Any]:
+               runner: Runner, started: float,
+               judgement: Judgement = Judgement()) -> dict[str, Any]:
     """Return the rates over ``verdicts``, the runs that finished."""
     runs = len(verdicts)
     row: dict[str, Any] = {'params': str(path), 'runs': runs, 'min_separation': limit,
@@ -359,23 +373,42 @@ def _rates_row(path: Path, verdicts: list[RunVerdict], space: Any, limit: float,
         k = sum(getattr(v, name) for v in verdicts)
         row[name] = {'count': k, 'rate': k / runs,
                      'upper95': clopper_pearson_upper(k, runs)}
-    # of the lost runs, those that never settled (the rest strayed after settling)
-    row['lost']['never_settled'] = sum(v.lost and not math.isfinite(v.settle_time)
-                                       for v in verdicts)
+    # what lost means here, and of the lost runs those never within the tolerance
+    row['lost'].update(definition=judgement.describe(), tolerance=judgement.tolerance,
+                       band=judgement.lost_band, window=judgement.lost_window,
+                       never_within=sum(not v.within for v in verdicts))
+    row['settle_time'] = settle_distribution([v.settle_time for v in verdicts],
+                                             judgement.settle_hold)
     return row
+
+
+def settle_distribution(times: Sequence[float], hold: float) -> dict[str, Any]:
+    """Return the settling times' quantiles [s] and how many runs never settled."""
+    settled = np.sort(np.array([t for t in times if math.isfinite(t)]))
+    out: dict[str, Any] = {'hold': hold, 'settled': int(settled.size),
+                           'never': len(times) - int(settled.size)}
+    for name, q in (('p50', 0.5), ('p90', 0.9), ('p99', 0.99)):
+        out[name] = float(np.quantile(settled, q)) if settled.size else math.nan
+    out['max'] = float(settled[-1]) if settled.size else math.nan
+    return out
 
 
 def lost_split(lost: dict[str, Any]) -> str:
     """
-    Return '; N never settled' for a rates row's lost count ('' for none lost).
+    Return '; N never within T m' for a rates row's lost count ('' for none lost).
 
-    A row written before the split does not record it: '; not split'.
+    A row written under the earlier definition (lost: never settled, or beyond 1 m
+    after settling) says so: '; N never settled (earlier definition)'; one before
+    that split: '; not split (earlier definition)'.
     """
-    if not lost['count']:
-        return ''
-    if 'never_settled' not in lost:
-        return '; not split'
-    return f'; {lost["never_settled"]} never settled'
+    if 'definition' in lost:
+        return (f'; {lost["never_within"]} never within {lost["tolerance"]:g} m'
+                if lost['count'] else '')
+    if 'never_settled' in lost:
+        split = f'; {lost["never_settled"]} never settled' if lost['count'] else ''
+    else:
+        split = '; not split' if lost['count'] else ''
+    return split + ' (earlier definition)'
 
 
 def format_rates(row: dict[str, Any]) -> str:
@@ -389,6 +422,13 @@ def format_rates(row: dict[str, Any]) -> str:
              f' worst |d - d0| after settling {row["worst_after_settle"]:.3f} m, farthest '
              f'{row["farthest"]:+.2f} m from the start; starts '
              f'{row["start_distances"][0]:.2f}-{row["start_distances"][1]:.2f} m']
+    if 'definition' in row['lost']:
+        lines.append(f'  lost: {row["lost"]["definition"]}')
+    st = row.get('settle_time')
+    if st:
+        lines.append(f'  settling ({st["hold"]:g} s within the tolerance): {st["settled"]} of '
+                     f'{st["settled"] + st["never"]} runs, p50 {st["p50"]:.1f} s, p90 '
+                     f'{st["p90"]:.1f} s, p99 {st["p99"]:.1f} s, max {st["max"]:.1f} s')
     f = row.get('falsifier')
     if f:
         lines.append(f'  falsifier\'s {f["runs"]} worst: ' + ', '.join(
@@ -405,7 +445,8 @@ def _rates_main(args: Any) -> int:
         for path in args.params:
             try:
                 rows.append(rates_of(path, args.runs, runner, seed=args.seed,
-                                     falsify_runs=args.falsify_runs))
+                                     falsify_runs=args.falsify_runs,
+                                     tolerance=args.tolerance, lost_band=args.lost_band))
             except KeyboardInterrupt as stop:
                 partial = stop.row if isinstance(stop, RatesInterrupted) else None
                 if partial is not None:
@@ -444,6 +485,12 @@ def main(argv: Sequence[str] | None = None) -> int:
                         'seed draws other runs (a rerun with the same seed repeats them)')
     parser.add_argument('--falsify-runs', type=int, default=16,
                         help='falsifier runs per parameter set (0: none; else at least 2)')
+    parser.add_argument('--tolerance', type=float, metavar='M',
+                        help='with PARAMS: a run never within this of d0 [m] is lost '
+                        "(default: the file's own, 0.05 ideal sensor, 0.10 noisy)")
+    parser.add_argument('--lost-band', type=float, default=LOST_BAND, metavar='M',
+                        help='with PARAMS: a run beyond this of d0 [m] in its last 50 s is '
+                        f'lost (default {LOST_BAND:g})')
     add_out_dir(parser, 'region.png and evidence.json (with PARAMS: rates.json)')
     add_arguments(parser)
     args = parser.parse_args(argv)
@@ -451,6 +498,9 @@ def main(argv: Sequence[str] | None = None) -> int:
         parser.error(problem)
     if args.runs < 1 or args.cells < 2 or args.falsify_runs < 0:
         parser.error('--runs must be >= 1, --cells >= 2 and --falsify-runs >= 0')
+    for flag, value in (('--tolerance', args.tolerance), ('--lost-band', args.lost_band)):
+        if value is not None and not (math.isfinite(value) and value > 0.0):
+            parser.error(f'{flag} must be a length > 0 [m], got {value!r}')
     band = 0.1
 
     def body() -> int:

@@ -26,6 +26,9 @@ The search space of one params file (:class:`SearchSpace`):
   bearing and both headings;
 * the seed of the sensor's noise.
 
+(The failure rates, :mod:`~.rates`, also draw ``file``: the params file's own
+target model and settings from a drawn start; the search does not.)
+
 A candidate is a family, a point of the unit cube [0, 1]^:data:`DIM` and a seed.
 Every command is saturated by the target's kinematics to the bounds the pursuer
 declares (``target.*``), so no candidate leaves them. The objective is the
@@ -62,11 +65,12 @@ from ..kinematics import UnicycleLimits, UnicycleState
 from ..world.simulator import Scenario, SimResult, simulate
 from ..world.targets import ADVERSARIES, run_length
 
-__all__ = ['DIM', 'FAMILIES', 'OBJECTIVES', 'SEGMENTS', 'Candidate', 'Outcome', 'SearchResult',
-           'quick_worst', 'SearchSpace', 'case_tables', 'cross_entropy', 'evaluate',
-           'least_start_distance', 'outcome_of', 'scenario_of', 'search_space']
+__all__ = ['DIM', 'FAMILIES', 'FILE_MODEL', 'OBJECTIVES', 'SEGMENTS', 'Candidate', 'Outcome',
+           'SearchResult', 'quick_worst', 'SearchSpace', 'case_tables', 'cross_entropy',
+           'evaluate', 'least_start_distance', 'outcome_of', 'scenario_of', 'search_space']
 
 FAMILIES = ('piecewise',) + ADVERSARIES
+FILE_MODEL = 'file'          # a candidate of the params file's own target model (the rates')
 OBJECTIVES = ('final', 'settle', 'nearest')
 SEGMENTS = 6
 START, ADVERSARY = 4, 3                       # cube coordinates of the start, of an adversary
@@ -177,6 +181,15 @@ def scenario_of(space: SearchSpace, c: Candidate) -> Scenario:
     a = x[START:START + ADVERSARY]
     speed_fraction = float(a[2])
     settings: dict[str, Any]
+    if c.family == FILE_MODEL:         # the params file's own target, from another start
+        model, settings = space.base.target_model, dict(space.base.target_settings)
+        speed_fraction = (min(space.base.target_start.v / lim.max_speed, 1.0)
+                          if lim.max_speed > 0.0 else 0.0)
+        p0 = UnicycleState(0.0, 0.0, heading_p)
+        t0 = UnicycleState(r * math.cos(bearing), r * math.sin(bearing), heading_t,
+                           speed_fraction * lim.max_speed)
+        return replace(space.base, pursuer_start=p0, target_start=t0, target_limits=lim,
+                       sensor_seed=c.seed, target_seed=c.seed)
     if c.family == 'piecewise':
         seg = x[START + ADVERSARY:]
         step = space.base.duration / SEGMENTS

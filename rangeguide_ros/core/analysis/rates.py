@@ -19,10 +19,19 @@ A run (:class:`~rangeguide_ros.core.world.simulator.SimResult`) is judged by
 :func:`judge_run` for three failures:
 
 * **collision**: the true range falls below the pursuer's ``min_separation``;
-* **lost**: after the run has first settled (|d - d0| <= ``settle_band`` for
-  ``settle_hold`` = 10 s without a break: crossing d0 on the way in is not
-  settling), |d - d0| exceeds ``lost_band`` (1 m) again, or it never settles;
+* **lost**: |d - d0| exceeds ``lost_band`` (1 m) in the run's last
+  :data:`LOST_WINDOW` (50 s, or the last third of a shorter run: the window of
+  the metrics), or it never comes within ``tolerance`` (the params file's own
+  tolerance, :func:`~rangeguide_ros.params.scenario.settling_band`: 0.05 m with an
+  ideal sensor, 0.10 m with noise);
 * **runaway**: d grows beyond its start plus ``runaway_margin`` (5 m).
+
+Beside the verdicts, each run's settling time: the start of its first stretch of
+``settle_hold`` = 10 s within the tolerance without a break (crossing d0 on the
+way in is not settling; inf: never). Until 2026-12-24 "lost" was "never settled
+in that sense, or beyond 1 m after it": on ``uwb_multipath`` every one of 205
+runs so called of 10 000 tracked at the sensor's own error (0.075 m RMS), while
+a settled run could stray to 1 m unflagged before its end.
 
 :func:`clopper_pearson_upper` gives the exact one-sided binomial upper bound of
 a rate seen k times in n runs (Clopper-Pearson): with k = 0 and n = 10 000 the
@@ -55,14 +64,20 @@ import math
 
 import numpy as np
 
-from .falsify import Candidate, DIM, FAMILIES, scenario_of, SearchSpace
+from .falsify import Candidate, DIM, FAMILIES, FILE_MODEL, scenario_of, SearchSpace
 from .theory import Bounds
 from ..world.simulator import SimResult, simulate
 
-__all__ = ['RUNAWAY_MARGIN', 'RunVerdict', 'clopper_pearson_upper', 'detection_time',
+__all__ = ['Judgement', 'LOST_BAND', 'LOST_WINDOW', 'RATE_FAMILIES', 'RUNAWAY_MARGIN',
+           'RunVerdict', 'clopper_pearson_upper', 'detection_time',
            'escapable', 'escape_distance', 'judge_run', 'rate_candidates', 'run_verdict']
 
 RUNAWAY_MARGIN = 5.0     # [m] a range growing beyond its start plus this has run away
+LOST_BAND = 1.0          # [m] |d - d0| beyond this in the last window: lost
+LOST_WINDOW = 50.0       # [s] the last window (the metrics' steady state)
+SETTLE_HOLD = 10.0       # [s] within the tolerance without a break: settled
+# what the rates draw: the falsifier's families and the params file's own target model
+RATE_FAMILIES = FAMILIES + (FILE_MODEL,)
 
 
 def detection_time(closing: float, period: float, noise_std: float) -> float:
@@ -109,9 +124,10 @@ class RunVerdict:
     The failures of one run and what they rest on.
 
     ``nearest`` [m] is the smallest true range; ``settle_time`` [s] the start of the
-    first stretch of ``settle_hold`` seconds within the settle band (inf: never);
+    first stretch of ``settle_hold`` seconds within the tolerance (inf: never);
     ``worst_after_settle`` [m] the largest |d - d0| after it; ``farthest`` [m] the
-    largest d minus its start.
+    largest d minus its start; ``tail_error`` [m] the largest |d - d0| over the last
+    window; ``within`` whether |d - d0| ever came within the tolerance.
     """
 
     collision: bool
@@ -121,6 +137,8 @@ class RunVerdict:
     settle_time: float
     worst_after_settle: float
     farthest: float
+    tail_error: float = math.nan
+    within: bool = True
 
 
 def _settled_at(t: np.ndarray, inside: np.ndarray, hold: float) -> int | None:
@@ -136,34 +154,56 @@ def _settled_at(t: np.ndarray, inside: np.ndarray, hold: float) -> int | None:
     return None
 
 
-def judge_run(result: SimResult, min_separation: float, *, settle_band: float = 0.1,
-              settle_hold: float = 10.0, lost_band: float = 1.0,
-              runaway_margin: float = RUNAWAY_MARGIN) -> RunVerdict:
+@dataclass(frozen=True)
+class Judgement:
+    """How runs are judged: the tolerance and lost band [m], the windows [s]."""
+
+    tolerance: float = 0.1
+    lost_band: float = LOST_BAND
+    lost_window: float = LOST_WINDOW
+    settle_hold: float = SETTLE_HOLD
+    runaway_margin: float = RUNAWAY_MARGIN
+
+    def describe(self) -> str:
+        """Return the definition of "lost" these settings give, in one line."""
+        return (f'|d - d0| > {self.lost_band:g} m in the last {self.lost_window:g} s, or '
+                f'never within {self.tolerance:g} m')
+
+
+def judge_run(result: SimResult, min_separation: float,
+              judgement: Judgement = Judgement()) -> RunVerdict:
     """Return the :class:`RunVerdict` of a run against ``min_separation`` [m]."""
     d, t = result.d, result.t
+    j = judgement
     d0 = result.scenario.law.d0
     err = np.abs(d - d0)
-    k = _settled_at(t, err <= settle_band, settle_hold)
+    inside = err <= j.tolerance
+    k = _settled_at(t, inside, j.settle_hold)
     settle = float(t[k]) if k is not None else math.inf
     after = float(err[k:].max()) if k is not None else math.nan
+    window = min(j.lost_window, (float(t[-1]) - float(t[0])) / 3.0)
+    tail = float(err[t >= t[-1] - window].max())
+    within = bool(inside.any())
     farthest = float(d.max() - d[0])
     return RunVerdict(collision=bool(d.min() < min_separation),
-                      lost=bool(k is None or after > lost_band),
-                      runaway=bool(farthest > runaway_margin), nearest=float(d.min()),
-                      settle_time=settle, worst_after_settle=after, farthest=farthest)
+                      lost=bool(not within or tail > j.lost_band),
+                      runaway=bool(farthest > j.runaway_margin), nearest=float(d.min()),
+                      settle_time=settle, worst_after_settle=after, farthest=farthest,
+                      tail_error=tail, within=within)
 
 
-def run_verdict(space: SearchSpace, min_separation: float, c: Candidate) -> RunVerdict:
+def run_verdict(space: SearchSpace, min_separation: float, judgement: Judgement,
+                c: Candidate) -> RunVerdict:
     """Simulate one candidate and judge it (a top-level function: it runs in workers)."""
-    return judge_run(simulate(scenario_of(space, c)), min_separation)
+    return judge_run(simulate(scenario_of(space, c)), min_separation, judgement)
 
 
 def rate_candidates(n: int, seed: int) -> list[Candidate]:
-    """Return n candidates drawn uniformly: family, the unit cube, a sensor seed."""
+    """Return n candidates drawn uniformly: family (:data:`RATE_FAMILIES`), cube, seed."""
     rng = np.random.default_rng(seed)
     out = []
     for _ in range(n):
-        family = FAMILIES[int(rng.integers(len(FAMILIES)))]
+        family = RATE_FAMILIES[int(rng.integers(len(RATE_FAMILIES)))]
         x = tuple(float(v) for v in rng.random(DIM))
         out.append(Candidate(family, x, int(rng.integers(0, 2 ** 31 - 1))))
     return out
