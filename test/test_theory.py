@@ -90,6 +90,16 @@ def test_check_cli_on_the_paper_files(capsys):
     assert data['holds'] is True and 'sampled' not in data
 
 
+def test_check_shows_progress_of_its_sampled_loop_runs(capsys):
+    # check was silent for 20-120 s while it simulated its adversaries
+    check_cli.main([str(CONFIG / 'paper_steady.yaml')])
+    captured = capsys.readouterr()
+    assert 'Sampled loop' in captured.out
+    lines = [x for x in captured.err.splitlines() if x.startswith("check: the sampled loop's")]
+    assert lines and lines[-1].startswith("check: the sampled loop's runs: 7/7 (") \
+        and 'done' in lines[-1], captured.err      # 7 adversaries, one seed (ideal sensor)
+
+
 def test_check_cli_bad_input_exits_2(tmp_path, capsys):
     assert check_cli.main([str(tmp_path / 'none.yaml')]) == 2
     bad = tmp_path / 'bad.yaml'
@@ -111,10 +121,14 @@ def _params(name, duration):
     return params
 
 
-def test_tune_beats_the_paper_on_the_steady_scenario():
+def test_tune_beats_the_paper_on_the_steady_scenario(capsys):
     params = _params('paper_steady.yaml', 90.0)
     prop = propose(params, grid=10, simulate_best=3, falsify_runs=4)
     assert prop is not None and prop.report.holds
+    # its falsifier check of the proposal shows progress (it was silent): 8 runs
+    err = capsys.readouterr().err
+    assert f'tune: falsifier runs on gamma {prop.gamma:.3g}, delta {prop.delta:.3g}: 8/8 (' \
+        in err, err
     assert prop.report.theorem.startswith('Corollary 3.1')
     assert prop.v_star > 0.25 and prop.settle_time < 52.0   # the paper's gains: 52.62 s
 

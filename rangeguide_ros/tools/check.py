@@ -39,8 +39,9 @@ import sys
 from typing import Sequence
 
 from ..app.cli import Parser, run_cli
+from ..app.progress import Progress
 from ..app.reports import format_report, format_sampled, report_dict, sampled_dict
-from ..core.analysis.sampled import predicted_band
+from ..core.analysis.sampled import CHECK_TARGETS, predicted_band, seeds_of
 from ..core.analysis.theory import check
 from ..params.scenario import bounds_from_params, load_params_file, scenario_from_params
 
@@ -66,8 +67,12 @@ def main(argv: Sequence[str] | None = None) -> int:
         params = load_params_file(args.params)
         bounds = bounds_from_params(params, args.d_init)
         report = check(bounds)
-        sampled = None if args.paper_only else predicted_band(
-            scenario_from_params(params), bounds, args.band)
+        sampled = None
+        if not args.paper_only:
+            base = scenario_from_params(params)
+            progress = Progress(len(CHECK_TARGETS) * seeds_of(base),
+                                "check: the sampled loop's runs")
+            sampled = predicted_band(base, bounds, args.band, on_run=progress.step)
         if args.json:
             data = report_dict(report)
             if sampled is not None:

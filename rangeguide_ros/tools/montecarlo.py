@@ -64,8 +64,8 @@ import numpy as np
 from ..app.cli import add_out_dir, output_dir_problem, Parser, run_cli
 from ..app.parallel import add_arguments, Interrupted, Runner
 from ..app.progress import Progress
-from ..core.analysis.falsify import (cross_entropy, evaluate, least_start_distance, quick_worst,
-                                     search_space)
+from ..core.analysis.falsify import (cross_entropy, evaluate, least_start_distance, quick_runs,
+                                     quick_worst, search_space)
 from ..core.analysis.rates import (clopper_pearson_upper, escapable, Judgement, LOST_BAND,
                                    rate_candidates, run_verdict, RunVerdict)
 from ..core.analysis.theory import Bounds, check, condition7_lhs_of
@@ -194,7 +194,9 @@ def evidence(name: str, b: Bounds, n: int, *, seed: int = 0, band: float = 0.1,
                'violating_worst_final_error': float(bad['final_error'].max())}
     if falsify_runs:
         space = search_space(scenario_of_bounds(b), b, band=band)
-        found = quick_worst(space, runner, falsify_runs, seed)
+        found = quick_worst(space, runner, falsify_runs, seed,
+                            Progress(quick_runs(falsify_runs), f'montecarlo {name}: falsifier '
+                                     'runs'))
         if found is not None:
             out.update(falsified_worst=found[1].value, falsified_target=found[0].family)
     ok = conv & approved

@@ -43,7 +43,7 @@ from ..app.cli import output_file_problem, Parser, run_cli
 from ..app.parallel import add_arguments, Runner
 from ..app.progress import Progress
 from ..app.reports import format_report
-from ..core.analysis.falsify import quick_worst, search_space
+from ..core.analysis.falsify import quick_runs, quick_worst, search_space
 from ..core.analysis.theory import Bounds, check, Report
 from ..core.files import write_atomic
 from ..core.metrics import settle_time
@@ -117,7 +117,9 @@ def _falsified(base: Scenario, b: Bounds, band: float, runs: int,
     """Return the falsifier's worst final |d - d0| for gains ``b`` and its target."""
     law = dataclasses.replace(base.law, gamma=b.gamma, delta=b.delta)
     space = search_space(dataclasses.replace(base, law=law), b, band=band)
-    found = quick_worst(space, runner, runs)
+    progress = Progress(quick_runs(runs), f'tune: falsifier runs on gamma {b.gamma:.3g}, '
+                        f'delta {b.delta:.3g}')
+    found = quick_worst(space, runner, runs, progress=progress)
     return (found[1].value, found[0].family) if found is not None else (math.nan, '')
 
 

@@ -322,12 +322,20 @@ def cross_entropy(space: SearchSpace,
     return result
 
 
-def quick_worst(space: SearchSpace, runner: Any, runs: int,
-                seed: int = 0) -> tuple[Candidate, Outcome] | None:
+def quick_worst(space: SearchSpace, runner: Any, runs: int, seed: int = 0,
+                progress: Any = None) -> tuple[Candidate, Outcome] | None:
     """
-    Return the worst case of a short silent search: generations of 8, ``runs`` in all.
+    Return the worst case of a short search: generations of 8, :func:`quick_runs` in all.
 
-    :param runner: has ``run(fn, items, *args)`` (a :class:`~rangeguide_ros.app.parallel.Runner`).
+    :param runner: has ``run(fn, items, *args, progress=)`` (a
+        :class:`~rangeguide_ros.app.parallel.Runner`).
+    :param progress: stepped once a run (an :class:`~rangeguide_ros.app.progress.Progress`).
     """
-    return cross_entropy(space, lambda batch: runner.run(evaluate, batch, space),
+    return cross_entropy(space, lambda batch: runner.run(evaluate, batch, space,
+                                                         progress=progress),
                          population=8, generations=max(runs // 8, 1), seed=seed).best
+
+
+def quick_runs(runs: int) -> int:
+    """Return how many runs :func:`quick_worst` makes when asked for ``runs``."""
+    return 8 * max(runs // 8, 1)

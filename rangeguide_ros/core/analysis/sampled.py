@@ -43,7 +43,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, replace
 import math
-from typing import Any
+from typing import Any, Callable
 
 import numpy as np
 
@@ -51,7 +51,7 @@ from .theory import Bounds
 from ..kinematics import UnicycleLimits, UnicycleState
 from ..world.simulator import Scenario, simulate
 
-__all__ = ['CHECK_TARGETS', 'SampledVerdict', 'predicted_band', 'sampling_band',
+__all__ = ['CHECK_TARGETS', 'SampledVerdict', 'predicted_band', 'sampling_band', 'seeds_of',
            'simulated_band']
 
 # (label, model, settings): the falsifier's adversaries and the plain worst turns
@@ -90,18 +90,25 @@ def sampling_band(b: Bounds, period: float) -> float:
     return period * a / (2.0 * b.gamma)
 
 
+def seeds_of(base: Scenario, seeds: int | None = None) -> int:
+    """Return the noise seeds :func:`simulated_band` runs (default: 1 ideal, 3 noisy)."""
+    noisy = base.sensor.noise_std > 0.0 or base.sensor.nlos_rate > 0.0
+    return seeds if seeds is not None else (3 if noisy else 1)
+
+
 def simulated_band(base: Scenario, b: Bounds, *, warm_up: float = 50.0, window: float = 50.0,
-                   seeds: int | None = None) -> dict[str, float]:
+                   seeds: int | None = None,
+                   on_run: Callable[[], None] | None = None) -> dict[str, float]:
     """
     Return, per check target, the largest |d - d0| over the last ``window`` s [m].
 
     Each run starts on the d0 circle in the sliding mode (target abeam at d0,
     the pursuer moving tangentially), so after ``warm_up`` s only the steady band
     is left; the target holds the bounds the pursuer declares. A noisy sensor is
-    run with ``seeds`` noise seeds (default: 1 for an ideal sensor, else 3).
+    run with ``seeds`` noise seeds (:func:`seeds_of`): ``len(CHECK_TARGETS)`` times
+    that many runs, ``on_run`` called after each (a progress line).
     """
-    noisy = base.sensor.noise_std > 0.0 or base.sensor.nlos_rate > 0.0
-    n_seeds = seeds if seeds is not None else (3 if noisy else 1)
+    n_seeds = seeds_of(base, seeds)
     limits = UnicycleLimits(b.vmax1, b.umax1, b.amax1)
     d0 = base.law.d0
     out: dict[str, float] = {}
@@ -115,6 +122,8 @@ def simulated_band(base: Scenario, b: Bounds, *, warm_up: float = 50.0, window: 
             r = simulate(sc)
             last = r.t >= warm_up
             worst = max(worst, float(np.max(np.abs(r.d[last] - d0))))
+            if on_run is not None:
+                on_run()
         out[label] = worst
     return out
 
