@@ -47,18 +47,20 @@ import tempfile
 import numpy as np
 from rangeguide_ros.app.parallel import Runner
 from rangeguide_ros.core.analysis.pcrb import matched_accel_std, rate_bound, reading_samples
-from rangeguide_ros.core.world.calibration import calibrate
+from rangeguide_ros.core.world.calibration import calibrate, gains_for
 from rangeguide_ros.core.world.simulator import simulate
 from rangeguide_ros.params.scenario import load_params_file, scenario_from_file
 
 ROOT = Path(__file__).resolve().parents[1]
 CONFIG = ROOT / 'config' / 'noisy_uwb.yaml'
-KINDS = ('raw', 'calibrated', 'exact', 'gaussian', 'model', 'agile', 'agile_exact')
+KINDS = ('raw', 'calibrated', 'exact', 'gaussian', 'model', 'agile', 'agile_exact', 'snippet',
+         'snippet_exact')
 # gains for correlated errors (docs/estimation.md), as config/uwb_multipath.yaml ships them:
 # a steeper chi at the same v* = 0.249 m/s, a filter that lets d'' move more
 MULTIPATH = ROOT / 'config' / 'uwb_multipath.yaml'
 AGILE = {name: load_params_file(MULTIPATH)['pursuer'][name]
          for name in ('gamma', 'delta', 'turn.accel_noise')}
+kinds: dict[str, int] = {}      # streams per kind of error calibrate found (its snippet's gains)
 
 
 def _load():
@@ -103,6 +105,7 @@ def run_one(job):
 def jobs(folder):
     """Write the replayed halves as traces; return every job."""
     run = _load()
+    kinds.clear()
     t = run['t']
     n = t.size
     half = n // 2
@@ -125,6 +128,7 @@ def jobs(folder):
                      'sensor.trace': str(path)}
             told = {'range_offset': cal.offset, 'range_scale': cal.scale,
                     'range_noise_std': max(cal.calibrated_std, 1e-3)}
+            chosen = gains_for(cal)[1]       # what calibrate's snippet carries
             sensor = {'sensor.bias': cal.offset, 'sensor.scale': cal.scale}
             model = {**sensor, 'sensor.noise_std': cal.white_std,
                      'sensor.correlated_std': cal.correlated_std,
@@ -141,7 +145,10 @@ def jobs(folder):
                      None),
                     (f'{stream} model', model, told, False, None),
                     (f'{stream} agile', trace, {**told, **AGILE}, False, None),
-                    (f'{stream} agile_exact', trace, {**told, **AGILE}, True, None)]
+                    (f'{stream} agile_exact', trace, {**told, **AGILE}, True, None),
+                    (f'{stream} snippet', trace, {**told, **chosen}, False, None),
+                    (f'{stream} snippet_exact', trace, {**told, **chosen}, True, None)]
+            kinds[gains_for(cal)[0]] = kinds.get(gains_for(cal)[0], 0) + 1
     return out
 
 
@@ -168,8 +175,9 @@ def main():
                                            for k in range(10)])
             model = np.array(runner.run(synthetic, [(MULTIPATH, k, {}, 50.0)
                                                     for k in range(48)]))
-    if args.out is not None:
-        args.out.write_text(json.dumps(results))
+    if args.out_dir is not None:
+        args.out_dir.mkdir(parents=True, exist_ok=True)
+        (args.out_dir / 'real_uwb.json').write_text(json.dumps(results))
     by, rates = {}, []
     for name, (rms, near, growth, *rate) in results:
         stream, kind = name.split()
@@ -188,6 +196,11 @@ def main():
     print(f'calibrated / exact floor: median {np.median(floor):.2f}, worst {floor.max():.2f}')
     agile = np.array([by['agile'][s][0] / by['agile_exact'][s][0] for s in by['agile']])
     print(f'agile / its exact floor: median {np.median(agile):.2f}, worst {agile.max():.2f}')
+    routed = np.array([by['snippet'][s][0] / by['snippet_exact'][s][0] for s in by['snippet']])
+    medians = [np.median([v[0] for v in by[k].values()]) for k in ('snippet', 'snippet_exact')]
+    print(f'calibrate, then its snippet (gains per stream: {kinds}): median ratio to its exact '
+          f'floor {np.median(routed):.2f}, worst {routed.max():.2f}; median RMS over the '
+          f'median floor {medians[0] / medians[1]:.2f}')
     shipped, steep = np.array(seeds[:10]), np.array(seeds[10:])
     print(f'synthetic noisy_uwb.yaml, seeds 0-9, last-20-s RMS: shipped gains median '
           f'{np.median(shipped):.4f} worst {shipped.max():.4f} m; AGILE median '

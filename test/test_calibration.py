@@ -24,7 +24,7 @@ from pathlib import Path
 import subprocess
 import sys
 
-from conftest import executable
+from conftest import CONFIG, executable
 import numpy as np
 import pytest
 from rangeguide_ros.core.errors import ConfigError
@@ -142,6 +142,28 @@ def test_white_noise_is_called_white_not_correlated(seed):
     assert c.white_std == pytest.approx(0.04, rel=0.1)
     assert c.correlated_std < 0.01 and c.correlation_time == 0.0
     assert c.offset == pytest.approx(0.15, abs=0.01) and c.scale == pytest.approx(1.012, abs=2e-3)
+
+
+@pytest.mark.parametrize('kind', ['white', 'correlated'])
+def test_the_snippet_carries_the_gains_for_the_errors_found(tmp_path, kind):
+    # the snippet carried no gains: "calibrate, then follow" ended on noisy_uwb's gains
+    # whatever the errors (#42); the gains are those of the shipped files, to the digit
+    from rangeguide_ros.core.world.calibration import GAINS, GAINS_FROM
+    from rangeguide_ros.tools.calibrate import snippet
+    t, z, ref = _synthetic(0)[:3] if kind == 'correlated' else _white(0)[:3]
+    c = calibrate(t, z, ref)
+    assert c.correlated is (kind == 'correlated')
+    (tmp_path / 'cal.yaml').write_text(snippet(c, 'x.csv'))
+    p = load_params_file(tmp_path / 'cal.yaml')['pursuer']
+    shipped = load_params_file(CONFIG.parent / GAINS_FROM[kind])['pursuer']   # config/...
+    for name, value in GAINS[kind].items():
+        assert p[name] == value == shipped[name], name
+    assert p['range_noise_std'] == pytest.approx(c.calibrated_std, abs=1e-4)
+    # and the file a user follows with: the snippet over a shipped scenario
+    from rangeguide_ros.params.scenario import pursuer_settings_of
+    sections = load_params_file(CONFIG / 'noisy_uwb.yaml', {'pursuer': p})
+    assert sections['pursuer']['gamma'] == GAINS[kind]['gamma']
+    pursuer_settings_of(sections)           # a tree the node builds (no refusal)
 
 
 def test_calibrate_refuses_data_without_meaning_in_one_line():

@@ -115,7 +115,8 @@ def test_the_readme_matrix_figures_are_the_committed_bench_run():
                    'Cramer-Rao bound under a Singer prior',
                    f'(worst set {table_i["worst_rates_ratio"]["default"]:.2f}x; '
                    f'worst {max(accelerating):.2f}x with an accelerating target)',
-                   f'{ratio(table_i["turn_rates"]["default"]):.2f}x under a turn-rate prior',
+                   f'{ratio(table_i["turn_rates"]["default"]):.2f}x under a turn-rate prior '
+                   f'(worst set {table_i["worst_turn_rates_ratio"]["default"]:.2f}x)',
                    f'{sum(1 for r in rows if r["failed"])} cases miss a bar on some set'):
         assert phrase in text, phrase
     # a bar holds only where it holds on every set

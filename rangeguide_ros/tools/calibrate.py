@@ -26,8 +26,11 @@ Prints the fit (:func:`~rangeguide_ros.core.world.calibration.calibrate`: offset
 scale, white and correlated noise with its correlation time and length, spikes,
 the sensor's rate and stamp jitter); ``--write PATH`` writes a params-file
 snippet the pursuer takes (``range_offset``, ``range_scale``,
-``range_noise_std``); ``--figure PATH`` draws the residual against the
-reference and its autocovariance beside the fitted model. Exit code 0; 2 for
+``range_noise_std``, and the estimator and law settings the project knows best
+for the errors found: ``config/noisy_uwb.yaml``'s for white errors,
+``config/uwb_multipath.yaml``'s when the correlated part dominates); ``--figure
+PATH`` draws the residual against the reference and its autocovariance beside the
+fitted model. Exit code 0; 2 for
 input it cannot use (one line).
 """
 
@@ -44,7 +47,8 @@ from ..app.cli import output_file_problem, Parser, run_cli
 from ..core.errors import UserError
 from ..core.files import write_atomic
 from ..core.tables import read_columns
-from ..core.world.calibration import autocovariance, calibrate, Calibration
+from ..core.world.calibration import (autocovariance, calibrate, Calibration, gains_for,
+                                      GAINS_FROM)
 
 COLUMNS = ('t', 'range', 'reference')
 OPTIONAL = ('speed',)
@@ -67,18 +71,42 @@ def format_calibration(c: Calibration, source: str) -> str:
         f'  rate {c.rate_hz:.3f} Hz; stamp gaps: std {1e3 * c.gap_std:.2f} ms, largest '
         f'{1e3 * c.gap_max:.1f} ms',
         f'  the pursuer: range_offset {c.offset:.4f}, range_scale {c.scale:.5f}, '
-        f'range_noise_std {c.calibrated_std:.4f}'])
+        f'range_noise_std {c.calibrated_std:.4f}',
+        f'  gains: {_gains_note(gains_for(c)[0])} (' + ', '.join(
+            f'{k} {v}' for k, v in gains_for(c)[1].items()) + ')'])
 
 
 def snippet(c: Calibration, source: str) -> str:
-    """Return the params-file snippet for the pursuer."""
+    """
+    Return the params-file snippet for the pursuer: the calibration and the gains for it.
+
+    The gains are :func:`~rangeguide_ros.core.world.calibration.gains_for` the errors
+    found: those of ``config/noisy_uwb.yaml`` for white errors, of
+    ``config/uwb_multipath.yaml`` when the correlated part dominates.
+    """
+    kind, gains = gains_for(c)
     return (f'# calibrate: from {source} ({c.readings} readings)\n'
             '/**/pursuer:\n'
             '  ros__parameters:\n'
             f'    range_offset: {c.offset:.4f}\n'
             f'    range_scale: {c.scale:.5f}\n'
             f'    range_noise_std: {c.calibrated_std:.4f}   # white {c.white_std:.4f} + '
-            f'correlated {c.correlated_std:.4f} over {c.correlation_time:.2f} s\n')
+            f'correlated {c.correlated_std:.4f} over {c.correlation_time:.2f} s\n'
+            f'    # {_gains_note(kind)}\n'
+            f'    # (for a 0.5 m/s pursuer and a 0.15 m/s target: for other speeds keep\n'
+            f'    # v* = gamma * delta below v_2 - v_1, then run check on your file)\n'
+            f'    estimator: {gains["estimator"]}\n'
+            f'    gamma: {gains["gamma"]}\n'
+            f'    delta: {gains["delta"]}\n'
+            '    turn:\n'
+            f'      accel_noise: {gains["turn.accel_noise"]}\n')
+
+
+def _gains_note(kind: str) -> str:
+    """Return why these gains, in one line."""
+    why = ('the correlated part dominates' if kind == 'correlated'
+           else 'the errors are mostly white')
+    return f'{why}: the gains of {GAINS_FROM[kind]}'
 
 
 def draw(path: Path, data: dict[str, np.ndarray], c: Calibration) -> None:

@@ -44,8 +44,8 @@ import numpy as np
 
 from ..errors import ConfigError
 
-__all__ = ['Calibration', 'SPIKE_K', 'SPIKE_MIN', 'autocovariance', 'calibrate',
-           'gauss_markov_fit']
+__all__ = ['Calibration', 'GAINS', 'GAINS_FROM', 'SPIKE_K', 'SPIKE_MIN', 'autocovariance',
+           'calibrate', 'gains_for', 'gauss_markov_fit']
 
 SPIKE_K = 5.0        # a spike is beyond this many robust standard deviations of the fit
 SPIKE_MIN = 0.2      # [m] and beyond this
@@ -94,6 +94,30 @@ class Calibration:
     def calibrated_std(self) -> float:
         """Return the noise std of a calibrated range, the pursuer's ``range_noise_std`` [m]."""
         return self.std / self.scale
+
+    @property
+    def correlated(self) -> bool:
+        """Tell whether the correlated part dominates (then :data:`GAINS` ``correlated``)."""
+        return self.correlated_std > self.white_std
+
+
+# The estimator and law settings the project knows best for each kind of error, for the
+# speeds of config/noisy_uwb.yaml (a 0.5 m/s pursuer, a 0.15 m/s target): white errors,
+# that file's own; correlated (multipath), config/uwb_multipath.yaml's (docs/estimation.md,
+# "Real UWB errors"). test_calibration.py holds them equal to the files.
+GAINS = {
+    'white': {'estimator': 'kalman_turn', 'gamma': 0.3, 'delta': 0.83,
+              'turn.accel_noise': 0.001},
+    'correlated': {'estimator': 'kalman_turn', 'gamma': 1.0, 'delta': 0.249,
+                   'turn.accel_noise': 0.01},
+}
+GAINS_FROM = {'white': 'config/noisy_uwb.yaml', 'correlated': 'config/uwb_multipath.yaml'}
+
+
+def gains_for(c: Calibration) -> tuple[str, dict[str, object]]:
+    """Return the kind of the errors (``white``, ``correlated``) and its :data:`GAINS`."""
+    kind = 'correlated' if c.correlated else 'white'
+    return kind, dict(GAINS[kind])
 
 
 def autocovariance(e: np.ndarray, lag: int) -> float:
