@@ -169,13 +169,22 @@ def step(state: UnicycleState, speed_cmd: float, turn_cmd: float, dt: float,
 def _arc_arrays(x: np.ndarray, y: np.ndarray, theta: np.ndarray, v: np.ndarray,
                 a: np.ndarray, u: np.ndarray,
                 t: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """:func:`_arc` element by element on arrays (the same integrals, the same branches)."""
+    """
+    :func:`_arc` element by element on arrays (the same integrals, the same branches).
+
+    Without a speed ramp, bit for bit :func:`_arc`: the complex products are written
+    out in real arithmetic as CPython forms them (numpy's complex multiply fuses
+    them, FMA, and differs in the last bit on a quarter of the products).
+    """
     phi = u * t
     half = 0.5 * phi
     small = np.abs(half) < 1e-4
     sinc = np.where(small, 1.0 - half * half / 6.0,
                     np.sin(half) / np.where(small, 1.0, half))
-    disp = v * (t * sinc * np.exp(1j * half))
+    chord = t * sinc                   # i0 = chord * e^(i half), then disp = v * i0
+    c, s = np.cos(half), np.sin(half)
+    i0r, i0i = chord * c - 0.0 * s, chord * s + 0.0 * c
+    dr, di = v * i0r - 0.0 * i0i, v * i0i + 0.0 * i0r
     ramp = np.flatnonzero(a != 0.0)          # the I1 term only where it is not 0
     if ramp.size:
         phi_r, t_r, u_r = phi[ramp], t[ramp], u[ramp]
@@ -188,9 +197,12 @@ def _arc_arrays(x: np.ndarray, y: np.ndarray, theta: np.ndarray, v: np.ndarray,
         iu = 1j * np.where(series, 1.0, u_r)
         e = np.exp(1j * phi_r)
         closed = t_r * e / iu - (e - 1.0) / (iu * iu)
-        disp[ramp] += a[ramp] * np.where(series, t_r * t_r * total, closed)
-    disp = disp * np.exp(1j * theta)
-    return x + disp.real, y + disp.imag, theta + phi
+        i1 = np.where(series, t_r * t_r * total, closed)
+        ramped = (dr[ramp] + 1j * di[ramp]) + a[ramp] * i1
+        dr, di = dr.copy(), di.copy()
+        dr[ramp], di[ramp] = ramped.real, ramped.imag
+    c, s = np.cos(theta), np.sin(theta)
+    return x + (dr * c - di * s), y + (dr * s + di * c), theta + phi
 
 
 def step_arrays(x: np.ndarray, y: np.ndarray, theta: np.ndarray, v: np.ndarray,

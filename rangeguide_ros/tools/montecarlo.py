@@ -66,14 +66,16 @@ from ..app.parallel import add_arguments, Interrupted, Runner
 from ..app.progress import Progress
 from ..core.analysis.falsify import (cross_entropy, evaluate, least_start_distance, quick_runs,
                                      quick_worst, search_space)
-from ..core.analysis.rates import (clopper_pearson_upper, escapable, Judgement, LOST_BAND,
-                                   rate_candidates, run_verdict, RunVerdict)
+from ..core.analysis.rates import (batch_verdicts, clopper_pearson_upper, escapable,
+                                   Judgement, LOST_BAND, rate_candidates, run_verdict,
+                                   RunVerdict)
 from ..core.analysis.theory import Bounds, check, condition7_lhs_of
 from ..core.errors import UserError
 from ..core.files import make_folder, write_atomic
 from ..core.guidance.law import GuidanceLaw
 from ..core.kinematics import UnicycleLimits, UnicycleState
 from ..core.world.batch import POLICIES, simulate_batch
+from ..core.world.batch_loop import batch_problem
 from ..core.world.sensor import RangeSensorConfig
 from ..core.world.simulator import DEFAULT_DURATION, Scenario
 
@@ -91,6 +93,7 @@ EVIDENCE_SETS = {
     'fast_target_d0_5': Bounds(1.0, 1.5, 0.4, 0.3, 0.02, 0.3, 1.0, 5.0),
 }
 CHUNK = 100         # runs per task: the unit of work a worker takes
+BATCH = 1000        # runs advanced together in one task of the rates (batch_loop)
 
 
 @dataclass(frozen=True)
@@ -327,15 +330,28 @@ def rates_of(path: Path, runs: int, runner: Runner, *, seed: int = 0,
     judgement = Judgement(settling_band_of(params) if tolerance is None else tolerance,
                           lost_band)
     started = time.monotonic()
-    progress = Progress(runs, f'montecarlo {path.name} ({runner.where}): runs')
+    candidates = rate_candidates(runs, seed)
+    batched = not batch_problem(space.base)
     try:
-        verdicts: list[RunVerdict] = runner.run(run_verdict, rate_candidates(runs, seed), space,
-                                                limit, judgement, progress=progress)
+        if batched:     # batches of runs advanced together (the same verdicts)
+            size = batch_size(runs, runner.workers)
+            chunks = [candidates[i:i + size] for i in range(0, runs, size)]
+            progress = Progress(len(chunks), f'montecarlo {path.name} ({runner.where}): '
+                                f'batches of {size} runs')
+            verdicts: list[RunVerdict] = [v for part in runner.run(
+                batch_verdicts, chunks, space, limit, judgement, progress=progress)
+                for v in part]
+        else:
+            progress = Progress(runs, f'montecarlo {path.name} ({runner.where}): runs')
+            verdicts = runner.run(run_verdict, candidates, space, limit, judgement,
+                                  progress=progress)
     except Interrupted as stop:
-        done = [v for v in stop.results if v is not None]
+        done = [v for part in stop.results if part is not None
+                for v in (part if batched else [part])]
         raise RatesInterrupted(_rates_row(path, done, space, limit, runner, started,
                                           judgement) if done else None) from None
     row = _rates_row(path, verdicts, space, limit, runner, started, judgement)
+    row['batched'] = batched
     row['seed'] = seed
     if falsify_runs > 0:
         population = max(2, min(8, falsify_runs))        # the search needs two a generation
@@ -356,6 +372,11 @@ def rates_of(path: Path, runs: int, runner: Runner, *, seed: int = 0,
                                for name in FAILURES},
                             'nearest': min(v.nearest for v in judged)}
     return row
+
+
+def batch_size(runs: int, workers: int) -> int:
+    """Return the runs of one batch: at most :data:`BATCH`, enough batches for the workers."""
+    return max(1, min(BATCH, math.ceil(runs / max(workers, 1))))
 
 
 def _rates_row(path: Path, verdicts: list[RunVerdict], space: Any, limit: float,

@@ -61,16 +61,19 @@ from __future__ import annotations
 
 from dataclasses import dataclass, replace
 import math
+from typing import Sequence
 
 import numpy as np
 
 from .falsify import Candidate, DIM, FAMILIES, FILE_MODEL, scenario_of, SearchSpace
 from .theory import Bounds
-from ..world.simulator import SimResult, simulate
+from ..world.batch_loop import batch_problem, run_batch
+from ..world.simulator import Scenario, SimResult, simulate
 
 __all__ = ['Judgement', 'LOST_BAND', 'LOST_WINDOW', 'RATE_FAMILIES', 'RUNAWAY_MARGIN',
-           'RunVerdict', 'clopper_pearson_upper', 'detection_time',
-           'escapable', 'escape_distance', 'judge_run', 'rate_candidates', 'run_verdict']
+           'RunVerdict', 'batch_verdicts', 'clopper_pearson_upper', 'detection_time',
+           'escapable', 'escape_distance', 'judge_run', 'rate_candidates', 'run_verdict',
+           'scenario_verdicts']
 
 RUNAWAY_MARGIN = 5.0     # [m] a range growing beyond its start plus this has run away
 LOST_BAND = 1.0          # [m] |d - d0| beyond this in the last window: lost
@@ -196,6 +199,44 @@ def run_verdict(space: SearchSpace, min_separation: float, judgement: Judgement,
                 c: Candidate) -> RunVerdict:
     """Simulate one candidate and judge it (a top-level function: it runs in workers)."""
     return judge_run(simulate(scenario_of(space, c)), min_separation, judgement)
+
+
+def batch_verdicts(space: SearchSpace, min_separation: float, judgement: Judgement,
+                   candidates: Sequence[Candidate]) -> list[RunVerdict]:
+    """
+    Return :func:`run_verdict` of each candidate, the runs advanced together where they can.
+
+    Candidates whose scenario :func:`~rangeguide_ros.core.world.batch_loop.batch_problem`
+    accepts run as one batch (the same verdicts, bit for bit: ``test_batch_loop.py``);
+    a run that leaves the batch's path, and every other candidate, is simulated alone.
+    A top-level function: a worker takes a batch.
+    """
+    return scenario_verdicts([scenario_of(space, c) for c in candidates], min_separation,
+                             judgement)
+
+
+def scenario_verdicts(scenarios: Sequence[Scenario], min_separation: float,
+                      judgement: Judgement) -> list[RunVerdict]:
+    """Return :func:`judge_run` of each scenario's run (see :func:`batch_verdicts`)."""
+    together = [i for i, sc in enumerate(scenarios) if not batch_problem(sc)]
+    out: list[RunVerdict | None] = [None] * len(scenarios)
+    if together:
+        j = judgement
+        b = run_batch([scenarios[i] for i in together], tolerance=j.tolerance,
+                      hold=j.settle_hold, window=j.lost_window)
+        for k, i in enumerate(together):
+            if b.off_path[k]:
+                continue
+            within, tail = bool(b.within[k]), float(b.tail_error[k])
+            out[i] = RunVerdict(collision=bool(b.nearest[k] < min_separation),
+                                lost=bool(not within or tail > j.lost_band),
+                                runaway=bool(b.farthest[k] > j.runaway_margin),
+                                nearest=float(b.nearest[k]),
+                                settle_time=float(b.settle_time[k]),
+                                worst_after_settle=float(b.worst_after_settle[k]),
+                                farthest=float(b.farthest[k]), tail_error=tail, within=within)
+    return [v if v is not None else judge_run(simulate(sc), min_separation, judgement)
+            for v, sc in zip(out, scenarios)]
 
 
 def rate_candidates(n: int, seed: int) -> list[Candidate]:

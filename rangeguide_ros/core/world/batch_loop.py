@@ -1,0 +1,263 @@
+# Copyright 2026 The rangeguide_ros developers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+The scalar simulator's runs advanced together as arrays, where their decisions can be.
+
+:func:`simulate` (:mod:`.simulator`) runs one scenario through the pursuer's
+machine, one event at a time. For the scenarios :func:`batch_problem` accepts,
+:func:`run_batch` advances N of them in lockstep with numpy and takes, run by
+run and step by step, the same decisions with the same arithmetic: the sensor
+is ideal (the reading is the range), d' is the ``finite_difference`` estimator's
+quotient, the law is :mod:`~rangeguide_ros.core.guidance.law` itself (its
+functions take arrays), both robots move by
+:func:`~rangeguide_ros.core.kinematics.step_arrays` (the same arcs as
+:func:`~rangeguide_ros.core.kinematics.step`), and the range is ``math.hypot``
+element by element (numpy's hypot differs from it in the last bit on 0.6 % of
+pairs). ``test_batch_loop.py`` holds every array equal, bit for bit, to
+:func:`simulate`'s.
+
+Where a run would leave that path, the machine would decide otherwise than the
+arrays do: the outlier gate refusing a reading, a reading below
+``min_separation`` (believed, and the safety rule told), or one the sensor cannot
+report (beyond its limits). Such a run is marked ``off_path`` from that step on
+and its figures are not to be used: the caller simulates it alone
+(:func:`~rangeguide_ros.core.analysis.rates.batch_verdicts` does). Everything
+else (estimators with state, noise, faults, control ticks, lagged plants,
+odometry) is refused by :func:`batch_problem`, and those runs go to the scalar
+simulator as before.
+
+What a sweep needs of a run is kept as it goes (the whole series of N runs of
+150 000 steps would not fit): the nearest and the farthest range, the first
+stretch of ``hold`` seconds within ``tolerance`` of d0 (the settling time) and
+the largest |d - d0| after its start, whether the run ever came within the
+tolerance, and the largest |d - d0| over the last ``window`` seconds.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+import math
+from typing import Sequence
+
+import numpy as np
+
+from .sensor import FaultConfig, RangeSensorConfig
+from .simulator import _TIME_TOL, Scenario
+from .targets import CutInside, Evasive, make_target_model, Mimic, Scripted, Stationary
+from ..guidance.law import sliding_variable, turn_rate_command
+from ..kinematics import step_arrays, wrap_angle
+
+__all__ = ['BatchRuns', 'batch_problem', 'run_batch']
+
+_STEERING = {Mimic: 1, Evasive: 2, CutInside: 3}      # 0: a command table (scripted, still)
+
+
+def batch_problem(s: Scenario) -> str:
+    """Return why ``s`` cannot run in a batch ('' if it can)."""
+    ideal = RangeSensorConfig(rate_hz=s.sensor.rate_hz, min_range=s.sensor.min_range,
+                              max_range=s.sensor.max_range)
+    checks = (
+        (s.estimator == 'finite_difference' and not s.estimator_settings,
+         f'estimator {s.estimator}'),
+        (s.sensor == ideal, 'a sensor that is not ideal'),
+        (s.faults == FaultConfig(), 'transport faults'),
+        (s.control_rate_hz is None, 'a control rate'),
+        (s.actuator.ideal, 'a lagged plant'),
+        (not s.odometry.enabled, 'odometry'),
+        (not s.exact_rate, 'the exact-rate floor'),
+        (s.law.layer_integral == 0.0, 'a layer integrator'),
+        (s.rules.range_offset == 0.0 and s.rules.range_scale == 1.0, 'a calibration'),
+        (s.target_model in ('scripted', 'stationary', 'mimic', 'evasive', 'cut_inside'),
+         f'target model {s.target_model}'),
+        (all(lim.max_accel in (0.0, math.inf) for lim in (s.pursuer_limits, s.target_limits)),
+         'a speed ramp (a finite max_accel)'))
+    return next((why for ok, why in checks if not ok), '')
+
+
+@dataclass
+class BatchRuns:
+    """
+    What N runs kept, one array entry per run (see the module docstring).
+
+    ``settle_time`` [s] is inf for a run that never settled and ``worst_after_settle``
+    [m] NaN then; ``off_path`` marks the runs whose figures must come from the
+    scalar simulator. With ``record``, ``series`` holds per step (t, d, u, the
+    pursuer's x, y, theta and the target's x, y, theta), each (steps, N).
+    """
+
+    nearest: np.ndarray
+    first: np.ndarray
+    farthest: np.ndarray
+    within: np.ndarray
+    settle_time: np.ndarray
+    worst_after_settle: np.ndarray
+    tail_error: np.ndarray
+    off_path: np.ndarray
+    series: dict[str, np.ndarray] | None = None
+
+
+def _same(scenarios: Sequence[Scenario]) -> None:
+    """Refuse a batch whose runs differ where the arrays need one value."""
+    s0 = scenarios[0]
+    for s in scenarios:
+        problem = batch_problem(s)
+        if problem:
+            raise ValueError(f'not a batch scenario: {problem}')
+        if (s.sensor, s.duration, s.pursuer_limits, s.target_limits, s.law.speed,
+                s.law.max_turn_rate, s.law.boundary_layer, s.gate, s.rules) != (
+                s0.sensor, s0.duration, s0.pursuer_limits, s0.target_limits, s0.law.speed,
+                s0.law.max_turn_rate, s0.law.boundary_layer, s0.gate, s0.rules):
+            raise ValueError('a batch needs one sensor rate, duration, set of limits, speed, '
+                             'turn rate, boundary layer, gate and set of rules')
+
+
+def _targets(scenarios: Sequence[Scenario]) -> dict[str, np.ndarray]:
+    """Return each run's target model as arrays: kind, speed, gain, offset, command table."""
+    models = [make_target_model(s.target_model, s.target_limits, seed=s.target_seed,
+                                **dict(s.target_settings)) for s in scenarios]
+    tables = [m for m in models if isinstance(m, Scripted)]
+    width = max((len(m.times) for m in tables), default=1)
+    n = len(models)
+    out = {'kind': np.zeros(n, dtype=int), 'speed': np.zeros(n), 'gain': np.zeros(n),
+           'offset': np.zeros(n), 'times': np.full((n, width), math.inf),
+           'speeds': np.zeros((n, width)), 'turns': np.zeros((n, width))}
+    for i, m in enumerate(models):
+        if isinstance(m, (Mimic, Evasive, CutInside)):
+            out['kind'][i] = _STEERING[type(m)]
+            out['speed'][i], out['gain'][i], out['offset'][i] = m.speed, m.gain, m.offset
+        elif isinstance(m, Scripted):
+            k = len(m.times)
+            out['times'][i, :k], out['speeds'][i, :k], out['turns'][i, :k] = (
+                m.times, m.speeds, m.turn_rates)
+        else:
+            assert isinstance(m, Stationary)
+            out['times'][i, 0] = 0.0            # one segment of (0, 0): what it commands
+    return out
+
+
+def _hypot(x: np.ndarray, y: np.ndarray) -> np.ndarray:
+    """Return ``math.hypot`` of each pair (the scalar simulator's range, to the bit)."""
+    return np.fromiter(map(math.hypot, x.tolist(), y.tolist()), float, x.size)
+
+
+def run_batch(scenarios: Sequence[Scenario], *, tolerance: float, hold: float, window: float,
+              record: bool = False) -> BatchRuns:
+    """
+    Run the scenarios together; return what each kept (see :class:`BatchRuns`).
+
+    :param tolerance: the band on |d - d0| [m] of ``within`` and the settling time.
+    :param hold: how long [s] a run stays within it to have settled.
+    :param window: the last window [s] of ``tail_error`` (at most a third of the run).
+    :raises ValueError: for scenarios :func:`batch_problem` refuses or that differ in
+        what the batch shares.
+    """
+    _same(scenarios)
+    s0 = scenarios[0]
+    n = len(scenarios)
+    period = 1.0 / s0.sensor.rate_hz
+    times = []
+    k = 0
+    while k * period <= s0.duration + _TIME_TOL:      # the scalar loop's event times
+        times.append(k * period)
+        k += 1
+    t_end = times[-1]
+    tail_from = t_end - min(window, (t_end - times[0]) / 3.0)
+    d0 = np.array([s.law.d0 for s in scenarios])
+    gamma = np.array([s.law.gamma for s in scenarios])
+    delta = np.array([s.law.delta for s in scenarios])
+    umax, phi, speed = s0.law.max_turn_rate, s0.law.boundary_layer, s0.law.speed
+    p_lim, t_lim, gate = s0.pursuer_limits, s0.target_limits, s0.gate
+    min_separation = s0.rules.min_separation    # a reading below it is believed: off the path
+    lo, hi = s0.sensor.min_range, s0.sensor.max_range
+    px = np.array([s.pursuer_start.x for s in scenarios], dtype=float)
+    py = np.array([s.pursuer_start.y for s in scenarios], dtype=float)
+    pth = np.array([s.pursuer_start.theta for s in scenarios], dtype=float)
+    pv = np.full(n, float(speed))
+    tx, ty, tth, tv = (np.array([getattr(s.target_start, f) for s in scenarios], dtype=float)
+                       for f in ('x', 'y', 'theta', 'v'))
+    tg = _targets(scenarios)
+    steer = tg['kind'] > 0
+    kinds = [(kind, tg['kind'] == kind) for kind in (1, 2, 3) if (tg['kind'] == kind).any()]
+    rows = np.arange(n)
+    off = np.zeros(n, dtype=bool)
+    nearest, farthest = np.full(n, math.inf), np.full(n, -math.inf)
+    within = np.zeros(n, dtype=bool)
+    start = np.full(n, math.nan)              # the current stretch within the band began
+    run_max = np.zeros(n)                     # largest |d - d0| since that start
+    settle, after = np.full(n, math.inf), np.full(n, math.nan)
+    tail = np.full(n, -math.inf)
+    series: dict[str, list[np.ndarray]] = {name: [] for name in (
+        'd', 'u', 'px', 'py', 'pth', 'tx', 'ty', 'tth')} if record else {}
+    d_prev = rate_prev = first = np.zeros(n)
+    t_prev = 0.0
+    for k, t in enumerate(times):
+        d = _hypot(px - tx, py - ty)
+        if k == 0:
+            rate, first = np.zeros(n), d
+        else:
+            if gate is not None:      # the gate's test of the reading (never refusing here)
+                predicted = d_prev + rate_prev * max(0.0, t - t_prev)
+                off |= ~(np.abs(d - predicted) <= gate.width(t - t_prev))
+            rate = (d - d_prev) / (t - t_prev)
+        off |= (d < min_separation) | (d < lo) | (d > hi)
+        u = turn_rate_command(sliding_variable(d, rate, d0, gamma, delta), umax, phi)
+        # the judgement of the run so far
+        err = np.abs(d - d0)
+        inside = err <= tolerance
+        nearest, farthest = np.minimum(nearest, d), np.maximum(farthest, d)
+        within |= inside
+        if t >= tail_from:
+            tail = np.maximum(tail, err)
+        open_ = np.isinf(settle)
+        begun = open_ & inside & np.isnan(start)
+        start = np.where(open_ & ~inside, math.nan, np.where(begun, t, start))
+        run_max = np.where(begun, err, np.maximum(run_max, err))
+        done = open_ & inside & (t - start >= hold)
+        settle = np.where(done, start, settle)
+        after = np.where(open_, np.where(done, run_max, after), np.fmax(after, err))
+        # the target's command, from both poses at t
+        index = np.maximum((tg['times'] <= t + Scripted.TOLERANCE).sum(axis=1) - 1, 0)
+        v_cmd, w_cmd = tg['speeds'][rows, index], tg['turns'][rows, index]
+        if steer.any():
+            for kind, mask in kinds:
+                heading = (pth if kind == 1 else np.arctan2(ty - py, tx - px) if kind == 2
+                           else np.arctan2(py - ty, px - tx))
+                v_cmd = np.where(mask, tg['speed'], v_cmd)
+                w_cmd = np.where(mask, tg['gain'] * _wrap(heading + tg['offset'] - tth),
+                                 w_cmd)
+        if record:
+            for name, value in (('d', d), ('u', u), ('px', px), ('py', py), ('pth', pth),
+                                ('tx', tx), ('ty', ty), ('tth', tth)):
+                series[name].append(value)
+        if k + 1 == len(times):
+            break
+        dt = times[k + 1] - t
+        px, py, pth, pv = step_arrays(px, py, pth, pv, np.full(n, speed), u, dt, p_lim)
+        tx, ty, tth, tv = step_arrays(tx, ty, tth, tv, v_cmd, w_cmd, dt, t_lim)
+        d_prev, rate_prev, t_prev = d, rate, t
+    out = BatchRuns(nearest, first, farthest - first, within, settle,
+                    np.where(np.isinf(settle), math.nan, after), tail, off)
+    if record:
+        out.series = {name: np.array(v) for name, v in series.items()}
+        out.series['t'] = np.array(times)
+    return out
+
+
+def _wrap(a: np.ndarray) -> np.ndarray:
+    """:func:`~rangeguide_ros.core.kinematics.wrap_angle` of each element."""
+    return (a + math.pi) % (2.0 * math.pi) - math.pi
+
+
+assert _wrap(np.array([3.5]))[0] == wrap_angle(3.5)

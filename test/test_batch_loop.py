@@ -1,0 +1,162 @@
+# Copyright 2026 The rangeguide_ros developers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+The batch of runs takes the scalar machine's decisions, bit for bit (#41).
+
+As filterpy tests its class form against its procedural form: fuzzed runs of the
+shipped files the batch takes (``fast_target*.yaml``: finite differences, an
+ideal sensor), every target family the rates draw, other gains per run, are
+advanced together by :func:`run_batch` and one by one by :func:`simulate`; every
+array of every step must be equal, and so must every verdict of the rates.
+"""
+
+import dataclasses
+import math
+
+from conftest import CONFIG
+import numpy as np
+import pytest
+from rangeguide_ros.core.analysis.falsify import scenario_of, search_space
+from rangeguide_ros.core.analysis.rates import (batch_verdicts, escapable, judge_run, Judgement,
+                                                rate_candidates, RATE_FAMILIES,
+                                                scenario_verdicts)
+from rangeguide_ros.core.kinematics import UnicycleState
+from rangeguide_ros.core.world.batch_loop import batch_problem, run_batch
+from rangeguide_ros.core.world.simulator import simulate
+from rangeguide_ros.params.pursuer_config import min_separation_of
+from rangeguide_ros.params.scenario import (bounds_from_params, load_params_file,
+                                            scenario_from_params)
+
+FILES = ('fast_target.yaml', 'fast_target_200hz.yaml')
+
+
+def _space(name, duration):
+    params = load_params_file(CONFIG / name, {'plant': {'duration': duration}})
+    bounds = bounds_from_params(params)
+    space = search_space(scenario_from_params(params), bounds)
+    return escapable(space, bounds, min_separation_of(params['pursuer'])), params
+
+
+def _fuzzed(name, n, seed, duration):
+    """Return n scenarios of the file: every family, gains and starts of their own."""
+    space, _ = _space(name, duration)
+    rng = np.random.default_rng(seed)
+    out = []
+    for c in rate_candidates(n, seed):
+        s = scenario_of(space, c)
+        law = dataclasses.replace(s.law, d0=float(rng.uniform(2.0, 6.0)),
+                                  gamma=float(rng.uniform(0.02, 1.0)),
+                                  delta=float(rng.uniform(0.2, 2.0)))
+        r, bearing = rng.uniform(4.0, 15.0), rng.uniform(-math.pi, math.pi)
+        t = s.target_start
+        out.append(dataclasses.replace(s, law=law, target_start=UnicycleState(
+            r * math.cos(bearing), r * math.sin(bearing), t.theta, t.v)))
+    return out
+
+
+@pytest.mark.parametrize('name, seed', [(FILES[0], 0), (FILES[0], 1), (FILES[1], 2)])
+def test_every_array_of_every_step_is_the_scalar_simulators(name, seed):
+    scenarios = _fuzzed(name, 24, seed, 40.0)
+    assert {s.target_model for s in scenarios} >= {'scripted', 'mimic', 'evasive',
+                                                   'cut_inside'}
+    batch = run_batch(scenarios, tolerance=0.05, hold=10.0, window=50.0, record=True)
+    series = batch.series
+    for i, s in enumerate(scenarios):
+        r = simulate(s)
+        assert np.array_equal(series['t'], r.t)
+        expected = {'d': r.d, 'u': r.u, 'px': r.pursuer[:, 0], 'py': r.pursuer[:, 1],
+                    'pth': r.pursuer[:, 2], 'tx': r.target[:, 0], 'ty': r.target[:, 1],
+                    'tth': r.target[:, 2]}
+        for key, value in expected.items():
+            assert np.array_equal(series[key][:, i], value), (i, s.target_model, key)
+        # what the batch kept is what the series say
+        j = judge_run(r, 0.5, Judgement(tolerance=0.05))
+        assert batch.nearest[i] == j.nearest and batch.farthest[i] == j.farthest
+        assert batch.settle_time[i] == j.settle_time and batch.tail_error[i] == j.tail_error
+        assert batch.within[i] == j.within and not batch.off_path[i]
+        assert (batch.worst_after_settle[i] == j.worst_after_settle
+                or math.isnan(batch.worst_after_settle[i]) and math.isnan(j.worst_after_settle))
+
+
+def _same_verdicts(a, b):
+    for x, y in zip(a, b):
+        for field in dataclasses.fields(x):
+            u, v = getattr(x, field.name), getattr(y, field.name)
+            assert u == v or (isinstance(u, float) and math.isnan(u) and math.isnan(v)), field
+
+
+def test_the_rates_verdicts_are_the_scalar_ones_and_a_run_off_the_path_runs_alone():
+    # min_separation 6 m on runs that settle at d0 = 4 m: readings below it are believed
+    # (the machine's rule): those runs leave the batch's path and are simulated alone
+    space, _ = _space(FILES[0], 60.0)
+    base = space.base
+    space = dataclasses.replace(space, base=dataclasses.replace(
+        base, rules=dataclasses.replace(base.rules, min_separation=6.0)))
+    candidates = rate_candidates(30, 4)
+    assert {c.family for c in candidates} == set(RATE_FAMILIES)
+    judgement = Judgement(tolerance=0.05, lost_window=20.0)
+    starts = [scenario_of(space, c) for c in candidates]
+    near = [dataclasses.replace(s, target_start=UnicycleState(
+        8.0 * math.cos(k), 8.0 * math.sin(k), s.target_start.theta, s.target_start.v))
+        for k, s in enumerate(starts)]
+    off = run_batch(near, tolerance=0.05, hold=10.0, window=20.0).off_path
+    assert 0 < off.sum() < len(near)           # both paths are taken
+    got = scenario_verdicts(near, 6.0, judgement)
+    want = [judge_run(simulate(s), 6.0, judgement) for s in near]
+    _same_verdicts(got, want)
+    assert any(v.collision for v in want) and not all(v.collision for v in want)
+    # and through the candidates, as montecarlo calls it
+    _same_verdicts(batch_verdicts(space, 6.0, judgement, candidates[:6]),
+                   [judge_run(simulate(s), 6.0, judgement) for s in starts[:6]])
+
+
+def test_what_the_batch_does_not_take_is_said_and_refused():
+    for name, why in (('noisy_uwb.yaml', 'estimator kalman_turn'),
+                      ('paper_steady.yaml', 'estimator kalman_turn')):
+        assert batch_problem(scenario_from_params(load_params_file(CONFIG / name))) == why
+    s = _fuzzed(FILES[0], 2, 0, 10.0)
+    noisy = dataclasses.replace(s[0], sensor=dataclasses.replace(s[0].sensor, noise_std=0.01))
+    assert batch_problem(noisy) == 'a sensor that is not ideal'
+    assert batch_problem(dataclasses.replace(s[0], control_rate_hz=25.0)) == 'a control rate'
+    with pytest.raises(ValueError, match='not a batch scenario: a sensor'):
+        run_batch([s[0], noisy], tolerance=0.05, hold=10.0, window=50.0)
+    other = dataclasses.replace(s[1], duration=11.0)
+    with pytest.raises(ValueError, match='one sensor rate, duration'):
+        run_batch([s[0], other], tolerance=0.05, hold=10.0, window=50.0)
+
+
+@pytest.mark.slow
+def test_montecarlo_of_a_batched_file_gives_the_scalar_rates(tmp_path, monkeypatch):
+    # the whole row, whichever way the runs went (but how long they took)
+    from rangeguide_ros.app.parallel import Runner
+    from rangeguide_ros.tools import montecarlo
+    import yaml
+    tree = yaml.safe_load((CONFIG / FILES[0]).read_text())
+    tree['/**/plant']['ros__parameters']['duration'] = 120.0
+    short = tmp_path / 'short.yaml'
+    short.write_text(yaml.safe_dump(tree))
+    with Runner(1) as runner:
+        batched = montecarlo.rates_of(short, 12, runner, seed=3, falsify_runs=0)
+        monkeypatch.setattr(montecarlo, 'batch_problem', lambda s: 'forced')
+        scalar = montecarlo.rates_of(short, 12, runner, seed=3, falsify_runs=0)
+    assert batched.pop('batched') is True and scalar.pop('batched') is False
+    for row in (batched, scalar):
+        row.pop('wall_s')
+    assert json_equal(batched, scalar)
+
+
+def json_equal(a, b):
+    import json
+    return json.dumps(a, sort_keys=True) == json.dumps(b, sort_keys=True)
