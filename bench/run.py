@@ -36,7 +36,7 @@ import numpy as np
 
 from rangeguide_ros.app.parallel import Runner
 from rangeguide_ros.app.progress import Progress
-from rangeguide_ros.core.analysis.falsify import search_space
+from rangeguide_ros.core.analysis.falsify import scenario_of, search_space
 from rangeguide_ros.core.analysis.optimal import shortest_time_to_circle
 from rangeguide_ros.core.analysis.sampled import predicted_band
 from rangeguide_ros.core.analysis.theory import check
@@ -250,10 +250,33 @@ def simulator_speed() -> dict:
     simulate_batch(gamma=0.3, delta=0.83, d0=2.0, vmax2=0.5, umax2=1.0, vmax1=0.15, umax1=0.5,
                    amax1=0.0, pursuer0=p0, target0=t_0)
     batch_wall = time.perf_counter() - t0
-    return {'scalar_sim_s_per_wall_s': 150.0 / scalar_wall,
-            'scalar_runs_per_s': 1.0 / scalar_wall,
-            'batch_runs_per_s': n / batch_wall,
-            'batch_over_scalar': (n / batch_wall) / (1.0 / scalar_wall)}
+    out = {'scalar_sim_s_per_wall_s': 150.0 / scalar_wall,
+           'scalar_runs_per_s': 1.0 / scalar_wall,
+           'batch_runs_per_s': n / batch_wall,
+           'batch_over_scalar': (n / batch_wall) / (1.0 / scalar_wall)}
+    return {**out, **batch_loop_speed()}
+
+
+def batch_loop_speed(duration: float = 60.0) -> dict:
+    """The rates' runs of fast_target.yaml: 1000 together (batch_loop) against one at a time."""
+    from rangeguide_ros.core.analysis.rates import escapable, rate_candidates
+    from rangeguide_ros.core.world.batch_loop import run_batch
+    from rangeguide_ros.params.pursuer_config import min_separation_of
+    params = load_params_file(ROOT / 'config' / 'fast_target.yaml',
+                              {'plant': {'duration': duration}})
+    bounds = bounds_from_params(params)
+    space = escapable(search_space(scenario_from_params(params), bounds), bounds,
+                      min_separation_of(params['pursuer']))
+    scenarios = [scenario_of(space, c) for c in rate_candidates(1000, 0)]
+    t0 = time.perf_counter()
+    for sc in scenarios[:5]:
+        simulate(sc)
+    scalar = 5 / (time.perf_counter() - t0)
+    t0 = time.perf_counter()
+    run_batch(scenarios, tolerance=0.05, hold=10.0, window=50.0)
+    batch = len(scenarios) / (time.perf_counter() - t0)
+    return {'batch_loop_runs_per_s': batch, 'batch_loop_scalar_runs_per_s': scalar,
+            'batch_loop_over_scalar': batch / scalar, 'batch_loop_duration_s': duration}
 
 
 def _space_of(path: Path):
@@ -665,8 +688,14 @@ def write(results: dict) -> None:
               f'| offline simulator (sim s / wall s) | {s["scalar_sim_s_per_wall_s"]:.0f} | '
               f'real time 1 | {s["scalar_sim_s_per_wall_s"]:.0f} |',
               f'| batch Monte Carlo (runs / s, 150 s runs) | {s["batch_runs_per_s"]:.1f} | '
-              f'scalar simulator {s["scalar_runs_per_s"]:.2f} | {s["batch_over_scalar"]:.0f} |',
-              '']
+              f'scalar simulator {s["scalar_runs_per_s"]:.2f} | {s["batch_over_scalar"]:.0f} |']
+    if 'batch_loop_runs_per_s' in s:
+        lines.append(f'| the rates of fast_target.yaml, 1000 runs together (batch_loop, the '
+                     f'same decisions; runs / s, {s["batch_loop_duration_s"]:.0f} s runs) | '
+                     f'{s["batch_loop_runs_per_s"]:.1f} | one at a time '
+                     f'{s["batch_loop_scalar_runs_per_s"]:.2f} | '
+                     f'{s["batch_loop_over_scalar"]:.0f} |')
+    lines += ['']
     lines += ros_layer.lines(results)
     lines += _theory_lines(results)
     lines += _rates_lines()
