@@ -258,7 +258,7 @@ def simulator_speed() -> dict:
 
 
 def batch_loop_speed(duration: float = 60.0) -> dict:
-    """The rates' runs of fast_target.yaml: 1000 together (batch_loop) against one at a time."""
+    """Time the rates' runs of fast_target.yaml: 1000 together (batch_loop), one at a time."""
     from rangeguide_ros.core.analysis.rates import escapable, rate_candidates
     from rangeguide_ros.core.world.batch_loop import run_batch
     from rangeguide_ros.params.pursuer_config import min_separation_of

@@ -31,7 +31,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 import math
-from typing import Any
+from typing import Any, TypeVar
 
 import numpy as np
 
@@ -42,8 +42,11 @@ __all__ = ['UnicycleLimits', 'UnicycleState', 'range_and_rate', 'relative_to', '
            'step_arrays', 'wrap_angle', 'yaw_of']
 
 
-def wrap_angle(a: float) -> float:
-    """Wrap an angle to [-pi, pi) [rad]."""
+Angle = TypeVar('Angle', float, np.ndarray)
+
+
+def wrap_angle(a: Angle) -> Angle:
+    """Wrap an angle to [-pi, pi) [rad] (a float, or each element of an array)."""
     return (a + math.pi) % (2.0 * math.pi) - math.pi
 
 

@@ -235,7 +235,7 @@ def run_batch(scenarios: Sequence[Scenario], *, tolerance: float, hold: float, w
                 heading = (pth if kind == 1 else np.arctan2(ty - py, tx - px) if kind == 2
                            else np.arctan2(py - ty, px - tx))
                 v_cmd = np.where(mask, tg['speed'], v_cmd)
-                w_cmd = np.where(mask, tg['gain'] * _wrap(heading + tg['offset'] - tth),
+                w_cmd = np.where(mask, tg['gain'] * wrap_angle(heading + tg['offset'] - tth),
                                  w_cmd)
         if record:
             for name, value in (('d', d), ('u', u), ('px', px), ('py', py), ('pth', pth),
@@ -253,11 +253,3 @@ def run_batch(scenarios: Sequence[Scenario], *, tolerance: float, hold: float, w
         out.series = {name: np.array(v) for name, v in series.items()}
         out.series['t'] = np.array(times)
     return out
-
-
-def _wrap(a: np.ndarray) -> np.ndarray:
-    """:func:`~rangeguide_ros.core.kinematics.wrap_angle` of each element."""
-    return (a + math.pi) % (2.0 * math.pi) - math.pi
-
-
-assert _wrap(np.array([3.5]))[0] == wrap_angle(3.5)
