@@ -144,15 +144,24 @@ def test_a_parameter_storm_then_a_dead_range_still_stops_and_logs_a_few_lines():
 
 @pytest.mark.slow
 def test_odometry_an_hour_ahead_at_1khz_is_refused_without_delaying_commands_or_the_stop():
-    rig, lines, flood, stamps, last, stop = _storm_then_silence(FLOOD, '1000', '8', '3600')
+    rig, lines, flood, stamps, last, stop = _storm_then_silence(FLOOD, '1000', '120', '3600')
     try:
         moving = [s for s, v in stamps if v > 0.0]
         # commands keep answering the readings; the stop is the machine's, within the margin
         assert len(moving) >= 10 and stop - last <= 0.5 + 0.1 + 0.4, (len(moving), stop - last)
+        # the flood goes on until the pursuer's diagnostics count refused samples (how many
+        # arrive is best effort under load; a clean clone beside two yes once saw the
+        # diagnostics before the first: the test waited a fixed 8 s of flood)
+        deadline, values = time.monotonic() + 90.0, {}
+        while flood.poll() is None and time.monotonic() < deadline:
+            rig.spin(0.1)
+            _, values = rig.diag_values()
+            if 'rejected_odometry_clock' in values:
+                break
+        flood.kill()
         flood.communicate(timeout=60)
-        _, values = rig.diag_values()
-        # every sample that arrived was refused (how many arrive is best effort: load)
-        assert int(values['rejected_odometry_clock']) >= 1, values
+        # every sample that arrived was refused
+        assert int(values.get('rejected_odometry_clock', 0)) >= 1, values
         assert values['odometry_accepted'] == '0'
     finally:
         rig.close()
