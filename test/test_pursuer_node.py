@@ -77,8 +77,11 @@ def test_with_odometry_it_subscribes_its_own_odom_and_takes_the_turn_rate(graph)
     node = make([Parameter('ego_motion', value='odometry')])
     pub = probe.create_publisher(Odometry, 'odom', 10)
     spin_until(lambda: pub.get_subscription_count() > 0)
-    subs = {name for name, _ in node.get_subscriber_names_and_types_by_node('pursuer', '/')}
-    assert subs == {'/range', '/odom'}          # its own odometry: nothing of the target
+
+    def subs():
+        return {name for name, _ in node.get_subscriber_names_and_types_by_node('pursuer', '/')}
+    # the graph's view of a node lags its matched subscriptions under load: wait for it
+    assert spin_until(lambda: subs() == {'/range', '/odom'}, limit=1500), subs()
     msg = Odometry()
     msg.header.stamp.sec = 3
     msg.twist.twist.linear.x, msg.twist.twist.angular.z = 0.5, 0.8
@@ -722,7 +725,8 @@ def test_the_managed_pursuer_moves_only_when_active_through_its_lifecycle_servic
     node, pub, got = _connect(make, probe, spin_until, [Parameter('autostart', value=False)])
     change = probe.create_client(ChangeState, 'pursuer/change_state')
     get = probe.create_client(GetState, 'pursuer/get_state')
-    assert spin_until(lambda: change.service_is_ready() and get.service_is_ready())
+    # up to 1500 spins (30 s): a clean clone beside two yes once missed the default 300
+    assert spin_until(lambda: change.service_is_ready() and get.service_is_ready(), limit=1500)
 
     def call(client, request):
         future = client.call_async(request)
