@@ -128,7 +128,7 @@ def jobs(folder):
                      'sensor.trace': str(path)}
             told = {'range_offset': cal.offset, 'range_scale': cal.scale,
                     'range_noise_std': max(cal.calibrated_std, 1e-3)}
-            chosen = gains_for(cal)[1]       # what calibrate's snippet carries
+            kind, chosen = gains_for(cal)       # what calibrate's snippet carries
             sensor = {'sensor.bias': cal.offset, 'sensor.scale': cal.scale}
             model = {**sensor, 'sensor.noise_std': cal.white_std,
                      'sensor.correlated_std': cal.correlated_std,
@@ -148,7 +148,7 @@ def jobs(folder):
                     (f'{stream} agile_exact', trace, {**told, **AGILE}, True, None),
                     (f'{stream} snippet', trace, {**told, **chosen}, False, None),
                     (f'{stream} snippet_exact', trace, {**told, **chosen}, True, None)]
-            kinds[gains_for(cal)[0]] = kinds.get(gains_for(cal)[0], 0) + 1
+            kinds[kind] = kinds.get(kind, 0) + 1
     return out
 
 

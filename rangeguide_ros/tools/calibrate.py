@@ -57,6 +57,7 @@ OPTIONAL = ('speed',)
 def format_calibration(c: Calibration, source: str) -> str:
     """Return the printed report."""
     low, high = c.reference_span
+    kind, gains = gains_for(c)
     length = ('' if math.isnan(c.correlation_length)
               else f', {c.correlation_length:.3f} m of travel')
     return '\n'.join([
@@ -72,8 +73,8 @@ def format_calibration(c: Calibration, source: str) -> str:
         f'{1e3 * c.gap_max:.1f} ms',
         f'  the pursuer: range_offset {c.offset:.4f}, range_scale {c.scale:.5f}, '
         f'range_noise_std {c.calibrated_std:.4f}',
-        f'  gains: {_gains_note(gains_for(c)[0])} (' + ', '.join(
-            f'{k} {v}' for k, v in gains_for(c)[1].items()) + ')'])
+        f'  gains: {_gains_note(kind)} (' + ', '.join(
+            f'{k} {v}' for k, v in gains.items()) + ')'])
 
 
 def snippet(c: Calibration, source: str) -> str:
