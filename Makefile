@@ -71,6 +71,8 @@ lint: build
 # docs/parameters.md is generated from rangeguide_ros/params/param_spec.py (test_docs.py checks it)
 docs: build
 	$(RUN) python -m rangeguide_ros.tools.paramdoc docs/parameters.md
+	$(RUN) python -m rangeguide_ros.tools.layout --out-file foxglove/layout.json
+	$(RUN) python -m rangeguide_ros.tools.layout --robot --out-file foxglove/robot_layout.json
 
 clean:
 	rm -rf $(WS) $(OUT)
@@ -78,7 +80,7 @@ clean:
 # Re-record the reference bags in bags/ from the live trio (lockstep simulated time).
 # The topics and flush period are each params file's recorder section (the same that
 # `ros2 launch rangeguide_ros sim.launch.py record:=NAME` uses); markers once a second
-# (config): each bag stays under 2 MB.
+# (config): each bag stays under 3 MB.
 REF_BAGS := paper_steady paper_maneuver noisy_uwb
 bags: build
 	for n in $(REF_BAGS); do \

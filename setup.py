@@ -39,6 +39,7 @@ EXECUTABLES = {
     'falsify': 'rangeguide_ros.tools.falsify:main',
     'calibrate': 'rangeguide_ros.tools.calibrate:main',
     'csv2bag': 'rangeguide_ros.tools.csv2bag:main',
+    'layout': 'rangeguide_ros.tools.layout:main',
 }
 
 setup(
@@ -51,7 +52,7 @@ setup(
         (f'share/{PACKAGE}', ['package.xml']),
         (f'share/{PACKAGE}/config', sorted(glob('config/*.yaml'))),
         (f'share/{PACKAGE}/launch', sorted(glob('launch/*.launch.py'))),
-        (f'share/{PACKAGE}/foxglove', ['foxglove/layout.json']),
+        (f'share/{PACKAGE}/foxglove', sorted(glob('foxglove/*.json'))),
         *[(f'share/{PACKAGE}/{d}', sorted(glob(f'{d}/*')))
           for d in sorted(glob('bags/*')) if Path(d).is_dir()],
         (f'share/{PACKAGE}/bags', sorted(p for p in glob('bags/*') if Path(p).is_file())),

@@ -63,7 +63,7 @@
     flush_period: 5.0     # [s] steady time between chunk flushes: larger chunks compress better
     # what make bags records and sim.launch.py record:= records (cmd_vel is left out:
     # guidance/command carries the same command with its stamp; /clock too: log times are
-    # simulated time); truth and markers are what the Foxglove layout shows; guidance/events is
-    # what the pursuer consumed: regress replays it exactly
-    topics: [range, pursuer/odom, target/odom, truth, markers, guidance/state, guidance/command,
-             guidance/events]
+    # simulated time); truth, the poses and markers are what the Foxglove layout shows;
+    # guidance/events is what the pursuer consumed: regress replays it exactly
+    topics: [range, pursuer/odom, target/odom, truth, pursuer/pose, target/pose, markers,
+             guidance/state, guidance/command, guidance/events]

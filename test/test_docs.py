@@ -18,6 +18,7 @@ import json
 import re
 
 from conftest import ROOT
+from rangeguide_ros.tools import layout
 from rangeguide_ros.tools.paramdoc import render
 
 README = (ROOT / 'README.md').read_text()
@@ -26,6 +27,15 @@ README = (ROOT / 'README.md').read_text()
 def test_parameter_page_is_generated_from_the_current_specs():
     assert (ROOT / 'docs' / 'parameters.md').read_text() == render(), \
         'docs/parameters.md is stale: run `make docs`'
+
+
+def test_the_shipped_layouts_are_generated_from_the_current_code():
+    shipped = {'layout.json': layout.simulation_layout(),
+               'robot_layout.json': layout.robot_layout()}
+    for name, expected in shipped.items():
+        assert (ROOT / 'foxglove' / name).read_text() == layout.render(expected), \
+            f'foxglove/{name} is stale: run `make docs`'
+    assert sorted(p.name for p in (ROOT / 'foxglove').iterdir()) == sorted(shipped)
 
 
 def test_readme_is_a_front_door():

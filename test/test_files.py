@@ -112,13 +112,19 @@ def _alias_bomb():
     return '\n'.join(lines) + '\n'
 
 
-def _damaged_copy(source_bag, tmp_path, name='bag', opcode=0x06):
-    """Copy the bag and flip 300 bytes in the middle of the record (a chunk) nearest its middle."""
+def _damaged_copy(source_bag, tmp_path, name='bag', opcode=0x06, min_length=0):
+    """
+    Copy the bag; flip 300 bytes in the middle of the record (a chunk) nearest its middle.
+
+    Only records of at least ``min_length`` bytes are taken (a message index of more
+    than 300 bytes keeps its header: its entries are what is damaged).
+    """
     bag = tmp_path / name
     shutil.copytree(source_bag, bag)
     mcap = next(bag.glob('*.mcap'))
     data = bytearray(mcap.read_bytes())
-    pos, _, length = min((r for r in mcap_records(data) if r[1] == opcode),
+    pos, _, length = min((r for r in mcap_records(data) if r[1] == opcode
+                          and r[2] >= min_length),
                          key=lambda r: abs(r[0] - len(data) // 2))
     middle = pos + 9 + length // 2 - min(150, length // 2)
     span = min(300, length)
@@ -130,7 +136,7 @@ def _damaged_copy(source_bag, tmp_path, name='bag', opcode=0x06):
 def test_a_corrupt_message_index_is_rebuilt_and_every_message_kept(tmp_path, source_bag):
     # the chunks are intact, so every message survives; an index reader would have read
     # garbage offsets, so the bag is not "intact" and the index is written anew
-    bag, mcap = _damaged_copy(source_bag, tmp_path, opcode=0x07)
+    bag, mcap = _damaged_copy(source_bag, tmp_path, opcode=0x07, min_length=400)
     before = sorted(read_bag(source_bag))
     report = repair_bag(bag)
     assert report.repaired and report.skipped == () and 'indexes rebuilt' in report.stopped_by

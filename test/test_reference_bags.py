@@ -59,7 +59,7 @@ def test_closed_loop_metrics_match_the_stored_ones(name):
 @pytest.mark.parametrize('name', BAGS)
 def test_bags_open_with_both_readers_and_metadata_is_complete(name):
     path = ROOT / 'bags' / name
-    assert sum(p.stat().st_size for p in path.iterdir()) < 2_000_000
+    assert sum(p.stat().st_size for p in path.iterdir()) < 3_000_000   # poses and events
     info = yaml.safe_load((path / 'metadata.yaml').read_text())['rosbag2_bagfile_information']
     assert info['version'] == 9 and info['storage_identifier'] == 'mcap'
     for key in ('duration', 'starting_time', 'message_count', 'topics_with_message_count',

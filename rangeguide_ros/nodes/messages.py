@@ -20,6 +20,7 @@ import math
 from typing import Any
 
 from builtin_interfaces.msg import Time
+from geometry_msgs.msg import PoseStamped
 from nav_msgs.msg import Odometry
 from rclpy.publisher import Publisher
 from rclpy.qos import qos_profile_sensor_data, QoSProfile, ReliabilityPolicy
@@ -27,8 +28,8 @@ from rclpy.qos import qos_profile_sensor_data, QoSProfile, ReliabilityPolicy
 from ..core.kinematics import UnicycleState, yaw_of
 from ..core.stamps import from_seconds, to_seconds
 
-__all__ = ['frame', 'listened', 'odometry', 'qos_by_name', 'qos_summary', 'queued',
-           'state_from_odometry',
+__all__ = ['frame', 'listened', 'odometry', 'pose_stamped', 'qos_by_name', 'qos_summary',
+           'queued', 'state_from_odometry',
            'stamp_to_seconds', 'seconds_to_stamp', 'yaw_of']
 
 
@@ -60,13 +61,27 @@ def odometry(state: UnicycleState, turn_rate: float, stamp: Time, frame_id: str,
     msg.header.stamp = stamp
     msg.header.frame_id = frame_id
     msg.child_frame_id = child_frame_id
-    msg.pose.pose.position.x = state.x
-    msg.pose.pose.position.y = state.y
-    msg.pose.pose.orientation.z = math.sin(state.theta / 2.0)
-    msg.pose.pose.orientation.w = math.cos(state.theta / 2.0)
+    _set_pose(msg.pose.pose, state)
     msg.twist.twist.linear.x = state.v
     msg.twist.twist.angular.z = turn_rate
     return msg
+
+
+def pose_stamped(state: UnicycleState, stamp: Time, frame_id: str) -> PoseStamped:
+    """Return the planar pose of a unicycle state (what Foxglove's 3D panel draws)."""
+    msg = PoseStamped()
+    msg.header.stamp = stamp
+    msg.header.frame_id = frame_id
+    _set_pose(msg.pose, state)
+    return msg
+
+
+def _set_pose(pose: Any, state: UnicycleState) -> None:
+    """Write a planar state's position and yaw into a ``geometry_msgs/Pose``."""
+    pose.position.x = state.x
+    pose.position.y = state.y
+    pose.orientation.z = math.sin(state.theta / 2.0)
+    pose.orientation.w = math.cos(state.theta / 2.0)
 
 
 def state_from_odometry(msg: Odometry) -> UnicycleState:

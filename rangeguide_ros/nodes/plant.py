@@ -23,7 +23,9 @@ plus ground truth on ``pursuer/odom`` (in ``world_frame``), the pursuer's own
 odometry on ``pursuer/wheel_odom`` (in ``odom_frame``, REP 105: its start pose
 is the origin; ``odometry.*`` add scale error, gyro bias and noise), the true
 range and range rate on ``truth`` (``Vector3Stamped``: x = d [m], y = d'
-[m/s], z = d - ``markers.d0`` [m]) and, every ``markers.period``, ``markers``
+[m/s], z = d - ``markers.d0`` [m]), both robots' true poses every step on
+``pursuer/pose`` and ``target/pose`` (``PoseStamped`` in ``world_frame``: what a 3D
+view draws at the step rate) and, every ``markers.period``, ``markers``
 (``visualization_msgs/MarkerArray`` in ``world_frame``: the d0 circle around
 the true target and both robots). Frame ids are namespace-aware
 (:func:`~rangeguide_ros.nodes.messages.frame`).
@@ -48,7 +50,7 @@ import math
 import sys
 from typing import Any
 
-from geometry_msgs.msg import Twist, TwistStamped, Vector3Stamped
+from geometry_msgs.msg import PoseStamped, Twist, TwistStamped, Vector3Stamped
 from nav_msgs.msg import Odometry
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
@@ -57,7 +59,8 @@ from rosgraph_msgs.msg import Clock as ClockMsg
 from sensor_msgs.msg import Range
 from visualization_msgs.msg import Marker, MarkerArray
 
-from .messages import frame, listened, odometry, qos_by_name, seconds_to_stamp, stamp_to_seconds
+from .messages import (frame, listened, odometry, pose_stamped, qos_by_name, seconds_to_stamp,
+                       stamp_to_seconds)
 from .recorder import READY_TOPIC
 from .ros_params import declare_specs
 from .runtime import LockstepClock, run_nodes
@@ -120,6 +123,8 @@ class PlantNode(Node):
         self._wheel_pub = self.create_publisher(Odometry, 'pursuer/wheel_odom', 10)
         self._truth_pub = self.create_publisher(Vector3Stamped, 'truth', 10)
         self._marker_pub = self.create_publisher(MarkerArray, 'markers', 10)
+        self._pose_pubs = (self.create_publisher(PoseStamped, 'pursuer/pose', 10),
+                           self.create_publisher(PoseStamped, 'target/pose', 10))
         stamped = shell.cmd_vel_stamped
         self.create_subscription(TwistStamped if stamped else Twist, 'cmd_vel', self._on_cmd, 10)
         self._dt = 1.0 / shell.sensor_rate
@@ -209,9 +214,12 @@ class PlantNode(Node):
         self._state = self._body.state
 
     def _publish_truth(self, t: float, stamp: Any) -> None:
-        """Publish the true d and d', and (every markers.period) the markers."""
+        """Publish the true d and d', both robots' poses, and (every markers.period) markers."""
         if self._target is None:
             return
+        for pub, state in zip(self._pose_pubs, (self._state, self._target)):
+            if listened(pub):     # every step: the 3D panel draws the robots at the step rate
+                pub.publish(pose_stamped(state, stamp, self.frames['world_frame']))
         period = self._p.markers_period
         if (period > 0.0 and t >= self._last_markers + period - 1e-9
                 and listened(self._marker_pub)):
