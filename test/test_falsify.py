@@ -25,6 +25,7 @@ import time
 from conftest import CONFIG, executable, isolate_dds, node_env
 import numpy as np
 import pytest
+from rangeguide_ros.app.cases import write_case
 from rangeguide_ros.core.analysis.falsify import (Candidate, cross_entropy, evaluate, FAMILIES,
                                                   least_start_distance, search_space)
 from rangeguide_ros.core.analysis.rates import escape_distance
@@ -334,7 +335,7 @@ def test_an_unreachable_scheduler_is_one_line(capsys, monkeypatch):
 def test_scenario_from_a_written_case_keeps_the_users_loop(tmp_path):
     space = _space('noisy_uwb.yaml')
     c = Candidate('piecewise', tuple([0.5] * 19), 3)
-    path = falsify_cli.write_case(CONFIG / 'noisy_uwb.yaml', space, c, tmp_path)
+    path = write_case(CONFIG / 'noisy_uwb.yaml', space, c, tmp_path, 'noisy_uwb_worst', 'A case')
     sc = scenario_from_file(path)
     base = scenario_from_file(CONFIG / 'noisy_uwb.yaml')
     assert sc.estimator == base.estimator and sc.sensor == base.sensor and sc.law == base.law

@@ -257,3 +257,46 @@ def test_montecarlo_seed_draws_other_runs_and_the_same_seed_the_same(capsys):
         out = capsys.readouterr().out
         rows.setdefault(seed, []).append(out.split('nearest')[1].split('\n')[0])
     assert rows[7][0] == rows[7][1] and rows[0][0] != rows[7][0], rows
+
+
+def test_a_drawn_run_replays_bit_for_bit_through_the_case_montecarlo_writes(tmp_path):
+    # #41: a run drawn by montecarlo --seed S is written as a case; simulate of it is that
+    # run, array by array, for a draw of every family (the file's own target model too);
+    # noisy_uwb: the sensor's noise from the draw's seed, kalman_turn, the gate
+    from rangeguide_ros.core.analysis.falsify import scenario_of
+    from rangeguide_ros.core.analysis.rates import RATE_FAMILIES, rate_candidates
+    from rangeguide_ros.tools.montecarlo import rate_space, write_draw
+    path, seed = CONFIG / 'noisy_uwb.yaml', 3
+    _, space, limit = rate_space(path)
+    drawn = rate_candidates(80, seed)
+    first = {c.family: k for k, c in reversed(list(enumerate(drawn)))}
+    assert set(first) == set(RATE_FAMILIES)
+    for family, k in sorted(first.items()):
+        run = simulate(scenario_of(space, drawn[k]))
+        case = write_draw(path, seed, k, tmp_path)
+        assert case.name == f'{path.stem}_seed{seed}_draw{k}.yaml'
+        again = simulate(scenario_from_file(case))
+        for array in ('t', 'pursuer', 'target', 'd', 'z', 'd_hat', 'd_dot_hat', 'sigma', 'u'):
+            assert np.array_equal(getattr(run, array), getattr(again, array),
+                                  equal_nan=True), (family, k, array)
+        assert judge_run(run, limit) == judge_run(again, limit)
+
+
+def test_montecarlo_names_its_failed_draws_and_writes_the_one_asked(tmp_path, capsys):
+    from rangeguide_ros.tools import montecarlo
+    args = [str(CONFIG / 'paper_steady.yaml'), '--runs', '3', '--falsify-runs', '0',
+            '--seed', '3', '--out-dir', str(tmp_path)]
+    assert montecarlo.main(args + ['--write-case', '2', '--write-case', '0']) == 0
+    out = capsys.readouterr().out
+    row, = json.loads((tmp_path / 'rates.json').read_text())
+    assert set(row['failed_draws']) == {'collision', 'lost', 'runaway'}
+    assert len(row['failed_draws']['lost']) == row['lost']['count']
+    for k in (0, 2):
+        case = tmp_path / f'paper_steady_seed3_draw{k}.yaml'
+        assert f'draw {k} written: {case}' in out and case.with_suffix('.csv').is_file()
+        assert case.read_text().startswith(f'# Draw {k} of montecarlo --seed 3 for ')
+    for bad in (['--write-case', '3'], ['--write-case', '-1']):
+        with pytest.raises(SystemExit) as stop:
+            montecarlo.main(args + bad)
+        assert stop.value.code == 2
+    assert 'must lie in 0-2' in capsys.readouterr().err

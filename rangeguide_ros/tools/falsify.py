@@ -46,23 +46,21 @@ import sys
 import time
 from typing import Any, Sequence
 
+from ..app.cases import write_case
 from ..app.cli import add_out_dir, output_dir_problem, Parser, run_cli
 from ..app.parallel import add_arguments, Interrupted, Runner
 from ..app.progress import Progress
-from ..core.analysis.falsify import (Candidate, case_tables, cross_entropy, evaluate, OBJECTIVES,
-                                     Outcome, outcome_of, scenario_of, search_space, SearchResult,
+from ..core.analysis.falsify import (Candidate, cross_entropy, evaluate, OBJECTIVES, Outcome,
+                                     outcome_of, scenario_of, search_space, SearchResult,
                                      SearchSpace)
 from ..core.analysis.rates import escapable, RUNAWAY_MARGIN
 from ..core.errors import UserError
-from ..core.files import make_folder, write_atomic
 from ..core.world.simulator import simulate
-from ..core.world.targets import TARGET_MODELS, write_script
 from ..params.pursuer_config import min_separation_of
-from ..params.safeyaml import dump_yaml, load_yaml_file
 from ..params.scenario import (bounds_from_params, load_params_file, scenario_from_file,
                                scenario_from_params)
 
-__all__ = ['describe', 'main', 'run_search', 'write_case']
+__all__ = ['describe', 'main', 'run_search']
 
 
 def run_search(space: SearchSpace, runner: Runner, *, population: int = 16,
@@ -114,47 +112,6 @@ def describe(space: SearchSpace, c: Candidate, o: Outcome) -> dict[str, Any]:
         'start_distance': math.hypot(sc.target_start.x, sc.target_start.y),
         'starts_meet_6': space.meets_6, 'sensor_seed': c.seed,
     }
-
-
-def _section(tree: dict, node: str) -> dict:
-    key = next((k for k in tree if str(k).rsplit('/', 1)[-1] == node), f'/**/{node}')
-    return tree.setdefault(key, {}).setdefault('ros__parameters', {})
-
-
-def write_case(params_path: Path, space: SearchSpace, c: Candidate, out: Path) -> Path:
-    """
-    Write the worst case as ``out/<stem>_worst.yaml`` and its command table ``.csv``.
-
-    The target becomes ``scripted`` with the commands the searched run gave, its
-    bounds the ones the pursuer declares; the start poses and the sensor seed are
-    the candidate's. Everything else is the user's file.
-    """
-    make_folder(out)
-    stem = f'{params_path.stem}_worst'
-    run = simulate(scenario_of(space, c))
-    table = out / f'{stem}.csv'
-    write_script(table, *case_tables(run))
-    tree = load_yaml_file(params_path) or {}
-    if not isinstance(tree, dict):
-        raise UserError(f'{params_path}: not a params file')
-    sc = run.scenario
-    target, plant = _section(tree, 'target_sim'), _section(tree, 'plant')
-    for stale in [k for k in target if str(k).split('.')[0] in TARGET_MODELS]:
-        del target[stale]          # the settings of the file's own target model
-    lim = space.limits
-    # the table beside the case, named relative to it: the pair moves as one
-    target.update({'model': 'scripted', 'scripted': {'path': table.name},
-                   'max_speed': lim.max_speed, 'max_turn_rate': lim.max_turn_rate,
-                   'max_accel': lim.max_accel, 'initial_x': sc.target_start.x,
-                   'initial_y': sc.target_start.y, 'initial_theta': sc.target_start.theta,
-                   'initial_speed': sc.target_start.v})
-    plant.update({'initial_x': sc.pursuer_start.x, 'initial_y': sc.pursuer_start.y,
-                  'initial_theta': sc.pursuer_start.theta, 'seed': c.seed})
-    path = out / f'{stem}.yaml'
-    header = (f'# Worst case falsify found for {params_path}: target {c.family} within the '
-              f'declared bounds,\n# replayed from {table.name}. Run: simulate {path}\n')
-    write_atomic(path, header + dump_yaml(tree, sort_keys=False))
-    return path
 
 
 def _report(space: SearchSpace, result: SearchResult, params_path: Path,
@@ -211,7 +168,8 @@ def _write(params_path: Path, space: SearchSpace, c: Candidate, out: Path | None
     if out is None:
         return
     try:
-        path = write_case(params_path, space, c, out)
+        path = write_case(params_path, space, c, out, f'{params_path.stem}_worst',
+                          'Worst case falsify found')
     except UserError as err:
         info['write_error'] = str(err)
         raise

@@ -61,11 +61,12 @@ from typing import Any, Sequence
 
 import numpy as np
 
+from ..app.cases import write_case
 from ..app.cli import add_out_dir, output_dir_problem, Parser, run_cli
 from ..app.parallel import add_arguments, Interrupted, Runner
 from ..app.progress import Progress
 from ..core.analysis.falsify import (cross_entropy, evaluate, least_start_distance, quick_runs,
-                                     quick_worst, search_space)
+                                     quick_worst, search_space, SearchSpace)
 from ..core.analysis.rates import (batch_verdicts, clopper_pearson_upper, escapable,
                                    Judgement, LOST_BAND, rate_candidates, run_verdict,
                                    RunVerdict)
@@ -94,6 +95,7 @@ EVIDENCE_SETS = {
 }
 CHUNK = 100         # runs per task: the unit of work a worker takes
 BATCH = 1000        # runs advanced together in one task of the rates (batch_loop)
+DRAWS_LISTED = 100  # failed draws a rates row names, per failure
 
 
 @dataclass(frozen=True)
@@ -307,6 +309,35 @@ class RatesInterrupted(KeyboardInterrupt):
         self.row = row
 
 
+def rate_space(path: Path) -> tuple[dict[str, Any], SearchSpace, float]:
+    """Return a params file's sections, the space its rates draw from, its min_separation."""
+    from ..params.pursuer_config import min_separation_of
+    from ..params.scenario import (bounds_from_params, load_params_file, ParamsFileError,
+                                   scenario_from_params)
+    params = load_params_file(path)
+    try:
+        bounds = bounds_from_params(params)
+        space = search_space(scenario_from_params(params), bounds)
+        limit = min_separation_of(params['pursuer'])
+    except UserError as err:
+        raise ParamsFileError(f'{path}: {err}') from err
+    return params, escapable(space, bounds, limit), limit
+
+
+def write_draw(path: Path, seed: int, k: int, out: Path) -> Path:
+    """
+    Write draw ``k`` (from 0) of ``montecarlo PATH --seed SEED`` as a case in ``out``.
+
+    ``out/<stem>_seed<SEED>_draw<k>.yaml`` and its target's command table:
+    ``simulate`` of it repeats that run bit for bit (the draws of a seed do not
+    depend on ``--runs``: the first k + 1 are the same for any larger count).
+    """
+    _, space, _ = rate_space(path)
+    c = rate_candidates(k + 1, seed)[k]
+    return write_case(path, space, c, out, f'{path.stem}_seed{seed}_draw{k}',
+                      f'Draw {k} of montecarlo --seed {seed}')
+
+
 def rates_of(path: Path, runs: int, runner: Runner, *, seed: int = 0,
              falsify_runs: int = 16, tolerance: float | None = None,
              lost_band: float = LOST_BAND) -> dict[str, Any]:
@@ -316,17 +347,8 @@ def rates_of(path: Path, runs: int, runner: Runner, *, seed: int = 0,
     :param tolerance: on |d - d0| [m]; default the file's own (``settling_band_of``).
     :raises RatesInterrupted: on Ctrl-C, with the rates of the runs that finished.
     """
-    from ..params.pursuer_config import min_separation_of
-    from ..params.scenario import (bounds_from_params, load_params_file, ParamsFileError,
-                                   scenario_from_params, settling_band_of)
-    params = load_params_file(path)
-    try:
-        bounds = bounds_from_params(params)
-        space = search_space(scenario_from_params(params), bounds)
-        limit = min_separation_of(params['pursuer'])
-    except UserError as err:
-        raise ParamsFileError(f'{path}: {err}') from err
-    space = escapable(space, bounds, limit)
+    from ..params.scenario import settling_band_of
+    params, space, limit = rate_space(path)
     judgement = Judgement(settling_band_of(params) if tolerance is None else tolerance,
                           lost_band)
     started = time.monotonic()
@@ -402,6 +424,9 @@ def _rates_row(path: Path, verdicts: list[RunVerdict], space: Any, limit: float,
                        never_within=sum(not v.within for v in verdicts))
     row['settle_time'] = settle_distribution([v.settle_time for v in verdicts],
                                              judgement.settle_hold)
+    # which draws failed (their numbers, at most DRAWS_LISTED each): --write-case K
+    row['failed_draws'] = {name: [k for k, v in enumerate(verdicts) if getattr(v, name)]
+                           [:DRAWS_LISTED] for name in FAILURES}
     return row
 
 
@@ -452,6 +477,12 @@ def format_rates(row: dict[str, Any]) -> str:
         lines.append(f'  settling ({st["hold"]:g} s within the tolerance): {st["settled"]} of '
                      f'{st["settled"] + st["never"]} runs, p50 {st["p50"]:.1f} s, p90 '
                      f'{st["p90"]:.1f} s, p99 {st["p99"]:.1f} s, max {st["max"]:.1f} s')
+    failed = row.get('failed_draws', {})
+    if any(failed.values()):
+        lines.append('  failed draws (montecarlo --write-case K writes one as a case): '
+                     + '; '.join(f'{name} ' + ', '.join(map(str, ks[:10]))
+                                 + (' ...' if len(ks) > 10 else '')
+                                 for name, ks in failed.items() if ks))
     f = row.get('falsifier')
     if f:
         lines.append(f'  falsifier\'s {f["runs"]} worst: ' + ', '.join(
@@ -484,6 +515,8 @@ def _rates_main(args: Any) -> int:
                 _write_rates(args.out, rows)
                 return 130
             print(format_rates(rows[-1]), flush=True)
+            for k in args.write_case:
+                print(f'  draw {k} written: {write_draw(path, args.seed, k, args.out)}')
     _write_rates(args.out, rows)
     bad = [r for r in rows if r['collision']['count'] or r['runaway']['count']
            or (r.get('falsifier') and (r['falsifier']['collision'] or r['falsifier']['runaway']))]
@@ -514,9 +547,16 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument('--lost-band', type=float, default=LOST_BAND, metavar='M',
                         help='with PARAMS: a run beyond this of d0 [m] in its last 50 s is '
                         f'lost (default {LOST_BAND:g})')
-    add_out_dir(parser, 'region.png and evidence.json (with PARAMS: rates.json)')
+    parser.add_argument('--write-case', type=int, action='append', default=[], metavar='K',
+                        help='with PARAMS and --out-dir: write draw K (from 0) of each file '
+                        'as a case simulate repeats bit for bit (repeatable)')
+    add_out_dir(parser, 'region.png and evidence.json (with PARAMS: rates.json, cases)')
     add_arguments(parser)
     args = parser.parse_args(argv)
+    if args.write_case and (not args.params or args.out is None):
+        parser.error('--write-case needs PARAMS and --out-dir')
+    if any(not 0 <= k < args.runs for k in args.write_case):
+        parser.error(f'--write-case K must lie in 0-{args.runs - 1} (the draws of --runs)')
     if args.out is not None and (problem := output_dir_problem('--out-dir', args.out)):
         parser.error(problem)
     if args.runs < 1 or args.cells < 2 or args.falsify_runs < 0:
