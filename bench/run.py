@@ -254,7 +254,7 @@ def simulator_speed() -> dict:
            'scalar_runs_per_s': 1.0 / scalar_wall,
            'batch_runs_per_s': n / batch_wall,
            'batch_over_scalar': (n / batch_wall) / (1.0 / scalar_wall)}
-    return {**out, **batch_loop_speed()}
+    return {**out, **batch_loop_speed(), **turning_batch_speed()}
 
 
 def batch_loop_speed(duration: float = 60.0) -> dict:
@@ -277,6 +277,31 @@ def batch_loop_speed(duration: float = 60.0) -> dict:
     batch = len(scenarios) / (time.perf_counter() - t0)
     return {'batch_loop_runs_per_s': batch, 'batch_loop_scalar_runs_per_s': scalar,
             'batch_loop_over_scalar': batch / scalar, 'batch_loop_duration_s': duration}
+
+
+def turning_batch_speed(n: int = 1000, steps: int = 400) -> dict:
+    """Time kalman_turn per reading: N filters as one batch against the scalar filter."""
+    from rangeguide_ros.core.estimation.turning import TurnAwareKalman
+    from rangeguide_ros.core.estimation.turning_batch import BatchTurnKalman
+    rng = np.random.default_rng(0)
+    t = np.arange(steps) / 20.0
+    z = 2.0 + 0.1 * np.sin(t / 3.0)[None, :] + 0.05 * rng.standard_normal((n, steps))
+    u = np.where(rng.random((n, steps)) < 0.5, -1.0, 1.0)
+    scalar = TurnAwareKalman(measurement_std=0.05)
+    t0 = time.perf_counter()
+    for k in range(steps):
+        scalar.update(float(t[k]), float(z[0, k]))
+        scalar.set_ego(float(t[k]), 0.5, float(u[0, k]))
+    per_scalar = (time.perf_counter() - t0) / steps
+    batch = BatchTurnKalman([TurnAwareKalman(measurement_std=0.05) for _ in range(n)])
+    t0 = time.perf_counter()
+    for k in range(steps):
+        batch.update(float(t[k]), z[:, k])
+        batch.command(0.5, u[:, k])
+    per_batch = (time.perf_counter() - t0) / (steps * n)
+    return {'turning_scalar_us_per_reading': per_scalar * 1e6,
+            'turning_batch_us_per_run_reading': per_batch * 1e6,
+            'turning_batch_over_scalar': per_scalar / per_batch, 'turning_batch_runs': n}
 
 
 def _space_of(path: Path):
@@ -695,6 +720,12 @@ def write(results: dict) -> None:
                      f'{s["batch_loop_runs_per_s"]:.1f} | one at a time '
                      f'{s["batch_loop_scalar_runs_per_s"]:.2f} | '
                      f'{s["batch_loop_over_scalar"]:.0f} |')
+    if 'turning_batch_us_per_run_reading' in s:
+        lines.append(f'| kalman_turn per reading, {s["turning_batch_runs"]} filters as one '
+                     f'batch (turning_batch, the same bits; us a run) | '
+                     f'{s["turning_batch_us_per_run_reading"]:.2f} | the scalar filter '
+                     f'{s["turning_scalar_us_per_reading"]:.1f} | '
+                     f'{s["turning_batch_over_scalar"]:.0f} |')
     lines += ['']
     lines += ros_layer.lines(results)
     lines += _theory_lines(results)

@@ -28,7 +28,8 @@ import math
 from conftest import CONFIG
 import numpy as np
 import pytest
-from rangeguide_ros.core.analysis.falsify import scenario_of, search_space
+from rangeguide_ros.core.analysis.falsify import (batch_outcomes, Candidate, evaluate,
+                                                  FAMILIES, scenario_of, search_space)
 from rangeguide_ros.core.analysis.rates import (batch_verdicts, escapable, judge_run, Judgement,
                                                 rate_candidates, RATE_FAMILIES,
                                                 scenario_verdicts)
@@ -120,6 +121,28 @@ def test_the_rates_verdicts_are_the_scalar_ones_and_a_run_off_the_path_runs_alon
     # and through the candidates, as montecarlo calls it
     _same_verdicts(batch_verdicts(space, 6.0, judgement, candidates[:6]),
                    [judge_run(simulate(s), 6.0, judgement) for s in starts[:6]])
+
+
+@pytest.mark.parametrize('objective', ['final', 'settle', 'nearest'])
+def test_the_searchs_outcomes_are_the_scalar_ones_on_both_paths(objective):
+    # falsify's generations, tune's check and montecarlo's falsifier take batches: every
+    # figure of every outcome equal to evaluate's, runs off the path (min_separation 49.5 m,
+    # starts of 47-52 m: readings below it believed) simulated alone, files the batch
+    # refuses run alone
+    space, _ = _space(FILES[0], 60.0)
+    space = dataclasses.replace(space, objective=objective)
+    rng = np.random.default_rng(5)
+    candidates = [Candidate(FAMILIES[k % len(FAMILIES)], tuple(rng.random(19).tolist()),
+                            int(rng.integers(1000))) for k in range(10)]
+    tight = dataclasses.replace(space, base=dataclasses.replace(space.base, rules=dataclasses
+                                .replace(space.base.rules, min_separation=49.5)))
+    refused, _ = _space('paper_steady.yaml', 30.0)
+    for sp in (space, tight, dataclasses.replace(refused, objective=objective)):
+        got = batch_outcomes(sp, candidates)
+        assert got == [evaluate(sp, c) for c in candidates]
+    off = run_batch([scenario_of(tight, c) for c in candidates], tolerance=0.05, hold=0.0,
+                    window=50.0).off_path
+    assert 0 < off.sum() < len(candidates)          # both paths taken
 
 
 def test_what_the_batch_does_not_take_is_said_and_refused():

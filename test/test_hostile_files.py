@@ -137,7 +137,7 @@ def test_an_output_that_cannot_be_written_leaves_the_old_file(tmp_path, monkeypa
 def test_falsify_prints_its_result_before_a_write_that_fails(tmp_path, monkeypatch, capsys):
     def full(path, data):
         raise UserError(f'cannot write {path}: File too large; it is as it was')
-    monkeypatch.setattr(falsify, 'write_atomic', full)
+    monkeypatch.setattr('rangeguide_ros.app.cases.write_atomic', full)
     monkeypatch.setattr('rangeguide_ros.core.world.targets.write_atomic', full)
     code = falsify.main([str(CONFIG / 'paper_steady.yaml'), '--population', '2',
                          '--generations', '1', '--out', str(tmp_path / 'worst')])

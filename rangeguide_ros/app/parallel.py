@@ -42,6 +42,7 @@ from concurrent.futures import process as process_module
 from concurrent.futures.process import BrokenProcessPool
 import contextlib
 import functools
+import math
 import os
 import signal
 import sys
@@ -191,33 +192,63 @@ class Runner:
         return f'{self.workers} worker processes' if self.workers > 1 else 'this process'
 
     def run(self, fn: Callable[..., Any], items: Sequence[Any], *args: Any,
-            progress: Progress | None = None) -> list[Any]:
-        """Return ``[fn(*args, item) for item in items]``, computed where configured."""
+            progress: Progress | None = None,
+            weights: Sequence[int] | None = None) -> list[Any]:
+        """
+        Return ``[fn(*args, item) for item in items]``, computed where configured.
+
+        ``progress`` is stepped as each item ends, by its ``weights`` entry (1 each
+        by default: a batch of runs counts its runs).
+        """
         call = functools.partial(fn, *args) if args else fn
         self._start_pool(len(items))
+        tick = None if progress is None else functools.partial(_tick, progress, weights)
         if self._pool is None and self._client is None:
             out: list[Any] = []
             try:
-                for item in items:
+                for i, item in enumerate(items):
                     out.append(call(item))
-                    if progress is not None:
-                        progress.step()
+                    if tick is not None:
+                        tick(i)
             except KeyboardInterrupt:
                 raise Interrupted(out + [None] * (len(items) - len(out))) from None
             return out
         results: list[Any] = [None] * len(items)
         try:
             if self._client is not None:
-                self._run_dask(call, items, results, progress)
+                self._run_dask(call, items, results, tick)
             else:
-                self._run_pool(call, items, results, progress)
+                self._run_pool(call, items, results, tick)
         except WorkersLost as lost:
             print(f'{lost}', file=sys.stderr)
             raise
         return results
 
+    def run_batched(self, fn: Callable[..., list[Any]], items: Sequence[Any], *args: Any,
+                    progress: Progress | None = None, most: int = 1000) -> list[Any]:
+        """
+        Return ``fn(*args, chunk)`` over chunks of ``items``, joined: one result an item.
+
+        ``fn`` takes a list of items and returns a list as long (a batch of runs
+        advanced together); the items are cut into one chunk a worker (at most
+        ``most`` each), so the workers split batches, not single runs. On Ctrl-C the
+        :class:`Interrupted` holds one entry an item (None for those not finished).
+        """
+        size = max(1, min(most, math.ceil(len(items) / max(self.workers, 1))))
+        chunks = [list(items[i:i + size]) for i in range(0, len(items), size)]
+        try:
+            parts = self.run(fn, chunks, *args, progress=progress,
+                             weights=[len(c) for c in chunks])
+        except Interrupted as stop:
+            flat = [r for part, c in zip(stop.results, chunks)
+                    for r in (part if part is not None else [None] * len(c))]
+            if isinstance(stop, WorkersLost):
+                raise WorkersLost(flat, stop.reason) from None
+            raise Interrupted(flat) from None
+        return [r for part in parts for r in part]
+
     def _run_pool(self, call: Callable[[Any], Any], items: Sequence[Any], results: list[Any],
-                  progress: Progress | None) -> None:
+                  tick: Callable[[int], None] | None) -> None:
         """Run on the worker processes; start them again once if one dies."""
         todo = list(range(len(items)))
         for attempt in (1, 2):
@@ -228,8 +259,8 @@ class Runner:
                 for f in as_completed(futures):
                     results[futures[f]] = f.result()
                     todo.remove(futures[f])
-                    if progress is not None:
-                        progress.step()
+                    if tick is not None:
+                        tick(futures[f])
                 return
             except KeyboardInterrupt:
                 self._arm_second_interrupt()
@@ -248,7 +279,7 @@ class Runner:
                                                  initializer=_leave_stops_to_parent)
 
     def _run_dask(self, call: Callable[[Any], Any], items: Sequence[Any], results: list[Any],
-                  progress: Progress | None) -> None:
+                  tick: Callable[[int], None] | None) -> None:
         """Run on the Dask cluster; stop when it has had no workers for WORKER_WAIT s."""
         from distributed import KilledWorker, wait
         futures = self._client.map(call, list(items), pure=False)
@@ -277,8 +308,8 @@ class Runner:
                         continue
                     pending.discard(f)
                     taken += 1
-                    if progress is not None:
-                        progress.step()
+                    if tick is not None:
+                        tick(index[f.key])
                 if done and not taken:
                     time.sleep(POLL)                # wait() returns at once for those
                 if taken or not pending:
@@ -388,6 +419,11 @@ class Runner:
                 # ("Bad file descriptor" at exit, 6 in 400 second stops): not this one
                 with contextlib.suppress(AttributeError, KeyError, TypeError):
                     del process_module._threads_wakeups[manager]
+
+
+def _tick(progress: Progress, weights: Sequence[int] | None, i: int) -> None:
+    """Count item i as done: its weight (a batch: its runs), else one."""
+    progress.step(1 if weights is None else weights[i])
 
 
 def _silence(thread: threading.Thread) -> None:

@@ -50,9 +50,9 @@ from ..app.cases import write_case
 from ..app.cli import add_out_dir, output_dir_problem, Parser, run_cli
 from ..app.parallel import add_arguments, Interrupted, Runner
 from ..app.progress import Progress
-from ..core.analysis.falsify import (Candidate, cross_entropy, evaluate, OBJECTIVES, Outcome,
-                                     outcome_of, scenario_of, search_space, SearchResult,
-                                     SearchSpace)
+from ..core.analysis.falsify import (batch_outcomes, Candidate, cross_entropy, OBJECTIVES,
+                                     Outcome, outcome_of, scenario_of, search_space,
+                                     SearchResult, SearchSpace)
 from ..core.analysis.rates import escapable, RUNAWAY_MARGIN
 from ..core.errors import UserError
 from ..core.world.simulator import simulate
@@ -78,7 +78,7 @@ def run_search(space: SearchSpace, runner: Runner, *, population: int = 16,
 
     def evaluate_many(batch: Sequence[Candidate]) -> list[Outcome]:
         try:
-            outcomes = runner.run(evaluate, batch, space, progress=progress)
+            outcomes = runner.run_batched(batch_outcomes, batch, space, progress=progress)
         except Interrupted as stopped:     # keep the runs of this generation that finished
             result.evaluated.extend((c, o) for c, o in zip(batch, stopped.results)
                                     if o is not None)

@@ -65,8 +65,8 @@ from ..app.cases import write_case
 from ..app.cli import add_out_dir, output_dir_problem, Parser, run_cli
 from ..app.parallel import add_arguments, Interrupted, Runner
 from ..app.progress import Progress
-from ..core.analysis.falsify import (cross_entropy, evaluate, least_start_distance, quick_runs,
-                                     quick_worst, search_space, SearchSpace)
+from ..core.analysis.falsify import (batch_outcomes, cross_entropy, least_start_distance,
+                                     quick_runs, quick_worst, search_space, SearchSpace)
 from ..core.analysis.rates import (batch_verdicts, clopper_pearson_upper, escapable,
                                    Judgement, LOST_BAND, rate_candidates, run_verdict,
                                    RunVerdict)
@@ -381,12 +381,12 @@ def rates_of(path: Path, runs: int, runner: Runner, *, seed: int = 0,
         search = Progress(population * generations + min(8, population * generations),
                           f'montecarlo {path.name}: falsifier runs')
         try:
-            found = cross_entropy(space, lambda b: runner.run(evaluate, b, space,
-                                                              progress=search),
+            found = cross_entropy(space, lambda b: runner.run_batched(batch_outcomes, b, space,
+                                                                      progress=search),
                                   population=population, generations=generations, seed=seed)
             worst = sorted(found.evaluated, key=lambda co: -co[1].value)[:8]
-            judged = runner.run(run_verdict, [c for c, _ in worst], space, limit, judgement,
-                                progress=search)
+            judged = runner.run_batched(batch_verdicts, [c for c, _ in worst], space, limit,
+                                        judgement, progress=search)
         except KeyboardInterrupt:          # the runs are whole: keep them, without the search
             raise RatesInterrupted(row) from None
         row['falsifier'] = {'runs': len(judged),

@@ -62,11 +62,13 @@ import numpy as np
 
 from .theory import Bounds, check
 from ..kinematics import UnicycleLimits, UnicycleState
+from ..world.batch_loop import batch_problem, run_batch
 from ..world.simulator import Scenario, SimResult, simulate
 from ..world.targets import ADVERSARIES, run_length
 
 __all__ = ['DIM', 'FAMILIES', 'FILE_MODEL', 'OBJECTIVES', 'SEGMENTS', 'Candidate', 'Outcome',
-           'SearchResult', 'quick_worst', 'SearchSpace', 'case_tables', 'cross_entropy',
+           'SearchResult', 'quick_worst', 'SearchSpace', 'batch_outcomes', 'case_tables',
+           'cross_entropy',
            'evaluate', 'least_start_distance', 'outcome_of', 'scenario_of', 'search_space']
 
 FAMILIES = ('piecewise',) + ADVERSARIES
@@ -227,6 +229,37 @@ def evaluate(space: SearchSpace, c: Candidate) -> Outcome:
     return outcome_of(space, simulate(scenario_of(space, c)))
 
 
+def batch_outcomes(space: SearchSpace, candidates: Sequence[Candidate]) -> list[Outcome]:
+    """
+    Return :func:`evaluate` of each candidate, the runs advanced together where they can.
+
+    The scenarios :func:`~rangeguide_ros.core.world.batch_loop.batch_problem` takes run
+    as one batch with the scalar simulator's decisions and figures, bit for bit
+    (``test_batch_loop.py``); a run that leaves the batch's path, and every other
+    candidate, is simulated alone. A top-level function: a worker takes a batch.
+    """
+    scenarios = [scenario_of(space, c) for c in candidates]
+    together = [i for i, sc in enumerate(scenarios) if not batch_problem(sc)]
+    out: list[Outcome | None] = [None] * len(scenarios)
+    if together:
+        b = run_batch([scenarios[i] for i in together], tolerance=space.band, hold=0.0,
+                      window=50.0, band=space.band)
+        steady = b.steady
+        assert steady is not None
+        d0 = space.base.law.d0
+        for k, i in enumerate(together):
+            if b.off_path[k]:
+                continue
+            settle = float(steady.settle_time[k])
+            value = {'final': float(steady.largest[k]),
+                     'settle': settle if math.isfinite(settle) else scenarios[i].duration,
+                     'nearest': d0 - float(b.nearest[k])}[space.objective]
+            out[i] = Outcome(value, float(steady.largest[k]), settle, float(steady.rms[k]),
+                             float(b.nearest[k]), float(b.farthest[k]))
+    return [o if o is not None else outcome_of(space, simulate(sc))
+            for o, sc in zip(out, scenarios)]
+
+
 def case_tables(result: SimResult) -> tuple[list[float], list[float], list[float]]:
     """Return a run's target commands as a scripted table (times, speeds, turn rates)."""
     cmd = result.target_command
@@ -327,12 +360,13 @@ def quick_worst(space: SearchSpace, runner: Any, runs: int, seed: int = 0,
     """
     Return the worst case of a short search: generations of 8, :func:`quick_runs` in all.
 
-    :param runner: has ``run(fn, items, *args, progress=)`` (a
-        :class:`~rangeguide_ros.app.parallel.Runner`).
+    :param runner: has ``run_batched(fn, items, *args, progress=)`` (a
+        :class:`~rangeguide_ros.app.parallel.Runner`): a generation goes out in batches
+        (:func:`batch_outcomes`).
     :param progress: stepped once a run (an :class:`~rangeguide_ros.app.progress.Progress`).
     """
-    return cross_entropy(space, lambda batch: runner.run(evaluate, batch, space,
-                                                         progress=progress),
+    return cross_entropy(space, lambda batch: runner.run_batched(batch_outcomes, batch, space,
+                                                                 progress=progress),
                          population=8, generations=max(runs // 8, 1), seed=seed).best
 
 

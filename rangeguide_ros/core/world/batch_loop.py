@@ -59,7 +59,7 @@ from .targets import CutInside, Evasive, make_target_model, Mimic, Scripted, Sta
 from ..guidance.law import sliding_variable, turn_rate_command
 from ..kinematics import step_arrays, wrap_angle
 
-__all__ = ['BatchRuns', 'batch_problem', 'run_batch']
+__all__ = ['BatchRuns', 'batch_problem', 'run_batch', 'Steady']
 
 _STEERING = {Mimic: 1, Evasive: 2, CutInside: 3}      # 0: a command table (scripted, still)
 
@@ -106,6 +106,23 @@ class BatchRuns:
     tail_error: np.ndarray
     off_path: np.ndarray
     series: dict[str, np.ndarray] | None = None
+    steady: Steady | None = None
+
+
+@dataclass
+class Steady:
+    """
+    Each run's :func:`~rangeguide_ros.core.metrics.compute_metrics` figures a search needs.
+
+    ``settle_time`` [s] after which |d - d0| stays within the band (inf: the last
+    sample is outside); ``rms`` and ``largest`` |d - d0| [m] over the steady window
+    (the last 50 s, or the last third of a shorter run): the same arithmetic, so
+    the same bits.
+    """
+
+    settle_time: np.ndarray
+    rms: np.ndarray
+    largest: np.ndarray
 
 
 def _same(scenarios: Sequence[Scenario]) -> None:
@@ -153,13 +170,15 @@ def _hypot(x: np.ndarray, y: np.ndarray) -> np.ndarray:
 
 
 def run_batch(scenarios: Sequence[Scenario], *, tolerance: float, hold: float, window: float,
-              record: bool = False) -> BatchRuns:
+              record: bool = False, band: float | None = None) -> BatchRuns:
     """
     Run the scenarios together; return what each kept (see :class:`BatchRuns`).
 
     :param tolerance: the band on |d - d0| [m] of ``within`` and the settling time.
     :param hold: how long [s] a run stays within it to have settled.
     :param window: the last window [s] of ``tail_error`` (at most a third of the run).
+    :param band: given, the metrics' settling band [m]: :attr:`BatchRuns.steady` holds
+        the figures of :class:`Steady`.
     :raises ValueError: for scenarios :func:`batch_problem` refuses or that differ in
         what the batch shares.
     """
@@ -174,6 +193,7 @@ def run_batch(scenarios: Sequence[Scenario], *, tolerance: float, hold: float, w
         k += 1
     t_end = times[-1]
     tail_from = t_end - min(window, (t_end - times[0]) / 3.0)
+    steady_from = t_end - min(50.0, (t_end - times[0]) / 3.0)    # compute_metrics' window
     d0 = np.array([s.law.d0 for s in scenarios])
     gamma = np.array([s.law.gamma for s in scenarios])
     delta = np.array([s.law.delta for s in scenarios])
@@ -198,6 +218,8 @@ def run_batch(scenarios: Sequence[Scenario], *, tolerance: float, hold: float, w
     run_max = np.zeros(n)                     # largest |d - d0| since that start
     settle, after = np.full(n, math.inf), np.full(n, math.nan)
     tail = np.full(n, -math.inf)
+    last_out = np.full(n, -1)                 # the last step outside ``band``
+    steady_err: list[np.ndarray] = []
     series: dict[str, list[np.ndarray]] = {name: [] for name in (
         'd', 'u', 'px', 'py', 'pth', 'tx', 'ty', 'tth')} if record else {}
     d_prev = rate_prev = first = np.zeros(n)
@@ -220,6 +242,10 @@ def run_batch(scenarios: Sequence[Scenario], *, tolerance: float, hold: float, w
         within |= inside
         if t >= tail_from:
             tail = np.maximum(tail, err)
+        if band is not None:
+            last_out = np.where(~(err <= band), k, last_out)
+            if t >= steady_from:
+                steady_err.append(d - d0)
         open_ = np.isinf(settle)
         begun = open_ & inside & np.isnan(start)
         start = np.where(open_ & ~inside, math.nan, np.where(begun, t, start))
@@ -249,6 +275,14 @@ def run_batch(scenarios: Sequence[Scenario], *, tolerance: float, hold: float, w
         d_prev, rate_prev, t_prev = d, rate, t
     out = BatchRuns(nearest, first, farthest - first, within, settle,
                     np.where(np.isinf(settle), math.nan, after), tail, off)
+    if band is not None:
+        # each run's errors contiguous, as compute_metrics reduces them (np.mean's
+        # pairwise sums along a row: the same bits as over the run's own array)
+        rows_err = np.ascontiguousarray(np.array(steady_err).T)
+        at = np.array(times + [math.inf])
+        out.steady = Steady(np.where(last_out < 0, times[0], at[last_out + 1]),
+                            np.sqrt(np.mean(rows_err ** 2, axis=1)),
+                            np.max(np.abs(rows_err), axis=1))
     if record:
         out.series = {name: np.array(v) for name, v in series.items()}
         out.series['t'] = np.array(times)

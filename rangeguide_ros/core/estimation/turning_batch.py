@@ -1,0 +1,268 @@
+# Copyright 2026 The rangeguide_ros developers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+:class:`~.turning.TurnAwareKalman` over N runs at once, with its decisions bit for bit.
+
+The scalar filter (``turning.py``) stays the one the pursuer runs; this is its
+second form for sweeps, held to it the way a class form is held to a procedural
+one: ``test/test_turning_batch.py`` feeds both the same readings and commands and
+asks every state and covariance of every run, at every reading, to be equal to
+the bit. What makes that possible, and what it costs:
+
+- F and Q come from the scalar module's own cached :func:`~.turning._transition`
+  and :func:`~.turning._noise` (one call per distinct (g, tau) of the step: the
+  sign law gives three turn rates), and the products are ``np.matmul`` on stacks,
+  which calls the same BLAS kernel per matrix as the scalar ``np.dot`` (numpy's
+  elementwise sums or ``einsum`` differ from it in the last bit on 40 % of
+  products);
+- the Huber-clipped update, the step detector's first readings and the noise
+  monitor (:class:`~.consistency.NoiseMonitor`) are elementwise, in the scalar
+  order of operations.
+
+The path it takes, per run: the instant input of the commands (no turn lag, no
+odometry), readings taken as they come (none believed), and the step detector
+(``burst_detection``) while a candidate step is one or two readings long: those
+readings are held while the model coasts and, when the next reading breaks the
+run, processed again as they are (the scalar ``_replay``). A run that would go
+elsewhere (a third reading of one step, which starts a burst or a jump, a
+restart on broken arithmetic) is marked in :attr:`BatchTurnKalman.off` from that
+reading on and its figures are not to be used: the caller runs it through the
+scalar filter. :func:`batch_refusal` says which filters it cannot take at all.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Sequence
+
+import numpy as np
+
+from .consistency import CHI2_1_MEDIAN
+from .turning import _noise, _transition, TurnAwareKalman
+
+__all__ = ['BatchTurnKalman', 'batch_refusal']
+
+HELD = 3       # readings a broken candidate step replays at most (two held, the breaking one)
+
+
+def batch_refusal(filters: Sequence[TurnAwareKalman]) -> str:
+    """Return why these fresh filters cannot run as one batch ('' if they can)."""
+    f0 = filters[0]
+    same = ('_q_key', 'rate_bound', 'huber_k', 'jump_k', 'burst_detection', 'turn_lag',
+            'max_burst_bias', 'bias_timeout', 'rescue_after')
+    for f in filters:
+        if not isinstance(f, TurnAwareKalman):
+            return f'estimator {type(f).__name__}'
+        if any(getattr(f, k) != getattr(f0, k) for k in same):
+            return 'filters whose settings differ (beyond the told noise)'
+        if f.noise.window != f0.noise.window or f.noise.widen != f0.noise.widen:
+            return 'noise monitors that differ'
+    if not f0.burst_detection:
+        return 'kalman_turn without burst_detection'
+    if f0.turn_lag != 0.0:
+        return 'a turn lag'
+    return ''
+
+
+class BatchTurnKalman:
+    """
+    N independent :class:`~.turning.TurnAwareKalman` filters advanced together.
+
+    Every run takes a reading at each :meth:`update` (one time for all: the
+    sweeps' sensors are sampled in lockstep); :meth:`command` gives each run's
+    speed and turn rate from that reading on, as the controller's ``set_ego``.
+
+    :param filters: fresh scalar filters, one a run (their settings are read, not
+        run): the same settings but for the told noise (:func:`batch_refusal`).
+    """
+
+    def __init__(self, filters: Sequence[TurnAwareKalman]) -> None:
+        """Take the settings of each run's scalar filter; no reading yet."""
+        problem = batch_refusal(filters)
+        if problem:
+            raise ValueError(f'not a batch of kalman_turn filters: {problem}')
+        f0 = filters[0]
+        n = self.n = len(filters)
+        self._q_key = f0._q_key
+        self.rate_bound, self.huber_k = f0.rate_bound, f0.huber_k
+        self.step_k, self.samples = f0.STEP_K, f0.JUMP_SAMPLES
+        self.r = np.array([f.r for f in filters])            # the variance in use [m^2]
+        self.told = np.array([f.noise.told for f in filters])
+        self.window, self.widen = f0.noise.window, f0.noise.widen
+        self.x = np.zeros((n, 5))
+        self.p = np.zeros((n, 5, 5))
+        self.t: float | None = None           # the last reading's time [s] (all runs)
+        self.g = np.zeros(n)                  # the input v u from the last reading on
+        self.off = np.zeros(n, dtype=bool)    # left the path: figures not to be used
+        # the candidate step: its kind (+1 up, -1 down, 0 none) and length, and the
+        # readings since it began (f, q, x and p before each, the reading)
+        self.kind = np.zeros(n, dtype=int)
+        self.run = np.zeros(n, dtype=int)
+        self._hf = np.zeros((HELD, n, 5, 5))
+        self._hq = np.zeros((HELD, n, 5, 5))
+        self._hx = np.zeros((HELD, n, 5))
+        self._hp = np.zeros((HELD, n, 5, 5))
+        self._hd = np.zeros((HELD, n))
+        # the noise monitor's window: innovations^2, state parts, chords, last readings
+        self._nu2 = np.zeros((self.window, n))
+        self._state = np.zeros((self.window, n))
+        self._chord = np.zeros((self.window, n))
+        self._seen = self._chords = 0
+        self._last: list[tuple[float, np.ndarray]] = []
+
+    def estimate(self) -> tuple[np.ndarray, np.ndarray]:
+        """Return d_hat [m] and d'_hat [m/s] of every run at the last reading."""
+        return self.x[:, 0].copy(), self.x[:, 1].copy()
+
+    def noise_std(self) -> np.ndarray:
+        """Return the range noise [m] each run uses (the told one, or what its data showed)."""
+        return np.sqrt(self.r)
+
+    def command(self, speed: np.ndarray | float, turn_rate: np.ndarray) -> None:
+        """Take each run's command at the last reading: its input v u from then on."""
+        self.g = np.broadcast_to(np.asarray(speed, dtype=float), (self.n,)) * turn_rate
+
+    def predict_reading(self, t: float) -> np.ndarray:
+        """Return the reading [m] each run expects at t [s] (no burst: the range)."""
+        f = self._transitions(t - self._last_time())[0]
+        return np.matmul(f, self.x[:, :, None])[:, 0, 0]
+
+    def _last_time(self) -> float:
+        assert self.t is not None, 'no reading yet'
+        return self.t
+
+    def _transitions(self, tau: float) -> tuple[np.ndarray, np.ndarray]:
+        """Return each run's (F, Q) over tau [s] from the scalar filter's caches."""
+        values, index = np.unique(self.g, return_inverse=True)
+        f = np.stack([_transition(float(g), tau) for g in values])
+        q = np.stack([_noise(float(g), tau, self._q_key) for g in values])
+        return f[index.reshape(-1)], q[index.reshape(-1)]
+
+    def _initialise(self, d: np.ndarray) -> None:
+        v2 = self.rate_bound
+        self.x[:, 0] = d
+        self.p[:, 0, 0] = self.r
+        self.p[:, 1, 1] = v2 * v2
+        self.p[:, 2, 2] = (v2 * v2 / np.maximum(d, 0.5)) ** 2 + 0.1
+        self.p[:, 3, 3] = 1.0
+
+    def update(self, t: float, d: np.ndarray) -> None:
+        """Take each run's reading d [m] at t [s] (after the last); mark runs that leave."""
+        if self.t is None:
+            self._initialise(np.asarray(d, dtype=float))
+            self.t = t
+            return
+        tau = t - self.t
+        assert tau > 0.0, 'readings in time order'
+        f, q = self._transitions(tau)
+        x_post, p_post = self.x, self.p
+        x = np.matmul(f, x_post[:, :, None])[:, :, 0]
+        p = np.matmul(np.matmul(f, p_post), f.transpose(0, 2, 1)) + q
+        s = p[:, 0, 0] + 2.0 * p[:, 0, 4] + p[:, 4, 4] + self.r
+        nu = d - x[:, 0] - x[:, 4]
+        bad = ~((s > 0.0) & np.isfinite(s) & np.isfinite(nu))   # a scalar restart
+        s_safe = np.where(bad, 1.0, s)
+        z = nu / np.sqrt(s_safe)
+        self._observe(nu, s, t, d)
+        # the readings since a candidate step began, this one last
+        slot = np.minimum(self.run, HELD - 1)
+        rows = np.arange(self.n)
+        self._hf[slot, rows], self._hq[slot, rows] = f, q
+        self._hx[slot, rows], self._hp[slot, rows], self._hd[slot, rows] = x_post, p_post, d
+        kind = np.where(z > self.step_k, 1, np.where(z < -self.step_k, -1, 0))
+        extends = (kind != 0) & ((self.run == 0) | (self.kind == kind))
+        self.off |= bad | (extends & (self.run + 1 >= self.samples))
+        extends &= ~self.off                   # a run off the path is no longer followed
+        breaks = ~extends & (self.run > 0) & ~self.off
+        # coast (a candidate step goes on: the prediction is the state), or update
+        new_x, new_p = self._update(x, p, d)
+        keep = extends[:, None]
+        x_out = np.where(keep, x, new_x)
+        p_out = np.where(keep[:, :, None], p, new_p)
+        if breaks.any():                       # the held readings as they are, then this one
+            rx, rp = self._replay(breaks)
+            x_out[breaks], p_out[breaks] = rx, rp
+        self.kind = np.where(extends, kind, 0)
+        self.run = np.where(extends, self.run + 1, 0)
+        finite = (np.isfinite(x_out).all(axis=1) & (p_out[:, 0, 0] > 0.0)
+                  & (p_out[:, 1, 1] > 0.0) & np.isfinite(p_out).all(axis=(1, 2)))
+        self.off |= ~finite & ~extends
+        self.x, self.p, self.t = x_out, p_out, t
+
+    def _update(self, x: np.ndarray, p: np.ndarray, d: np.ndarray,
+                r: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+        """Correct every run as the scalar ``_update`` does (Huber-clipped, used)."""
+        r = self.r if r is None else r
+        s = p[:, 0, 0] + 2.0 * p[:, 0, 4] + p[:, 4, 4] + r
+        s = np.where(s > 0.0, s, 1.0)          # runs with s <= 0 left the path already
+        root = np.sqrt(s)
+        k = self.huber_k
+        nu = np.maximum(-k, np.minimum(k, (d - x[:, 0] - x[:, 4]) / root)) * root
+        ph = p[:, :, 0] + p[:, :, 4]
+        gain = ph / s[:, None]
+        x = x + gain * nu[:, None]
+        p = p - gain[:, :, None] * ph[:, None, :]
+        x[:, 3] = np.maximum(-1.0, np.minimum(1.0, x[:, 3]))
+        return x, 0.5 * (p + p.transpose(0, 2, 1))
+
+    def _replay(self, which: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Process the held readings of the runs ``which`` again, as they are (none decided)."""
+        held = self.run[which] + 1                  # the held ones and this one
+        x, p = self._hx[0, which].copy(), self._hp[0, which].copy()
+        r = self.r[which]
+        for j in range(int(held.max())):
+            live = held > j
+            f, q = self._hf[j, which], self._hq[j, which]
+            nx = np.matmul(f, x[:, :, None])[:, :, 0]
+            np_ = np.matmul(np.matmul(f, p), f.transpose(0, 2, 1)) + q
+            nx[:, 4] = 0.0                          # no burst: the bias stays exactly 0
+            np_[:, 4, :] = 0.0
+            np_[:, :, 4] = 0.0
+            ux, up = self._update(nx, np_, self._hd[j, which], r)
+            x = np.where(live[:, None], ux, x)
+            p = np.where(live[:, None, None], up, p)
+        return x, p
+
+    def _observe(self, nu: np.ndarray, s: np.ndarray, t: float, d: np.ndarray) -> None:
+        """
+        Run every run's noise monitor (:meth:`~.consistency.NoiseMonitor.observe`).
+
+        A run whose innovation is not finite (the scalar filter restarts and skips
+        it) has left the path already: its window is not to be used.
+        """
+        if len(self._last) == 2:
+            (t0, z0), (t1, z1) = self._last
+            span = t - t0
+            if t0 < t1 < t and math.isfinite(span):
+                wa, wb = (t - t1) / span, (t1 - t0) / span
+                c = z1 - (wa * z0 + wb * d)
+                self._chord[self._chords] = c * c / (1.0 + wa * wa + wb * wb)
+                self._chords += 1
+        self._last = (self._last + [(t, np.array(d, dtype=float))])[-2:]
+        self._nu2[self._seen] = nu * nu
+        self._state[self._seen] = np.maximum(0.0, s - self.r)
+        self._seen += 1
+        if self._seen < self.window:
+            return
+        shown = (np.median(self._nu2.T, axis=1) / CHI2_1_MEDIAN
+                 - np.median(self._state.T, axis=1))
+        if self._chords >= self.window // 2:
+            chord = np.median(self._chord[:self._chords].T, axis=1) / CHI2_1_MEDIAN
+            shown = np.minimum(shown, chord)
+        self._seen = self._chords = 0
+        new = np.where(shown > self.widen * self.r, shown,
+                       np.where((self.r > self.told) & (shown * self.widen < self.r),
+                                np.maximum(self.told, shown), self.r))
+        self.r = new

@@ -1,0 +1,92 @@
+# Copyright 2026 The rangeguide_ros developers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""The batch form of kalman_turn against the scalar filter, run by run, bit for bit."""
+
+import math
+
+import numpy as np
+import pytest
+from rangeguide_ros.core.estimation.turning import TurnAwareKalman
+from rangeguide_ros.core.estimation.turning_batch import batch_refusal, BatchTurnKalman
+from rangeguide_ros.core.guidance.law import sliding_variable, turn_rate_command
+
+RATE, SECONDS = 20.0, 60.0
+
+
+def _readings(rng, n, steps):
+    """Ranges of a pursuer circling at ~2 m, noise, single/double/triple spikes, a step."""
+    t = np.arange(steps) / RATE
+    base = 2.0 + rng.uniform(0, 8, n)[:, None] * np.exp(-t / rng.uniform(10, 40, n)[:, None])
+    wobble = 0.1 * np.sin(2 * math.pi * t / rng.uniform(5, 30, n)[:, None]
+                          + rng.uniform(0, 6, n)[:, None])
+    noise = rng.uniform(0.01, 0.08, n)[:, None] * rng.standard_normal((n, steps))
+    z = base + wobble + noise
+    for i in range(n):                 # spikes of 1, 2 or 3 readings (up or down)
+        for _ in range(int(rng.integers(0, 6))):
+            k, width = int(rng.integers(5, steps - 5)), int(rng.choice([1, 1, 1, 2, 2, 3]))
+            z[i, k:k + width] += rng.choice([-1.0, 1.0]) * rng.uniform(0.3, 1.2)
+    return t, z, noise.std(axis=1)
+
+
+@pytest.mark.parametrize('seed', [0, 1, 2])
+def test_the_batch_filter_is_the_scalar_filter_bit_for_bit(seed):
+    rng = np.random.default_rng(seed)
+    n, steps = 60, int(SECONDS * RATE)
+    t, z, std = _readings(rng, n, steps)
+    told = std * rng.choice([0.55, 1.0, 1.0, 2.0], n)     # some told too little
+    scalar = [TurnAwareKalman(measurement_std=s, max_range_rate=0.65) for s in told]
+    batch = BatchTurnKalman([TurnAwareKalman(measurement_std=s, max_range_rate=0.65)
+                             for s in told])
+    d0, gamma, delta = 2.0, rng.uniform(0.2, 1.0, n), rng.uniform(0.2, 0.9, n)
+    replayed = np.zeros(n, dtype=bool)
+    for k in range(steps):
+        if k:
+            expected = [f.predict_reading(t[k]) for f in scalar]
+            live = ~batch.off
+            assert np.array_equal(batch.predict_reading(t[k])[live],
+                                  np.array(expected)[live]), k
+        breaking = batch.run > 0
+        batch.update(float(t[k]), z[:, k])
+        replayed |= breaking & (batch.run == 0) & ~batch.off
+        for f, value in zip(scalar, z[:, k]):
+            f.update(float(t[k]), float(value))
+        live = ~batch.off
+        assert np.array_equal(batch.x[live], np.array([f._x for f in scalar])[live]), k
+        assert np.array_equal(batch.p[live], np.array([f._p for f in scalar])[live]), k
+        assert np.array_equal(batch.r[live], np.array([f.r for f in scalar])[live]), k
+        d_hat, rate = batch.estimate()
+        u = turn_rate_command(sliding_variable(d_hat, rate, d0, gamma, delta), 1.0)
+        for f, ui in zip(scalar, u):
+            f.set_ego(float(t[k]), 0.5, float(ui))
+        batch.command(0.5, u)
+    # every path taken: readings held and replayed, noise widened, runs left to the
+    # scalar filter (a step of three readings), and a run on the path never did what
+    # the batch does not do (a burst, a rescue, a restart)
+    widened = batch.r > batch.told
+    assert replayed[~batch.off].any() and widened[~batch.off].any() and batch.off.any()
+    for i, f in enumerate(scalar):
+        if not batch.off[i]:
+            assert (f.bursts, f.rescues, f.restarts) == (0, 0, 0), i
+    assert batch.off.sum() <= 3 * n // 4, batch.off.sum()      # most followed to the end
+
+
+def test_filters_the_batch_cannot_take_are_named():
+    assert batch_refusal([TurnAwareKalman(), TurnAwareKalman()]) == ''
+    assert 'settings differ' in batch_refusal([TurnAwareKalman(),
+                                               TurnAwareKalman(accel_noise=0.01)])
+    assert 'burst_detection' in batch_refusal([TurnAwareKalman(burst_detection=False)])
+    assert 'turn lag' in batch_refusal([TurnAwareKalman(turn_lag=0.1)])
+    with pytest.raises(ValueError, match='turn lag'):
+        BatchTurnKalman([TurnAwareKalman(turn_lag=0.1)])
