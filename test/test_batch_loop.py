@@ -145,15 +145,49 @@ def test_the_searchs_outcomes_are_the_scalar_ones_on_both_paths(objective):
     assert 0 < off.sum() < len(candidates)          # both paths taken
 
 
+# the share of runs the batch follows to the end: uwb_multipath's spikes are refused by
+# the gate (a refusal leaves the batch's path), so its runs are nearly all simulated alone
+KALMAN = {'noisy_uwb.yaml': 0.5, 'paper_steady.yaml': 0.5, 'paper_maneuver.yaml': 0.5,
+          'uwb_multipath.yaml': 0.0, '../test/data/near_collision_5hz.yaml': 0.5}
+
+
+@pytest.mark.parametrize('name', sorted(KALMAN))
+def test_kalman_turn_files_give_the_scalar_arrays_and_verdicts(name):
+    # kalman_turn (turning_batch) on the files' own sensors, each run's readings from its
+    # own channel: every array of every run on the path equal to simulate's, bit for bit;
+    # a run off it (a step of three readings, a gate refusal, a dropout, below
+    # min_separation) gets simulate's verdict all the same
+    space, _ = _space(name, 40.0)
+    candidates = rate_candidates(20, 6)
+    scenarios = [scenario_of(space, c) for c in candidates]
+    assert not batch_problem(scenarios[0])
+    batch = run_batch(scenarios, tolerance=0.1, hold=10.0, window=20.0, record=True)
+    series, on = batch.series, 0
+    for i, sc in enumerate(scenarios):
+        if batch.off_path[i]:
+            continue
+        on += 1
+        r = simulate(sc)
+        expected = {'d': r.d, 'z': r.z, 'd_hat': r.d_hat, 'd_dot_hat': r.d_dot_hat, 'u': r.u,
+                    'px': r.pursuer[:, 0], 'py': r.pursuer[:, 1], 'tx': r.target[:, 0],
+                    'ty': r.target[:, 1], 'tth': r.target[:, 2]}
+        for key, value in expected.items():
+            assert np.array_equal(series[key][:, i], value), (i, sc.target_model, key)
+    assert on >= KALMAN[name] * len(scenarios), on
+    judgement = Judgement(tolerance=0.1, lost_window=20.0)
+    limit = space.base.rules.min_separation
+    _same_verdicts(scenario_verdicts(scenarios, limit, judgement),
+                   [judge_run(simulate(sc), limit, judgement) for sc in scenarios])
+
+
 def test_what_the_batch_does_not_take_is_said_and_refused():
-    for name, why in (('noisy_uwb.yaml', 'estimator kalman_turn'),
-                      ('paper_steady.yaml', 'estimator kalman_turn')):
+    for name, why in (('lagged_uwb.yaml', 'a lagged plant'), ('robot.yaml', 'odometry')):
         assert batch_problem(scenario_from_params(load_params_file(CONFIG / name))) == why
     s = _fuzzed(FILES[0], 2, 0, 10.0)
     noisy = dataclasses.replace(s[0], sensor=dataclasses.replace(s[0].sensor, noise_std=0.01))
-    assert batch_problem(noisy) == 'a sensor that is not ideal'
+    assert batch_problem(noisy) == 'finite_difference on a sensor that is not ideal'
     assert batch_problem(dataclasses.replace(s[0], control_rate_hz=25.0)) == 'a control rate'
-    with pytest.raises(ValueError, match='not a batch scenario: a sensor'):
+    with pytest.raises(ValueError, match='not a batch scenario: finite_difference on a sensor'):
         run_batch([s[0], noisy], tolerance=0.05, hold=10.0, window=50.0)
     other = dataclasses.replace(s[1], duration=11.0)
     with pytest.raises(ValueError, match='one sensor rate, duration'):

@@ -18,6 +18,7 @@ import math
 
 import numpy as np
 import pytest
+from rangeguide_ros.core.estimation.scalar import FiniteDifference
 from rangeguide_ros.core.estimation.turning import TurnAwareKalman
 from rangeguide_ros.core.estimation.turning_batch import batch_refusal, BatchTurnKalman
 from rangeguide_ros.core.guidance.law import sliding_variable, turn_rate_command
@@ -84,6 +85,7 @@ def test_the_batch_filter_is_the_scalar_filter_bit_for_bit(seed):
 
 def test_filters_the_batch_cannot_take_are_named():
     assert batch_refusal([TurnAwareKalman(), TurnAwareKalman()]) == ''
+    assert 'other than kalman_turn' in batch_refusal([TurnAwareKalman(), FiniteDifference()])
     assert 'settings differ' in batch_refusal([TurnAwareKalman(),
                                                TurnAwareKalman(accel_noise=0.01)])
     assert 'burst_detection' in batch_refusal([TurnAwareKalman(burst_detection=False)])

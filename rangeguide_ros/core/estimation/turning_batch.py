@@ -49,6 +49,7 @@ from typing import Sequence
 
 import numpy as np
 
+from .base import RangeRateEstimator
 from .consistency import CHI2_1_MEDIAN
 from .turning import _noise, _transition, TurnAwareKalman
 
@@ -57,14 +58,15 @@ __all__ = ['BatchTurnKalman', 'batch_refusal']
 HELD = 3       # readings a broken candidate step replays at most (two held, the breaking one)
 
 
-def batch_refusal(filters: Sequence[TurnAwareKalman]) -> str:
-    """Return why these fresh filters cannot run as one batch ('' if they can)."""
+def batch_refusal(estimators: Sequence[RangeRateEstimator]) -> str:
+    """Return why these fresh estimators cannot run as one batch ('' if they can)."""
+    filters = [f for f in estimators if isinstance(f, TurnAwareKalman)]
+    if len(filters) < len(estimators) or not filters:
+        return 'an estimator other than kalman_turn'
     f0 = filters[0]
     same = ('_q_key', 'rate_bound', 'huber_k', 'jump_k', 'burst_detection', 'turn_lag',
             'max_burst_bias', 'bias_timeout', 'rescue_after')
     for f in filters:
-        if not isinstance(f, TurnAwareKalman):
-            return f'estimator {type(f).__name__}'
         if any(getattr(f, k) != getattr(f0, k) for k in same):
             return 'filters whose settings differ (beyond the told noise)'
         if f.noise.window != f0.noise.window or f.noise.widen != f0.noise.widen:
@@ -84,15 +86,16 @@ class BatchTurnKalman:
     sweeps' sensors are sampled in lockstep); :meth:`command` gives each run's
     speed and turn rate from that reading on, as the controller's ``set_ego``.
 
-    :param filters: fresh scalar filters, one a run (their settings are read, not
+    :param estimators: fresh scalar filters, one a run (their settings are read, not
         run): the same settings but for the told noise (:func:`batch_refusal`).
     """
 
-    def __init__(self, filters: Sequence[TurnAwareKalman]) -> None:
+    def __init__(self, estimators: Sequence[RangeRateEstimator]) -> None:
         """Take the settings of each run's scalar filter; no reading yet."""
-        problem = batch_refusal(filters)
+        problem = batch_refusal(estimators)
         if problem:
             raise ValueError(f'not a batch of kalman_turn filters: {problem}')
+        filters = [f for f in estimators if isinstance(f, TurnAwareKalman)]
         f0 = filters[0]
         n = self.n = len(filters)
         self._q_key = f0._q_key

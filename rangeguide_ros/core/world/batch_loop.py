@@ -53,11 +53,14 @@ from typing import Sequence
 
 import numpy as np
 
-from .sensor import FaultConfig, RangeSensorConfig
+from .sensor import RangeChannel, RangeSensorConfig
 from .simulator import _TIME_TOL, Scenario
-from .targets import CutInside, Evasive, make_target_model, Mimic, Scripted, Stationary
+from .targets import (CutInside, Evasive, make_target_model, Mimic, Scripted, Stationary,
+                      TargetModel)
+from ..estimation.registry import make_estimator
+from ..estimation.turning_batch import batch_refusal, BatchTurnKalman
 from ..guidance.law import sliding_variable, turn_rate_command
-from ..kinematics import step_arrays, wrap_angle
+from ..kinematics import step_arrays, UnicycleState, wrap_angle
 
 __all__ = ['BatchRuns', 'batch_problem', 'run_batch', 'Steady']
 
@@ -66,24 +69,32 @@ _STEERING = {Mimic: 1, Evasive: 2, CutInside: 3}      # 0: a command table (scri
 
 def batch_problem(s: Scenario) -> str:
     """Return why ``s`` cannot run in a batch ('' if it can)."""
-    ideal = RangeSensorConfig(rate_hz=s.sensor.rate_hz, min_range=s.sensor.min_range,
-                              max_range=s.sensor.max_range)
     checks = (
-        (s.estimator == 'finite_difference' and not s.estimator_settings,
-         f'estimator {s.estimator}'),
-        (s.sensor == ideal, 'a sensor that is not ideal'),
-        (s.faults == FaultConfig(), 'transport faults'),
+        (s.estimator in ('finite_difference', 'kalman_turn'), f'estimator {s.estimator}'),
+        (s.estimator != 'finite_difference' or not s.estimator_settings,
+         'finite_difference with settings'),
+        (s.estimator != 'finite_difference' or s.sensor == _ideal(s.sensor),
+         'finite_difference on a sensor that is not ideal'),
+        (s.faults.latency == 0.0 and s.faults.duplicate_probability == 0.0
+         and s.faults.reorder_probability == 0.0 and s.faults.clock_stall is None,
+         'transport faults'),
         (s.control_rate_hz is None, 'a control rate'),
         (s.actuator.ideal, 'a lagged plant'),
         (not s.odometry.enabled, 'odometry'),
         (not s.exact_rate, 'the exact-rate floor'),
         (s.law.layer_integral == 0.0, 'a layer integrator'),
         (s.rules.range_offset == 0.0 and s.rules.range_scale == 1.0, 'a calibration'),
-        (s.target_model in ('scripted', 'stationary', 'mimic', 'evasive', 'cut_inside'),
-         f'target model {s.target_model}'),
         (all(lim.max_accel in (0.0, math.inf) for lim in (s.pursuer_limits, s.target_limits)),
          'a speed ramp (a finite max_accel)'))
-    return next((why for ok, why in checks if not ok), '')
+    problem = next((why for ok, why in checks if not ok), '')
+    if not problem and s.estimator == 'kalman_turn':
+        problem = batch_refusal([make_estimator(s.estimator, **dict(s.estimator_settings))])
+    return problem
+
+
+def _ideal(sensor: RangeSensorConfig) -> RangeSensorConfig:
+    return RangeSensorConfig(rate_hz=sensor.rate_hz, min_range=sensor.min_range,
+                             max_range=sensor.max_range)
 
 
 @dataclass
@@ -140,8 +151,17 @@ def _same(scenarios: Sequence[Scenario]) -> None:
                              'turn rate, boundary layer, gate and set of rules')
 
 
-def _targets(scenarios: Sequence[Scenario]) -> dict[str, np.ndarray]:
-    """Return each run's target model as arrays: kind, speed, gain, offset, command table."""
+Targets = tuple[dict[str, np.ndarray], list[tuple[int, TargetModel]]]
+
+
+def _targets(scenarios: Sequence[Scenario]) -> Targets:
+    """
+    Return the target models as arrays (kind, speed, gain, offset, command table), and others.
+
+    Scripted, still and the three steering adversaries are arrays; any other model
+    (sinusoidal, random, ...) is returned with its run's index and asked for its
+    command run by run, as the scalar simulator asks it.
+    """
     models = [make_target_model(s.target_model, s.target_limits, seed=s.target_seed,
                                 **dict(s.target_settings)) for s in scenarios]
     tables = [m for m in models if isinstance(m, Scripted)]
@@ -150,6 +170,7 @@ def _targets(scenarios: Sequence[Scenario]) -> dict[str, np.ndarray]:
     out = {'kind': np.zeros(n, dtype=int), 'speed': np.zeros(n), 'gain': np.zeros(n),
            'offset': np.zeros(n), 'times': np.full((n, width), math.inf),
            'speeds': np.zeros((n, width)), 'turns': np.zeros((n, width))}
+    others: list[tuple[int, TargetModel]] = []
     for i, m in enumerate(models):
         if isinstance(m, (Mimic, Evasive, CutInside)):
             out['kind'][i] = _STEERING[type(m)]
@@ -158,10 +179,84 @@ def _targets(scenarios: Sequence[Scenario]) -> dict[str, np.ndarray]:
             k = len(m.times)
             out['times'][i, :k], out['speeds'][i, :k], out['turns'][i, :k] = (
                 m.times, m.speeds, m.turn_rates)
-        else:
-            assert isinstance(m, Stationary)
+        elif isinstance(m, Stationary):
             out['times'][i, 0] = 0.0            # one segment of (0, 0): what it commands
-    return out
+        else:
+            out['kind'][i] = -1
+            others.append((i, m))
+    return out, others
+
+
+class _Differences:
+    """The ``finite_difference`` estimator of N runs: the quotient of the last two readings."""
+
+    def __init__(self, n: int) -> None:
+        """Start with no reading."""
+        self.d = self.rate = np.zeros(n)
+        self.t: float | None = None
+        self.off = np.zeros(n, dtype=bool)      # it never leaves the path itself
+
+    def expected(self, t: float) -> tuple[np.ndarray, np.ndarray | None]:
+        """Return the reading each run expects at t [s] and the noise it uses (None)."""
+        assert self.t is not None
+        return self.d + self.rate * max(0.0, t - self.t), None
+
+    def update(self, t: float, z: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Take the readings z [m] at t [s]; return d_hat and d'_hat of every run."""
+        self.rate = np.zeros(z.size) if self.t is None else (z - self.d) / (t - self.t)
+        self.d, self.t = z, t
+        return z, self.rate
+
+    def command(self, speed: float, u: np.ndarray) -> None:
+        """Take the command: nothing to do (the quotient takes no input)."""
+
+
+class _Turning:
+    """kalman_turn of N runs (:class:`~..estimation.turning_batch.BatchTurnKalman`)."""
+
+    def __init__(self, scenarios: Sequence[Scenario]) -> None:
+        """Make the filters the scenarios name, one a run."""
+        self.kf = BatchTurnKalman([make_estimator(s.estimator, **dict(s.estimator_settings))
+                                   for s in scenarios])
+        self.off = self.kf.off
+        self.t: float | None = None
+
+    def expected(self, t: float) -> tuple[np.ndarray, np.ndarray | None]:
+        """Return the reading each run expects at t [s] and the noise it uses [m]."""
+        return self.kf.predict_reading(t), self.kf.noise_std()
+
+    def update(self, t: float, z: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Take the readings z [m] at t [s]; return d_hat and d'_hat of every run."""
+        self.kf.update(t, z)
+        self.off, self.t = self.kf.off, t
+        return self.kf.estimate()
+
+    def command(self, speed: float, u: np.ndarray) -> None:
+        """Take each run's command: its input from the last reading on."""
+        self.kf.command(speed, u)
+
+
+def _readings(channels: list[RangeChannel], t: float, d: np.ndarray,
+              before: tuple[np.ndarray, ...], now: tuple[np.ndarray, ...],
+              off: np.ndarray) -> np.ndarray:
+    """
+    Return each run's reading at t [s] from its own channel (the scalar loop's draws).
+
+    A run whose channel delivers anything but one reading stamped t, or one the
+    controller would refuse (not finite, not positive), is marked in ``off``.
+    """
+    z = d.copy()
+    x0, y0, u0, v0 = (a.tolist() for a in before)
+    x1, y1, u1, v1 = (a.tolist() for a in now)
+    for i, (ch, true) in enumerate(zip(channels, d.tolist())):
+        travel = (math.hypot(x1[i] - x0[i], y1[i] - y0[i])
+                  + math.hypot(u1[i] - u0[i], v1[i] - v0[i]))
+        out = ch.step(t, true, travel)
+        if len(out) == 1 and out[0][0] == t and math.isfinite(out[0][1]) and out[0][1] > 0.0:
+            z[i] = out[0][1]
+        else:
+            off[i] = True
+    return z
 
 
 def _hypot(x: np.ndarray, y: np.ndarray) -> np.ndarray:
@@ -207,10 +302,15 @@ def run_batch(scenarios: Sequence[Scenario], *, tolerance: float, hold: float, w
     pv = np.full(n, float(speed))
     tx, ty, tth, tv = (np.array([getattr(s.target_start, f) for s in scenarios], dtype=float)
                        for f in ('x', 'y', 'theta', 'v'))
-    tg = _targets(scenarios)
+    tg, others = _targets(scenarios)
     steer = tg['kind'] > 0
     kinds = [(kind, tg['kind'] == kind) for kind in (1, 2, 3) if (tg['kind'] == kind).any()]
     rows = np.arange(n)
+    ideal = s0.sensor == _ideal(s0.sensor) and s0.faults.burst_probability == 0.0
+    channels = None if ideal else [RangeChannel(s.sensor, s.faults, seed=s.sensor_seed)
+                                   for s in scenarios]
+    estimator: _Turning | _Differences = (_Turning(scenarios) if s0.estimator == 'kalman_turn'
+                                          else _Differences(n))
     off = np.zeros(n, dtype=bool)
     nearest, farthest = np.full(n, math.inf), np.full(n, -math.inf)
     within = np.zeros(n, dtype=bool)
@@ -221,20 +321,32 @@ def run_batch(scenarios: Sequence[Scenario], *, tolerance: float, hold: float, w
     last_out = np.full(n, -1)                 # the last step outside ``band``
     steady_err: list[np.ndarray] = []
     series: dict[str, list[np.ndarray]] = {name: [] for name in (
-        'd', 'u', 'px', 'py', 'pth', 'tx', 'ty', 'tth')} if record else {}
-    d_prev = rate_prev = first = np.zeros(n)
-    t_prev = 0.0
+        'd', 'z', 'd_hat', 'd_dot_hat', 'u', 'px', 'py', 'pth', 'tx', 'ty',
+        'tth')} if record else {}
+    first = np.zeros(n)
+    ends = (px, py, tx, ty)                   # both robots at the last sample
     for k, t in enumerate(times):
         d = _hypot(px - tx, py - ty)
-        if k == 0:
-            rate, first = np.zeros(n), d
+        if channels is None:
+            z = d
+            off |= (z < lo) | (z > hi)          # the sensor cannot report it
         else:
-            if gate is not None:      # the gate's test of the reading (never refusing here)
-                predicted = d_prev + rate_prev * max(0.0, t - t_prev)
-                off |= ~(np.abs(d - predicted) <= gate.width(t - t_prev))
-            rate = (d - d_prev) / (t - t_prev)
-        off |= (d < min_separation) | (d < lo) | (d > hi)
-        u = turn_rate_command(sliding_variable(d, rate, d0, gamma, delta), umax, phi)
+            z = _readings(channels, t, d, ends, (px, py, tx, ty), off)
+            ends = (px, py, tx, ty)
+        if k == 0:
+            first = d
+        elif gate is not None:          # the gate's test of the reading (never refusing here)
+            expected, noise = estimator.expected(t)
+            assert estimator.t is not None
+            width = gate.max_range_rate * max(t - estimator.t, 0.0) + gate.k * (
+                gate.noise_std if noise is None else np.maximum(noise, gate.noise_std)) \
+                + gate.margin
+            off |= ~(np.abs(z - expected) <= width)
+        off |= z < min_separation           # believed (the machine's rule)
+        d_hat, rate = estimator.update(t, np.where(off, d, z))
+        off |= estimator.off
+        u = turn_rate_command(sliding_variable(d_hat, rate, d0, gamma, delta), umax, phi)
+        estimator.command(speed, u)
         # the judgement of the run so far
         err = np.abs(d - d0)
         inside = err <= tolerance
@@ -263,8 +375,13 @@ def run_batch(scenarios: Sequence[Scenario], *, tolerance: float, hold: float, w
                 v_cmd = np.where(mask, tg['speed'], v_cmd)
                 w_cmd = np.where(mask, tg['gain'] * wrap_angle(heading + tg['offset'] - tth),
                                  w_cmd)
+        for i, model in others:            # the other models, as the scalar loop asks them
+            v_cmd[i], w_cmd[i] = model.command(
+                t, UnicycleState(float(tx[i]), float(ty[i]), float(tth[i]), float(tv[i])),
+                UnicycleState(float(px[i]), float(py[i]), float(pth[i]), float(pv[i])))
         if record:
-            for name, value in (('d', d), ('u', u), ('px', px), ('py', py), ('pth', pth),
+            for name, value in (('d', d), ('z', z), ('d_hat', d_hat), ('d_dot_hat', rate),
+                                ('u', u), ('px', px), ('py', py), ('pth', pth),
                                 ('tx', tx), ('ty', ty), ('tth', tth)):
                 series[name].append(value)
         if k + 1 == len(times):
@@ -272,7 +389,6 @@ def run_batch(scenarios: Sequence[Scenario], *, tolerance: float, hold: float, w
         dt = times[k + 1] - t
         px, py, pth, pv = step_arrays(px, py, pth, pv, np.full(n, speed), u, dt, p_lim)
         tx, ty, tth, tv = step_arrays(tx, ty, tth, tv, v_cmd, w_cmd, dt, t_lim)
-        d_prev, rate_prev, t_prev = d, rate, t
     out = BatchRuns(nearest, first, farthest - first, within, settle,
                     np.where(np.isinf(settle), math.nan, after), tail, off)
     if band is not None:
