@@ -254,16 +254,22 @@ def simulator_speed() -> dict:
            'scalar_runs_per_s': 1.0 / scalar_wall,
            'batch_runs_per_s': n / batch_wall,
            'batch_over_scalar': (n / batch_wall) / (1.0 / scalar_wall)}
-    return {**out, **batch_loop_speed(), **turning_batch_speed()}
+    noisy = {f'noisy_{k}': v for k, v in batch_loop_speed(name='noisy_uwb.yaml').items()}
+    return {**out, **batch_loop_speed(), **noisy, **turning_batch_speed()}
 
 
-def batch_loop_speed(duration: float = 60.0) -> dict:
-    """Time the rates' runs of fast_target.yaml: 1000 together (batch_loop), one at a time."""
-    from rangeguide_ros.core.analysis.rates import escapable, rate_candidates
+def batch_loop_speed(duration: float = 60.0, name: str = 'fast_target.yaml') -> dict:
+    """
+    Time the rates' runs of a file: 1000 together (batch_loop), one at a time.
+
+    Together, a run that leaves the batch's path is simulated alone, as montecarlo does
+    (:func:`~rangeguide_ros.core.analysis.rates.scenario_verdicts`).
+    """
+    from rangeguide_ros.core.analysis.rates import (escapable, Judgement, rate_candidates,
+                                                    scenario_verdicts)
     from rangeguide_ros.core.world.batch_loop import run_batch
     from rangeguide_ros.params.pursuer_config import min_separation_of
-    params = load_params_file(ROOT / 'config' / 'fast_target.yaml',
-                              {'plant': {'duration': duration}})
+    params = load_params_file(ROOT / 'config' / name, {'plant': {'duration': duration}})
     bounds = bounds_from_params(params)
     space = escapable(search_space(scenario_from_params(params), bounds), bounds,
                       min_separation_of(params['pursuer']))
@@ -273,10 +279,13 @@ def batch_loop_speed(duration: float = 60.0) -> dict:
         simulate(sc)
     scalar = 5 / (time.perf_counter() - t0)
     t0 = time.perf_counter()
-    run_batch(scenarios, tolerance=0.05, hold=10.0, window=50.0)
+    scenario_verdicts(scenarios, min_separation_of(params['pursuer']), Judgement())
     batch = len(scenarios) / (time.perf_counter() - t0)
+    off = int(run_batch(scenarios[:200], tolerance=0.05, hold=10.0, window=50.0)
+              .off_path.sum())
     return {'batch_loop_runs_per_s': batch, 'batch_loop_scalar_runs_per_s': scalar,
-            'batch_loop_over_scalar': batch / scalar, 'batch_loop_duration_s': duration}
+            'batch_loop_over_scalar': batch / scalar, 'batch_loop_duration_s': duration,
+            'batch_loop_off_of_200': off}
 
 
 def turning_batch_speed(n: int = 1000, steps: int = 400) -> dict:
@@ -720,6 +729,14 @@ def write(results: dict) -> None:
                      f'{s["batch_loop_runs_per_s"]:.1f} | one at a time '
                      f'{s["batch_loop_scalar_runs_per_s"]:.2f} | '
                      f'{s["batch_loop_over_scalar"]:.0f} |')
+    if 'noisy_batch_loop_runs_per_s' in s:
+        lines.append(f'| the rates of noisy_uwb.yaml (kalman_turn, each run its own noisy '
+                     f"channel), 1000 together, the runs that leave the batch's path "
+                     f'({s["noisy_batch_loop_off_of_200"]} of 200) simulated alone; runs / s, '
+                     f'{s["noisy_batch_loop_duration_s"]:.0f} s runs | '
+                     f'{s["noisy_batch_loop_runs_per_s"]:.1f} | one at a time '
+                     f'{s["noisy_batch_loop_scalar_runs_per_s"]:.2f} | '
+                     f'{s["noisy_batch_loop_over_scalar"]:.0f} |')
     if 'turning_batch_us_per_run_reading' in s:
         lines.append(f'| kalman_turn per reading, {s["turning_batch_runs"]} filters as one '
                      f'batch (turning_batch, the same bits; us a run) | '
