@@ -143,12 +143,14 @@ def _same(scenarios: Sequence[Scenario]) -> None:
         problem = batch_problem(s)
         if problem:
             raise ValueError(f'not a batch scenario: {problem}')
-        if (s.sensor, s.duration, s.pursuer_limits, s.target_limits, s.law.speed,
-                s.law.max_turn_rate, s.law.boundary_layer, s.gate, s.rules) != (
-                s0.sensor, s0.duration, s0.pursuer_limits, s0.target_limits, s0.law.speed,
-                s0.law.max_turn_rate, s0.law.boundary_layer, s0.gate, s0.rules):
-            raise ValueError('a batch needs one sensor rate, duration, set of limits, speed, '
-                             'turn rate, boundary layer, gate and set of rules')
+        if (s.sensor, s.faults, s.estimator, s.duration, s.pursuer_limits, s.target_limits,
+                s.law.speed, s.law.max_turn_rate, s.law.boundary_layer, s.gate, s.rules) != (
+                s0.sensor, s0.faults, s0.estimator, s0.duration, s0.pursuer_limits,
+                s0.target_limits, s0.law.speed, s0.law.max_turn_rate, s0.law.boundary_layer,
+                s0.gate, s0.rules):
+            raise ValueError('a batch needs one sensor and its faults, estimator, duration, '
+                             'set of limits, speed, turn rate, boundary layer, gate and set '
+                             'of rules')
 
 
 Targets = tuple[dict[str, np.ndarray], list[tuple[int, TargetModel]]]
