@@ -193,8 +193,8 @@ def test_what_the_batch_does_not_take_is_said_and_refused():
     with pytest.raises(ValueError, match='one sensor and its faults, estimator, duration'):
         run_batch([s[0], other], tolerance=0.05, hold=10.0, window=50.0)
     # runs whose silences differ cannot share the ideal sensor's path
-    silent = dataclasses.replace(s[1], faults=dataclasses.replace(s[1].faults,
-                                                                   burst_probability=0.01))
+    faults = dataclasses.replace(s[1].faults, burst_probability=0.01)
+    silent = dataclasses.replace(s[1], faults=faults)
     with pytest.raises(ValueError, match='its faults'):
         run_batch([s[0], silent], tolerance=0.05, hold=10.0, window=50.0)
 
