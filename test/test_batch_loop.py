@@ -34,7 +34,7 @@ from rangeguide_ros.core.analysis.rates import (batch_verdicts, escapable, judge
                                                 rate_candidates, RATE_FAMILIES,
                                                 scenario_verdicts)
 from rangeguide_ros.core.kinematics import UnicycleState
-from rangeguide_ros.core.world.batch_loop import batch_problem, run_batch
+from rangeguide_ros.core.world.batch_loop import batch_problem, batched, MIN_BATCH, run_batch
 from rangeguide_ros.core.world.simulator import simulate
 from rangeguide_ros.params.pursuer_config import min_separation_of
 from rangeguide_ros.params.scenario import (bounds_from_params, load_params_file,
@@ -183,7 +183,7 @@ def test_kalman_turn_files_give_the_scalar_arrays_and_verdicts(name):
 def test_what_the_batch_does_not_take_is_said_and_refused():
     for name, why in (('lagged_uwb.yaml', 'a lagged plant'), ('robot.yaml', 'odometry')):
         assert batch_problem(scenario_from_params(load_params_file(CONFIG / name))) == why
-    s = _fuzzed(FILES[0], 2, 0, 10.0)
+    s = _fuzzed(FILES[0], MIN_BATCH, 0, 10.0)
     noisy = dataclasses.replace(s[0], sensor=dataclasses.replace(s[0].sensor, noise_std=0.01))
     assert batch_problem(noisy) == 'finite_difference on a sensor that is not ideal'
     assert batch_problem(dataclasses.replace(s[0], control_rate_hz=25.0)) == 'a control rate'
@@ -193,6 +193,9 @@ def test_what_the_batch_does_not_take_is_said_and_refused():
     with pytest.raises(ValueError, match='one sensor and its faults, estimator, duration'):
         run_batch([s[0], other], tolerance=0.05, hold=10.0, window=50.0)
     # runs whose silences differ cannot share the ideal sensor's path
+    # a few runs go one at a time (the batch's cost a step is fixed), the rest together
+    assert batched(s[:MIN_BATCH - 1]) == [] and batched(s[:MIN_BATCH]) == list(range(MIN_BATCH))
+    assert batched([*s[:MIN_BATCH], noisy]) == list(range(MIN_BATCH))
     faults = dataclasses.replace(s[1].faults, burst_probability=0.01)
     silent = dataclasses.replace(s[1], faults=faults)
     with pytest.raises(ValueError, match='its faults'):

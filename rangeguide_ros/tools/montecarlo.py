@@ -76,7 +76,7 @@ from ..core.files import make_folder, write_atomic
 from ..core.guidance.law import GuidanceLaw
 from ..core.kinematics import UnicycleLimits, UnicycleState
 from ..core.world.batch import POLICIES, simulate_batch
-from ..core.world.batch_loop import batch_problem
+from ..core.world.batch_loop import batch_problem, MIN_BATCH
 from ..core.world.sensor import RangeSensorConfig
 from ..core.world.simulator import DEFAULT_DURATION, Scenario
 
@@ -94,7 +94,8 @@ EVIDENCE_SETS = {
     'fast_target_d0_5': Bounds(1.0, 1.5, 0.4, 0.3, 0.02, 0.3, 1.0, 5.0),
 }
 CHUNK = 100         # runs per task: the unit of work a worker takes
-BATCH = 1000        # runs advanced together in one task of the rates (batch_loop)
+BATCH = 500         # runs advanced together in one task of the rates (batch_loop): a few
+#                     seconds to a minute each, so Ctrl-C loses little and progress moves
 DRAWS_LISTED = 100  # failed draws a rates row names, per failure
 
 
@@ -353,10 +354,10 @@ def rates_of(path: Path, runs: int, runner: Runner, *, seed: int = 0,
                           lost_band)
     started = time.monotonic()
     candidates = rate_candidates(runs, seed)
-    batched = not batch_problem(space.base)
+    size = batch_size(runs, runner.workers)
+    batched = not batch_problem(space.base) and size >= MIN_BATCH
     try:
         if batched:     # batches of runs advanced together (the same verdicts)
-            size = batch_size(runs, runner.workers)
             chunks = [candidates[i:i + size] for i in range(0, runs, size)]
             progress = Progress(len(chunks), f'montecarlo {path.name} ({runner.where}): '
                                 f'batches of {size} runs')

@@ -62,7 +62,7 @@ import numpy as np
 
 from .theory import Bounds, check
 from ..kinematics import UnicycleLimits, UnicycleState
-from ..world.batch_loop import batch_problem, run_batch
+from ..world.batch_loop import batched, run_batch
 from ..world.simulator import Scenario, SimResult, simulate
 from ..world.targets import ADVERSARIES, run_length
 
@@ -233,13 +233,13 @@ def batch_outcomes(space: SearchSpace, candidates: Sequence[Candidate]) -> list[
     """
     Return :func:`evaluate` of each candidate, the runs advanced together where they can.
 
-    The scenarios :func:`~rangeguide_ros.core.world.batch_loop.batch_problem` takes run
+    The scenarios :func:`~rangeguide_ros.core.world.batch_loop.batched` picks run
     as one batch with the scalar simulator's decisions and figures, bit for bit
     (``test_batch_loop.py``); a run that leaves the batch's path, and every other
     candidate, is simulated alone. A top-level function: a worker takes a batch.
     """
     scenarios = [scenario_of(space, c) for c in candidates]
-    together = [i for i, sc in enumerate(scenarios) if not batch_problem(sc)]
+    together = batched(scenarios)
     out: list[Outcome | None] = [None] * len(scenarios)
     if together:
         b = run_batch([scenarios[i] for i in together], tolerance=space.band, hold=0.0,

@@ -67,7 +67,7 @@ import numpy as np
 
 from .falsify import Candidate, DIM, FAMILIES, FILE_MODEL, scenario_of, SearchSpace
 from .theory import Bounds
-from ..world.batch_loop import batch_problem, run_batch
+from ..world.batch_loop import batched, run_batch
 from ..world.simulator import Scenario, SimResult, simulate
 
 __all__ = ['Judgement', 'LOST_BAND', 'LOST_WINDOW', 'RATE_FAMILIES', 'RUNAWAY_MARGIN',
@@ -206,8 +206,8 @@ def batch_verdicts(space: SearchSpace, min_separation: float, judgement: Judgeme
     """
     Return :func:`run_verdict` of each candidate, the runs advanced together where they can.
 
-    Candidates whose scenario :func:`~rangeguide_ros.core.world.batch_loop.batch_problem`
-    accepts run as one batch (the same verdicts, bit for bit: ``test_batch_loop.py``);
+    Candidates whose scenarios :func:`~rangeguide_ros.core.world.batch_loop.batched`
+    picks run as one batch (the same verdicts, bit for bit: ``test_batch_loop.py``);
     a run that leaves the batch's path, and every other candidate, is simulated alone.
     A top-level function: a worker takes a batch.
     """
@@ -218,7 +218,7 @@ def batch_verdicts(space: SearchSpace, min_separation: float, judgement: Judgeme
 def scenario_verdicts(scenarios: Sequence[Scenario], min_separation: float,
                       judgement: Judgement) -> list[RunVerdict]:
     """Return :func:`judge_run` of each scenario's run (see :func:`batch_verdicts`)."""
-    together = [i for i, sc in enumerate(scenarios) if not batch_problem(sc)]
+    together = batched(scenarios)
     out: list[RunVerdict | None] = [None] * len(scenarios)
     if together:
         j = judgement

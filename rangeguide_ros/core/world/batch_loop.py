@@ -62,7 +62,9 @@ from ..estimation.turning_batch import batch_refusal, BatchTurnKalman
 from ..guidance.law import sliding_variable, turn_rate_command
 from ..kinematics import step_arrays, UnicycleState, wrap_angle
 
-__all__ = ['BatchRuns', 'batch_problem', 'run_batch', 'Steady']
+__all__ = ['BatchRuns', 'batch_problem', 'batched', 'MIN_BATCH', 'run_batch', 'Steady']
+
+MIN_BATCH = 6    # fewer runs go one at a time: a step of the batch costs ~0.5 ms whatever N
 
 _STEERING = {Mimic: 1, Evasive: 2, CutInside: 3}      # 0: a command table (scripted, still)
 
@@ -90,6 +92,17 @@ def batch_problem(s: Scenario) -> str:
     if not problem and s.estimator == 'kalman_turn':
         problem = batch_refusal([make_estimator(s.estimator, **dict(s.estimator_settings))])
     return problem
+
+
+def batched(scenarios: Sequence[Scenario]) -> list[int]:
+    """
+    Return the indices of the scenarios worth advancing together (the rest run alone).
+
+    Those :func:`batch_problem` accepts, if there are at least :data:`MIN_BATCH` of
+    them: below that the batch's fixed cost a step exceeds the scalar loop's.
+    """
+    together = [i for i, sc in enumerate(scenarios) if not batch_problem(sc)]
+    return together if len(together) >= MIN_BATCH else []
 
 
 def _ideal(sensor: RangeSensorConfig) -> RangeSensorConfig:
