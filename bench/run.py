@@ -263,10 +263,11 @@ def batch_loop_speed(duration: float = 60.0, name: str = 'fast_target.yaml') -> 
     Time the rates' runs of a file: 1000 together (batch_loop), one at a time.
 
     Together, a run that leaves the batch's path is simulated alone, as montecarlo does
-    (:func:`~rangeguide_ros.core.analysis.rates.scenario_verdicts`).
+    (:func:`~rangeguide_ros.core.analysis.rates.scenario_verdicts`). The equivalence on the
+    large set: every verdict of the first 100 runs together equals the scalar one's.
     """
-    from rangeguide_ros.core.analysis.rates import (escapable, Judgement, rate_candidates,
-                                                    scenario_verdicts)
+    from rangeguide_ros.core.analysis.rates import (escapable, judge_run, Judgement,
+                                                    rate_candidates, scenario_verdicts)
     from rangeguide_ros.core.world.batch_loop import run_batch
     from rangeguide_ros.params.pursuer_config import min_separation_of
     params = load_params_file(ROOT / 'config' / name, {'plant': {'duration': duration}})
@@ -274,18 +275,19 @@ def batch_loop_speed(duration: float = 60.0, name: str = 'fast_target.yaml') -> 
     space = escapable(search_space(scenario_from_params(params), bounds), bounds,
                       min_separation_of(params['pursuer']))
     scenarios = [scenario_of(space, c) for c in rate_candidates(1000, 0)]
+    limit, judgement = min_separation_of(params['pursuer']), Judgement()
     t0 = time.perf_counter()
-    for sc in scenarios[:5]:
-        simulate(sc)
-    scalar = 5 / (time.perf_counter() - t0)
+    alone = [judge_run(simulate(sc), limit, judgement) for sc in scenarios[:100]]
+    scalar = len(alone) / (time.perf_counter() - t0)
     t0 = time.perf_counter()
-    scenario_verdicts(scenarios, min_separation_of(params['pursuer']), Judgement())
+    together = scenario_verdicts(scenarios, limit, judgement)
     batch = len(scenarios) / (time.perf_counter() - t0)
+    same = sum(repr(a) == repr(b) for a, b in zip(alone, together))    # NaN == NaN here
     off = int(run_batch(scenarios[:200], tolerance=0.05, hold=10.0, window=50.0)
               .off_path.sum())
     return {'batch_loop_runs_per_s': batch, 'batch_loop_scalar_runs_per_s': scalar,
             'batch_loop_over_scalar': batch / scalar, 'batch_loop_duration_s': duration,
-            'batch_loop_off_of_200': off}
+            'batch_loop_off_of_200': off, 'batch_loop_same_verdicts_of_100': same}
 
 
 def turning_batch_speed(n: int = 1000, steps: int = 400) -> dict:
@@ -727,7 +729,8 @@ def write(results: dict) -> None:
         lines.append(f'| the rates of fast_target.yaml, 1000 runs together (batch_loop, the '
                      f'same decisions; runs / s, {s["batch_loop_duration_s"]:.0f} s runs) | '
                      f'{s["batch_loop_runs_per_s"]:.1f} | one at a time '
-                     f'{s["batch_loop_scalar_runs_per_s"]:.2f} | '
+                     f'{s["batch_loop_scalar_runs_per_s"]:.2f} (verdicts the same: '
+                     f'{s.get("batch_loop_same_verdicts_of_100", "?")} of 100) | '
                      f'{s["batch_loop_over_scalar"]:.0f} |')
     if 'noisy_batch_loop_runs_per_s' in s:
         lines.append(f'| the rates of noisy_uwb.yaml (kalman_turn, each run its own noisy '
@@ -735,7 +738,8 @@ def write(results: dict) -> None:
                      f'({s["noisy_batch_loop_off_of_200"]} of 200) simulated alone; runs / s, '
                      f'{s["noisy_batch_loop_duration_s"]:.0f} s runs | '
                      f'{s["noisy_batch_loop_runs_per_s"]:.1f} | one at a time '
-                     f'{s["noisy_batch_loop_scalar_runs_per_s"]:.2f} | '
+                     f'{s["noisy_batch_loop_scalar_runs_per_s"]:.2f} (verdicts the same: '
+                     f'{s.get("noisy_batch_loop_same_verdicts_of_100", "?")} of 100) | '
                      f'{s["noisy_batch_loop_over_scalar"]:.0f} |')
     if 'turning_batch_us_per_run_reading' in s:
         lines.append(f'| kalman_turn per reading, {s["turning_batch_runs"]} filters as one '

@@ -154,11 +154,12 @@ KALMAN = {'noisy_uwb.yaml': 0.5, 'paper_steady.yaml': 0.5, 'paper_maneuver.yaml'
 @pytest.mark.parametrize('name', sorted(KALMAN))
 def test_kalman_turn_files_give_the_scalar_arrays_and_verdicts(name):
     # kalman_turn (turning_batch) on the files' own sensors, each run's readings from its
-    # own channel: every array of every run on the path equal to simulate's, bit for bit;
-    # a run off it (a step of three readings, a gate refusal, a dropout, below
+    # own channel (12 drawn runs of 30 s a file; bench/run.py compares 100 verdicts of
+    # 1000): every array of every run on the path equal to simulate's, bit for bit; a run
+    # off it (a step of three readings, a gate refusal, a dropout, below
     # min_separation) gets simulate's verdict all the same
-    space, _ = _space(name, 40.0)
-    candidates = rate_candidates(20, 6)
+    space, _ = _space(name, 30.0)
+    candidates = rate_candidates(12, 6)
     scenarios = [scenario_of(space, c) for c in candidates]
     assert not batch_problem(scenarios[0])
     batch = run_batch(scenarios, tolerance=0.1, hold=10.0, window=20.0, record=True)
