@@ -188,6 +188,10 @@ def test_what_the_batch_does_not_take_is_said_and_refused():
     noisy = dataclasses.replace(s[0], sensor=dataclasses.replace(s[0].sensor, noise_std=0.01))
     assert batch_problem(noisy) == 'finite_difference on a sensor that is not ideal'
     assert batch_problem(dataclasses.replace(s[0], control_rate_hz=25.0)) == 'a control rate'
+    safety = dataclasses.replace(s[0].rules.safety, timeout=0.01)
+    quick = dataclasses.replace(s[0].rules, safety=safety)
+    assert batch_problem(dataclasses.replace(s[0], rules=quick)) == \
+        'a range_timeout within a sensor period'
     with pytest.raises(ValueError, match='not a batch scenario: finite_difference on a sensor'):
         run_batch([s[0], noisy], tolerance=0.05, hold=10.0, window=50.0)
     other = dataclasses.replace(s[1], duration=11.0)

@@ -86,6 +86,8 @@ def batch_problem(s: Scenario) -> str:
         (not s.exact_rate, 'the exact-rate floor'),
         (s.law.layer_integral == 0.0, 'a layer integrator'),
         (s.rules.range_offset == 0.0 and s.rules.range_scale == 1.0, 'a calibration'),
+        (1.0 / s.sensor.rate_hz < s.rules.safety.timeout,      # else each reading restarts
+         'a range_timeout within a sensor period'),
         (all(lim.max_accel in (0.0, math.inf) for lim in (s.pursuer_limits, s.target_limits)),
          'a speed ramp (a finite max_accel)'))
     problem = next((why for ok, why in checks if not ok), '')
