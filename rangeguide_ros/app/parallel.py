@@ -224,6 +224,10 @@ class Runner:
             raise
         return results
 
+    def chunk_size(self, n: int, most: int = 1000) -> int:
+        """Return the items of one chunk of :meth:`run_batched`: a chunk a worker, <= ``most``."""
+        return max(1, min(most, math.ceil(n / max(self.workers, 1))))
+
     def run_batched(self, fn: Callable[..., list[Any]], items: Sequence[Any], *args: Any,
                     progress: Progress | None = None, most: int = 1000) -> list[Any]:
         """
@@ -234,7 +238,7 @@ class Runner:
         ``most`` each), so the workers split batches, not single runs. On Ctrl-C the
         :class:`Interrupted` holds one entry an item (None for those not finished).
         """
-        size = max(1, min(most, math.ceil(len(items) / max(self.workers, 1))))
+        size = self.chunk_size(len(items), most)
         chunks = [list(items[i:i + size]) for i in range(0, len(items), size)]
         try:
             parts = self.run(fn, chunks, *args, progress=progress,

@@ -354,23 +354,20 @@ def rates_of(path: Path, runs: int, runner: Runner, *, seed: int = 0,
                           lost_band)
     started = time.monotonic()
     candidates = rate_candidates(runs, seed)
-    size = batch_size(runs, runner.workers)
+    size = runner.chunk_size(runs, BATCH)
     batched = not batch_problem(space.base) and size >= MIN_BATCH
+    where = f'{runner.where}, batches of {size}' if batched else runner.where
+    progress = Progress(runs, f'montecarlo {path.name} ({where}): runs')
     try:
         if batched:     # batches of runs advanced together (the same verdicts)
-            chunks = [candidates[i:i + size] for i in range(0, runs, size)]
-            progress = Progress(len(chunks), f'montecarlo {path.name} ({runner.where}): '
-                                f'batches of {size} runs')
-            verdicts: list[RunVerdict] = [v for part in runner.run(
-                batch_verdicts, chunks, space, limit, judgement, progress=progress)
-                for v in part]
+            verdicts: list[RunVerdict] = runner.run_batched(
+                batch_verdicts, candidates, space, limit, judgement, progress=progress,
+                most=BATCH)
         else:
-            progress = Progress(runs, f'montecarlo {path.name} ({runner.where}): runs')
             verdicts = runner.run(run_verdict, candidates, space, limit, judgement,
                                   progress=progress)
     except Interrupted as stop:
-        done = [v for part in stop.results if part is not None
-                for v in (part if batched else [part])]
+        done = [v for v in stop.results if v is not None]
         raise RatesInterrupted(_rates_row(path, done, space, limit, runner, started,
                                           judgement) if done else None) from None
     row = _rates_row(path, verdicts, space, limit, runner, started, judgement)
@@ -395,11 +392,6 @@ def rates_of(path: Path, runs: int, runner: Runner, *, seed: int = 0,
                                for name in FAILURES},
                             'nearest': min(v.nearest for v in judged)}
     return row
-
-
-def batch_size(runs: int, workers: int) -> int:
-    """Return the runs of one batch: at most :data:`BATCH`, enough batches for the workers."""
-    return max(1, min(BATCH, math.ceil(runs / max(workers, 1))))
 
 
 def _rates_row(path: Path, verdicts: list[RunVerdict], space: Any, limit: float,

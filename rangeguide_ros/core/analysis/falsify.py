@@ -62,7 +62,7 @@ import numpy as np
 
 from .theory import Bounds, check
 from ..kinematics import UnicycleLimits, UnicycleState
-from ..world.batch_loop import batched, run_batch
+from ..world.batch_loop import BatchRuns, each_run
 from ..world.simulator import Scenario, SimResult, simulate
 from ..world.targets import ADVERSARIES, run_length
 
@@ -238,26 +238,20 @@ def batch_outcomes(space: SearchSpace, candidates: Sequence[Candidate]) -> list[
     (``test_batch_loop.py``); a run that leaves the batch's path, and every other
     candidate, is simulated alone. A top-level function: a worker takes a batch.
     """
-    scenarios = [scenario_of(space, c) for c in candidates]
-    together = batched(scenarios)
-    out: list[Outcome | None] = [None] * len(scenarios)
-    if together:
-        b = run_batch([scenarios[i] for i in together], tolerance=space.band, hold=0.0,
-                      window=50.0, band=space.band)
+    d0 = space.base.law.d0
+
+    def from_batch(b: BatchRuns, k: int, scenario: Scenario) -> Outcome:
         steady = b.steady
         assert steady is not None
-        d0 = space.base.law.d0
-        for k, i in enumerate(together):
-            if b.off_path[k]:
-                continue
-            settle = float(steady.settle_time[k])
-            value = {'final': float(steady.largest[k]),
-                     'settle': settle if math.isfinite(settle) else scenarios[i].duration,
-                     'nearest': d0 - float(b.nearest[k])}[space.objective]
-            out[i] = Outcome(value, float(steady.largest[k]), settle, float(steady.rms[k]),
-                             float(b.nearest[k]), float(b.farthest[k]))
-    return [o if o is not None else outcome_of(space, simulate(sc))
-            for o, sc in zip(out, scenarios)]
+        settle = float(steady.settle_time[k])
+        value = {'final': float(steady.largest[k]),
+                 'settle': settle if math.isfinite(settle) else scenario.duration,
+                 'nearest': d0 - float(b.nearest[k])}[space.objective]
+        return Outcome(value, float(steady.largest[k]), settle, float(steady.rms[k]),
+                       float(b.nearest[k]), float(b.farthest[k]))
+    return each_run([scenario_of(space, c) for c in candidates], from_batch,
+                    lambda sc: outcome_of(space, simulate(sc)), tolerance=space.band,
+                    hold=0.0, window=50.0, band=space.band)
 
 
 def case_tables(result: SimResult) -> tuple[list[float], list[float], list[float]]:

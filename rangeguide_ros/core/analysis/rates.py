@@ -67,7 +67,7 @@ import numpy as np
 
 from .falsify import Candidate, DIM, FAMILIES, FILE_MODEL, scenario_of, SearchSpace
 from .theory import Bounds
-from ..world.batch_loop import batched, run_batch
+from ..world.batch_loop import BatchRuns, each_run
 from ..world.simulator import Scenario, SimResult, simulate
 
 __all__ = ['Judgement', 'LOST_BAND', 'LOST_WINDOW', 'RATE_FAMILIES', 'RUNAWAY_MARGIN',
@@ -218,25 +218,19 @@ def batch_verdicts(space: SearchSpace, min_separation: float, judgement: Judgeme
 def scenario_verdicts(scenarios: Sequence[Scenario], min_separation: float,
                       judgement: Judgement) -> list[RunVerdict]:
     """Return :func:`judge_run` of each scenario's run (see :func:`batch_verdicts`)."""
-    together = batched(scenarios)
-    out: list[RunVerdict | None] = [None] * len(scenarios)
-    if together:
-        j = judgement
-        b = run_batch([scenarios[i] for i in together], tolerance=j.tolerance,
-                      hold=j.settle_hold, window=j.lost_window)
-        for k, i in enumerate(together):
-            if b.off_path[k]:
-                continue
-            within, tail = bool(b.within[k]), float(b.tail_error[k])
-            out[i] = RunVerdict(collision=bool(b.nearest[k] < min_separation),
-                                lost=bool(not within or tail > j.lost_band),
-                                runaway=bool(b.farthest[k] > j.runaway_margin),
-                                nearest=float(b.nearest[k]),
-                                settle_time=float(b.settle_time[k]),
-                                worst_after_settle=float(b.worst_after_settle[k]),
-                                farthest=float(b.farthest[k]), tail_error=tail, within=within)
-    return [v if v is not None else judge_run(simulate(sc), min_separation, judgement)
-            for v, sc in zip(out, scenarios)]
+    j = judgement
+
+    def from_batch(b: BatchRuns, k: int, _: Scenario) -> RunVerdict:
+        within, tail = bool(b.within[k]), float(b.tail_error[k])
+        return RunVerdict(collision=bool(b.nearest[k] < min_separation),
+                          lost=bool(not within or tail > j.lost_band),
+                          runaway=bool(b.farthest[k] > j.runaway_margin),
+                          nearest=float(b.nearest[k]), settle_time=float(b.settle_time[k]),
+                          worst_after_settle=float(b.worst_after_settle[k]),
+                          farthest=float(b.farthest[k]), tail_error=tail, within=within)
+    return each_run(scenarios, from_batch,
+                    lambda sc: judge_run(simulate(sc), min_separation, judgement),
+                    tolerance=j.tolerance, hold=j.settle_hold, window=j.lost_window)
 
 
 def rate_candidates(n: int, seed: int) -> list[Candidate]:

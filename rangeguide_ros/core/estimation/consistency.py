@@ -51,12 +51,28 @@ from __future__ import annotations
 
 from collections import deque
 import math
+from typing import Any
 
 import numpy as np
 
-__all__ = ['NoiseMonitor']
+__all__ = ['NoiseMonitor', 'scaled_chord']
 
 CHI2_1_MEDIAN = 0.45493642311957184   # median of a chi-square variable, 1 degree of freedom
+
+
+def scaled_chord(t0: float, z0: Any, t1: float, z1: Any, t: float, z: Any) -> Any:
+    """
+    Return c_k^2 / (1 + w_a^2 + w_b^2) of the middle of three readings (None: no middle).
+
+    The readings z0, z1, z [m] at t0 < t1 < t [s] (floats, or arrays of runs read at
+    the same times); None when the times do not bracket t1.
+    """
+    span = t - t0
+    if not (t0 < t1 < t and math.isfinite(span)):
+        return None
+    wa, wb = (t - t1) / span, (t1 - t0) / span
+    c = z1 - (wa * z0 + wb * z)
+    return c * c / (1.0 + wa * wa + wb * wb)
 
 
 class NoiseMonitor:
@@ -98,12 +114,9 @@ class NoiseMonitor:
     def _scatter(self, t: float, z: float) -> None:
         """Take reading z [m] at t [s]: the middle one of the last three gives a c_k^2."""
         if len(self._last) == 2:
-            (t0, z0), (t1, z1) = self._last
-            span = t - t0
-            if t0 < t1 < t and math.isfinite(span):
-                wa, wb = (t - t1) / span, (t1 - t0) / span
-                c = z1 - (wa * z0 + wb * z)
-                self._chord.append(c * c / (1.0 + wa * wa + wb * wb))
+            chord = scaled_chord(*self._last[0], *self._last[1], t, z)
+            if chord is not None:
+                self._chord.append(chord)
         self._last.append((t, z))
 
     def observe(self, nu: float, s: float, t: float | None = None,

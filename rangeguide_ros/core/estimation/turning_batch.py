@@ -44,13 +44,12 @@ scalar filter. :func:`batch_refusal` says which filters it cannot take at all.
 
 from __future__ import annotations
 
-import math
 from typing import Sequence
 
 import numpy as np
 
 from .base import RangeRateEstimator
-from .consistency import CHI2_1_MEDIAN
+from .consistency import CHI2_1_MEDIAN, scaled_chord
 from .turning import _noise, _transition, TurnAwareKalman
 
 __all__ = ['BatchTurnKalman', 'batch_refusal']
@@ -108,6 +107,7 @@ class BatchTurnKalman:
         self.p = np.zeros((n, 5, 5))
         self.t: float | None = None           # the last reading's time [s] (all runs)
         self.g = np.zeros(n)                  # the input v u from the last reading on
+        self._pieces: tuple[float, np.ndarray, np.ndarray] | None = None   # (tau, F, Q) of g
         self.off = np.zeros(n, dtype=bool)    # left the path: figures not to be used
         # the candidate step: its kind (+1 up, -1 down, 0 none) and length, and the
         # readings since it began (f, q, x and p before each, the reading)
@@ -136,6 +136,7 @@ class BatchTurnKalman:
     def command(self, speed: np.ndarray | float, turn_rate: np.ndarray) -> None:
         """Take each run's command at the last reading: its input v u from then on."""
         self.g = np.broadcast_to(np.asarray(speed, dtype=float), (self.n,)) * turn_rate
+        self._pieces = None
 
     def predict_reading(self, t: float) -> np.ndarray:
         """Return the reading [m] each run expects at t [s] (no burst: the range)."""
@@ -147,11 +148,19 @@ class BatchTurnKalman:
         return self.t
 
     def _transitions(self, tau: float) -> tuple[np.ndarray, np.ndarray]:
-        """Return each run's (F, Q) over tau [s] from the scalar filter's caches."""
+        """
+        Return each run's (F, Q) over tau [s] from the scalar filter's caches.
+
+        Kept until the next command: the gate's prediction and the update that follows
+        it ask for the same ones.
+        """
+        if self._pieces is not None and self._pieces[0] == tau:
+            return self._pieces[1], self._pieces[2]
         values, index = np.unique(self.g, return_inverse=True)
-        f = np.stack([_transition(float(g), tau) for g in values])
-        q = np.stack([_noise(float(g), tau, self._q_key) for g in values])
-        return f[index.reshape(-1)], q[index.reshape(-1)]
+        f = np.stack([_transition(float(g), tau) for g in values])[index.reshape(-1)]
+        q = np.stack([_noise(float(g), tau, self._q_key) for g in values])[index.reshape(-1)]
+        self._pieces = (tau, f, q)
+        return f, q
 
     def _initialise(self, d: np.ndarray) -> None:
         v2 = self.rate_bound
@@ -246,12 +255,9 @@ class BatchTurnKalman:
         it) has left the path already: its window is not to be used.
         """
         if len(self._last) == 2:
-            (t0, z0), (t1, z1) = self._last
-            span = t - t0
-            if t0 < t1 < t and math.isfinite(span):
-                wa, wb = (t - t1) / span, (t1 - t0) / span
-                c = z1 - (wa * z0 + wb * d)
-                self._chord[self._chords] = c * c / (1.0 + wa * wa + wb * wb)
+            chord = scaled_chord(*self._last[0], *self._last[1], t, d)
+            if chord is not None:
+                self._chord[self._chords] = chord
                 self._chords += 1
         self._last = (self._last + [(t, np.array(d, dtype=float))])[-2:]
         self._nu2[self._seen] = nu * nu

@@ -26,7 +26,7 @@ from __future__ import annotations
 from collections import Counter
 from dataclasses import dataclass
 import math
-from typing import NamedTuple
+from typing import Any, NamedTuple
 
 from .law import GuidanceLaw, turn_rate_command
 from ..estimation import RangeRateEstimator
@@ -63,6 +63,10 @@ class OutlierGate:
     def width(self, dt: float, noise_std: float | None = None) -> float:
         """Return the allowed |innovation| after dt [s] [m] (``noise_std``: a larger noise)."""
         noise = self.noise_std if noise_std is None else max(noise_std, self.noise_std)
+        return self.spread(dt, noise)
+
+    def spread(self, dt: float, noise: Any) -> Any:
+        """Return the allowed |innovation| after dt [s] for the noise in use [m] (or an array)."""
         return self.max_range_rate * max(dt, 0.0) + self.k * noise + self.margin
 
 

@@ -49,7 +49,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 import math
-from typing import Sequence
+from typing import Any, Callable, Sequence, TypeVar
 
 import numpy as np
 
@@ -62,7 +62,10 @@ from ..estimation.turning_batch import batch_refusal, BatchTurnKalman
 from ..guidance.law import sliding_variable, turn_rate_command
 from ..kinematics import step_arrays, UnicycleState, wrap_angle
 
-__all__ = ['BatchRuns', 'batch_problem', 'batched', 'MIN_BATCH', 'run_batch', 'Steady']
+__all__ = ['BatchRuns', 'batch_problem', 'batched', 'each_run', 'MIN_BATCH', 'run_batch',
+           'Steady']
+
+T = TypeVar('T')
 
 MIN_BATCH = 6    # fewer runs go one at a time: a step of the batch costs ~0.5 ms whatever N
 
@@ -105,6 +108,26 @@ def batched(scenarios: Sequence[Scenario]) -> list[int]:
     """
     together = [i for i, sc in enumerate(scenarios) if not batch_problem(sc)]
     return together if len(together) >= MIN_BATCH else []
+
+
+def each_run(scenarios: Sequence[Scenario], from_batch: Callable[[BatchRuns, int, Scenario], T],
+             alone: Callable[[Scenario], T], **batch_args: Any) -> list[T]:
+    """
+    Return one result a scenario: from the batch where it followed the run, else alone.
+
+    The scenarios :func:`batched` picks run together (:func:`run_batch` with
+    ``batch_args``); ``from_batch(runs, k, scenario)`` reads run k's result off them,
+    unless the run left the batch's path. Those runs, and every other scenario, go to
+    ``alone`` (the scalar simulator).
+    """
+    together = batched(scenarios)
+    out: list[T | None] = [None] * len(scenarios)
+    if together:
+        runs = run_batch([scenarios[i] for i in together], **batch_args)
+        for k, i in enumerate(together):
+            if not runs.off_path[k]:
+                out[i] = from_batch(runs, k, scenarios[i])
+    return [o if o is not None else alone(sc) for o, sc in zip(out, scenarios)]
 
 
 def _ideal(sensor: RangeSensorConfig) -> RangeSensorConfig:
@@ -355,9 +378,8 @@ def run_batch(scenarios: Sequence[Scenario], *, tolerance: float, hold: float, w
         elif gate is not None:          # the gate's test of the reading (never refusing here)
             expected, noise = estimator.expected(t)
             assert estimator.t is not None
-            width = gate.max_range_rate * max(t - estimator.t, 0.0) + gate.k * (
-                gate.noise_std if noise is None else np.maximum(noise, gate.noise_std)) \
-                + gate.margin
+            width = gate.spread(t - estimator.t, gate.noise_std if noise is None
+                                else np.maximum(noise, gate.noise_std))
             off |= ~(np.abs(z - expected) <= width)
         off |= z < min_separation           # believed (the machine's rule)
         d_hat, rate = estimator.update(t, np.where(off, d, z))
