@@ -72,14 +72,16 @@ def test_the_batch_filter_is_the_scalar_filter_bit_for_bit(seed):
         for f, ui in zip(scalar, u):
             f.set_ego(float(t[k]), 0.5, float(ui))
         batch.command(0.5, u)
-    # every path taken: readings held and replayed, noise widened, runs left to the
-    # scalar filter (a step of three readings), and a run on the path never did what
-    # the batch does not do (a burst, a rescue, a restart)
+    # every path taken: readings held and replayed, steps of three readings taken as
+    # the range's (rescues), noise widened, runs left to the scalar filter (a burst),
+    # and a run on the path never did what the batch does not do (a burst, a restart)
     widened = batch.r > batch.told
-    assert replayed[~batch.off].any() and widened[~batch.off].any() and batch.off.any()
+    rescued = np.array([f.rescues > 0 for f in scalar])
+    on = ~batch.off
+    assert replayed[on].any() and widened[on].any() and rescued[on].any() and batch.off.any()
     for i, f in enumerate(scalar):
         if not batch.off[i]:
-            assert (f.bursts, f.rescues, f.restarts) == (0, 0, 0), i
+            assert (f.bursts, f.restarts) == (0, 0), i
     assert batch.off.sum() <= 3 * n // 4, batch.off.sum()      # most followed to the end
 
 

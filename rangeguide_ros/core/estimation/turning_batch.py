@@ -35,15 +35,20 @@ The path it takes, per run: the instant input of the commands (no turn lag, no
 odometry), readings taken as they come (none believed), and the step detector
 (``burst_detection``) while a candidate step is one or two readings long: those
 readings are held while the model coasts and, when the next reading breaks the
-run, processed again as they are (the scalar ``_replay``). A run that would go
-elsewhere (a third reading of one step, which starts a burst or a jump, a
-restart on broken arithmetic) is marked in :attr:`BatchTurnKalman.off` from that
-reading on and its figures are not to be used: the caller runs it through the
-scalar filter. :func:`batch_refusal` says which filters it cannot take at all.
+run, processed again as they are (the scalar ``_replay``). A step of three
+readings that the range really made (downwards, or upwards within what the
+speeds allow, or beyond ``max_burst_bias``) is a rescue: the held readings are
+processed again from the step on with the range moved by the step and its
+uncertainty re-opened. A run that would go elsewhere (a step that starts a
+non-line-of-sight burst, a restart on broken arithmetic) is marked in
+:attr:`BatchTurnKalman.off` from that reading on and its figures are not to be
+used: the caller runs it through the scalar filter. :func:`batch_refusal` says
+which filters it cannot take at all.
 """
 
 from __future__ import annotations
 
+import math
 from typing import Sequence
 
 import numpy as np
@@ -99,6 +104,7 @@ class BatchTurnKalman:
         n = self.n = len(filters)
         self._q_key = f0._q_key
         self.rate_bound, self.huber_k = f0.rate_bound, f0.huber_k
+        self.max_burst_bias = f0.max_burst_bias
         self.step_k, self.samples = f0.STEP_K, f0.JUMP_SAMPLES
         self.r = np.array([f.r for f in filters])            # the variance in use [m^2]
         self.told = np.array([f.noise.told for f in filters])
@@ -118,6 +124,8 @@ class BatchTurnKalman:
         self._hx = np.zeros((HELD, n, 5))
         self._hp = np.zeros((HELD, n, 5, 5))
         self._hd = np.zeros((HELD, n))
+        self._hnu = np.zeros((HELD, n))       # their innovations
+        self._ht0 = np.zeros(n)               # the time of the reading before the step
         # the noise monitor's window: innovations^2, state parts, chords, last readings
         self._nu2 = np.zeros((self.window, n))
         self._state = np.zeros((self.window, n))
@@ -193,18 +201,25 @@ class BatchTurnKalman:
         rows = np.arange(self.n)
         self._hf[slot, rows], self._hq[slot, rows] = f, q
         self._hx[slot, rows], self._hp[slot, rows], self._hd[slot, rows] = x_post, p_post, d
+        self._hnu[slot, rows] = nu
         kind = np.where(z > self.step_k, 1, np.where(z < -self.step_k, -1, 0))
         extends = (kind != 0) & ((self.run == 0) | (self.kind == kind))
-        self.off |= bad | (extends & (self.run + 1 >= self.samples))
-        extends &= ~self.off                   # a run off the path is no longer followed
+        self._ht0 = np.where(extends & (self.run == 0), self.t, self._ht0)
+        step = extends & (self.run + 1 >= self.samples)        # a step of three readings
+        jump = (self._hnu[0] + self._hnu[1] + self._hnu[2]) / 3.0    # np.mean's order
+        motion = jump <= (self.rate_bound - self._hx[0, :, 1]) * (t - self._ht0)
+        burst = step & (kind > 0) & ~motion & (jump <= self.max_burst_bias)
+        self.off |= bad | burst
+        rescue = step & ~self.off
+        extends &= ~self.off & ~step           # a run off the path is no longer followed
         breaks = ~extends & (self.run > 0) & ~self.off
         # coast (a candidate step goes on: the prediction is the state), or update
         new_x, new_p = self._update(x, p, d)
         keep = extends[:, None]
         x_out = np.where(keep, x, new_x)
         p_out = np.where(keep[:, :, None], p, new_p)
-        if breaks.any():                       # the held readings as they are, then this one
-            rx, rp = self._replay(breaks)
+        if breaks.any():      # the held readings (as they are, or from the step), this one
+            rx, rp = self._replay(breaks, np.where(rescue, jump, math.nan)[breaks])
             x_out[breaks], p_out[breaks] = rx, rp
         self.kind = np.where(extends, kind, 0)
         self.run = np.where(extends, self.run + 1, 0)
@@ -229,8 +244,14 @@ class BatchTurnKalman:
         x[:, 3] = np.maximum(-1.0, np.minimum(1.0, x[:, 3]))
         return x, 0.5 * (p + p.transpose(0, 2, 1))
 
-    def _replay(self, which: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Process the held readings of the runs ``which`` again, as they are (none decided)."""
+    def _replay(self, which: np.ndarray,
+                jump: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """
+        Process the held readings of the runs ``which`` again, this one last.
+
+        As they are where ``jump`` is NaN (no step after all); else the range moved by
+        ``jump`` [m] at the first of them (the scalar ``_explain`` and ``_rescue``).
+        """
         held = self.run[which] + 1                  # the held ones and this one
         x, p = self._hx[0, which].copy(), self._hp[0, which].copy()
         r = self.r[which]
@@ -239,6 +260,12 @@ class BatchTurnKalman:
             f, q = self._hf[j, which], self._hq[j, which]
             nx = np.matmul(f, x[:, :, None])[:, :, 0]
             np_ = np.matmul(np.matmul(f, p), f.transpose(0, 2, 1)) + q
+            if j == 0:
+                moved = ~np.isnan(jump)
+                nx[:, 0] = np.where(moved, nx[:, 0] + jump, nx[:, 0])
+                np_[:, 0, 0] = np.where(moved, np_[:, 0, 0] + jump * jump, np_[:, 0, 0])
+                np_[:, 1, 1] = np.where(moved, np_[:, 1, 1] + self.rate_bound ** 2,
+                                        np_[:, 1, 1])
             nx[:, 4] = 0.0                          # no burst: the bias stays exactly 0
             np_[:, 4, :] = 0.0
             np_[:, :, 4] = 0.0
