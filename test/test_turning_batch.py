@@ -27,7 +27,7 @@ RATE, SECONDS = 20.0, 60.0
 
 
 def _readings(rng, n, steps):
-    """Ranges of a pursuer circling at ~2 m, noise, single/double/triple spikes, a step."""
+    """Ranges of a pursuer circling at ~2 m, noise, spikes of 1-3 readings, plateaus."""
     t = np.arange(steps) / RATE
     base = 2.0 + rng.uniform(0, 8, n)[:, None] * np.exp(-t / rng.uniform(10, 40, n)[:, None])
     wobble = 0.1 * np.sin(2 * math.pi * t / rng.uniform(5, 30, n)[:, None]
@@ -38,6 +38,9 @@ def _readings(rng, n, steps):
         for _ in range(int(rng.integers(0, 6))):
             k, width = int(rng.integers(5, steps - 5)), int(rng.choice([1, 1, 1, 2, 2, 3]))
             z[i, k:k + width] += rng.choice([-1.0, 1.0]) * rng.uniform(0.3, 1.2)
+        if rng.random() < 0.5:         # a plateau (a burst), some beyond bias_timeout
+            k, width = int(rng.integers(5, steps // 2)), int(rng.uniform(1.0, 9.0) * RATE)
+            z[i, k:k + width] += rng.uniform(0.2, 0.9)
     return t, z, noise.std(axis=1)
 
 
@@ -51,16 +54,17 @@ def test_the_batch_filter_is_the_scalar_filter_bit_for_bit(seed):
     batch = BatchTurnKalman([TurnAwareKalman(measurement_std=s, max_range_rate=0.65)
                              for s in told])
     d0, gamma, delta = 2.0, rng.uniform(0.2, 1.0, n), rng.uniform(0.2, 0.9, n)
-    replayed = np.zeros(n, dtype=bool)
+    replayed, timed_out = np.zeros(n, dtype=bool), np.zeros(n, dtype=bool)
     for k in range(steps):
         if k:
             expected = [f.predict_reading(t[k]) for f in scalar]
             live = ~batch.off
             assert np.array_equal(batch.predict_reading(t[k])[live],
                                   np.array(expected)[live]), k
-        breaking = batch.run > 0
+        breaking, bursting = batch.run > 0, batch.burst.copy()
         batch.update(float(t[k]), z[:, k])
         replayed |= breaking & (batch.run == 0) & ~batch.off
+        timed_out |= bursting & ~batch.burst & ~breaking     # ended by bias_timeout
         for f, value in zip(scalar, z[:, k]):
             f.update(float(t[k]), float(value))
         live = ~batch.off
@@ -73,16 +77,18 @@ def test_the_batch_filter_is_the_scalar_filter_bit_for_bit(seed):
             f.set_ego(float(t[k]), 0.5, float(ui))
         batch.command(0.5, u)
     # every path taken: readings held and replayed, steps of three readings taken as
-    # the range's (rescues), noise widened, runs left to the scalar filter (a burst),
-    # and a run on the path never did what the batch does not do (a burst, a restart)
+    # bursts and as the range's (rescues), noise widened; a run on the path never did
+    # what the batch does not do (a restart, a reading refused)
     widened = batch.r > batch.told
     rescued = np.array([f.rescues > 0 for f in scalar])
+    bursts = np.array([f.bursts > 0 for f in scalar])
     on = ~batch.off
-    assert replayed[on].any() and widened[on].any() and rescued[on].any() and batch.off.any()
+    assert replayed[on].any() and widened[on].any() and rescued[on].any() and bursts[on].any()
+    assert timed_out[on].any()
     for i, f in enumerate(scalar):
         if not batch.off[i]:
-            assert (f.bursts, f.restarts) == (0, 0), i
-    assert batch.off.sum() <= 3 * n // 4, batch.off.sum()      # most followed to the end
+            assert (f.restarts, f.rejected) == (0, 0), i
+    assert batch.off.sum() <= n // 4, batch.off.sum()      # most followed to the end
 
 
 def test_filters_the_batch_cannot_take_are_named():

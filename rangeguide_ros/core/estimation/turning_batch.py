@@ -33,17 +33,19 @@ the bit. What makes that possible, and what it costs:
 
 The path it takes, per run: the instant input of the commands (no turn lag, no
 odometry), readings taken as they come (none believed), and the step detector
-(``burst_detection``) while a candidate step is one or two readings long: those
-readings are held while the model coasts and, when the next reading breaks the
-run, processed again as they are (the scalar ``_replay``). A step of three
-readings that the range really made (downwards, or upwards within what the
-speeds allow, or beyond ``max_burst_bias``) is a rescue: the held readings are
-processed again from the step on with the range moved by the step and its
-uncertainty re-opened. A run that would go elsewhere (a step that starts a
-non-line-of-sight burst, a restart on broken arithmetic) is marked in
+(``burst_detection``) in full: while a candidate step lasts its readings are
+held while the model coasts and, when the next reading breaks the run, processed
+again as they are (the scalar ``_replay``); a step decided is processed again
+from its first reading with the change it makes (a non-line-of-sight burst
+begins, grows or ends: the bias state; or the range really moved: a rescue);
+a burst that outlasts ``bias_timeout`` is taken as a real offset. A run that
+would go elsewhere (a reading refused during a burst, a candidate step longer
+than :data:`HELD` readings, a restart on broken arithmetic) is marked in
 :attr:`BatchTurnKalman.off` from that reading on and its figures are not to be
-used: the caller runs it through the scalar filter. :func:`batch_refusal` says
-which filters it cannot take at all.
+used: the caller runs it through the scalar filter. Squares the scalar filter
+takes with ``**`` are taken with ``**`` element by element (numpy squares
+differ from C's ``pow`` in the last bit on 0.1 % of values).
+:func:`batch_refusal` says which filters it cannot take at all.
 """
 
 from __future__ import annotations
@@ -59,7 +61,13 @@ from .turning import _noise, _transition, TurnAwareKalman
 
 __all__ = ['BatchTurnKalman', 'batch_refusal']
 
-HELD = 3       # readings a broken candidate step replays at most (two held, the breaking one)
+HELD = 6       # readings a candidate step holds at most (a longer one leaves the path)
+UP, DOWN, END = 1, -1, 2        # the kinds of a step's reading (0: none)
+
+
+def _squares(a: np.ndarray) -> np.ndarray:
+    """Return ``v ** 2`` of each value, as Python (C's pow) squares it."""
+    return np.fromiter((v ** 2 for v in a.tolist()), float, a.size)
 
 
 def batch_refusal(estimators: Sequence[RangeRateEstimator]) -> str:
@@ -104,8 +112,10 @@ class BatchTurnKalman:
         n = self.n = len(filters)
         self._q_key = f0._q_key
         self.rate_bound, self.huber_k = f0.rate_bound, f0.huber_k
-        self.max_burst_bias = f0.max_burst_bias
+        self.max_burst_bias, self.bias_timeout = f0.max_burst_bias, f0.bias_timeout
+        self.jump_k = f0.jump_k
         self.step_k, self.samples = f0.STEP_K, f0.JUMP_SAMPLES
+        self.drift, self.end_llr = f0.BIAS_DRIFT, f0.END_LLR
         self.r = np.array([f.r for f in filters])            # the variance in use [m^2]
         self.told = np.array([f.noise.told for f in filters])
         self.window, self.widen = f0.noise.window, f0.noise.widen
@@ -115,10 +125,15 @@ class BatchTurnKalman:
         self.g = np.zeros(n)                  # the input v u from the last reading on
         self._pieces: tuple[float, np.ndarray, np.ndarray] | None = None   # (tau, F, Q) of g
         self.off = np.zeros(n, dtype=bool)    # left the path: figures not to be used
-        # the candidate step: its kind (+1 up, -1 down, 0 none) and length, and the
-        # readings since it began (f, q, x and p before each, the reading)
+        # a burst in progress (the bias is x[4]) and when it began or last grew
+        self.burst = np.zeros(n, dtype=bool)
+        self.burst_since = np.zeros(n)
+        # the candidate step: its kind (UP, DOWN, END, 0 none), length and summed
+        # log-likelihood ratio, and the readings since it began (f, q, x and p before
+        # each, the reading, its innovation)
         self.kind = np.zeros(n, dtype=int)
         self.run = np.zeros(n, dtype=int)
+        self.llr = np.zeros(n)
         self._hf = np.zeros((HELD, n, 5, 5))
         self._hq = np.zeros((HELD, n, 5, 5))
         self._hx = np.zeros((HELD, n, 5))
@@ -147,9 +162,9 @@ class BatchTurnKalman:
         self._pieces = None
 
     def predict_reading(self, t: float) -> np.ndarray:
-        """Return the reading [m] each run expects at t [s] (no burst: the range)."""
+        """Return the reading [m] each run expects at t [s]: the range plus a burst's bias."""
         f = self._transitions(t - self._last_time())[0]
-        return np.matmul(f, self.x[:, :, None])[:, 0, 0]
+        return np.matmul(f, self.x[:, :, None])[:, 0, 0] + self.x[:, 4]
 
     def _last_time(self) -> float:
         assert self.t is not None, 'no reading yet'
@@ -175,7 +190,7 @@ class BatchTurnKalman:
         self.x[:, 0] = d
         self.p[:, 0, 0] = self.r
         self.p[:, 1, 1] = v2 * v2
-        self.p[:, 2, 2] = (v2 * v2 / np.maximum(d, 0.5)) ** 2 + 0.1
+        self.p[:, 2, 2] = _squares(v2 * v2 / np.maximum(d, 0.5)) + 0.1
         self.p[:, 3, 3] = 1.0
 
     def update(self, t: float, d: np.ndarray) -> None:
@@ -187,9 +202,20 @@ class BatchTurnKalman:
         tau = t - self.t
         assert tau > 0.0, 'readings in time order'
         f, q = self._transitions(tau)
+        on = self.burst
+        if on.any():                           # a burst's bias drifts
+            q = q.copy()
+            q[on, 4, 4] += self.drift * tau
         x_post, p_post = self.x, self.p
         x = np.matmul(f, x_post[:, :, None])[:, :, 0]
         p = np.matmul(np.matmul(f, p_post), f.transpose(0, 2, 1)) + q
+        timeout = on & (t - self.burst_since > self.bias_timeout)
+        if timeout.any():                      # too long for a burst: the offset is real
+            x[timeout, 0] += x[timeout, 4]
+            x[timeout, 4] = 0.0
+            p[timeout, 4, :] = 0.0
+            p[timeout, :, 4] = 0.0
+            on = self.burst = on & ~timeout
         s = p[:, 0, 0] + 2.0 * p[:, 0, 4] + p[:, 4, 4] + self.r
         nu = d - x[:, 0] - x[:, 4]
         bad = ~((s > 0.0) & np.isfinite(s) & np.isfinite(nu))   # a scalar restart
@@ -202,15 +228,21 @@ class BatchTurnKalman:
         self._hf[slot, rows], self._hq[slot, rows] = f, q
         self._hx[slot, rows], self._hp[slot, rows], self._hd[slot, rows] = x_post, p_post, d
         self._hnu[slot, rows] = nu
-        kind = np.where(z > self.step_k, 1, np.where(z < -self.step_k, -1, 0))
+        kind, llr = self._kinds(on, nu, z, s_safe, x[:, 4])
         extends = (kind != 0) & ((self.run == 0) | (self.kind == kind))
+        total = llr + np.where(self.run > 0, self.llr, 0.0)
         self._ht0 = np.where(extends & (self.run == 0), self.t, self._ht0)
-        step = extends & (self.run + 1 >= self.samples)        # a step of three readings
-        jump = (self._hnu[0] + self._hnu[1] + self._hnu[2]) / 3.0    # np.mean's order
-        motion = jump <= (self.rate_bound - self._hx[0, :, 1]) * (t - self._ht0)
-        burst = step & (kind > 0) & ~motion & (jump <= self.max_burst_bias)
-        self.off |= bad | burst
-        rescue = step & ~self.off
+        length = self.run + 1
+        step = (extends & (length >= self.samples)
+                & ((kind != END) | (total >= self.end_llr)))      # a step decided
+        jump = self._hnu[0].copy()             # np.mean of its innovations, in its order
+        for j in range(1, HELD):
+            jump = np.where(j < length, jump + self._hnu[j], jump)
+        jump = jump / length
+        motion = ~on & (jump <= (self.rate_bound - self._hx[0, :, 1]) * (t - self._ht0))
+        refused = (kind == 0) & (self.run == 0) & ~(np.abs(z) <= self.jump_k)
+        self.off |= bad | refused | (extends & ~step & (length >= HELD))
+        step &= ~self.off
         extends &= ~self.off & ~step           # a run off the path is no longer followed
         breaks = ~extends & (self.run > 0) & ~self.off
         # coast (a candidate step goes on: the prediction is the state), or update
@@ -219,14 +251,35 @@ class BatchTurnKalman:
         x_out = np.where(keep, x, new_x)
         p_out = np.where(keep[:, :, None], p, new_p)
         if breaks.any():      # the held readings (as they are, or from the step), this one
-            rx, rp = self._replay(breaks, np.where(rescue, jump, math.nan)[breaks])
+            rx, rp = self._replay(breaks, t, np.where(step, jump, math.nan)[breaks],
+                                  ((kind == UP) & ~motion)[breaks])
             x_out[breaks], p_out[breaks] = rx, rp
         self.kind = np.where(extends, kind, 0)
-        self.run = np.where(extends, self.run + 1, 0)
+        self.run = np.where(extends, length, 0)
+        self.llr = np.where(extends, total, 0.0)
         finite = (np.isfinite(x_out).all(axis=1) & (p_out[:, 0, 0] > 0.0)
                   & (p_out[:, 1, 1] > 0.0) & np.isfinite(p_out).all(axis=(1, 2)))
         self.off |= ~finite & ~extends
         self.x, self.p, self.t = x_out, p_out, t
+
+    def _kinds(self, on: np.ndarray, nu: np.ndarray, z: np.ndarray, s: np.ndarray,
+               bias: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """
+        Return each reading's step kind and log-likelihood ratio (the scalar ``_step_kind``).
+
+        Outside a burst UP or DOWN beyond +-STEP_K sigma; during one END while the
+        summed ratio of d without the bias against d with it stays positive, or UP.
+        """
+        kind = np.where(z > self.step_k, UP, np.where(z < -self.step_k, DOWN, 0))
+        llr = np.zeros(self.n)
+        if on.any():
+            i = np.flatnonzero(on)
+            llr[i] = (nu[i] * nu[i] - _squares(nu[i] + bias[i])) / (2.0 * s[i])
+            ending = (self.run[i] > 0) & (self.kind[i] == END)
+            kind[i] = np.where(ending, np.where(self.llr[i] + llr[i] > 0.0, END, 0),
+                               np.where(llr[i] > 0.0, END, np.where(z[i] > self.step_k,
+                                                                    UP, 0)))
+        return kind, llr
 
     def _update(self, x: np.ndarray, p: np.ndarray, d: np.ndarray,
                 r: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
@@ -244,34 +297,49 @@ class BatchTurnKalman:
         x[:, 3] = np.maximum(-1.0, np.minimum(1.0, x[:, 3]))
         return x, 0.5 * (p + p.transpose(0, 2, 1))
 
-    def _replay(self, which: np.ndarray,
-                jump: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    def _replay(self, which: np.ndarray, t: float, jump: np.ndarray,
+                up: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """
-        Process the held readings of the runs ``which`` again, this one last.
+        Process the held readings of the runs ``which`` again, the reading at t [s] last.
 
-        As they are where ``jump`` is NaN (no step after all); else the range moved by
-        ``jump`` [m] at the first of them (the scalar ``_explain`` and ``_rescue``).
+        As they are where ``jump`` is NaN (no step after all); else a level change of
+        ``jump`` [m] (``up``: one d cannot make) at the first of them, the scalar
+        ``_explain``: a burst begins or grows (up, within max_burst_bias), ends (not up,
+        during one), or the range moved (a rescue).
         """
         held = self.run[which] + 1                  # the held ones and this one
         x, p = self._hx[0, which].copy(), self._hp[0, which].copy()
         r = self.r[which]
+        on, since = self.burst[which], self.burst_since[which]
         for j in range(int(held.max())):
             live = held > j
             f, q = self._hf[j, which], self._hq[j, which]
             nx = np.matmul(f, x[:, :, None])[:, :, 0]
             np_ = np.matmul(np.matmul(f, p), f.transpose(0, 2, 1)) + q
             if j == 0:
-                moved = ~np.isnan(jump)
+                change = ~np.isnan(jump)
+                level = jump + np.where(on, nx[:, 4], 0.0)
+                grow = change & up & (level <= self.max_burst_bias)
+                end = change & ~up & on
+                moved = change & ~grow & ~end
                 nx[:, 0] = np.where(moved, nx[:, 0] + jump, nx[:, 0])
                 np_[:, 0, 0] = np.where(moved, np_[:, 0, 0] + jump * jump, np_[:, 0, 0])
                 np_[:, 1, 1] = np.where(moved, np_[:, 1, 1] + self.rate_bound ** 2,
                                         np_[:, 1, 1])
-            nx[:, 4] = 0.0                          # no burst: the bias stays exactly 0
-            np_[:, 4, :] = 0.0
-            np_[:, :, 4] = 0.0
-            ux, up = self._update(nx, np_, self._hd[j, which], r)
+                edge = grow | end                   # the bias state set anew
+                np_[edge, 4, :] = 0.0
+                np_[edge, :, 4] = 0.0
+                nx[:, 4] = np.where(grow, level, np.where(end, 0.0, nx[:, 4]))
+                np_[:, 4, 4] = np.where(grow, r / self.samples, np_[:, 4, 4])
+                on = (on | grow) & ~end
+                since = np.where(grow, t, since)
+            nx[~on, 4] = 0.0                        # no burst: the bias stays exactly 0
+            np_[~on, 4, :] = 0.0
+            np_[~on, :, 4] = 0.0
+            ux, up_ = self._update(nx, np_, self._hd[j, which], r)
             x = np.where(live[:, None], ux, x)
-            p = np.where(live[:, None, None], up, p)
+            p = np.where(live[:, None, None], up_, p)
+        self.burst[which], self.burst_since[which] = on, since
         return x, p
 
     def _observe(self, nu: np.ndarray, s: np.ndarray, t: float, d: np.ndarray) -> None:

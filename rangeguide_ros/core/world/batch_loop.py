@@ -53,10 +53,11 @@ from typing import Any, Callable, Sequence, TypeVar
 
 import numpy as np
 
-from .sensor import RangeChannel, RangeSensorConfig
+from .sensor import RangeSensorConfig
+from .sensor_batch import BatchChannel
 from .simulator import _TIME_TOL, Scenario
-from .targets import (CutInside, Evasive, make_target_model, Mimic, Scripted, Stationary,
-                      TargetModel)
+from .targets import (CutInside, Evasive, make_target_model, Mimic, Scripted, Sinusoidal,
+                      Stationary, TargetModel)
 from ..estimation.registry import make_estimator
 from ..estimation.turning_batch import batch_refusal, BatchTurnKalman
 from ..guidance.law import sliding_variable, turn_rate_command
@@ -70,6 +71,7 @@ T = TypeVar('T')
 MIN_BATCH = 6    # fewer runs go one at a time: a step of the batch costs ~0.5 ms whatever N
 
 _STEERING = {Mimic: 1, Evasive: 2, CutInside: 3}      # 0: a command table (scripted, still)
+_SINE = 4                                             # sinusoidal
 
 
 def batch_problem(s: Scenario) -> str:
@@ -198,8 +200,9 @@ def _targets(scenarios: Sequence[Scenario]) -> Targets:
     """
     Return the target models as arrays (kind, speed, gain, offset, command table), and others.
 
-    Scripted, still and the three steering adversaries are arrays; any other model
-    (sinusoidal, random, ...) is returned with its run's index and asked for its
+    Scripted, still, sinusoidal and the three steering adversaries are arrays (a
+    sinusoid's ``gain`` its amplitude, ``offset`` its phase, ``period``); any other
+    model (random, straight, ...) is returned with its run's index and asked for its
     command run by run, as the scalar simulator asks it.
     """
     models = [make_target_model(s.target_model, s.target_limits, seed=s.target_seed,
@@ -208,13 +211,17 @@ def _targets(scenarios: Sequence[Scenario]) -> Targets:
     width = max((len(m.times) for m in tables), default=1)
     n = len(models)
     out = {'kind': np.zeros(n, dtype=int), 'speed': np.zeros(n), 'gain': np.zeros(n),
-           'offset': np.zeros(n), 'times': np.full((n, width), math.inf),
+           'offset': np.zeros(n), 'period': np.ones(n), 'times': np.full((n, width), math.inf),
            'speeds': np.zeros((n, width)), 'turns': np.zeros((n, width))}
     others: list[tuple[int, TargetModel]] = []
     for i, m in enumerate(models):
         if isinstance(m, (Mimic, Evasive, CutInside)):
             out['kind'][i] = _STEERING[type(m)]
             out['speed'][i], out['gain'][i], out['offset'][i] = m.speed, m.gain, m.offset
+        elif isinstance(m, Sinusoidal):
+            out['kind'][i] = _SINE
+            out['speed'][i], out['gain'][i] = m.limits.max_speed, m.amplitude
+            out['offset'][i], out['period'][i] = m.phase, m.period
         elif isinstance(m, Scripted):
             k = len(m.times)
             out['times'][i, :k], out['speeds'][i, :k], out['turns'][i, :k] = (
@@ -276,29 +283,6 @@ class _Turning:
         self.kf.command(speed, u)
 
 
-def _readings(channels: list[RangeChannel], t: float, d: np.ndarray,
-              before: tuple[np.ndarray, ...], now: tuple[np.ndarray, ...],
-              off: np.ndarray) -> np.ndarray:
-    """
-    Return each run's reading at t [s] from its own channel (the scalar loop's draws).
-
-    A run whose channel delivers anything but one reading stamped t, or one the
-    controller would refuse (not finite, not positive), is marked in ``off``.
-    """
-    z = d.copy()
-    x0, y0, u0, v0 = (a.tolist() for a in before)
-    x1, y1, u1, v1 = (a.tolist() for a in now)
-    for i, (ch, true) in enumerate(zip(channels, d.tolist())):
-        travel = (math.hypot(x1[i] - x0[i], y1[i] - y0[i])
-                  + math.hypot(u1[i] - u0[i], v1[i] - v0[i]))
-        out = ch.step(t, true, travel)
-        if len(out) == 1 and out[0][0] == t and math.isfinite(out[0][1]) and out[0][1] > 0.0:
-            z[i] = out[0][1]
-        else:
-            off[i] = True
-    return z
-
-
 def _hypot(x: np.ndarray, y: np.ndarray) -> np.ndarray:
     """Return ``math.hypot`` of each pair (the scalar simulator's range, to the bit)."""
     return np.fromiter(map(math.hypot, x.tolist(), y.tolist()), float, x.size)
@@ -343,12 +327,13 @@ def run_batch(scenarios: Sequence[Scenario], *, tolerance: float, hold: float, w
     tx, ty, tth, tv = (np.array([getattr(s.target_start, f) for s in scenarios], dtype=float)
                        for f in ('x', 'y', 'theta', 'v'))
     tg, others = _targets(scenarios)
-    steer = tg['kind'] > 0
     kinds = [(kind, tg['kind'] == kind) for kind in (1, 2, 3) if (tg['kind'] == kind).any()]
+    sine = tg['kind'] == _SINE
+    sines = np.flatnonzero(sine)
     rows = np.arange(n)
     ideal = s0.sensor == _ideal(s0.sensor) and s0.faults.burst_probability == 0.0
-    channels = None if ideal else [RangeChannel(s.sensor, s.faults, seed=s.sensor_seed)
-                                   for s in scenarios]
+    channel = None if ideal else BatchChannel(s0.sensor, s0.faults,
+                                              [s.sensor_seed for s in scenarios])
     estimator: _Turning | _Differences = (_Turning(scenarios) if s0.estimator == 'kalman_turn'
                                           else _Differences(n))
     off = np.zeros(n, dtype=bool)
@@ -367,11 +352,13 @@ def run_batch(scenarios: Sequence[Scenario], *, tolerance: float, hold: float, w
     ends = (px, py, tx, ty)                   # both robots at the last sample
     for k, t in enumerate(times):
         d = _hypot(px - tx, py - ty)
-        if channels is None:
+        if channel is None:
             z = d
             off |= (z < lo) | (z > hi)          # the sensor cannot report it
-        else:
-            z = _readings(channels, t, d, ends, (px, py, tx, ty), off)
+        else:                                   # both ends' travel since the last sample
+            travel = _hypot(px - ends[0], py - ends[1]) + _hypot(tx - ends[2], ty - ends[3])
+            z, delivered = channel.step(t, d, travel)
+            off |= ~delivered
             ends = (px, py, tx, ty)
         if k == 0:
             first = d
@@ -407,13 +394,18 @@ def run_batch(scenarios: Sequence[Scenario], *, tolerance: float, hold: float, w
         # the target's command, from both poses at t
         index = np.maximum((tg['times'] <= t + Scripted.TOLERANCE).sum(axis=1) - 1, 0)
         v_cmd, w_cmd = tg['speeds'][rows, index], tg['turns'][rows, index]
-        if steer.any():
+        if kinds:
             for kind, mask in kinds:
                 heading = (pth if kind == 1 else np.arctan2(ty - py, tx - px) if kind == 2
                            else np.arctan2(py - ty, px - tx))
                 v_cmd = np.where(mask, tg['speed'], v_cmd)
                 w_cmd = np.where(mask, tg['gain'] * wrap_angle(heading + tg['offset'] - tth),
                                  w_cmd)
+        if sines.size:                  # amplitude sin(2 pi t / T + phase), math.sin's bits
+            angle = (2.0 * math.pi * t / tg['period'][sines] + tg['offset'][sines]).tolist()
+            v_cmd[sines] = tg['speed'][sines]
+            w_cmd[sines] = tg['gain'][sines] * np.fromiter(map(math.sin, angle), float,
+                                                           sines.size)
         for i, model in others:            # the other models, as the scalar loop asks them
             v_cmd[i], w_cmd[i] = model.command(
                 t, UnicycleState(float(tx[i]), float(ty[i]), float(tth[i]), float(tv[i])),

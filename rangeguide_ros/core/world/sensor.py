@@ -27,7 +27,9 @@ travelled, wrapping around at its end) in place of the synthetic noise. Readings
 below ``min_range`` are reported as -Inf and above ``max_range`` as +Inf, as
 REP 117 asks of ``sensor_msgs/Range``. Each sample draws the same amount of
 randomness whatever happens, so changing one probability does not reshuffle
-the noise of the others.
+the noise of the others: every kind of variate comes from its own generator
+(:class:`Stream`, drawn in blocks, the same sequence as one at a time), so N
+runs' samples can also be drawn a block at a time (``sensor_batch.py``).
 """
 
 from __future__ import annotations
@@ -35,6 +37,7 @@ from __future__ import annotations
 import bisect
 from dataclasses import dataclass
 import math
+from typing import NamedTuple
 
 import numpy as np
 
@@ -42,11 +45,70 @@ from ..errors import ConfigError
 from ..tables import read_columns
 from ..validate import fraction, nonnegative, positive
 
-__all__ = ['ErrorTrace', 'FaultConfig', 'RangeChannel', 'RangeSensor', 'RangeSensorConfig',
-           'SPIKE_LEAST', 'TRACE_INDEXES', 'read_trace']
+__all__ = ['BLOCK', 'ErrorTrace', 'FaultConfig', 'RangeChannel', 'RangeSensor',
+           'RangeSensorConfig', 'SPIKE_LEAST', 'Stream', 'STREAMS', 'StreamKind',
+           'TRACE_INDEXES', 'read_trace']
 
 SPIKE_LEAST = 0.2                  # [m] the smallest spike
 TRACE_INDEXES = ('time', 'travel')
+BLOCK = 1024                       # samples a stream draws at once
+_APART = 15485863                  # the seeds of a sensor's streams lie this far apart
+
+
+class StreamKind(NamedTuple):
+    """One stream of a sensor: its seed's offset, its variate and how many a sample takes."""
+
+    offset: int
+    variate: str                   # 'uniform', 'normal' or 'chisquare' (noise_dof of them)
+    width: int
+
+
+STREAMS = {
+    'draws': StreamKind(0, 'uniform', 4),             # dropout, invalid, outlier, its sign
+    'noise': StreamKind(3 * _APART, 'normal', 1),     # the white noise
+    'heavy': StreamKind(_APART, 'chisquare', 1),      # Student-t's scale (noise_dof)
+    'nlos': StreamKind(4 * _APART, 'uniform', 3),     # a burst's start, bias and length
+    'markov': StreamKind(2 * _APART, 'normal', 1),    # the Gauss-Markov part (a first, then one)
+    'spikes': StreamKind(5 * _APART, 'uniform', 2),   # a spike and its size
+    'faults': StreamKind(7919, 'uniform', 3),         # the channel's silence, duplicate, reorder
+}
+
+
+class Stream:
+    """
+    One kind of variate from its own generator, drawn :data:`BLOCK` samples at a time.
+
+    :meth:`draw` (one sample) and :meth:`take` (k samples at once) give the same
+    sequence as drawing each variate alone.
+    """
+
+    def __init__(self, seed: int, kind: StreamKind, dof: float = math.inf) -> None:
+        """Seed the generator at ``seed + kind.offset``; ``dof``: of a chi-square stream."""
+        self._rng = np.random.default_rng(seed + kind.offset)
+        self.kind, self._dof = kind, dof
+        self._rows: list[list[float]] = []
+        self._left = np.zeros((0, kind.width))
+
+    def _draw(self) -> np.ndarray:
+        shape = (BLOCK, self.kind.width)
+        if self.kind.variate == 'uniform':
+            return self._rng.random(shape)
+        if self.kind.variate == 'normal':
+            return self._rng.standard_normal(shape)
+        return self._rng.chisquare(self._dof, shape)
+
+    def draw(self) -> list[float]:
+        """Return the next sample's variates."""
+        if not self._rows:
+            self._rows = self._draw().tolist()[::-1]
+        return self._rows.pop()
+
+    def take(self, k: int) -> np.ndarray:
+        """Return the next k samples' variates, shape (k, width)."""
+        while len(self._left) < k:
+            self._left = np.concatenate([self._left, self._draw()])
+        out, self._left = self._left[:k], self._left[k:]
+        return out
 
 
 @dataclass(frozen=True)
@@ -175,28 +237,30 @@ class RangeSensorConfig:
 
 
 class RangeSensor:
-    """Seeded generator of range readings from true ranges."""
+    """Seeded generator of range readings from true ranges (one :class:`Stream` a kind)."""
 
     def __init__(self, config: RangeSensorConfig, seed: int = 0) -> None:
-        """Create the sensor; heavy tails and bursts draw from a second generator."""
+        """Create the sensor and its streams (:data:`STREAMS`)."""
         self.config = config
-        self._rng = np.random.default_rng(seed)
-        self._extra = np.random.default_rng(seed + 15485863)
-        self._heavy = math.isfinite(config.noise_dof)
-        self._nlos = config.nlos_rate > 0.0 and config.nlos_bias > 0.0
+        self._draws = Stream(seed, STREAMS['draws'])
+        self._noise = Stream(seed, STREAMS['noise'])
+        self._heavy = (Stream(seed, STREAMS['heavy'], config.noise_dof)
+                       if math.isfinite(config.noise_dof) else None)
+        self._nlos = (Stream(seed, STREAMS['nlos'])
+                      if config.nlos_rate > 0.0 and config.nlos_bias > 0.0 else None)
+        self._markov = Stream(seed, STREAMS['markov'])
+        self._spikes = Stream(seed, STREAMS['spikes'])
         self._burst_left = 0
         self._burst_bias = 0.0
-        # the real-sensor parts draw from their own generator: the others keep their noise
-        self._real = np.random.default_rng(seed + 2 * 15485863)
         self._travel = 0.0
         self._time: float | None = None
-        self._gm = (self._real.standard_normal() * config.correlated_std
+        self._gm = (self._markov.draw()[0] * config.correlated_std
                     if config.correlated_std > 0.0 else 0.0)
 
-    def _bias(self) -> float:
+    def _bias(self, nlos: Stream) -> float:
         """Return the non-line-of-sight bias of this sample [m] (0 outside a burst)."""
         c = self.config
-        u_start, u_bias, u_len = self._extra.random(3).tolist()
+        u_start, u_bias, u_len = nlos.draw()
         if self._burst_left == 0 and u_start < c.nlos_rate / c.rate_hz:
             self._burst_bias = c.nlos_bias * (0.5 + u_bias)
             self._burst_left = max(1, round(c.nlos_duration * (0.5 + u_len) * c.rate_hz))
@@ -218,10 +282,10 @@ class RangeSensor:
         if c.correlated_std > 0.0:
             rho = math.exp(-max(travel, 0.0) / c.correlation_length)
             self._gm = rho * self._gm + math.sqrt(1.0 - rho * rho) * c.correlated_std \
-                * self._real.standard_normal()
+                * self._markov.draw()[0]
             error += self._gm
         if c.spike_probability > 0.0:
-            u_spike, u_size = self._real.random(2).tolist()
+            u_spike, u_size = self._spikes.draw()
             if u_spike < c.spike_probability:
                 error += SPIKE_LEAST + u_size * (c.spike_max - SPIKE_LEAST)
         return error
@@ -235,13 +299,12 @@ class RangeSensor:
         since the last sample (the Gauss-Markov part and a trace use them).
         """
         c = self.config
-        u_drop, u_invalid, u_outlier, u_sign = self._rng.random(4).tolist()
-        noise = self._rng.standard_normal() * c.noise_std
-        if self._heavy:     # Student-t of the same standard deviation
-            nu = c.noise_dof
-            noise *= math.sqrt((nu - 2.0) / self._extra.chisquare(nu))
-        if self._nlos:
-            noise += self._bias()
+        u_drop, u_invalid, u_outlier, u_sign = self._draws.draw()
+        noise = self._noise.draw()[0] * c.noise_std
+        if self._heavy is not None:     # Student-t of the same standard deviation
+            noise *= math.sqrt((c.noise_dof - 2.0) / self._heavy.draw()[0])
+        if self._nlos is not None:
+            noise += self._bias(self._nlos)
         if c.trace is not None:          # in place of the synthetic noise
             noise = self._real_error(t, travel)
         elif c.correlated_std > 0.0 or c.spike_probability > 0.0:
@@ -314,11 +377,10 @@ class RangeChannel:
 
     def __init__(self, sensor: RangeSensorConfig, faults: FaultConfig | None = None,
                  seed: int = 0) -> None:
-        """Create the channel; the fault draws use their own generator (seed + 7919)."""
+        """Create the channel; the fault draws are a stream of their own (``faults``)."""
         self.sensor = RangeSensor(sensor, seed)
         self.faults = faults or FaultConfig()
-        self._rng = np.random.default_rng(seed + 7919)
-        self._draws: list[float] = []     # its uniforms, drawn in blocks (the same sequence)
+        self._draws = Stream(seed, STREAMS['faults'])
         self._queue: list[tuple[float, float]] = []
         self._held: tuple[float, float] | None = None
         self._silent_until = -math.inf
@@ -327,10 +389,7 @@ class RangeChannel:
              travel: float = 0.0) -> list[tuple[float, float]]:
         """Sample at time t [s] (both ends moved ``travel`` [m]); return what arrives at t."""
         f = self.faults
-        if not self._draws:
-            self._draws = self._rng.random(3 * 1024).tolist()[::-1]
-        draws = self._draws
-        u_burst, u_dup, u_reorder = draws.pop(), draws.pop(), draws.pop()
+        u_burst, u_dup, u_reorder = self._draws.draw()
         reading = self.sensor.measure(true_range, t, travel)
         if t < self._silent_until:
             reading = None
