@@ -145,19 +145,20 @@ def test_the_searchs_outcomes_are_the_scalar_ones_on_both_paths(objective):
     assert 0 < off.sum() < len(candidates)          # both paths taken
 
 
-# the share of runs the batch follows to the end: uwb_multipath's spikes are refused by
-# the gate (a refusal leaves the batch's path), so its runs are nearly all simulated alone
+# the share of runs the batch follows to the end (uwb_multipath's spikes: the gate
+# refuses them, the filter skips them and the command is held, on the path)
 KALMAN = {'noisy_uwb.yaml': 0.5, 'paper_steady.yaml': 0.5, 'paper_maneuver.yaml': 0.5,
-          'uwb_multipath.yaml': 0.0, '../test/data/near_collision_5hz.yaml': 0.5}
+          'uwb_multipath.yaml': 0.5, '../test/data/near_collision_5hz.yaml': 0.5}
 
 
 @pytest.mark.parametrize('name', sorted(KALMAN))
 def test_kalman_turn_files_give_the_scalar_arrays_and_verdicts(name):
     # kalman_turn (turning_batch) on the files' own sensors, each run's readings from its
     # own channel (12 drawn runs of 30 s a file; bench/run.py compares 100 verdicts of
-    # 1000): every array of every run on the path equal to simulate's, bit for bit; a run
-    # off it (a step of three readings, a gate refusal, a dropout, below
-    # min_separation) gets simulate's verdict all the same
+    # 1000): every array of every run on the path equal to simulate's, bit for bit (steps
+    # of three readings, bursts, single gate refusals among them); a run off it (two
+    # refusals in a row, a dropout, below min_separation) gets simulate's verdict all
+    # the same
     space, _ = _space(name, 30.0)
     candidates = rate_candidates(12, 6)
     scenarios = [scenario_of(space, c) for c in candidates]
@@ -173,7 +174,8 @@ def test_kalman_turn_files_give_the_scalar_arrays_and_verdicts(name):
                     'px': r.pursuer[:, 0], 'py': r.pursuer[:, 1], 'tx': r.target[:, 0],
                     'ty': r.target[:, 1], 'tth': r.target[:, 2]}
         for key, value in expected.items():
-            assert np.array_equal(series[key][:, i], value), (i, sc.target_model, key)
+            assert np.array_equal(series[key][:, i], value, equal_nan=True), (
+                i, sc.target_model, key)      # z: NaN where the gate refused it
     assert on >= KALMAN[name] * len(scenarios), on
     judgement = Judgement(tolerance=0.1, lost_window=20.0)
     limit = space.base.rules.min_separation

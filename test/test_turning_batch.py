@@ -55,6 +55,10 @@ def test_the_batch_filter_is_the_scalar_filter_bit_for_bit(seed):
                              for s in told])
     d0, gamma, delta = 2.0, rng.uniform(0.2, 1.0, n), rng.uniform(0.2, 0.9, n)
     replayed, timed_out = np.zeros(n, dtype=bool), np.zeros(n, dtype=bool)
+    u = np.zeros(n)
+    skip = rng.random((steps, n)) < 0.03     # readings a run does not take (a gate's)
+    skip[0] = False
+    skipped = np.zeros(n, dtype=bool)
     for k in range(steps):
         if k:
             expected = [f.predict_reading(t[k]) for f in scalar]
@@ -62,29 +66,35 @@ def test_the_batch_filter_is_the_scalar_filter_bit_for_bit(seed):
             assert np.array_equal(batch.predict_reading(t[k])[live],
                                   np.array(expected)[live]), k
         breaking, bursting = batch.run > 0, batch.burst.copy()
-        batch.update(float(t[k]), z[:, k])
-        replayed |= breaking & (batch.run == 0) & ~batch.off
-        timed_out |= bursting & ~batch.burst & ~breaking     # ended by bias_timeout
-        for f, value in zip(scalar, z[:, k]):
-            f.update(float(t[k]), float(value))
+        take = ~skip[k]
+        batch.update(float(t[k]), z[:, k], take)
+        skipped |= skip[k] & ~batch.off
+        replayed |= take & breaking & (batch.run == 0) & ~batch.off
+        timed_out |= take & bursting & ~batch.burst & ~breaking     # ended by bias_timeout
+        for f, value, taken in zip(scalar, z[:, k], take):
+            if taken:
+                f.update(float(t[k]), float(value))
         live = ~batch.off
         assert np.array_equal(batch.x[live], np.array([f._x for f in scalar])[live]), k
         assert np.array_equal(batch.p[live], np.array([f._p for f in scalar])[live]), k
         assert np.array_equal(batch.r[live], np.array([f.r for f in scalar])[live]), k
         d_hat, rate = batch.estimate()
-        u = turn_rate_command(sliding_variable(d_hat, rate, d0, gamma, delta), 1.0)
-        for f, ui in zip(scalar, u):
-            f.set_ego(float(t[k]), 0.5, float(ui))
+        u = np.where(take, turn_rate_command(sliding_variable(d_hat, rate, d0, gamma, delta),
+                                             1.0), u)        # a skipped reading: held
+        for f, ui, taken in zip(scalar, u, take):
+            if taken:
+                f.set_ego(float(t[k]), 0.5, float(ui))
         batch.command(0.5, u)
     # every path taken: readings held and replayed, steps of three readings taken as
-    # bursts and as the range's (rescues), noise widened; a run on the path never did
+    # bursts and as the range's (rescues), noise widened, readings skipped (each run its
+    # own times and noise windows then); a run on the path never did
     # what the batch does not do (a restart, a reading refused)
     widened = batch.r > batch.told
     rescued = np.array([f.rescues > 0 for f in scalar])
     bursts = np.array([f.bursts > 0 for f in scalar])
     on = ~batch.off
     assert replayed[on].any() and widened[on].any() and rescued[on].any() and bursts[on].any()
-    assert timed_out[on].any()
+    assert timed_out[on].any() and skipped[on].all()
     for i, f in enumerate(scalar):
         if not batch.off[i]:
             assert (f.restarts, f.rejected) == (0, 0), i

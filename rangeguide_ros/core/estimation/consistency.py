@@ -55,7 +55,7 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ['NoiseMonitor', 'scaled_chord']
+__all__ = ['chord_value', 'NoiseMonitor', 'scaled_chord']
 
 CHI2_1_MEDIAN = 0.45493642311957184   # median of a chi-square variable, 1 degree of freedom
 
@@ -67,9 +67,14 @@ def scaled_chord(t0: float, z0: Any, t1: float, z1: Any, t: float, z: Any) -> An
     The readings z0, z1, z [m] at t0 < t1 < t [s] (floats, or arrays of runs read at
     the same times); None when the times do not bracket t1.
     """
-    span = t - t0
-    if not (t0 < t1 < t and math.isfinite(span)):
+    if not (t0 < t1 < t and math.isfinite(t - t0)):
         return None
+    return chord_value(t0, z0, t1, z1, t, z)
+
+
+def chord_value(t0: Any, z0: Any, t1: Any, z1: Any, t: Any, z: Any) -> Any:
+    """Return :func:`scaled_chord`'s value without its check (times may be arrays too)."""
+    span = t - t0
     wa, wb = (t - t1) / span, (t1 - t0) / span
     c = z1 - (wa * z0 + wb * z)
     return c * c / (1.0 + wa * wa + wb * wb)

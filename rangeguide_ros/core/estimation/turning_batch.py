@@ -56,7 +56,7 @@ from typing import Sequence
 import numpy as np
 
 from .base import RangeRateEstimator
-from .consistency import CHI2_1_MEDIAN, scaled_chord
+from .consistency import CHI2_1_MEDIAN, chord_value
 from .turning import _noise, _transition, TurnAwareKalman
 
 __all__ = ['BatchTurnKalman', 'batch_refusal']
@@ -121,9 +121,10 @@ class BatchTurnKalman:
         self.window, self.widen = f0.noise.window, f0.noise.widen
         self.x = np.zeros((n, 5))
         self.p = np.zeros((n, 5, 5))
-        self.t: float | None = None           # the last reading's time [s] (all runs)
+        self.t: float | None = None           # the last update's time [s]
+        self.last = np.zeros(n)               # each run's last reading [s] (one skips some)
         self.g = np.zeros(n)                  # the input v u from the last reading on
-        self._pieces: tuple[float, np.ndarray, np.ndarray] | None = None   # (tau, F, Q) of g
+        self._pieces: tuple[float, np.ndarray, np.ndarray] | None = None   # (t, F, Q) of g
         self.off = np.zeros(n, dtype=bool)    # left the path: figures not to be used
         # a burst in progress (the bias is x[4]) and when it began or last grew
         self.burst = np.zeros(n, dtype=bool)
@@ -145,8 +146,10 @@ class BatchTurnKalman:
         self._nu2 = np.zeros((self.window, n))
         self._state = np.zeros((self.window, n))
         self._chord = np.zeros((self.window, n))
-        self._seen = self._chords = 0
-        self._last: list[tuple[float, np.ndarray]] = []
+        self._seen = np.zeros(n, dtype=int)
+        self._chords = np.zeros(n, dtype=int)
+        self._lt, self._lz = np.zeros((2, n)), np.zeros((2, n))   # the last two readings
+        self._ln = np.zeros(n, dtype=int)
 
     def estimate(self) -> tuple[np.ndarray, np.ndarray]:
         """Return d_hat [m] and d'_hat [m/s] of every run at the last reading."""
@@ -163,26 +166,28 @@ class BatchTurnKalman:
 
     def predict_reading(self, t: float) -> np.ndarray:
         """Return the reading [m] each run expects at t [s]: the range plus a burst's bias."""
-        f = self._transitions(t - self._last_time())[0]
+        assert self.t is not None, 'no reading yet'
+        f = self._transitions(t)[0]
         return np.matmul(f, self.x[:, :, None])[:, 0, 0] + self.x[:, 4]
 
-    def _last_time(self) -> float:
-        assert self.t is not None, 'no reading yet'
-        return self.t
-
-    def _transitions(self, tau: float) -> tuple[np.ndarray, np.ndarray]:
+    def _transitions(self, t: float) -> tuple[np.ndarray, np.ndarray]:
         """
-        Return each run's (F, Q) over tau [s] from the scalar filter's caches.
+        Return each run's (F, Q) from its last reading to t [s], from the scalar caches.
 
         Kept until the next command: the gate's prediction and the update that follows
         it ask for the same ones.
         """
-        if self._pieces is not None and self._pieces[0] == tau:
+        if self._pieces is not None and self._pieces[0] == t:
             return self._pieces[1], self._pieces[2]
-        values, index = np.unique(self.g, return_inverse=True)
-        f = np.stack([_transition(float(g), tau) for g in values])[index.reshape(-1)]
-        q = np.stack([_noise(float(g), tau, self._q_key) for g in values])[index.reshape(-1)]
-        self._pieces = (tau, f, q)
+        tau = t - self.last
+        f, q = np.empty((self.n, 5, 5)), np.empty((self.n, 5, 5))
+        for span in np.unique(tau).tolist():         # one span, or a few after refusals
+            rows = np.flatnonzero(tau == span)
+            values, index = np.unique(self.g[rows], return_inverse=True)
+            index = index.reshape(-1)
+            f[rows] = np.stack([_transition(g, span) for g in values.tolist()])[index]
+            q[rows] = np.stack([_noise(g, span, self._q_key) for g in values.tolist()])[index]
+        self._pieces = (t, f, q)
         return f, q
 
     def _initialise(self, d: np.ndarray) -> None:
@@ -193,19 +198,26 @@ class BatchTurnKalman:
         self.p[:, 2, 2] = _squares(v2 * v2 / np.maximum(d, 0.5)) + 0.1
         self.p[:, 3, 3] = 1.0
 
-    def update(self, t: float, d: np.ndarray) -> None:
-        """Take each run's reading d [m] at t [s] (after the last); mark runs that leave."""
+    def update(self, t: float, d: np.ndarray, take: np.ndarray | None = None) -> None:
+        """
+        Take each run's reading d [m] at t [s] (after its last); mark runs that leave.
+
+        ``take``: the runs that take this reading (the others were refused it: their
+        filters stay as they are); None: all.
+        """
         if self.t is None:
             self._initialise(np.asarray(d, dtype=float))
             self.t = t
+            self.last[:] = t
             return
-        tau = t - self.t
-        assert tau > 0.0, 'readings in time order'
-        f, q = self._transitions(tau)
-        on = self.burst
+        assert t > self.t, 'readings in time order'
+        take = np.ones(self.n, dtype=bool) if take is None else take
+        tau = t - self.last
+        f, q = self._transitions(t)
+        on = self.burst & take
         if on.any():                           # a burst's bias drifts
             q = q.copy()
-            q[on, 4, 4] += self.drift * tau
+            q[on, 4, 4] += self.drift * tau[on]
         x_post, p_post = self.x, self.p
         x = np.matmul(f, x_post[:, :, None])[:, :, 0]
         p = np.matmul(np.matmul(f, p_post), f.transpose(0, 2, 1)) + q
@@ -215,23 +227,24 @@ class BatchTurnKalman:
             x[timeout, 4] = 0.0
             p[timeout, 4, :] = 0.0
             p[timeout, :, 4] = 0.0
-            on = self.burst = on & ~timeout
+            on = on & ~timeout
+            self.burst = self.burst & ~timeout
         s = p[:, 0, 0] + 2.0 * p[:, 0, 4] + p[:, 4, 4] + self.r
         nu = d - x[:, 0] - x[:, 4]
         bad = ~((s > 0.0) & np.isfinite(s) & np.isfinite(nu))   # a scalar restart
         s_safe = np.where(bad, 1.0, s)
         z = nu / np.sqrt(s_safe)
-        self._observe(nu, s, t, d)
+        self._observe(nu, s, t, d, take)
         # the readings since a candidate step began, this one last
-        slot = np.minimum(self.run, HELD - 1)
-        rows = np.arange(self.n)
-        self._hf[slot, rows], self._hq[slot, rows] = f, q
-        self._hx[slot, rows], self._hp[slot, rows], self._hd[slot, rows] = x_post, p_post, d
-        self._hnu[slot, rows] = nu
+        rows = np.flatnonzero(take)
+        slot = np.minimum(self.run, HELD - 1)[rows]
+        self._hf[slot, rows], self._hq[slot, rows] = f[rows], q[rows]
+        self._hx[slot, rows], self._hp[slot, rows] = x_post[rows], p_post[rows]
+        self._hd[slot, rows], self._hnu[slot, rows] = d[rows], nu[rows]
         kind, llr = self._kinds(on, nu, z, s_safe, x[:, 4])
-        extends = (kind != 0) & ((self.run == 0) | (self.kind == kind))
+        extends = take & (kind != 0) & ((self.run == 0) | (self.kind == kind))
         total = llr + np.where(self.run > 0, self.llr, 0.0)
-        self._ht0 = np.where(extends & (self.run == 0), self.t, self._ht0)
+        self._ht0 = np.where(extends & (self.run == 0), self.last, self._ht0)
         length = self.run + 1
         step = (extends & (length >= self.samples)
                 & ((kind != END) | (total >= self.end_llr)))      # a step decided
@@ -241,26 +254,28 @@ class BatchTurnKalman:
         jump = jump / length
         motion = ~on & (jump <= (self.rate_bound - self._hx[0, :, 1]) * (t - self._ht0))
         refused = (kind == 0) & (self.run == 0) & ~(np.abs(z) <= self.jump_k)
-        self.off |= bad | refused | (extends & ~step & (length >= HELD))
+        self.off |= take & (bad | refused | (extends & ~step & (length >= HELD)))
         step &= ~self.off
         extends &= ~self.off & ~step           # a run off the path is no longer followed
-        breaks = ~extends & (self.run > 0) & ~self.off
-        # coast (a candidate step goes on: the prediction is the state), or update
+        breaks = take & ~extends & (self.run > 0) & ~self.off
+        # coast (a candidate step goes on: the prediction is the state), or update;
+        # a run that did not take the reading stays as it was
         new_x, new_p = self._update(x, p, d)
-        keep = extends[:, None]
-        x_out = np.where(keep, x, new_x)
-        p_out = np.where(keep[:, :, None], p, new_p)
+        x_out = np.where(extends[:, None], x, np.where(take[:, None], new_x, self.x))
+        p_out = np.where(extends[:, None, None], p,
+                         np.where(take[:, None, None], new_p, self.p))
         if breaks.any():      # the held readings (as they are, or from the step), this one
             rx, rp = self._replay(breaks, t, np.where(step, jump, math.nan)[breaks],
                                   ((kind == UP) & ~motion)[breaks])
             x_out[breaks], p_out[breaks] = rx, rp
-        self.kind = np.where(extends, kind, 0)
-        self.run = np.where(extends, length, 0)
-        self.llr = np.where(extends, total, 0.0)
+        self.kind = np.where(extends, kind, np.where(take, 0, self.kind))
+        self.run = np.where(extends, length, np.where(take, 0, self.run))
+        self.llr = np.where(extends, total, np.where(take, 0.0, self.llr))
         finite = (np.isfinite(x_out).all(axis=1) & (p_out[:, 0, 0] > 0.0)
                   & (p_out[:, 1, 1] > 0.0) & np.isfinite(p_out).all(axis=(1, 2)))
-        self.off |= ~finite & ~extends
+        self.off |= take & ~finite & ~extends
         self.x, self.p, self.t = x_out, p_out, t
+        self.last = np.where(take, t, self.last)
 
     def _kinds(self, on: np.ndarray, nu: np.ndarray, z: np.ndarray, s: np.ndarray,
                bias: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -342,31 +357,44 @@ class BatchTurnKalman:
         self.burst[which], self.burst_since[which] = on, since
         return x, p
 
-    def _observe(self, nu: np.ndarray, s: np.ndarray, t: float, d: np.ndarray) -> None:
+    def _observe(self, nu: np.ndarray, s: np.ndarray, t: float, d: np.ndarray,
+                 take: np.ndarray) -> None:
         """
-        Run every run's noise monitor (:meth:`~.consistency.NoiseMonitor.observe`).
+        Run the noise monitor of every run that takes the reading (``NoiseMonitor.observe``).
 
-        A run whose innovation is not finite (the scalar filter restarts and skips
-        it) has left the path already: its window is not to be used.
+        Each run's window fills with its own readings (a refused one is not among
+        them). A run whose innovation is not finite (the scalar filter restarts and
+        skips it) has left the path already: its window is not to be used.
         """
-        if len(self._last) == 2:
-            chord = scaled_chord(*self._last[0], *self._last[1], t, d)
-            if chord is not None:
-                self._chord[self._chords] = chord
-                self._chords += 1
-        self._last = (self._last + [(t, np.array(d, dtype=float))])[-2:]
-        self._nu2[self._seen] = nu * nu
-        self._state[self._seen] = np.maximum(0.0, s - self.r)
-        self._seen += 1
-        if self._seen < self.window:
+        rows = np.flatnonzero(take & (self._ln == 2))
+        if rows.size:              # the middle of a run's last three readings: a chord
+            lt, lz = self._lt[:, rows], self._lz[:, rows]
+            with np.errstate(divide='ignore', invalid='ignore'):
+                chord = chord_value(lt[0], lz[0], lt[1], lz[1], t, d[rows])
+            ok = (lt[0] < lt[1]) & (lt[1] < t) & np.isfinite(t - lt[0])
+            rows, chord = rows[ok], chord[ok]
+            self._chord[self._chords[rows], rows] = chord
+            self._chords[rows] += 1
+        rows = np.flatnonzero(take)
+        self._lt[0, rows], self._lz[0, rows] = self._lt[1, rows], self._lz[1, rows]
+        self._lt[1, rows], self._lz[1, rows] = t, d[rows]
+        self._ln[rows] = np.minimum(self._ln[rows] + 1, 2)
+        seen = self._seen[rows]
+        self._nu2[seen, rows] = nu[rows] * nu[rows]
+        self._state[seen, rows] = np.maximum(0.0, s[rows] - self.r[rows])
+        self._seen[rows] += 1
+        done = np.flatnonzero(take & (self._seen >= self.window))
+        if not done.size:
             return
-        shown = (np.median(self._nu2.T, axis=1) / CHI2_1_MEDIAN
-                 - np.median(self._state.T, axis=1))
-        if self._chords >= self.window // 2:
-            chord = np.median(self._chord[:self._chords].T, axis=1) / CHI2_1_MEDIAN
-            shown = np.minimum(shown, chord)
-        self._seen = self._chords = 0
-        new = np.where(shown > self.widen * self.r, shown,
-                       np.where((self.r > self.told) & (shown * self.widen < self.r),
-                                np.maximum(self.told, shown), self.r))
-        self.r = new
+        shown = (np.median(self._nu2[:, done].T, axis=1) / CHI2_1_MEDIAN
+                 - np.median(self._state[:, done].T, axis=1))
+        counts = self._chords[done]
+        for count in np.unique(counts[counts >= self.window // 2]).tolist():
+            same = counts == count
+            chord = np.median(self._chord[:count, done[same]].T, axis=1) / CHI2_1_MEDIAN
+            shown[same] = np.minimum(shown[same], chord)
+        self._seen[done] = self._chords[done] = 0
+        r, told = self.r[done], self.told[done]
+        self.r[done] = np.where(shown > self.widen * r, shown,
+                                np.where((r > told) & (shown * self.widen < r),
+                                         np.maximum(told, shown), r))

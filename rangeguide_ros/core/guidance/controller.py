@@ -28,6 +28,8 @@ from dataclasses import dataclass
 import math
 from typing import Any, NamedTuple
 
+import numpy as np
+
 from .law import GuidanceLaw, turn_rate_command
 from ..estimation import RangeRateEstimator
 
@@ -67,7 +69,8 @@ class OutlierGate:
 
     def spread(self, dt: float, noise: Any) -> Any:
         """Return the allowed |innovation| after dt [s] for the noise in use [m] (or an array)."""
-        return self.max_range_rate * max(dt, 0.0) + self.k * noise + self.margin
+        gap = np.maximum(dt, 0.0) if isinstance(dt, np.ndarray) else max(dt, 0.0)
+        return self.max_range_rate * gap + self.k * noise + self.margin
 
 
 def reading_problem(value: float, min_range: float | None = None,

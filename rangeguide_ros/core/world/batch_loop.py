@@ -242,14 +242,22 @@ class _Differences:
         self.d = self.rate = np.zeros(n)
         self.t: float | None = None
         self.off = np.zeros(n, dtype=bool)      # it never leaves the path itself
+        self.skips = False                      # every run takes every reading
+
+    @property
+    def last(self) -> float:
+        """Return the time [s] of the last reading (every run's)."""
+        assert self.t is not None
+        return self.t
 
     def expected(self, t: float) -> tuple[np.ndarray, np.ndarray | None]:
         """Return the reading each run expects at t [s] and the noise it uses (None)."""
         assert self.t is not None
         return self.d + self.rate * max(0.0, t - self.t), None
 
-    def update(self, t: float, z: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Take the readings z [m] at t [s]; return d_hat and d'_hat of every run."""
+    def update(self, t: float, z: np.ndarray,
+               take: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+        """Take the readings z [m] at t [s] (every run: ``take`` unused); return d_hat, d'_hat."""
         self.rate = np.zeros(z.size) if self.t is None else (z - self.d) / (t - self.t)
         self.d, self.t = z, t
         return z, self.rate
@@ -267,14 +275,21 @@ class _Turning:
                                    for s in scenarios])
         self.off = self.kf.off
         self.t: float | None = None
+        self.skips = True                       # a run refused a reading skips it
+
+    @property
+    def last(self) -> np.ndarray:
+        """Return each run's last reading time [s]."""
+        return self.kf.last
 
     def expected(self, t: float) -> tuple[np.ndarray, np.ndarray | None]:
         """Return the reading each run expects at t [s] and the noise it uses [m]."""
         return self.kf.predict_reading(t), self.kf.noise_std()
 
-    def update(self, t: float, z: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Take the readings z [m] at t [s]; return d_hat and d'_hat of every run."""
-        self.kf.update(t, z)
+    def update(self, t: float, z: np.ndarray,
+               take: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+        """Take the readings z [m] at t [s] (runs in ``take``); return d_hat and d'_hat."""
+        self.kf.update(t, z, take)
         self.off, self.t = self.kf.off, t
         return self.kf.estimate()
 
@@ -337,6 +352,10 @@ def run_batch(scenarios: Sequence[Scenario], *, tolerance: float, hold: float, w
     estimator: _Turning | _Differences = (_Turning(scenarios) if s0.estimator == 'kalman_turn'
                                           else _Differences(n))
     off = np.zeros(n, dtype=bool)
+    refused, pending = np.zeros(n, dtype=bool), np.zeros(n, dtype=bool)   # by the gate
+    safety = s0.rules.safety
+    refusals = np.full((safety.min_refusals, n), -math.inf)     # each run's last ones [s]
+    u = np.zeros(n)
     nearest, farthest = np.full(n, math.inf), np.full(n, -math.inf)
     within = np.zeros(n, dtype=bool)
     start = np.full(n, math.nan)              # the current stretch within the band began
@@ -362,16 +381,27 @@ def run_batch(scenarios: Sequence[Scenario], *, tolerance: float, hold: float, w
             ends = (px, py, tx, ty)
         if k == 0:
             first = d
-        elif gate is not None:          # the gate's test of the reading (never refusing here)
+        elif gate is not None:          # the gate's test of the reading
             expected, noise = estimator.expected(t)
-            assert estimator.t is not None
-            width = gate.spread(t - estimator.t, gate.noise_std if noise is None
+            width = gate.spread(t - estimator.last, gate.noise_std if noise is None
                                 else np.maximum(noise, gate.noise_std))
-            off |= ~(np.abs(z - expected) <= width)
+            refused = ~(np.abs(z - expected) <= width) & ~off
+            if estimator.skips:         # the command held, the filter as it was
+                now = np.flatnonzero(refused)
+                refusals[:-1, now], refusals[-1, now] = refusals[1:, now], t
+                # a second in a row (the gate's recovery), the stream rule's count in
+                # its window, or a silence the rules would see: the machine's own path
+                off |= refused & (pending | (refusals[0] >= t - safety.window - _TIME_TOL)
+                                  | (2.0 * period >= safety.timeout - _TIME_TOL))
+            else:
+                off |= refused
+            refused = refused & ~off
+            pending = refused                   # the last reading refused: a suspect
         off |= z < min_separation           # believed (the machine's rule)
-        d_hat, rate = estimator.update(t, np.where(off, d, z))
+        d_hat, rate = estimator.update(t, np.where(off, d, z), ~refused)
         off |= estimator.off
-        u = turn_rate_command(sliding_variable(d_hat, rate, d0, gamma, delta), umax, phi)
+        u = np.where(refused, u, turn_rate_command(
+            sliding_variable(d_hat, rate, d0, gamma, delta), umax, phi))
         estimator.command(speed, u)
         # the judgement of the run so far
         err = np.abs(d - d0)
@@ -411,7 +441,8 @@ def run_batch(scenarios: Sequence[Scenario], *, tolerance: float, hold: float, w
                 t, UnicycleState(float(tx[i]), float(ty[i]), float(tth[i]), float(tv[i])),
                 UnicycleState(float(px[i]), float(py[i]), float(pth[i]), float(pv[i])))
         if record:
-            for name, value in (('d', d), ('z', z), ('d_hat', d_hat), ('d_dot_hat', rate),
+            for name, value in (('d', d), ('z', np.where(refused, math.nan, z)),
+                                ('d_hat', d_hat), ('d_dot_hat', rate),
                                 ('u', u), ('px', px), ('py', py), ('pth', pth),
                                 ('tx', tx), ('ty', ty), ('tth', tth)):
                 series[name].append(value)
