@@ -167,10 +167,16 @@ def test_closed_loop_converges_under_faults(config_dir, name, seed):
     assert np.abs(r.d[late] - 2.0).max() <= row.band, name
 
 
-def test_without_the_gate_outliers_break_a_range_only_filter(maneuver):
-    r = maneuver(sensor={'outlier_probability': 0.05, 'outlier_size': 5.0}, gate=None,
-                 estimator='kalman_cv', estimator_settings={'measurement_std': 0.01})
-    assert np.abs(r.d[r.t >= 90.0] - 2.0).max() > 0.3
+def test_without_the_gate_outliers_break_a_range_only_filter(maneuver, config_dir):
+    # on every one of 4 sensor seeds: 5 m outliers ungated move the range-only filter's
+    # loop 0.25 m or more off d0, five times what the same readings do through the gate
+    gate = scenario_from_file(config_dir / 'paper_maneuver.yaml').gate
+    for seed in range(4):
+        late = [np.abs(r.d[r.t >= 90.0] - 2.0).max() for r in (
+            maneuver(sensor={'outlier_probability': 0.05, 'outlier_size': 5.0}, gate=g,
+                     estimator='kalman_cv', estimator_settings={'measurement_std': 0.01},
+                     sensor_seed=seed) for g in (None, gate))]
+        assert late[0] > 0.25 and late[0] > 5.0 * late[1], (seed, late)
 
 
 def test_kalman_turn_rejects_outliers_itself_without_the_gate(maneuver):

@@ -67,8 +67,8 @@ class OutlierGate:
         noise = self.noise_std if noise_std is None else max(noise_std, self.noise_std)
         return self.spread(dt, noise)
 
-    def spread(self, dt: float, noise: Any) -> Any:
-        """Return the allowed |innovation| after dt [s] for the noise in use [m] (or an array)."""
+    def spread(self, dt: Any, noise: Any) -> Any:
+        """Return the allowed |innovation| after dt [s] for the noise in use [m] (or arrays)."""
         gap = np.maximum(dt, 0.0) if isinstance(dt, np.ndarray) else max(dt, 0.0)
         return self.max_range_rate * gap + self.k * noise + self.margin
 
