@@ -254,8 +254,11 @@ def simulator_speed() -> dict:
            'scalar_runs_per_s': 1.0 / scalar_wall,
            'batch_runs_per_s': n / batch_wall,
            'batch_over_scalar': (n / batch_wall) / (1.0 / scalar_wall)}
-    noisy = {f'noisy_{k}': v for k, v in batch_loop_speed(name='noisy_uwb.yaml').items()}
-    return {**out, **batch_loop_speed(), **noisy, **turning_batch_speed()}
+    files = {prefix: {f'{prefix}_{k}': v for k, v in batch_loop_speed(name=name).items()}
+             for prefix, name in (('noisy', 'noisy_uwb.yaml'),
+                                  ('multipath', 'uwb_multipath.yaml'))}
+    return {**out, **batch_loop_speed(), **files['noisy'], **files['multipath'],
+            **turning_batch_speed()}
 
 
 def batch_loop_speed(duration: float = 60.0, name: str = 'fast_target.yaml') -> dict:
@@ -732,15 +735,19 @@ def write(results: dict) -> None:
                      f'{s["batch_loop_scalar_runs_per_s"]:.2f} (verdicts the same: '
                      f'{s.get("batch_loop_same_verdicts_of_100", "?")} of 100) | '
                      f'{s["batch_loop_over_scalar"]:.0f} |')
-    if 'noisy_batch_loop_runs_per_s' in s:
-        lines.append(f'| the rates of noisy_uwb.yaml (kalman_turn, each run its own noisy '
-                     f"channel), 1000 together, the runs that leave the batch's path "
-                     f'({s["noisy_batch_loop_off_of_200"]} of 200) simulated alone; runs / s, '
-                     f'{s["noisy_batch_loop_duration_s"]:.0f} s runs | '
-                     f'{s["noisy_batch_loop_runs_per_s"]:.1f} | one at a time '
-                     f'{s["noisy_batch_loop_scalar_runs_per_s"]:.2f} (verdicts the same: '
-                     f'{s.get("noisy_batch_loop_same_verdicts_of_100", "?")} of 100) | '
-                     f'{s["noisy_batch_loop_over_scalar"]:.0f} |')
+    rows = (('noisy', 'noisy_uwb.yaml (kalman_turn, each run its own noisy sensor streams)'),
+            ('multipath', 'uwb_multipath.yaml (correlated errors and spikes: refused spikes '
+             'skipped on the path)'))
+    for key, what in rows:
+        if f'{key}_batch_loop_runs_per_s' not in s:
+            continue
+        lines.append(f"| the rates of {what}, 1000 together, the runs that leave the batch's "
+                     f'path ({s[f"{key}_batch_loop_off_of_200"]} of 200) simulated alone; '
+                     f'runs / s, {s[f"{key}_batch_loop_duration_s"]:.0f} s runs | '
+                     f'{s[f"{key}_batch_loop_runs_per_s"]:.1f} | one at a time '
+                     f'{s[f"{key}_batch_loop_scalar_runs_per_s"]:.2f} (verdicts the same: '
+                     f'{s.get(f"{key}_batch_loop_same_verdicts_of_100", "?")} of 100) | '
+                     f'{s[f"{key}_batch_loop_over_scalar"]:.0f} |')
     if 'turning_batch_us_per_run_reading' in s:
         lines.append(f'| kalman_turn per reading, {s["turning_batch_runs"]} filters as one '
                      f'batch (turning_batch, the same bits; us a run) | '
