@@ -235,14 +235,16 @@ class BatchTurnKalman:
         s_safe = np.where(bad, 1.0, s)
         z = nu / np.sqrt(s_safe)
         self._observe(nu, s, t, d, take)
-        # the readings since a candidate step began, this one last
-        rows = np.flatnonzero(take)
-        slot = np.minimum(self.run, HELD - 1)[rows]
-        self._hf[slot, rows], self._hq[slot, rows] = f[rows], q[rows]
-        self._hx[slot, rows], self._hp[slot, rows] = x_post[rows], p_post[rows]
-        self._hd[slot, rows], self._hnu[slot, rows] = d[rows], nu[rows]
         kind, llr = self._kinds(on, nu, z, s_safe, x[:, 4])
         extends = take & (kind != 0) & ((self.run == 0) | (self.kind == kind))
+        # the readings since a candidate step began, this one last (the state before the
+        # first of them): what a replay reads again, kept for the runs in a step
+        held = np.flatnonzero(take & (extends | (self.run > 0)))
+        slot = np.minimum(self.run, HELD - 1)[held]
+        self._hf[slot, held], self._hq[slot, held] = f[held], q[held]
+        self._hd[slot, held], self._hnu[slot, held] = d[held], nu[held]
+        first = np.flatnonzero(extends & (self.run == 0))
+        self._hx[0, first], self._hp[0, first] = x_post[first], p_post[first]
         total = llr + np.where(self.run > 0, self.llr, 0.0)
         self._ht0 = np.where(extends & (self.run == 0), self.last, self._ht0)
         length = self.run + 1
@@ -261,9 +263,11 @@ class BatchTurnKalman:
         # coast (a candidate step goes on: the prediction is the state), or update;
         # a run that did not take the reading stays as it was
         new_x, new_p = self._update(x, p, d)
-        x_out = np.where(extends[:, None], x, np.where(take[:, None], new_x, self.x))
+        every = bool(take.all())
+        x_out = np.where(extends[:, None], x,
+                         new_x if every else np.where(take[:, None], new_x, self.x))
         p_out = np.where(extends[:, None, None], p,
-                         np.where(take[:, None, None], new_p, self.p))
+                         new_p if every else np.where(take[:, None, None], new_p, self.p))
         if breaks.any():      # the held readings (as they are, or from the step), this one
             rx, rp = self._replay(breaks, t, np.where(step, jump, math.nan)[breaks],
                                   ((kind == UP) & ~motion)[breaks])
@@ -379,9 +383,13 @@ class BatchTurnKalman:
         self._lt[0, rows], self._lz[0, rows] = self._lt[1, rows], self._lz[1, rows]
         self._lt[1, rows], self._lz[1, rows] = t, d[rows]
         self._ln[rows] = np.minimum(self._ln[rows] + 1, 2)
-        seen = self._seen[rows]
-        self._nu2[seen, rows] = nu[rows] * nu[rows]
-        self._state[seen, rows] = np.maximum(0.0, s[rows] - self.r[rows])
+        if rows.size == self.n and (self._seen == self._seen[0]).all():   # in step
+            self._nu2[self._seen[0]] = nu * nu
+            self._state[self._seen[0]] = np.maximum(0.0, s - self.r)
+        else:
+            seen = self._seen[rows]
+            self._nu2[seen, rows] = nu[rows] * nu[rows]
+            self._state[seen, rows] = np.maximum(0.0, s[rows] - self.r[rows])
         self._seen[rows] += 1
         done = np.flatnonzero(take & (self._seen >= self.window))
         if not done.size:
