@@ -788,7 +788,7 @@ def _rates_lines() -> list[str]:
                  for k in ('collision', 'lost', 'runaway')]
         cells[1] += lost_split(r['lost'])
         runs = f'{r["runs"]} (interrupted)' if r.get('interrupted') else f'{r["runs"]}'
-        lines.append(f'| {r["params"]} | {runs} | ' + ' | '.join(cells)
+        lines.append(f'| {r.get("params") or "case " + r["case"]} | {runs} | ' + ' | '.join(cells)
                      + f' | {r["nearest"]:.3f} | {r["farthest"]:+.2f} | '
                      f'{r.get("wall_s", math.nan):.0f} | {r.get("where", "?")} |')
     return lines + ['']

@@ -300,3 +300,24 @@ def test_montecarlo_names_its_failed_draws_and_writes_the_one_asked(tmp_path, ca
             montecarlo.main(args + bad)
         assert stop.value.code == 2
     assert 'must lie in 0-2' in capsys.readouterr().err
+
+
+def test_montecarlo_gives_the_rates_of_a_matrix_case(tmp_path, capsys):
+    # --case: the matrix case's default estimate drawn as a params file's would be, its
+    # row named by the case; the same verdicts as each drawn run simulated alone
+    from rangeguide_ros.core.analysis.rates import (Judgement, rate_candidates,
+                                                    run_verdict)
+    from rangeguide_ros.tools import montecarlo
+    name = 's0.05@20/steady/d0=2/table1/ideal'
+    assert montecarlo.main(['--case', name, '--runs', '6', '--falsify-runs', '0',
+                            '--out-dir', str(tmp_path)]) == 0
+    row, = json.loads((tmp_path / 'rates.json').read_text())
+    assert row['case'] == name and 'params' not in row and row['runs'] == 6
+    assert row['lost']['tolerance'] == 0.1                    # the case's noisy sensor
+    _, space, limit = montecarlo.rate_space(name)
+    alone = [run_verdict(space, limit, Judgement(0.1), c) for c in rate_candidates(6, 0)]
+    assert row['nearest'] == min(v.nearest for v in alone)
+    assert row['farthest'] == max(v.farthest for v in alone)
+    assert name in capsys.readouterr().out
+    assert montecarlo.main(['--case', 'no/such/case', '--runs', '2']) == 2
+    assert 'no such matrix case' in capsys.readouterr().err

@@ -41,6 +41,10 @@
    file collides or runs away. Ctrl-C (or SIGTERM) keeps the runs that finished:
    the interrupted file's rates are given over them (``interrupted: true``, no
    falsifier), printed and written to ``--out``; exit 130 (143 after SIGTERM).
+   ``--case NAME`` does the same for a case of the scenario matrix
+   (:mod:`~rangeguide_ros.evaluation.matrix`, its default estimate: the params
+   :func:`~rangeguide_ros.evaluation.matrix.params_of` builds), its row named by
+   ``case``.
 
 What it shows (1, 2): on these bounds, for an ideal sensor at 50 Hz with
 finite-difference d', no approved run and no adversary found fails. What it
@@ -310,12 +314,28 @@ class RatesInterrupted(KeyboardInterrupt):
         self.row = row
 
 
-def rate_space(path: Path) -> tuple[dict[str, Any], SearchSpace, float]:
-    """Return a params file's sections, the space its rates draw from, its min_separation."""
+Source = Path | str
+"""What ``rates_of`` draws from: a params file, or a matrix case's name."""
+
+
+def _params_of(source: Source) -> dict[str, Any]:
+    """Return the sections of a params file, or of a matrix case's default estimate."""
+    from ..params.scenario import load_params_file
+    if isinstance(source, Path):
+        return load_params_file(source)
+    from ..evaluation.matrix import CASES, params_of
+    case = next((c for c in CASES if c.name == source), None)
+    if case is None:
+        raise UserError(f'--case {source}: no such matrix case (rangeguide_ros.evaluation.'
+                        'matrix.CASES names them)')
+    return params_of(case, 'default')
+
+
+def rate_space(path: Source) -> tuple[dict[str, Any], SearchSpace, float]:
+    """Return the sections, the space the rates draw from and min_separation of a source."""
     from ..params.pursuer_config import min_separation_of
-    from ..params.scenario import (bounds_from_params, load_params_file, ParamsFileError,
-                                   scenario_from_params)
-    params = load_params_file(path)
+    from ..params.scenario import bounds_from_params, ParamsFileError, scenario_from_params
+    params = _params_of(path)
     try:
         bounds = bounds_from_params(params)
         space = search_space(scenario_from_params(params), bounds)
@@ -339,11 +359,11 @@ def write_draw(path: Path, seed: int, k: int, out: Path) -> Path:
                       f'Draw {k} of montecarlo --seed {seed}')
 
 
-def rates_of(path: Path, runs: int, runner: Runner, *, seed: int = 0,
+def rates_of(path: Source, runs: int, runner: Runner, *, seed: int = 0,
              falsify_runs: int = 16, tolerance: float | None = None,
              lost_band: float = LOST_BAND) -> dict[str, Any]:
     """
-    Return the failure rates of one params file (see the module docstring, 3).
+    Return the failure rates of one params file or matrix case (the module docstring, 3).
 
     :param tolerance: on |d - d0| [m]; default the file's own (``settling_band_of``).
     :raises RatesInterrupted: on Ctrl-C, with the rates of the runs that finished.
@@ -357,7 +377,8 @@ def rates_of(path: Path, runs: int, runner: Runner, *, seed: int = 0,
     size = runner.chunk_size(runs, BATCH)
     batched = not batch_problem(space.base) and size >= MIN_BATCH
     where = f'{runner.where}, batches of {size}' if batched else runner.where
-    progress = Progress(runs, f'montecarlo {path.name} ({where}): runs')
+    label = path.name if isinstance(path, Path) else path
+    progress = Progress(runs, f'montecarlo {label} ({where}): runs')
     try:
         if batched:     # batches of runs advanced together (the same verdicts)
             verdicts: list[RunVerdict] = runner.run_batched(
@@ -377,7 +398,7 @@ def rates_of(path: Path, runs: int, runner: Runner, *, seed: int = 0,
         population = max(2, min(8, falsify_runs))        # the search needs two a generation
         generations = max(falsify_runs // population, 1)
         search = Progress(population * generations + min(8, population * generations),
-                          f'montecarlo {path.name}: falsifier runs')
+                          f'montecarlo {label}: falsifier runs')
         try:
             found = cross_entropy(space, lambda b: runner.run_batched(batch_outcomes, b, space,
                                                                       progress=search),
@@ -394,12 +415,13 @@ def rates_of(path: Path, runs: int, runner: Runner, *, seed: int = 0,
     return row
 
 
-def _rates_row(path: Path, verdicts: list[RunVerdict], space: Any, limit: float,
+def _rates_row(path: Source, verdicts: list[RunVerdict], space: Any, limit: float,
                runner: Runner, started: float,
                judgement: Judgement = Judgement()) -> dict[str, Any]:
     """Return the rates over ``verdicts``, the runs that finished."""
     runs = len(verdicts)
-    row: dict[str, Any] = {'params': str(path), 'runs': runs, 'min_separation': limit,
+    row: dict[str, Any] = {('params' if isinstance(path, Path) else 'case'): str(path),
+                           'runs': runs, 'min_separation': limit,
                            'start_distances': list(space.r_range),
                            'nearest': min(v.nearest for v in verdicts),
                            'worst_after_settle': max((v.worst_after_settle for v in verdicts
@@ -458,7 +480,7 @@ def format_rates(row: dict[str, Any]) -> str:
              f'{row[name]["upper95"]:.2g}{lost_split(row[name]) if name == "lost" else ""})'
              for name in FAILURES]
     cut = ' (interrupted)' if row.get('interrupted') else ''
-    lines = [f'{row["params"]}{cut}: ' + ', '.join(parts),
+    lines = [f'{row.get("params", row.get("case"))}{cut}: ' + ', '.join(parts),
              f'  nearest {row["nearest"]:.3f} m (min_separation {row["min_separation"]:.3f} m),'
              f' worst |d - d0| after settling {row["worst_after_settle"]:.3f} m, farthest '
              f'{row["farthest"]:+.2f} m from the start; starts '
@@ -488,8 +510,11 @@ def _rates_main(args: Any) -> int:
     for path in args.params:
         if not path.is_file():
             raise UserError(f'{path}: no such params file')
+    sources: list[Source] = [*args.params, *args.case]
+    for name in args.case:
+        _params_of(name)                  # an unknown name: one line before any run
     with Runner(args.workers, args.scheduler) as runner:
-        for path in args.params:
+        for path in sources:
             try:
                 rows.append(rates_of(path, args.runs, runner, seed=args.seed,
                                      falsify_runs=args.falsify_runs,
@@ -500,7 +525,7 @@ def _rates_main(args: Any) -> int:
                     partial['interrupted'] = True
                     rows.append(partial)
                 whole = len(rows) - (partial is not None)
-                print(f'montecarlo: interrupted after {whole} params files'
+                print(f'montecarlo: interrupted after {whole} params files or cases'
                       + (f' and {partial["runs"]} of {args.runs} runs of {path}'
                          if partial is not None else ''), file=sys.stderr)
                 for row in rows:
@@ -508,7 +533,7 @@ def _rates_main(args: Any) -> int:
                 _write_rates(args.out, rows)
                 return 130
             print(format_rates(rows[-1]), flush=True)
-            for k in args.write_case:
+            for k in args.write_case if isinstance(path, Path) else ():
                 print(f'  draw {k} written: {write_draw(path, args.seed, k, args.out)}')
     _write_rates(args.out, rows)
     bad = [r for r in rows if r['collision']['count'] or r['runaway']['count']
@@ -528,6 +553,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser = Parser(prog='montecarlo', description=__doc__.strip().splitlines()[0])
     parser.add_argument('params', nargs='*', type=Path,
                         help='params files: their failure rates (else the built-in evidence)')
+    parser.add_argument('--case', action='append', default=[], metavar='NAME',
+                        help="a scenario matrix case's failure rates, as for PARAMS "
+                        '(repeatable; e.g. s0.05@20/sinusoidal/d0=2/table1/ideal)')
     parser.add_argument('--runs', type=int, default=200, help='runs per parameter set (>= 1)')
     parser.add_argument('--cells', type=int, default=10, help='grid cells per axis')
     parser.add_argument('--seed', type=int, default=0, help='seed of the draws (0): another '
@@ -560,7 +588,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     band = 0.1
 
     def body() -> int:
-        if args.params:
+        if args.params or args.case:
             return _rates_main(args)
         progress = Progress(len(EVIDENCE_SETS) + (args.out is not None),
                             'montecarlo: parameter sets', every=0.0)
