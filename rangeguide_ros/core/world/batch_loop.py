@@ -18,25 +18,27 @@ The scalar simulator's runs advanced together as arrays, where their decisions c
 :func:`simulate` (:mod:`.simulator`) runs one scenario through the pursuer's
 machine, one event at a time. For the scenarios :func:`batch_problem` accepts,
 :func:`run_batch` advances N of them in lockstep with numpy and takes, run by
-run and step by step, the same decisions with the same arithmetic: the sensor
-is ideal (the reading is the range), d' is the ``finite_difference`` estimator's
-quotient, the law is :mod:`~rangeguide_ros.core.guidance.law` itself (its
-functions take arrays), both robots move by
+run and step by step, the same decisions with the same arithmetic: each run's
+readings from its own sensor streams (:class:`~.sensor_batch.BatchChannel`, or the
+range itself for an ideal sensor), d' from ``finite_difference``'s quotient or
+kalman_turn (:class:`~rangeguide_ros.core.estimation.turning_batch.BatchTurnKalman`),
+the gate's test on the filter's prediction (a refused reading skipped by that run's
+filter, its command held), the law of :mod:`~rangeguide_ros.core.guidance.law` itself
+(its functions take arrays), both robots moved by
 :func:`~rangeguide_ros.core.kinematics.step_arrays` (the same arcs as
-:func:`~rangeguide_ros.core.kinematics.step`), and the range is ``math.hypot``
-element by element (numpy's hypot differs from it in the last bit on 0.6 % of
-pairs). ``test_batch_loop.py`` holds every array equal, bit for bit, to
-:func:`simulate`'s.
+:func:`~rangeguide_ros.core.kinematics.step`), and the range ``math.hypot`` element by
+element (numpy's hypot differs from it in the last bit on 0.6 % of pairs).
+``test_batch_loop.py`` holds every array equal, bit for bit, to :func:`simulate`'s.
 
 Where a run would leave that path, the machine would decide otherwise than the
-arrays do: the outlier gate refusing a reading, a reading below
-``min_separation`` (believed, and the safety rule told), or one the sensor cannot
-report (beyond its limits). Such a run is marked ``off_path`` from that step on
+arrays do: two refusals in a row (the gate's recovery), refusals the stream rule or
+the silence rule would see, a reading below ``min_separation`` (believed, and the
+safety rule told), one the sensor does not deliver as a finite positive reading, or
+a filter that marks itself off. Such a run is marked ``off_path`` from that step on
 and its figures are not to be used: the caller simulates it alone
-(:func:`~rangeguide_ros.core.analysis.rates.batch_verdicts` does). Everything
-else (estimators with state, noise, faults, control ticks, lagged plants,
-odometry) is refused by :func:`batch_problem`, and those runs go to the scalar
-simulator as before.
+(:func:`each_run`). What :func:`batch_problem` names (lagged plants, odometry,
+control ticks, latency, duplicates and reordering, calibration, speed ramps) runs
+in the scalar simulator as before.
 
 What a sweep needs of a run is kept as it goes (the whole series of N runs of
 150 000 steps would not fit): the nearest and the farthest range, the first
@@ -343,8 +345,7 @@ def run_batch(scenarios: Sequence[Scenario], *, tolerance: float, hold: float, w
                        for f in ('x', 'y', 'theta', 'v'))
     tg, others = _targets(scenarios)
     kinds = [(kind, tg['kind'] == kind) for kind in (1, 2, 3) if (tg['kind'] == kind).any()]
-    sine = tg['kind'] == _SINE
-    sines = np.flatnonzero(sine)
+    sines = np.flatnonzero(tg['kind'] == _SINE)
     rows = np.arange(n)
     ideal = s0.sensor == _ideal(s0.sensor) and s0.faults.burst_probability == 0.0
     channel = None if ideal else BatchChannel(s0.sensor, s0.faults,
@@ -355,6 +356,7 @@ def run_batch(scenarios: Sequence[Scenario], *, tolerance: float, hold: float, w
     refused, pending = np.zeros(n, dtype=bool), np.zeros(n, dtype=bool)   # by the gate
     safety = s0.rules.safety
     refusals = np.full((safety.min_refusals, n), -math.inf)     # each run's last ones [s]
+    silent = 2.0 * period >= safety.timeout - _TIME_TOL    # a refusal the silence rule sees
     u = np.zeros(n)
     nearest, farthest = np.full(n, math.inf), np.full(n, -math.inf)
     within = np.zeros(n, dtype=bool)
@@ -392,7 +394,7 @@ def run_batch(scenarios: Sequence[Scenario], *, tolerance: float, hold: float, w
                 # a second in a row (the gate's recovery), the stream rule's count in
                 # its window, or a silence the rules would see: the machine's own path
                 off |= refused & (pending | (refusals[0] >= t - safety.window - _TIME_TOL)
-                                  | (2.0 * period >= safety.timeout - _TIME_TOL))
+                                  | silent)
             else:
                 off |= refused
             refused = refused & ~off
