@@ -183,6 +183,31 @@ def test_kalman_turn_files_give_the_scalar_arrays_and_verdicts(name):
                    [judge_run(simulate(sc), limit, judgement) for sc in scenarios])
 
 
+@pytest.mark.parametrize('case', ['ideal50/random/d0=2/table1/ideal',
+                                  's0.05@20/random/d0=3/table1/ideal'])
+def test_a_target_whose_speed_ramps_moves_as_in_the_scalar_simulator(case):
+    # the matrix's random target changes its speed at max_accel 0.05 m/s^2: the batch
+    # moves a ramping robot by the scalar arc; every array equal, bit for bit
+    from rangeguide_ros.tools.montecarlo import rate_space
+    _, space, _ = rate_space(case)
+    space = dataclasses.replace(space, base=dataclasses.replace(space.base, duration=30.0))
+    scenarios = [scenario_of(space, c) for c in rate_candidates(12, 7)]
+    assert not batch_problem(scenarios[0]) and scenarios[0].target_limits.max_accel == 0.05
+    assert 'random' in {s.target_model for s in scenarios}
+    batch = run_batch(scenarios, tolerance=0.1, hold=10.0, window=20.0, record=True)
+    ramps = on = 0
+    for i, sc in enumerate(scenarios):
+        if batch.off_path[i]:
+            continue
+        on += 1
+        r = simulate(sc)
+        ramps += int(np.count_nonzero(np.diff(r.target[:, 3])))
+        for key, value in {'d': r.d, 'u': r.u, 'px': r.pursuer[:, 0], 'tx': r.target[:, 0],
+                           'ty': r.target[:, 1], 'tth': r.target[:, 2]}.items():
+            assert np.array_equal(batch.series[key][:, i], value), (i, sc.target_model, key)
+    assert on >= 6 and ramps > 100, (on, ramps)
+
+
 def test_what_the_batch_does_not_take_is_said_and_refused():
     for name, why in (('lagged_uwb.yaml', 'a lagged plant'), ('robot.yaml', 'odometry')):
         assert batch_problem(scenario_from_params(load_params_file(CONFIG / name))) == why

@@ -106,7 +106,8 @@ def test_limits_refuse_bad_bounds(kwargs):
 
 
 @pytest.mark.parametrize('limits', [UnicycleLimits(0.5, 1.0), UnicycleLimits(0.5, 1.0, 0.0),
-                                    UnicycleLimits(0.15, 0.5, 0.01)])
+                                    UnicycleLimits(0.15, 0.5, 0.01),
+                                    UnicycleLimits(0.5, 1.0, 2.0)])   # ramps ending inside
 def test_step_arrays_follows_the_same_arcs_as_step(limits):
     rng = np.random.default_rng(3)
     n = 300
@@ -116,7 +117,6 @@ def test_step_arrays_follows_the_same_arcs_as_step(limits):
     turn[:20] = 0.0                                  # straight lines and tiny turns too
     turn[20:40] = 1e-7
     xs, ys, ths, vs = step_arrays(x, y, th, v, speed, turn, 0.37, limits)
-    for i in range(n):
+    for i in range(n):     # bit for bit, ramps too (the batch's runs take its decisions)
         one = step(UnicycleState(x[i], y[i], th[i], v[i]), speed[i], turn[i], 0.37, limits)
-        assert (one.x, one.y, one.v) == pytest.approx((xs[i], ys[i], vs[i]), abs=1e-12)
-        assert math.remainder(one.theta - ths[i], 2 * math.pi) == pytest.approx(0.0, abs=1e-12)
+        assert (one.x, one.y, one.theta, one.v) == (xs[i], ys[i], ths[i], vs[i]), i

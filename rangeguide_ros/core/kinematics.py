@@ -170,14 +170,13 @@ def step(state: UnicycleState, speed_cmd: float, turn_cmd: float, dt: float,
 
 
 def _arc_arrays(x: np.ndarray, y: np.ndarray, theta: np.ndarray, v: np.ndarray,
-                a: np.ndarray, u: np.ndarray,
-                t: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+                u: np.ndarray, t: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """
-    :func:`_arc` element by element on arrays (the same integrals, the same branches).
+    :func:`_arc` at constant speed element by element on arrays, bit for bit.
 
-    Without a speed ramp, bit for bit :func:`_arc`: the complex products are written
-    out in real arithmetic as CPython forms them (numpy's complex multiply fuses
-    them, FMA, and differs in the last bit on a quarter of the products).
+    The complex products are written out in real arithmetic as CPython forms them
+    (numpy's complex multiply fuses them, FMA, and differs in the last bit on a
+    quarter of the products).
     """
     phi = u * t
     half = 0.5 * phi
@@ -188,24 +187,19 @@ def _arc_arrays(x: np.ndarray, y: np.ndarray, theta: np.ndarray, v: np.ndarray,
     c, s = np.cos(half), np.sin(half)
     i0r, i0i = chord * c - 0.0 * s, chord * s + 0.0 * c
     dr, di = v * i0r - 0.0 * i0i, v * i0i + 0.0 * i0r
-    ramp = np.flatnonzero(a != 0.0)          # the I1 term only where it is not 0
-    if ramp.size:
-        phi_r, t_r, u_r = phi[ramp], t[ramp], u[ramp]
-        term = np.ones_like(phi_r, dtype=complex)
-        total = np.zeros_like(phi_r, dtype=complex)
-        for k in range(16):
-            total += term / (k + 2)
-            term *= 1j * phi_r / (k + 1)
-        series = np.abs(phi_r) < 0.5
-        iu = 1j * np.where(series, 1.0, u_r)
-        e = np.exp(1j * phi_r)
-        closed = t_r * e / iu - (e - 1.0) / (iu * iu)
-        i1 = np.where(series, t_r * t_r * total, closed)
-        ramped = (dr[ramp] + 1j * di[ramp]) + a[ramp] * i1
-        dr, di = dr.copy(), di.copy()
-        dr[ramp], di[ramp] = ramped.real, ramped.imag
     c, s = np.cos(theta), np.sin(theta)
     return x + (dr * c - di * s), y + (dr * s + di * c), theta + phi
+
+
+def _ramps(x: np.ndarray, y: np.ndarray, theta: np.ndarray, v: np.ndarray, a: np.ndarray,
+           u: np.ndarray, t: np.ndarray,
+           which: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Return the arrays with the robots ``which`` moved along their ramps by :func:`_arc`."""
+    x, y, theta = x.copy(), y.copy(), theta.copy()
+    for i in np.flatnonzero(which).tolist():   # the scalar's own complex arithmetic
+        x[i], y[i], theta[i] = _arc(float(x[i]), float(y[i]), float(theta[i]), float(v[i]),
+                                    float(a[i]), float(u[i]), float(t[i]))
+    return x, y, theta
 
 
 def step_arrays(x: np.ndarray, y: np.ndarray, theta: np.ndarray, v: np.ndarray,
@@ -232,10 +226,10 @@ def step_arrays(x: np.ndarray, y: np.ndarray, theta: np.ndarray, v: np.ndarray,
         t_ramp = np.where(ramping, np.minimum(dt, (v_target - v) / np.where(ramping, a, 1.0)),
                           0.0)
         if np.any(ramping):
-            x, y, theta = _arc_arrays(x, y, theta, v, a, u, t_ramp)
+            x, y, theta = _ramps(x, y, theta, v, a, u, t_ramp, ramping)
         v = np.where(ramping, np.where(t_ramp < dt, v_target, v + a * t_ramp), v)
         remaining = dt - t_ramp
-    x, y, theta = _arc_arrays(x, y, theta, v, np.zeros_like(v), u, remaining)
+    x, y, theta = _arc_arrays(x, y, theta, v, u, remaining)
     return x, y, (theta + math.pi) % (2.0 * math.pi) - math.pi, v
 
 

@@ -26,8 +26,9 @@ the gate's test on the filter's prediction (a refused reading skipped by that ru
 filter, its command held), the law of :mod:`~rangeguide_ros.core.guidance.law` itself
 (its functions take arrays), both robots moved by
 :func:`~rangeguide_ros.core.kinematics.step_arrays` (the same arcs as
-:func:`~rangeguide_ros.core.kinematics.step`), and the range ``math.hypot`` element by
-element (numpy's hypot differs from it in the last bit on 0.6 % of pairs).
+:func:`~rangeguide_ros.core.kinematics.step`; a speed ramp by the scalar arc
+itself), and the range ``math.hypot`` element by element (numpy's hypot differs
+from it in the last bit on 0.6 % of pairs).
 ``test_batch_loop.py`` holds every array equal, bit for bit, to :func:`simulate`'s.
 
 Where a run would leave that path, the machine would decide otherwise than the
@@ -37,8 +38,8 @@ safety rule told), one the sensor does not deliver as a finite positive reading,
 a filter that marks itself off. Such a run is marked ``off_path`` from that step on
 and its figures are not to be used: the caller simulates it alone
 (:func:`each_run`). What :func:`batch_problem` names (lagged plants, odometry,
-control ticks, latency, duplicates and reordering, calibration, speed ramps) runs
-in the scalar simulator as before.
+control ticks, latency, duplicates and reordering, calibration) runs in the
+scalar simulator as before.
 
 What a sweep needs of a run is kept as it goes (the whole series of N runs of
 150 000 steps would not fit): the nearest and the farthest range, the first
@@ -94,9 +95,7 @@ def batch_problem(s: Scenario) -> str:
         (s.law.layer_integral == 0.0, 'a layer integrator'),
         (s.rules.range_offset == 0.0 and s.rules.range_scale == 1.0, 'a calibration'),
         (1.0 / s.sensor.rate_hz < s.rules.safety.timeout,      # else each reading restarts
-         'a range_timeout within a sensor period'),
-        (all(lim.max_accel in (0.0, math.inf) for lim in (s.pursuer_limits, s.target_limits)),
-         'a speed ramp (a finite max_accel)'))
+         'a range_timeout within a sensor period'))
     problem = next((why for ok, why in checks if not ok), '')
     if not problem and s.estimator == 'kalman_turn':
         problem = batch_refusal([make_estimator(s.estimator, **dict(s.estimator_settings))])
