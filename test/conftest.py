@@ -117,6 +117,16 @@ def mcap_records(data: bytes):
         pos += 9 + length
 
 
+def shortened(name: str, folder: Path, duration: float) -> Path:
+    """Write config/``name`` into ``folder`` with runs of ``duration`` s (its plant's 150.0)."""
+    text = (CONFIG / name).read_text()
+    assert text.count('    duration: 150.0\n') == 1, name
+    out = folder / name
+    out.parent.mkdir(parents=True, exist_ok=True)
+    out.write_text(text.replace('    duration: 150.0\n', f'    duration: {duration}\n'))
+    return out
+
+
 def executable(name: str) -> Path:
     """Return the installed executable ``name`` (what ``ros2 run rangeguide_ros name`` runs)."""
     return package_prefix() / 'lib' / 'rangeguide_ros' / name

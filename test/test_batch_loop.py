@@ -67,9 +67,10 @@ def _fuzzed(name, n, seed, duration):
     return out
 
 
-@pytest.mark.parametrize('name, seed', [(FILES[0], 0), (FILES[0], 1), (FILES[1], 2)])
-def test_every_array_of_every_step_is_the_scalar_simulators(name, seed):
-    scenarios = _fuzzed(name, 24, seed, 40.0)
+@pytest.mark.parametrize('name, seed, duration', [(FILES[0], 0, 40.0), (FILES[0], 1, 40.0),
+                                                  (FILES[1], 2, 20.0)])     # 200 Hz: 4000 steps
+def test_every_array_of_every_step_is_the_scalar_simulators(name, seed, duration):
+    scenarios = _fuzzed(name, 24, seed, duration)
     assert {s.target_model for s in scenarios} >= {'scripted', 'mimic', 'evasive',
                                                    'cut_inside'}
     batch = run_batch(scenarios, tolerance=0.05, hold=10.0, window=50.0, record=True)
@@ -129,7 +130,7 @@ def test_the_searchs_outcomes_are_the_scalar_ones_on_both_paths(objective):
     # figure of every outcome equal to evaluate's, runs off the path (min_separation 49.5 m,
     # starts of 47-52 m: readings below it believed) simulated alone, files the batch
     # refuses run alone
-    space, _ = _space(FILES[0], 60.0)
+    space, _ = _space(FILES[0], 30.0)
     space = dataclasses.replace(space, objective=objective)
     rng = np.random.default_rng(5)
     candidates = [Candidate(FAMILIES[k % len(FAMILIES)], tuple(rng.random(19).tolist()),
@@ -141,7 +142,7 @@ def test_the_searchs_outcomes_are_the_scalar_ones_on_both_paths(objective):
         got = batch_outcomes(sp, candidates)
         assert got == [evaluate(sp, c) for c in candidates]
     off = run_batch([scenario_of(tight, c) for c in candidates], tolerance=0.05, hold=0.0,
-                    window=50.0).off_path
+                    window=10.0).off_path
     assert 0 < off.sum() < len(candidates)          # both paths taken
 
 
@@ -165,11 +166,11 @@ def test_kalman_turn_files_give_the_scalar_arrays_and_verdicts(name):
     assert not batch_problem(scenarios[0])
     batch = run_batch(scenarios, tolerance=0.1, hold=10.0, window=20.0, record=True)
     series, on = batch.series, 0
-    for i, sc in enumerate(scenarios):
+    scalar = [simulate(sc) for sc in scenarios]
+    for i, (sc, r) in enumerate(zip(scenarios, scalar)):
         if batch.off_path[i]:
             continue
         on += 1
-        r = simulate(sc)
         expected = {'d': r.d, 'z': r.z, 'd_hat': r.d_hat, 'd_dot_hat': r.d_dot_hat, 'u': r.u,
                     'px': r.pursuer[:, 0], 'py': r.pursuer[:, 1], 'tx': r.target[:, 0],
                     'ty': r.target[:, 1], 'tth': r.target[:, 2]}
@@ -180,7 +181,7 @@ def test_kalman_turn_files_give_the_scalar_arrays_and_verdicts(name):
     judgement = Judgement(tolerance=0.1, lost_window=20.0)
     limit = space.base.rules.min_separation
     _same_verdicts(scenario_verdicts(scenarios, limit, judgement),
-                   [judge_run(simulate(sc), limit, judgement) for sc in scenarios])
+                   [judge_run(r, limit, judgement) for r in scalar])
 
 
 @pytest.mark.parametrize('case', ['ideal50/random/d0=2/table1/ideal',

@@ -22,7 +22,7 @@ import subprocess
 import sys
 import time
 
-from conftest import CONFIG, executable, isolate_dds, node_env
+from conftest import CONFIG, executable, isolate_dds, node_env, shortened
 import numpy as np
 import pytest
 from rangeguide_ros.app.cases import write_case
@@ -144,16 +144,6 @@ def test_starts_meet_condition_6_when_the_theorem_can_hold():
     assert least_start_distance(Bounds(0.5, 1.0, 0.15, 0.5, 0.0, 0.3, 0.83, 2.0)) is None
 
 
-def _shortened(name, tmp_path, duration):
-    """Write a shipped params file with runs of ``duration`` s (its plant's 150.0)."""
-    text = (CONFIG / name).read_text()
-    assert text.count('    duration: 150.0\n') == 1, name
-    out = tmp_path / name
-    out.parent.mkdir(parents=True, exist_ok=True)
-    out.write_text(text.replace('    duration: 150.0\n', f'    duration: {duration}\n'))
-    return out
-
-
 def _space(name):
     params = load_params_file(CONFIG / name)
     return search_space(scenario_from_params(params), bounds_from_params(params))
@@ -207,7 +197,7 @@ def test_falsify_says_when_a_run_comes_closer_than_min_separation_and_exits_1(tm
 @pytest.mark.slow
 def test_falsify_writes_a_case_that_simulate_replays_exactly(tmp_path):
     # runs of 50 s: the search, the case and its replay are the same at any horizon
-    given = _shortened('paper_maneuver.yaml', tmp_path / 'given', 50.0)
+    given = shortened('paper_maneuver.yaml', tmp_path / 'given', 50.0)
     out = subprocess.run([str(executable('falsify')), str(given),
                           '--population', '3', '--generations', '2', '--out', str(tmp_path),
                           '--json', '--workers', '2'], capture_output=True, text=True,
@@ -269,7 +259,7 @@ def test_falsify_finds_the_sampling_offset_of_the_fast_target():
 def test_falsify_stops_on_ctrl_c_and_prints_the_worst_so_far(tmp_path):
     # a job started in the background inherits SIGINT ignored (Python then keeps it so):
     # the child gets the default disposition back, as a terminal's foreground job has it
-    given = _shortened('paper_maneuver.yaml', tmp_path / 'given', 30.0)   # a progress line soon
+    given = shortened('paper_maneuver.yaml', tmp_path / 'given', 30.0)   # a progress line soon
     proc = subprocess.Popen([str(executable('falsify')), str(given),
                              '--workers', '2', '--out', str(tmp_path)],
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
@@ -287,7 +277,7 @@ def test_falsify_stops_on_ctrl_c_and_prints_the_worst_so_far(tmp_path):
 
 @pytest.mark.slow
 def test_without_a_scheduler_nothing_of_dask_is_imported(tmp_path):
-    given = _shortened('paper_steady.yaml', tmp_path, 20.0)
+    given = shortened('paper_steady.yaml', tmp_path, 20.0)
     code = ('import sys\nfrom rangeguide_ros.tools import falsify, montecarlo\n'
             f'falsify.main([{str(given)!r}, "--population", "2", '
             '"--generations", "1"])\n'

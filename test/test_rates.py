@@ -20,7 +20,7 @@ import math
 from pathlib import Path
 import subprocess
 
-from conftest import CONFIG, executable
+from conftest import CONFIG, executable, shortened
 import numpy as np
 import pytest
 from rangeguide_ros.core.analysis.rates import (clopper_pearson_upper, detection_time,
@@ -173,8 +173,9 @@ def test_montecarlo_stopped_by_ctrl_c_keeps_the_runs_that_finished(tmp_path, sto
     # SIGTERM (kill, or a job started in the background, which ignores Ctrl-C) killed it
     import signal
     from conftest import read_until
-    proc = subprocess.Popen([str(executable('montecarlo')), str(CONFIG / 'paper_steady.yaml'),
-                             '--runs', '5000', '--falsify-runs', '0', '--out', str(tmp_path)],
+    given = shortened('paper_steady.yaml', tmp_path / 'given', 15.0)   # batches end soon
+    proc = subprocess.Popen([str(executable('montecarlo')), str(given),
+                             '--runs', '20000', '--falsify-runs', '0', '--out', str(tmp_path)],
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE,
                             # a suite run in the background passes SIGINT on ignored
                             preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
@@ -189,12 +190,12 @@ def test_montecarlo_stopped_by_ctrl_c_keeps_the_runs_that_finished(tmp_path, sto
     out, err = out.decode(), err.decode()
     assert proc.returncode == code and 'Traceback' not in err, err[-2000:]
     row, = json.loads((tmp_path / 'rates.json').read_text())
-    assert row['interrupted'] is True and 1 <= row['runs'] < 5000
+    assert row['interrupted'] is True and 1 <= row['runs'] < 20000
     from rangeguide_ros.core.analysis.rates import clopper_pearson_upper
     for name in ('collision', 'lost', 'runaway'):      # over the runs that finished
         k = row[name]['count']
         assert row[name]['upper95'] == pytest.approx(clopper_pearson_upper(k, row['runs']))
-    assert 'of 5000 runs of' in err and '(interrupted)' in out
+    assert 'of 20000 runs of' in err and '(interrupted)' in out
     assert 'falsifier' not in row
 
 

@@ -194,7 +194,13 @@ def _arc_arrays(x: np.ndarray, y: np.ndarray, theta: np.ndarray, v: np.ndarray,
 def _ramps(x: np.ndarray, y: np.ndarray, theta: np.ndarray, v: np.ndarray, a: np.ndarray,
            u: np.ndarray, t: np.ndarray,
            which: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Return the arrays with the robots ``which`` moved along their ramps by :func:`_arc`."""
+    """
+    Return the arrays with the robots ``which`` moved along their ramps by :func:`_arc`.
+
+    One by one: a ramp's series divides complex terms, and numpy's complex quotient
+    (a product with the reciprocal) differs from CPython's in the last bit on about
+    half of them.
+    """
     x, y, theta = x.copy(), y.copy(), theta.copy()
     for i in np.flatnonzero(which).tolist():   # the scalar's own complex arithmetic
         x[i], y[i], theta[i] = _arc(float(x[i]), float(y[i]), float(theta[i]), float(v[i]),

@@ -26,9 +26,9 @@ the gate's test on the filter's prediction (a refused reading skipped by that ru
 filter, its command held), the law of :mod:`~rangeguide_ros.core.guidance.law` itself
 (its functions take arrays), both robots moved by
 :func:`~rangeguide_ros.core.kinematics.step_arrays` (the same arcs as
-:func:`~rangeguide_ros.core.kinematics.step`; a speed ramp by the scalar arc
-itself), and the range ``math.hypot`` element by element (numpy's hypot differs
-from it in the last bit on 0.6 % of pairs).
+:func:`~rangeguide_ros.core.kinematics.step`, speed ramps included), and the
+range ``math.hypot`` element by element (numpy's hypot differs from it in the
+last bit on 0.6 % of pairs).
 ``test_batch_loop.py`` holds every array equal, bit for bit, to :func:`simulate`'s.
 
 Where a run would leave that path, the machine would decide otherwise than the
