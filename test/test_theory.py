@@ -18,7 +18,7 @@ import dataclasses
 import json
 import math
 
-from conftest import CONFIG
+from conftest import CONFIG, shortened
 import numpy as np
 import pytest
 from rangeguide_ros.core.analysis.theory import (Bounds, check, condition7_lhs, lambda_interval,
@@ -90,9 +90,9 @@ def test_check_cli_on_the_paper_files(capsys):
     assert data['holds'] is True and 'sampled' not in data
 
 
-def test_check_shows_progress_of_its_sampled_loop_runs(capsys):
-    # check was silent for 20-120 s while it simulated its adversaries
-    check_cli.main([str(CONFIG / 'paper_steady.yaml')])
+def test_check_shows_progress_of_its_sampled_loop_runs(capsys, tmp_path):
+    # check was silent for 20-120 s while it simulated its adversaries (runs of 30 s here)
+    check_cli.main([str(shortened('paper_steady.yaml', tmp_path, 30.0))])
     captured = capsys.readouterr()
     assert 'Sampled loop' in captured.out
     lines = [x for x in captured.err.splitlines() if x.startswith("check: the sampled loop's")]
