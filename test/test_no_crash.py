@@ -293,6 +293,57 @@ def test_a_worker_killed_once_is_replaced_and_the_sweep_loses_nothing(tmp_path, 
     assert err.count('a worker process died') == 1 and 'starting 2 again' in err
 
 
+def test_a_stop_while_a_dead_pool_is_replaced_keeps_what_finished(tmp_path, monkeypatch):
+    # a kill of the tool's process group (pkill -f, a terminal, systemd) ends the workers
+    # and the tool at once: the broken pool was seen first and the stop, landing while
+    # it was replaced, escaped as a bare KeyboardInterrupt: the finished runs were lost
+    from rangeguide_ros.app import parallel
+    real = parallel.ProcessPoolExecutor
+    pools = []
+
+    def pool(*args, **kwargs):
+        pools.append(1)
+        if len(pools) == 2:             # the replacement: the stop lands here
+            raise KeyboardInterrupt
+        return real(*args, **kwargs)
+    monkeypatch.setattr(parallel, 'ProcessPoolExecutor', pool)
+    with parallel.Runner(2) as runner:
+        with pytest.raises(parallel.Interrupted) as stop:
+            runner.run(_square_dying_once, list(range(10)), str(tmp_path / 'marker'))
+    assert not isinstance(stop.value, parallel.WorkersLost) and len(pools) == 2
+    results = stop.value.results
+    assert len(results) == 10 and results[3] is None
+    assert all(r is None or r == x * x for x, r in enumerate(results))
+
+
+@pytest.mark.slow
+def test_montecarlo_killed_with_its_workers_writes_the_runs_that_finished(tmp_path):
+    # SIGTERM to the whole process group, as `pkill -f montecarlo` sends it: exit 143, one
+    # line, and rates.json with the batches that finished (whichever the tool saw first)
+    import json
+    import os
+    import subprocess
+    from conftest import executable, read_until, shortened
+    given = shortened('paper_steady.yaml', tmp_path / 'given', 15.0)
+    proc = subprocess.Popen([str(executable('montecarlo')), str(given), '--runs', '20000',
+                             '--falsify-runs', '0', '--workers', '2', '--out-dir',
+                             str(tmp_path)], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                            start_new_session=True)
+    try:
+        seen = read_until(proc, proc.stderr, 'runs: ')      # a batch finished
+        assert 'runs: ' in seen, seen
+        os.killpg(proc.pid, signal.SIGTERM)
+        out, err = proc.communicate(timeout=120)
+    finally:
+        if proc.poll() is None:
+            os.killpg(proc.pid, signal.SIGKILL)
+    err = err.decode()
+    assert proc.returncode == 143 and 'Traceback' not in err, err[-2000:]
+    row, = json.loads((tmp_path / 'rates.json').read_text())
+    assert row['interrupted'] is True and 1 <= row['runs'] < 20000
+    assert 'of 20000 runs of' in err
+
+
 def test_workers_that_keep_dying_stop_the_sweep_in_one_line_keeping_what_finished(capsys):
     from rangeguide_ros.app.parallel import Runner, WorkersLost
     with Runner(2) as runner:

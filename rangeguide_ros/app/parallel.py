@@ -253,34 +253,71 @@ class Runner:
 
     def _run_pool(self, call: Callable[[Any], Any], items: Sequence[Any], results: list[Any],
                   tick: Callable[[int], None] | None) -> None:
-        """Run on the worker processes; start them again once if one dies."""
+        """
+        Run on the worker processes; start them again once if one dies.
+
+        A stop is an :class:`Interrupted` holding what finished wherever it lands, also
+        while a dead pool is replaced: a ``kill`` of the tool's process group ends the
+        workers and the tool at once, and the broken pool is often seen first.
+        """
         todo = list(range(len(items)))
         for attempt in (1, 2):
             futures: dict[Any, int] = {}
             try:
-                for i in todo:          # a pool whose worker died while idle refuses here
-                    futures[self._submit(call, items[i])] = i
-                for f in as_completed(futures):
-                    results[futures[f]] = f.result()
-                    todo.remove(futures[f])
-                    if tick is not None:
-                        tick(futures[f])
-                return
+                try:
+                    for i in todo:      # a pool whose worker died while idle refuses here
+                        futures[self._submit(call, items[i])] = i
+                    for f in as_completed(futures):
+                        results[futures[f]] = f.result()
+                        todo.remove(futures[f])
+                        if tick is not None:
+                            tick(futures[f])
+                    return
+                except BrokenProcessPool:
+                    self._replace_pool(results, len(todo), attempt)
+            except Interrupted:
+                raise                   # WorkersLost: said once, by run()
             except KeyboardInterrupt:
                 self._arm_second_interrupt()
+                self._quiet_pool()
                 for f in futures:
                     f.cancel()
                 raise Interrupted(results) from None
-            except BrokenProcessPool:
-                pool, self._pool = self._pool, None
-                pool.shutdown(wait=False, cancel_futures=True)
-                if attempt == 2:
-                    raise WorkersLost(results, 'a worker process died again (killed? out of '
-                                      'memory?)') from None
-                print(f'a worker process died (killed? out of memory?): starting '
-                      f'{self.workers} again for the {len(todo)} runs left', file=sys.stderr)
-                self._pool = ProcessPoolExecutor(max_workers=self.workers,
-                                                 initializer=_leave_stops_to_parent)
+
+    def _quiet_pool(self) -> None:
+        """
+        After a stop: the pool's manager errors unprinted, its queue not waited for at exit.
+
+        A stop sent to the whole process group (``pkill -f``, a terminal, systemd) kills
+        the workers too. CPython 3.11's manager thread then marks the runs failed, meets
+        one already cancelled here and dies of it (``InvalidStateError``) before it
+        closes its queue, whose feeder thread stays blocked on a pipe nobody reads: the
+        interpreter waited for it at exit for ever. The runs still queued are not
+        wanted after a stop.
+        """
+        pool = self._pool
+        if pool is None:
+            return
+        manager = getattr(pool, '_executor_manager_thread', None)
+        if manager is not None and manager is not self._silenced:
+            _silence(manager)
+            self._silenced = manager
+        queue = getattr(pool, '_call_queue', None)
+        if queue is not None:
+            queue.cancel_join_thread()
+
+    def _replace_pool(self, results: list[Any], left: int, attempt: int) -> None:
+        """Shut the broken pool down; start another on the first death, else give up."""
+        pool, self._pool = self._pool, None
+        if pool is not None:
+            pool.shutdown(wait=False, cancel_futures=True)
+        if attempt == 2:
+            raise WorkersLost(results, 'a worker process died again (killed? out of '
+                              'memory?)') from None
+        print(f'a worker process died (killed? out of memory?): starting '
+              f'{self.workers} again for the {left} runs left', file=sys.stderr)
+        self._pool = ProcessPoolExecutor(max_workers=self.workers,
+                                         initializer=_leave_stops_to_parent)
 
     def _run_dask(self, call: Callable[[Any], Any], items: Sequence[Any], results: list[Any],
                   tick: Callable[[int], None] | None) -> None:
@@ -406,9 +443,7 @@ class Runner:
         if pool is None:
             return
         manager = getattr(pool, '_executor_manager_thread', None)
-        if manager is not None and manager is not self._silenced:
-            _silence(manager)
-            self._silenced = manager
+        self._quiet_pool()
         for proc in list((getattr(pool, '_processes', None) or {}).values()):
             proc.terminate()
         if shutdown:
