@@ -149,7 +149,8 @@ def test_the_searchs_outcomes_are_the_scalar_ones_on_both_paths(objective):
 # the share of runs the batch follows to the end (uwb_multipath's spikes: the gate
 # refuses them, the filter skips them and the command is held, on the path)
 KALMAN = {'noisy_uwb.yaml': 0.5, 'paper_steady.yaml': 0.5, 'paper_maneuver.yaml': 0.5,
-          'uwb_multipath.yaml': 0.5, '../test/data/near_collision_5hz.yaml': 0.5}
+          'uwb_multipath.yaml': 0.5, '../test/data/near_collision_5hz.yaml': 0.5,
+          'robot.yaml': 0.5}        # exact odometry as the input: the interval before's
 
 
 @pytest.mark.parametrize('name', sorted(KALMAN))
@@ -210,8 +211,14 @@ def test_a_target_whose_speed_ramps_moves_as_in_the_scalar_simulator(case):
 
 
 def test_what_the_batch_does_not_take_is_said_and_refused():
-    for name, why in (('lagged_uwb.yaml', 'a lagged plant'), ('robot.yaml', 'odometry')):
-        assert batch_problem(scenario_from_params(load_params_file(CONFIG / name))) == why
+    assert batch_problem(scenario_from_params(load_params_file(CONFIG / 'lagged_uwb.yaml'))) \
+        == 'a lagged plant'
+    robot = scenario_from_params(load_params_file(CONFIG / 'robot.yaml'))
+    assert not batch_problem(robot) and robot.odometry.enabled
+    for change in ({'gyro_bias': 0.01}, {'rate_hz': 100.0}, {'fault': 'stop'}):
+        odd = dataclasses.replace(robot, odometry=dataclasses.replace(robot.odometry, **change))
+        assert batch_problem(odd) == ('odometry with errors or faults, or at another rate '
+                                      'than the range'), change
     s = _fuzzed(FILES[0], MIN_BATCH, 0, 10.0)
     noisy = dataclasses.replace(s[0], sensor=dataclasses.replace(s[0].sensor, noise_std=0.01))
     assert batch_problem(noisy) == 'finite_difference on a sensor that is not ideal'

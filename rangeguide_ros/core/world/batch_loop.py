@@ -35,11 +35,13 @@ Where a run would leave that path, the machine would decide otherwise than the
 arrays do: two refusals in a row (the gate's recovery), refusals the stream rule or
 the silence rule would see, a reading below ``min_separation`` (believed, and the
 safety rule told), one the sensor does not deliver as a finite positive reading, or
-a filter that marks itself off. Such a run is marked ``off_path`` from that step on
-and its figures are not to be used: the caller simulates it alone
-(:func:`each_run`). What :func:`batch_problem` names (lagged plants, odometry,
-control ticks, latency, duplicates and reordering, calibration) runs in the
-scalar simulator as before.
+a filter that marks itself off (and, with odometry as the filter's input, any
+refusal). Such a run is marked ``off_path`` from that step on and its figures are
+not to be used: the caller simulates it alone (:func:`each_run`). Exact odometry at
+the range's rate on an ideal plant (``robot.yaml``'s simulation) is followed: the
+filter's input is then the motion of the interval before. What :func:`batch_problem`
+names (lagged plants, odometry with errors, control ticks, latency, duplicates and
+reordering, calibration) runs in the scalar simulator as before.
 
 What a sweep needs of a run is kept as it goes (the whole series of N runs of
 150 000 steps would not fit): the nearest and the farthest range, the first
@@ -90,7 +92,8 @@ def batch_problem(s: Scenario) -> str:
          'transport faults'),
         (s.control_rate_hz is None, 'a control rate'),
         (s.actuator.ideal, 'a lagged plant'),
-        (not s.odometry.enabled, 'odometry'),
+        (not s.odometry.enabled or _exact_odometry(s), 'odometry with errors or faults, '
+         'or at another rate than the range'),
         (not s.exact_rate, 'the exact-rate floor'),
         (s.law.layer_integral == 0.0, 'a layer integrator'),
         (s.rules.range_offset == 0.0 and s.rules.range_scale == 1.0, 'a calibration'),
@@ -100,6 +103,21 @@ def batch_problem(s: Scenario) -> str:
     if not problem and s.estimator == 'kalman_turn':
         problem = batch_refusal([make_estimator(s.estimator, **dict(s.estimator_settings))])
     return problem
+
+
+def _exact_odometry(s: Scenario) -> bool:
+    """
+    Tell whether the odometry reports, once a reading, exactly the motion applied.
+
+    Without errors or faults, at the range's rate, on an ideal plant: its one sample
+    an interval comes at the interval's end (the next reading's time) with the speed
+    and turn rate the plant applied over it, so kalman_turn's input over each interval
+    is the previous interval's (the commands themselves are not its input then).
+    """
+    o = s.odometry
+    return (o.rate_hz == s.sensor.rate_hz and o.fault == 'none' and o.scale_error == 0.0
+            and o.gyro_bias == 0.0 and o.speed_noise == 0.0 and o.turn_noise == 0.0
+            and s.estimator == 'kalman_turn')
 
 
 def batched(scenarios: Sequence[Scenario]) -> list[int]:
@@ -263,12 +281,19 @@ class _Differences:
         self.d, self.t = z, t
         return z, self.rate
 
-    def command(self, speed: float, u: np.ndarray) -> None:
+    def command(self, speed: float, u: np.ndarray, applied: np.ndarray | None = None) -> None:
         """Take the command: nothing to do (the quotient takes no input)."""
 
 
 class _Turning:
-    """kalman_turn of N runs (:class:`~..estimation.turning_batch.BatchTurnKalman`)."""
+    """
+    kalman_turn of N runs (:class:`~..estimation.turning_batch.BatchTurnKalman`).
+
+    With odometry (:func:`_exact_odometry`) its input over an interval is the motion
+    the odometry reported at the interval's start: the first sample's speed and no
+    turn, then the applied speed and turn rate of the interval before. A refused
+    reading would then leave two input pieces to the next: such a run leaves the path.
+    """
 
     def __init__(self, scenarios: Sequence[Scenario]) -> None:
         """Make the filters the scenarios name, one a run."""
@@ -276,7 +301,11 @@ class _Turning:
                                    for s in scenarios])
         self.off = self.kf.off
         self.t: float | None = None
-        self.skips = True                       # a run refused a reading skips it
+        s0 = scenarios[0]
+        self.odometry = s0.odometry.enabled
+        self.skips = not self.odometry          # a run refused a reading skips it
+        self._turn_limit = s0.pursuer_limits.max_turn_rate
+        self._applied = np.zeros(len(scenarios))    # the turn rate of the last interval
 
     @property
     def last(self) -> np.ndarray:
@@ -294,9 +323,19 @@ class _Turning:
         self.off, self.t = self.kf.off, t
         return self.kf.estimate()
 
-    def command(self, speed: float, u: np.ndarray) -> None:
-        """Take each run's command: its input from the last reading on."""
-        self.kf.command(speed, u)
+    def command(self, speed: float, u: np.ndarray, applied: np.ndarray | None = None) -> None:
+        """
+        Take each run's command: its input from the last reading on.
+
+        ``applied``: the speed [m/s] the pursuer moved at over the interval that ended
+        (with odometry, the input is that speed and the interval's turn rate).
+        """
+        if not self.odometry:
+            self.kf.command(speed, u)
+            return
+        assert applied is not None
+        self.kf.command(applied, self._applied)
+        self._applied = np.clip(u, -self._turn_limit, self._turn_limit)
 
 
 def _hypot(x: np.ndarray, y: np.ndarray) -> np.ndarray:
@@ -403,7 +442,7 @@ def run_batch(scenarios: Sequence[Scenario], *, tolerance: float, hold: float, w
         off |= estimator.off
         u = np.where(refused, u, turn_rate_command(
             sliding_variable(d_hat, rate, d0, gamma, delta), umax, phi))
-        estimator.command(speed, u)
+        estimator.command(speed, u, pv)
         # the judgement of the run so far
         err = np.abs(d - d0)
         inside = err <= tolerance
