@@ -210,9 +210,39 @@ def test_a_target_whose_speed_ramps_moves_as_in_the_scalar_simulator(case):
     assert on >= 6 and ramps > 100, (on, ramps)
 
 
+def test_drives_that_lag_move_as_in_the_scalar_simulator():
+    # lagged_uwb's base (lags 0.1 s, bounded accelerations) with the commands as the
+    # filter's input (no odometry, no turn lag told, no layer integrator): BatchPlant
+    # moves the pursuers; every array of every run on the path equal to simulate's
+    override = {'pursuer': {'ego_motion': 'commands', 'turn.actuator_lag': 0.0,
+                            'layer_integral': 0.0}, 'plant': {'duration': 30.0}}
+    params = load_params_file(CONFIG / 'lagged_uwb.yaml', override)
+    bounds = bounds_from_params(params)
+    space = escapable(search_space(scenario_from_params(params), bounds), bounds,
+                      min_separation_of(params['pursuer']))
+    scenarios = [scenario_of(space, c) for c in rate_candidates(12, 8)]
+    assert not scenarios[0].actuator.ideal and not scenarios[0].odometry.enabled
+    assert not batch_problem(scenarios[0])
+    batch = run_batch(scenarios, tolerance=0.1, hold=10.0, window=20.0, record=True)
+    on = 0
+    for i, sc in enumerate(scenarios):
+        if batch.off_path[i]:
+            continue
+        on += 1
+        r = simulate(sc)
+        for key, value in {'d': r.d, 'd_hat': r.d_hat, 'u': r.u, 'px': r.pursuer[:, 0],
+                           'py': r.pursuer[:, 1], 'pth': r.pursuer[:, 2],
+                           'tx': r.target[:, 0]}.items():
+            assert np.array_equal(batch.series[key][:, i], value), (i, sc.target_model, key)
+        if on == 1:             # the turn lags its command: another path than an ideal base's
+            ideal = simulate(dataclasses.replace(sc, actuator=type(sc.actuator)()))
+            assert np.abs(ideal.pursuer[:, 2] - r.pursuer[:, 2]).max() > 0.01
+    assert on >= 6, on
+
+
 def test_what_the_batch_does_not_take_is_said_and_refused():
     assert batch_problem(scenario_from_params(load_params_file(CONFIG / 'lagged_uwb.yaml'))) \
-        == 'a lagged plant'
+        == 'a lagged plant with odometry'
     robot = scenario_from_params(load_params_file(CONFIG / 'robot.yaml'))
     assert not batch_problem(robot) and robot.odometry.enabled
     for change in ({'gyro_bias': 0.01}, {'rate_hz': 100.0}, {'fault': 'stop'}):

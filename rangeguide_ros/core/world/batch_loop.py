@@ -39,9 +39,10 @@ a filter that marks itself off (and, with odometry as the filter's input, any
 refusal). Such a run is marked ``off_path`` from that step on and its figures are
 not to be used: the caller simulates it alone (:func:`each_run`). Exact odometry at
 the range's rate on an ideal plant (``robot.yaml``'s simulation) is followed: the
-filter's input is then the motion of the interval before. What :func:`batch_problem`
-names (lagged plants, odometry with errors, control ticks, latency, duplicates and
-reordering, calibration) runs in the scalar simulator as before.
+filter's input is then the motion of the interval before; drives that lag, without
+odometry, by :class:`~.robot_batch.BatchPlant`. What :func:`batch_problem` names
+(lagged plants with odometry, odometry with errors, control ticks, latency,
+duplicates and reordering, calibration) runs in the scalar simulator as before.
 
 What a sweep needs of a run is kept as it goes (the whole series of N runs of
 150 000 steps would not fit): the nearest and the farthest range, the first
@@ -58,6 +59,7 @@ from typing import Any, Callable, Sequence, TypeVar
 
 import numpy as np
 
+from .robot_batch import BatchPlant
 from .sensor import RangeSensorConfig
 from .sensor_batch import BatchChannel
 from .simulator import _TIME_TOL, Scenario
@@ -91,7 +93,7 @@ def batch_problem(s: Scenario) -> str:
          and s.faults.reorder_probability == 0.0 and s.faults.clock_stall is None,
          'transport faults'),
         (s.control_rate_hz is None, 'a control rate'),
-        (s.actuator.ideal, 'a lagged plant'),
+        (s.actuator.ideal or not s.odometry.enabled, 'a lagged plant with odometry'),
         (not s.odometry.enabled or _exact_odometry(s), 'odometry with errors or faults, '
          'or at another rate than the range'),
         (not s.exact_rate, 'the exact-rate floor'),
@@ -203,13 +205,14 @@ def _same(scenarios: Sequence[Scenario]) -> None:
         if problem:
             raise ValueError(f'not a batch scenario: {problem}')
         if (s.sensor, s.faults, s.estimator, s.duration, s.pursuer_limits, s.target_limits,
-                s.law.speed, s.law.max_turn_rate, s.law.boundary_layer, s.gate, s.rules) != (
+                s.law.speed, s.law.max_turn_rate, s.law.boundary_layer, s.gate, s.rules,
+                s.actuator, s.odometry) != (
                 s0.sensor, s0.faults, s0.estimator, s0.duration, s0.pursuer_limits,
                 s0.target_limits, s0.law.speed, s0.law.max_turn_rate, s0.law.boundary_layer,
-                s0.gate, s0.rules):
+                s0.gate, s0.rules, s0.actuator, s0.odometry):
             raise ValueError('a batch needs one sensor and its faults, estimator, duration, '
-                             'set of limits, speed, turn rate, boundary layer, gate and set '
-                             'of rules')
+                             'set of limits, speed, turn rate, boundary layer, gate, set '
+                             'of rules, plant and odometry')
 
 
 Targets = tuple[dict[str, np.ndarray], list[tuple[int, TargetModel]]]
@@ -379,6 +382,9 @@ def run_batch(scenarios: Sequence[Scenario], *, tolerance: float, hold: float, w
     py = np.array([s.pursuer_start.y for s in scenarios], dtype=float)
     pth = np.array([s.pursuer_start.theta for s in scenarios], dtype=float)
     pv = np.full(n, float(speed))
+    plant = None if s0.actuator.ideal else BatchPlant(     # drives that lag (no odometry)
+        [UnicycleState(x, y, th, v) for x, y, th, v in zip(px, py, pth, pv)], p_lim,
+        s0.actuator, s0.odometry, [s.sensor_seed for s in scenarios])
     tx, ty, tth, tv = (np.array([getattr(s.target_start, f) for s in scenarios], dtype=float)
                        for f in ('x', 'y', 'theta', 'v'))
     tg, others = _targets(scenarios)
@@ -489,7 +495,11 @@ def run_batch(scenarios: Sequence[Scenario], *, tolerance: float, hold: float, w
         if k + 1 == len(times):
             break
         dt = times[k + 1] - t
-        px, py, pth, pv = step_arrays(px, py, pth, pv, np.full(n, speed), u, dt, p_lim)
+        if plant is None:
+            px, py, pth, pv = step_arrays(px, py, pth, pv, np.full(n, speed), u, dt, p_lim)
+        else:
+            plant.advance(t, dt, np.full(n, speed), u)
+            px, py, pth, pv = plant.x, plant.y, plant.theta, plant.v
         tx, ty, tth, tv = step_arrays(tx, ty, tth, tv, v_cmd, w_cmd, dt, t_lim)
     out = BatchRuns(nearest, first, farthest - first, within, settle,
                     np.where(np.isinf(settle), math.nan, after), tail, off)
