@@ -15,6 +15,7 @@
 """The documentation is current: the generated parameter page, README links and layout."""
 
 import json
+from pathlib import Path
 import re
 
 from conftest import ROOT
@@ -134,6 +135,20 @@ def test_the_readme_matrix_figures_are_the_committed_bench_run():
         missed = {bar for run in r['sets'] for bar, (margin, _) in run['margins'].items()
                   if margin > 1.0}
         assert set(r['failed']) == missed, r['case']
+
+
+def test_the_readme_rates_claim_is_the_committed_rates_rows():
+    # "in 10 000 runs of each shipped file and N matrix cases no collision, no runaway"
+    text = ' '.join(README.split())
+    n = int(re.search(r'10 000 runs of each shipped file and (\d+) matrix cases no '
+                      r'collision, no runaway', text).group(1))
+    rows = [row for path in sorted((ROOT / 'bench' / 'rates').glob('*/rates.json'))
+            for row in json.loads(path.read_text())]
+    whole = [r for r in rows if r['runs'] >= 10000 and not r.get('interrupted')]
+    assert all(r['collision']['count'] == 0 and r['runaway']['count'] == 0 for r in whole)
+    assert sum('case' in r for r in whole) == n
+    files = {Path(r['params']).name for r in whole if 'params' in r}
+    assert {p.name for p in (ROOT / 'config').glob('*.yaml')} <= files
 
 
 def test_the_testing_page_names_every_test_file():
