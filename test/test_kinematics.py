@@ -108,15 +108,33 @@ def test_limits_refuse_bad_bounds(kwargs):
 @pytest.mark.parametrize('limits', [UnicycleLimits(0.5, 1.0), UnicycleLimits(0.5, 1.0, 0.0),
                                     UnicycleLimits(0.15, 0.5, 0.01),
                                     UnicycleLimits(0.5, 1.0, 2.0)])   # ramps ending inside
-def test_step_arrays_follows_the_same_arcs_as_step(limits):
+@pytest.mark.parametrize('n', [300, 5])      # ramps as arrays, and one by one
+def test_step_arrays_follows_the_same_arcs_as_step(limits, n):
     rng = np.random.default_rng(3)
-    n = 300
     x, y = rng.normal(size=n), rng.normal(size=n)
     th, v = rng.uniform(-3.0, 3.0, n), rng.uniform(0.0, 0.6, n)
     speed, turn = rng.uniform(-0.1, 0.7, n), rng.uniform(-2.0, 2.0, n)
-    turn[:20] = 0.0                                  # straight lines and tiny turns too
-    turn[20:40] = 1e-7
+    turn[:20:4] = 0.0                                # straight lines and tiny turns too
+    turn[1:40:4] = 1e-7
     xs, ys, ths, vs = step_arrays(x, y, th, v, speed, turn, 0.37, limits)
     for i in range(n):     # bit for bit, ramps too (the batch's runs take its decisions)
         one = step(UnicycleState(x[i], y[i], th[i], v[i]), speed[i], turn[i], 0.37, limits)
         assert (one.x, one.y, one.theta, one.v) == (xs[i], ys[i], ths[i], vs[i]), i
+
+
+@pytest.mark.parametrize('n', [20000, 5])      # as arrays, and one by one
+def test_ramps_as_arrays_are_the_scalar_arcs_bit_for_bit(n):
+    # a ramp's second integral by its series and by its closed form (22 % here), every
+    # complex product and quotient as CPython forms it: a quotient by a reciprocal
+    # instead, in the series alone, moves 1.2 % of these ends in the last bit
+    from rangeguide_ros.core.kinematics import _arc, _ramps
+    rng = np.random.default_rng(1)
+    x, y = rng.normal(size=n), rng.normal(size=n)
+    th, v = rng.uniform(-3.0, 3.0, n), rng.uniform(0.0, 0.6, n)
+    a = rng.choice([-2.0, -0.05, 0.01, 1.0], n) * rng.uniform(0.5, 1.5, n)
+    u, t = rng.uniform(-2.0, 2.0, n), rng.uniform(0.0, 1.5, n)
+    u[:n // 10] = 0.0
+    xs, ys, ths = _ramps(x, y, th, v, a, u, t, np.ones(n, dtype=bool))
+    for i in range(n):
+        one = _arc(*(float(q[i]) for q in (x, y, th, v, a, u, t)))
+        assert one == (xs[i], ys[i], ths[i]), i

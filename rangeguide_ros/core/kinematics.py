@@ -191,20 +191,67 @@ def _arc_arrays(x: np.ndarray, y: np.ndarray, theta: np.ndarray, v: np.ndarray,
     return x + (dr * c - di * s), y + (dr * s + di * c), theta + phi
 
 
+_RAMPS_TOGETHER = 24    # ramps the arrays take at once (fewer: one _arc each is cheaper)
+
+
 def _ramps(x: np.ndarray, y: np.ndarray, theta: np.ndarray, v: np.ndarray, a: np.ndarray,
            u: np.ndarray, t: np.ndarray,
            which: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """
-    Return the arrays with the robots ``which`` moved along their ramps by :func:`_arc`.
+    Return the arrays with the robots ``which`` moved along their ramps, as :func:`_arc`.
 
-    One by one: a ramp's series divides complex terms, and numpy's complex quotient
-    (a product with the reciprocal) differs from CPython's in the last bit on about
-    half of them.
+    A few (fewer than :data:`_RAMPS_TOGETHER`) by :func:`_arc` itself, one by one;
+    more at once, with every complex product and quotient of :func:`_arc` written
+    out in real arithmetic as CPython forms it (``_Py_c_prod``; ``_Py_c_quot``,
+    Smith's division with a true quotient: numpy's complex quotient multiplies by a
+    reciprocal and differs from it in the last bit on about half of the values).
     """
+    i = np.flatnonzero(which)
+    if i.size < _RAMPS_TOGETHER:
+        x, y, theta = x.copy(), y.copy(), theta.copy()
+        for k in i.tolist():
+            x[k], y[k], theta[k] = _arc(float(x[k]), float(y[k]), float(theta[k]),
+                                        float(v[k]), float(a[k]), float(u[k]), float(t[k]))
+        return x, y, theta
+    xs, ys, th, vs, acc, us, ts = (arr[i] for arr in (x, y, theta, v, a, u, t))
+    phi = us * ts
+    half = 0.5 * phi
+    small = np.abs(half) < 1e-4
+    sinc = np.where(small, 1.0 - half * half / 6.0, np.sin(half) / np.where(small, 1.0, half))
+    chord = ts * sinc
+    c, s = np.cos(half), np.sin(half)
+    i0r, i0i = chord * c - 0.0 * s, chord * s + 0.0 * c
+    dr, di = vs * i0r - 0.0 * i0i, vs * i0i + 0.0 * i0r
+    # I1 by its series: term / (k + 2) and (0, phi) / (k + 1), quotients by a real
+    tr, ti = np.ones_like(phi), np.zeros_like(phi)
+    sr, si = np.zeros_like(phi), np.zeros_like(phi)
+    for k in range(16):
+        d = float(k + 2)
+        sr, si = sr + (tr + ti * 0.0) / d, si + (ti - tr * 0.0) / d
+        d = float(k + 1)
+        br, bi = (0.0 + phi * 0.0) / d, (phi - 0.0 * 0.0) / d
+        tr, ti = tr * br - ti * bi, tr * bi + ti * br
+    tt = ts * ts
+    series_r, series_i = tt * sr - 0.0 * si, tt * si + 0.0 * sr
+    # or in closed form: t e / (i u) - (e - 1) / (i u)^2, e = e^(i phi)
+    w = np.where(np.abs(phi) < 0.5, 1.0, us)          # the series' runs: any nonzero
+    er, ei = np.cos(phi), np.sin(phi)
+    ar, ai = ts * er - 0.0 * ei, ts * ei + 0.0 * er
+    ratio = 0.0 / w                                   # by (0, w): |imag| > |real|
+    denom = 0.0 * ratio + w
+    q1r, q1i = (ar * ratio + ai) / denom, (ai * ratio - ar) / denom
+    br, bi = 0.0 * 0.0 - w * w, 0.0 * w + w * 0.0     # (0, w)^2: |real| >= |imag|
+    ratio = bi / br
+    denom = br + bi * ratio
+    mr, mi = er - 1.0, ei - 0.0
+    q2r, q2i = (mr + mi * ratio) / denom, (mi - mr * ratio) / denom
+    series = np.abs(phi) < 0.5
+    i1r = np.where(series, series_r, q1r - q2r)
+    i1i = np.where(series, series_i, q1i - q2i)
+    dr, di = dr + (acc * i1r - 0.0 * i1i), di + (acc * i1i + 0.0 * i1r)
+    c, s = np.cos(th), np.sin(th)
     x, y, theta = x.copy(), y.copy(), theta.copy()
-    for i in np.flatnonzero(which).tolist():   # the scalar's own complex arithmetic
-        x[i], y[i], theta[i] = _arc(float(x[i]), float(y[i]), float(theta[i]), float(v[i]),
-                                    float(a[i]), float(u[i]), float(t[i]))
+    x[i], y[i], theta[i] = xs + (dr * c - di * s), ys + (dr * s + di * c), th + phi
     return x, y, theta
 
 
