@@ -240,6 +240,30 @@ def test_drives_that_lag_move_as_in_the_scalar_simulator():
     assert on >= 6, on
 
 
+def test_a_jump_the_gate_takes_as_real_is_the_machines_recovery():
+    # the NLOS case: a burst's readings refused twice in a row and agreeing, the third
+    # taken as real (OutlierGate.recover_after), the two before it given to the filter
+    # first; on the batch's path now, every array equal to simulate's
+    from rangeguide_ros.tools.montecarlo import rate_space
+    _, space, _ = rate_space('nlos/sinusoidal/d0=2/table1/ideal')
+    space = dataclasses.replace(space, base=dataclasses.replace(space.base, duration=40.0))
+    scenarios = [scenario_of(space, c) for c in rate_candidates(16, 9)]
+    assert scenarios[0].gate.recover_after == 3 and not batch_problem(scenarios[0])
+    batch = run_batch(scenarios, tolerance=0.1, hold=10.0, window=20.0, record=True)
+    on = recovered = 0
+    for i, sc in enumerate(scenarios):
+        if batch.off_path[i]:
+            continue
+        on += 1
+        r = simulate(sc)
+        for key, value in {'d': r.d, 'z': r.z, 'd_hat': r.d_hat, 'd_dot_hat': r.d_dot_hat,
+                           'u': r.u, 'px': r.pursuer[:, 0], 'tx': r.target[:, 0]}.items():
+            assert np.array_equal(batch.series[key][:, i], value, equal_nan=True), (i, key)
+        gaps = np.isnan(r.z[1:])                  # two refused in a row, then one taken
+        recovered += int(np.sum(gaps[:-2] & gaps[1:-1] & ~gaps[2:]))
+    assert on >= len(scenarios) // 2 and recovered >= 3, (on, recovered)
+
+
 def test_what_the_batch_does_not_take_is_said_and_refused():
     assert batch_problem(scenario_from_params(load_params_file(CONFIG / 'lagged_uwb.yaml'))) \
         == 'a lagged plant with odometry'

@@ -210,8 +210,8 @@ class BatchTurnKalman:
             self.t = t
             self.last[:] = t
             return
-        assert t > self.t, 'readings in time order'
         take = np.ones(self.n, dtype=bool) if take is None else take
+        assert (t > self.last[take]).all(), 'each run its readings in time order'
         tau = t - self.last
         f, q = self._transitions(t)
         on = self.burst & take
@@ -278,7 +278,7 @@ class BatchTurnKalman:
         finite = (np.isfinite(x_out).all(axis=1) & (p_out[:, 0, 0] > 0.0)
                   & (p_out[:, 1, 1] > 0.0) & np.isfinite(p_out).all(axis=(1, 2)))
         self.off |= take & ~finite & ~extends
-        self.x, self.p, self.t = x_out, p_out, t
+        self.x, self.p, self.t = x_out, p_out, max(self.t, t)
         self.last = np.where(take, t, self.last)
 
     def _kinds(self, on: np.ndarray, nu: np.ndarray, z: np.ndarray, s: np.ndarray,

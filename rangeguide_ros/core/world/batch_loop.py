@@ -23,8 +23,10 @@ readings from its own sensor streams (:class:`~.sensor_batch.BatchChannel`, or t
 range itself for an ideal sensor), d' from ``finite_difference``'s quotient or
 kalman_turn (:class:`~rangeguide_ros.core.estimation.turning_batch.BatchTurnKalman`),
 the gate's test on the filter's prediction (a refused reading skipped by that run's
-filter, its command held), the law of :mod:`~rangeguide_ros.core.guidance.law` itself
-(its functions take arrays), both robots moved by
+filter, its command held; ``recover_after`` consecutive refusals that agree taken as
+a real jump, the suspects first, :class:`_Suspects`), the law of
+:mod:`~rangeguide_ros.core.guidance.law` itself (its functions take arrays), both
+robots moved by
 :func:`~rangeguide_ros.core.kinematics.step_arrays` (the same arcs as
 :func:`~rangeguide_ros.core.kinematics.step`, speed ramps included), and the
 range ``math.hypot`` element by element (numpy's hypot differs from it in the
@@ -32,8 +34,8 @@ last bit on 0.6 % of pairs).
 ``test_batch_loop.py`` holds every array equal, bit for bit, to :func:`simulate`'s.
 
 Where a run would leave that path, the machine would decide otherwise than the
-arrays do: two refusals in a row (the gate's recovery), refusals the stream rule or
-the silence rule would see, a reading below ``min_separation`` (believed, and the
+arrays do: refusals the stream rule or the silence rule would see, suspects whose
+times differ from their peers', a reading below ``min_separation`` (believed, and the
 safety rule told), one the sensor does not deliver as a finite positive reading, or
 a filter that marks itself off (and, with odometry as the filter's input, any
 refusal). Such a run is marked ``off_path`` from that step on and its figures are
@@ -341,6 +343,47 @@ class _Turning:
         self._applied = np.clip(u, -self._turn_limit, self._turn_limit)
 
 
+class _Suspects:
+    """
+    The gate's suspects of every run (``GuidanceController._is_outlier``).
+
+    Consecutive refused readings that agree with each other (each within the gate's
+    width of the one before); the ``recover_after``-th is taken as real, the ones
+    before it go to the filter first. The runs are sampled in lockstep: a run's
+    suspects are its last refused readings, at times its peers share.
+    """
+
+    def __init__(self, n: int, recover_after: int) -> None:
+        """Start with no suspect."""
+        self.need = recover_after
+        self.t = np.zeros((max(recover_after - 1, 1), n))
+        self.z = np.zeros((max(recover_after - 1, 1), n))
+        self.count = np.zeros(n, dtype=int)
+        self.streak = np.zeros(n, dtype=int)     # refusals since the last accepted reading
+        self._rows = np.arange(n)
+
+    def judge(self, t: float, z: np.ndarray, refused: np.ndarray,
+              width: Callable[[np.ndarray], np.ndarray]) -> np.ndarray:
+        """Return the refused runs whose reading at t [s] is the jump taken as real."""
+        last = np.maximum(self.count - 1, 0)
+        prev_t, prev_z = self.t[last, self._rows], self.z[last, self._rows]
+        apart = refused & (self.count > 0) & (np.abs(z - prev_z) > width(t - prev_t))
+        self._new = np.where(apart, 0, self.count) + refused
+        return refused & (self._new >= self.need)
+
+    def shared(self, runs: np.ndarray) -> bool:
+        """Tell whether the suspects of ``runs`` came at the same times."""
+        return all(np.unique(self.t[j, runs]).size <= 1 for j in range(self.need - 1))
+
+    def keep(self, t: float, z: np.ndarray, refused: np.ndarray) -> None:
+        """Keep the refused readings at t [s] as suspects; forget them where accepted."""
+        slot = np.flatnonzero(refused)
+        self.t[self._new[slot] - 1, slot] = t
+        self.z[self._new[slot] - 1, slot] = z[slot]
+        self.count = np.where(refused, self._new, 0)
+        self.streak = np.where(refused, self.streak + 1, 0)
+
+
 def _hypot(x: np.ndarray, y: np.ndarray) -> np.ndarray:
     """Return ``math.hypot`` of each pair (the scalar simulator's range, to the bit)."""
     return np.fromiter(map(math.hypot, x.tolist(), y.tolist()), float, x.size)
@@ -397,10 +440,10 @@ def run_batch(scenarios: Sequence[Scenario], *, tolerance: float, hold: float, w
     estimator: _Turning | _Differences = (_Turning(scenarios) if s0.estimator == 'kalman_turn'
                                           else _Differences(n))
     off = np.zeros(n, dtype=bool)
-    refused, pending = np.zeros(n, dtype=bool), np.zeros(n, dtype=bool)   # by the gate
+    refused = np.zeros(n, dtype=bool)                           # by the gate
+    suspects = _Suspects(n, gate.recover_after if gate is not None else 1)
     safety = s0.rules.safety
     refusals = np.full((safety.min_refusals, n), -math.inf)     # each run's last ones [s]
-    silent = 2.0 * period >= safety.timeout - _TIME_TOL    # a refusal the silence rule sees
     u = np.zeros(n)
     nearest, farthest = np.full(n, math.inf), np.full(n, -math.inf)
     within = np.zeros(n, dtype=bool)
@@ -429,20 +472,30 @@ def run_batch(scenarios: Sequence[Scenario], *, tolerance: float, hold: float, w
             first = d
         elif gate is not None:          # the gate's test of the reading
             expected, noise = estimator.expected(t)
-            width = gate.spread(t - estimator.last, gate.noise_std if noise is None
-                                else np.maximum(noise, gate.noise_std))
-            refused = ~(np.abs(z - expected) <= width) & ~off
+            used = gate.noise_std if noise is None else np.maximum(noise, gate.noise_std)
+            refused = ~(np.abs(z - expected) <= gate.spread(t - estimator.last, used)) & ~off
             if estimator.skips:         # the command held, the filter as it was
+                real = suspects.judge(t, z, refused, lambda dt: gate.spread(dt, used))
+                refused &= ~real
                 now = np.flatnonzero(refused)
                 refusals[:-1, now], refusals[-1, now] = refusals[1:, now], t
-                # a second in a row (the gate's recovery), the stream rule's count in
-                # its window, or a silence the rules would see: the machine's own path
-                off |= refused & (pending | (refusals[0] >= t - safety.window - _TIME_TOL)
-                                  | silent)
+                # the stream rule's count in its window, or a silence the rules would
+                # see before the next reading: the machine's own path
+                off |= refused & ((refusals[0] >= t - safety.window - _TIME_TOL)
+                                  | ((suspects.streak + 2) * period
+                                     >= safety.timeout - _TIME_TOL))
+                real &= ~off
+                if real.any():          # the suspects first, then this reading
+                    if not suspects.shared(real):
+                        off |= real
+                        real &= False
+                    for j in range(suspects.need - 1 if real.any() else 0):
+                        estimator.update(float(suspects.t[j, real][0]), suspects.z[j], real)
+                    off |= estimator.off
+                suspects.keep(t, z, refused & ~off)
             else:
                 off |= refused
             refused = refused & ~off
-            pending = refused                   # the last reading refused: a suspect
         off |= z < min_separation           # believed (the machine's rule)
         d_hat, rate = estimator.update(t, np.where(off, d, z), ~refused)
         off |= estimator.off
