@@ -256,9 +256,10 @@ def simulator_speed() -> dict:
            'batch_over_scalar': (n / batch_wall) / (1.0 / scalar_wall)}
     files = {prefix: {f'{prefix}_{k}': v for k, v in batch_loop_speed(name=name).items()}
              for prefix, name in (('noisy', 'noisy_uwb.yaml'),
-                                  ('multipath', 'uwb_multipath.yaml'))}
+                                  ('multipath', 'uwb_multipath.yaml'),
+                                  ('robot', 'robot.yaml'))}
     return {**out, **batch_loop_speed(), **files['noisy'], **files['multipath'],
-            **turning_batch_speed()}
+            **files['robot'], **turning_batch_speed()}
 
 
 def batch_loop_speed(duration: float = 60.0, name: str = 'fast_target.yaml') -> dict:
@@ -737,7 +738,8 @@ def write(results: dict) -> None:
                      f'{s["batch_loop_over_scalar"]:.0f} |')
     rows = (('noisy', 'noisy_uwb.yaml (kalman_turn, each run its own noisy sensor streams)'),
             ('multipath', 'uwb_multipath.yaml (correlated errors and spikes: refused spikes '
-             'skipped on the path)'))
+             'skipped on the path)'),
+            ('robot', "robot.yaml (its simulation's exact odometry the filter's input)"))
     for key, what in rows:
         if f'{key}_batch_loop_runs_per_s' not in s:
             continue
