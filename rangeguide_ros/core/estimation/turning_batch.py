@@ -58,6 +58,7 @@ import numpy as np
 from .base import RangeRateEstimator
 from .consistency import CHI2_1_MEDIAN, chord_value
 from .turning import _noise, _transition, TurnAwareKalman
+from ..elementwise import each, square
 
 __all__ = ['BatchTurnKalman', 'batch_refusal']
 
@@ -67,7 +68,7 @@ UP, DOWN, END = 1, -1, 2        # the kinds of a step's reading (0: none)
 
 def _squares(a: np.ndarray) -> np.ndarray:
     """Return ``v ** 2`` of each value, as Python (C's pow) squares it."""
-    return np.fromiter((v ** 2 for v in a.tolist()), float, a.size)
+    return each(square, a)
 
 
 def batch_refusal(estimators: Sequence[RangeRateEstimator]) -> str:

@@ -67,6 +67,7 @@ from .sensor_batch import BatchChannel
 from .simulator import _TIME_TOL, Scenario
 from .targets import (CutInside, Evasive, make_target_model, Mimic, Scripted, Sinusoidal,
                       Stationary, TargetModel)
+from ..elementwise import each
 from ..estimation.registry import make_estimator
 from ..estimation.turning_batch import batch_refusal, BatchTurnKalman
 from ..guidance.law import sliding_variable, turn_rate_command
@@ -386,7 +387,7 @@ class _Suspects:
 
 def _hypot(x: np.ndarray, y: np.ndarray) -> np.ndarray:
     """Return ``math.hypot`` of each pair (the scalar simulator's range, to the bit)."""
-    return np.fromiter(map(math.hypot, x.tolist(), y.tolist()), float, x.size)
+    return each(math.hypot, x, y)
 
 
 def run_batch(scenarios: Sequence[Scenario], *, tolerance: float, hold: float, window: float,
@@ -531,10 +532,9 @@ def run_batch(scenarios: Sequence[Scenario], *, tolerance: float, hold: float, w
                 w_cmd = np.where(mask, tg['gain'] * wrap_angle(heading + tg['offset'] - tth),
                                  w_cmd)
         if sines.size:                  # amplitude sin(2 pi t / T + phase), math.sin's bits
-            angle = (2.0 * math.pi * t / tg['period'][sines] + tg['offset'][sines]).tolist()
+            angle = 2.0 * math.pi * t / tg['period'][sines] + tg['offset'][sines]
             v_cmd[sines] = tg['speed'][sines]
-            w_cmd[sines] = tg['gain'][sines] * np.fromiter(map(math.sin, angle), float,
-                                                           sines.size)
+            w_cmd[sines] = tg['gain'][sines] * each(math.sin, angle)
         for i, model in others:            # the other models, as the scalar loop asks them
             v_cmd[i], w_cmd[i] = model.command(
                 t, UnicycleState(float(tx[i]), float(ty[i]), float(tth[i]), float(tv[i])),

@@ -33,6 +33,7 @@ from typing import Sequence
 import numpy as np
 
 from .sensor import BLOCK, FaultConfig, RangeSensorConfig, SPIKE_LEAST, Stream, STREAMS
+from ..elementwise import each
 
 __all__ = ['BatchChannel']
 
@@ -104,8 +105,7 @@ class BatchChannel:
             return np.array([trace.at(w) for w in where])
         error = np.zeros(self.n)
         if c.correlated_std > 0.0:
-            rho = np.fromiter(map(math.exp, (-moved / c.correlation_length).tolist()),
-                              float, self.n)
+            rho = each(math.exp, -moved / c.correlation_length)
             self._gm = rho * self._gm + np.sqrt(1.0 - rho * rho) * c.correlated_std \
                 * v['markov'][:, 0]
             error = error + self._gm
