@@ -146,6 +146,28 @@ def test_the_searchs_outcomes_are_the_scalar_ones_on_both_paths(objective):
     assert 0 < off.sum() < len(candidates)          # both paths taken
 
 
+def _followed(batch, scenarios, scalar=None):
+    """
+    Assert every series of every run the batch followed equal to simulate's; return them.
+
+    ``scalar``: the runs' simulations, when the caller has them; the result is a list of
+    (scenario, simulation) of the followed runs. z is NaN where the gate refused it.
+    """
+    out = []
+    for i, sc in enumerate(scenarios):
+        if batch.off_path[i]:
+            continue
+        r = simulate(sc) if scalar is None else scalar[i]
+        expected = {'d': r.d, 'z': r.z, 'd_hat': r.d_hat, 'd_dot_hat': r.d_dot_hat, 'u': r.u,
+                    'px': r.pursuer[:, 0], 'py': r.pursuer[:, 1], 'pth': r.pursuer[:, 2],
+                    'tx': r.target[:, 0], 'ty': r.target[:, 1], 'tth': r.target[:, 2]}
+        for key, value in expected.items():
+            assert np.array_equal(batch.series[key][:, i], value, equal_nan=True), (
+                i, sc.target_model, key)
+        out.append((sc, r))
+    return out
+
+
 # the share of runs the batch follows to the end (uwb_multipath's spikes: the gate
 # refuses them, the filter skips them and the command is held, on the path)
 KALMAN = {'noisy_uwb.yaml': 0.5, 'paper_steady.yaml': 0.5, 'paper_maneuver.yaml': 0.5,
@@ -166,18 +188,8 @@ def test_kalman_turn_files_give_the_scalar_arrays_and_verdicts(name):
     scenarios = [scenario_of(space, c) for c in candidates]
     assert not batch_problem(scenarios[0])
     batch = run_batch(scenarios, tolerance=0.1, hold=10.0, window=20.0, record=True)
-    series, on = batch.series, 0
     scalar = [simulate(sc) for sc in scenarios]
-    for i, (sc, r) in enumerate(zip(scenarios, scalar)):
-        if batch.off_path[i]:
-            continue
-        on += 1
-        expected = {'d': r.d, 'z': r.z, 'd_hat': r.d_hat, 'd_dot_hat': r.d_dot_hat, 'u': r.u,
-                    'px': r.pursuer[:, 0], 'py': r.pursuer[:, 1], 'tx': r.target[:, 0],
-                    'ty': r.target[:, 1], 'tth': r.target[:, 2]}
-        for key, value in expected.items():
-            assert np.array_equal(series[key][:, i], value, equal_nan=True), (
-                i, sc.target_model, key)      # z: NaN where the gate refused it
+    on = len(_followed(batch, scenarios, scalar))
     assert on >= KALMAN[name] * len(scenarios), on
     judgement = Judgement(tolerance=0.1, lost_window=20.0)
     limit = space.base.rules.min_separation
@@ -197,17 +209,9 @@ def test_a_target_whose_speed_ramps_moves_as_in_the_scalar_simulator(case):
     assert not batch_problem(scenarios[0]) and scenarios[0].target_limits.max_accel == 0.05
     assert 'random' in {s.target_model for s in scenarios}
     batch = run_batch(scenarios, tolerance=0.1, hold=10.0, window=20.0, record=True)
-    ramps = on = 0
-    for i, sc in enumerate(scenarios):
-        if batch.off_path[i]:
-            continue
-        on += 1
-        r = simulate(sc)
-        ramps += int(np.count_nonzero(np.diff(r.target[:, 3])))
-        for key, value in {'d': r.d, 'u': r.u, 'px': r.pursuer[:, 0], 'tx': r.target[:, 0],
-                           'ty': r.target[:, 1], 'tth': r.target[:, 2]}.items():
-            assert np.array_equal(batch.series[key][:, i], value), (i, sc.target_model, key)
-    assert on >= 6 and ramps > 100, (on, ramps)
+    followed = _followed(batch, scenarios)
+    ramps = sum(int(np.count_nonzero(np.diff(r.target[:, 3]))) for _, r in followed)
+    assert len(followed) >= 6 and ramps > 100, (len(followed), ramps)
 
 
 def test_drives_that_lag_move_as_in_the_scalar_simulator():
@@ -224,20 +228,11 @@ def test_drives_that_lag_move_as_in_the_scalar_simulator():
     assert not scenarios[0].actuator.ideal and not scenarios[0].odometry.enabled
     assert not batch_problem(scenarios[0])
     batch = run_batch(scenarios, tolerance=0.1, hold=10.0, window=20.0, record=True)
-    on = 0
-    for i, sc in enumerate(scenarios):
-        if batch.off_path[i]:
-            continue
-        on += 1
-        r = simulate(sc)
-        for key, value in {'d': r.d, 'd_hat': r.d_hat, 'u': r.u, 'px': r.pursuer[:, 0],
-                           'py': r.pursuer[:, 1], 'pth': r.pursuer[:, 2],
-                           'tx': r.target[:, 0]}.items():
-            assert np.array_equal(batch.series[key][:, i], value), (i, sc.target_model, key)
-        if on == 1:             # the turn lags its command: another path than an ideal base's
-            ideal = simulate(dataclasses.replace(sc, actuator=type(sc.actuator)()))
-            assert np.abs(ideal.pursuer[:, 2] - r.pursuer[:, 2]).max() > 0.01
-    assert on >= 6, on
+    followed = _followed(batch, scenarios)
+    assert len(followed) >= 6, len(followed)
+    sc, r = followed[0]         # the turn lags its command: another path than an ideal base's
+    ideal = simulate(dataclasses.replace(sc, actuator=type(sc.actuator)()))
+    assert np.abs(ideal.pursuer[:, 2] - r.pursuer[:, 2]).max() > 0.01
 
 
 def test_a_jump_the_gate_takes_as_real_is_the_machines_recovery():
@@ -250,18 +245,10 @@ def test_a_jump_the_gate_takes_as_real_is_the_machines_recovery():
     scenarios = [scenario_of(space, c) for c in rate_candidates(16, 9)]
     assert scenarios[0].gate.recover_after == 3 and not batch_problem(scenarios[0])
     batch = run_batch(scenarios, tolerance=0.1, hold=10.0, window=20.0, record=True)
-    on = recovered = 0
-    for i, sc in enumerate(scenarios):
-        if batch.off_path[i]:
-            continue
-        on += 1
-        r = simulate(sc)
-        for key, value in {'d': r.d, 'z': r.z, 'd_hat': r.d_hat, 'd_dot_hat': r.d_dot_hat,
-                           'u': r.u, 'px': r.pursuer[:, 0], 'tx': r.target[:, 0]}.items():
-            assert np.array_equal(batch.series[key][:, i], value, equal_nan=True), (i, key)
-        gaps = np.isnan(r.z[1:])                  # two refused in a row, then one taken
-        recovered += int(np.sum(gaps[:-2] & gaps[1:-1] & ~gaps[2:]))
-    assert on >= len(scenarios) // 2 and recovered >= 3, (on, recovered)
+    followed = _followed(batch, scenarios)
+    gaps = [np.isnan(r.z[1:]) for _, r in followed]   # two refused in a row, then one taken
+    recovered = sum(int(np.sum(g[:-2] & g[1:-1] & ~g[2:])) for g in gaps)
+    assert len(followed) >= len(scenarios) // 2 and recovered >= 3, (len(followed), recovered)
 
 
 def test_what_the_batch_does_not_take_is_said_and_refused():
