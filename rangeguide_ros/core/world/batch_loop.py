@@ -486,11 +486,11 @@ def run_batch(scenarios: Sequence[Scenario], *, tolerance: float, hold: float, w
                                   | ((suspects.streak + 2) * period
                                      >= safety.timeout - _TIME_TOL))
                 real &= ~off
+                if real.any() and not suspects.shared(real):
+                    off |= real         # suspects at other times than their peers'
+                    real = np.zeros_like(real)
                 if real.any():          # the suspects first, then this reading
-                    if not suspects.shared(real):
-                        off |= real
-                        real &= False
-                    for j in range(suspects.need - 1 if real.any() else 0):
+                    for j in range(suspects.need - 1):
                         estimator.update(float(suspects.t[j, real][0]), suspects.z[j], real)
                     off |= estimator.off
                 suspects.keep(t, z, refused & ~off)
