@@ -107,6 +107,72 @@ def test_filters_the_batch_cannot_take_are_named():
     assert 'settings differ' in batch_refusal([TurnAwareKalman(),
                                                TurnAwareKalman(accel_noise=0.01)])
     assert 'burst_detection' in batch_refusal([TurnAwareKalman(burst_detection=False)])
-    assert 'turn lag' in batch_refusal([TurnAwareKalman(turn_lag=0.1)])
-    with pytest.raises(ValueError, match='turn lag'):
-        BatchTurnKalman([TurnAwareKalman(turn_lag=0.1)])
+    assert batch_refusal([TurnAwareKalman(turn_lag=0.1)]) == ''
+    assert 'settings differ' in batch_refusal([TurnAwareKalman(turn_lag=0.1),
+                                               TurnAwareKalman(turn_lag=0.2)])
+    with pytest.raises(ValueError, match='burst_detection'):
+        BatchTurnKalman([TurnAwareKalman(burst_detection=False)])
+
+
+@pytest.mark.parametrize('seed, lag, odometry', [(3, 0.1, True), (4, 0.2, True),
+                                                 (5, 0.1, False)])
+def test_a_lagging_turn_is_the_scalar_filters_bit_for_bit(seed, lag, odometry):
+    # a base whose turn lags: commands one lag ahead of each reading, odometry at 50 Hz
+    # (its speed and turn rate the input, some samples at a reading's own time), readings
+    # skipped by some runs (their commands missing from their schedules): every state,
+    # covariance, prediction and decision equal to the scalar filters', at every reading
+    rng = np.random.default_rng(seed)
+    n, steps = 40, int(30.0 * RATE)
+    t, z, std = _readings(rng, n, steps)
+    told = std * rng.choice([0.55, 1.0, 2.0], n)
+    scalar = [TurnAwareKalman(measurement_std=s, max_range_rate=0.65, turn_lag=lag)
+              for s in told]
+    batch = BatchTurnKalman([TurnAwareKalman(measurement_std=s, max_range_rate=0.65,
+                                             turn_lag=lag) for s in told])
+    d0, gamma, delta = 2.0, rng.uniform(0.2, 1.0, n), rng.uniform(0.2, 0.9, n)
+    skip = rng.random((steps, n)) < 0.04
+    skip[0] = False
+    odo = np.arange(int(30.0 * 50.0) + 2) / 50.0       # the odometry's own clock
+    turn = np.zeros(n)                                  # the base's turn rate (a lag)
+    if odometry:
+        for f in scalar:
+            f.set_odometry(0.0, 0.0, 0.0, 0.0, 0.5, 0.0)
+        batch.odometry(0.0, np.full(n, 0.5), np.zeros(n))
+    u, split = np.zeros(n), 0
+    for k in range(steps):
+        live = ~batch.off
+        if k:
+            expected = np.array([f.predict_reading(t[k]) for f in scalar])
+            assert np.array_equal(batch.predict_reading(t[k])[live], expected[live]), k
+        take = ~skip[k]
+        split = max(split, len(batch.input.groups(np.arange(n), t[k])))
+        batch.update(float(t[k]), z[:, k], take)
+        for f, value, taken in zip(scalar, z[:, k], take):
+            if taken:
+                f.update(float(t[k]), float(value))
+        live = ~batch.off
+        assert np.array_equal(batch.x[live], np.array([f._x for f in scalar])[live]), k
+        assert np.array_equal(batch.p[live], np.array([f._p for f in scalar])[live]), k
+        ahead = float(t[k]) + lag
+        d_hat, rate = batch.predict(ahead)
+        expected = np.array([tuple(f.predict(ahead)) for f in scalar])
+        assert np.array_equal(d_hat[live & take], expected[live & take, 0]), k
+        assert np.array_equal(rate[live & take], expected[live & take, 1]), k
+        u = np.where(take, turn_rate_command(sliding_variable(d_hat, rate, d0, gamma, delta),
+                                             1.0), u)
+        for f, ui, taken in zip(scalar, u, take):
+            if taken:
+                f.set_ego(ahead, 0.5, float(ui))
+        batch.command_at(ahead, 0.5, u, np.flatnonzero(take), odometry)
+        if odometry and k + 1 < steps:
+            for to in odo[(odo > t[k]) & (odo <= t[k + 1])].tolist():
+                turn = turn + (u - turn) * (1.0 - math.exp(-0.02 / lag))
+                v = 0.5 * 1.03 + 0.005 * rng.standard_normal(n)
+                w = turn + 0.01 + 0.01 * rng.standard_normal(n)
+                for f, vi, wi in zip(scalar, v, w):
+                    f.set_odometry(to, 0.0, 0.0, 0.0, float(vi), float(wi))
+                batch.odometry(to, v, w)
+    on = ~batch.off
+    assert on.sum() >= n // 2, on.sum()
+    assert split > 1            # runs that skipped a reading went their own way
+    assert np.array([f.bursts > 0 for f in scalar])[on].any()

@@ -57,7 +57,7 @@ from __future__ import annotations
 from collections import deque
 from functools import lru_cache
 import math
-from typing import ClassVar, NamedTuple
+from typing import cast, ClassVar, NamedTuple, TypeVar
 
 import numpy as np
 
@@ -69,6 +69,8 @@ from ..errors import ConfigError
 from ..validate import nonnegative, POSITIVE, positive
 
 __all__ = ['Held', 'StepReading', 'TurnAwareKalman']
+
+F = TypeVar('F', float, np.ndarray)     # a float, or an array of runs (the batch form)
 
 # 3-point Gauss-Legendre on [0, 1]: exact for the degree-4 polynomials of the noise integral
 _GAUSS_S = np.array([0.5 - math.sqrt(0.15), 0.5, 0.5 + math.sqrt(0.15)])
@@ -120,12 +122,12 @@ def _decayed(y: float) -> float:
     return y + math.expm1(-y)
 
 
-def _lag_integrals(tau: float, g: float, decay: float, lag: float,
-                   x: float) -> tuple[float, float]:
+def _lag_integrals(tau: float, g: F, decay: F, lag: float, x: float) -> tuple[F, F]:
     """
     Return G1 = int_x^tau g and G2 = int_x^tau (tau - r) g(r) dr for g = g + decay exp(-r / lag).
 
-    In closed form: what the input adds to d' and d from time x [s] of the piece to its end.
+    In closed form: what the input adds to d' and d from time x [s] of the piece to its end
+    (``g`` and ``decay`` floats, or arrays of runs).
     """
     h = tau - x
     e = math.exp(-x / lag)
@@ -139,20 +141,22 @@ def _lag_transition(tau: float, g: float, decay: float, lag: float) -> np.ndarra
     return _input_transition(tau, *_lag_integrals(tau, g, decay, lag, 0.0))
 
 
-def _lag_motion(tau: float, g: float, decay: float, lag: float,
-                q: tuple[float, ...]) -> tuple[np.ndarray, np.ndarray]:
+def _lag_moments(tau: float, g: F, decay: F, lag: float) -> tuple[F, F, F, F, F]:
     """
-    Return (F, Q) over tau [s] of an input g + decay exp(-s / lag) (a lagging turn).
+    Return the integrals over a piece of G1, G2, G1^2, G1 G2, G2^2 (:func:`_lag_integrals`).
 
-    F is exact (:func:`_lag_transition`). In Q the white parts of d'' and b are
-    polynomials in tau; the coupling noise enters through (G2, G1)
-    (:func:`_lag_integrals`), whose integrals over the piece come from 5-point
-    Gauss-Legendre on pieces no longer than the lag (the integrand is an
-    exponential polynomial: converged to rounding).
+    5-point Gauss-Legendre on pieces no longer than the lag (the integrand is an
+    exponential polynomial: converged to rounding). ``g`` and ``decay`` may be floats
+    or arrays of runs (the batch form): the same operations, in the same order.
     """
     n = min(64, max(1, math.ceil(tau / lag)))
     width = tau / n
-    i1 = i2 = i11 = i12 = i22 = 0.0
+    i1: F
+    i2: F
+    i11: F
+    i12: F
+    i22: F
+    i1 = i2 = i11 = i12 = i22 = cast(F, 0.0)
     for k in range(n):
         for node, weight in zip(_GL5_S, _GL5_W):
             a, b = _lag_integrals(tau, g, decay, lag, (k + node) * width)
@@ -162,18 +166,40 @@ def _lag_motion(tau: float, g: float, decay: float, lag: float,
             i11 += w * a * a
             i12 += w * a * b
             i22 += w * b * b
+    return i1, i2, i11, i12, i22
+
+
+# the entries of a lagging piece's Q that are not zero (one triangle), as _lag_noise gives them
+LAG_Q_ENTRIES = ((0, 0), (0, 1), (1, 1), (0, 2), (1, 2), (2, 2), (0, 3), (1, 3), (3, 3))
+
+
+def _lag_noise(tau: float, q: tuple[float, ...], moments: tuple[F, F, F, F, F]) -> tuple[F, ...]:
+    """
+    Return the entries :data:`LAG_Q_ENTRIES` of Q over tau [s] of a lagging piece.
+
+    The white parts of d'' and b are polynomials in tau; the coupling noise enters
+    through (G2, G1), whose integrals are ``moments`` (:func:`_lag_moments`).
+    """
+    i1, i2, i11, i12, i22 = moments
     _, qa, qb, qc, _ = q
     t2, t3 = tau * tau, tau * tau * tau
+    return (qa * t3 / 3.0 + qb * t3 * t2 / 20.0 + qc * i22,
+            qa * t2 / 2.0 + qb * t2 * t2 / 8.0 + qc * i12,
+            qa * tau + qb * t3 / 3.0 + qc * i11,
+            qb * t3 / 6.0, qb * t2 / 2.0, qb * tau,
+            qc * i2, qc * i1, qc * tau)
+
+
+def _lag_motion(tau: float, g: float, decay: float, lag: float,
+                q: tuple[float, ...]) -> tuple[np.ndarray, np.ndarray]:
+    """
+    Return (F, Q) over tau [s] of an input g + decay exp(-s / lag) (a lagging turn).
+
+    F is exact (:func:`_lag_transition`), Q from :func:`_lag_noise`.
+    """
     out = np.zeros((5, 5))
-    out[0, 0] = qa * t3 / 3.0 + qb * t3 * t2 / 20.0 + qc * i22
-    out[0, 1] = out[1, 0] = qa * t2 / 2.0 + qb * t2 * t2 / 8.0 + qc * i12
-    out[1, 1] = qa * tau + qb * t3 / 3.0 + qc * i11
-    out[0, 2] = out[2, 0] = qb * t3 / 6.0
-    out[1, 2] = out[2, 1] = qb * t2 / 2.0
-    out[2, 2] = qb * tau
-    out[0, 3] = out[3, 0] = qc * i2
-    out[1, 3] = out[3, 1] = qc * i1
-    out[3, 3] = qc * tau
+    for (i, j), value in zip(LAG_Q_ENTRIES, _lag_noise(tau, q, _lag_moments(tau, g, decay, lag))):
+        out[i, j] = out[j, i] = value
     return _lag_transition(tau, g, decay, lag), out
 
 

@@ -57,7 +57,9 @@ import numpy as np
 
 from .base import RangeRateEstimator
 from .consistency import CHI2_1_MEDIAN, chord_value
-from .turning import _noise, _transition, TurnAwareKalman
+from .turn_input_batch import BatchTurnInput, Piece
+from .turning import (_input_transition, _lag_integrals, _lag_moments, _lag_noise, _noise,
+                      _transition, LAG_Q_ENTRIES, TurnAwareKalman)
 from ..elementwise import each, square
 
 __all__ = ['BatchTurnKalman', 'batch_refusal']
@@ -86,8 +88,6 @@ def batch_refusal(estimators: Sequence[RangeRateEstimator]) -> str:
             return 'noise monitors that differ'
     if not f0.burst_detection:
         return 'kalman_turn without burst_detection'
-    if f0.turn_lag != 0.0:
-        return 'a turn lag'
     return ''
 
 
@@ -125,7 +125,10 @@ class BatchTurnKalman:
         self.t: float | None = None           # the last update's time [s]
         self.last = np.zeros(n)               # each run's last reading [s] (one skips some)
         self.g = np.zeros(n)                  # the input v u from the last reading on
-        self._pieces: tuple[float, np.ndarray, np.ndarray] | None = None   # (t, F, Q) of g
+        self._pieces: tuple[float, tuple[np.ndarray, ...]] | None = None   # t, (F, Q, ...)
+        self.lag = f0.turn_lag
+        # a lagging turn: the scalar schedule's events (commands one lag ahead, odometry)
+        self.input = BatchTurnInput(n, self.lag) if self.lag > 0.0 else None
         self.off = np.zeros(n, dtype=bool)    # left the path: figures not to be used
         # a burst in progress (the bias is x[4]) and when it began or last grew
         self.burst = np.zeros(n, dtype=bool)
@@ -162,34 +165,121 @@ class BatchTurnKalman:
 
     def command(self, speed: np.ndarray | float, turn_rate: np.ndarray) -> None:
         """Take each run's command at the last reading: its input v u from then on."""
+        assert self.input is None, 'a lagging turn takes its commands by command_at'
         self.g = np.broadcast_to(np.asarray(speed, dtype=float), (self.n,)) * turn_rate
         self._pieces = None
+
+    def command_at(self, t: float, speed: float, turn_rate: np.ndarray, rows: np.ndarray,
+                   odometry: bool) -> None:
+        """
+        Take the command of the runs ``rows`` from t [s] (a lagging turn: ``set_ego``).
+
+        ``odometry``: the speed comes from the odometry (else it is ``speed`` [m/s]).
+        """
+        assert self.input is not None, 'command_at is for a lagging turn'
+        self.input.command(t, speed, turn_rate, rows, odometry)
+        self._pieces = None
+
+    def odometry(self, t: float, v: np.ndarray, w: np.ndarray) -> None:
+        """Take every run's odometry at t [s]: speed v [m/s], turn rate w [rad/s]."""
+        assert self.input is not None, 'odometry drives the input of a lagging turn'
+        self.input.odometry(t, v, w)
+        self._pieces = None
+        self.off |= self.input.overflow
 
     def predict_reading(self, t: float) -> np.ndarray:
         """Return the reading [m] each run expects at t [s]: the range plus a burst's bias."""
         assert self.t is not None, 'no reading yet'
+        if self.input is not None:
+            return self._transitions(t)[3][:, 0] + self.x[:, 4]
         f = self._transitions(t)[0]
         return np.matmul(f, self.x[:, :, None])[:, 0, 0] + self.x[:, 4]
 
-    def _transitions(self, t: float) -> tuple[np.ndarray, np.ndarray]:
-        """
-        Return each run's (F, Q) from its last reading to t [s], from the scalar caches.
+    def predict(self, t: float) -> tuple[np.ndarray, np.ndarray]:
+        """Return d [m] and d' [m/s] of every run extrapolated to t [s] (the scalar ``predict``)."""
+        x = self._transitions(t, noise=False)[3] if self.input is not None else self.x
+        return x[:, 0].copy(), x[:, 1].copy()
 
-        Kept until the next command: the gate's prediction and the update that follows
-        it ask for the same ones.
+    def _transitions(self, t: float, noise: bool = True) -> tuple[np.ndarray, ...]:
+        """
+        Return each run's (F, Q, drift) from its last reading to t [s], and with a lag x at t.
+
+        ``drift``: what a burst's bias adds to Q[4, 4] meanwhile. Without a lag F and Q
+        come from the scalar caches; with one, pieces of the schedule are chained as the
+        scalar ``_motion`` chains them, and x is carried along them as ``predict`` does.
+        Kept until the next command or odometry: the gate's prediction and the update that
+        follows it ask for the same ones.
         """
         if self._pieces is not None and self._pieces[0] == t:
-            return self._pieces[1], self._pieces[2]
+            return self._pieces[1]
         tau = t - self.last
-        f, q = np.empty((self.n, 5, 5)), np.empty((self.n, 5, 5))
-        for span in np.unique(tau).tolist():         # one span, or a few after refusals
-            rows = np.flatnonzero(tau == span)
-            values, index = np.unique(self.g[rows], return_inverse=True)
-            index = index.reshape(-1)
-            f[rows] = np.stack([_transition(g, span) for g in values.tolist()])[index]
-            q[rows] = np.stack([_noise(g, span, self._q_key) for g in values.tolist()])[index]
-        self._pieces = (t, f, q)
-        return f, q
+        if self.input is not None:
+            out = self._lag_transitions(t, noise)
+        else:
+            f, q = np.empty((self.n, 5, 5)), np.empty((self.n, 5, 5))
+            for span in np.unique(tau).tolist():         # one span, or a few after refusals
+                rows = np.flatnonzero(tau == span)
+                values, index = np.unique(self.g[rows], return_inverse=True)
+                index = index.reshape(-1)
+                f[rows] = np.stack([_transition(g, span) for g in values.tolist()])[index]
+                q[rows] = np.stack([_noise(g, span, self._q_key)
+                                    for g in values.tolist()])[index]
+            out = (f, q, self.drift * tau)
+        if noise:
+            self._pieces = (t, out)
+        return out
+
+    def _lag_transitions(self, t: float, noise: bool) -> tuple[np.ndarray, ...]:
+        """The lagging turn's (F, Q, drift, x at t): the scalar ``_motion`` and ``predict``."""
+        assert self.input is not None
+        f = np.broadcast_to(np.eye(5), (self.n, 5, 5)).copy()
+        q, drift, xs = np.zeros((self.n, 5, 5)), np.zeros(self.n), self.x.copy()
+        rows = np.flatnonzero(self.last < t)
+        for group in (self.input.groups(rows, t) if rows.size else []):
+            x = self.x[group]
+            f_tot = q_tot = None
+            bias = 0.0
+            for piece in self.input.pieces(group, t):
+                fp = self._lag_f(piece)
+                x = np.matmul(fp, x[:, :, None])[:, :, 0]
+                if not noise:
+                    continue
+                qp = self._lag_q(piece)
+                if f_tot is None or q_tot is None:
+                    f_tot, q_tot = fp, qp
+                else:
+                    f_tot = np.matmul(fp, f_tot)
+                    q_tot = np.matmul(np.matmul(fp, q_tot), fp.transpose(0, 2, 1)) + qp
+                bias += self.drift * piece.tau
+            xs[group] = x
+            if f_tot is not None and q_tot is not None:
+                f[group], q[group], drift[group] = f_tot, q_tot, bias
+        return f, q, drift, xs
+
+    def _lag_f(self, p: Piece) -> np.ndarray:
+        """Return F of one piece per run: ``_transition`` where constant, else the lag's."""
+        const = p.decay == 0.0
+        g1, g2 = _lag_integrals(p.tau, p.g, p.decay, self.lag, 0.0)
+        if const.any():
+            g1 = np.where(const, p.g * p.tau, g1)
+            g2 = np.where(const, p.g * (0.5 * p.tau * p.tau), g2)
+        f = np.broadcast_to(_input_transition(p.tau, 0.0, 0.0), (p.g.size, 5, 5)).copy()
+        f[:, 0, 3], f[:, 1, 3] = g2, g1
+        return f
+
+    def _lag_q(self, p: Piece) -> np.ndarray:
+        """Return Q of one piece per run: ``_noise`` where constant, else ``_lag_motion``'s."""
+        q = np.zeros((p.g.size, 5, 5))
+        entries = _lag_noise(p.tau, self._q_key, _lag_moments(p.tau, p.g, p.decay, self.lag))
+        for (i, j), value in zip(LAG_Q_ENTRIES, entries):
+            q[:, i, j] = value
+            q[:, j, i] = value
+        const = np.flatnonzero(p.decay == 0.0)
+        if const.size:
+            values, index = np.unique(p.g[const], return_inverse=True)
+            q[const] = np.stack([_noise(g, p.tau, self._q_key)
+                                 for g in values.tolist()])[index.reshape(-1)]
+        return q
 
     def _initialise(self, d: np.ndarray) -> None:
         v2 = self.rate_bound
@@ -210,15 +300,16 @@ class BatchTurnKalman:
             self._initialise(np.asarray(d, dtype=float))
             self.t = t
             self.last[:] = t
+            if self.input is not None:
+                self.input.start(t)
             return
         take = np.ones(self.n, dtype=bool) if take is None else take
         assert (t > self.last[take]).all(), 'each run its readings in time order'
-        tau = t - self.last
-        f, q = self._transitions(t)
+        f, q, drift = self._transitions(t)[:3]
         on = self.burst & take
         if on.any():                           # a burst's bias drifts
             q = q.copy()
-            q[on, 4, 4] += self.drift * tau[on]
+            q[on, 4, 4] += drift[on]
         x_post, p_post = self.x, self.p
         x = np.matmul(f, x_post[:, :, None])[:, :, 0]
         p = np.matmul(np.matmul(f, p_post), f.transpose(0, 2, 1)) + q
@@ -281,6 +372,9 @@ class BatchTurnKalman:
         self.off |= take & ~finite & ~extends
         self.x, self.p, self.t = x_out, p_out, max(self.t, t)
         self.last = np.where(take, t, self.last)
+        if self.input is not None:              # the scalar _motion's advance
+            self.input.advance(t, np.flatnonzero(take))
+            self._pieces = None
 
     def _kinds(self, on: np.ndarray, nu: np.ndarray, z: np.ndarray, s: np.ndarray,
                bias: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
