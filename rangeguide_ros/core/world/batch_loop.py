@@ -57,11 +57,11 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 import math
-from typing import Any, Callable, Sequence, TypeVar
+from typing import Any, Callable, cast, Sequence, TypeVar
 
 import numpy as np
 
-from .robot_batch import BatchPlant
+from .robot_batch import BatchPlant, OdometryArrays
 from .sensor import RangeSensorConfig
 from .sensor_batch import BatchChannel
 from .simulator import _TIME_TOL, Scenario
@@ -96,11 +96,11 @@ def batch_problem(s: Scenario) -> str:
          and s.faults.reorder_probability == 0.0 and s.faults.clock_stall is None,
          'transport faults'),
         (s.control_rate_hz is None, 'a control rate'),
-        (s.actuator.ideal or not s.odometry.enabled, 'a lagged plant with odometry'),
-        (not s.odometry.enabled or _exact_odometry(s), 'odometry with errors or faults, '
-         'or at another rate than the range'),
+        (not s.odometry.enabled or s.odometry.fault == 'none', 'odometry faults'),
+        (not s.odometry.enabled or _exact_odometry(s) or _turn_lag(s) > 0.0,
+         'odometry with errors, at another rate than the range or on a lagged plant, '
+         'without a turn lag told'),
         (not s.exact_rate, 'the exact-rate floor'),
-        (s.law.layer_integral == 0.0, 'a layer integrator'),
         (s.rules.range_offset == 0.0 and s.rules.range_scale == 1.0, 'a calibration'),
         (1.0 / s.sensor.rate_hz < s.rules.safety.timeout,      # else each reading restarts
          'a range_timeout within a sensor period'))
@@ -110,19 +110,26 @@ def batch_problem(s: Scenario) -> str:
     return problem
 
 
+def _turn_lag(s: Scenario) -> float:
+    """Return the turn lag [s] kalman_turn is told (0: none, or another estimator)."""
+    return float(s.estimator_settings.get('turn_lag', 0.0)) if s.estimator == 'kalman_turn' \
+        else 0.0
+
+
 def _exact_odometry(s: Scenario) -> bool:
     """
     Tell whether the odometry reports, once a reading, exactly the motion applied.
 
-    Without errors or faults, at the range's rate, on an ideal plant: its one sample
-    an interval comes at the interval's end (the next reading's time) with the speed
-    and turn rate the plant applied over it, so kalman_turn's input over each interval
-    is the previous interval's (the commands themselves are not its input then).
+    Without errors or faults, at the range's rate, on an ideal plant, no turn lag told:
+    its one sample an interval comes at the interval's end (the next reading's time)
+    with the speed and turn rate the plant applied over it, so kalman_turn's input over
+    each interval is the previous interval's (the commands themselves are not its
+    input then).
     """
     o = s.odometry
     return (o.rate_hz == s.sensor.rate_hz and o.fault == 'none' and o.scale_error == 0.0
             and o.gyro_bias == 0.0 and o.speed_noise == 0.0 and o.turn_noise == 0.0
-            and s.estimator == 'kalman_turn')
+            and s.estimator == 'kalman_turn' and s.actuator.ideal and _turn_lag(s) == 0.0)
 
 
 def batched(scenarios: Sequence[Scenario]) -> list[int]:
@@ -208,14 +215,14 @@ def _same(scenarios: Sequence[Scenario]) -> None:
         if problem:
             raise ValueError(f'not a batch scenario: {problem}')
         if (s.sensor, s.faults, s.estimator, s.duration, s.pursuer_limits, s.target_limits,
-                s.law.speed, s.law.max_turn_rate, s.law.boundary_layer, s.gate, s.rules,
-                s.actuator, s.odometry) != (
+                s.law.speed, s.law.max_turn_rate, s.law.boundary_layer, s.law.layer_integral,
+                s.gate, s.rules, s.actuator, s.odometry) != (
                 s0.sensor, s0.faults, s0.estimator, s0.duration, s0.pursuer_limits,
                 s0.target_limits, s0.law.speed, s0.law.max_turn_rate, s0.law.boundary_layer,
-                s0.gate, s0.rules, s0.actuator, s0.odometry):
+                s0.law.layer_integral, s0.gate, s0.rules, s0.actuator, s0.odometry):
             raise ValueError('a batch needs one sensor and its faults, estimator, duration, '
-                             'set of limits, speed, turn rate, boundary layer, gate, set '
-                             'of rules, plant and odometry')
+                             'set of limits, speed, turn rate, boundary layer and its '
+                             'integrator, gate, set of rules, plant and odometry')
 
 
 Targets = tuple[dict[str, np.ndarray], list[tuple[int, TargetModel]]]
@@ -287,18 +294,29 @@ class _Differences:
         self.d, self.t = z, t
         return z, self.rate
 
-    def command(self, speed: float, u: np.ndarray, applied: np.ndarray | None = None) -> None:
+    def decision(self, t: float) -> tuple[np.ndarray, np.ndarray] | None:
+        """Return what the law decides on at t [s]: the estimate itself (None)."""
+        return None
+
+    def command(self, t: float, speed: float, u: np.ndarray, decided: np.ndarray,
+                applied: np.ndarray | None = None) -> None:
         """Take the command: nothing to do (the quotient takes no input)."""
+
+    def odometry(self, sample: OdometryArrays) -> None:
+        """Take odometry: never (finite differences take none)."""
 
 
 class _Turning:
     """
     kalman_turn of N runs (:class:`~..estimation.turning_batch.BatchTurnKalman`).
 
-    With odometry (:func:`_exact_odometry`) its input over an interval is the motion
-    the odometry reported at the interval's start: the first sample's speed and no
-    turn, then the applied speed and turn rate of the interval before. A refused
-    reading would then leave two input pieces to the next: such a run leaves the path.
+    Its input: the commands; with exact odometry on an ideal plant
+    (:func:`_exact_odometry`) the motion the odometry reported at the interval's start
+    (the first sample's speed and no turn, then the applied speed and turn rate of the
+    interval before; a refused reading would leave two input pieces to the next, so
+    such a run leaves the path); with a turn lag told, the schedule of commands one lag
+    ahead of each reading and of odometry samples, as the scalar filter keeps it (the
+    law decides on the estimate predicted one lag ahead).
     """
 
     def __init__(self, scenarios: Sequence[Scenario]) -> None:
@@ -308,8 +326,10 @@ class _Turning:
         self.off = self.kf.off
         self.t: float | None = None
         s0 = scenarios[0]
-        self.odometry = s0.odometry.enabled
-        self.skips = not self.odometry          # a run refused a reading skips it
+        self.lead = self.kf.lag                 # the controller's command_lead
+        self.odometry_input = s0.odometry.enabled
+        self.exact = self.odometry_input and self.lead == 0.0     # _exact_odometry
+        self.skips = not self.exact             # a run refused a reading skips it
         self._turn_limit = s0.pursuer_limits.max_turn_rate
         self._applied = np.zeros(len(scenarios))    # the turn rate of the last interval
 
@@ -329,19 +349,32 @@ class _Turning:
         self.off, self.t = self.kf.off, t
         return self.kf.estimate()
 
-    def command(self, speed: float, u: np.ndarray, applied: np.ndarray | None = None) -> None:
+    def decision(self, t: float) -> tuple[np.ndarray, np.ndarray] | None:
+        """Return d and d' each run decides on at t [s] (predicted one lag ahead), or None."""
+        return self.kf.predict(t + self.lead) if self.lead > 0.0 else None
+
+    def command(self, t: float, speed: float, u: np.ndarray, decided: np.ndarray,
+                applied: np.ndarray | None = None) -> None:
         """
-        Take each run's command: its input from the last reading on.
+        Take the command of the runs that ``decided`` at t [s]: their input from then on.
 
         ``applied``: the speed [m/s] the pursuer moved at over the interval that ended
-        (with odometry, the input is that speed and the interval's turn rate).
+        (with exact odometry, the input is that speed and the interval's turn rate).
         """
-        if not self.odometry:
+        if self.lead > 0.0:
+            self.kf.command_at(t + self.lead, speed, u, np.flatnonzero(decided),
+                               self.odometry_input)
+        elif not self.exact:
             self.kf.command(speed, u)
-            return
-        assert applied is not None
-        self.kf.command(applied, self._applied)
-        self._applied = np.clip(u, -self._turn_limit, self._turn_limit)
+        else:
+            assert applied is not None
+            self.kf.command(applied, self._applied)
+            self._applied = np.clip(u, -self._turn_limit, self._turn_limit)
+
+    def odometry(self, sample: OdometryArrays) -> None:
+        """Take every run's odometry sample (a turn lag told: the schedule's input)."""
+        self.kf.odometry(sample.t, sample.v, sample.w)
+        self.off = self.kf.off
 
 
 class _Suspects:
@@ -426,9 +459,19 @@ def run_batch(scenarios: Sequence[Scenario], *, tolerance: float, hold: float, w
     py = np.array([s.pursuer_start.y for s in scenarios], dtype=float)
     pth = np.array([s.pursuer_start.theta for s in scenarios], dtype=float)
     pv = np.full(n, float(speed))
-    plant = None if s0.actuator.ideal else BatchPlant(     # drives that lag (no odometry)
+    estimator: _Turning | _Differences = (_Turning(scenarios) if s0.estimator == 'kalman_turn'
+                                          else _Differences(n))
+    # the odometry's samples go to the filter (a turn lag told), or it is exact (the
+    # interval before's motion) or off
+    odometry = s0.odometry.enabled and isinstance(estimator, _Turning) and not estimator.exact
+    plant = None if s0.actuator.ideal and not odometry else BatchPlant(   # drives that lag
         [UnicycleState(x, y, th, v) for x, y, th, v in zip(px, py, pth, pv)], p_lim,
         s0.actuator, s0.odometry, [s.sensor_seed for s in scenarios])
+    if odometry and plant is not None:
+        estimator.odometry(cast(OdometryArrays, plant.first_odometry(0.0)))
+    k_i = s0.law.layer_integral if phi > 0.0 else 0.0     # the layer's integrator
+    integral, integral_t = np.zeros(n), np.full(n, math.nan)
+    held = (np.zeros(n), np.zeros(n))         # what the last decision was on (d, d')
     tx, ty, tth, tv = (np.array([getattr(s.target_start, f) for s in scenarios], dtype=float)
                        for f in ('x', 'y', 'theta', 'v'))
     tg, others = _targets(scenarios)
@@ -438,12 +481,10 @@ def run_batch(scenarios: Sequence[Scenario], *, tolerance: float, hold: float, w
     ideal = s0.sensor == _ideal(s0.sensor) and s0.faults.burst_probability == 0.0
     channel = None if ideal else BatchChannel(s0.sensor, s0.faults,
                                               [s.sensor_seed for s in scenarios])
-    estimator: _Turning | _Differences = (_Turning(scenarios) if s0.estimator == 'kalman_turn'
-                                          else _Differences(n))
     off = np.zeros(n, dtype=bool)
     refused = np.zeros(n, dtype=bool)                           # by the gate
     suspects = _Suspects(n, gate.recover_after if gate is not None else 1)
-    safety = s0.rules.safety
+    safety, skew = s0.rules.safety, s0.rules.odometry_skew
     refusals = np.full((safety.min_refusals, n), -math.inf)     # each run's last ones [s]
     u = np.zeros(n)
     nearest, farthest = np.full(n, math.inf), np.full(n, -math.inf)
@@ -499,10 +540,22 @@ def run_batch(scenarios: Sequence[Scenario], *, tolerance: float, hold: float, w
             refused = refused & ~off
         off |= z < min_separation           # believed (the machine's rule)
         d_hat, rate = estimator.update(t, np.where(off, d, z), ~refused)
+        ahead = estimator.decision(t)
+        if ahead is not None:            # a refused reading: the last decision's, held
+            d_hat, rate = np.where(refused, held[0], ahead[0]), np.where(refused, held[1],
+                                                                          ahead[1])
+        held = (d_hat, rate)
         off |= estimator.off
-        u = np.where(refused, u, turn_rate_command(
-            sliding_variable(d_hat, rate, d0, gamma, delta), umax, phi))
-        estimator.command(speed, u, pv)
+        sigma = sliding_variable(d_hat, rate, d0, gamma, delta)
+        if k_i > 0.0:                    # GuidanceController._integrated, run by run
+            inside = (~refused & (t > integral_t) & np.isfinite(sigma)
+                      & (np.abs(sigma + k_i * integral) < phi))
+            integral = np.where(inside, integral + sigma * (t - integral_t), integral)
+            integral_t = np.where(refused, integral_t, t)
+            sigma = sigma + k_i * integral
+        u = np.where(refused, u, turn_rate_command(sigma, umax, phi))
+        off |= ~np.isfinite(u)           # the machine stops instead
+        estimator.command(t, speed, u, ~refused, pv)
         # the judgement of the run so far
         err = np.abs(d - d0)
         inside = err <= tolerance
@@ -551,7 +604,14 @@ def run_batch(scenarios: Sequence[Scenario], *, tolerance: float, hold: float, w
         if plant is None:
             px, py, pth, pv = step_arrays(px, py, pth, pv, np.full(n, speed), u, dt, p_lim)
         else:
-            plant.advance(t, dt, np.full(n, speed), u)
+            for sample in plant.advance(t, dt, np.full(n, speed), u):
+                # PursuerStep.odometry's refusals leave the path; the rest feed the filter
+                off |= ~(np.isfinite(sample.x) & np.isfinite(sample.y)
+                         & np.isfinite(sample.theta) & np.isfinite(sample.v)
+                         & np.isfinite(sample.w)) | (np.abs(sample.v) > 2.0 * speed + 0.1) \
+                    | (np.abs(sample.w) > 2.0 * umax + 0.1) \
+                    | (np.abs(sample.t - estimator.last) > skew)
+                estimator.odometry(sample)
             px, py, pth, pv = plant.x, plant.y, plant.theta, plant.v
         tx, ty, tth, tv = step_arrays(tx, ty, tth, tv, v_cmd, w_cmd, dt, t_lim)
     out = BatchRuns(nearest, first, farthest - first, within, settle,
