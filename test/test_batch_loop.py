@@ -172,7 +172,8 @@ def _followed(batch, scenarios, scalar=None):
 # refuses them, the filter skips them and the command is held, on the path)
 KALMAN = {'noisy_uwb.yaml': 0.5, 'paper_steady.yaml': 0.5, 'paper_maneuver.yaml': 0.5,
           'uwb_multipath.yaml': 0.5, '../test/data/near_collision_5hz.yaml': 0.5,
-          'robot.yaml': 0.5}        # exact odometry as the input: the interval before's
+          'robot.yaml': 0.5,        # exact odometry as the input: the interval before's
+          'lagged_uwb.yaml': 0.5}   # lagged odometry, the turn lag told, the integrator
 
 
 @pytest.mark.parametrize('name', sorted(KALMAN))
@@ -235,6 +236,27 @@ def test_drives_that_lag_move_as_in_the_scalar_simulator():
     assert np.abs(ideal.pursuer[:, 2] - r.pursuer[:, 2]).max() > 0.01
 
 
+@pytest.mark.parametrize('case, seed, refusals', [('nlos/random/d0=2/table1/lag0.1', 10, 20),
+                                                  ('s0.05@20/evasive/d0=2/table1/lag0.2', 11,
+                                                   0)])
+def test_lagged_plants_with_odometry_take_the_machines_decisions(case, seed, refusals):
+    # the matrix's lagged plants: odometry at 50 Hz with scale error, gyro bias and noise
+    # as the filter's input, the turn lag told (commands one lag ahead); with NLOS
+    # bursts, readings the gate refuses (a refused reading commands nothing: that run's
+    # schedule lacks the command) on the path too. Every array equal to simulate's
+    from rangeguide_ros.tools.montecarlo import rate_space
+    _, space, _ = rate_space(case)
+    space = dataclasses.replace(space, base=dataclasses.replace(space.base, duration=30.0))
+    scenarios = [scenario_of(space, c) for c in rate_candidates(12, seed)]
+    s0 = scenarios[0]
+    assert not batch_problem(s0) and s0.odometry.enabled and not s0.actuator.ideal
+    assert s0.odometry.gyro_bias != 0.0 and s0.estimator_settings['turn_lag'] > 0.0
+    batch = run_batch(scenarios, tolerance=0.1, hold=10.0, window=20.0, record=True)
+    followed = _followed(batch, scenarios)
+    refused = sum(int(np.isnan(r.z[1:]).sum()) for _, r in followed)
+    assert len(followed) >= 5 and refused >= refusals, (len(followed), refused)
+
+
 def test_a_jump_the_gate_takes_as_real_is_the_machines_recovery():
     # the NLOS case: a burst's readings refused twice in a row and agreeing, the third
     # taken as real (OutlierGate.recover_after), the two before it given to the filter
@@ -252,14 +274,16 @@ def test_a_jump_the_gate_takes_as_real_is_the_machines_recovery():
 
 
 def test_what_the_batch_does_not_take_is_said_and_refused():
-    assert batch_problem(scenario_from_params(load_params_file(CONFIG / 'lagged_uwb.yaml'))) \
-        == 'a lagged plant with odometry'
+    lagged = scenario_from_params(load_params_file(CONFIG / 'lagged_uwb.yaml'))
+    assert not batch_problem(lagged)
+    broken = dataclasses.replace(lagged.odometry, fault='stop', fault_at=20.0)
+    assert batch_problem(dataclasses.replace(lagged, odometry=broken)) == 'odometry faults'
     robot = scenario_from_params(load_params_file(CONFIG / 'robot.yaml'))
     assert not batch_problem(robot) and robot.odometry.enabled
-    for change in ({'gyro_bias': 0.01}, {'rate_hz': 100.0}, {'fault': 'stop'}):
+    for change in ({'gyro_bias': 0.01}, {'rate_hz': 100.0}):
         odd = dataclasses.replace(robot, odometry=dataclasses.replace(robot.odometry, **change))
-        assert batch_problem(odd) == ('odometry with errors or faults, or at another rate '
-                                      'than the range'), change
+        assert batch_problem(odd) == ('odometry with errors, at another rate than the range '
+                                      'or on a lagged plant, without a turn lag told'), change
     s = _fuzzed(FILES[0], MIN_BATCH, 0, 10.0)
     noisy = dataclasses.replace(s[0], sensor=dataclasses.replace(s[0].sensor, noise_std=0.01))
     assert batch_problem(noisy) == 'finite_difference on a sensor that is not ideal'

@@ -57,7 +57,7 @@ from __future__ import annotations
 from collections import deque
 from functools import lru_cache
 import math
-from typing import cast, ClassVar, NamedTuple, TypeVar
+from typing import Any, ClassVar, NamedTuple, TypeVar
 
 import numpy as np
 
@@ -151,12 +151,8 @@ def _lag_moments(tau: float, g: F, decay: F, lag: float) -> tuple[F, F, F, F, F]
     """
     n = min(64, max(1, math.ceil(tau / lag)))
     width = tau / n
-    i1: F
-    i2: F
-    i11: F
-    i12: F
-    i22: F
-    i1 = i2 = i11 = i12 = i22 = cast(F, 0.0)
+    zero: Any = 0.0                 # becomes an array at the first sum, for arrays
+    i1 = i2 = i11 = i12 = i22 = zero
     for k in range(n):
         for node, weight in zip(_GL5_S, _GL5_W):
             a, b = _lag_integrals(tau, g, decay, lag, (k + node) * width)
@@ -173,7 +169,8 @@ def _lag_moments(tau: float, g: F, decay: F, lag: float) -> tuple[F, F, F, F, F]
 LAG_Q_ENTRIES = ((0, 0), (0, 1), (1, 1), (0, 2), (1, 2), (2, 2), (0, 3), (1, 3), (3, 3))
 
 
-def _lag_noise(tau: float, q: tuple[float, ...], moments: tuple[F, F, F, F, F]) -> tuple[F, ...]:
+def _lag_noise(tau: float, q: tuple[float, ...],
+               moments: tuple[F, F, F, F, F]) -> tuple[F | float, ...]:
     """
     Return the entries :data:`LAG_Q_ENTRIES` of Q over tau [s] of a lagging piece.
 

@@ -196,7 +196,7 @@ class BatchTurnKalman:
         return np.matmul(f, self.x[:, :, None])[:, 0, 0] + self.x[:, 4]
 
     def predict(self, t: float) -> tuple[np.ndarray, np.ndarray]:
-        """Return d [m] and d' [m/s] of every run extrapolated to t [s] (the scalar ``predict``)."""
+        """Return d [m] and d' [m/s] of every run extrapolated to t [s] (scalar ``predict``)."""
         x = self._transitions(t, noise=False)[3] if self.input is not None else self.x
         return x[:, 0].copy(), x[:, 1].copy()
 
@@ -230,7 +230,7 @@ class BatchTurnKalman:
         return out
 
     def _lag_transitions(self, t: float, noise: bool) -> tuple[np.ndarray, ...]:
-        """The lagging turn's (F, Q, drift, x at t): the scalar ``_motion`` and ``predict``."""
+        """Return the lagging turn's (F, Q, drift, x at t): scalar ``_motion``, ``predict``."""
         assert self.input is not None
         f = np.broadcast_to(np.eye(5), (self.n, 5, 5)).copy()
         q, drift, xs = np.zeros((self.n, 5, 5)), np.zeros(self.n), self.x.copy()

@@ -542,8 +542,8 @@ def run_batch(scenarios: Sequence[Scenario], *, tolerance: float, hold: float, w
         d_hat, rate = estimator.update(t, np.where(off, d, z), ~refused)
         ahead = estimator.decision(t)
         if ahead is not None:            # a refused reading: the last decision's, held
-            d_hat, rate = np.where(refused, held[0], ahead[0]), np.where(refused, held[1],
-                                                                          ahead[1])
+            d_hat = np.where(refused, held[0], ahead[0])
+            rate = np.where(refused, held[1], ahead[1])
         held = (d_hat, rate)
         off |= estimator.off
         sigma = sliding_variable(d_hat, rate, d0, gamma, delta)
