@@ -270,7 +270,25 @@ def test_a_jump_the_gate_takes_as_real_is_the_machines_recovery():
     followed = _followed(batch, scenarios)
     gaps = [np.isnan(r.z[1:]) for _, r in followed]   # two refused in a row, then one taken
     recovered = sum(int(np.sum(g[:-2] & g[1:-1] & ~g[2:])) for g in gaps)
-    assert len(followed) >= len(scenarios) // 2 and recovered >= 3, (len(followed), recovered)
+    assert len(followed) >= 12 and recovered >= 3, (len(followed), recovered)
+
+
+def test_the_stream_rule_is_the_machines_own_count():
+    # outliers on 15 % of the readings: the gate refuses them, and the stream rule
+    # (SafetyMonitor.verdict: 5 suspects and 40 % of the readings in its window) stops
+    # some runs. The batch counts as the machine does: runs with 7 or 8 refusals in 21
+    # readings stay on the path, every array equal to simulate's; the tripped ones leave
+    from rangeguide_ros.tools.montecarlo import rate_space
+    _, space, _ = rate_space('s0.05@20/sinusoidal/d0=2/table1/ideal')
+    sensor = dataclasses.replace(space.base.sensor, outlier_probability=0.15, outlier_size=2.0)
+    base = dataclasses.replace(space.base, duration=30.0, sensor=sensor)
+    scenarios = [scenario_of(dataclasses.replace(space, base=base), c)
+                 for c in rate_candidates(16, 12)]
+    batch = run_batch(scenarios, tolerance=0.1, hold=10.0, window=20.0, record=True)
+    followed = _followed(batch, scenarios)
+    crowded = [int(np.convolve(np.isnan(r.z[1:]), np.ones(21)).max()) for _, r in followed]
+    assert len(followed) >= 3 and max(crowded) >= 7, crowded
+    assert batch.off_path.sum() >= 4
 
 
 def test_what_the_batch_does_not_take_is_said_and_refused():

@@ -55,6 +55,7 @@ tolerance, and the largest |d - d0| over the last ``window`` seconds.
 
 from __future__ import annotations
 
+import bisect
 from dataclasses import dataclass
 import math
 from typing import Any, Callable, cast, Sequence, TypeVar
@@ -71,6 +72,7 @@ from ..elementwise import each
 from ..estimation.registry import make_estimator
 from ..estimation.turning_batch import batch_refusal, BatchTurnKalman
 from ..guidance.law import sliding_variable, turn_rate_command
+from ..guidance.safety import SafetyConfig
 from ..kinematics import step_arrays, UnicycleState, wrap_angle
 
 __all__ = ['BatchRuns', 'batch_problem', 'batched', 'each_run', 'MIN_BATCH', 'run_batch',
@@ -418,6 +420,35 @@ class _Suspects:
         self.streak = np.where(refused, self.streak + 1, 0)
 
 
+class _Stream:
+    """
+    The stream rule of every run (``SafetyMonitor.verdict``): refusals in the last window.
+
+    Every run on the path receives a reading at each of ``times``; the rule counts the
+    suspect ones (the gate's refusals) among those at or after ``t - window`` and finds
+    the stream inconsistent with one target at ``min_refusals`` of them and at least
+    ``refuse_fraction`` of the readings: the machine then takes its safe behaviour, off
+    the batch's path.
+    """
+
+    def __init__(self, n: int, times: Sequence[float], safety: SafetyConfig) -> None:
+        """Count nothing yet."""
+        self.times, self.safety = times, safety
+        self.span = int(math.ceil(safety.window / (times[1] - times[0]))) + 3 \
+            if len(times) > 1 else 2
+        self.counts = np.zeros((self.span, n), dtype=int)   # refusals up to each step (ring)
+
+    def untrusted(self, k: int, refused: np.ndarray) -> np.ndarray:
+        """Count the refusals of step k; return the runs whose stream the rule distrusts."""
+        total = (self.counts[(k - 1) % self.span] if k else 0) + refused
+        self.counts[k % self.span] = total
+        c = self.safety
+        first = bisect.bisect_left(self.times, self.times[k] - c.window)   # _trim keeps it
+        assert k - first + 2 <= self.span, 'the window outgrew its ring'
+        bad = total - (self.counts[(first - 1) % self.span] if first else 0)
+        return (bad >= c.min_refusals) & (bad >= c.refuse_fraction * (k - first + 1))
+
+
 def _hypot(x: np.ndarray, y: np.ndarray) -> np.ndarray:
     """Return ``math.hypot`` of each pair (the scalar simulator's range, to the bit)."""
     return each(math.hypot, x, y)
@@ -485,7 +516,7 @@ def run_batch(scenarios: Sequence[Scenario], *, tolerance: float, hold: float, w
     refused = np.zeros(n, dtype=bool)                           # by the gate
     suspects = _Suspects(n, gate.recover_after if gate is not None else 1)
     safety, skew = s0.rules.safety, s0.rules.odometry_skew
-    refusals = np.full((safety.min_refusals, n), -math.inf)     # each run's last ones [s]
+    stream = _Stream(n, times, safety)
     u = np.zeros(n)
     nearest, farthest = np.full(n, math.inf), np.full(n, -math.inf)
     within = np.zeros(n, dtype=bool)
@@ -519,13 +550,8 @@ def run_batch(scenarios: Sequence[Scenario], *, tolerance: float, hold: float, w
             if estimator.skips:         # the command held, the filter as it was
                 real = suspects.judge(t, z, refused, lambda dt: gate.spread(dt, used))
                 refused &= ~real
-                now = np.flatnonzero(refused)
-                refusals[:-1, now], refusals[-1, now] = refusals[1:, now], t
-                # the stream rule's count in its window, or a silence the rules would
-                # see before the next reading: the machine's own path
-                off |= refused & ((refusals[0] >= t - safety.window - _TIME_TOL)
-                                  | ((suspects.streak + 2) * period
-                                     >= safety.timeout - _TIME_TOL))
+                # a silence the rules would see before the next reading: the machine's own
+                off |= refused & ((suspects.streak + 2) * period >= safety.timeout - _TIME_TOL)
                 real &= ~off
                 if real.any() and not suspects.shared(real):
                     off |= real         # suspects at other times than their peers'
@@ -538,6 +564,7 @@ def run_batch(scenarios: Sequence[Scenario], *, tolerance: float, hold: float, w
             else:
                 off |= refused
             refused = refused & ~off
+        off |= stream.untrusted(k, refused) & ~off     # the machine's safe behaviour
         off |= z < min_separation           # believed (the machine's rule)
         d_hat, rate = estimator.update(t, np.where(off, d, z), ~refused)
         ahead = estimator.decision(t)
