@@ -257,9 +257,9 @@ def simulator_speed() -> dict:
     files = {prefix: {f'{prefix}_{k}': v for k, v in batch_loop_speed(name=name).items()}
              for prefix, name in (('noisy', 'noisy_uwb.yaml'),
                                   ('multipath', 'uwb_multipath.yaml'),
-                                  ('robot', 'robot.yaml'))}
+                                  ('robot', 'robot.yaml'), ('lagged', 'lagged_uwb.yaml'))}
     return {**out, **batch_loop_speed(), **files['noisy'], **files['multipath'],
-            **files['robot'], **turning_batch_speed()}
+            **files['robot'], **files['lagged'], **turning_batch_speed()}
 
 
 def batch_loop_speed(duration: float = 60.0, name: str = 'fast_target.yaml') -> dict:
@@ -739,7 +739,9 @@ def write(results: dict) -> None:
     rows = (('noisy', 'noisy_uwb.yaml (kalman_turn, each run its own noisy sensor streams)'),
             ('multipath', 'uwb_multipath.yaml (correlated errors and spikes: refused spikes '
              'skipped on the path)'),
-            ('robot', "robot.yaml (its simulation's exact odometry the filter's input)"))
+            ('robot', "robot.yaml (its simulation's exact odometry the filter's input)"),
+            ('lagged', 'lagged_uwb.yaml (lagged drives, drifting odometry at 50 Hz the '
+             "filter's input, the turn lag told, the layer's integrator)"))
     for key, what in rows:
         if f'{key}_batch_loop_runs_per_s' not in s:
             continue

@@ -31,8 +31,11 @@ the bit. What makes that possible, and what it costs:
   monitor (:class:`~.consistency.NoiseMonitor`) are elementwise, in the scalar
   order of operations.
 
-The path it takes, per run: the instant input of the commands (no turn lag, no
-odometry), readings taken as they come (none believed), and the step detector
+The path it takes, per run: the input of the commands (instant, or with a turn lag
+the scalar schedule of commands one lag ahead and odometry samples, as
+:class:`~.turn_input_batch.BatchTurnInput` keeps it, its pieces chained as the
+scalar ``_motion`` chains them and the predictions carried along them as
+``predict`` does), readings taken as they come (none believed), and the step detector
 (``burst_detection``) in full: while a candidate step lasts its readings are
 held while the model coasts and, when the next reading breaks the run, processed
 again as they are (the scalar ``_replay``); a step decided is processed again

@@ -34,17 +34,22 @@ last bit on 0.6 % of pairs).
 ``test_batch_loop.py`` holds every array equal, bit for bit, to :func:`simulate`'s.
 
 Where a run would leave that path, the machine would decide otherwise than the
-arrays do: refusals the stream rule or the silence rule would see, suspects whose
-times differ from their peers', a reading below ``min_separation`` (believed, and the
-safety rule told), one the sensor does not deliver as a finite positive reading, or
-a filter that marks itself off (and, with odometry as the filter's input, any
-refusal). Such a run is marked ``off_path`` from that step on and its figures are
-not to be used: the caller simulates it alone (:func:`each_run`). Exact odometry at
-the range's rate on an ideal plant (``robot.yaml``'s simulation) is followed: the
-filter's input is then the motion of the interval before; drives that lag, without
-odometry, by :class:`~.robot_batch.BatchPlant`. What :func:`batch_problem` names
-(lagged plants with odometry, odometry with errors, control ticks, latency,
-duplicates and reordering, calibration) runs in the scalar simulator as before.
+arrays do: a stream the stream rule distrusts (counted as the machine counts it,
+:class:`_Stream`) or a silence the silence rule would see, suspects whose times
+differ from their peers', a reading below ``min_separation`` (believed, and the
+safety rule told), one the sensor does not deliver as a finite positive reading, an
+odometry sample the machine refuses, or a filter that marks itself off (and, with
+exact odometry as the filter's input, any refusal). Such a run is marked
+``off_path`` from that step on and its figures are not to be used: the caller
+simulates it alone (:func:`each_run`). Exact odometry at the range's rate on an
+ideal plant (``robot.yaml``'s simulation) is followed: the filter's input is then
+the motion of the interval before. Drives that lag move by
+:class:`~.robot_batch.BatchPlant`, whose odometry samples (scale error, gyro bias,
+noise, at their own rate) feed the filter's schedule when it is told the turn lag;
+the law then decides on the estimate one lag ahead, and the layer's integrator
+runs run by run. What :func:`batch_problem` names (odometry faults, odometry with
+errors without a turn lag told, control ticks, latency, duplicates and reordering,
+calibration) runs in the scalar simulator as before.
 
 What a sweep needs of a run is kept as it goes (the whole series of N runs of
 150 000 steps would not fit): the nearest and the farthest range, the first
