@@ -291,6 +291,21 @@ def test_the_stream_rule_is_the_machines_own_count():
     assert batch.off_path.sum() >= 4
 
 
+def test_tunes_candidates_run_together_with_the_scalar_settling_times():
+    # tune simulates its candidates' gains against every manoeuvre: those runs go as
+    # one batch now; each settling time equals the scalar run's (metrics.settle_time)
+    from rangeguide_ros.core.metrics import settle_time
+    from rangeguide_ros.tools import tune
+    params = load_params_file(CONFIG / 'paper_maneuver.yaml', {'plant': {'duration': 60.0}})
+    base, b = scenario_from_params(params), bounds_from_params(params)
+    faster = dataclasses.replace(b, gamma=0.6, delta=0.4)
+    runs = [sc for bounds in (b, faster) for _, sc in tune._maneuvers(base, bounds)]
+    assert len(batched(runs)) == len(runs) == 12
+    scalar = [settle_time((r := simulate(sc)).t, r.d - sc.law.d0, 0.05) for sc in runs]
+    assert tune._settle_times(0.05, runs) == scalar
+    assert sum(math.isfinite(t) for t in scalar) >= 6, scalar
+
+
 def test_what_the_batch_does_not_take_is_said_and_refused():
     lagged = scenario_from_params(load_params_file(CONFIG / 'lagged_uwb.yaml'))
     assert not batch_problem(lagged)

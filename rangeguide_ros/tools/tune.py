@@ -19,11 +19,13 @@ Candidates (v*, gamma) on a grid are kept when the conditions hold for some
 lambda with a 5 % margin on (7) / (11); the most promising by a simple time
 estimate are simulated (the params file's own loop: estimator, sensor, plant)
 against a set of target manoeuvres within the bounds, beside the file's current
-gains when the conditions hold for them, and the one with the shortest
-worst-case settling time wins — so a proposal is never slower than the current
-gains over the same targets. Before it is proposed, the falsifier searches it
-(``falsify``'s adversaries and starts) and a candidate whose worst final
-|d - d0| leaves the band is passed over. ``--write`` saves the params file with
+gains when the conditions hold for them (all the candidates' runs advanced
+together where the batch engine takes them: the same settling times, bit for
+bit), and the one with the shortest worst-case settling time wins — so a
+proposal is never slower than the current gains over the same targets. Before
+it is proposed, the falsifier searches it (``falsify``'s adversaries and
+starts) and a candidate whose worst final |d - d0| leaves the band is passed
+over. ``--write`` saves the params file with
 the proposal.
 """
 
@@ -47,6 +49,7 @@ from ..core.analysis.falsify import quick_runs, quick_worst, search_space
 from ..core.analysis.theory import Bounds, check, Report
 from ..core.files import write_atomic
 from ..core.metrics import settle_time
+from ..core.world.batch_loop import BatchRuns, each_run
 from ..core.world.simulator import Scenario, simulate
 from ..params.safeyaml import dump_yaml, load_yaml_file
 from ..params.scenario import bounds_from_params, load_params_file, scenario_from_params
@@ -94,22 +97,33 @@ def _estimate(b: Bounds, band: float) -> float:
     return math.pi / b.umax2 + far / b.v_star + math.log(max(b.delta / band, 1.0)) / b.gamma
 
 
-def _worst_settle(base: Scenario, b: Bounds, band: float) -> tuple[float, dict[str, float]]:
+def _maneuvers(base: Scenario, b: Bounds) -> list[tuple[str, Scenario]]:
+    """Return the runs a candidate's gains are simulated in: (maneuver name, scenario)."""
     law = dataclasses.replace(base.law, gamma=b.gamma, delta=b.delta)
     cases = [('stationary', {})] if b.steady else list(MANEUVERS)
-    times = {}
-    for model, settings in cases:
-        sc = dataclasses.replace(base, law=law, target_model=model, target_settings=settings)
+    return [(model + (f'{settings["turn_fraction"]:+g}' if 'turn_fraction' in settings
+                      else ''),
+             dataclasses.replace(base, law=law, target_model=model, target_settings=settings))
+            for model, settings in cases]
+
+
+def _settle_times(band: float, scenarios: Sequence[Scenario]) -> list[float]:
+    """
+    Return each run's settling time within ``band`` [m] of d0 (:func:`settle_time`).
+
+    The runs are advanced together where they can be (batch_loop: the same figures,
+    bit for bit), else simulated one by one. A top-level function: a worker takes a
+    batch.
+    """
+    def from_batch(runs: BatchRuns, k: int, _: Scenario) -> float:
+        assert runs.steady is not None
+        return float(runs.steady.settle_time[k])
+
+    def alone(sc: Scenario) -> float:
         r = simulate(sc)
-        t = settle_time(r.t, r.d - b.d0, band)
-        times[model + (f'{settings["turn_fraction"]:+g}' if 'turn_fraction' in settings
-                       else '')] = t
-    return max(times.values()), times
-
-
-def _worst_settle_task(task: tuple[Scenario, Bounds, float]) -> tuple[float, dict[str, float]]:
-    """:func:`_worst_settle` of one candidate (a top-level function: it runs on workers)."""
-    return _worst_settle(*task)
+        return settle_time(r.t, r.d - sc.law.d0, band)
+    return each_run(scenarios, from_batch, alone, tolerance=band, hold=0.0, window=50.0,
+                    band=band)
 
 
 def _falsified(base: Scenario, b: Bounds, band: float, runs: int,
@@ -151,9 +165,15 @@ def propose(params: dict, *, d_init: float | None = None, band: float = 0.05,
         chosen.append((0.0, base_b, current, True))
     if not chosen:
         return None
-    progress = Progress(len(chosen), 'tune: candidates simulated')
-    settles = runner.run(_worst_settle_task, [(base, b, band) for _, b, _, _ in chosen],
-                         progress=progress)
+    runs = [(i, name, sc) for i, (_, b, _, _) in enumerate(chosen)
+            for name, sc in _maneuvers(base, b)]
+    progress = Progress(len(runs), f"tune: the {len(chosen)} candidates' runs")
+    times = runner.run_batched(_settle_times, [sc for _, _, sc in runs], band,
+                               progress=progress)
+    per: list[dict[str, float]] = [{} for _ in chosen]
+    for (i, name, _), t in zip(runs, times):
+        per[i][name] = t
+    settles = [(max(m.values()), m) for m in per]
     ranked = sorted(zip(chosen, settles), key=lambda cs: (cs[1][0], not cs[0][3]))
     current_settle = next((w for (_, _, _, cur), (w, _) in zip(chosen, settles) if cur),
                           math.nan)
