@@ -138,3 +138,30 @@ def test_ramps_as_arrays_are_the_scalar_arcs_bit_for_bit(n):
     for i in range(n):
         one = _arc(*(float(q[i]) for q in (x, y, th, v, a, u, t)))
         assert one == (xs[i], ys[i], ths[i]), i
+
+
+@pytest.mark.parametrize('numpy_is_libm', [True, False])
+def test_the_arrays_sines_are_maths_on_this_cpu_whichever_way(monkeypatch, numpy_is_libm):
+    # the batch's arcs and adversaries take sin, cos and atan2 from core.elementwise:
+    # numpy's where it rounds as the C library does (probed at import), else math's;
+    # either way every value is math's, and so are the arcs (forced both ways here)
+    from rangeguide_ros.core import elementwise
+    if not elementwise.NUMPY_IS_LIBM and numpy_is_libm:
+        pytest.skip('numpy rounds otherwise on this CPU: the probe chose math')
+    monkeypatch.setattr(elementwise, 'NUMPY_IS_LIBM', numpy_is_libm)
+    rng = np.random.default_rng(41)
+    x, y = rng.uniform(-60.0, 60.0, 100_000), rng.uniform(-60.0, 60.0, 100_000)
+    assert np.array_equal(elementwise.sin(x), [math.sin(v) for v in x.tolist()])
+    assert np.array_equal(elementwise.cos(x), [math.cos(v) for v in x.tolist()])
+    assert np.array_equal(elementwise.arctan2(y, x),
+                          [math.atan2(a, b) for a, b in zip(y.tolist(), x.tolist())])
+    limits = UnicycleLimits(0.5, 1.0)
+    n = 200
+    pose = [rng.uniform(-9, 9, n), rng.uniform(-9, 9, n), rng.uniform(-3, 3, n),
+            rng.uniform(0, 0.5, n)]
+    cmd_v, cmd_u = rng.uniform(0, 0.5, n), rng.uniform(-1, 1, n)
+    out = step_arrays(*pose, cmd_v, cmd_u, 0.05, limits)
+    for i in range(n):
+        s = step(UnicycleState(*(float(p[i]) for p in pose)), float(cmd_v[i]),
+                 float(cmd_u[i]), 0.05, limits)
+        assert (s.x, s.y, s.theta, s.v) == tuple(float(o[i]) for o in out), i

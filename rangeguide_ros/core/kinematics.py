@@ -35,6 +35,8 @@ from typing import Any, TypeVar
 
 import numpy as np
 
+from . import elementwise
+
 from .errors import ConfigError
 from .validate import nonnegative
 
@@ -182,12 +184,12 @@ def _arc_arrays(x: np.ndarray, y: np.ndarray, theta: np.ndarray, v: np.ndarray,
     half = 0.5 * phi
     small = np.abs(half) < 1e-4
     sinc = np.where(small, 1.0 - half * half / 6.0,
-                    np.sin(half) / np.where(small, 1.0, half))
+                    elementwise.sin(half) / np.where(small, 1.0, half))
     chord = t * sinc                   # i0 = chord * e^(i half), then disp = v * i0
-    c, s = np.cos(half), np.sin(half)
+    c, s = elementwise.cos(half), elementwise.sin(half)
     i0r, i0i = chord * c - 0.0 * s, chord * s + 0.0 * c
     dr, di = v * i0r - 0.0 * i0i, v * i0i + 0.0 * i0r
-    c, s = np.cos(theta), np.sin(theta)
+    c, s = elementwise.cos(theta), elementwise.sin(theta)
     return x + (dr * c - di * s), y + (dr * s + di * c), theta + phi
 
 
@@ -217,9 +219,10 @@ def _ramps(x: np.ndarray, y: np.ndarray, theta: np.ndarray, v: np.ndarray, a: np
     phi = us * ts
     half = 0.5 * phi
     small = np.abs(half) < 1e-4
-    sinc = np.where(small, 1.0 - half * half / 6.0, np.sin(half) / np.where(small, 1.0, half))
+    sinc = np.where(small, 1.0 - half * half / 6.0,
+                    elementwise.sin(half) / np.where(small, 1.0, half))
     chord = ts * sinc
-    c, s = np.cos(half), np.sin(half)
+    c, s = elementwise.cos(half), elementwise.sin(half)
     i0r, i0i = chord * c - 0.0 * s, chord * s + 0.0 * c
     dr, di = vs * i0r - 0.0 * i0i, vs * i0i + 0.0 * i0r
     # I1 by its series: term / (k + 2) and (0, phi) / (k + 1), quotients by a real
@@ -235,7 +238,7 @@ def _ramps(x: np.ndarray, y: np.ndarray, theta: np.ndarray, v: np.ndarray, a: np
     series_r, series_i = tt * sr - 0.0 * si, tt * si + 0.0 * sr
     # or in closed form: t e / (i u) - (e - 1) / (i u)^2, e = e^(i phi)
     w = np.where(np.abs(phi) < 0.5, 1.0, us)          # the series' runs: any nonzero
-    er, ei = np.cos(phi), np.sin(phi)
+    er, ei = elementwise.cos(phi), elementwise.sin(phi)
     ar, ai = ts * er - 0.0 * ei, ts * ei + 0.0 * er
     ratio = 0.0 / w                                   # by (0, w): |imag| > |real|
     denom = 0.0 * ratio + w
@@ -249,7 +252,7 @@ def _ramps(x: np.ndarray, y: np.ndarray, theta: np.ndarray, v: np.ndarray, a: np
     i1r = np.where(series, series_r, q1r - q2r)
     i1i = np.where(series, series_i, q1i - q2i)
     dr, di = dr + (acc * i1r - 0.0 * i1i), di + (acc * i1i + 0.0 * i1r)
-    c, s = np.cos(th), np.sin(th)
+    c, s = elementwise.cos(th), elementwise.sin(th)
     x, y, theta = x.copy(), y.copy(), theta.copy()
     x[i], y[i], theta[i] = xs + (dr * c - di * s), ys + (dr * s + di * c), th + phi
     return x, y, theta

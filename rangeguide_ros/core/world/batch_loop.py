@@ -73,7 +73,7 @@ from .sensor_batch import BatchChannel
 from .simulator import _TIME_TOL, Scenario
 from .targets import (CutInside, Evasive, make_target_model, Mimic, Scripted, Sinusoidal,
                       Stationary, TargetModel)
-from ..elementwise import each
+from ..elementwise import arctan2, each
 from ..estimation.registry import make_estimator
 from ..estimation.turning_batch import batch_refusal, BatchTurnKalman
 from ..guidance.law import sliding_variable, turn_rate_command
@@ -611,8 +611,8 @@ def run_batch(scenarios: Sequence[Scenario], *, tolerance: float, hold: float, w
         v_cmd, w_cmd = tg['speeds'][rows, index], tg['turns'][rows, index]
         if kinds:
             for kind, mask in kinds:
-                heading = (pth if kind == 1 else np.arctan2(ty - py, tx - px) if kind == 2
-                           else np.arctan2(py - ty, px - tx))
+                heading = (pth if kind == 1 else arctan2(ty - py, tx - px) if kind == 2
+                           else arctan2(py - ty, px - tx))
                 v_cmd = np.where(mask, tg['speed'], v_cmd)
                 w_cmd = np.where(mask, tg['gain'] * wrap_angle(heading + tg['offset'] - tth),
                                  w_cmd)
