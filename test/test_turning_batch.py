@@ -44,6 +44,18 @@ def _readings(rng, n, steps):
     return t, z, noise.std(axis=1)
 
 
+def _update_both(batch, scalar, t, z, take):
+    """Give the readings z at t to the runs in ``take``, both forms; assert them equal."""
+    batch.update(t, z, take)
+    for f, value, taken in zip(scalar, z, take):
+        if taken:
+            f.update(t, float(value))
+    live = ~batch.off
+    assert np.array_equal(batch.x[live], np.array([f._x for f in scalar])[live]), t
+    assert np.array_equal(batch.p[live], np.array([f._p for f in scalar])[live]), t
+    assert np.array_equal(batch.r[live], np.array([f.r for f in scalar])[live]), t
+
+
 @pytest.mark.parametrize('seed', [0, 1, 2])
 def test_the_batch_filter_is_the_scalar_filter_bit_for_bit(seed):
     rng = np.random.default_rng(seed)
@@ -67,17 +79,10 @@ def test_the_batch_filter_is_the_scalar_filter_bit_for_bit(seed):
                                   np.array(expected)[live]), k
         breaking, bursting = batch.run > 0, batch.burst.copy()
         take = ~skip[k]
-        batch.update(float(t[k]), z[:, k], take)
+        _update_both(batch, scalar, float(t[k]), z[:, k], take)
         skipped |= skip[k] & ~batch.off
         replayed |= take & breaking & (batch.run == 0) & ~batch.off
         timed_out |= take & bursting & ~batch.burst & ~breaking     # ended by bias_timeout
-        for f, value, taken in zip(scalar, z[:, k], take):
-            if taken:
-                f.update(float(t[k]), float(value))
-        live = ~batch.off
-        assert np.array_equal(batch.x[live], np.array([f._x for f in scalar])[live]), k
-        assert np.array_equal(batch.p[live], np.array([f._p for f in scalar])[live]), k
-        assert np.array_equal(batch.r[live], np.array([f.r for f in scalar])[live]), k
         d_hat, rate = batch.estimate()
         u = np.where(take, turn_rate_command(sliding_variable(d_hat, rate, d0, gamma, delta),
                                              1.0), u)        # a skipped reading: held
@@ -146,13 +151,8 @@ def test_a_lagging_turn_is_the_scalar_filters_bit_for_bit(seed, lag, odometry):
             assert np.array_equal(batch.predict_reading(t[k])[live], expected[live]), k
         take = ~skip[k]
         split = max(split, len(batch.input.groups(np.arange(n), t[k])))
-        batch.update(float(t[k]), z[:, k], take)
-        for f, value, taken in zip(scalar, z[:, k], take):
-            if taken:
-                f.update(float(t[k]), float(value))
+        _update_both(batch, scalar, float(t[k]), z[:, k], take)
         live = ~batch.off
-        assert np.array_equal(batch.x[live], np.array([f._x for f in scalar])[live]), k
-        assert np.array_equal(batch.p[live], np.array([f._p for f in scalar])[live]), k
         ahead = float(t[k]) + lag
         d_hat, rate = batch.predict(ahead)
         expected = np.array([tuple(f.predict(ahead)) for f in scalar])
