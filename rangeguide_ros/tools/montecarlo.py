@@ -98,8 +98,10 @@ EVIDENCE_SETS = {
     'fast_target_d0_5': Bounds(1.0, 1.5, 0.4, 0.3, 0.02, 0.3, 1.0, 5.0),
 }
 CHUNK = 100         # runs per task: the unit of work a worker takes
-BATCH = 500         # runs advanced together in one task of the rates (batch_loop): a few
-#                     seconds to a minute each, so Ctrl-C loses little and progress moves
+BATCH = 1000        # runs advanced together in one task of the rates (batch_loop): a step
+#                     costs ~1.3 ms whatever N beside ~2-4 us a run (noisy_uwb's 1000
+#                     runs: 10.3 CPU-s together, 13.6 as two of 500); seconds to two
+#                     minutes a task, so Ctrl-C loses little and progress moves
 DRAWS_LISTED = 100  # failed draws a rates row names, per failure
 
 
