@@ -87,8 +87,8 @@ from ..errors import ConfigError
 from ..estimation import RangeRateEstimator
 from ..validate import positive
 
-__all__ = ['MIN_CONTROL_RATE', 'PursuerStep', 'StepConfig', 'StepRules', 'WATCHDOG_PERIOD',
-           'SAFE_REPEAT']
+__all__ = ['MIN_CONTROL_RATE', 'odometry_bounds', 'PursuerStep', 'StepConfig', 'StepRules',
+           'WATCHDOG_PERIOD', 'SAFE_REPEAT']
 
 WATCHDOG_PERIOD = 0.05   # [s] of steady time between safety checks
 SAFE_REPEAT = 2          # the safe command goes out every SAFE_REPEAT checks (10 Hz)
@@ -96,6 +96,11 @@ SUSPECT = ('stale_stamp', 'outlier')   # refusals that a second source or a spoo
 TIMEOUT_ACTIONS = ('stop', 'circle')
 CONTACT = 1e-3           # [m] the least calibrated range (a reading below the offset)
 MIN_CONTROL_RATE = 1.0   # [Hz] a fixed control rate below this leaves the robot uncommanded
+
+
+def odometry_bounds(law: GuidanceLaw) -> tuple[float, float]:
+    """Return |v| [m/s] and |w| [rad/s] beyond which odometry is absurd: 2x the law's + 0.1."""
+    return 2.0 * law.speed + 0.1, 2.0 * law.max_turn_rate + 0.1
 
 
 class StepConfig(Protocol):
@@ -361,12 +366,12 @@ class PursuerStep:
     def odometry(self, t: float, x: float, y: float, theta: float, v: float,
                  w: float) -> bool:
         """Judge one sample of the robot's own odometry; pass it on; return True if taken."""
-        law = self.controller.law
+        v_max, w_max = odometry_bounds(self.controller.law)
         last = self._last_stamp
         why = ''
         if not all(math.isfinite(f) for f in (t, x, y, theta, v, w)):
             why = 'odometry_invalid'
-        elif abs(v) > 2.0 * law.speed + 0.1 or abs(w) > 2.0 * law.max_turn_rate + 0.1:
+        elif abs(v) > v_max or abs(w) > w_max:
             why = 'odometry_absurd'
         elif last is not None and abs(t - last) > self.rules.odometry_skew:
             why = 'odometry_clock'

@@ -78,6 +78,7 @@ from ..estimation.registry import make_estimator
 from ..estimation.turning_batch import batch_refusal, BatchTurnKalman
 from ..guidance.law import sliding_variable, turn_rate_command
 from ..guidance.safety import SafetyConfig
+from ..guidance.step import odometry_bounds
 from ..kinematics import step_arrays, UnicycleState, wrap_angle
 
 __all__ = ['BatchRuns', 'batch_problem', 'batched', 'each_run', 'MIN_BATCH', 'run_batch',
@@ -521,6 +522,7 @@ def run_batch(scenarios: Sequence[Scenario], *, tolerance: float, hold: float, w
     refused = np.zeros(n, dtype=bool)                           # by the gate
     suspects = _Suspects(n, gate.recover_after if gate is not None else 1)
     safety, skew = s0.rules.safety, s0.rules.odometry_skew
+    v_absurd, w_absurd = odometry_bounds(s0.law)     # PursuerStep.odometry's refusal
     stream = _Stream(n, times, safety)
     u = np.zeros(n)
     nearest, farthest = np.full(n, math.inf), np.full(n, -math.inf)
@@ -640,8 +642,8 @@ def run_batch(scenarios: Sequence[Scenario], *, tolerance: float, hold: float, w
                 # PursuerStep.odometry's refusals leave the path; the rest feed the filter
                 off |= ~(np.isfinite(sample.x) & np.isfinite(sample.y)
                          & np.isfinite(sample.theta) & np.isfinite(sample.v)
-                         & np.isfinite(sample.w)) | (np.abs(sample.v) > 2.0 * speed + 0.1) \
-                    | (np.abs(sample.w) > 2.0 * umax + 0.1) \
+                         & np.isfinite(sample.w)) | (np.abs(sample.v) > v_absurd) \
+                    | (np.abs(sample.w) > w_absurd) \
                     | (np.abs(sample.t - estimator.last) > skew)
                 estimator.odometry(sample)
             px, py, pth, pv = plant.x, plant.y, plant.theta, plant.v
