@@ -123,9 +123,25 @@ def test_an_unusable_output_path_is_refused_before_the_work(tool, before, option
     assert (tmp_path / 'taken').read_text() == 'x'
 
 
-def test_replay_says_it_waits_through_a_huge_log_time_gap_and_stops_on_sigterm(tmp_path):
-    # a bag with a 2e8 s gap between two log times: replay slept it silently, deaf to SIGTERM
+def _signal_a_thread(pid: int, sig: int) -> None:
+    """Send ``sig`` to one of the DDS threads of process ``pid`` (tgkill)."""
+    import ctypes
+    from pathlib import Path
+    tid = next(int(task.name) for task in sorted(Path(f'/proc/{pid}/task').iterdir())
+               if (task / 'comm').read_text().startswith('dds.'))
+    libc = ctypes.CDLL(None, use_errno=True)
+    assert libc.syscall(234, pid, tid, sig) == 0, ctypes.get_errno()   # x86-64 tgkill
+
+
+@pytest.mark.parametrize('to', ['the process', 'a DDS thread'])
+def test_replay_says_it_waits_through_a_huge_log_time_gap_and_stops_on_sigterm(to, tmp_path):
+    # a bag with a 2e8 s gap between two log times: replay slept it silently, deaf to SIGTERM;
+    # then it slept it in one call, deaf to a SIGTERM the kernel gave one of the DDS threads
+    # (a busy machine's suite): Python's flag was set, the main thread never woke to see it
+    import platform
     import subprocess
+    if to == 'a DDS thread' and platform.machine() != 'x86_64':
+        pytest.skip('tgkill is called by its x86-64 number')
     from conftest import executable, isolate_dds, node_env, read_until
     from rangeguide_ros.bag.storage import BagWriter
     from rclpy.serialization import serialize_message
@@ -142,7 +158,10 @@ def test_replay_says_it_waits_through_a_huge_log_time_gap_and_stops_on_sigterm(t
         seen = read_until(proc, proc.stdout, 'until message 2', 60)   # generous: busy
         line = next((x for x in seen.splitlines() if 'until message 2' in x), '')
         assert 'waiting; Ctrl-C or SIGTERM stops' in line, seen
-        proc.send_signal(signal.SIGTERM)
+        if to == 'the process':
+            proc.send_signal(signal.SIGTERM)
+        else:
+            _signal_a_thread(proc.pid, signal.SIGTERM)
         out = proc.communicate(timeout=30)[0]
     finally:
         if proc.poll() is None:

@@ -53,6 +53,9 @@ from ..bag.storage import BagError, read_bag, read_qos, read_topics
 __all__ = ['main', 'replay_bag']
 
 LONG_GAP = 10.0     # [s] a wait for the next log time longer than this is said once
+# [s] the longest single sleep: a stop signal the kernel hands to one of the DDS threads
+# only sets Python's flag, which the main thread sees when its sleep ends
+SLEEP_SLICE = 0.2
 
 
 def _interrupt(signum: int, frame: Any) -> None:
@@ -92,6 +95,12 @@ def _reply_counter(node: Node, topic: str, timeout: float) -> list[int]:
     while sub.get_publisher_count() < 1 and time.monotonic() < deadline:
         rclpy.spin_once(node, timeout_sec=0.05)     # matched, so the first reply is heard
     return count
+
+
+def _sleep_until(end: float) -> None:
+    """Sleep until the monotonic time ``end`` [s] in slices that a stop signal ends."""
+    while (left := end - time.monotonic()) > 0:
+        time.sleep(min(left, SLEEP_SLICE))
 
 
 def replay_bag(node: Node, bag: Path, *, rate: float = 1.0, topics: Sequence[str] | None = None,
@@ -140,7 +149,7 @@ def replay_bag(node: Node, bag: Path, *, rate: float = 1.0, topics: Sequence[str
                 node.get_logger().info(f'{delay:.0f} s until message {count + 1} (a gap in the '
                                        'log times): waiting; Ctrl-C or SIGTERM stops')
             if delay > 0:
-                time.sleep(delay)
+                _sleep_until(time.monotonic() + delay)
         if clock_pub is not None:
             clock_pub.publish(ClockMsg(clock=seconds_to_stamp(log_time * 1e-9)))
         pubs[topic].publish(data)
