@@ -161,13 +161,23 @@ def node_env(domain: str) -> dict:
                 PYTHONPATH=f'{site}:{os.environ.get("PYTHONPATH", "")}', PYTHONUNBUFFERED='1')
 
 
+GRAPH_OFFSET = 14     # the domain offset of in-process graphs (a module may set its own)
+
+
 @pytest.fixture
-def ros_graph():
-    """Yield (make(cls, overrides), probe node, spin_until) on a private rclpy context."""
+def ros_graph(request):
+    """
+    Yield (make(cls, overrides), probe node, spin_until) on a private rclpy context.
+
+    Its DDS domain is the test module's ``GRAPH_OFFSET`` (else conftest's), told to the
+    context: ROS_DOMAIN_ID is whatever the worker's last test set, and a pursuer process
+    a test before left on that domain (still shutting down) was "a second pursuer".
+    """
     import rclpy
     from rclpy.executors import SingleThreadedExecutor
+    domain = isolate_dds(getattr(request.module, 'GRAPH_OFFSET', GRAPH_OFFSET))
     context = rclpy.Context()
-    rclpy.init(context=context)
+    rclpy.init(context=context, domain_id=int(domain))
     executor = SingleThreadedExecutor(context=context)
     probe = rclpy.create_node('probe', context=context)
     executor.add_node(probe)

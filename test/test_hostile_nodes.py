@@ -43,6 +43,8 @@ assert client.wait_for_service(60)
 answered = []
 sent, start = 0, time.monotonic()
 while time.monotonic() - start < seconds:
+    while sent - len(answered) >= 8 and time.monotonic() - start < seconds:
+        rclpy.spin_once(node, timeout_sec=0.05)   # 8 in flight: within the queue's 10
     value = ParameterValue(type=ParameterType.PARAMETER_DOUBLE,
                            double_value=0.3 + 0.001 * (sent % 2))
     request = SetParameters.Request(parameters=[Parameter(name='gamma', value=value)])
@@ -134,9 +136,10 @@ def test_a_parameter_storm_then_a_dead_range_still_stops_and_logs_a_few_lines():
         # the pursuer's own stamp: range_timeout 0.5 s, the overdue check 0.1 s, a margin
         assert stop - last <= 0.5 + 0.1 + 0.4, stop - last
         sent, answered, ok = storm.communicate(timeout=120)[0].split()
-        # the service keeps up (before: 65-73 % answered beside two busy processes); a
-        # request or two may still be lost in DDS's queue of a loaded machine, not refused
-        assert int(answered) >= 0.95 * int(sent) and ok == 'True', (sent, answered)
+        # every request is answered, and accepted: the storm keeps at most 8 in flight,
+        # within the service queue's depth of 10 (at 300 Hz unbounded, 65-75 % were
+        # answered beside busy processes: the queue dropped them, not the node)
+        assert int(answered) == int(sent) > 0 and ok == 'True', (sent, answered)
     finally:
         rig.close()
     assert len(lines) <= 12, ''.join(lines[:20])      # was 2 lines per set (#43)

@@ -18,7 +18,6 @@ import math
 import os
 from pathlib import Path
 
-from conftest import isolate_dds
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from geometry_msgs.msg import Twist, TwistStamped, Vector3Stamped
 from nav_msgs.msg import Odometry
@@ -30,7 +29,7 @@ from rangeguide_ros.nodes.pursuer import PursuerNode
 from rclpy.parameter import Parameter
 from sensor_msgs.msg import Range
 
-isolate_dds(1)
+GRAPH_OFFSET = 1    # ros_graph's DDS domain offset
 
 
 @pytest.fixture

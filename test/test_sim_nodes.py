@@ -16,7 +16,6 @@
 
 import math
 
-from conftest import isolate_dds
 from geometry_msgs.msg import Twist
 from nav_msgs.msg import Odometry
 import pytest
@@ -28,7 +27,7 @@ from rclpy.parameter import Parameter
 from rclpy.qos import qos_profile_sensor_data
 from sensor_msgs.msg import Range
 
-isolate_dds(2)
+GRAPH_OFFSET = 2    # ros_graph's DDS domain offset
 
 
 @pytest.fixture
