@@ -106,6 +106,37 @@ def test_the_batch_filter_is_the_scalar_filter_bit_for_bit(seed):
     assert batch.off.sum() <= n // 4, batch.off.sum()      # most followed to the end
 
 
+def test_a_burst_that_ends_slowly_is_held_many_readings_and_followed():
+    # a burst whose bias shrinks to 1.5 sigma before it ends: the end's log-likelihood
+    # ratio grows slowly to END_LLR, up to a dozen readings held (the batch held 6 and
+    # left the path: 7 of 200 NLOS runs on the lagged plant)
+    rng = np.random.default_rng(6)
+    n, steps = 60, int(20.0 * RATE)
+    t = np.arange(steps) / RATE
+    z = 4.0 + 0.08 * rng.standard_normal((n, steps))
+    bias = np.concatenate([np.full(20, 0.3), np.linspace(0.3, 0.12, 40), np.full(20, 0.12)])
+    for i in range(n):
+        k = int(rng.integers(60, 200))
+        z[i, k:k + bias.size] += bias
+    scalar = [TurnAwareKalman(measurement_std=0.08, max_range_rate=0.65) for _ in range(n)]
+    batch = BatchTurnKalman([TurnAwareKalman(measurement_std=0.08, max_range_rate=0.65)
+                             for _ in range(n)])
+    longest = np.zeros(n, dtype=int)
+    take = np.ones(n, dtype=bool)
+    for k in range(steps):
+        if k:
+            live = ~batch.off
+            assert np.array_equal(batch.predict_reading(t[k])[live],
+                                  np.array([f.predict_reading(t[k]) for f in scalar])[live])
+        _update_both(batch, scalar, float(t[k]), z[:, k], take)
+        longest = np.maximum(longest, np.where(batch.off, 0, batch.run))
+        for f in scalar:
+            f.set_ego(float(t[k]), 0.0, 0.0)
+        batch.command(0.0, np.zeros(n))
+    on = ~batch.off
+    assert on.sum() >= 0.9 * n and (longest[on] > 6).sum() >= 2, (on.sum(), longest)
+
+
 def test_filters_the_batch_cannot_take_are_named():
     assert batch_refusal([TurnAwareKalman(), TurnAwareKalman()]) == ''
     assert 'other than kalman_turn' in batch_refusal([TurnAwareKalman(), FiniteDifference()])

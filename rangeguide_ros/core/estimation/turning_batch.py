@@ -67,7 +67,10 @@ from ..elementwise import each, square
 
 __all__ = ['BatchTurnKalman', 'batch_refusal']
 
-HELD = 6       # readings a candidate step holds at most (a longer one leaves the path)
+# readings a candidate step holds at most (a longer one leaves the path): a burst's end
+# may take a dozen readings to reach END_LLR (at 6, 7 of 200 NLOS runs on the lagged
+# plant left the path here; none at 16)
+HELD = 16
 UP, DOWN, END = 1, -1, 2        # the kinds of a step's reading (0: none)
 
 
@@ -346,7 +349,7 @@ class BatchTurnKalman:
         step = (extends & (length >= self.samples)
                 & ((kind != END) | (total >= self.end_llr)))      # a step decided
         jump = self._hnu[0].copy()             # np.mean of its innovations, in its order
-        for j in range(1, HELD):
+        for j in range(1, min(HELD, int(length.max()))):
             jump = np.where(j < length, jump + self._hnu[j], jump)
         jump = jump / length
         motion = ~on & (jump <= (self.rate_bound - self._hx[0, :, 1]) * (t - self._ht0))
