@@ -74,6 +74,7 @@ from .simulator import _TIME_TOL, Scenario
 from .targets import (CutInside, Evasive, make_target_model, Mimic, Scripted, Sinusoidal,
                       Stationary, TargetModel)
 from ..elementwise import arctan2, each
+from ..estimation.base import RangeRateEstimator
 from ..estimation.registry import make_estimator
 from ..estimation.turning_batch import batch_refusal, BatchTurnKalman
 from ..guidance.law import sliding_variable, turn_rate_command
@@ -114,8 +115,35 @@ def batch_problem(s: Scenario) -> str:
          'a range_timeout within a sensor period'))
     problem = next((why for ok, why in checks if not ok), '')
     if not problem and s.estimator == 'kalman_turn':
-        problem = batch_refusal([make_estimator(s.estimator, **dict(s.estimator_settings))])
+        problem = batch_refusal(_filters([s]))
     return problem
+
+
+def _filters(scenarios: Sequence[Scenario]) -> list[RangeRateEstimator]:
+    """
+    Return a fresh scalar filter a scenario: one made for each distinct set of settings.
+
+    A batch reads their settings and never runs them (:class:`BatchTurnKalman`), so
+    runs that name the same settings share one: a sweep's thousands of runs made a
+    filter each (0.4 ms apiece, twice: :func:`batch_problem` asks too).
+    """
+    out = []
+    for s in scenarios:
+        key = (s.estimator, tuple(sorted(s.estimator_settings.items())))
+        try:
+            out.append(_made[key])
+        except KeyError:
+            if len(_made) >= _MADE_MAX:         # a search drawing the settings too
+                _made.clear()
+            out.append(_made.setdefault(key, make_estimator(s.estimator,
+                                                            **dict(s.estimator_settings))))
+        except TypeError:                      # a setting that does not hash
+            out.append(make_estimator(s.estimator, **dict(s.estimator_settings)))
+    return out
+
+
+_made: dict[tuple[str, tuple[tuple[str, Any], ...]], RangeRateEstimator] = {}
+_MADE_MAX = 256
 
 
 def _turn_lag(s: Scenario) -> float:
@@ -329,8 +357,7 @@ class _Turning:
 
     def __init__(self, scenarios: Sequence[Scenario]) -> None:
         """Make the filters the scenarios name, one a run."""
-        self.kf = BatchTurnKalman([make_estimator(s.estimator, **dict(s.estimator_settings))
-                                   for s in scenarios])
+        self.kf = BatchTurnKalman(_filters(scenarios))
         self.off = self.kf.off
         self.t: float | None = None
         s0 = scenarios[0]
