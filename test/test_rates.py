@@ -283,6 +283,27 @@ def test_a_drawn_run_replays_bit_for_bit_through_the_case_montecarlo_writes(tmp_
         assert judge_run(run, limit) == judge_run(again, limit)
 
 
+def test_a_drawn_run_of_a_matrix_case_is_written_and_replays_bit_for_bit(tmp_path, capsys):
+    # montecarlo --case printed "--write-case K writes one as a case" and then refused
+    # --write-case without PARAMS; a lagged plant: drifting odometry from the draw's seed
+    from rangeguide_ros.core.analysis.falsify import scenario_of
+    from rangeguide_ros.core.analysis.rates import rate_candidates
+    from rangeguide_ros.tools import montecarlo
+    name = 's0.05@20/steady/d0=2/table1/lag0.1'
+    assert montecarlo.main(['--case', name, '--runs', '2', '--falsify-runs', '0', '--seed',
+                            '3', '--write-case', '1', '--out-dir', str(tmp_path)]) == 0
+    case = tmp_path / 's0.05@20_steady_d0=2_table1_lag0.1_seed3_draw1.yaml'
+    assert f'draw 1 written: {case}' in capsys.readouterr().out
+    assert case.read_text().startswith(f'# Draw 1 of montecarlo --seed 3 for matrix case {name}')
+    _, space, limit = montecarlo.rate_space(name)
+    run = simulate(scenario_of(space, rate_candidates(2, 3)[1]))
+    again = simulate(scenario_from_file(case))
+    assert again.scenario.odometry.enabled and again.scenario.odometry.gyro_bias != 0.0
+    for array in ('t', 'pursuer', 'target', 'd', 'z', 'd_hat', 'd_dot_hat', 'sigma', 'u'):
+        assert np.array_equal(getattr(run, array), getattr(again, array), equal_nan=True), array
+    assert judge_run(run, limit) == judge_run(again, limit)
+
+
 def test_montecarlo_names_its_failed_draws_and_writes_the_one_asked(tmp_path, capsys):
     from rangeguide_ros.tools import montecarlo
     args = [str(CONFIG / 'paper_steady.yaml'), '--runs', '3', '--falsify-runs', '0',

@@ -24,6 +24,7 @@ are the candidate's, everything else is the user's file).
 from __future__ import annotations
 
 from pathlib import Path
+from typing import Any, Mapping
 
 from ..core.analysis.falsify import Candidate, case_tables, scenario_of, SearchSpace
 from ..core.errors import UserError
@@ -40,20 +41,26 @@ def _section(tree: dict, node: str) -> dict:
     return tree.setdefault(key, {}).setdefault('ros__parameters', {})
 
 
-def write_case(params_path: Path, space: SearchSpace, c: Candidate, out: Path, stem: str,
-               what: str) -> Path:
+def write_case(params_path: Path | str, space: SearchSpace, c: Candidate, out: Path, stem: str,
+               what: str, sections: Mapping[str, Mapping[str, Any]] | None = None) -> Path:
     """
     Write candidate ``c`` of ``params_path`` as ``out/<stem>.yaml`` and its table ``.csv``.
 
     ``what`` says in the file's first line where the run came from. The target
     becomes ``scripted`` with the commands the run gave, its bounds the ones the
     pursuer declares; the start poses and the sensor seed are the candidate's.
+    ``sections``: the nodes' parameters to write instead of the file's (a matrix
+    case has no file; ``params_path`` then names it).
     """
     make_folder(out)
     run = simulate(scenario_of(space, c))
     table = out / f'{stem}.csv'
     write_script(table, *case_tables(run))
-    tree = load_yaml_file(params_path) or {}
+    if sections is not None:
+        tree: Any = {f'/**/{node}': {'ros__parameters': dict(values)}
+                     for node, values in sections.items()}
+    else:
+        tree = load_yaml_file(Path(params_path)) or {}
     if not isinstance(tree, dict):
         raise UserError(f'{params_path}: not a params file')
     sc = run.scenario

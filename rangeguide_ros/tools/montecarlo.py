@@ -59,6 +59,7 @@ from dataclasses import dataclass, field, replace
 import json
 import math
 from pathlib import Path
+import re
 import sys
 import time
 from typing import Any, Sequence
@@ -347,18 +348,24 @@ def rate_space(path: Source) -> tuple[dict[str, Any], SearchSpace, float]:
     return params, escapable(space, bounds, limit), limit
 
 
-def write_draw(path: Path, seed: int, k: int, out: Path) -> Path:
+def write_draw(path: Source, seed: int, k: int, out: Path) -> Path:
     """
     Write draw ``k`` (from 0) of ``montecarlo PATH --seed SEED`` as a case in ``out``.
 
     ``out/<stem>_seed<SEED>_draw<k>.yaml`` and its target's command table:
     ``simulate`` of it repeats that run bit for bit (the draws of a seed do not
-    depend on ``--runs``: the first k + 1 are the same for any larger count).
+    depend on ``--runs``: the first k + 1 are the same for any larger count). A
+    matrix case's stem is its name with each run of other characters than letters,
+    digits and ``.=@-`` made one ``_``.
     """
-    _, space, _ = rate_space(path)
+    params, space, _ = rate_space(path)
     c = rate_candidates(k + 1, seed)[k]
-    return write_case(path, space, c, out, f'{path.stem}_seed{seed}_draw{k}',
-                      f'Draw {k} of montecarlo --seed {seed}')
+    what = f'Draw {k} of montecarlo --seed {seed}'
+    if isinstance(path, Path):
+        return write_case(path, space, c, out, f'{path.stem}_seed{seed}_draw{k}', what)
+    stem = re.sub(r'[^A-Za-z0-9.=@-]+', '_', path)
+    return write_case(f'matrix case {path}', space, c, out, f'{stem}_seed{seed}_draw{k}',
+                      what, sections=params)
 
 
 def rates_of(path: Source, runs: int, runner: Runner, *, seed: int = 0,
@@ -535,7 +542,7 @@ def _rates_main(args: Any) -> int:
                 _write_rates(args.out, rows)
                 return 130
             print(format_rates(rows[-1]), flush=True)
-            for k in args.write_case if isinstance(path, Path) else ():
+            for k in args.write_case:
                 print(f'  draw {k} written: {write_draw(path, args.seed, k, args.out)}')
     _write_rates(args.out, rows)
     bad = [r for r in rows if r['collision']['count'] or r['runaway']['count']
@@ -571,13 +578,14 @@ def main(argv: Sequence[str] | None = None) -> int:
                         help='with PARAMS: a run beyond this of d0 [m] in its last 50 s is '
                         f'lost (default {LOST_BAND:g})')
     parser.add_argument('--write-case', type=int, action='append', default=[], metavar='K',
-                        help='with PARAMS and --out-dir: write draw K (from 0) of each file '
-                        'as a case simulate repeats bit for bit (repeatable)')
+                        help='with PARAMS or --case, and --out-dir: write draw K (from 0) of '
+                        'each file or case as a case simulate repeats bit for bit '
+                        '(repeatable)')
     add_out_dir(parser, 'region.png and evidence.json (with PARAMS: rates.json, cases)')
     add_arguments(parser)
     args = parser.parse_args(argv)
-    if args.write_case and (not args.params or args.out is None):
-        parser.error('--write-case needs PARAMS and --out-dir')
+    if args.write_case and (not (args.params or args.case) or args.out is None):
+        parser.error('--write-case needs PARAMS or --case, and --out-dir')
     if any(not 0 <= k < args.runs for k in args.write_case):
         parser.error(f'--write-case K must lie in 0-{args.runs - 1} (the draws of --runs)')
     if args.out is not None and (problem := output_dir_problem('--out-dir', args.out)):
