@@ -290,10 +290,12 @@ def test_a_drawn_run_of_a_matrix_case_is_written_and_replays_bit_for_bit(tmp_pat
     from rangeguide_ros.core.analysis.rates import rate_candidates
     from rangeguide_ros.tools import montecarlo
     name = 's0.05@20/steady/d0=2/table1/lag0.1'
-    assert montecarlo.main(['--case', name, '--runs', '2', '--falsify-runs', '0', '--seed',
-                            '3', '--write-case', '1', '--out-dir', str(tmp_path)]) == 0
+    # --runs 0: the draw alone, no sweep first (a 10 000-run sweep names draw 9878)
+    assert montecarlo.main(['--case', name, '--runs', '0', '--seed', '3', '--write-case', '1',
+                            '--out-dir', str(tmp_path)]) == 0
     case = tmp_path / 's0.05@20_steady_d0=2_table1_lag0.1_seed3_draw1.yaml'
-    assert f'draw 1 written: {case}' in capsys.readouterr().out
+    assert capsys.readouterr().out == f'{name}: draw 1 written: {case}\n'
+    assert not (tmp_path / 'rates.json').exists()
     assert case.read_text().startswith(f'# Draw 1 of montecarlo --seed 3 for matrix case {name}')
     _, space, limit = montecarlo.rate_space(name)
     run = simulate(scenario_of(space, rate_candidates(2, 3)[1]))
@@ -317,11 +319,14 @@ def test_montecarlo_names_its_failed_draws_and_writes_the_one_asked(tmp_path, ca
         case = tmp_path / f'paper_steady_seed3_draw{k}.yaml'
         assert f'draw {k} written: {case}' in out and case.with_suffix('.csv').is_file()
         assert case.read_text().startswith(f'# Draw {k} of montecarlo --seed 3 for ')
-    for bad in (['--write-case', '3'], ['--write-case', '-1']):
+    for bad, said in ((['--write-case', '-1'], 'must be >= 0'),
+                      (['--runs', '0'], '--runs 0 is for --write-case')):
         with pytest.raises(SystemExit) as stop:
             montecarlo.main(args + bad)
-        assert stop.value.code == 2
-    assert 'must lie in 0-2' in capsys.readouterr().err
+        assert stop.value.code == 2 and said in capsys.readouterr().err
+    # a draw beyond --runs is written too: the draws of a seed do not depend on --runs
+    assert montecarlo.main(args + ['--write-case', '5']) == 0
+    assert (tmp_path / 'paper_steady_seed3_draw5.yaml').is_file()
 
 
 def test_montecarlo_gives_the_rates_of_a_matrix_case(tmp_path, capsys):

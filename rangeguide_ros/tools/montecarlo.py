@@ -503,7 +503,8 @@ def format_rates(row: dict[str, Any]) -> str:
                      f'{st["p90"]:.1f} s, p99 {st["p99"]:.1f} s, max {st["max"]:.1f} s')
     failed = row.get('failed_draws', {})
     if any(failed.values()):
-        lines.append('  failed draws (montecarlo --write-case K writes one as a case): '
+        lines.append('  failed draws (the same --seed, --runs 0 --write-case K --out-dir DIR '
+                     'writes one as a case): '
                      + '; '.join(f'{name} ' + ', '.join(map(str, ks[:10]))
                                  + (' ...' if len(ks) > 10 else '')
                                  for name, ks in failed.items() if ks))
@@ -522,6 +523,11 @@ def _rates_main(args: Any) -> int:
     sources: list[Source] = [*args.params, *args.case]
     for name in args.case:
         _params_of(name)                  # an unknown name: one line before any run
+    if args.runs == 0:                    # only the draws asked for, no sweep
+        for path in sources:
+            for k in args.write_case:
+                print(f'{path}: draw {k} written: {write_draw(path, args.seed, k, args.out)}')
+        return 0
     with Runner(args.workers, args.scheduler) as runner:
         for path in sources:
             try:
@@ -565,7 +571,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument('--case', action='append', default=[], metavar='NAME',
                         help="a scenario matrix case's failure rates, as for PARAMS "
                         '(repeatable; e.g. s0.05@20/sinusoidal/d0=2/table1/ideal)')
-    parser.add_argument('--runs', type=int, default=200, help='runs per parameter set (>= 1)')
+    parser.add_argument('--runs', type=int, default=200, help='runs per parameter set (>= 1; '
+                        '0 with --write-case: only write those draws)')
     parser.add_argument('--cells', type=int, default=10, help='grid cells per axis')
     parser.add_argument('--seed', type=int, default=0, help='seed of the draws (0): another '
                         'seed draws other runs (a rerun with the same seed repeats them)')
@@ -580,17 +587,19 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument('--write-case', type=int, action='append', default=[], metavar='K',
                         help='with PARAMS or --case, and --out-dir: write draw K (from 0) of '
                         'each file or case as a case simulate repeats bit for bit '
-                        '(repeatable)')
+                        '(repeatable; the draws of a seed do not depend on --runs)')
     add_out_dir(parser, 'region.png and evidence.json (with PARAMS: rates.json, cases)')
     add_arguments(parser)
     args = parser.parse_args(argv)
     if args.write_case and (not (args.params or args.case) or args.out is None):
         parser.error('--write-case needs PARAMS or --case, and --out-dir')
-    if any(not 0 <= k < args.runs for k in args.write_case):
-        parser.error(f'--write-case K must lie in 0-{args.runs - 1} (the draws of --runs)')
+    if any(k < 0 for k in args.write_case):
+        parser.error('--write-case K must be >= 0 (draws count from 0)')
+    if args.runs == 0 and not args.write_case:
+        parser.error('--runs 0 is for --write-case: only the draws asked for')
     if args.out is not None and (problem := output_dir_problem('--out-dir', args.out)):
         parser.error(problem)
-    if args.runs < 1 or args.cells < 2 or args.falsify_runs < 0:
+    if args.runs < 0 or args.cells < 2 or args.falsify_runs < 0:
         parser.error('--runs must be >= 1, --cells >= 2 and --falsify-runs >= 0')
     for flag, value in (('--tolerance', args.tolerance), ('--lost-band', args.lost_band)):
         if value is not None and not (math.isfinite(value) and value > 0.0):
