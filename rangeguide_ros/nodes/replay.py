@@ -144,12 +144,12 @@ def replay_bag(node: Node, bag: Path, *, rate: float = 1.0, topics: Sequence[str
         if duration is not None and (log_time - first) * 1e-9 > duration:
             break
         if rate > 0:
-            delay = start_wall + (log_time - first) * 1e-9 / rate - time.monotonic()
+            due = start_wall + (log_time - first) * 1e-9 / rate
+            delay = due - time.monotonic()
             if delay > LONG_GAP:
                 node.get_logger().info(f'{delay:.0f} s until message {count + 1} (a gap in the '
                                        'log times): waiting; Ctrl-C or SIGTERM stops')
-            if delay > 0:
-                _sleep_until(time.monotonic() + delay)
+            _sleep_until(due)
         if clock_pub is not None:
             clock_pub.publish(ClockMsg(clock=seconds_to_stamp(log_time * 1e-9)))
         pubs[topic].publish(data)
